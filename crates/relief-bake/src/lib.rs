@@ -1,0 +1,183 @@
+//! Baking meshes into six-face relief textures.
+//!
+//! The mesh is enclosed in its [`ReliefBox`] (bounding box padded by half a texel, grown to
+//! whole square texels). From each requested face, orthographic rays are cast inward on a
+//! K×K stratified grid of sub-samples per texel through one BVH built once per model; the
+//! first hit of each ray gives colour (base colour factor × texture × vertex colour), the
+//! shading normal turned toward the ray, and the depth. Per texel the hit sub-samples are
+//! clustered by depth and the nearest cluster is kept, so silhouettes and depth
+//! discontinuities never average two surfaces. See `docs/bake.md`.
+//!
+//! Faces and rows run in parallel with rayon; every texel is computed from its own rays
+//! only, so the output is byte-identical for any thread count.
+
+mod dilate;
+mod face_bake;
+mod scene;
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use relief_core::{BakeRecord, Face, ReliefBox, ReliefObject, SourceRecord};
+use relief_mesh::Mesh;
+use serde::Serialize;
+
+pub use scene::Scene;
+
+/// Default memory cap for one bake: textures, scratch and the BVH together.
+pub const DEFAULT_MEMORY_CAP: u64 = 4 << 30;
+
+/// What to bake.
+#[derive(Clone, Debug)]
+pub struct BakeOptions {
+    /// Texels along the longest side of the box.
+    pub resolution: u32,
+    /// K: K×K sub-samples per texel.
+    pub samples: u32,
+    /// Faces to bake (any subset of the six, in any order; duplicates ignored).
+    pub faces: Vec<Face>,
+    /// How many texels colour and normal are dilated into empty texels.
+    pub dilation: u32,
+    /// Refuse bakes whose estimated memory exceeds this many bytes.
+    pub memory_cap: u64,
+}
+
+impl Default for BakeOptions {
+    fn default() -> Self {
+        BakeOptions { resolution: 256, samples: 2, faces: Face::ALL.to_vec(), dilation: 4, memory_cap: DEFAULT_MEMORY_CAP }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum BakeError {
+    #[error("invalid option: {0}")]
+    Option(String),
+    #[error("a {what} bake would need about {needed}, over the memory cap of {cap}; lower --resolution or --samples")]
+    TooBig { what: String, needed: String, cap: String },
+    #[error("the mesh has no triangles to bake")]
+    EmptyMesh,
+}
+
+/// Per-face figures of a bake.
+#[derive(Clone, Debug, Serialize)]
+pub struct FaceReport {
+    pub face: Face,
+    pub width: u32,
+    pub height: u32,
+    /// Mean coverage in [0, 1].
+    pub coverage: f64,
+}
+
+/// Figures of one bake, for the command's summary and `--json` report.
+#[derive(Clone, Debug, Serialize)]
+pub struct BakeReport {
+    pub triangles: u64,
+    pub bvh_build_seconds: f64,
+    pub trace_seconds: f64,
+    pub total_seconds: f64,
+    pub rays: u64,
+    pub rays_per_second: f64,
+    pub threads: usize,
+    pub faces: Vec<FaceReport>,
+}
+
+fn human_bytes(b: u64) -> String {
+    let b = b as f64;
+    if b >= (1u64 << 30) as f64 {
+        format!("{:.1} GiB", b / (1u64 << 30) as f64)
+    } else {
+        format!("{:.1} MiB", b / (1u64 << 20) as f64)
+    }
+}
+
+/// Validate options and estimate the bake's peak memory against the cap.
+pub fn check_options(mesh: &Mesh, options: &BakeOptions) -> Result<ReliefBox, BakeError> {
+    if options.resolution == 0 {
+        return Err(BakeError::Option("--resolution must be at least 1".into()));
+    }
+    if options.samples == 0 {
+        return Err(BakeError::Option("--samples must be at least 1".into()));
+    }
+    if options.faces.is_empty() {
+        return Err(BakeError::Option("no faces to bake".into()));
+    }
+    if mesh.triangles.is_empty() {
+        return Err(BakeError::EmptyMesh);
+    }
+    let r = options.resolution as u64;
+    let k = options.samples as u64;
+    // Per face at most r² texels: 20 B of output, 20 B of dilation scratch and one 32-byte
+    // sample record per sub-sample of a row in flight (negligible); the BVH and triangle
+    // copies take about 400 B per triangle.
+    let faces = options.faces.len() as u64;
+    let texels = faces.saturating_mul(r.saturating_mul(r));
+    let needed = texels.saturating_mul(40).saturating_add((mesh.triangles.len() as u64).saturating_mul(400));
+    // The sub-sample count per texel bounds the per-texel work and the scratch for one row.
+    let per_texel_samples = k.saturating_mul(k);
+    if needed > options.memory_cap || per_texel_samples > 4096 {
+        return Err(BakeError::TooBig {
+            what: format!("{faces}-face {r}² × {k}×{k}"),
+            needed: if per_texel_samples > 4096 { format!("{per_texel_samples} samples per texel (at most 4096)") } else { human_bytes(needed) },
+            cap: human_bytes(options.memory_cap),
+        });
+    }
+    let (lo, hi) = mesh.bounds();
+    Ok(ReliefBox::fit(lo.as_dvec3(), hi.as_dvec3(), options.resolution))
+}
+
+/// Bake `mesh`. `progress` is called with the number of texel rows just finished (from
+/// worker threads) so a caller can drive a progress bar; the total is [`total_rows`].
+pub fn bake(mesh: &Mesh, source: SourceRecord, options: &BakeOptions, progress: &(dyn Fn(u64) + Sync)) -> Result<(ReliefObject, BakeReport), BakeError> {
+    let start = Instant::now();
+    let relief_box = check_options(mesh, options)?;
+    let mut faces: Vec<Face> = options.faces.clone();
+    faces.sort();
+    faces.dedup();
+
+    let bvh_start = Instant::now();
+    let scene = Scene::build(mesh);
+    let bvh_build_seconds = bvh_start.elapsed().as_secs_f64();
+
+    let trace_start = Instant::now();
+    let baked: Vec<_> = {
+        use rayon::prelude::*;
+        faces
+            .par_iter()
+            .map(|&face| {
+                let frame = relief_box.frame(face);
+                let mut tex = face_bake::bake_face(&scene, &frame, options.samples, progress);
+                dilate::dilate(&mut tex, options.dilation);
+                (face, tex)
+            })
+            .collect()
+    };
+    let trace_seconds = trace_start.elapsed().as_secs_f64();
+
+    let rays: u64 = baked.iter().map(|(_, t)| t.len() as u64).sum::<u64>() * (options.samples as u64).pow(2);
+    let face_reports = baked.iter().map(|(f, t)| FaceReport { face: *f, width: t.width, height: t.height, coverage: t.coverage() }).collect();
+    let object = ReliefObject {
+        relief_box,
+        source: SourceRecord { triangles: scene.triangle_count() as u64, ..source },
+        bake: BakeRecord { resolution: options.resolution, samples: options.samples, faces: faces.clone(), texture: None, tool: format!("relief {}", env!("CARGO_PKG_VERSION")) },
+        faces: baked.into_iter().collect::<BTreeMap<_, _>>(),
+    };
+    let report = BakeReport {
+        triangles: scene.triangle_count() as u64,
+        bvh_build_seconds,
+        trace_seconds,
+        total_seconds: start.elapsed().as_secs_f64(),
+        rays,
+        rays_per_second: rays as f64 / trace_seconds.max(1e-9),
+        threads: rayon::current_num_threads(),
+        faces: face_reports,
+    };
+    Ok((object, report))
+}
+
+/// Texel rows a bake of `faces` will report through the progress callback.
+pub fn total_rows(relief_box: &ReliefBox, faces: &[Face]) -> u64 {
+    let mut faces = faces.to_vec();
+    faces.sort();
+    faces.dedup();
+    faces.iter().map(|&f| relief_box.frame(f).height as u64).sum()
+}

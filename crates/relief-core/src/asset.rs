@@ -1,0 +1,418 @@
+//! Reading and writing the `NAME.relief/` asset directory (specified in `docs/format.md`).
+//!
+//! Writes are atomic: everything goes into a hidden temporary directory beside the target,
+//! which replaces the target by rename only once complete. Reads validate everything and
+//! return a typed [`AssetError`] naming the offending file.
+
+use std::collections::BTreeMap;
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use exr::prelude::{f16, read_first_rgba_layer_from_file, write_rgba_file};
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{AssetError, Result};
+use crate::{BakeRecord, Face, FaceRecord, ReliefBox, ReliefObject, ReliefTexture, SourceRecord};
+
+pub const FORMAT_NAME: &str = "relief-texture";
+pub const FORMAT_VERSION: u32 = 1;
+pub const MANIFEST_FILE: &str = "relief.json";
+
+/// Tolerance on |normal| − 1 when reading (f16 storage rounds components to ~1e-3).
+const UNIT_TOLERANCE: f32 = 1e-2;
+/// Tolerance on a face frame recomputed from the box, relative to the texel size.
+const FRAME_TOLERANCE: f64 = 1e-6;
+
+/// Sample type of the normal-depth EXR.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DepthPrecision {
+    #[default]
+    F32,
+    F16,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WriteOptions {
+    pub precision: DepthPrecision,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Manifest {
+    format: String,
+    version: u32,
+    source: SourceRecord,
+    bake: BakeRecord,
+    #[serde(rename = "box")]
+    relief_box: BoxRecord,
+    normal_depth_precision: DepthPrecision,
+    faces: Vec<ManifestFace>,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BoxRecord {
+    min: DVec3,
+    max: DVec3,
+    texel_size: f64,
+    texels: [u32; 3],
+}
+
+// (flatten and deny_unknown_fields do not combine in serde.)
+#[derive(Serialize, Deserialize)]
+struct ManifestFace {
+    #[serde(flatten)]
+    record: FaceRecord,
+    color: String,
+    normal_depth: String,
+}
+
+fn color_file(face: Face) -> String {
+    format!("{}.color.png", face.file_stem())
+}
+
+fn normal_depth_file(face: Face) -> String {
+    format!("{}.normal_depth.exr", face.file_stem())
+}
+
+/// Write `object` to the directory `path` (conventionally `NAME.relief`), replacing any
+/// existing asset there only once the new one is complete.
+pub fn write_asset(path: &Path, object: &ReliefObject, options: WriteOptions) -> Result<()> {
+    let parent = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .ok_or_else(|| AssetError::invalid(path, "output path has no file name"))?
+        .to_string_lossy()
+        .into_owned();
+    if path.is_file() {
+        return Err(AssetError::invalid(path, "exists and is a file, not a relief asset directory"));
+    }
+    let stamp = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos()).unwrap_or(0);
+    let tmp = parent.join(format!(".{name}.tmp-{}-{stamp}", std::process::id()));
+    fs::create_dir_all(&parent).map_err(|e| AssetError::io(&parent, e))?;
+    fs::create_dir(&tmp).map_err(|e| AssetError::io(&tmp, e))?;
+    let result = write_contents(&tmp, object, options).and_then(|()| replace_dir(&tmp, path));
+    if result.is_err() {
+        let _ = fs::remove_dir_all(&tmp);
+    }
+    result
+}
+
+fn replace_dir(tmp: &Path, path: &Path) -> Result<()> {
+    if path.exists() {
+        // Refuse to clobber a directory that is not a relief asset.
+        if !path.join(MANIFEST_FILE).is_file() && fs::read_dir(path).map(|mut d| d.next().is_some()).unwrap_or(true) {
+            return Err(AssetError::invalid(path, "exists and is not a relief asset; refusing to replace it"));
+        }
+        let old = tmp.with_extension("old");
+        fs::rename(path, &old).map_err(|e| AssetError::io(path, e))?;
+        if let Err(e) = fs::rename(tmp, path) {
+            let _ = fs::rename(&old, path);
+            return Err(AssetError::io(path, e));
+        }
+        let _ = fs::remove_dir_all(&old);
+        Ok(())
+    } else {
+        fs::rename(tmp, path).map_err(|e| AssetError::io(path, e))
+    }
+}
+
+fn write_contents(dir: &Path, object: &ReliefObject, options: WriteOptions) -> Result<()> {
+    let b = &object.relief_box;
+    let mut faces = Vec::new();
+    for (&face, tex) in &object.faces {
+        let frame = b.frame(face);
+        if tex.width != frame.width || tex.height != frame.height || tex.color.len() != tex.len() || tex.normal_depth.len() != tex.len() {
+            return Err(AssetError::invalid(
+                dir,
+                format!("face {face}: texture is {}x{} but the box gives {}x{}", tex.width, tex.height, frame.width, frame.height),
+            ));
+        }
+        let cpath = dir.join(color_file(face));
+        let img = image::RgbaImage::from_raw(tex.width, tex.height, tex.color.iter().flatten().copied().collect())
+            .expect("size checked above");
+        img.save_with_format(&cpath, image::ImageFormat::Png).map_err(|e| AssetError::Image { path: cpath.clone(), message: e.to_string() })?;
+        let npath = dir.join(normal_depth_file(face));
+        let w = tex.width as usize;
+        let px = |x: usize, y: usize| tex.normal_depth[y * w + x];
+        let written = match options.precision {
+            DepthPrecision::F32 => write_rgba_file(&npath, w, tex.height as usize, |x, y| {
+                let p = px(x, y);
+                (p[0], p[1], p[2], p[3])
+            }),
+            DepthPrecision::F16 => write_rgba_file(&npath, w, tex.height as usize, |x, y| {
+                let p = px(x, y);
+                (f16::from_f32(p[0]), f16::from_f32(p[1]), f16::from_f32(p[2]), f16::from_f32(p[3]))
+            }),
+        };
+        written.map_err(|e| AssetError::Image { path: npath.clone(), message: e.to_string() })?;
+        faces.push(ManifestFace { record: FaceRecord { frame, coverage: tex.coverage() }, color: color_file(face), normal_depth: normal_depth_file(face) });
+    }
+    let manifest = Manifest {
+        format: FORMAT_NAME.into(),
+        version: FORMAT_VERSION,
+        source: object.source.clone(),
+        bake: object.bake.clone(),
+        relief_box: BoxRecord { min: b.min, max: b.max(), texel_size: b.texel_size, texels: b.texels },
+        normal_depth_precision: options.precision,
+        faces,
+    };
+    let mpath = dir.join(MANIFEST_FILE);
+    let text = serde_json::to_string_pretty(&manifest).expect("manifest serialises");
+    fs::write(&mpath, text + "\n").map_err(|e| AssetError::io(&mpath, e))
+}
+
+/// Read and validate the asset directory at `path`.
+pub fn read_asset(path: &Path) -> Result<ReliefObject> {
+    let mpath = path.join(MANIFEST_FILE);
+    if !path.exists() {
+        return Err(AssetError::io(path, std::io::Error::new(std::io::ErrorKind::NotFound, "no such asset directory")));
+    }
+    let text = fs::read_to_string(&mpath).map_err(|e| AssetError::io(&mpath, e))?;
+    let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| AssetError::Manifest { path: mpath.clone(), message: e.to_string() })?;
+    match value.get("format").and_then(|f| f.as_str()) {
+        Some(FORMAT_NAME) => {}
+        other => {
+            return Err(AssetError::Manifest { path: mpath, message: format!("\"format\" is {other:?}, expected \"{FORMAT_NAME}\"") });
+        }
+    }
+    let version = value.get("version").and_then(|v| v.as_u64()).unwrap_or(0) as u32;
+    if version != FORMAT_VERSION {
+        return Err(AssetError::Version { path: mpath, found: version, supported: FORMAT_VERSION });
+    }
+    let manifest: Manifest = serde_json::from_value(value).map_err(|e| AssetError::Manifest { path: mpath.clone(), message: e.to_string() })?;
+    let bad = |m: String| AssetError::Manifest { path: mpath.clone(), message: m };
+    let rb = &manifest.relief_box;
+    if !(rb.texel_size.is_finite() && rb.texel_size > 0.0) || !rb.min.is_finite() || !rb.max.is_finite() {
+        return Err(bad(format!("box has a non-finite or non-positive texel size ({})", rb.texel_size)));
+    }
+    if rb.texels.contains(&0) {
+        return Err(bad(format!("box has a zero texel count {:?}", rb.texels)));
+    }
+    let relief_box = ReliefBox { min: rb.min, texel_size: rb.texel_size, texels: rb.texels };
+    if (relief_box.max() - rb.max).abs().max_element() > FRAME_TOLERANCE * rb.texel_size.max(rb.max.abs().max_element() * 1e-9) * 1e3 {
+        return Err(bad(format!("box max {:?} disagrees with min + texels × texel_size = {:?}", rb.max, relief_box.max())));
+    }
+    let mut faces = BTreeMap::new();
+    for mf in &manifest.faces {
+        let face = mf.record.frame.face;
+        if faces.contains_key(&face) {
+            return Err(bad(format!("face {face} is listed twice")));
+        }
+        let expected = relief_box.frame(face);
+        let fr = &mf.record.frame;
+        let tol = FRAME_TOLERANCE * rb.texel_size * 1e3;
+        let close = |a: DVec3, b: DVec3| (a - b).abs().max_element() <= tol;
+        if fr.width != expected.width || fr.height != expected.height || !close(fr.origin, expected.origin) || !close(fr.a, expected.a) || !close(fr.b, expected.b) || !close(fr.f, expected.f) || !close(fr.normal, expected.normal) {
+            return Err(bad(format!("face {face}: frame does not match the box (see docs/format.md)")));
+        }
+        for name in [&mf.color, &mf.normal_depth] {
+            if name.contains('/') || name.contains('\\') || name.starts_with('.') {
+                return Err(bad(format!("face {face}: file name {name:?} must be a plain name inside the asset")));
+            }
+        }
+        let tex = read_face(path, &mf.color, &mf.normal_depth, expected.width, expected.height)?;
+        faces.insert(face, tex);
+    }
+    Ok(ReliefObject { relief_box, source: manifest.source, bake: manifest.bake, faces })
+}
+
+fn read_face(dir: &Path, color: &str, normal_depth: &str, width: u32, height: u32) -> Result<ReliefTexture> {
+    let cpath = dir.join(color);
+    let img = image::ImageReader::open(&cpath)
+        .map_err(|e| AssetError::io(&cpath, e))?
+        .with_guessed_format()
+        .map_err(|e| AssetError::io(&cpath, e))?
+        .decode()
+        .map_err(|e| AssetError::Image { path: cpath.clone(), message: e.to_string() })?;
+    if img.width() != width || img.height() != height {
+        return Err(AssetError::invalid(&cpath, format!("image is {}x{}, the manifest says {width}x{height}", img.width(), img.height())));
+    }
+    let color: Vec<[u8; 4]> = img.to_rgba8().pixels().map(|p| p.0).collect();
+    let npath = dir.join(normal_depth);
+    let layer = read_first_rgba_layer_from_file(
+        &npath,
+        |res, _| (res.width(), vec![[0f32; 4]; res.width() * res.height()]),
+        |(w, px), p, (r, g, b, a): (f32, f32, f32, f32)| px[p.y() * *w + p.x()] = [r, g, b, a],
+    )
+    .map_err(|e| AssetError::Image { path: npath.clone(), message: e.to_string() })?;
+    let size = layer.layer_data.size;
+    if size.width() != width as usize || size.height() != height as usize {
+        return Err(AssetError::invalid(&npath, format!("image is {}x{}, the manifest says {width}x{height}", size.width(), size.height())));
+    }
+    let normal_depth = layer.layer_data.channel_data.pixels.1;
+    for (i, p) in normal_depth.iter().enumerate() {
+        let (x, y) = (i % width as usize, i / width as usize);
+        if !p.iter().all(|c| c.is_finite()) {
+            return Err(AssetError::invalid(&npath, format!("texel ({x}, {y}) is not finite: {p:?}")));
+        }
+        if !(0.0..=1.0).contains(&p[3]) {
+            return Err(AssetError::invalid(&npath, format!("texel ({x}, {y}) has depth {} outside [0, 1]", p[3])));
+        }
+        let len = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
+        if (len - 1.0).abs() > UNIT_TOLERANCE {
+            return Err(AssetError::invalid(&npath, format!("texel ({x}, {y}) has a normal of length {len}, expected 1")));
+        }
+    }
+    Ok(ReliefTexture { width, height, color, normal_depth })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample_object() -> ReliefObject {
+        let relief_box = ReliefBox::fit(DVec3::new(-1.0, 0.0, -0.5), DVec3::new(1.0, 0.5, 0.5), 16);
+        let mut faces = BTreeMap::new();
+        for face in [Face::PosX, Face::NegY, Face::PosZ] {
+            let fr = relief_box.frame(face);
+            let mut t = ReliefTexture::empty(fr.width, fr.height);
+            for (i, (c, nd)) in t.color.iter_mut().zip(t.normal_depth.iter_mut()).enumerate() {
+                let k = i as f32 * 0.37;
+                *c = [(i * 7) as u8, (i * 13) as u8, (i * 3) as u8, if i % 3 == 0 { 0 } else { 255 }];
+                let n = glam::Vec3::new(k.sin(), k.cos() * 0.5, 1.0).normalize();
+                *nd = [n.x, n.y, n.z, (i % 17) as f32 / 16.0];
+            }
+            faces.insert(face, t);
+        }
+        ReliefObject {
+            relief_box,
+            source: SourceRecord { file: "test.obj".into(), hash: "blake3:00".into(), triangles: 12 },
+            bake: BakeRecord { resolution: 16, samples: 2, faces: vec![Face::PosX, Face::NegY, Face::PosZ], texture: None, tool: "test".into() },
+            faces,
+        }
+    }
+
+    #[test]
+    fn round_trip_f32_is_exact() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("thing.relief");
+        let obj = sample_object();
+        write_asset(&path, &obj, WriteOptions::default()).unwrap();
+        let back = read_asset(&path).unwrap();
+        assert_eq!(back.relief_box, obj.relief_box);
+        assert_eq!(back.source, obj.source);
+        assert_eq!(back.bake, obj.bake);
+        for (face, t) in &obj.faces {
+            assert_eq!(back.faces[face].color, t.color, "{face}");
+            assert_eq!(back.faces[face].normal_depth, t.normal_depth, "{face}");
+        }
+        assert_eq!(back, obj);
+        // Nothing temporary is left beside it.
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn round_trip_f16_is_close() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("thing.relief");
+        let obj = sample_object();
+        write_asset(&path, &obj, WriteOptions { precision: DepthPrecision::F16 }).unwrap();
+        let back = read_asset(&path).unwrap();
+        for (face, t) in &obj.faces {
+            let b = &back.faces[face];
+            assert_eq!(b.color, t.color);
+            for (p, q) in t.normal_depth.iter().zip(&b.normal_depth) {
+                for k in 0..4 {
+                    assert!((p[k] - q[k]).abs() < 1e-3, "{p:?} vs {q:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn overwrite_replaces_and_failed_write_keeps_old() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("thing.relief");
+        let obj = sample_object();
+        write_asset(&path, &obj, WriteOptions::default()).unwrap();
+        write_asset(&path, &obj, WriteOptions::default()).unwrap();
+        assert_eq!(read_asset(&path).unwrap(), obj);
+        // A texture of the wrong size fails; the existing asset stays intact.
+        let mut broken = obj.clone();
+        broken.faces.get_mut(&Face::PosX).unwrap().width += 1;
+        assert!(write_asset(&path, &broken, WriteOptions::default()).is_err());
+        assert_eq!(read_asset(&path).unwrap(), obj);
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn refuses_to_replace_a_foreign_directory() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("precious");
+        fs::create_dir(&path).unwrap();
+        fs::write(path.join("data.txt"), "keep me").unwrap();
+        let err = write_asset(&path, &sample_object(), WriteOptions::default()).unwrap_err();
+        assert!(err.to_string().contains("not a relief asset"), "{err}");
+        assert_eq!(fs::read_to_string(path.join("data.txt")).unwrap(), "keep me");
+    }
+
+    fn written() -> (tempfile::TempDir, PathBuf) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("thing.relief");
+        write_asset(&path, &sample_object(), WriteOptions::default()).unwrap();
+        (dir, path)
+    }
+
+    fn edit_manifest(path: &Path, f: impl FnOnce(&mut serde_json::Value)) {
+        let m = path.join(MANIFEST_FILE);
+        let mut v: serde_json::Value = serde_json::from_str(&fs::read_to_string(&m).unwrap()).unwrap();
+        f(&mut v);
+        fs::write(&m, serde_json::to_string(&v).unwrap()).unwrap();
+    }
+
+    #[test]
+    fn rejects_bad_version() {
+        let (_d, path) = written();
+        edit_manifest(&path, |v| v["version"] = 99.into());
+        let err = read_asset(&path).unwrap_err();
+        assert!(matches!(err, AssetError::Version { found: 99, .. }), "{err}");
+        assert!(err.to_string().contains("relief.json"));
+    }
+
+    #[test]
+    fn rejects_frame_mismatch_and_malformed_json() {
+        let (_d, path) = written();
+        edit_manifest(&path, |v| v["faces"][0]["width"] = 3.into());
+        assert!(read_asset(&path).unwrap_err().to_string().contains("frame does not match"));
+        fs::write(path.join(MANIFEST_FILE), "{ \"format\": ").unwrap();
+        assert!(matches!(read_asset(&path).unwrap_err(), AssetError::Manifest { .. }));
+    }
+
+    #[test]
+    fn rejects_wrong_image_size_and_bad_texels() {
+        let (_d, path) = written();
+        image::RgbaImage::new(2, 2).save(path.join("px.color.png")).unwrap();
+        let err = read_asset(&path).unwrap_err().to_string();
+        assert!(err.contains("px.color.png") && err.contains("manifest says"), "{err}");
+
+        let (_d, path) = written();
+        let fr = sample_object().relief_box.frame(Face::PosZ);
+        write_rgba_file(path.join("pz.normal_depth.exr"), fr.width as usize, fr.height as usize, |x, _| {
+            if x == 1 { (0.0f32, 0.0, 1.0, 1.5) } else { (0.0, 0.0, 1.0, 0.5) }
+        })
+        .unwrap();
+        let err = read_asset(&path).unwrap_err().to_string();
+        assert!(err.contains("pz.normal_depth.exr") && err.contains("outside [0, 1]"), "{err}");
+
+        write_rgba_file(path.join("pz.normal_depth.exr"), fr.width as usize, fr.height as usize, |_, _| (0.0f32, 0.5, 0.5, 0.5)).unwrap();
+        assert!(read_asset(&path).unwrap_err().to_string().contains("length"));
+
+        write_rgba_file(path.join("pz.normal_depth.exr"), fr.width as usize, fr.height as usize, |_, _| (f32::NAN, 0.0, 1.0, 0.5)).unwrap();
+        assert!(read_asset(&path).unwrap_err().to_string().contains("not finite"));
+
+        fs::write(path.join("pz.normal_depth.exr"), b"truncated").unwrap();
+        assert!(read_asset(&path).unwrap_err().to_string().contains("pz.normal_depth.exr"));
+    }
+
+    #[test]
+    fn missing_asset_names_the_path() {
+        let err = read_asset(Path::new("/nonexistent/x.relief")).unwrap_err().to_string();
+        assert!(err.contains("/nonexistent/x.relief"), "{err}");
+    }
+}

@@ -1,0 +1,24 @@
+//! Geometry of relief textures and the on-disk relief asset.
+//!
+//! This crate owns the conventions every other crate relies on (see `docs/format.md`):
+//! the bake box, its six [`Face`]s and their [`FaceFrame`]s (plane origin `Cs`, per-texel
+//! steps `a` and `b`, inward displacement `f`), the per-face [`ReliefTexture`] (sRGB colour
+//! with coverage in alpha; tangent-space normal and normalised depth as f32), the
+//! [`ReliefObject`] that groups them with metadata, and reading and writing the
+//! `NAME.relief/` directory.
+//!
+//! It does not load meshes, cast rays, warp or touch the GPU.
+
+mod asset;
+mod error;
+mod face;
+mod object;
+mod texture;
+
+pub use asset::{read_asset, write_asset, DepthPrecision, WriteOptions, FORMAT_NAME, FORMAT_VERSION, MANIFEST_FILE};
+pub use error::{AssetError, Result};
+pub use face::{Face, FaceFrame, ReliefBox};
+pub use object::{BakeRecord, FaceRecord, ReliefObject, SourceRecord};
+pub use texture::ReliefTexture;
+
+pub use glam;

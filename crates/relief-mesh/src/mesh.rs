@@ -1,0 +1,62 @@
+//! The imported triangle mesh.
+
+use glam::{Vec2, Vec3, Vec4};
+
+use crate::Material;
+
+/// An indexed triangle mesh in object space. All per-vertex arrays have the same length.
+#[derive(Clone, Debug, Default)]
+pub struct Mesh {
+    pub positions: Vec<Vec3>,
+    /// Unit shading normals (generated, area-weighted, where the file has none).
+    pub normals: Vec<Vec3>,
+    /// UVs in image convention: (0, 0) is the top-left of the texture, v grows downward.
+    /// (0, 0) where the file has none.
+    pub uvs: Vec<Vec2>,
+    /// Linear RGBA vertex colours; (1, 1, 1, 1) where the file has none.
+    pub colors: Vec<Vec4>,
+    /// Counter-clockwise triangles (seen from the front).
+    pub triangles: Vec<[u32; 3]>,
+    /// Material index of each triangle into `materials`.
+    pub triangle_materials: Vec<u32>,
+    /// At least one material (the default one where the file names none).
+    pub materials: Vec<Material>,
+}
+
+impl Mesh {
+    /// Axis-aligned bounds (min, max) of the vertices used by triangles.
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        for t in &self.triangles {
+            for &i in t {
+                let p = self.positions[i as usize];
+                lo = lo.min(p);
+                hi = hi.max(p);
+            }
+        }
+        (lo, hi)
+    }
+
+    pub fn triangle_count(&self) -> usize {
+        self.triangles.len()
+    }
+}
+
+/// What an import dropped, assumed or could not find.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ImportReport {
+    /// Triangles in the file before degenerate ones were dropped.
+    pub triangles_read: u64,
+    /// Zero-area or non-finite triangles dropped.
+    pub degenerate_dropped: u64,
+    /// glTF point and line primitives ignored.
+    pub non_triangle_primitives_ignored: u64,
+    /// Whether smooth normals were generated for (part of) the mesh.
+    pub normals_generated: bool,
+    /// Warnings to show the user (for example a missing texture, naming the file).
+    pub warnings: Vec<String>,
+    /// `blake3:` + hex hash of the model file's bytes.
+    pub source_hash: String,
+}
+

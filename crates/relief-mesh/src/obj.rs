@@ -1,0 +1,177 @@
+//! Wavefront OBJ import with tobj.
+//!
+//! Rules for reading the file:
+//! * OBJ `vt` has its origin at the bottom-left, so v is flipped into image convention.
+//! * MTL `Kd` is taken as linear.
+//! * `map_Kd` is resolved against the directory of the `.mtl` that names it, and it
+//!   repeats unless the statement says `-clamp on`.
+//! * A missing library or texture is a warning; the base colour factor is used instead.
+//! * OBJ vertex colours (`v x y z r g b`) are taken as linear, like `Kd`.
+//!
+//! tobj gets the text only after [`obj_scan`](crate::obj_scan) has checked every face
+//! index, so it cannot panic on a bad index. Its errors carry no line number either.
+
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::io::Cursor;
+use std::path::Path;
+
+use glam::{Vec2, Vec3, Vec4};
+
+use crate::assemble::{MeshBuilder, Part};
+use crate::mtl::{self, Materials};
+use crate::textures::TextureCache;
+use crate::{obj_scan, ImportReport, Material, Mesh, MeshError, Result, Wrap};
+
+/// A material library that tobj merged, in order: its materials follow the previous
+/// libraries' materials in tobj's list.
+struct Library {
+    path: std::path::PathBuf,
+    count: usize,
+}
+
+pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> {
+    let text = String::from_utf8_lossy(bytes);
+    let scan = obj_scan::scan(path, &text)?;
+    let mut text = text.into_owned();
+    if scan.long_polylines > 0 {
+        // tobj reads `l` like `f`, so a polyline of three or more points would come
+        // back as a polygon. Blank those lines.
+        text = text.lines().map(|l| if l.split_whitespace().next() == Some("l") { "" } else { l }).collect::<Vec<_>>().join("\n");
+    }
+
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let libraries = RefCell::new(Vec::<Library>::new());
+    let warnings = RefCell::new(Vec::<String>::new());
+    let load_library = |written: &Path| -> tobj::MTLLoadResult {
+        let written = written.to_string_lossy();
+        // `mtllib` may list several files, but one name may also contain spaces.
+        let names: Vec<&str> =
+            if mtl::resolve(dir, &written).is_ok() { vec![&*written] } else { written.split_whitespace().collect() };
+        let mut all: Materials = Default::default();
+        for name in names {
+            let read = mtl::resolve(dir, name)
+                .map_err(|looked| format!("{}: material library not found; using base colours", looked.display()))
+                .and_then(|p| mtl::read_library(&p).map(|m| (p, m)));
+            match read {
+                Ok((path, (materials, names))) => {
+                    let offset = all.0.len();
+                    all.1.extend(names.into_iter().map(|(n, i)| (n, i + offset)));
+                    libraries.borrow_mut().push(Library { path, count: materials.len() });
+                    all.0.extend(materials);
+                }
+                Err(message) => warnings.borrow_mut().push(message),
+            }
+        }
+        if all.0.is_empty() {
+            Err(tobj::LoadError::OpenFileFailed)
+        } else {
+            Ok(all)
+        }
+    };
+
+    let options = tobj::LoadOptions { triangulate: true, single_index: true, ignore_points: true, ignore_lines: true, ..Default::default() };
+    // The scan has removed every panic we know of; this keeps an unknown one from
+    // taking the whole program down with it.
+    let loaded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        tobj::load_obj_buf(&mut Cursor::new(text.as_bytes()), &options, load_library)
+    }));
+    let (models, materials) = match loaded {
+        Ok(Ok(loaded)) => loaded,
+        Ok(Err(e @ (tobj::LoadError::FaceVertexOutOfBounds
+        | tobj::LoadError::FaceTexCoordOutOfBounds
+        | tobj::LoadError::FaceNormalOutOfBounds
+        | tobj::LoadError::FaceColorOutOfBounds))) => {
+            // Indices that refer forward past the end of their object.
+            return Err(MeshError::Invalid { path: path.to_path_buf(), message: e.to_string() });
+        }
+        Ok(Err(e)) => return Err(MeshError::Malformed { path: path.to_path_buf(), message: e.to_string() }),
+        Err(_) => return Err(MeshError::Malformed { path: path.to_path_buf(), message: "the OBJ reader failed on this file".into() }),
+    };
+    let mtl_materials = materials.unwrap_or_default();
+    let libraries = libraries.into_inner();
+    let mut warnings = warnings.into_inner();
+    if scan.points_and_lines > 0 {
+        warnings.push(format!("{}: {} point and line elements ignored", path.display(), scan.points_and_lines));
+    }
+    if !libraries.is_empty() {
+        for name in scan.material_names.iter().filter(|n| !mtl_materials.iter().any(|m| &m.name == *n)) {
+            warnings.push(format!("{}: material \"{name}\" is not in any material library; using the default material", path.display()));
+        }
+    }
+
+    // Materials in first-use order; only used ones are converted, so an unused
+    // material's missing texture is neither loaded nor reported.
+    let mut textures = TextureCache::default();
+    let mut materials: Vec<Material> = Vec::new();
+    let mut material_index: HashMap<Option<usize>, u32> = HashMap::new();
+    let mut builder = MeshBuilder::new(path);
+    for model in models {
+        let m = model.mesh;
+        let material = *material_index.entry(m.material_id.filter(|&i| i < mtl_materials.len())).or_insert_with_key(|id| {
+            materials.push(match id {
+                Some(i) => convert_material(&mtl_materials[*i], library_of(&libraries, *i), &mut textures, &mut warnings),
+                None => Material::default(),
+            });
+            materials.len() as u32 - 1
+        });
+        let n = m.positions.len() / 3;
+        let label = format!("object \"{}\"", model.name);
+        let normals = (!m.normals.is_empty()).then(|| m.normals.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect::<Vec<_>>());
+        if normals.as_ref().is_some_and(|v| v.len() != n) {
+            warnings.push(format!("{}: {label}: only some faces have normals; generating smooth normals", path.display()));
+        }
+        let uvs = (!m.texcoords.is_empty()).then(|| m.texcoords.chunks_exact(2).map(|c| Vec2::new(c[0], 1.0 - c[1])).collect::<Vec<_>>());
+        if uvs.as_ref().is_some_and(|v| v.len() != n) {
+            warnings.push(format!("{}: {label}: only some faces have texture coordinates; using (0, 0)", path.display()));
+        }
+        let colors = (m.vertex_color.len() == 3 * n).then(|| m.vertex_color.chunks_exact(3).map(|c| Vec4::new(c[0], c[1], c[2], 1.0)).collect());
+        builder.add(Part {
+            label,
+            positions: m.positions.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect(),
+            normals: normals.filter(|v| v.len() == n),
+            uvs: uvs.filter(|v| v.len() == n),
+            colors,
+            triangles: m.indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+            material,
+        })?;
+    }
+    builder.finish(materials, warnings)
+}
+
+/// The library that material `index` of tobj's merged list came from.
+fn library_of(libraries: &[Library], index: usize) -> &Path {
+    let mut end = 0;
+    for library in libraries {
+        end += library.count;
+        if index < end {
+            return &library.path;
+        }
+    }
+    // Unreachable while tobj merges libraries in load order; a harmless fallback.
+    Path::new(".")
+}
+
+fn convert_material(m: &tobj::Material, library: &Path, textures: &mut TextureCache, warnings: &mut Vec<String>) -> Material {
+    let base_color_factor = m.diffuse.map_or(Vec4::ONE, |[r, g, b]| Vec4::new(r, g, b, 1.0));
+    let mut material = Material { name: m.name.clone(), base_color_factor, ..Material::default() };
+    let Some(statement) = &m.diffuse_texture else { return material };
+    let context = format!("{}: material \"{}\"", library.display(), m.name);
+    let Some(texture) = mtl::parse_texture_statement(statement) else {
+        warnings.push(format!("{context}: no file name in 'map_Kd {statement}'; using the base colour factor"));
+        return material;
+    };
+    if texture.clamp {
+        material.wrap_s = Wrap::ClampToEdge;
+        material.wrap_t = Wrap::ClampToEdge;
+    }
+    let dir = library.parent().unwrap_or(Path::new("."));
+    match mtl::resolve(dir, texture.file) {
+        Ok(file) => match textures.load(&file) {
+            Ok(t) => material.base_color_texture = Some(t),
+            Err(message) => warnings.push(format!("{context}: {message}; using the base colour factor")),
+        },
+        Err(looked) => warnings.push(format!("{context}: texture {} not found; using the base colour factor", looked.display())),
+    }
+    material
+}

@@ -1,0 +1,35 @@
+//! Reading base-colour image files, once per file.
+//!
+//! Several materials often share one image (the spider's legs, or a glTF texture atlas).
+//! The cache decodes each file once and hands out shared [`Arc`]s.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use crate::{MeshError, Result, Texture};
+
+/// Decode a PNG or JPEG file as an sRGB base-colour texture. The error names the file:
+/// it is `Io` when the file cannot be read and `Malformed` when it does not decode.
+pub(crate) fn read_texture(path: &Path) -> Result<Texture> {
+    let bytes = std::fs::read(path).map_err(|source| MeshError::Io { path: path.to_path_buf(), source })?;
+    let image = image::load_from_memory(&bytes)
+        .map_err(|e| MeshError::Malformed { path: path.to_path_buf(), message: format!("cannot decode image: {e}") })?
+        .to_rgba8();
+    Ok(Texture::from_srgb8(image.width(), image.height(), image.as_raw(), path.display().to_string()))
+}
+
+/// Textures by resolved path. A failure is remembered too, as its message.
+#[derive(Default)]
+pub(crate) struct TextureCache {
+    by_path: HashMap<PathBuf, Result<Arc<Texture>, String>>,
+}
+
+impl TextureCache {
+    pub fn load(&mut self, path: &Path) -> Result<Arc<Texture>, String> {
+        self.by_path
+            .entry(path.to_path_buf())
+            .or_insert_with(|| read_texture(path).map(Arc::new).map_err(|e| e.to_string()))
+            .clone()
+    }
+}

@@ -1,0 +1,100 @@
+//! Image buffers reused frame to frame, and the writer that lets disjoint lines or
+//! rectangles of one image be written from several threads.
+
+use std::marker::PhantomData;
+
+/// What an empty target texel holds: no coverage, flat normal, depth 1 (as in relief-core).
+pub(crate) const EMPTY_COLOR: [u8; 4] = [0; 4];
+pub(crate) const EMPTY_ND: [f32; 4] = [0.0, 0.0, 1.0, 1.0];
+
+/// A row-major image of colour, normal-depth and (when tracked) source coordinates.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Plane {
+    pub w: usize,
+    pub h: usize,
+    pub color: Vec<[u8; 4]>,
+    pub nd: Vec<[f32; 4]>,
+    pub uv: Vec<[f32; 2]>,
+}
+
+/// Grow without shrinking capacity: after the largest frame is seen, no more allocation.
+fn fit<T: Copy>(v: &mut Vec<T>, n: usize, fill: T) {
+    if n > v.capacity() {
+        v.reserve_exact(n + n / 4 - v.len());
+    }
+    v.resize(n, fill);
+}
+
+impl Plane {
+    /// Set the size; contents are unspecified until the passes clear what they write.
+    pub fn resize(&mut self, w: usize, h: usize, track: bool) {
+        let n = w * h;
+        self.w = w;
+        self.h = h;
+        fit(&mut self.color, n, EMPTY_COLOR);
+        fit(&mut self.nd, n, EMPTY_ND);
+        fit(&mut self.uv, if track { n } else { 0 }, [0.0; 2]);
+    }
+
+    pub fn shared(&mut self) -> SharedPlane<'_> {
+        SharedPlane {
+            len: self.w * self.h,
+            color: self.color.as_mut_ptr(),
+            nd: self.nd.as_mut_ptr(),
+            uv: self.uv.as_mut_ptr(),
+            track: !self.uv.is_empty(),
+            _life: PhantomData,
+        }
+    }
+
+    pub fn src(&self) -> SrcPlane<'_> {
+        SrcPlane { w: self.w, h: self.h, color: &self.color, nd: &self.nd, uv: if self.uv.is_empty() { None } else { Some(&self.uv) } }
+    }
+}
+
+/// A read-only image: the source texture or an intermediate one. `uv: None` means the
+/// source coordinates are implicit (texel centres), as for the relief texture itself.
+#[derive(Clone, Copy)]
+pub(crate) struct SrcPlane<'a> {
+    pub w: usize,
+    pub h: usize,
+    pub color: &'a [[u8; 4]],
+    pub nd: &'a [[f32; 4]],
+    pub uv: Option<&'a [[f32; 2]]>,
+}
+
+/// A mutable image shared by threads that write disjoint texels.
+#[derive(Clone, Copy)]
+pub(crate) struct SharedPlane<'a> {
+    len: usize,
+    color: *mut [u8; 4],
+    nd: *mut [f32; 4],
+    uv: *mut [f32; 2],
+    track: bool,
+    _life: PhantomData<&'a mut Plane>,
+}
+
+// SAFETY: the pointers come from a `&mut Plane` that outlives `'a`; `put`'s contract makes
+// concurrent writes go to distinct texels.
+unsafe impl Send for SharedPlane<'_> {}
+unsafe impl Sync for SharedPlane<'_> {}
+
+impl SharedPlane<'_> {
+    /// Write one texel. The index is bounds-checked (a panic, never a stray write).
+    ///
+    /// # Safety
+    /// No other thread reads or writes texel `idx` concurrently: each caller owns whole
+    /// lines (two-pass) or a rectangle (one-pass quadrants) of the image.
+    #[inline(always)]
+    pub unsafe fn put(&self, idx: usize, color: [u8; 4], nd: [f32; 4], uv: [f32; 2]) {
+        assert!(idx < self.len, "target index out of bounds");
+        // SAFETY: in bounds (checked above); exclusive by the caller's contract.
+        unsafe {
+            *self.color.add(idx) = color;
+            *self.nd.add(idx) = nd;
+            if self.track {
+                *self.uv.add(idx) = uv;
+            }
+        }
+    }
+}

@@ -1,0 +1,93 @@
+//! Per-texel position of the pre-warp along one axis, in target texel coordinates.
+//!
+//! `x = (u' − origin)/scale − 0.5` with `u' = (u + k·s)/(1 + k3·s)`, so target texel `c`
+//! has its centre at `x = c`. Two evaluations: [`AxisMap`] computes it directly (one
+//! multiply-add and one division per texel), [`Lut`] reads the depth-only terms
+//! `k·s` and `scale/(1 + k3·s)` from tables over depth quantised to [`LUT_LEVELS`]
+//! levels, as in the seed (`u' = (u + T1[d])·T3[d]`).
+
+use crate::coefficients::Coefficients;
+use crate::target::AxisPlacement;
+
+pub(crate) trait PosFn: Sync {
+    /// Target coordinate of texel coordinate `coord` (a texel centre) at depth `s`.
+    fn pos(&self, coord: f32, s: f32) -> f32;
+    /// `1 + k3·s`, the projective denominator.
+    fn denom(&self, s: f32) -> f32;
+}
+
+/// f64 coefficients narrowed to f32 without overflowing to infinity.
+fn narrow(x: f64) -> f32 {
+    x.clamp(-1e30, 1e30) as f32
+}
+
+/// Direct evaluation along one axis.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct AxisMap {
+    k: f32,
+    k3: f32,
+    scale: f32,
+    offset: f32,
+}
+
+impl AxisMap {
+    pub fn new(c: &Coefficients, along_u: bool, place: &AxisPlacement) -> AxisMap {
+        let k = if along_u { c.k1 } else { c.k2 };
+        AxisMap { k: narrow(k), k3: narrow(c.k3), scale: narrow(1.0 / place.scale), offset: narrow(place.origin / place.scale + 0.5) }
+    }
+}
+
+impl PosFn for AxisMap {
+    #[inline(always)]
+    fn pos(&self, coord: f32, s: f32) -> f32 {
+        (coord + self.k * s) * (self.scale / (1.0 + self.k3 * s)) - self.offset
+    }
+    #[inline(always)]
+    fn denom(&self, s: f32) -> f32 {
+        1.0 + self.k3 * s
+    }
+}
+
+/// Number of depth levels of the lookup tables (12 bits: 32 KiB per axis, L1-resident).
+pub const LUT_LEVELS: usize = 4096;
+
+/// Table evaluation along one axis. `table[d] = (k·s_d, scale/(1 + k3·s_d))`.
+#[derive(Clone, Debug)]
+pub(crate) struct Lut {
+    table: Vec<[f32; 2]>,
+    k3: f32,
+    offset: f32,
+}
+
+impl Default for Lut {
+    fn default() -> Lut {
+        Lut { table: Vec::new(), k3: 0.0, offset: 0.0 }
+    }
+}
+
+impl Lut {
+    /// Refill the tables for this frame (no allocation after the first).
+    pub fn rebuild(&mut self, map: &AxisMap) {
+        self.table.resize(LUT_LEVELS, [0.0; 2]);
+        for (d, t) in self.table.iter_mut().enumerate() {
+            let s = d as f32 / (LUT_LEVELS - 1) as f32;
+            *t = [map.k * s, map.scale / (1.0 + map.k3 * s)];
+        }
+        self.k3 = map.k3;
+        self.offset = map.offset;
+    }
+}
+
+impl PosFn for Lut {
+    #[inline(always)]
+    fn pos(&self, coord: f32, s: f32) -> f32 {
+        // s is already clamped to [0, 1]; `as` saturates, `min` keeps the index in range.
+        let d = ((s * (LUT_LEVELS - 1) as f32 + 0.5) as usize).min(LUT_LEVELS - 1);
+        let [t1, t3] = self.table[d];
+        (coord + t1) * t3 - self.offset
+    }
+    #[inline(always)]
+    fn denom(&self, s: f32) -> f32 {
+        1.0 + self.k3 * s
+    }
+}

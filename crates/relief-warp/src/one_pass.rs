@@ -1,0 +1,245 @@
+//! The one-pass variant: a single 2-D pass over source cells in occlusion-compatible order.
+//!
+//! Every texel is mapped with both equations, `(x, y) = (pos_u(u, s), pos_v(v, s))`. A cell
+//! is the square between four neighbouring texel centres, drawn as the triangles
+//! `(00, 10, 11)` and `(00, 11, 01)` with barycentric interpolation of every channel. A cell
+//! with an empty corner or an edge spanning a tear (`|Δs|` above the tear threshold) is not
+//! drawn; its covered corners are splatted to the target texel containing them instead
+//! (border cells, with corners outside the texture, count as such cells, so lone texels and
+//! edges survive). A triangle whose orientation flips is a fold (a back face) and is culled.
+//!
+//! Order: the epipole's row and column split the cells into four quadrants; within each,
+//! rows are stepped toward the epipole and, within a row, cells toward it. Samples never
+//! cross the epipole's row or column, so the quadrants' outputs are disjoint: they run in
+//! parallel, each clipped to its own rectangle of the target. The cells straddling the
+//! epipole's column, then its row, then the centre cell are drawn last, serially.
+
+use rayon::prelude::*;
+
+use crate::buffers::{Plane, SharedPlane, EMPTY_COLOR, EMPTY_ND};
+use crate::line::{covered, load_attrs, Attrs};
+use crate::map::{AxisMap, PosFn};
+use relief_core::ReliefTexture;
+
+/// Barycentric tolerance: a texel centre on a shared edge belongs to both triangles, so no
+/// crack opens between cells whatever the rounding of the edge functions.
+const BARY_EPS: f32 = 1e-5;
+
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Clip {
+    x0: i64,
+    x1: i64,
+    y0: i64,
+    y1: i64,
+}
+
+pub(crate) struct OnePass<'a, const TRACK: bool> {
+    pub tex: &'a ReliefTexture,
+    pub pos: &'a [[f32; 2]],
+    pub dst: SharedPlane<'a>,
+    pub tw: usize,
+    pub th: usize,
+    pub tear_u: f32,
+    pub tear_v: f32,
+}
+
+/// Per-texel target positions, computed once per frame in parallel by rows.
+pub(crate) fn positions(tex: &ReliefTexture, pu: &AxisMap, pv: &AxisMap, out: &mut Vec<[f32; 2]>) {
+    let w = tex.width as usize;
+    out.resize(tex.len(), [0.0; 2]);
+    if w == 0 {
+        return;
+    }
+    out.par_chunks_mut(w).zip(tex.normal_depth.par_chunks(w)).enumerate().for_each(|(r, (row, nd))| {
+        let v = r as f32 + 0.5;
+        for (i, (p, nd)) in row.iter_mut().zip(nd).enumerate() {
+            let s = crate::line::clean_depth(nd[3]);
+            *p = [pu.pos(i as f32 + 0.5, s), pv.pos(v, s)];
+        }
+    });
+}
+
+/// Clear the target in parallel by rows.
+pub(crate) fn clear(dst: &mut Plane) {
+    let w = dst.w.max(1);
+    dst.color.par_chunks_mut(w).for_each(|c| c.fill(EMPTY_COLOR));
+    dst.nd.par_chunks_mut(w).for_each(|c| c.fill(EMPTY_ND));
+    dst.uv.par_chunks_mut(w).for_each(|c| c.fill([0.0; 2]));
+}
+
+/// Cell index ranges in painting order along one axis with `n` texels and split `m`:
+/// before the epipole `[-1, m-2]` ascending, after it `[m, n-1]` descending; the straddling
+/// cell is `m - 1`.
+fn before(m: usize) -> impl DoubleEndedIterator<Item = i64> + Clone {
+    -1..m as i64 - 1
+}
+fn after(m: usize, n: usize) -> impl DoubleEndedIterator<Item = i64> + Clone {
+    (m as i64..n as i64).rev()
+}
+
+impl<const TRACK: bool> OnePass<'_, TRACK> {
+    pub fn run(&self, (mu, mv): (usize, usize), (xe, ye): (Option<f32>, Option<f32>)) {
+        let (w, h) = (self.tex.width as usize, self.tex.height as usize);
+        let full = Clip { x0: 0, x1: self.tw as i64 - 1, y0: 0, y1: self.th as i64 - 1 };
+        // Texel centres before the epipole land at x < xe, after it at x ≥ xe.
+        let cut = |e: Option<f32>, hi: i64, both: bool| match e {
+            Some(e) if both => (e.ceil() as i64).clamp(0, hi + 1),
+            _ => 0,
+        };
+        let cx = cut(xe, full.x1, mu > 0 && mu < w);
+        let cy = cut(ye, full.y1, mv > 0 && mv < h);
+        let left = Clip { x1: if mu > 0 && mu < w { cx - 1 } else { full.x1 }, ..full };
+        let right = Clip { x0: cx, ..full };
+        let top = |c: Clip| Clip { y1: if mv > 0 && mv < h { cy - 1 } else { full.y1 }, ..c };
+        let bottom = |c: Clip| Clip { y0: cy, ..c };
+        rayon::join(
+            || {
+                rayon::join(
+                    || self.quadrant(before(mv), before(mu), top(left)),
+                    || self.quadrant(before(mv), after(mu, w), top(right)),
+                )
+            },
+            || {
+                rayon::join(
+                    || self.quadrant(after(mv, h), before(mu), bottom(left)),
+                    || self.quadrant(after(mv, h), after(mu, w), bottom(right)),
+                )
+            },
+        );
+        let (si, sj) = (mu as i64 - 1, mv as i64 - 1);
+        for j in before(mv).chain(after(mv, h)) {
+            self.cell(si, j, full);
+        }
+        for i in before(mu).chain(after(mu, w)) {
+            self.cell(i, sj, full);
+        }
+        self.cell(si, sj, full);
+    }
+
+    fn quadrant(&self, rows: impl Iterator<Item = i64>, cols: impl Iterator<Item = i64> + Clone, clip: Clip) {
+        if clip.x0 > clip.x1 || clip.y0 > clip.y1 {
+            return;
+        }
+        for j in rows {
+            for i in cols.clone() {
+                self.cell(i, j, clip);
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn texel(&self, i: i64, j: i64) -> Option<usize> {
+        let (w, h) = (self.tex.width as i64, self.tex.height as i64);
+        if i < 0 || j < 0 || i >= w || j >= h {
+            return None;
+        }
+        let idx = (j * w + i) as usize;
+        covered(self.tex.color[idx], self.tex.normal_depth[idx]).then_some(idx)
+    }
+
+    #[inline(always)]
+    fn attrs(&self, idx: usize) -> Attrs {
+        let w = self.tex.width as usize;
+        let uv = if TRACK { [(idx % w) as f32 + 0.5, (idx / w) as f32 + 0.5] } else { [0.0; 2] };
+        load_attrs(self.tex.color[idx], self.tex.normal_depth[idx], uv)
+    }
+
+    #[inline(always)]
+    fn write(&self, x: i64, y: i64, a: &Attrs) {
+        let idx = y as usize * self.tw + x as usize;
+        // SAFETY: (x, y) lies in this task's clip rectangle; quadrant rectangles are disjoint
+        // and the straddling cells run after all quadrants.
+        unsafe { self.dst.put(idx, a.color_u8(), a.nd, a.uv) }
+    }
+
+    fn splat(&self, idx: usize, clip: Clip) {
+        let [x, y] = self.pos[idx];
+        let (x, y) = ((x + 0.5).floor(), (y + 0.5).floor());
+        if x >= clip.x0 as f32 && x <= clip.x1 as f32 && y >= clip.y0 as f32 && y <= clip.y1 as f32 {
+            self.write(x as i64, y as i64, &self.attrs(idx));
+        }
+    }
+
+    #[inline(always)]
+    fn cell(&self, i: i64, j: i64, clip: Clip) {
+        let c = [self.texel(i, j), self.texel(i + 1, j), self.texel(i, j + 1), self.texel(i + 1, j + 1)];
+        let valid = match c {
+            [Some(a), Some(b), Some(cc), Some(d)] => {
+                let s = |k: usize| crate::line::clean_depth(self.tex.normal_depth[k][3]);
+                let (s00, s10, s01, s11) = (s(a), s(b), s(cc), s(d));
+                (s00 - s10).abs() <= self.tear_u
+                    && (s01 - s11).abs() <= self.tear_u
+                    && (s00 - s01).abs() <= self.tear_v
+                    && (s10 - s11).abs() <= self.tear_v
+            }
+            _ => false,
+        };
+        if !valid {
+            for idx in c.into_iter().flatten() {
+                self.splat(idx, clip);
+            }
+            return;
+        }
+        let [a, b, cc, d] = c.map(|k| k.unwrap_or(0));
+        let p = [self.pos[a], self.pos[b], self.pos[cc], self.pos[d]];
+        // Early out: no texel centre inside the cell's bounding box (minification).
+        let (mut x0, mut x1, mut y0, mut y1) = (p[0][0], p[0][0], p[0][1], p[0][1]);
+        for q in &p[1..] {
+            x0 = x0.min(q[0]);
+            x1 = x1.max(q[0]);
+            y0 = y0.min(q[1]);
+            y1 = y1.max(q[1]);
+        }
+        let bx0 = x0.ceil().max(clip.x0 as f32);
+        let bx1 = x1.floor().min(clip.x1 as f32);
+        let by0 = y0.ceil().max(clip.y0 as f32);
+        let by1 = y1.floor().min(clip.y1 as f32);
+        if !(bx0 <= bx1 && by0 <= by1) {
+            return;
+        }
+        let at = [self.attrs(a), self.attrs(b), self.attrs(cc), self.attrs(d)];
+        self.triangle([p[0], p[1], p[3]], [&at[0], &at[1], &at[3]], clip);
+        self.triangle([p[0], p[3], p[2]], [&at[0], &at[3], &at[2]], clip);
+    }
+
+    #[inline(always)]
+    fn triangle(&self, p: [[f32; 2]; 3], a: [&Attrs; 3], clip: Clip) {
+        let area = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[1][1] - p[0][1]) * (p[2][0] - p[0][0]);
+        // Negative: the cell folded over (a back face, hidden). Tiny: covers nothing.
+        if !(area > 1e-12) {
+            return;
+        }
+        let inv = 1.0 / area;
+        let xs = [p[0][0], p[1][0], p[2][0]];
+        let ys = [p[0][1], p[1][1], p[2][1]];
+        let x0 = xs[0].min(xs[1]).min(xs[2]).ceil().max(clip.x0 as f32);
+        let x1 = xs[0].max(xs[1]).max(xs[2]).floor().min(clip.x1 as f32);
+        let y0 = ys[0].min(ys[1]).min(ys[2]).ceil().max(clip.y0 as f32);
+        let y1 = ys[0].max(ys[1]).max(ys[2]).floor().min(clip.y1 as f32);
+        if !(x0 <= x1 && y0 <= y1) {
+            return;
+        }
+        for y in y0 as i64..=y1 as i64 {
+            let py = y as f32;
+            for x in x0 as i64..=x1 as i64 {
+                let px = x as f32;
+                let w0 = ((p[2][0] - p[1][0]) * (py - p[1][1]) - (p[2][1] - p[1][1]) * (px - p[1][0])) * inv;
+                let w1 = ((p[0][0] - p[2][0]) * (py - p[2][1]) - (p[0][1] - p[2][1]) * (px - p[2][0])) * inv;
+                let w2 = 1.0 - w0 - w1;
+                if w0 >= -BARY_EPS && w1 >= -BARY_EPS && w2 >= -BARY_EPS {
+                    let (w0, w1) = (w0.clamp(0.0, 1.0), w1.clamp(0.0, 1.0));
+                    let w2 = (1.0 - w0 - w1).max(0.0);
+                    let mut r = *a[0];
+                    for k in 0..4 {
+                        r.nd[k] = a[0].nd[k] * w0 + a[1].nd[k] * w1 + a[2].nd[k] * w2;
+                        r.col[k] = a[0].col[k] * w0 + a[1].col[k] * w1 + a[2].col[k] * w2;
+                    }
+                    for k in 0..2 {
+                        r.uv[k] = a[0].uv[k] * w0 + a[1].uv[k] * w1 + a[2].uv[k] * w2;
+                    }
+                    self.write(x, y, &r);
+                }
+            }
+        }
+    }
+}

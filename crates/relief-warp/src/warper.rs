@@ -1,0 +1,336 @@
+//! The [`Warper`]: owns every buffer, so a frame allocates nothing once warmed up.
+
+use glam::{DVec3, DVec4};
+use rayon::prelude::*;
+use relief_core::{Face, FaceFrame, ReliefTexture};
+
+use crate::buffers::{Plane, SrcPlane};
+use crate::coefficients::{Coefficients, Skip};
+use crate::line::{clean_depth, covered};
+use crate::map::{AxisMap, Lut, PosFn};
+use crate::one_pass::{self, OnePass};
+use crate::order::split;
+use crate::reference::Reference;
+use crate::target::{Coverage, Placement};
+use crate::two_pass::{two_pass, Pass};
+use crate::variant::Variant;
+
+/// Tuning of the warp. The defaults are what the tests and benchmarks use.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WarpOptions {
+    /// A step between neighbouring texels whose depth changes by more than this many texel
+    /// sizes is a tear (a discontinuity): nothing is interpolated across it.
+    pub tear_slope: f64,
+    /// Evaluate positions through per-frame lookup tables over quantised depth instead of
+    /// directly (two-pass variants only). Off by default: measured slower on the benchmark
+    /// machine, and lossy (see docs/prewarp.md).
+    pub lut: bool,
+    /// Also produce, per target texel, the source texel coordinates it came from
+    /// ([`WarpedFace::source_uv`]); costs time, meant for evaluation.
+    pub track_source: bool,
+}
+
+impl Default for WarpOptions {
+    fn default() -> WarpOptions {
+        WarpOptions { tear_slope: 4.0, lut: false, track_source: false }
+    }
+}
+
+/// One face pre-warped for one eye: an image lying in the face plane, possibly beyond the
+/// face rectangle. Draw the quad `Cs + [origin_u, origin_u + width]·a + [origin_v, origin_v
+/// + height]·b` textured with it. Target texel `(x, y)` has its centre at source texel
+/// coordinates `(origin_u + (x + 0.5)·width/target_width, origin_v + (y + 0.5)·height/target_height)`.
+#[derive(Clone, Debug)]
+pub struct WarpedFace {
+    pub face: Face,
+    pub variant: Variant,
+    /// The coefficients used; for the depth of a fragment at plane point `P` with warped
+    /// depth `s`: `X = Ct + (1 + k3·s)(P − Ct)` ([`Coefficients::surface_point`]).
+    pub coefficients: Coefficients,
+    /// Placement in source texel units in the face plane.
+    pub origin_u: f64,
+    pub origin_v: f64,
+    pub width: f64,
+    pub height: f64,
+    /// Target size in texels (0 × 0: nothing covered, draw nothing). One target texel is
+    /// one source texel unless the size cap (twice the source per axis) forced it larger.
+    pub target_width: u32,
+    pub target_height: u32,
+    plane: Plane,
+}
+
+impl WarpedFace {
+    fn new() -> WarpedFace {
+        WarpedFace {
+            face: Face::PosZ,
+            variant: Variant::TwoPass,
+            coefficients: Coefficients::placeholder(),
+            origin_u: 0.0,
+            origin_v: 0.0,
+            width: 0.0,
+            height: 0.0,
+            target_width: 0,
+            target_height: 0,
+            plane: Plane::default(),
+        }
+    }
+
+    /// RGBA8 per target texel, row-major: sRGB colour, alpha = coverage (0 = empty).
+    pub fn color(&self) -> &[[u8; 4]] {
+        &self.plane.color
+    }
+
+    /// Tangent-space normal (interpolated, not renormalised) and warped depth `s` per texel.
+    /// Empty texels hold (0, 0, 1, 1).
+    pub fn normal_depth(&self) -> &[[f32; 4]] {
+        &self.plane.nd
+    }
+
+    /// Source texel coordinates `(u, v)` per target texel, when
+    /// [`WarpOptions::track_source`] is on.
+    pub fn source_uv(&self) -> Option<&[[f32; 2]]> {
+        (!self.plane.uv.is_empty()).then_some(&self.plane.uv[..])
+    }
+
+    /// Nothing to draw.
+    pub fn is_empty(&self) -> bool {
+        self.target_width == 0 || self.target_height == 0
+    }
+
+    /// Source texel coordinates of the centre of target texel `(x, y)`.
+    pub fn texel_centre(&self, x: u32, y: u32) -> (f64, f64) {
+        let su = self.width / self.target_width.max(1) as f64;
+        let sv = self.height / self.target_height.max(1) as f64;
+        (self.origin_u + (x as f64 + 0.5) * su, self.origin_v + (y as f64 + 0.5) * sv)
+    }
+
+    /// Object-space corners of the quad to draw: top-left, top-right, bottom-left, bottom-right.
+    pub fn quad(&self, frame: &FaceFrame) -> [DVec3; 4] {
+        let p = |u: f64, v: f64| frame.origin + u * frame.a + v * frame.b;
+        let (u0, v0, u1, v1) = (self.origin_u, self.origin_v, self.origin_u + self.width, self.origin_v + self.height);
+        [p(u0, v0), p(u1, v0), p(u0, v1), p(u1, v1)]
+    }
+}
+
+/// Per-face scratch and output.
+#[derive(Clone, Debug)]
+struct Slot {
+    inter: Plane,
+    pos: Vec<[f32; 2]>,
+    zbuf: Vec<f32>,
+    lut_u: Lut,
+    lut_v: Lut,
+    out: WarpedFace,
+    result: Result<(), Skip>,
+}
+
+impl Slot {
+    fn new() -> Slot {
+        Slot {
+            inter: Plane::default(),
+            pos: Vec::new(),
+            zbuf: Vec::new(),
+            lut_u: Lut::default(),
+            lut_v: Lut::default(),
+            out: WarpedFace::new(),
+            result: Err(Skip::EdgeOn),
+        }
+    }
+}
+
+/// Pre-warps faces, reusing its buffers frame to frame. One `Warper` per thread of frames;
+/// each call parallelises internally with rayon (in the current pool).
+#[derive(Clone, Debug)]
+pub struct Warper {
+    slots: Vec<Slot>,
+    options: WarpOptions,
+}
+
+impl Default for Warper {
+    fn default() -> Warper {
+        Warper::new()
+    }
+}
+
+impl Warper {
+    pub fn new() -> Warper {
+        Warper::with_options(WarpOptions::default())
+    }
+
+    pub fn with_options(options: WarpOptions) -> Warper {
+        Warper { slots: vec![Slot::new()], options }
+    }
+
+    pub fn options(&self) -> &WarpOptions {
+        &self.options
+    }
+
+    pub fn set_options(&mut self, options: WarpOptions) {
+        self.options = options;
+    }
+
+    /// Pre-warp one face for an eye in object space.
+    pub fn warp(&mut self, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec3, variant: Variant) -> Result<&WarpedFace, Skip> {
+        self.warp_homogeneous(frame, tex, eye.extend(1.0), variant)
+    }
+
+    /// Pre-warp one face for a homogeneous eye (`w = 0`: an eye at infinity in direction
+    /// `xyz`, i.e. an orthographic view).
+    pub fn warp_homogeneous(&mut self, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, variant: Variant) -> Result<&WarpedFace, Skip> {
+        let options = self.options;
+        let slot = &mut self.slots[0];
+        slot.result = run(slot, frame, tex, eye, variant, &options);
+        slot.result.map(|_| &slot.out)
+    }
+
+    /// Pre-warp several faces for one eye, in parallel; the results come in input order.
+    /// Each input gets its own buffers (a repeated face is fine).
+    pub fn warp_faces(
+        &mut self,
+        faces: &[(&FaceFrame, &ReliefTexture)],
+        eye: DVec3,
+        variant: Variant,
+    ) -> impl ExactSizeIterator<Item = Result<&WarpedFace, Skip>> + '_ {
+        while self.slots.len() < faces.len() {
+            self.slots.push(Slot::new());
+        }
+        let options = self.options;
+        let eye = eye.extend(1.0);
+        self.slots[..faces.len()].par_iter_mut().zip(faces.par_iter()).for_each(|(slot, (frame, tex))| {
+            slot.result = run(slot, frame, tex, eye, variant, &options);
+        });
+        self.slots[..faces.len()].iter().map(|s| s.result.map(|_| &s.out))
+    }
+}
+
+/// Bounding box and depth range of the covered texels (parallel over rows; min/max make
+/// the result independent of the split).
+fn coverage(tex: &ReliefTexture) -> Option<Coverage> {
+    let w = tex.width as usize;
+    if w == 0 || tex.height == 0 {
+        return None;
+    }
+    tex.color
+        .par_chunks(w)
+        .zip(tex.normal_depth.par_chunks(w))
+        .enumerate()
+        .with_min_len(8)
+        .map(|(r, (c, nd))| {
+            let mut cov: Option<Coverage> = None;
+            for (i, (c, nd)) in c.iter().zip(nd).enumerate() {
+                if covered(*c, *nd) {
+                    let s = clean_depth(nd[3]);
+                    let here = Coverage { c0: i as u32, c1: i as u32, r0: r as u32, r1: r as u32, s_lo: s, s_hi: s };
+                    cov = Some(cov.map_or(here, |k| k.merge(here)));
+                }
+            }
+            cov
+        })
+        .reduce(|| None, |a, b| match (a, b) {
+            (Some(a), Some(b)) => Some(a.merge(b)),
+            (a, None) => a,
+            (None, b) => b,
+        })
+}
+
+fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, variant: Variant, opt: &WarpOptions) -> Result<(), Skip> {
+    let n = frame.width as usize * frame.height as usize;
+    if tex.width != frame.width || tex.height != frame.height || tex.color.len() != n || tex.normal_depth.len() != n {
+        return Err(Skip::SizeMismatch);
+    }
+    let c = Coefficients::from_homogeneous(frame, eye)?;
+    let cov = coverage(tex);
+    let place = Placement::new(&c, frame.width, frame.height, cov);
+    let track = opt.track_source;
+    let out = &mut slot.out;
+    out.face = frame.face;
+    out.variant = variant;
+    out.coefficients = c;
+    out.origin_u = place.u.origin;
+    out.origin_v = place.v.origin;
+    out.width = place.u.extent();
+    out.height = place.v.extent();
+    out.target_width = place.u.texels as u32;
+    out.target_height = place.v.texels as u32;
+    let (tw, th) = (place.u.texels, place.v.texels);
+    if place.is_empty() {
+        out.plane.resize(0, 0, track);
+        return Ok(());
+    }
+    let extent = frame.depth_extent();
+    let tear = |step: f64| {
+        let t = opt.tear_slope * step / extent;
+        if t.is_finite() {
+            t.min(2.0) as f32
+        } else {
+            2.0
+        }
+    };
+    let (tear_u, tear_v) = (tear(frame.a.length()), tear(frame.b.length()));
+    let (mu, mv) = (split(&c, true, frame.width as usize), split(&c, false, frame.height as usize));
+    let pu = AxisMap::new(&c, true, &place.u);
+    let pv = AxisMap::new(&c, false, &place.v);
+    let src = SrcPlane { w: tex.width as usize, h: tex.height as usize, color: &tex.color, nd: &tex.normal_depth, uv: None };
+    match variant {
+        Variant::TwoPass | Variant::Asymmetric | Variant::Compensated => {
+            let h_first = match variant {
+                // Less parallax first: compare how far the deepest covered depth moves the
+                // face centre along each axis.
+                Variant::Asymmetric => {
+                    let s = cov.map_or(1.0, |k| k.s_hi as f64);
+                    let (uc, vc) = (0.5 * frame.width as f64, 0.5 * frame.height as f64);
+                    (c.warp_u(uc, s) - uc).abs() <= (c.warp_v(vc, s) - vc).abs()
+                }
+                _ => true,
+            };
+            let exact = variant == Variant::Compensated;
+            if opt.lut {
+                slot.lut_u.rebuild(&pu);
+                slot.lut_v.rebuild(&pv);
+                let (lu, lv) = (&slot.lut_u, &slot.lut_v);
+                dispatch(src, &mut slot.inter, &mut out.plane, (tw, th), lu, lv, (tear_u, tear_v), (mu, mv), h_first, exact, track);
+            } else {
+                dispatch(src, &mut slot.inter, &mut out.plane, (tw, th), &pu, &pv, (tear_u, tear_v), (mu, mv), h_first, exact, track);
+            }
+        }
+        Variant::OnePass => {
+            one_pass::positions(tex, &pu, &pv, &mut slot.pos);
+            out.plane.resize(tw, th, track);
+            one_pass::clear(&mut out.plane);
+            let epi = c.epipole();
+            let xe = epi.map(|e| pu.pos(e.x as f32, 0.0));
+            let ye = epi.map(|e| pv.pos(e.y as f32, 0.0));
+            let dst = out.plane.shared();
+            if track {
+                OnePass::<true> { tex, pos: &slot.pos, dst, tw, th, tear_u, tear_v }.run((mu, mv), (xe, ye));
+            } else {
+                OnePass::<false> { tex, pos: &slot.pos, dst, tw, th, tear_u, tear_v }.run((mu, mv), (xe, ye));
+            }
+        }
+        Variant::Reference => {
+            out.plane.resize(tw, th, track);
+            one_pass::clear(&mut out.plane);
+            Reference { frame, tex, c: &c, place, tear_u, tear_v, track }.run(&mut out.plane, &mut slot.zbuf);
+        }
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn dispatch<P: PosFn>(
+    src: SrcPlane<'_>,
+    inter: &mut Plane,
+    dst: &mut Plane,
+    size: (usize, usize),
+    pu: &P,
+    pv: &P,
+    (tear_u, tear_v): (f32, f32),
+    (mu, mv): (usize, usize),
+    h_first: bool,
+    exact: bool,
+    track: bool,
+) {
+    let pass_u = Pass { pos: pu, tear: tear_u, split: mu };
+    let pass_v = Pass { pos: pv, tear: tear_v, split: mv };
+    two_pass(src, inter, dst, size, pass_u, pass_v, h_first, exact, track);
+}

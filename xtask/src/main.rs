@@ -1,0 +1,107 @@
+//! Project chores: `cargo xtask demo | test | bench`.
+//!
+//! * `demo`: build the `relief` command, bake the bundled default model and write a contact
+//!   sheet of the six faces (colour and normal side by side) to `out/demo/`.
+//! * `test`: run the whole test suite (the README's test command; `.ci/run` calls it).
+//! * `bench`: run the benchmarks.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use anyhow::{bail, Context, Result};
+
+fn main() -> Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let root = workspace_root();
+    std::env::set_current_dir(&root)?;
+    match args.first().map(String::as_str) {
+        Some("demo") => demo(&root),
+        Some("test") => test(&args[1..]),
+        Some("bench") => bench(&args[1..]),
+        _ => {
+            eprintln!("usage: cargo xtask <demo|test|bench> [args]");
+            eprintln!("  demo   bake the bundled model and write a contact sheet under out/demo/");
+            eprintln!("  test   run the whole test suite");
+            eprintln!("  bench  run the benchmarks (extra args go to criterion)");
+            std::process::exit(2);
+        }
+    }
+}
+
+fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+fn run(cmd: &mut Command) -> Result<()> {
+    eprintln!("+ {cmd:?}");
+    let status = cmd.status().with_context(|| format!("running {cmd:?}"))?;
+    if !status.success() {
+        bail!("{cmd:?} failed with {status}");
+    }
+    Ok(())
+}
+
+fn cargo() -> Command {
+    Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+}
+
+fn test(extra: &[String]) -> Result<()> {
+    run(cargo().args(["test", "--workspace", "--all-targets"]).args(extra))
+}
+
+fn bench(extra: &[String]) -> Result<()> {
+    run(cargo().args(["bench", "--workspace"]).args(["--"]).args(extra))
+}
+
+fn demo(root: &Path) -> Result<()> {
+    run(cargo().args(["build", "--release", "--bin", "relief"]))?;
+    let relief = root.join("target/release/relief");
+    let out = root.join("out/demo");
+    std::fs::create_dir_all(&out)?;
+    let model = root.join("assets/spot/spot_triangulated.obj");
+    let texture = root.join("assets/spot/spot_texture.png");
+    let asset = out.join("spot.relief");
+    run(Command::new(&relief).arg("bake").arg(&model).arg("--texture").arg(&texture).args(["--resolution", "256", "--force", "-o"]).arg(&asset))?;
+    run(Command::new(&relief).arg("info").arg(&asset))?;
+    let sheet = out.join("faces.png");
+    contact_sheet(&asset, &sheet)?;
+    println!("asset:         {}", asset.display());
+    println!("contact sheet: {}", sheet.display());
+    Ok(())
+}
+
+/// Six rows, one per face: colour over a checkerboard (so coverage shows) and the normal
+/// map (tangent normal mapped from [−1, 1] to [0, 255]) shaded by depth.
+fn contact_sheet(asset: &Path, out: &Path) -> Result<()> {
+    let object = relief_core::read_asset(asset)?;
+    let pad = 8u32;
+    let cell_w = object.faces.values().map(|t| t.width).max().unwrap_or(1);
+    let cell_h = object.faces.values().map(|t| t.height).max().unwrap_or(1);
+    let rows = object.faces.len() as u32;
+    let (w, h) = (2 * cell_w + 3 * pad, rows * (cell_h + pad) + pad);
+    let mut img = image::RgbaImage::from_pixel(w, h, image::Rgba([40, 40, 40, 255]));
+    for (row, tex) in object.faces.values().enumerate() {
+        let y0 = pad + row as u32 * (cell_h + pad);
+        for y in 0..tex.height {
+            for x in 0..tex.width {
+                let i = tex.index(x, y);
+                let c = tex.color[i];
+                let checker = if ((x / 8) + (y / 8)) % 2 == 0 { 90.0 } else { 130.0 };
+                let a = c[3] as f32 / 255.0;
+                let mix = |v: u8| (v as f32 * a + checker * (1.0 - a)) as u8;
+                img.put_pixel(pad + x, y0 + y, image::Rgba([mix(c[0]), mix(c[1]), mix(c[2]), 255]));
+                let nd = tex.normal_depth[i];
+                let px = if c[3] == 0 {
+                    image::Rgba([checker as u8, checker as u8, checker as u8, 255])
+                } else {
+                    let shade = 1.0 - 0.6 * nd[3];
+                    let m = |v: f32| ((v * 0.5 + 0.5) * 255.0 * shade) as u8;
+                    image::Rgba([m(nd[0]), m(nd[1]), m(nd[2]), 255])
+                };
+                img.put_pixel(2 * pad + cell_w + x, y0 + y, px);
+            }
+        }
+    }
+    img.save(out).with_context(|| format!("writing {}", out.display()))?;
+    Ok(())
+}
