@@ -15,6 +15,8 @@ pub(crate) struct Plane {
     pub color: Vec<[u8; 4]>,
     pub nd: Vec<[f32; 4]>,
     pub uv: Vec<[f32; 2]>,
+    /// Intermediate images only: the source coordinate along the first pass's axis.
+    pub aux: Vec<f32>,
 }
 
 /// Grow without shrinking capacity: after the largest frame is seen, no more allocation.
@@ -36,19 +38,34 @@ impl Plane {
         fit(&mut self.uv, if track { n } else { 0 }, [0.0; 2]);
     }
 
+    /// Like `resize`, for an intermediate image that also carries `aux`.
+    pub fn resize_intermediate(&mut self, w: usize, h: usize, track: bool) {
+        self.resize(w, h, track);
+        fit(&mut self.aux, w * h, 0.0);
+    }
+
     pub fn shared(&mut self) -> SharedPlane<'_> {
         SharedPlane {
             len: self.w * self.h,
             color: self.color.as_mut_ptr(),
             nd: self.nd.as_mut_ptr(),
             uv: self.uv.as_mut_ptr(),
+            aux: self.aux.as_mut_ptr(),
             track: !self.uv.is_empty(),
+            has_aux: self.aux.len() == self.w * self.h && !self.aux.is_empty(),
             _life: PhantomData,
         }
     }
 
     pub fn src(&self) -> SrcPlane<'_> {
-        SrcPlane { w: self.w, h: self.h, color: &self.color, nd: &self.nd, uv: if self.uv.is_empty() { None } else { Some(&self.uv) } }
+        SrcPlane {
+            w: self.w,
+            h: self.h,
+            color: &self.color,
+            nd: &self.nd,
+            uv: if self.uv.is_empty() { None } else { Some(&self.uv) },
+            aux: if self.aux.is_empty() { None } else { Some(&self.aux) },
+        }
     }
 }
 
@@ -61,6 +78,7 @@ pub(crate) struct SrcPlane<'a> {
     pub color: &'a [[u8; 4]],
     pub nd: &'a [[f32; 4]],
     pub uv: Option<&'a [[f32; 2]]>,
+    pub aux: Option<&'a [f32]>,
 }
 
 /// A mutable image shared by threads that write disjoint texels.
@@ -70,7 +88,9 @@ pub(crate) struct SharedPlane<'a> {
     color: *mut [u8; 4],
     nd: *mut [f32; 4],
     uv: *mut [f32; 2],
+    aux: *mut f32,
     track: bool,
+    has_aux: bool,
     _life: PhantomData<&'a mut Plane>,
 }
 
@@ -96,5 +116,20 @@ impl SharedPlane<'_> {
                 *self.uv.add(idx) = uv;
             }
         }
+    }
+
+    pub fn has_aux(&self) -> bool {
+        self.has_aux
+    }
+
+    /// Write the auxiliary channel of one texel (intermediate images).
+    ///
+    /// # Safety
+    /// As for [`SharedPlane::put`].
+    #[inline(always)]
+    pub unsafe fn put_aux(&self, idx: usize, a: f32) {
+        assert!(idx < self.len && self.has_aux, "target index out of bounds");
+        // SAFETY: in bounds (checked above); exclusive by the caller's contract.
+        unsafe { *self.aux.add(idx) = a }
     }
 }

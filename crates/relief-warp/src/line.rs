@@ -14,6 +14,13 @@
 //! * `x_q` is not beyond `x_p` in the traversal direction (a fold: a back-facing piece,
 //!   hidden by what is painted later).
 //!
+//! In the second pass the neighbours along a line of the intermediate image need not be
+//! neighbours on the surface: where the first pass switched visibility between two lines,
+//! they come from far-apart source texels. The intermediate therefore carries the source
+//! coordinate `a` along the first pass's axis, and the second pass tears only between
+//! source neighbours (`|Δa| ≤ ADJACENT`) whose depth step exceeds `tear + tear_across·|Δa|`;
+//! across a visibility switch it interpolates (the classic two-pass smear, not a hole).
+//!
 //! A covered sample whose segments are not both filled (a run's ends, lone texels) is also
 //! splatted to the target texel that contains it, so thin features survive. The interpolation
 //! weight is linear in `x`, or with `EXACT` the exact inverse of the segment's 1-D projective
@@ -21,6 +28,10 @@
 
 use crate::buffers::{SharedPlane, SrcPlane, EMPTY_COLOR, EMPTY_ND};
 use crate::map::PosFn;
+
+/// Intermediate texels whose first-pass source coordinates differ by at most this many
+/// texels are treated as neighbours on the surface in the second pass.
+pub(crate) const ADJACENT: f32 = 1.5;
 
 /// Where one line lives in its source and destination images.
 #[derive(Clone, Copy, Debug)]
@@ -45,6 +56,8 @@ struct Sample {
     pos: f32,
     s: f32,
     d: f32,
+    /// First-pass source coordinate (second pass only).
+    a: f32,
     ok: bool,
 }
 
@@ -103,6 +116,7 @@ struct Line<'a, P, const EXACT: bool, const TRACK: bool> {
     dst: SharedPlane<'a>,
     pos: &'a P,
     tear: f32,
+    tear_across: f32,
     spec: LineSpec,
 }
 
@@ -113,7 +127,11 @@ impl<P: PosFn, const EXACT: bool, const TRACK: bool> Line<'_, P, EXACT, TRACK> {
         let (c, nd) = (self.src.color[idx], self.src.nd[idx]);
         let s = clean_depth(nd[3]);
         let d = if EXACT { self.pos.denom(s) } else { 1.0 };
-        Sample { i, pos: self.pos.pos(i as f32 + 0.5, s), s, d, ok: covered(c, nd) }
+        let a = match self.src.aux {
+            Some(aux) => aux[idx],
+            None => 0.0,
+        };
+        Sample { i, pos: self.pos.pos(i as f32 + 0.5, s), s, d, a, ok: covered(c, nd) }
     }
 
     #[inline(always)]
@@ -132,23 +150,38 @@ impl<P: PosFn, const EXACT: bool, const TRACK: bool> Line<'_, P, EXACT, TRACK> {
     }
 
     #[inline(always)]
-    fn put(&self, c: usize, a: &Attrs) {
+    fn put(&self, c: usize, a: &Attrs, coord: f32) {
+        let idx = self.spec.dst_base + c * self.spec.dst_stride;
         // SAFETY: this line's destination texels belong to this call alone (one line per task).
-        unsafe { self.dst.put(self.spec.dst_base + c * self.spec.dst_stride, a.color_u8(), a.nd, a.uv) }
+        unsafe {
+            self.dst.put(idx, a.color_u8(), a.nd, a.uv);
+            if self.dst.has_aux() {
+                self.dst.put_aux(idx, coord);
+            }
+        }
     }
 
     #[inline(always)]
     fn splat(&self, p: &Sample) {
         let c = (p.pos + 0.5).floor();
         if c >= 0.0 && c < self.spec.n_out as f32 {
-            self.put(c as usize, &self.attrs(p.i));
+            self.put(c as usize, &self.attrs(p.i), p.i as f32 + 0.5);
         }
     }
 
     /// Whether `p → q` is filled (both covered, no tear, no fold).
     #[inline(always)]
     fn joins(&self, p: &Sample, q: &Sample, forward: bool) -> bool {
-        p.ok && q.ok && (p.s - q.s).abs() <= self.tear && if forward { q.pos > p.pos } else { q.pos < p.pos }
+        if !(p.ok && q.ok && if forward { q.pos > p.pos } else { q.pos < p.pos }) {
+            return false;
+        }
+        let ds = (p.s - q.s).abs();
+        if self.src.aux.is_some() {
+            let da = (p.a - q.a).abs();
+            da > ADJACENT || ds <= self.tear + self.tear_across * da
+        } else {
+            ds <= self.tear
+        }
     }
 
     #[inline(always)]
@@ -168,7 +201,8 @@ impl<P: PosFn, const EXACT: bool, const TRACK: bool> Line<'_, P, EXACT, TRACK> {
             if EXACT {
                 t = t * p.d / ((1.0 - t) * q.d + t * p.d);
             }
-            self.put(c, &ap.lerp(&aq, t));
+            let coord = p.i as f32 + 0.5 + t * (q.i as f32 - p.i as f32);
+            self.put(c, &ap.lerp(&aq, t), coord);
         }
     }
 
@@ -235,8 +269,8 @@ pub(crate) unsafe fn warp_line<P: PosFn, const EXACT: bool, const TRACK: bool>(
     src: SrcPlane<'_>,
     dst: SharedPlane<'_>,
     pos: &P,
-    tear: f32,
+    (tear, tear_across): (f32, f32),
     spec: LineSpec,
 ) {
-    Line::<P, EXACT, TRACK> { src, dst, pos, tear, spec }.run()
+    Line::<P, EXACT, TRACK> { src, dst, pos, tear, tear_across, spec }.run()
 }

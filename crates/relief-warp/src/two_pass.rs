@@ -19,6 +19,8 @@ use crate::map::PosFn;
 pub(crate) struct Pass<'a, P> {
     pub pos: &'a P,
     pub tear: f32,
+    /// The other axis's tear threshold (second pass: see [`crate::line`]).
+    pub tear_across: f32,
     pub split: usize,
 }
 
@@ -40,7 +42,7 @@ pub(crate) fn row_pass<P: PosFn, const EXACT: bool, const TRACK: bool>(src: SrcP
             along_u: true,
         };
         // SAFETY: row r of dst is written by this task only.
-        unsafe { warp_line::<P, EXACT, TRACK>(src, shared, pass.pos, pass.tear, spec) }
+        unsafe { warp_line::<P, EXACT, TRACK>(src, shared, pass.pos, (pass.tear, pass.tear_across), spec) }
     });
 }
 
@@ -64,7 +66,7 @@ pub(crate) fn column_pass<P: PosFn, const EXACT: bool, const TRACK: bool>(src: S
             along_u: false,
         };
         // SAFETY: column x of dst is written by this task only.
-        unsafe { warp_line::<P, EXACT, TRACK>(src, shared, pass.pos, pass.tear, spec) }
+        unsafe { warp_line::<P, EXACT, TRACK>(src, shared, pass.pos, (pass.tear, pass.tear_across), spec) }
     });
 }
 
@@ -101,11 +103,11 @@ fn run<P: PosFn, const EXACT: bool, const TRACK: bool>(
 ) {
     dst.resize(tw, th, TRACK);
     if h_first {
-        inter.resize(tw, src.h, TRACK);
+        inter.resize_intermediate(tw, src.h, TRACK);
         row_pass::<P, EXACT, TRACK>(src, inter, pu);
         column_pass::<P, EXACT, TRACK>(inter.src(), dst, pv);
     } else {
-        inter.resize(src.w, th, TRACK);
+        inter.resize_intermediate(src.w, th, TRACK);
         column_pass::<P, EXACT, TRACK>(src, inter, pv);
         row_pass::<P, EXACT, TRACK>(inter.src(), dst, pu);
     }

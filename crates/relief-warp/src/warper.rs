@@ -270,7 +270,7 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
     let (mu, mv) = (split(&c, true, frame.width as usize), split(&c, false, frame.height as usize));
     let pu = AxisMap::new(&c, true, &place.u);
     let pv = AxisMap::new(&c, false, &place.v);
-    let src = SrcPlane { w: tex.width as usize, h: tex.height as usize, color: &tex.color, nd: &tex.normal_depth, uv: None };
+    let src = SrcPlane { w: tex.width as usize, h: tex.height as usize, color: &tex.color, nd: &tex.normal_depth, uv: None, aux: None };
     match variant {
         Variant::TwoPass | Variant::Asymmetric | Variant::Compensated => {
             let h_first = match variant {
@@ -330,7 +330,7 @@ fn dispatch<P: PosFn>(
     exact: bool,
     track: bool,
 ) {
-    let pass_u = Pass { pos: pu, tear: tear_u, split: mu };
-    let pass_v = Pass { pos: pv, tear: tear_v, split: mv };
+    let pass_u = Pass { pos: pu, tear: tear_u, tear_across: tear_v, split: mu };
+    let pass_v = Pass { pos: pv, tear: tear_v, tear_across: tear_u, split: mv };
     two_pass(src, inter, dst, size, pass_u, pass_v, h_first, exact, track);
 }
