@@ -48,9 +48,14 @@ impl<'m> Scene<'m> {
     /// First hit along `dir` (unit) from `origin` within [0, tmax].
     #[inline]
     pub fn trace(&self, origin: Vec3, dir: Vec3, tmax: f32) -> Option<Hit> {
+        // `+ 0.0` turns −0.0 components into +0.0: the CWBVH picks the child order from
+        // the sign bits of the direction and the slab test from its reciprocal, and the two
+        // disagree for −0.0, so an axis-aligned ray like −x = (−1, −0, −0) missed everything.
+        let dir = dir + Vec3::ZERO;
         let ray = Ray::new(origin.into(), dir.into(), 0.0, tmax);
         let mut hit = RayHit::none();
-        if !self.bvh.ray_traverse(ray, &mut hit, |r, id| self.bvh_tris[id].intersect(r)) || !hit.t.is_finite() {
+        let found = self.bvh.ray_traverse(ray, &mut hit, |r, id| self.bvh_tris[id].intersect(r));
+        if !found || !hit.t.is_finite() {
             return None;
         }
         let tri = self.bvh.primitive_indices[hit.primitive_id as usize] as usize;
@@ -84,5 +89,30 @@ impl<'m> Scene<'m> {
         let vc: Vec4 = m.colors[i0] * b0 + m.colors[i1] * b1 + m.colors[i2] * b2;
         let mat = &m.materials[m.triangle_materials[tri] as usize];
         Hit { t, color: mat.base_color(uv) * vc, normal }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use relief_mesh::Material;
+
+    #[test]
+    fn traces_a_single_triangle() {
+        let mesh = Mesh {
+            positions: vec![Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(0.0, 1.0, 0.0)],
+            normals: vec![Vec3::Z; 3],
+            uvs: vec![Vec2::ZERO; 3],
+            colors: vec![Vec4::ONE; 3],
+            triangles: vec![[0, 1, 2]],
+            triangle_materials: vec![0],
+            materials: vec![Material::default()],
+        };
+        let scene = Scene::build(&mesh);
+        let hit = scene.trace(Vec3::new(0.0, 0.0, 2.0), -Vec3::Z, 5.0).expect("hit");
+        assert!((hit.t - 2.0).abs() < 1e-6);
+        assert_eq!(hit.normal, Vec3::Z);
+        assert!(scene.trace(Vec3::new(0.0, 0.0, 2.0), -Vec3::Z, 1.5).is_none());
+        assert!(scene.trace(Vec3::new(3.0, 0.0, 2.0), -Vec3::Z, 5.0).is_none());
     }
 }

@@ -166,7 +166,9 @@ fn cube_and_off_centre_box_bake_flat_faces_at_the_padding_depth() {
         let obj = run(&cuboid(lo, hi), 64, 2);
         for (&face, tex) in &obj.faces {
             let frame = obj.frame(face);
-            let pts = covered(&frame, tex, false);
+            // Fully covered texels only: a partly covered edge texel's centre is off the
+            // surface, and sub-samples exactly on an edge may graze the side faces.
+            let pts = covered(&frame, tex, true);
             assert!(!pts.is_empty());
             for (x, y, p, n) in pts {
                 // Surfaces lie half a texel (or more, after rounding to whole texels) inside
