@@ -46,25 +46,37 @@ impl<'a> MeshBuilder<'a> {
         MeshError::Invalid { path: self.path.to_path_buf(), message }
     }
 
+    /// Every index must be in range, and every vertex a triangle uses must be finite.
+    /// [`add`](Self::add) checks this; an importer that transforms positions can check
+    /// them first too, so that the message shows the values in the file.
+    pub fn check(&self, label: &str, positions: &[Vec3], triangles: &[[u32; 3]]) -> Result<()> {
+        let n = positions.len();
+        for (t, tri) in triangles.iter().enumerate() {
+            for &i in tri {
+                let Some(p) = positions.get(i as usize) else {
+                    return Err(self.invalid(label, format!("triangle {t} refers to vertex {i} but there are {n} vertices")));
+                };
+                if !p.is_finite() {
+                    return Err(self.invalid(
+                        label,
+                        format!("triangle {t} uses vertex {i}, whose position ({}, {}, {}) is not finite", p.x, p.y, p.z),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Check, clean and append one part.
     pub fn add(&mut self, part: Part) -> Result<()> {
         let Part { label, positions, normals, uvs, colors, triangles, material } = part;
+        self.check(&label, &positions, &triangles)?;
         let n = positions.len();
         self.report.triangles_read += triangles.len() as u64;
 
         let mut kept = Vec::with_capacity(triangles.len());
-        for (t, tri) in triangles.iter().enumerate() {
-            for &i in tri {
-                if i as usize >= n {
-                    return Err(self.invalid(&label, format!("triangle {t} refers to vertex {i} but there are {n} vertices")));
-                }
-            }
+        for tri in &triangles {
             let [p0, p1, p2] = tri.map(|i| positions[i as usize]);
-            for (&i, p) in tri.iter().zip([p0, p1, p2]) {
-                if !p.is_finite() {
-                    return Err(self.invalid(&label, format!("triangle {t} uses vertex {i}, whose position ({}, {}, {}) is not finite", p.x, p.y, p.z)));
-                }
-            }
             if normals::is_degenerate(p0, p1, p2) {
                 self.report.degenerate_dropped += 1;
             } else {

@@ -18,6 +18,7 @@
 //! overflow. So every accessor is checked (type, count, stride, range) before it is
 //! read.
 
+use std::borrow::Cow;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -60,13 +61,16 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
             document.nodes().filter(|n| !is_child[n.index()]).collect()
         }
     };
-    // Depth-first, in file order. A node deeper than the number of nodes must repeat on
-    // its own path: the hierarchy has a cycle (which validation does not catch).
+    // Depth-first, in file order. A path longer than the number of nodes must visit some
+    // node twice: the hierarchy has a cycle (which gltf's validation does not catch).
     let node_count = document.nodes().len();
     let mut stack: Vec<(gltf::Node, Mat4, usize)> = roots.into_iter().rev().map(|n| (n, Mat4::IDENTITY, 0)).collect();
     while let Some((node, parent, depth)) = stack.pop() {
         if depth >= node_count {
-            return Err(malformed(format!("node {} is its own ancestor (the node hierarchy has a cycle)", node.index())));
+            return Err(malformed(format!(
+                "the node hierarchy has a cycle (node {} is nested {depth} levels deep among {node_count} nodes)",
+                node.index()
+            )));
         }
         let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
         if let Some(mesh) = node.mesh() {
@@ -143,9 +147,27 @@ impl Importer<'_> {
             return Err(malformed("no POSITION attribute".into()));
         };
         check("POSITION", &accessor, &[Dimensions::Vec3], &[DataType::F32])?;
-        let positions: Vec<Vec3> =
-            reader.read_positions().ok_or_else(|| unreadable("POSITION"))?.map(|p| world.transform_point3(Vec3::from(p))).collect();
+        let mut positions: Vec<Vec3> = reader.read_positions().ok_or_else(|| unreadable("POSITION"))?.map(Vec3::from).collect();
         let n = positions.len();
+
+        let indices: Vec<u32> = match primitive.indices() {
+            Some(accessor) => {
+                check("indices", &accessor, &[Dimensions::Scalar], &[DataType::U8, DataType::U16, DataType::U32])?;
+                reader.read_indices().ok_or_else(|| unreadable("indices"))?.into_u32().collect()
+            }
+            None => (0..n as u32).collect(),
+        };
+        let mut triangles = assemble_triangles(primitive.mode(), &indices);
+        // Before the transform, so that a bad value is reported as the file has it.
+        self.builder.check(&label, &positions, &triangles)?;
+        for p in &mut positions {
+            *p = world.transform_point3(*p);
+        }
+        if mirrored {
+            for t in &mut triangles {
+                t.swap(1, 2);
+            }
+        }
         let same_count = |semantic: &str, len: usize| {
             if len == n {
                 Ok(())
@@ -176,7 +198,10 @@ impl Importer<'_> {
             }
             None => {
                 if self.materials[material as usize].base_color_texture.is_some() {
-                    self.warnings.push(format!("{}: {label}: the base-colour texture uses {uv_semantic}, which the primitive lacks", self.path.display()));
+                    self.warnings.push(format!(
+                        "{}: {label}: the base-colour texture uses {uv_semantic}, which the primitive lacks",
+                        self.path.display()
+                    ));
                 }
                 None
             }
@@ -185,26 +210,14 @@ impl Importer<'_> {
         let colors = match primitive.get(&Semantic::Colors(0)) {
             Some(accessor) => {
                 check("COLOR_0", &accessor, &[Dimensions::Vec3, Dimensions::Vec4], &[DataType::F32, DataType::U8, DataType::U16])?;
-                let colors: Vec<Vec4> = reader.read_colors(0).ok_or_else(|| unreadable("COLOR_0"))?.into_rgba_f32().map(Vec4::from).collect();
+                let colors: Vec<Vec4> =
+                    reader.read_colors(0).ok_or_else(|| unreadable("COLOR_0"))?.into_rgba_f32().map(Vec4::from).collect();
                 same_count("COLOR_0", colors.len())?;
                 Some(colors)
             }
             None => None,
         };
 
-        let indices: Vec<u32> = match primitive.indices() {
-            Some(accessor) => {
-                check("indices", &accessor, &[Dimensions::Scalar], &[DataType::U8, DataType::U16, DataType::U32])?;
-                reader.read_indices().ok_or_else(|| unreadable("indices"))?.into_u32().collect()
-            }
-            None => (0..n as u32).collect(),
-        };
-        let mut triangles = assemble_triangles(primitive.mode(), &indices);
-        if mirrored {
-            for t in &mut triangles {
-                t.swap(1, 2);
-            }
-        }
         Ok(Part { label, positions, normals, uvs, colors, triangles, material })
     }
 
@@ -249,15 +262,20 @@ impl Importer<'_> {
         let decoded = if uri.is_some_and(|u| percent_decode(u).is_none()) {
             Err("its URI is not valid percent-encoded UTF-8".to_owned())
         } else {
-            gltf::image::Data::from_source(image.source(), Some(self.dir), self.buffers)
-                .map_err(|e| e.to_string())
-                .and_then(|data| rgba8(&data).ok_or_else(|| format!("unexpected pixel data ({:?})", data.format)).map(|rgba| (data, rgba)))
+            gltf::image::Data::from_source(image.source(), Some(self.dir), self.buffers).map_err(|e| e.to_string()).and_then(|data| {
+                let rgba = rgba8(&data).ok_or_else(|| format!("unexpected pixel data ({:?})", data.format))?;
+                Ok(Texture::from_srgb8(data.width, data.height, &rgba, source.clone()))
+            })
         };
         let texture = match decoded {
-            Ok((data, rgba)) => Some(Arc::new(Texture::from_srgb8(data.width, data.height, &rgba, source))),
+            Ok(texture) => Some(Arc::new(texture)),
             Err(e) => {
                 let named = uri.map(|u| format!(" \"{u}\"")).unwrap_or_default();
-                self.warnings.push(format!("{}: base-colour image {}{named} ({source}) could not be loaded: {e}; using the base colour factor", self.path.display(), image.index()));
+                self.warnings.push(format!(
+                    "{}: base-colour image {}{named} ({source}) could not be loaded: {e}; using the base colour factor",
+                    self.path.display(),
+                    image.index()
+                ));
                 None
             }
         };
@@ -282,9 +300,7 @@ pub(crate) fn assemble_triangles(mode: Mode, indices: &[u32]) -> Vec<[u32; 3]> {
     let n = indices.len();
     match mode {
         Mode::Triangles => indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
-        Mode::TriangleStrip => {
-            (0..n.saturating_sub(2)).map(|i| [indices[i], indices[i + 1 + i % 2], indices[i + 2 - i % 2]]).collect()
-        }
+        Mode::TriangleStrip => (0..n.saturating_sub(2)).map(|i| [indices[i], indices[i + 1 + i % 2], indices[i + 2 - i % 2]]).collect(),
         Mode::TriangleFan => (0..n.saturating_sub(2)).map(|i| [indices[i + 1], indices[i + 2], indices[0]]).collect(),
         _ => Vec::new(),
     }
@@ -390,7 +406,7 @@ fn percent_decode(uri: &str) -> Option<String> {
 /// Expand gltf's decoded pixels to 8-bit RGBA. Grey images replicate their one channel;
 /// 16-bit and float channels are rounded to 8 bits (the texture is stored in f32 later,
 /// but the sRGB decoding table is 8-bit). `None` if the pixel count does not match.
-fn rgba8(data: &gltf::image::Data) -> Option<Vec<u8>> {
+fn rgba8(data: &gltf::image::Data) -> Option<Cow<'_, [u8]>> {
     use gltf::image::Format;
     let (channels, bytes_per_sample) = match data.format {
         Format::R8 => (1, 1),
@@ -409,7 +425,7 @@ fn rgba8(data: &gltf::image::Data) -> Option<Vec<u8>> {
         return None;
     }
     if channels == 4 && bytes_per_sample == 1 {
-        return Some(data.pixels.clone());
+        return Some(Cow::Borrowed(&data.pixels));
     }
     // Samples are in native byte order (the image crate's `into_bytes`).
     let sample = |s: &[u8]| -> u8 {
@@ -418,7 +434,11 @@ fn rgba8(data: &gltf::image::Data) -> Option<Vec<u8>> {
             [a, b] => ((u16::from_ne_bytes([a, b]) as u32 * 255 + 32767) / 65535) as u8,
             [a, b, c, d] => {
                 let v = f32::from_ne_bytes([a, b, c, d]);
-                if v.is_finite() { (v.clamp(0.0, 1.0) * 255.0).round() as u8 } else { 0 }
+                if v.is_finite() {
+                    (v.clamp(0.0, 1.0) * 255.0).round() as u8
+                } else {
+                    0
+                }
             }
             _ => 0,
         }
@@ -441,7 +461,7 @@ fn rgba8(data: &gltf::image::Data) -> Option<Vec<u8>> {
         };
         rgba.extend_from_slice(&texel);
     }
-    Some(rgba)
+    Some(Cow::Owned(rgba))
 }
 
 /// Where a relative URI points, for messages.
@@ -459,6 +479,19 @@ mod tests {
         assert_eq!(assemble_triangles(Mode::TriangleFan, &[0, 1, 2, 3]), [[1, 2, 0], [2, 3, 0]]);
         assert_eq!(assemble_triangles(Mode::Triangles, &[0, 1, 2, 3, 4]), [[0, 1, 2]]);
         assert!(assemble_triangles(Mode::TriangleStrip, &[0, 1]).is_empty());
+    }
+
+    #[test]
+    fn pixels_expand_to_rgba8() {
+        use gltf::image::{Data, Format};
+        let data = |format, pixels: Vec<u8>| Data { pixels, format, width: 1, height: 1 };
+        let grey16 = 0x8080u16.to_ne_bytes().to_vec();
+        assert_eq!(rgba8(&data(Format::R16, grey16)).as_deref(), Some(&[128, 128, 128, 255][..]));
+        assert_eq!(rgba8(&data(Format::R8G8, vec![7, 9])).as_deref(), Some(&[7, 7, 7, 9][..]));
+        assert_eq!(rgba8(&data(Format::R8G8B8, vec![1, 2, 3])).as_deref(), Some(&[1, 2, 3, 255][..]));
+        let rgba16: Vec<u8> = [0u16, 65535, 257, 65535].iter().flat_map(|v| v.to_ne_bytes()).collect();
+        assert_eq!(rgba8(&data(Format::R16G16B16A16, rgba16)).as_deref(), Some(&[0, 255, 1, 255][..]));
+        assert_eq!(rgba8(&data(Format::R8G8B8, vec![1, 2])), None);
     }
 
     #[test]

@@ -7,7 +7,17 @@
 //! image convention (origin at the top-left of the texture, v down) and a linear RGBA vertex
 //! colour. Degenerate triangles (zero area or non-finite) are dropped and counted.
 //!
-//! The baker and the direct mesh renderer (the ground truth) both use this crate.
+//! The baker and the direct mesh renderer (the ground truth) both use this crate. It only
+//! reads files: no BVH, no baking, no GPU.
+//!
+//! Code map:
+//! * `obj`, `obj_scan`, `mtl`: OBJ through tobj. `obj_scan` checks the face indices
+//!   first, with line numbers; `mtl` finds libraries and textures.
+//! * `gltf_import`: glTF and GLB through the gltf crate, with node transforms.
+//! * `assemble`: the checks both formats share (index range, finite positions,
+//!   degenerate triangles) and the concatenation into one [`Mesh`].
+//! * `normals`: exact f64 face normals, area-weighted smooth normals, repair.
+//! * `textures`: image files decoded once per path.
 
 mod assemble;
 mod error;
@@ -21,7 +31,7 @@ mod obj_scan;
 mod textures;
 
 pub use error::{MeshError, Result};
-pub use material::{srgb_to_linear, linear_to_srgb, Material, Texture, Wrap};
+pub use material::{linear_to_srgb, srgb_to_linear, Material, Texture, Wrap};
 pub use mesh::{ImportReport, Mesh};
 
 use std::path::Path;
@@ -51,7 +61,10 @@ impl Format {
             Some("gltf" | "glb") => Ok(Format::Gltf),
             other => {
                 let what = other.map_or("no file extension".to_owned(), |e| format!("\".{e}\""));
-                Err(MeshError::Unsupported { path: path.to_path_buf(), message: format!("{what}; supported extensions are .obj, .gltf and .glb") })
+                Err(MeshError::Unsupported {
+                    path: path.to_path_buf(),
+                    message: format!("{what}; supported extensions are .obj, .gltf and .glb"),
+                })
             }
         }
     }

@@ -37,7 +37,13 @@ pub struct Material {
 
 impl Default for Material {
     fn default() -> Self {
-        Material { name: "default".into(), base_color_factor: Vec4::ONE, base_color_texture: None, wrap_s: Wrap::Repeat, wrap_t: Wrap::Repeat }
+        Material {
+            name: "default".into(),
+            base_color_factor: Vec4::ONE,
+            base_color_texture: None,
+            wrap_s: Wrap::Repeat,
+            wrap_t: Wrap::Repeat,
+        }
     }
 }
 

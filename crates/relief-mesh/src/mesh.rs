@@ -59,4 +59,3 @@ pub struct ImportReport {
     /// `blake3:` + hex hash of the model file's bytes.
     pub source_hash: String,
 }
-

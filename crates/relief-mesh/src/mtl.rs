@@ -31,7 +31,8 @@ pub(crate) fn read_library(path: &Path) -> Result<Materials, String> {
         unindented.push_str(line.trim_start());
         unindented.push('\n');
     }
-    tobj::load_mtl_buf(&mut Cursor::new(unindented.as_bytes())).map_err(|e| format!("{}: cannot parse material library: {e}", path.display()))
+    tobj::load_mtl_buf(&mut Cursor::new(unindented.as_bytes()))
+        .map_err(|e| format!("{}: cannot parse material library: {e}", path.display()))
 }
 
 /// Find a file named in an OBJ or MTL file, relative to that file's directory `dir`.
@@ -51,7 +52,10 @@ pub(crate) fn resolve(dir: &Path, written: &str) -> Result<PathBuf, PathBuf> {
     }
     let name = name.to_string_lossy().to_lowercase();
     let found = std::fs::read_dir(dir).ok().and_then(|entries| {
-        entries.flatten().map(|e| e.path()).find(|p| p.is_file() && p.file_name().is_some_and(|f| f.to_string_lossy().to_lowercase() == name))
+        entries
+            .flatten()
+            .map(|e| e.path())
+            .find(|p| p.is_file() && p.file_name().is_some_and(|f| f.to_string_lossy().to_lowercase() == name))
     });
     found.ok_or(direct)
 }

@@ -11,6 +11,7 @@
 //! tobj gets the text only after [`obj_scan`](crate::obj_scan) has checked every face
 //! index, so it cannot panic on a bad index. Its errors carry no line number either.
 
+use std::borrow::Cow;
 use std::cell::RefCell;
 use std::collections::HashMap;
 use std::io::Cursor;
@@ -33,12 +34,13 @@ struct Library {
 pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> {
     let text = String::from_utf8_lossy(bytes);
     let scan = obj_scan::scan(path, &text)?;
-    let mut text = text.into_owned();
-    if scan.long_polylines > 0 {
+    let text: Cow<str> = if scan.long_polylines > 0 {
         // tobj reads `l` like `f`, so a polyline of three or more points would come
         // back as a polygon. Blank those lines.
-        text = text.lines().map(|l| if l.split_whitespace().next() == Some("l") { "" } else { l }).collect::<Vec<_>>().join("\n");
-    }
+        text.lines().map(|l| if l.split_whitespace().next() == Some("l") { "" } else { l }).collect::<Vec<_>>().join("\n").into()
+    } else {
+        text
+    };
 
     let dir = path.parent().unwrap_or(Path::new("."));
     let libraries = RefCell::new(Vec::<Library>::new());
@@ -46,8 +48,7 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
     let load_library = |written: &Path| -> tobj::MTLLoadResult {
         let written = written.to_string_lossy();
         // `mtllib` may list several files, but one name may also contain spaces.
-        let names: Vec<&str> =
-            if mtl::resolve(dir, &written).is_ok() { vec![&*written] } else { written.split_whitespace().collect() };
+        let names: Vec<&str> = if mtl::resolve(dir, &written).is_ok() { vec![&*written] } else { written.split_whitespace().collect() };
         let mut all: Materials = Default::default();
         for name in names {
             let read = mtl::resolve(dir, name)
@@ -70,7 +71,10 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
         }
     };
 
-    let options = tobj::LoadOptions { triangulate: true, single_index: true, ignore_points: true, ignore_lines: true, ..Default::default() };
+    // tobj's `merging` and `reordering` features add fields; they must stay off.
+    #[allow(clippy::needless_update)]
+    let options =
+        tobj::LoadOptions { triangulate: true, single_index: true, ignore_points: true, ignore_lines: true, ..Default::default() };
     // The scan has removed every panic we know of; this keeps an unknown one from
     // taking the whole program down with it.
     let loaded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
@@ -78,10 +82,12 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
     }));
     let (models, materials) = match loaded {
         Ok(Ok(loaded)) => loaded,
-        Ok(Err(e @ (tobj::LoadError::FaceVertexOutOfBounds
-        | tobj::LoadError::FaceTexCoordOutOfBounds
-        | tobj::LoadError::FaceNormalOutOfBounds
-        | tobj::LoadError::FaceColorOutOfBounds))) => {
+        Ok(Err(
+            e @ (tobj::LoadError::FaceVertexOutOfBounds
+            | tobj::LoadError::FaceTexCoordOutOfBounds
+            | tobj::LoadError::FaceNormalOutOfBounds
+            | tobj::LoadError::FaceColorOutOfBounds),
+        )) => {
             // Indices that refer forward past the end of their object.
             return Err(MeshError::Invalid { path: path.to_path_buf(), message: e.to_string() });
         }
@@ -125,7 +131,8 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
         if uvs.as_ref().is_some_and(|v| v.len() != n) {
             warnings.push(format!("{}: {label}: only some faces have texture coordinates; using (0, 0)", path.display()));
         }
-        let colors = (m.vertex_color.len() == 3 * n).then(|| m.vertex_color.chunks_exact(3).map(|c| Vec4::new(c[0], c[1], c[2], 1.0)).collect());
+        let colors =
+            (m.vertex_color.len() == 3 * n).then(|| m.vertex_color.chunks_exact(3).map(|c| Vec4::new(c[0], c[1], c[2], 1.0)).collect());
         builder.add(Part {
             label,
             positions: m.positions.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect(),

@@ -49,8 +49,10 @@ impl Kind {
 }
 
 pub(crate) fn scan(path: &Path, text: &str) -> Result<Scan> {
-    let malformed = |line: usize, message: String| MeshError::Malformed { path: path.to_path_buf(), message: format!("line {line}: {message}") };
-    let invalid = |line: usize, message: String| MeshError::Invalid { path: path.to_path_buf(), message: format!("line {line}: {message}") };
+    let malformed =
+        |line: usize, message: String| MeshError::Malformed { path: path.to_path_buf(), message: format!("line {line}: {message}") };
+    let invalid =
+        |line: usize, message: String| MeshError::Invalid { path: path.to_path_buf(), message: format!("line {line}: {message}") };
 
     // Totals first: absolute indices may refer forward, as long as tobj has read the
     // vertex by the end of the object.
@@ -106,12 +108,21 @@ pub(crate) fn scan(path: &Path, text: &str) -> Result<Scan> {
                         let index = if k > 0 {
                             let index = (k - 1) as usize;
                             if index >= totals[slot] {
-                                return Err(invalid(number, format!("triangle {t} refers to {noun} {k} but {}", there_are(totals[slot], noun))));
+                                return Err(invalid(
+                                    number,
+                                    format!("triangle {t} refers to {noun} {k} but {}", there_are(totals[slot], noun)),
+                                ));
                             }
                             index
                         } else if k < 0 {
                             let Some(index) = defined[slot].checked_sub(k.unsigned_abs() as usize) else {
-                                return Err(invalid(number, format!("triangle {t} refers to {noun} {k} (relative) but it is preceded by {}", plural(defined[slot], noun))));
+                                return Err(invalid(
+                                    number,
+                                    format!(
+                                        "triangle {t} refers to {noun} {k} (relative) but it is preceded by {}",
+                                        plural(defined[slot], noun)
+                                    ),
+                                ));
                             };
                             index
                         } else {
@@ -191,11 +202,23 @@ mod tests {
     #[test]
     fn out_of_range_indices_name_the_line_and_triangle() {
         let verts = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
-        assert_eq!(message(&format!("{verts}f 1 2 3\nf 1 2 3 9\n")), "m.obj: line 5: triangle 2 refers to vertex 9 but there are 3 vertices");
-        assert_eq!(message(&format!("{verts}f -1 -2 -4\n")), "m.obj: line 4: triangle 0 refers to vertex -4 (relative) but it is preceded by 3 vertices");
+        assert_eq!(
+            message(&format!("{verts}f 1 2 3\nf 1 2 3 9\n")),
+            "m.obj: line 5: triangle 2 refers to vertex 9 but there are 3 vertices"
+        );
+        assert_eq!(
+            message(&format!("{verts}f -1 -2 -4\n")),
+            "m.obj: line 4: triangle 0 refers to vertex -4 (relative) but it is preceded by 3 vertices"
+        );
         assert_eq!(message(&format!("{verts}f 0 1 2\n")), "m.obj: line 4: triangle 0 refers to vertex 0, but OBJ indices start at 1");
-        assert_eq!(message(&format!("{verts}vt 0 0\nf 1/1 2/-9 3/1\n")), "m.obj: line 5: triangle 0 refers to texture coordinate -9 (relative) but it is preceded by 1 texture coordinate");
-        assert_eq!(message(&format!("{verts}vn 0 0 1\nf 1//1 2//1 3//4611686018427387904\n")), "m.obj: line 5: triangle 0 refers to normal 4611686018427387904 but there is 1 normal");
+        assert_eq!(
+            message(&format!("{verts}vt 0 0\nf 1/1 2/-9 3/1\n")),
+            "m.obj: line 5: triangle 0 refers to texture coordinate -9 (relative) but it is preceded by 1 texture coordinate"
+        );
+        assert_eq!(
+            message(&format!("{verts}vn 0 0 1\nf 1//1 2//1 3//4611686018427387904\n")),
+            "m.obj: line 5: triangle 0 refers to normal 4611686018427387904 but there is 1 normal"
+        );
     }
 
     #[test]
@@ -203,12 +226,19 @@ mod tests {
         assert_eq!(message("v 0 0 zero\n"), "m.obj: malformed file: line 1: cannot parse vertex 'v 0 0 zero'");
         assert_eq!(message("v 0 0 0\nf 1 1 x\n"), "m.obj: malformed file: line 2: cannot parse face corner 'x'");
         assert_eq!(message("v 0 0 0\nf 1/1/1/1 1 1\n"), "m.obj: malformed file: line 2: face corner '1/1/1/1' has more than three indices");
-        assert_eq!(message("v 0 0 0\nv nan 0 0\nv 1e39 0 0\nf 1 2 3\n"), "m.obj: line 4: triangle 0 uses vertex 2, whose position is not finite");
+        assert_eq!(
+            message("v 0 0 0\nv nan 0 0\nv 1e39 0 0\nf 1 2 3\n"),
+            "m.obj: line 4: triangle 0 uses vertex 2, whose position is not finite"
+        );
     }
 
     #[test]
     fn counts_lines_points_and_materials() {
-        let s = scan(Path::new("m.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/-1\nl 1 2\nl 1 2 3\np 1\nf 1 2\n  usemtl  a b \nusemtl c\nusemtl a b\n").unwrap();
+        let s = scan(
+            Path::new("m.obj"),
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/-1\nl 1 2\nl 1 2 3\np 1\nf 1 2\n  usemtl  a b \nusemtl c\nusemtl a b\n",
+        )
+        .unwrap();
         assert_eq!(s.points_and_lines, 4);
         assert_eq!(s.long_polylines, 1);
         assert_eq!(s.material_names, ["a b", "c"]);

@@ -27,9 +27,6 @@ pub(crate) struct TextureCache {
 
 impl TextureCache {
     pub fn load(&mut self, path: &Path) -> Result<Arc<Texture>, String> {
-        self.by_path
-            .entry(path.to_path_buf())
-            .or_insert_with(|| read_texture(path).map(Arc::new).map_err(|e| e.to_string()))
-            .clone()
+        self.by_path.entry(path.to_path_buf()).or_insert_with(|| read_texture(path).map(Arc::new).map_err(|e| e.to_string())).clone()
     }
 }

@@ -30,7 +30,10 @@ fn an_unknown_extension_lists_the_supported_ones() {
     let error = load(&path, &LoadOptions::default()).unwrap_err();
     assert!(matches!(error, MeshError::Unsupported { .. }));
     let message = error.to_string();
-    assert!(message.contains("model.stl") && message.contains(".obj") && message.contains(".gltf") && message.contains(".glb"), "{message}");
+    assert!(
+        message.contains("model.stl") && message.contains(".obj") && message.contains(".gltf") && message.contains(".glb"),
+        "{message}"
+    );
     assert!(load_err(&write(dir.path(), "README", "x")).contains("no file extension"));
     // Extensions are not case-sensitive.
     let (mesh, _) = load_ok(&write(dir.path(), "UPPER.OBJ", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"));
@@ -89,7 +92,10 @@ fn non_finite_positions_used_by_a_triangle_are_invalid() {
     f.vec3(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, f32::NAN, 0.0]]);
     let rest = r#"{"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],"meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}]}"#;
     let message = load_err(&f.write(dir.path(), "nan.gltf", rest));
-    assert!(message.contains("nan.gltf: node 0 mesh 0 primitive 0: triangle 0 uses vertex 2, whose position (0, NaN, 0) is not finite"), "{message}");
+    assert!(
+        message.contains("nan.gltf: node 0 mesh 0 primitive 0: triangle 0 uses vertex 2, whose position (0, NaN, 0) is not finite"),
+        "{message}"
+    );
 }
 
 #[test]
@@ -109,7 +115,8 @@ fn all_degenerate_is_invalid() {
 
     let mut f = Gltf::default();
     f.vec3(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);
-    let rest = r#"{"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0,"scale":[1,0,1]}],"meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}]}"#;
+    let rest =
+        r#"{"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0,"scale":[1,0,1]}],"meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}]}"#;
     let message = load_err(&f.write(dir.path(), "squashed.gltf", rest));
     assert!(message.ends_with("squashed.gltf: all 1 triangles are degenerate"), "{message}");
 }
@@ -121,10 +128,10 @@ fn bad_accessors_and_buffers_are_malformed_not_panics() {
     f.vec3(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]); // 0
     f.vec2(&[[0.0, 0.0]; 3]); // 1
     let scene = r#""scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}]"#;
-    // POSITION with the wrong type.
-    let rest = format!(r#"{{{scene},"meshes":[{{"primitives":[{{"attributes":{{"POSITION":1}}}}]}}]}}"#);
+    // NORMAL with the wrong type (gltf's reader would hit a debug assertion).
+    let rest = format!(r#"{{{scene},"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0,"NORMAL":1}}}}]}}]}}"#);
     let message = load_err(&f.write(dir.path(), "type.gltf", &rest));
-    assert!(message.contains("POSITION accessor 1: unsupported type"), "{message}");
+    assert!(message.contains("NORMAL accessor 1: unsupported type Vec2 of F32"), "{message}");
     // NORMAL count differs from POSITION.
     let mut g = Gltf::default();
     g.vec3(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);

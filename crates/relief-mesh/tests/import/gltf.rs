@@ -3,7 +3,7 @@
 use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
 use relief_mesh::{srgb_to_linear, Wrap};
 
-use crate::common::{base64, close, geometric_normal, load_ok, png, write, Gltf};
+use crate::common::{base64, close, geometric_normal, load_ok, png, Gltf};
 
 /// One counter-clockwise triangle facing +Z, with +Z normals.
 fn triangle(f: &mut Gltf) -> (usize, usize) {
@@ -17,8 +17,8 @@ fn node_transforms_accumulate_down_the_hierarchy() {
     let dir = tempfile::tempdir().unwrap();
     let mut f = Gltf::default();
     triangle(&mut f); // accessors 0, 1
-    // Root: translation + rotation (90° about Z); child: non-uniform scale, then the mesh.
-    // A second root with a matrix places the mesh again.
+                      // Root: translation + rotation (90° about Z); child: non-uniform scale, then the mesh.
+                      // A second root with a matrix places the mesh again.
     let r = std::f32::consts::FRAC_1_SQRT_2;
     let rest = format!(
         r#"{{"scene":0,"scenes":[{{"nodes":[0,2]}}],
@@ -166,11 +166,12 @@ fn data_uri_images_decode_and_missing_images_are_warnings() {
     let dir = tempfile::tempdir().unwrap();
     let mut f = Gltf::default();
     triangle(&mut f);
+    f.vec2(&[[0.0, 0.0]; 3]); // 2
     let uri = format!("data:image/png;base64,{}", base64(&png(1, 1, [255, 255, 255, 255])));
     let rest = format!(
         r#"{{"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
-        "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0,"NORMAL":1}},"material":0}},
-                                  {{"attributes":{{"POSITION":0,"NORMAL":1}},"material":1}}]}}],
+        "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0,"NORMAL":1,"TEXCOORD_0":2}},"material":0}},
+                                  {{"attributes":{{"POSITION":0,"NORMAL":1,"TEXCOORD_0":2}},"material":1}}]}}],
         "materials":[{{"pbrMetallicRoughness":{{"baseColorTexture":{{"index":0}}}}}},
                      {{"pbrMetallicRoughness":{{"baseColorFactor":[0.2,0.3,0.4,1],"baseColorTexture":{{"index":1}}}}}}],
         "textures":[{{"source":0}},{{"source":1}}],

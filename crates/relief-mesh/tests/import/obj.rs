@@ -48,10 +48,10 @@ fn missing_normals_are_generated_smooth_and_outward() {
         assert!(n.dot(*p - centre) > 0.0, "normal {n} at {p} points inward");
     }
     assert!(mesh.uvs.iter().all(|&uv| uv == Vec2::ZERO));
-    for t in 0..4 {
-        let g = geometric_normal(&mesh, t);
-        assert!(mesh.triangles[t].iter().all(|&i| mesh.normals[i as usize].dot(g) > 0.0));
-    }
+    // Area-weighted: at (1, 0, 0) the two axis-aligned faces (area 1/2 each, normals -Y
+    // and -Z) and the slanted face (area √3/2, normal (1, 1, 1)/√3) sum to +X.
+    let i = mesh.positions.iter().position(|&p| p == Vec3::X).unwrap();
+    assert!(close(mesh.normals[i], Vec3::X), "{}", mesh.normals[i]);
 }
 
 #[test]
