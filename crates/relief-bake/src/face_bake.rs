@@ -1,85 +1,106 @@
-//! Casting one face: K×K sub-samples per texel, nearest depth cluster, averaging.
+//! Casting one face: K×K sub-samples per texel traced a tile at a time, nearest depth
+//! cluster per texel, averaging in linear light.
 
-use glam::{DVec3, Vec3, Vec4};
+use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 use relief_core::{FaceFrame, ReliefTexture};
 use relief_mesh::linear_to_srgb;
 
-use crate::scene::{Hit, Scene};
+use crate::scene::{Hit, RayGrid, Scene, TileHit, TileScratch};
 
 /// Two hit sub-samples of one texel belong to different surfaces when their depths differ
 /// by more than this many texels with no sample in between (gaps on a steep but
 /// continuous slope stay below it; a silhouette over a far background does not).
 const CLUSTER_GAP_TEXELS: f32 = 2.0;
 
+/// Texels per side of a traversal tile. 8×8 texels of 2×2 samples is 256 rays sharing one
+/// BVH walk; larger tiles visit more nodes that only some rays need.
+const TILE: usize = 8;
+
+struct Scratch {
+    tile: TileScratch,
+    tile_hits: Vec<TileHit>,
+    texel_hits: Vec<Hit>,
+}
+
 pub fn bake_face(scene: &Scene, frame: &FaceFrame, samples: u32, progress: &(dyn Fn(u64) + Sync)) -> ReliefTexture {
     let (w, h) = (frame.width as usize, frame.height as usize);
     let mut tex = ReliefTexture::empty(frame.width, frame.height);
     let k = samples as usize;
+    let grid = RayGrid::new(frame, samples);
     let dir = (-frame.normal).as_vec3();
     let extent = frame.depth_extent();
-    // Rays start on the face plane and stop at the far side of the box.
-    let tmax = extent as f32;
     let texel = frame.a.length() as f32;
     let gap = CLUSTER_GAP_TEXELS * texel;
     let (tx, ty, tz) = frame.tangent_frame();
     let (tx, ty, tz) = (tx.as_vec3(), ty.as_vec3(), tz.as_vec3());
-    let origin = frame.origin;
-    let (a, b) = (frame.a, frame.b);
-    let inv_k = 1.0 / k as f64;
 
     tex.color
-        .par_chunks_mut(w)
-        .zip(tex.normal_depth.par_chunks_mut(w))
+        .par_chunks_mut(w * TILE)
+        .zip(tex.normal_depth.par_chunks_mut(w * TILE))
         .enumerate()
         .for_each_init(
-            || Vec::with_capacity(k * k),
-            |hits: &mut Vec<Hit>, (y, (crow, ndrow))| {
-                for x in 0..w {
-                    hits.clear();
-                    for j in 0..k {
-                        for i in 0..k {
-                            let u = x as f64 + (i as f64 + 0.5) * inv_k;
-                            let v = y as f64 + (j as f64 + 0.5) * inv_k;
-                            // Positions relative to the box corner are computed in f64
-                            // so far-from-origin models keep their precision.
-                            let p: DVec3 = origin + a * u + b * v;
-                            if let Some(hit) = scene.trace(p.as_vec3(), dir, tmax) {
-                                hits.push(hit);
+            || Scratch { tile: TileScratch::default(), tile_hits: vec![TileHit::NONE; TILE * TILE * k * k], texel_hits: Vec::with_capacity(k * k) },
+            |s, (band, (cband, ndband))| {
+                let y0 = band * TILE;
+                let th = TILE.min(h - y0);
+                for x0 in (0..w).step_by(TILE) {
+                    let tw = TILE.min(w - x0);
+                    let (ni, nj) = (tw * k, th * k);
+                    scene.trace_tile(&grid, (x0 * k, y0 * k, ni, nj), &mut s.tile_hits, &mut s.tile);
+                    for ty_ in 0..th {
+                        for tx_ in 0..tw {
+                            s.texel_hits.clear();
+                            for j in 0..k {
+                                for i in 0..k {
+                                    let th_ = s.tile_hits[(ty_ * k + j) * ni + tx_ * k + i];
+                                    if th_.is_hit() {
+                                        s.texel_hits.push(scene.shade(th_.triangle as usize, th_.bary, dir, th_.t as f32));
+                                    }
+                                }
+                            }
+                            if let Some((color, nd)) = resolve(&mut s.texel_hits, k, gap, extent, (tx, ty, tz)) {
+                                let idx = ty_ * w + x0 + tx_;
+                                cband[idx] = color;
+                                ndband[idx] = nd;
                             }
                         }
                     }
-                    if hits.is_empty() {
-                        continue;
-                    }
-                    let coverage = hits.len() as f32 / (k * k) as f32;
-                    // Sort by depth (stable and total, so the result is deterministic) and
-                    // keep the nearest cluster.
-                    hits.sort_by(|p, q| p.t.total_cmp(&q.t));
-                    let mut n = 1;
-                    while n < hits.len() && hits[n].t - hits[n - 1].t <= gap {
-                        n += 1;
-                    }
-                    let cluster = &hits[..n];
-                    let mut color = Vec4::ZERO;
-                    let mut normal = Vec3::ZERO;
-                    let mut t = 0.0f64;
-                    for hit in cluster {
-                        color += hit.color;
-                        normal += hit.normal;
-                        t += hit.t as f64;
-                    }
-                    let inv = 1.0 / n as f32;
-                    color *= inv;
-                    let normal = normal.normalize_or(hits[0].normal);
-                    let nt = Vec3::new(normal.dot(tx), normal.dot(ty), normal.dot(tz)).normalize_or(Vec3::Z);
-                    let depth = ((t / n as f64) / extent).clamp(0.0, 1.0) as f32;
-                    crow[x] = [linear_to_srgb(color.x), linear_to_srgb(color.y), linear_to_srgb(color.z), (coverage * 255.0).round() as u8];
-                    ndrow[x] = [nt.x, nt.y, nt.z, depth];
                 }
-                progress(1);
+                progress(th as u64);
             },
         );
-    let _ = h;
     tex
+}
+
+/// One texel from its hit sub-samples: coverage from all of them; colour, normal and depth
+/// from the nearest depth cluster only.
+fn resolve(hits: &mut [Hit], k: usize, gap: f32, extent: f64, (tx, ty, tz): (Vec3, Vec3, Vec3)) -> Option<([u8; 4], [f32; 4])> {
+    if hits.is_empty() {
+        return None;
+    }
+    let coverage = hits.len() as f32 / (k * k) as f32;
+    // Sort by depth (a total order, so the result is deterministic) and cut at the first gap.
+    hits.sort_by(|p, q| p.t.total_cmp(&q.t));
+    let mut n = 1;
+    while n < hits.len() && hits[n].t - hits[n - 1].t <= gap {
+        n += 1;
+    }
+    let cluster = &hits[..n];
+    let mut color = Vec4::ZERO;
+    let mut normal = Vec3::ZERO;
+    let mut t = 0.0f64;
+    for hit in cluster {
+        color += hit.color;
+        normal += hit.normal;
+        t += hit.t as f64;
+    }
+    color /= n as f32;
+    let normal = normal.normalize_or(hits[0].normal);
+    let nt = Vec3::new(normal.dot(tx), normal.dot(ty), normal.dot(tz)).normalize_or(Vec3::Z);
+    let depth = ((t / n as f64) / extent).clamp(0.0, 1.0) as f32;
+    Some((
+        [linear_to_srgb(color.x), linear_to_srgb(color.y), linear_to_srgb(color.z), (coverage * 255.0).round() as u8],
+        [nt.x, nt.y, nt.z, depth],
+    ))
 }

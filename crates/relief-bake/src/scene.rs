@@ -1,7 +1,19 @@
-//! The mesh prepared for ray casting: a CWBVH over the triangles, and the per-hit shading.
+//! The mesh prepared for ray casting: a BVH2 built by obvhs over the triangles, a
+//! tile-coherent traversal for the bake's parallel rays, and the per-hit shading.
+//!
+//! All rays of one face are parallel to a box axis and start on a regular grid in the face
+//! plane, so a *tile* of them (a few texels square, every sub-sample) forms an axis-aligned
+//! prism. [`Scene::trace_tile`] walks the BVH once per tile: a node is visited when its box
+//! overlaps the prism and is nearer than the farthest current hit of the tile; at a leaf,
+//! each triangle is tested only against the rays inside its projected bounding box (an
+//! index range on the grid). This shares the traversal among all rays of the tile, the
+//! "tile-coherent traversal" the design asks for, and is several times faster than single
+//! rays (figures in docs/bake.md). [`Scene::trace`] is obvhs' own single-ray traversal,
+//! kept as the independent reference the tests compare against.
 
-use glam::{Vec2, Vec3, Vec3A, Vec4};
-use obvhs::{cwbvh::builder::build_cwbvh_from_tris, cwbvh::CwBvh, ray::Ray, ray::RayHit, rt_triangle::RtTriangle, triangle::Triangle, BvhBuildParams};
+use glam::{DVec2, DVec3, Vec2, Vec3, Vec3A, Vec4};
+use obvhs::{bvh2::builder::build_bvh2_from_tris, bvh2::Bvh2, ray::Ray, ray::RayHit, rt_triangle::RtTriangle, triangle::Triangle, BvhBuildParams};
+use relief_core::FaceFrame;
 use relief_mesh::Mesh;
 
 /// What a ray found: enough to shade and place the sample.
@@ -15,17 +27,102 @@ pub struct Hit {
     pub normal: Vec3,
 }
 
+/// The nearest hit of one ray of a tile: distance, original triangle, barycentrics of v1, v2.
+#[derive(Clone, Copy, Debug)]
+pub struct TileHit {
+    pub t: f64,
+    pub triangle: u32,
+    pub bary: DVec2,
+}
+
+impl TileHit {
+    pub const NONE: TileHit = TileHit { t: f64::INFINITY, triangle: u32::MAX, bary: DVec2::ZERO };
+
+    pub fn is_hit(&self) -> bool {
+        self.triangle != u32::MAX
+    }
+}
+
+/// The grid of rays of one face: axis `axis` with rays toward −n, sub-sample (i, j) at
+/// in-plane coordinates `(r0 + dr·(i + ½)/k, q0 + dq·(j + ½)/k)` along the axes (`right`, `up`).
+#[derive(Clone, Copy, Debug)]
+pub struct RayGrid {
+    axis: usize,
+    right: usize,
+    up: usize,
+    positive: bool,
+    plane: f64,
+    r0: f64,
+    dr: f64,
+    q0: f64,
+    dq: f64,
+    k: usize,
+    tmax: f64,
+}
+
+impl RayGrid {
+    pub fn new(frame: &FaceFrame, k: u32) -> RayGrid {
+        let axis = frame.face.axis();
+        let right = (0..3).find(|&i| frame.a[i] != 0.0).unwrap();
+        let up = (0..3).find(|&i| frame.b[i] != 0.0).unwrap();
+        RayGrid {
+            axis,
+            right,
+            up,
+            positive: frame.face.is_positive(),
+            plane: frame.origin[axis],
+            r0: frame.origin[right],
+            dr: frame.a[right],
+            q0: frame.origin[up],
+            dq: frame.b[up],
+            k: k as usize,
+            tmax: frame.depth_extent(),
+        }
+    }
+
+    /// Sub-sample index range `[lo, hi]` (inclusive, possibly empty) whose coordinates along
+    /// one in-plane axis fall in `[c_lo, c_hi]`.
+    #[inline]
+    fn index_range(c_lo: f64, c_hi: f64, c0: f64, dc: f64, k: usize) -> (i64, i64) {
+        let (u_a, u_b) = ((c_lo - c0) / dc, (c_hi - c0) / dc);
+        let (u_lo, u_hi) = if u_a <= u_b { (u_a, u_b) } else { (u_b, u_a) };
+        // Index i sits at u = (i + ½)/k.
+        (((u_lo * k as f64) - 0.5).ceil() as i64, ((u_hi * k as f64) - 0.5).floor() as i64)
+    }
+
+    /// Distance along the ray from the face plane to a point's coordinate on the axis.
+    #[inline]
+    fn depth_of(&self, c: f64) -> f64 {
+        if self.positive {
+            self.plane - c
+        } else {
+            c - self.plane
+        }
+    }
+}
+
+/// Per-thread scratch for [`Scene::trace_tile`].
+#[derive(Default)]
+pub struct TileScratch {
+    stack: Vec<u32>,
+}
+
 /// A mesh with its BVH, ready to trace.
 pub struct Scene<'m> {
     mesh: &'m Mesh,
-    bvh: CwBvh,
-    /// Triangles in BVH order, for the intersection test.
-    bvh_tris: Vec<RtTriangle>,
+    bvh: Bvh2,
+    /// Triangle vertices in BVH order (f64 so far-from-origin models keep precision).
+    bvh_tris: Vec<[DVec3; 3]>,
 }
 
+/// Slack on node boxes (f32) and on barycentrics, so rays exactly on a shared edge or a
+/// box boundary never fall through a crack between triangles.
+const NODE_SLACK: f64 = 1e-6;
+const EDGE_SLACK: f64 = 1e-9;
+
 impl<'m> Scene<'m> {
-    /// Build the BVH. `fast_build` trades a little traversal speed for a much shorter build,
-    /// which wins for bakes of a few million rays (measured in `docs/bake.md`).
+    /// Build the BVH. `very_fast_build` keeps the build short for bakes of a few million
+    /// rays; the tile traversal amortises the looser tree (measured in `docs/bake.md`).
     pub fn build(mesh: &'m Mesh) -> Scene<'m> {
         let tris: Vec<Triangle> = mesh
             .triangles
@@ -36,8 +133,8 @@ impl<'m> Scene<'m> {
                 v2: Vec3A::from(mesh.positions[t[2] as usize]),
             })
             .collect();
-        let bvh = build_cwbvh_from_tris(&tris, BvhBuildParams::fast_build(), &mut Default::default());
-        let bvh_tris = bvh.primitive_indices.iter().map(|&i| RtTriangle::from(&tris[i as usize])).collect();
+        let bvh = build_bvh2_from_tris(&tris, BvhBuildParams::very_fast_build(), &mut Default::default());
+        let bvh_tris = bvh.primitive_indices.iter().map(|&i| mesh.triangles[i as usize].map(|v| mesh.positions[v as usize].as_dvec3())).collect();
         Scene { mesh, bvh, bvh_tris }
     }
 
@@ -45,41 +142,139 @@ impl<'m> Scene<'m> {
         self.mesh.triangles.len()
     }
 
-    /// First hit along `dir` (unit) from `origin` within [0, tmax].
+    /// Nearest hits of every sub-sample ray of the tile with sub-sample indices
+    /// `i ∈ [i0, i0 + ni)`, `j ∈ [j0, j0 + nj)`, written to `hits[(j − j0)·ni + (i − i0)]`.
+    pub fn trace_tile(&self, grid: &RayGrid, (i0, j0, ni, nj): (usize, usize, usize, usize), hits: &mut [TileHit], scratch: &mut TileScratch) {
+        let hits = &mut hits[..ni * nj];
+        hits.fill(TileHit::NONE);
+        if self.bvh.nodes.is_empty() {
+            return;
+        }
+        let (ti0, ti1) = (i0 as i64, (i0 + ni) as i64 - 1);
+        let (tj0, tj1) = (j0 as i64, (j0 + nj) as i64 - 1);
+        // The farthest current hit of the tile; nodes beyond it cannot change anything.
+        let mut tile_far = grid.tmax;
+        let stack = &mut scratch.stack;
+        stack.clear();
+        stack.push(0);
+        while let Some(index) = stack.pop() {
+            let node = &self.bvh.nodes[index as usize];
+            let (lo, hi) = (node.aabb().min, node.aabb().max);
+            let near = grid.depth_of(if grid.positive { hi[grid.axis] as f64 } else { lo[grid.axis] as f64 }) - NODE_SLACK;
+            if near > tile_far {
+                continue;
+            }
+            let (a0, a1) = RayGrid::index_range(lo[grid.right] as f64 - NODE_SLACK, hi[grid.right] as f64 + NODE_SLACK, grid.r0, grid.dr, grid.k);
+            let (b0, b1) = RayGrid::index_range(lo[grid.up] as f64 - NODE_SLACK, hi[grid.up] as f64 + NODE_SLACK, grid.q0, grid.dq, grid.k);
+            if a1 < ti0 || a0 > ti1 || b1 < tj0 || b0 > tj1 {
+                continue;
+            }
+            if !node.is_leaf() {
+                // Visit the nearer child first (pushed last).
+                let (l, r) = (node.first_index, node.first_index + 1);
+                let near_of = |n: u32| {
+                    let b = self.bvh.nodes[n as usize].aabb();
+                    grid.depth_of(if grid.positive { b.max[grid.axis] as f64 } else { b.min[grid.axis] as f64 })
+                };
+                if near_of(l) <= near_of(r) {
+                    stack.push(r);
+                    stack.push(l);
+                } else {
+                    stack.push(l);
+                    stack.push(r);
+                }
+                continue;
+            }
+            let mut updated = false;
+            for p in node.first_index..node.first_index + node.prim_count {
+                updated |= self.intersect_tile(grid, p as usize, (ti0, ti1, tj0, tj1), ni, hits);
+            }
+            if updated {
+                tile_far = hits.iter().fold(0.0f64, |m, h| m.max(h.t.min(grid.tmax)));
+            }
+        }
+    }
+
+    /// Test BVH-ordered triangle `p` against the tile's rays inside its projected bounds.
     #[inline]
+    fn intersect_tile(&self, g: &RayGrid, p: usize, (ti0, ti1, tj0, tj1): (i64, i64, i64, i64), ni: usize, hits: &mut [TileHit]) -> bool {
+        let [v0, v1, v2] = self.bvh_tris[p];
+        let (p0, p1, p2) = (DVec2::new(v0[g.right], v0[g.up]), DVec2::new(v1[g.right], v1[g.up]), DVec2::new(v2[g.right], v2[g.up]));
+        let (e1, e2) = (p1 - p0, p2 - p0);
+        let area = e1.perp_dot(e2);
+        // Edge-on to the rays (or degenerate): parallel rays cannot hit it.
+        if area == 0.0 || !area.is_finite() {
+            return false;
+        }
+        let inv_area = 1.0 / area;
+        let lo = p0.min(p1).min(p2);
+        let hi = p0.max(p1).max(p2);
+        let (a0, a1) = RayGrid::index_range(lo.x, hi.x, g.r0, g.dr, g.k);
+        let (b0, b1) = RayGrid::index_range(lo.y, hi.y, g.q0, g.dq, g.k);
+        let (a0, a1, b0, b1) = (a0.max(ti0), a1.min(ti1), b0.max(tj0), b1.min(tj1));
+        let mut updated = false;
+        let kf = g.k as f64;
+        for j in b0..=b1 {
+            let q = g.q0 + g.dq * (j as f64 + 0.5) / kf;
+            for i in a0..=a1 {
+                let r = g.r0 + g.dr * (i as f64 + 0.5) / kf;
+                let s = DVec2::new(r, q) - p0;
+                let l1 = s.perp_dot(e2) * inv_area;
+                let l2 = e1.perp_dot(s) * inv_area;
+                let l0 = 1.0 - l1 - l2;
+                if l0 < -EDGE_SLACK || l1 < -EDGE_SLACK || l2 < -EDGE_SLACK {
+                    continue;
+                }
+                let t = g.depth_of(l0 * v0[g.axis] + l1 * v1[g.axis] + l2 * v2[g.axis]);
+                let slot = &mut hits[(j - tj0) as usize * ni + (i - ti0) as usize];
+                if t >= -NODE_SLACK && t <= g.tmax + NODE_SLACK && t < slot.t {
+                    *slot = TileHit { t: t.clamp(0.0, g.tmax), triangle: self.bvh.primitive_indices[p], bary: DVec2::new(l1.clamp(0.0, 1.0), l2.clamp(0.0, 1.0)) };
+                    updated = true;
+                }
+            }
+        }
+        updated
+    }
+
+    /// First hit along `dir` (unit) from `origin` within [0, tmax], with obvhs' single-ray
+    /// traversal and Möller–Trumbore test: the independent reference for [`trace_tile`].
     pub fn trace(&self, origin: Vec3, dir: Vec3, tmax: f32) -> Option<Hit> {
-        // `+ 0.0` turns −0.0 components into +0.0: the CWBVH picks the child order from
-        // the sign bits of the direction and the slab test from its reciprocal, and the two
-        // disagree for −0.0, so an axis-aligned ray like −x = (−1, −0, −0) missed everything.
+        // `+ 0.0` turns −0.0 components into +0.0: obvhs orders children by the sign bits of
+        // the direction but tests slabs with its reciprocal, and the two disagree for −0.0.
         let dir = dir + Vec3::ZERO;
         let ray = Ray::new(origin.into(), dir.into(), 0.0, tmax);
         let mut hit = RayHit::none();
-        let found = self.bvh.ray_traverse(ray, &mut hit, |r, id| self.bvh_tris[id].intersect(r));
-        if !found || !hit.t.is_finite() {
+        let tri = |p: usize| {
+            let [a, b, c] = self.bvh_tris[p].map(|v| Vec3A::from(v.as_vec3()));
+            RtTriangle::new(a, b, c)
+        };
+        if !self.bvh.ray_traverse(ray, &mut hit, |r, id| tri(id).intersect(r)) || !hit.t.is_finite() {
             return None;
         }
-        let tri = self.bvh.primitive_indices[hit.primitive_id as usize] as usize;
-        Some(self.shade(tri, origin + dir * hit.t, dir, hit.t))
-    }
-
-    fn shade(&self, tri: usize, p: Vec3, dir: Vec3, t: f32) -> Hit {
-        let m = self.mesh;
-        let [i0, i1, i2] = m.triangles[tri].map(|i| i as usize);
-        let (p0, p1, p2) = (m.positions[i0], m.positions[i1], m.positions[i2]);
+        let index = self.bvh.primitive_indices[hit.primitive_id as usize] as usize;
+        let p = origin + dir * hit.t;
+        let [p0, p1, p2] = self.mesh.triangles[index].map(|i| self.mesh.positions[i as usize]);
         // Barycentrics of the hit point, computed directly (obvhs' Triangle barycentrics
         // are scaled by the triangle area; see CRATES.md).
         let (e1, e2, ep) = (p1 - p0, p2 - p0, p - p0);
         let (d11, d12, d22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
         let (dp1, dp2) = (ep.dot(e1), ep.dot(e2));
         let den = d11 * d22 - d12 * d12;
-        let (mut b1, mut b2) = if den > 0.0 { ((d22 * dp1 - d12 * dp2) / den, (d11 * dp2 - d12 * dp1) / den) } else { (0.0, 0.0) };
-        b1 = b1.clamp(0.0, 1.0);
-        b2 = b2.clamp(0.0, 1.0 - b1);
+        let bary = if den > 0.0 { Vec2::new((d22 * dp1 - d12 * dp2) / den, (d11 * dp2 - d12 * dp1) / den) } else { Vec2::ZERO };
+        Some(self.shade(index, bary.as_dvec2(), dir, hit.t))
+    }
+
+    /// Shade a hit on original triangle `tri` at barycentrics (of v1, v2) `bary`.
+    pub fn shade(&self, tri: usize, bary: DVec2, dir: Vec3, t: f32) -> Hit {
+        let m = self.mesh;
+        let [i0, i1, i2] = m.triangles[tri].map(|i| i as usize);
+        let b1 = bary.x.clamp(0.0, 1.0) as f32;
+        let b2 = (bary.y as f32).clamp(0.0, 1.0 - b1);
         let b0 = 1.0 - b1 - b2;
-        let lerp3 = |a: Vec3, b: Vec3, c: Vec3| a * b0 + b * b1 + c * b2;
-        let mut normal = lerp3(m.normals[i0], m.normals[i1], m.normals[i2]).normalize_or_zero();
+        let mut normal = (m.normals[i0] * b0 + m.normals[i1] * b1 + m.normals[i2] * b2).normalize_or_zero();
         if normal == Vec3::ZERO {
-            normal = e1.cross(e2).normalize_or(-dir);
+            let [p0, p1, p2] = [i0, i1, i2].map(|i| m.positions[i]);
+            normal = (p1 - p0).cross(p2 - p0).normalize_or(-dir);
         }
         // Open meshes and back faces: the normal always faces the ray that saw it.
         if normal.dot(dir) > 0.0 {
@@ -95,11 +290,11 @@ impl<'m> Scene<'m> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use relief_core::{Face, ReliefBox};
     use relief_mesh::Material;
 
-    #[test]
-    fn traces_a_single_triangle() {
-        let mesh = Mesh {
+    fn one_triangle() -> Mesh {
+        Mesh {
             positions: vec![Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(0.0, 1.0, 0.0)],
             normals: vec![Vec3::Z; 3],
             uvs: vec![Vec2::ZERO; 3],
@@ -107,12 +302,69 @@ mod tests {
             triangles: vec![[0, 1, 2]],
             triangle_materials: vec![0],
             materials: vec![Material::default()],
-        };
+        }
+    }
+
+    #[test]
+    fn traces_a_single_triangle_on_every_axis_sign() {
+        let mesh = one_triangle();
         let scene = Scene::build(&mesh);
-        let hit = scene.trace(Vec3::new(0.0, 0.0, 2.0), -Vec3::Z, 5.0).expect("hit");
-        assert!((hit.t - 2.0).abs() < 1e-6);
-        assert_eq!(hit.normal, Vec3::Z);
+        for dir in [-Vec3::Z, Vec3::Z] {
+            let hit = scene.trace(-dir * 2.0, dir, 5.0).expect("hit");
+            assert!((hit.t - 2.0).abs() < 1e-6);
+            assert_eq!(hit.normal, -dir);
+        }
         assert!(scene.trace(Vec3::new(0.0, 0.0, 2.0), -Vec3::Z, 1.5).is_none());
         assert!(scene.trace(Vec3::new(3.0, 0.0, 2.0), -Vec3::Z, 5.0).is_none());
+    }
+
+    /// The tile traversal agrees with obvhs' single rays on a cloud of random triangles.
+    #[test]
+    fn tile_traversal_matches_single_rays() {
+        let mut mesh = Mesh { materials: vec![Material::default()], ..Default::default() };
+        let mut seed = 12345u64;
+        let mut rnd = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((seed >> 33) as f32 / (1u64 << 31) as f32) * 2.0 - 1.0
+        };
+        for t in 0..300u32 {
+            let c = Vec3::new(rnd(), rnd(), rnd());
+            for _ in 0..3 {
+                mesh.positions.push(c + 0.3 * Vec3::new(rnd(), rnd(), rnd()));
+                mesh.normals.push(Vec3::Y);
+                mesh.uvs.push(Vec2::ZERO);
+                mesh.colors.push(Vec4::ONE);
+            }
+            mesh.triangles.push([3 * t, 3 * t + 1, 3 * t + 2]);
+            mesh.triangle_materials.push(0);
+        }
+        let scene = Scene::build(&mesh);
+        let (lo, hi) = mesh.bounds();
+        let rbox = ReliefBox::fit(lo.as_dvec3(), hi.as_dvec3(), 24);
+        let mut scratch = TileScratch::default();
+        let (mut agree, mut total) = (0, 0);
+        for face in Face::ALL {
+            let frame = rbox.frame(face);
+            let k = 2;
+            let grid = RayGrid::new(&frame, k);
+            let (ni, nj) = (frame.width as usize * 2, frame.height as usize * 2);
+            let mut hits = vec![TileHit::NONE; ni * nj];
+            scene.trace_tile(&grid, (0, 0, ni, nj), &mut hits, &mut scratch);
+            for j in 0..nj {
+                for i in 0..ni {
+                    let o = frame.point((i as f64 + 0.5) / 2.0, (j as f64 + 0.5) / 2.0, 0.0).as_vec3();
+                    let single = scene.trace(o, (-frame.normal).as_vec3(), frame.depth_extent() as f32);
+                    let tile = hits[j * ni + i];
+                    total += 1;
+                    match single {
+                        Some(h) if tile.is_hit() && (h.t as f64 - tile.t).abs() < 1e-4 => agree += 1,
+                        None if !tile.is_hit() => agree += 1,
+                        _ => {}
+                    }
+                }
+            }
+        }
+        // Rays grazing an edge may differ between the two tests; nothing else may.
+        assert!(agree as f64 >= 0.999 * total as f64, "{agree} of {total} agree");
     }
 }
