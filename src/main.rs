@@ -5,6 +5,8 @@
 
 mod bake_cmd;
 mod info_cmd;
+mod render_cmd;
+mod view_cmd;
 
 use std::process::ExitCode;
 
@@ -23,6 +25,10 @@ enum Command {
     Bake(bake_cmd::BakeArgs),
     /// Summarise a relief asset.
     Info(info_cmd::InfoArgs),
+    /// Render a still of a relief asset (and of its mesh with the same camera).
+    Render(render_cmd::RenderArgs),
+    /// Open an interactive window on a relief asset.
+    View(view_cmd::ViewArgs),
 }
 
 fn main() -> ExitCode {
@@ -30,6 +36,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Bake(args) => bake_cmd::run(args),
         Command::Info(args) => info_cmd::run(args),
+        Command::Render(args) => render_cmd::run(args),
+        Command::View(args) => view_cmd::run(args),
     };
     match result {
         Ok(code) => code,

@@ -1,14 +1,20 @@
 //! Project chores: `cargo xtask demo | test | bench`.
 //!
-//! * `demo`: build the `relief` command, bake the bundled default model and write a contact
-//!   sheet of the six faces (colour and normal side by side) to `out/demo/`.
+//! * `demo`: build the `relief` command, bake the bundled default model, write a contact
+//!   sheet of the six faces (colour and normal side by side), render relief and mesh side
+//!   by side from a few views (`contact_sheet.png`) and a turntable GIF, all to `out/demo/`.
 //! * `test`: run the whole test suite (the README's test command; `.ci/run` calls it).
+//!
+//! Both first make sure a graphics adapter exists (`gpu::ensure_adapter`), installing
+//! Mesa's software Vulkan driver when run as root with apt-get.
 //! * `bench`: run the benchmarks.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use anyhow::{bail, Context, Result};
+
+mod gpu;
 
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -46,7 +52,8 @@ fn cargo() -> Command {
 }
 
 fn test(extra: &[String]) -> Result<()> {
-    run(cargo().args(["test", "--workspace", "--all-targets"]).args(extra))
+    gpu::ensure_adapter()?;
+    run(cargo().args(["test", "--workspace"]).args(extra))
 }
 
 fn bench(extra: &[String]) -> Result<()> {
@@ -54,6 +61,7 @@ fn bench(extra: &[String]) -> Result<()> {
 }
 
 fn demo(root: &Path) -> Result<()> {
+    gpu::ensure_adapter()?;
     run(cargo().args(["build", "--release", "--bin", "relief"]))?;
     let relief = root.join("target/release/relief");
     let out = root.join("out/demo");
@@ -65,8 +73,11 @@ fn demo(root: &Path) -> Result<()> {
     run(Command::new(&relief).arg("info").arg(&asset))?;
     let sheet = out.join("faces.png");
     contact_sheet(&asset, &sheet)?;
+    let (renders, gif) = gpu::render_demo(&relief, &asset, &model, &texture, &out)?;
     println!("asset:         {}", asset.display());
     println!("contact sheet: {}", sheet.display());
+    println!("relief | mesh: {}", renders.display());
+    println!("turntable:     {}", gif.display());
     Ok(())
 }
 

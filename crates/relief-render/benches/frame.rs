@@ -1,0 +1,159 @@
+//! Frame-time benchmark: relief frames (warp, upload, draw; sequential and overlapped) against
+//! the direct mesh render of the same model, on a turntable, medians of N frames.
+//!
+//! `cargo bench -p relief-render --bench frame [-- quick]`. Prints markdown tables (the
+//! source of the figures in docs/render.md). The model is a noise-displaced sphere generated
+//! here at several triangle counts (up to about 1M), baked with relief-bake.
+
+use std::f64::consts::PI;
+use std::sync::Arc;
+use std::time::Instant;
+
+use glam::{DVec3, Mat4, Vec2, Vec4};
+use relief_bake::{bake, BakeOptions};
+use relief_core::{ReliefObject, SourceRecord};
+use relief_mesh::{Material, Mesh};
+use relief_render::{Camera, FrameReport, FrameSpec, Gpu, Renderer, Schedule, Target, Variant};
+
+/// A bumpy sphere: radius modulated by a sum of sines (deterministic "noise").
+fn bumpy_sphere(nu: usize, nv: usize) -> Mesh {
+    let r = |d: DVec3| 1.0 + 0.08 * (7.0 * d.x).sin() * (5.0 * d.y).cos() + 0.05 * (11.0 * d.z + 3.0 * d.x).sin() + 0.03 * (23.0 * d.y).sin();
+    let mut mesh = Mesh { materials: vec![Material { base_color_factor: Vec4::new(0.75, 0.55, 0.35, 1.0), ..Material::default() }], ..Default::default() };
+    for j in 0..=nv {
+        for i in 0..=nu {
+            let (phi, theta) = (2.0 * PI * i as f64 / nu as f64, PI * j as f64 / nv as f64);
+            let d = DVec3::new(theta.sin() * phi.cos(), theta.cos(), -theta.sin() * phi.sin());
+            mesh.positions.push((d * r(d)).as_vec3());
+            mesh.uvs.push(Vec2::ZERO);
+            mesh.colors.push(Vec4::ONE);
+        }
+    }
+    let idx = |i: usize, j: usize| (j * (nu + 1) + i) as u32;
+    for j in 0..nv {
+        for i in 0..nu {
+            let (a, b, c, d) = (idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1));
+            for t in [[a, b, c], [a, c, d]] {
+                let (p0, p1, p2) = (mesh.positions[t[0] as usize], mesh.positions[t[1] as usize], mesh.positions[t[2] as usize]);
+                if (p1 - p0).cross(p2 - p0).length_squared() > 0.0 {
+                    mesh.triangles.push(t);
+                    mesh.triangle_materials.push(0);
+                }
+            }
+        }
+    }
+    // Area-weighted vertex normals.
+    let mut normals = vec![glam::Vec3::ZERO; mesh.positions.len()];
+    for t in &mesh.triangles {
+        let (p0, p1, p2) = (mesh.positions[t[0] as usize], mesh.positions[t[1] as usize], mesh.positions[t[2] as usize]);
+        let n = (p1 - p0).cross(p2 - p0);
+        for &k in t {
+            normals[k as usize] += n;
+        }
+    }
+    mesh.normals = normals.into_iter().map(|n| n.normalize_or(glam::Vec3::Y)).collect();
+    mesh
+}
+
+fn bake_at(mesh: &Mesh, resolution: u32) -> Arc<ReliefObject> {
+    let source = SourceRecord { file: "bumpy".into(), hash: "blake3:0".into(), triangles: mesh.triangles.len() as u64 };
+    Arc::new(bake(mesh, source, &BakeOptions { resolution, samples: 2, ..BakeOptions::default() }, &|_| {}).unwrap().0)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+struct Stats {
+    warp: f64,
+    upload: f64,
+    draw: f64,
+    frame: f64,
+}
+
+fn stats(r: &[FrameReport]) -> Stats {
+    let m = |f: &dyn Fn(&FrameReport) -> f64| 1e3 * median(r.iter().map(f).collect());
+    Stats { warp: m(&|r| r.timings.warp_s), upload: m(&|r| r.timings.upload_s), draw: m(&|r| r.timings.draw_s), frame: m(&|r| r.timings.frame_s) }
+}
+
+fn path(renderer: &Renderer, n: usize, moving: bool, reliefs: bool) -> Vec<FrameSpec> {
+    let b = renderer.bounds().unwrap();
+    (0..n)
+        .map(|i| {
+            let az = if moving { 30.0 + 360.0 * i as f32 / n as f32 } else { 30.0 };
+            let mut s = FrameSpec::new(Camera::orbit(b.centre, az, 20.0, None, 40.0, 1.0, b));
+            s.variant = Variant::TwoPass;
+            s.draw_reliefs = reliefs;
+            s.draw_meshes = !reliefs;
+            s
+        })
+        .collect()
+}
+
+fn main() {
+    let quick = std::env::args().any(|a| a == "quick");
+    let frames = if quick { 8 } else { 24 };
+    let gpu = Gpu::headless().expect("the benchmark needs a graphics adapter");
+    println!("adapter: {}; {} frames per median; {} CPU threads", gpu.summary, frames, std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let t = Instant::now();
+    let big = bumpy_sphere(if quick { 250 } else { 708 }, if quick { 125 } else { 708 });
+    println!("model: bumpy sphere, {} triangles (generated in {:.1} s)", big.triangles.len(), t.elapsed().as_secs_f64());
+
+    println!("\n### Frame time split (ms, medians, moving eye, two-pass)\n");
+    println!("| face | output | warp | upload | draw | sequential frame | overlapped frame | ideal max(warp, upload+draw) | overlap efficiency | mesh frame ({} tris) | mesh / relief |", big.triangles.len());
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    let mut gains = Vec::new();
+    for res in [256u32, 512] {
+        let t = Instant::now();
+        let object = bake_at(&big, res);
+        eprintln!("baked {res}² in {:.1} s", t.elapsed().as_secs_f64());
+        for out in [512u32, 1024] {
+            let target = Target::new(&gpu, out, out, false).unwrap();
+            let mut r = Renderer::new(&gpu);
+            r.add_relief(object.clone(), Mat4::IDENTITY).unwrap();
+            r.add_mesh(&big, Mat4::IDENTITY);
+            let warm = path(&r, 3, true, true);
+            r.render_path(&target, &warm, Schedule::Sequential, |_, _| {}).unwrap();
+            let moving = path(&r, frames, true, true);
+            let seq = stats(&r.render_path(&target, &moving, Schedule::Sequential, |_, _| {}).unwrap());
+            let ovl = stats(&r.render_path(&target, &moving, Schedule::Overlapped, |_, _| {}).unwrap());
+            let mesh_path = path(&r, frames.min(12), true, false);
+            r.render_path(&target, &mesh_path[..2], Schedule::Sequential, |_, _| {}).unwrap();
+            let mesh = stats(&r.render_path(&target, &mesh_path, Schedule::Sequential, |_, _| {}).unwrap());
+            let ideal = seq.warp.max(seq.upload + seq.draw);
+            println!(
+                "| {res}² | {out}² | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.0}% | {:.1} | {:.1}× |",
+                seq.warp, seq.upload, seq.draw, seq.frame, ovl.frame, ideal, 100.0 * ideal / ovl.frame, mesh.frame, mesh.frame / seq.frame
+            );
+            // Static eye, same sizes.
+            let still = path(&r, frames, false, true);
+            let s_seq = stats(&r.render_path(&target, &still, Schedule::Sequential, |_, _| {}).unwrap());
+            let s_ovl = stats(&r.render_path(&target, &still, Schedule::Overlapped, |_, _| {}).unwrap());
+            gains.push((res, out, seq.frame, ovl.frame, s_seq.frame, s_ovl.frame));
+        }
+    }
+    println!("\n### Overlap gain (sequential / overlapped − 1)\n");
+    println!("| face | output | moving: seq → ovl (ms) | gain | static: seq → ovl (ms) | gain |");
+    println!("|---|---|---|---|---|---|");
+    for (res, out, ms, mo, ss, so) in gains {
+        println!("| {res}² | {out}² | {ms:.2} → {mo:.2} | {:.0}% | {ss:.2} → {so:.2} | {:.0}% |", 100.0 * (ms / mo - 1.0), 100.0 * (ss / so - 1.0));
+    }
+
+    println!("\n### Cost against triangle count (256² faces, 512² output, sequential, moving eye)\n");
+    println!("| triangles | relief frame (ms) | mesh frame (ms) | mesh / relief |");
+    println!("|---|---|---|---|");
+    let target = Target::new(&gpu, 512, 512, false).unwrap();
+    let sizes: &[(usize, usize)] = if quick { &[(50, 25), (250, 125)] } else { &[(71, 71), (224, 224), (708, 708)] };
+    for &(nu, nv) in sizes {
+        let mesh = if (nu, nv) == (708, 708) && !quick { big.clone() } else { bumpy_sphere(nu, nv) };
+        let object = bake_at(&mesh, 256);
+        let mut r = Renderer::new(&gpu);
+        r.add_relief(object, Mat4::IDENTITY).unwrap();
+        r.add_mesh(&mesh, Mat4::IDENTITY);
+        r.render_path(&target, &path(&r, 3, true, true), Schedule::Sequential, |_, _| {}).unwrap();
+        let relief = stats(&r.render_path(&target, &path(&r, frames, true, true), Schedule::Sequential, |_, _| {}).unwrap());
+        r.render_path(&target, &path(&r, 2, true, false), Schedule::Sequential, |_, _| {}).unwrap();
+        let m = stats(&r.render_path(&target, &path(&r, frames.min(12), true, false), Schedule::Sequential, |_, _| {}).unwrap());
+        println!("| {} | {:.2} | {:.2} | {:.1}× |", mesh.triangles.len(), relief.frame, m.frame, m.frame / relief.frame);
+    }
+}

@@ -1,0 +1,141 @@
+//! The camera: right-handed, +Y up, looking down −Z in view space, depth 0 (near) to 1 (far).
+//!
+//! Orbit angles (docs/render.md): the azimuth is measured in the xz-plane from +z toward +x,
+//! the elevation up from the xz-plane; the eye is `target + distance·(cos el·sin az,
+//! sin el, cos el·cos az)`. The default target is the box centre and the default distance
+//! frames the box's bounding sphere in the field of view.
+
+use glam::{Mat4, Vec3, Vec4};
+use serde::Serialize;
+
+/// A perspective camera.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Camera {
+    pub eye: Vec3,
+    pub target: Vec3,
+    pub up: Vec3,
+    /// Vertical field of view, degrees.
+    pub fov_y_deg: f32,
+    pub near: f32,
+    pub far: f32,
+}
+
+/// A bounding sphere of the scene, used to place the clip planes and frame the view.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bounds {
+    pub centre: Vec3,
+    pub radius: f32,
+}
+
+impl Bounds {
+    pub fn from_box(min: Vec3, max: Vec3) -> Bounds {
+        Bounds { centre: 0.5 * (min + max), radius: (0.5 * (max - min).length()).max(1e-6) }
+    }
+
+    pub fn union(self, o: Bounds) -> Bounds {
+        let d = o.centre - self.centre;
+        let len = d.length();
+        if len + o.radius <= self.radius {
+            return self;
+        }
+        if len + self.radius <= o.radius {
+            return o;
+        }
+        let radius = 0.5 * (len + self.radius + o.radius);
+        let centre = self.centre + d * ((radius - self.radius) / len.max(1e-30));
+        Bounds { centre, radius }
+    }
+}
+
+/// Unit direction from the target toward the eye for orbit angles in degrees.
+pub fn orbit_direction(azimuth_deg: f32, elevation_deg: f32) -> Vec3 {
+    let (az, el) = (azimuth_deg.to_radians(), elevation_deg.to_radians());
+    Vec3::new(el.cos() * az.sin(), el.sin(), el.cos() * az.cos())
+}
+
+impl Camera {
+    /// A camera at `eye` looking at `target`, clip planes fitted to `bounds`.
+    pub fn look_at(eye: Vec3, target: Vec3, fov_y_deg: f32, bounds: Bounds) -> Camera {
+        let dir = (target - eye).normalize_or(Vec3::NEG_Z);
+        // +Y up unless looking (almost) straight up or down.
+        let up = if dir.y.abs() > 0.999 { Vec3::new(0.0, 0.0, -dir.y.signum()) } else { Vec3::Y };
+        let mut c = Camera { eye, target, up, fov_y_deg, near: 0.01, far: 100.0 };
+        c.fit_clip(bounds);
+        c
+    }
+
+    /// An orbit camera around `target`; `distance` defaults to framing `bounds` for the
+    /// field of view and aspect ratio (the narrower of the two angles).
+    pub fn orbit(target: Vec3, azimuth_deg: f32, elevation_deg: f32, distance: Option<f32>, fov_y_deg: f32, aspect: f32, bounds: Bounds) -> Camera {
+        let distance = distance.unwrap_or_else(|| framing_distance(bounds.radius + (bounds.centre - target).length(), fov_y_deg, aspect));
+        Camera::look_at(target + distance * orbit_direction(azimuth_deg, elevation_deg), target, fov_y_deg, bounds)
+    }
+
+    /// Near and far planes that enclose `bounds` (with a margin), the near plane kept
+    /// positive when the eye is inside them.
+    pub fn fit_clip(&mut self, bounds: Bounds) {
+        let d = (bounds.centre - self.eye).length();
+        let r = bounds.radius * 1.05;
+        self.far = (d + r).max(1e-3);
+        self.near = (d - r).max(self.far * 1e-4).max(1e-6);
+    }
+
+    /// World to view: right-handed, looking down −Z.
+    pub fn view(&self) -> Mat4 {
+        let f = (self.target - self.eye).normalize();
+        let s = f.cross(self.up).normalize();
+        let u = s.cross(f);
+        Mat4::from_cols(
+            Vec4::new(s.x, u.x, -f.x, 0.0),
+            Vec4::new(s.y, u.y, -f.y, 0.0),
+            Vec4::new(s.z, u.z, -f.z, 0.0),
+            Vec4::new(-s.dot(self.eye), -u.dot(self.eye), f.dot(self.eye), 1.0),
+        )
+    }
+
+    /// Perspective projection to wgpu's clip space (depth 0 to 1).
+    pub fn projection(&self, aspect: f32) -> Mat4 {
+        let f = 1.0 / (0.5 * self.fov_y_deg.to_radians()).tan();
+        let r = self.far / (self.near - self.far);
+        Mat4::from_cols(
+            Vec4::new(f / aspect, 0.0, 0.0, 0.0),
+            Vec4::new(0.0, f, 0.0, 0.0),
+            Vec4::new(0.0, 0.0, r, -1.0),
+            Vec4::new(0.0, 0.0, r * self.near, 0.0),
+        )
+    }
+}
+
+/// Distance at which a sphere of `radius` fills the narrower field of view.
+pub fn framing_distance(radius: f32, fov_y_deg: f32, aspect: f32) -> f32 {
+    let half_v = 0.5 * fov_y_deg.to_radians();
+    let half_h = (half_v.tan() * aspect).atan();
+    let half = half_v.min(half_h).max(1e-3);
+    radius / half.sin() * 1.02
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn orbit_convention() {
+        assert!((orbit_direction(0.0, 0.0) - Vec3::Z).length() < 1e-6);
+        assert!((orbit_direction(90.0, 0.0) - Vec3::X).length() < 1e-6);
+        assert!((orbit_direction(0.0, 90.0) - Vec3::Y).length() < 1e-6);
+    }
+
+    #[test]
+    fn framing_puts_the_sphere_inside_the_frustum() {
+        let b = Bounds { centre: Vec3::ONE, radius: 2.0 };
+        let c = Camera::orbit(b.centre, 30.0, 20.0, None, 45.0, 1.0, b);
+        let vp = c.projection(1.0) * c.view();
+        for p in [Vec3::X, Vec3::Y, Vec3::Z, -Vec3::X, -Vec3::Y, -Vec3::Z] {
+            let q = vp.project_point3(b.centre + 2.0 * p);
+            assert!(q.x.abs() <= 1.0 && q.y.abs() <= 1.0 && (0.0..=1.0).contains(&q.z), "{q:?}");
+        }
+        // Looking straight down does not degenerate.
+        let c = Camera::orbit(b.centre, 0.0, 90.0, None, 45.0, 1.0, b);
+        assert!(c.view().is_finite());
+    }
+}

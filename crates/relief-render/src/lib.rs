@@ -1,0 +1,35 @@
+//! wgpu renderer for relief objects, and the direct mesh renderer used as ground truth.
+//!
+//! * [`Gpu`]: one device set-up path, headless (offscreen [`Target`] read back to images) or
+//!   for a window surface; on a machine without a GPU it runs on Mesa's lavapipe.
+//! * [`Renderer`]: relief objects (visible faces pre-warped on the CPU by relief-warp,
+//!   uploaded into textures created once, drawn as face quads with per-pixel tangent-space
+//!   Blinn–Phong lighting and corrected fragment depth) and meshes (drawn from their
+//!   triangles with the same camera, lights, material and lighting WGSL), in one depth buffer.
+//! * [`Schedule`]: sequential, or CPU warp of frame n+1 overlapped with the GPU draw of frame n.
+//! * [`Camera`] (orbit convention in docs/render.md), [`Light`], [`Material`].
+//! * [`metrics`]: PSNR and coverage IoU between renders; [`output`]: PNG and EXR writers.
+//! * [`viewer`]: the interactive window behind `relief view`.
+//!
+//! It does not bake, import or warp (relief-bake, relief-mesh, relief-warp do).
+
+mod camera;
+mod device;
+mod error;
+mod lighting;
+mod mesh_gpu;
+pub mod metrics;
+pub mod output;
+mod relief_gpu;
+mod renderer;
+mod target;
+pub mod viewer;
+
+pub use camera::{framing_distance, orbit_direction, Bounds, Camera};
+pub use device::{AdapterSummary, Gpu};
+pub use error::{RenderError, Result};
+pub use lighting::{parse_vec3, Light, Material, MAX_LIGHTS};
+pub use relief_warp::Variant;
+pub use renderer::{FrameReport, FrameSpec, FrameTimings, Renderer, Schedule};
+pub use target::{check_size, DepthBuffer, Target, Views, COLOR_FORMAT, DEPTH_FORMAT, GBUFFER_FORMAT};
+pub use glam;

@@ -1,0 +1,213 @@
+//! A relief object on the GPU and the per-frame CPU side: choose the visible faces, pre-warp
+//! them, upload the warped images.
+//!
+//! Each baked face owns two sets of textures (colour RGBA8 sRGB, normal-depth RGBA32F) sized
+//! for the largest target the warp can return (`MAX_SCALE` × the face), created once. Set
+//! `k` is written while the GPU may still be drawing with set `1 − k`: that is the double
+//! buffering the overlapped schedule needs.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use glam::{DVec3, Mat3, Mat4, Vec3};
+use relief_core::{Face, FaceFrame, ReliefObject};
+use relief_warp::{Variant, WarpedFace, Warper, MAX_SCALE};
+
+use crate::camera::Bounds;
+use crate::device::Gpu;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct FaceRaw {
+    pub model: [[f32; 4]; 4],
+    pub corner: [f32; 4],
+    pub edge_u: [f32; 4],
+    pub edge_v: [f32; 4],
+    pub tangent: [f32; 4],
+    pub bitangent: [f32; 4],
+    pub normal: [f32; 4],
+    pub params: [f32; 4],
+}
+
+pub(crate) struct FaceSet {
+    pub color: wgpu::Texture,
+    pub normal_depth: wgpu::Texture,
+    pub uniform: wgpu::Buffer,
+    pub bind_group: wgpu::BindGroup,
+}
+
+pub(crate) struct FaceGpu {
+    pub face: Face,
+    pub frame: FaceFrame,
+    pub sets: [FaceSet; 2],
+}
+
+pub(crate) struct ReliefGpu {
+    pub object: Arc<ReliefObject>,
+    pub model: Mat4,
+    pub inverse: Mat4,
+    pub faces: Vec<FaceGpu>,
+    pub bounds: Bounds,
+}
+
+/// The faces one frame draws, and what preparing them cost.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Prepared {
+    /// (relief index, face index) of every face with something to draw.
+    pub faces: Vec<(usize, usize)>,
+    pub warp_s: f64,
+    pub upload_s: f64,
+    pub warnings: Vec<String>,
+}
+
+/// Largest warped target for a face of `n` texels along an axis.
+fn max_target(n: u32) -> u32 {
+    (MAX_SCALE * n as f64).ceil().max(1.0) as u32
+}
+
+impl ReliefGpu {
+    pub fn new(gpu: &Gpu, object: Arc<ReliefObject>, model: Mat4, layout: &wgpu::BindGroupLayout) -> Result<ReliefGpu, String> {
+        let max_side = gpu.max_texture_side();
+        let mut faces = Vec::new();
+        for (&face, tex) in &object.faces {
+            let frame = object.frame(face);
+            if tex.width != frame.width || tex.height != frame.height {
+                return Err(format!("face {face}: texture is {}x{} but the box needs {}x{}", tex.width, tex.height, frame.width, frame.height));
+            }
+            let (w, h) = (max_target(frame.width), max_target(frame.height));
+            if w > max_side || h > max_side {
+                return Err(format!("face {face}: a warped target of {w}x{h} exceeds the device's {max_side} texels per side"));
+            }
+            let set = |k: usize| {
+                let make = |label: &str, format| {
+                    gpu.device.create_texture(&wgpu::TextureDescriptor {
+                        label: Some(&format!("{face} {label} {k}")),
+                        size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+                        mip_level_count: 1,
+                        sample_count: 1,
+                        dimension: wgpu::TextureDimension::D2,
+                        format,
+                        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+                        view_formats: &[],
+                    })
+                };
+                let color = make("colour", wgpu::TextureFormat::Rgba8UnormSrgb);
+                let normal_depth = make("normal-depth", wgpu::TextureFormat::Rgba32Float);
+                let uniform = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("face"),
+                    size: std::mem::size_of::<FaceRaw>() as u64,
+                    usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                });
+                let cv = color.create_view(&Default::default());
+                let nv = normal_depth.create_view(&Default::default());
+                let bind_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("face"),
+                    layout,
+                    entries: &[
+                        wgpu::BindGroupEntry { binding: 0, resource: uniform.as_entire_binding() },
+                        wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&cv) },
+                        wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(&nv) },
+                    ],
+                });
+                FaceSet { color, normal_depth, uniform, bind_group }
+            };
+            faces.push(FaceGpu { face, frame, sets: [set(0), set(1)] });
+        }
+        let b = &object.relief_box;
+        let (lo, hi) = (b.min.as_vec3(), b.max().as_vec3());
+        let mut wlo = Vec3::splat(f32::INFINITY);
+        let mut whi = Vec3::splat(f32::NEG_INFINITY);
+        for i in 0..8 {
+            let c = Vec3::new(if i & 1 == 0 { lo.x } else { hi.x }, if i & 2 == 0 { lo.y } else { hi.y }, if i & 4 == 0 { lo.z } else { hi.z });
+            let p = model.transform_point3(c);
+            wlo = wlo.min(p);
+            whi = whi.max(p);
+        }
+        Ok(ReliefGpu { object, model, inverse: model.inverse(), faces, bounds: Bounds::from_box(wlo, whi) })
+    }
+
+    /// Whether an object-space eye is inside (or on) the bake box.
+    pub fn eye_inside(&self, eye: DVec3) -> bool {
+        let b = &self.object.relief_box;
+        (eye - b.min).min_element() >= 0.0 && (b.max() - eye).min_element() >= 0.0
+    }
+
+    fn face_raw(&self, fg: &FaceGpu, w: &WarpedFace) -> FaceRaw {
+        let fr = &fg.frame;
+        let corner = fr.origin + w.origin_u * fr.a + w.origin_v * fr.b;
+        let edge_u = w.width * fr.a;
+        let edge_v = w.height * fr.b;
+        // World-space tangent frame (rigid or uniformly scaled model matrices).
+        let lin = Mat3::from_mat4(self.model);
+        let (t, b, n) = fr.tangent_frame();
+        let world = |d: DVec3| (lin * d.as_vec3()).normalize_or(Vec3::Z).extend(0.0).to_array();
+        FaceRaw {
+            model: self.model.to_cols_array_2d(),
+            corner: corner.as_vec3().extend(1.0).to_array(),
+            edge_u: edge_u.as_vec3().extend(0.0).to_array(),
+            edge_v: edge_v.as_vec3().extend(0.0).to_array(),
+            tangent: world(t),
+            bitangent: world(b),
+            normal: world(n),
+            params: [w.coefficients.k3 as f32, w.target_width as f32, w.target_height as f32, 0.0],
+        }
+    }
+}
+
+/// Pre-warp the faces of every relief visible from `eye_world` with `warpers` (one per
+/// relief, holding this set's CPU staging) and upload them into texture set `set`.
+pub(crate) fn warp_and_upload(queue: &wgpu::Queue, reliefs: &[ReliefGpu], warpers: &mut [&mut Warper], set: usize, eye_world: Vec3, variant: Variant, out: &mut Prepared) {
+    out.faces.clear();
+    out.warnings.clear();
+    out.warp_s = 0.0;
+    out.upload_s = 0.0;
+    let mut inputs = Vec::with_capacity(3);
+    let mut visible = Vec::with_capacity(3);
+    for (ri, (relief, warper)) in reliefs.iter().zip(warpers.iter_mut()).enumerate() {
+        let eye = relief.inverse.transform_point3(eye_world).as_dvec3();
+        if !eye.is_finite() {
+            out.warnings.push(format!("relief object {ri}: the eye is not finite in object space; nothing drawn"));
+            continue;
+        }
+        if relief.eye_inside(eye) {
+            out.warnings.push(format!(
+                "relief object {ri}: the eye is inside its box; relief faces are only seen from outside, so none of its faces is drawn"
+            ));
+        }
+        // A face is visible iff the eye is on its outward side: n·(Ct − p) > 0 (at most three).
+        visible.clear();
+        inputs.clear();
+        for (fi, fg) in relief.faces.iter().enumerate() {
+            if fg.frame.normal.dot(eye - fg.frame.origin) > 0.0 {
+                visible.push(fi);
+                inputs.push((&fg.frame, &relief.object.faces[&fg.face]));
+            }
+        }
+        let t0 = Instant::now();
+        let results: Vec<Option<&WarpedFace>> = warper.warp_faces(&inputs, eye, variant).map(|r| r.ok().filter(|w| !w.is_empty())).collect();
+        let t1 = Instant::now();
+        for (&fi, w) in visible.iter().zip(results) {
+            let Some(w) = w else { continue };
+            let fg = &relief.faces[fi];
+            let fs = &fg.sets[set];
+            let size = wgpu::Extent3d { width: w.target_width, height: w.target_height, depth_or_array_layers: 1 };
+            queue.write_texture(
+                fs.color.as_image_copy(),
+                bytemuck::cast_slice(w.color()),
+                wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(4 * w.target_width), rows_per_image: Some(w.target_height) },
+                size,
+            );
+            queue.write_texture(
+                fs.normal_depth.as_image_copy(),
+                bytemuck::cast_slice(w.normal_depth()),
+                wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(16 * w.target_width), rows_per_image: Some(w.target_height) },
+                size,
+            );
+            queue.write_buffer(&fs.uniform, 0, bytemuck::bytes_of(&relief.face_raw(fg, w)));
+            out.faces.push((ri, fi));
+        }
+        out.warp_s += (t1 - t0).as_secs_f64();
+        out.upload_s += t1.elapsed().as_secs_f64();
+    }
+}

@@ -1,0 +1,115 @@
+// A relief face: the quad of one pre-warped face, lit per pixel in the face's tangent space.
+//
+// The quad spans corner + [0,1]·edge_u + [0,1]·edge_v in object space (the placement the
+// warp returned). Each fragment samples the warped colour and normal-depth (bilinear,
+// weighted by coverage; empty texels carry none), and writes the depth of the relief
+// point it shows: X = Ct + (1 + k3·s)(P − Ct), i.e. X_view = (1 + k3·s)·P_view (THEORY.md §4).
+
+struct Face {
+    model: mat4x4<f32>,
+    corner: vec4<f32>,
+    edge_u: vec4<f32>,
+    edge_v: vec4<f32>,
+    // World-space orthonormal tangent frame (x, y, z) = (â, n × â, n).
+    tangent: vec4<f32>,
+    bitangent: vec4<f32>,
+    normal: vec4<f32>,
+    // k3, target width, target height (texels), unused.
+    params: vec4<f32>,
+};
+
+@group(1) @binding(0) var<uniform> face: Face;
+@group(1) @binding(1) var color_tex: texture_2d<f32>;
+@group(1) @binding(2) var nd_tex: texture_2d<f32>;
+
+struct VOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) texel: vec2<f32>,
+    @location(1) view_pos: vec3<f32>,
+    // Tangent space: toward the eye, and toward each light, from the quad point.
+    @location(2) v_ts: vec3<f32>,
+    @location(3) l0: vec3<f32>,
+    @location(4) l1: vec3<f32>,
+    @location(5) l2: vec3<f32>,
+    @location(6) l3: vec3<f32>,
+};
+
+fn to_tangent(d: vec3<f32>) -> vec3<f32> {
+    return vec3<f32>(dot(d, face.tangent.xyz), dot(d, face.bitangent.xyz), dot(d, face.normal.xyz));
+}
+
+fn light_ts(i: u32, world: vec3<f32>) -> vec3<f32> {
+    let p = globals.lights[i].position;
+    return to_tangent(p.xyz - p.w * world);
+}
+
+@vertex
+fn vs(@builtin(vertex_index) index: u32) -> VOut {
+    // Triangle strip: (0,0) (1,0) (0,1) (1,1).
+    let st = vec2<f32>(f32(index & 1u), f32(index >> 1u));
+    let p_obj = face.corner.xyz + st.x * face.edge_u.xyz + st.y * face.edge_v.xyz;
+    let world = (face.model * vec4<f32>(p_obj, 1.0)).xyz;
+    var o: VOut;
+    o.clip = globals.view_proj * vec4<f32>(world, 1.0);
+    o.texel = st * face.params.yz;
+    o.view_pos = (globals.view * vec4<f32>(world, 1.0)).xyz;
+    o.v_ts = to_tangent(globals.eye.xyz - world);
+    o.l0 = light_ts(0u, world);
+    o.l1 = light_ts(1u, world);
+    o.l2 = light_ts(2u, world);
+    o.l3 = light_ts(3u, world);
+    return o;
+}
+
+struct FOut {
+    @location(0) color: vec4<f32>,
+    @location(1) gbuffer: vec4<f32>,
+    @builtin(frag_depth) depth: f32,
+};
+
+@fragment
+fn fs(in: VOut) -> FOut {
+    let size = vec2<i32>(i32(face.params.y), i32(face.params.z));
+    let p = in.texel - vec2<f32>(0.5);
+    let p0 = floor(p);
+    let fr = p - p0;
+    let i0 = vec2<i32>(p0);
+    var acc_c = vec3<f32>(0.0);
+    var acc_nd = vec4<f32>(0.0);
+    var cov = 0.0;
+    for (var k = 0; k < 4; k = k + 1) {
+        let o = vec2<i32>(k & 1, k >> 1u);
+        let q = clamp(i0 + o, vec2<i32>(0), size - vec2<i32>(1));
+        let w = select(1.0 - fr.x, fr.x, o.x == 1) * select(1.0 - fr.y, fr.y, o.y == 1);
+        let c = textureLoad(color_tex, q, 0);
+        let wa = w * c.a;
+        acc_c = acc_c + wa * c.rgb;
+        acc_nd = acc_nd + wa * textureLoad(nd_tex, q, 0);
+        cov = cov + wa;
+    }
+    // Less than half covered: outside the relief's silhouette.
+    if (cov < 0.5) {
+        discard;
+    }
+    let albedo = acc_c / cov;
+    let s = clamp(acc_nd.w / cov, 0.0, 1.0);
+    let n = safe_normalize(acc_nd.xyz, vec3<f32>(0.0, 0.0, 1.0));
+    let k3 = face.params.x;
+    // The relief point X seen here: toward the eye the same direction as from P; toward a
+    // point light, (L − X) = (L − P) + k3·s·(Ct − P).
+    let v = safe_normalize(in.v_ts, vec3<f32>(0.0, 0.0, 1.0));
+    let shift = k3 * s * in.v_ts;
+    var l: array<vec3<f32>, 4>;
+    l[0] = in.l0 + globals.lights[0].position.w * shift;
+    l[1] = in.l1 + globals.lights[1].position.w * shift;
+    l[2] = in.l2 + globals.lights[2].position.w * shift;
+    l[3] = in.l3 + globals.lights[3].position.w * shift;
+    var o: FOut;
+    o.color = vec4<f32>(shade(albedo, n, v, l), 1.0);
+    let x_view = in.view_pos * (1.0 + k3 * s);
+    let clip = globals.proj * vec4<f32>(x_view, 1.0);
+    o.depth = clamp(clip.z / clip.w, 0.0, 1.0);
+    let n_world = n.x * face.tangent.xyz + n.y * face.bitangent.xyz + n.z * face.normal.xyz;
+    o.gbuffer = vec4<f32>(n_world, -x_view.z);
+    return o;
+}

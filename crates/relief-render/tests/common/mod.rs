@@ -1,0 +1,168 @@
+//! Shared by the rendering tests: analytic meshes built here, baked here, so the relief
+//! render and the mesh render come from the same geometry. A missing adapter fails the
+//! test (it never skips).
+
+#![allow(dead_code)]
+
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+use glam::{DVec3, Mat4, Vec2, Vec3, Vec4};
+use relief_bake::{bake, BakeOptions};
+use relief_core::{Face, ReliefObject, SourceRecord};
+use relief_mesh::{Material, Mesh};
+use relief_render::{Camera, FrameSpec, Gpu, Renderer, Target};
+
+pub fn gpu() -> Gpu {
+    match Gpu::headless() {
+        Ok(g) => g,
+        Err(e) => panic!("rendering tests need a graphics adapter and do not skip without one: {e}"),
+    }
+}
+
+pub fn material(color: Vec4) -> Material {
+    Material { base_color_factor: color, ..Material::default() }
+}
+
+/// A parametric surface on a (nu+1)×(nv+1) grid, counter-clockwise seen from outside.
+pub fn parametric(nu: usize, nv: usize, color: Vec4, f: impl Fn(f64, f64) -> (DVec3, DVec3)) -> Mesh {
+    let mut mesh = Mesh { materials: vec![material(color)], ..Default::default() };
+    for j in 0..=nv {
+        for i in 0..=nu {
+            let (p, n) = f(i as f64 / nu as f64, j as f64 / nv as f64);
+            mesh.positions.push(p.as_vec3());
+            mesh.normals.push(n.as_vec3());
+            mesh.uvs.push(Vec2::new(i as f32 / nu as f32, j as f32 / nv as f32));
+            mesh.colors.push(Vec4::ONE);
+        }
+    }
+    let idx = |i: usize, j: usize| (j * (nu + 1) + i) as u32;
+    for j in 0..nv {
+        for i in 0..nu {
+            let (a, b, c, d) = (idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1));
+            for t in [[a, b, c], [a, c, d]] {
+                let (p0, p1, p2) = (mesh.positions[t[0] as usize], mesh.positions[t[1] as usize], mesh.positions[t[2] as usize]);
+                if (p1 - p0).cross(p2 - p0).length_squared() > 0.0 {
+                    mesh.triangles.push(t);
+                    mesh.triangle_materials.push(0);
+                }
+            }
+        }
+    }
+    mesh
+}
+
+pub fn sphere(centre: DVec3, r: f64, nu: usize, nv: usize, color: Vec4) -> Mesh {
+    parametric(nu, nv, color, |s, t| {
+        let (phi, theta) = (2.0 * PI * s, PI * t);
+        let n = DVec3::new(theta.sin() * phi.cos(), theta.cos(), -theta.sin() * phi.sin());
+        (centre + n * r, n)
+    })
+}
+
+/// A torus around +y: a shape with concavities and self-occlusion.
+pub fn torus(big_r: f64, r: f64, nu: usize, nv: usize, color: Vec4) -> Mesh {
+    parametric(nu, nv, color, |s, t| {
+        let (phi, theta) = (2.0 * PI * s, 2.0 * PI * t);
+        let ring = DVec3::new(phi.cos(), 0.0, -phi.sin());
+        let n = ring * theta.cos() + DVec3::Y * theta.sin();
+        (ring * big_r + n * r, n)
+    })
+}
+
+/// An axis-aligned box, flat-shaded.
+pub fn cuboid(lo: DVec3, hi: DVec3, color: Vec4) -> Mesh {
+    let mut mesh = Mesh { materials: vec![material(color)], ..Default::default() };
+    for face in Face::ALL {
+        let n = face.normal().as_dvec3();
+        let (r, u) = face.right_up();
+        let (r, u) = (r.as_dvec3(), u.as_dvec3());
+        let c = (lo + hi) * 0.5 + n * (hi - lo) * 0.5;
+        let half = (hi - lo) * 0.5;
+        let base = mesh.positions.len() as u32;
+        for (sr, su) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+            mesh.positions.push((c + r * half * sr + u * half * su).as_vec3());
+            mesh.normals.push(n.as_vec3());
+            mesh.uvs.push(Vec2::ZERO);
+            mesh.colors.push(Vec4::ONE);
+        }
+        mesh.triangles.push([base, base + 1, base + 2]);
+        mesh.triangles.push([base, base + 2, base + 3]);
+        mesh.triangle_materials.extend([0, 0]);
+    }
+    mesh
+}
+
+/// A two-sided square in the plane through `centre` spanned by `u` and `v` (half-extents).
+pub fn quad(centre: Vec3, u: Vec3, v: Vec3, color: Vec4) -> Mesh {
+    let n = u.cross(v).normalize();
+    let mut mesh = Mesh { materials: vec![material(color)], ..Default::default() };
+    for (su, sv) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+        mesh.positions.push(centre + u * su + v * sv);
+        mesh.normals.push(n);
+        mesh.uvs.push(Vec2::ZERO);
+        mesh.colors.push(Vec4::ONE);
+    }
+    mesh.triangles = vec![[0, 1, 2], [0, 2, 3]];
+    mesh.triangle_materials = vec![0, 0];
+    mesh
+}
+
+pub fn bake_mesh(mesh: &Mesh, resolution: u32) -> Arc<ReliefObject> {
+    let source = SourceRecord { file: "generated".into(), hash: "blake3:0".into(), triangles: mesh.triangles.len() as u64 };
+    let options = BakeOptions { resolution, samples: 2, ..BakeOptions::default() };
+    Arc::new(bake(mesh, source, &options, &|_| {}).expect("bake").0)
+}
+
+/// Render relief only and mesh only with the same spec; returns (relief, mesh).
+pub fn relief_and_mesh(gpu: &Gpu, renderer: &mut Renderer, target: &Target, spec: &FrameSpec) -> (image::RgbaImage, image::RgbaImage) {
+    let mut s = spec.clone();
+    s.draw_meshes = false;
+    s.draw_reliefs = true;
+    renderer.render(target, &s).expect("relief render");
+    let relief = target.read_color(gpu).expect("readback");
+    s.draw_meshes = true;
+    s.draw_reliefs = false;
+    renderer.render(target, &s).expect("mesh render");
+    let mesh = target.read_color(gpu).expect("readback");
+    (relief, mesh)
+}
+
+pub fn orbit(renderer: &Renderer, azimuth: f32, elevation: f32) -> Camera {
+    let b = renderer.bounds().unwrap();
+    Camera::orbit(b.centre, azimuth, elevation, None, 40.0, 1.0, b)
+}
+
+pub fn identity() -> Mat4 {
+    Mat4::IDENTITY
+}
+
+/// Save an image under target/test-renders/ for inspection when a test fails.
+pub fn keep(name: &str, img: &image::RgbaImage) {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("renders");
+    let _ = std::fs::create_dir_all(&dir);
+    let _ = img.save(dir.join(format!("{name}.png")));
+}
+
+/// Relief | mesh | coverage difference (red: relief only, green: mesh only), for inspection.
+pub fn keep_diff(name: &str, a: &image::RgbaImage, b: &image::RgbaImage) {
+    let (w, h) = a.dimensions();
+    let mut out = image::RgbaImage::from_pixel(3 * w, h, image::Rgba([40, 40, 40, 255]));
+    for (x, y, p) in a.enumerate_pixels() {
+        let q = b.get_pixel(x, y);
+        if p[3] > 0 {
+            out.put_pixel(x, y, *p);
+        }
+        if q[3] > 0 {
+            out.put_pixel(w + x, y, *q);
+        }
+        let d = match (p[3] > 0, q[3] > 0) {
+            (true, false) => [255, 0, 0, 255],
+            (false, true) => [0, 255, 0, 255],
+            (true, true) => [90, 90, 90, 255],
+            _ => [0, 0, 0, 255],
+        };
+        out.put_pixel(2 * w + x, y, image::Rgba(d));
+    }
+    keep(name, &out);
+}

@@ -1,0 +1,274 @@
+//! Rendering on the real device (lavapipe in CI): relief against mesh, depth, lighting,
+//! robustness. Every test fails, never skips, without an adapter.
+
+mod common;
+
+use common::*;
+use glam::{DVec3, Mat4, Vec3, Vec4};
+use relief_render::metrics::compare;
+use relief_render::{Camera, FrameSpec, Light, Material, Renderer, Schedule, Target, Variant};
+
+fn srgb(c: f32) -> u8 {
+    relief_mesh::linear_to_srgb(c)
+}
+
+#[test]
+fn flat_face_under_a_known_light_renders_the_expected_colour() {
+    let gpu = gpu();
+    let albedo = Vec3::new(0.6, 0.3, 0.15);
+    let mesh = cuboid(DVec3::splat(-1.0), DVec3::splat(1.0), albedo.extend(1.0));
+    let object = bake_mesh(&mesh, 64);
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(object, Mat4::IDENTITY).unwrap();
+    r.add_mesh(&mesh, Mat4::IDENTITY);
+    let target = Target::new(&gpu, 64, 64, false).unwrap();
+    let b = r.bounds().unwrap();
+    // Looking straight at the +z face, light from +z: n·l = 1, no specular.
+    let camera = Camera::look_at(Vec3::new(0.0, 0.0, 6.0), Vec3::ZERO, 30.0, b);
+    let mut spec = FrameSpec::new(camera);
+    spec.lights = vec![Light::directional(Vec3::Z, Vec3::ONE)];
+    spec.material = Material { ambient: 0.1, diffuse: 0.8, specular: 0.0, shininess: 16.0 };
+    let expected = (albedo * 0.9).to_array().map(srgb);
+    let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
+    keep("flat_relief", &relief);
+    for img in [&relief, &mesh_img] {
+        let p = img.get_pixel(32, 32);
+        for k in 0..3 {
+            assert!((p[k] as i32 - expected[k] as i32).abs() <= 2, "pixel {p:?}, expected {expected:?}");
+        }
+        assert_eq!(p[3], 255);
+        // Outside the box: transparent background.
+        assert_eq!(img.get_pixel(0, 0)[3], 0);
+    }
+    // With a specular term the two renderers still agree at the centre.
+    spec.material.specular = 0.5;
+    let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
+    let (p, q) = (relief.get_pixel(32, 32), mesh_img.get_pixel(32, 32));
+    for k in 0..3 {
+        assert!((p[k] as i32 - q[k] as i32).abs() <= 3, "relief {p:?} mesh {q:?}");
+    }
+    assert!(p[0] > expected[0], "specular adds light: {p:?} vs {expected:?}");
+}
+
+/// Render `mesh` and its bake from several views with two variants and check PSNR and
+/// coverage IoU against the mesh render (bounds quoted in docs/render.md).
+fn relief_against_mesh(name: &str, mesh: &relief_mesh::Mesh, resolution: u32, min_psnr_db: f64, min_iou: f64) {
+    let gpu = gpu();
+    let object = bake_mesh(mesh, resolution);
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(object, Mat4::IDENTITY).unwrap();
+    r.add_mesh(mesh, Mat4::IDENTITY);
+    let target = Target::new(&gpu, 192, 192, false).unwrap();
+    for (i, (az, el)) in [(0.0, 0.0), (35.0, 25.0), (120.0, -30.0), (210.0, 60.0), (300.0, 10.0)].into_iter().enumerate() {
+        for variant in [Variant::TwoPass, Variant::OnePass] {
+            let mut spec = FrameSpec::new(orbit(&r, az, el));
+            spec.variant = variant;
+            let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
+            let c = compare(&relief, &mesh_img);
+            keep_diff(&format!("{name}_{i}_{variant}"), &relief, &mesh_img);
+            eprintln!("{name} view {i} ({az}, {el}) {variant}: PSNR {:.1} dB, IoU {:.4}", c.psnr_db, c.coverage_iou);
+            assert!(c.psnr_db >= min_psnr_db, "{name} view {i} {variant}: PSNR {:.2} dB < {min_psnr_db}", c.psnr_db);
+            assert!(c.coverage_iou >= min_iou, "{name} view {i} {variant}: IoU {:.4} < {min_iou}", c.coverage_iou);
+        }
+    }
+}
+
+const MIN_IOU: f64 = 0.95;
+
+#[test]
+fn relief_of_a_bumpy_ellipsoid_matches_the_mesh_render_from_several_views() {
+    // Star-shaped from the box centre: the six faces see all of it.
+    let mesh = parametric(128, 64, Vec4::new(0.8, 0.5, 0.3, 1.0), |s, t| {
+        let (phi, theta) = (2.0 * std::f64::consts::PI * s, std::f64::consts::PI * t);
+        let d = DVec3::new(theta.sin() * phi.cos(), theta.cos(), -theta.sin() * phi.sin());
+        let radii = DVec3::new(1.3, 0.8, 1.0) * (1.0 + 0.06 * (5.0 * phi).sin() * (3.0 * theta).sin());
+        let p = d * radii;
+        // Normal of the implicit ellipsoid (ignoring the small bumps' tilt: the bake and the
+        // mesh use the same shading normals either way).
+        (p, (p / (radii * radii)).normalize())
+    });
+    relief_against_mesh("ellipsoid", &mesh, 128, 27.0, MIN_IOU);
+}
+
+#[test]
+fn relief_of_a_torus_matches_the_mesh_render_up_to_disocclusion() {
+    // The inside of the hole is partly hidden from all six faces: the relief leaves gaps
+    // there (a limit of six single-layer faces, not of the renderer), hence the lower IoU.
+    let mesh = torus(1.0, 0.4, 96, 48, Vec4::new(0.8, 0.5, 0.3, 1.0));
+    relief_against_mesh("torus", &mesh, 128, 27.0, 0.85);
+}
+
+/// Share of covered pixels whose dominant channel agrees between two renders.
+fn channel_agreement(a: &image::RgbaImage, b: &image::RgbaImage) -> f64 {
+    let dominant = |p: &image::Rgba<u8>| (0..3).max_by_key(|&k| p[k]).unwrap();
+    let (mut same, mut n) = (0, 0);
+    for (p, q) in a.pixels().zip(b.pixels()) {
+        if p[3] > 0 && q[3] > 0 {
+            n += 1;
+            if dominant(p) == dominant(q) {
+                same += 1;
+            }
+        }
+    }
+    same as f64 / n.max(1) as f64
+}
+
+#[test]
+fn two_overlapping_relief_objects_intersect_correctly() {
+    let gpu = gpu();
+    let red = sphere(DVec3::ZERO, 1.0, 64, 32, Vec4::new(0.9, 0.1, 0.1, 1.0));
+    let green = sphere(DVec3::ZERO, 1.0, 64, 32, Vec4::new(0.1, 0.9, 0.1, 1.0));
+    let (red_obj, green_obj) = (bake_mesh(&red, 96), bake_mesh(&green, 96));
+    // Interpenetrating spheres: the intersection curve is only right with corrected depth.
+    let (m_red, m_green) = (Mat4::from_translation(Vec3::new(-0.5, 0.0, 0.0)), Mat4::from_translation(Vec3::new(0.5, 0.1, 0.2)));
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(red_obj, m_red).unwrap();
+    r.add_relief(green_obj, m_green).unwrap();
+    r.add_mesh(&red, m_red);
+    r.add_mesh(&green, m_green);
+    let target = Target::new(&gpu, 160, 160, false).unwrap();
+    for (az, el) in [(0.0, 10.0), (70.0, 30.0), (160.0, -20.0)] {
+        let spec = FrameSpec::new(orbit(&r, az, el));
+        let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
+        keep(&format!("two_spheres_{az}_relief"), &relief);
+        keep(&format!("two_spheres_{az}_mesh"), &mesh_img);
+        let agree = channel_agreement(&relief, &mesh_img);
+        let c = compare(&relief, &mesh_img);
+        eprintln!("({az}, {el}): agreement {agree:.4}, IoU {:.4}, PSNR {:.1}", c.coverage_iou, c.psnr_db);
+        assert!(agree > 0.99, "which sphere is in front disagrees on {:.2}% of pixels", 100.0 * (1.0 - agree));
+        assert!(c.coverage_iou > MIN_IOU);
+    }
+}
+
+#[test]
+fn relief_object_crossing_an_ordinary_mesh_is_depth_correct() {
+    let gpu = gpu();
+    let red = sphere(DVec3::ZERO, 1.0, 64, 32, Vec4::new(0.9, 0.1, 0.1, 1.0));
+    let object = bake_mesh(&red, 96);
+    // A green plane cutting the sphere obliquely.
+    let plane = quad(Vec3::new(0.0, 0.1, 0.0), Vec3::new(1.6, 0.0, 0.5), Vec3::new(0.0, 0.4, 1.4), Vec4::new(0.1, 0.9, 0.1, 1.0));
+    let mut with_relief = Renderer::new(&gpu);
+    with_relief.add_relief(object, Mat4::IDENTITY).unwrap();
+    with_relief.add_mesh(&plane, Mat4::IDENTITY);
+    let mut ground_truth = Renderer::new(&gpu);
+    ground_truth.add_mesh(&red, Mat4::IDENTITY);
+    ground_truth.add_mesh(&plane, Mat4::IDENTITY);
+    let target = Target::new(&gpu, 160, 160, false).unwrap();
+    for (az, el) in [(20.0, 15.0), (100.0, 40.0), (250.0, -25.0)] {
+        let spec = FrameSpec::new(orbit(&ground_truth, az, el));
+        with_relief.render(&target, &spec).unwrap();
+        let a = target.read_color(&gpu).unwrap();
+        ground_truth.render(&target, &spec).unwrap();
+        let b = target.read_color(&gpu).unwrap();
+        keep(&format!("plane_{az}_relief"), &a);
+        keep(&format!("plane_{az}_mesh"), &b);
+        let agree = channel_agreement(&a, &b);
+        eprintln!("({az}, {el}): agreement {agree:.4}");
+        assert!(agree > 0.99, "relief and mesh disagree on which is in front on {:.2}% of pixels", 100.0 * (1.0 - agree));
+    }
+}
+
+#[test]
+fn an_eye_inside_the_box_warns_and_renders_no_nan() {
+    let gpu = gpu();
+    let mesh = sphere(DVec3::ZERO, 1.0, 32, 16, Vec4::ONE);
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(bake_mesh(&mesh, 32), Mat4::IDENTITY).unwrap();
+    let plane = quad(Vec3::new(0.0, 0.0, -3.0), Vec3::X * 2.0, Vec3::Y * 2.0, Vec4::ONE);
+    r.add_mesh(&plane, Mat4::IDENTITY);
+    let target = Target::new(&gpu, 64, 64, true).unwrap();
+    let b = r.bounds().unwrap();
+    for eye in [Vec3::ZERO, Vec3::new(0.3, -0.2, 0.95), Vec3::new(0.0, 0.0, 1.0)] {
+        let camera = Camera::look_at(eye, Vec3::new(0.0, 0.0, -3.0), 60.0, b);
+        let report = r.render(&target, &FrameSpec::new(camera)).unwrap();
+        assert!(!report.warnings.is_empty(), "eye {eye:?}: expected a warning");
+        let g = target.read_gbuffer(&gpu).unwrap().unwrap();
+        assert!(g.iter().flatten().all(|x| x.is_finite()), "NaN in the G-buffer");
+        // What can be seen is drawn: the mesh behind.
+        let img = target.read_color(&gpu).unwrap();
+        assert!(img.get_pixel(32, 32)[3] == 255);
+    }
+}
+
+#[test]
+fn overlapped_schedule_draws_the_same_frames_as_sequential() {
+    let gpu = gpu();
+    let mesh = torus(1.0, 0.4, 48, 24, Vec4::new(0.8, 0.6, 0.2, 1.0));
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(bake_mesh(&mesh, 64), Mat4::IDENTITY).unwrap();
+    let target = Target::new(&gpu, 96, 96, false).unwrap();
+    let specs: Vec<FrameSpec> = (0..5).map(|i| FrameSpec::new(orbit(&r, 40.0 * i as f32, 20.0))).collect();
+    let mut frames = [Vec::new(), Vec::new()];
+    for (k, schedule) in [Schedule::Sequential, Schedule::Overlapped].into_iter().enumerate() {
+        let out = &mut frames[k];
+        let reports = r.render_path(&target, &specs, schedule, |_, _| out.push(target.read_color(&gpu).unwrap())).unwrap();
+        assert_eq!(reports.len(), specs.len());
+        assert!(reports.iter().all(|rep| rep.faces_drawn >= 1 && rep.faces_drawn <= 3));
+    }
+    for (i, (a, b)) in frames[0].iter().zip(&frames[1]).enumerate() {
+        assert!(a == b, "frame {i} differs between schedules");
+    }
+}
+
+#[test]
+fn every_variant_renders_and_at_most_three_faces_are_drawn() {
+    let gpu = gpu();
+    let mesh = sphere(DVec3::ZERO, 1.0, 32, 16, Vec4::ONE);
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(bake_mesh(&mesh, 48), Mat4::IDENTITY).unwrap();
+    let target = Target::new(&gpu, 64, 64, false).unwrap();
+    for variant in Variant::ALL {
+        let mut spec = FrameSpec::new(orbit(&r, 45.0, 35.0));
+        spec.variant = variant;
+        let rep = r.render(&target, &spec).unwrap();
+        assert_eq!(rep.faces_drawn, 3, "{variant}: a corner view sees three faces");
+        assert!(relief_render::metrics::coverage(&target.read_color(&gpu).unwrap()) > 0.1);
+        spec.camera = Camera::look_at(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO, 40.0, r.bounds().unwrap());
+        assert_eq!(r.render(&target, &spec).unwrap().faces_drawn, 1, "{variant}: a face-on view sees one face");
+    }
+}
+
+#[test]
+fn bad_arguments_give_clear_errors() {
+    let err = "two-passs".parse::<Variant>().unwrap_err().to_string();
+    assert!(err.contains("two-passs") && err.contains("one-pass"), "{err}");
+    let gpu = gpu();
+    let err = Target::new(&gpu, 0, 64, false).unwrap_err().to_string();
+    assert!(err.contains("0x64"), "{err}");
+    let err = relief_core::read_asset(std::path::Path::new("/nonexistent/thing.relief")).unwrap_err().to_string();
+    assert!(err.contains("thing.relief"), "{err}");
+    assert!("dir:0,0,0".parse::<Light>().is_err());
+    assert!("spot:1,2,3".parse::<Light>().unwrap_err().contains("dir:X,Y,Z"));
+    let mut r = Renderer::new(&gpu);
+    let target = Target::new(&gpu, 8, 8, false).unwrap();
+    let mut spec = FrameSpec::new(Camera::look_at(Vec3::Z, Vec3::ZERO, 40.0, relief_render::Bounds { centre: Vec3::ZERO, radius: 1.0 }));
+    spec.camera.fov_y_deg = 0.0;
+    assert!(r.render(&target, &spec).unwrap_err().to_string().contains("field of view"));
+}
+
+/// Runs in a child process with no display variables (see below).
+#[test]
+#[ignore = "run by headless_rendering_needs_no_display in a child process"]
+fn child_headless_render() {
+    assert!(std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none());
+    let gpu = gpu();
+    let mesh = cuboid(DVec3::splat(-1.0), DVec3::splat(1.0), Vec4::ONE);
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(bake_mesh(&mesh, 16), Mat4::IDENTITY).unwrap();
+    let target = Target::new(&gpu, 32, 32, false).unwrap();
+    r.render(&target, &FrameSpec::new(orbit(&r, 30.0, 20.0))).unwrap();
+    assert_eq!(target.read_color(&gpu).unwrap().get_pixel(16, 16)[3], 255);
+}
+
+#[test]
+fn headless_rendering_needs_no_display() {
+    let exe = std::env::current_exe().unwrap();
+    let out = std::process::Command::new(exe)
+        .args(["--exact", "child_headless_render", "--ignored", "--nocapture", "--test-threads=1"])
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success() && text.contains("1 passed"), "{text}");
+}

@@ -1,0 +1,336 @@
+//! `relief render`: a still of a relief asset (and optionally of the source mesh with the
+//! same camera), with a JSON report of the camera, timings and adapter.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use relief_render::glam::{Mat4, Vec3};
+use relief_render::{metrics, output, parse_vec3, Bounds, Camera, FrameReport, FrameSpec, Gpu, Light, Material, Renderer, Schedule, Target, Variant};
+use serde_json::json;
+
+#[derive(Args)]
+pub struct RenderArgs {
+    /// The relief asset directory (NAME.relief).
+    asset: PathBuf,
+    /// Eye position X,Y,Z in object space (exclusive with --orbit).
+    #[arg(long, value_parser = parse_vec, conflicts_with = "orbit")]
+    eye: Option<Vec3>,
+    /// Orbit camera AZIMUTH,ELEVATION[,DISTANCE] in degrees (azimuth from +z toward +x,
+    /// elevation up from the xz-plane); the distance defaults to framing the box.
+    #[arg(long, value_parser = parse_orbit, allow_hyphen_values = true)]
+    orbit: Option<(f32, f32, Option<f32>)>,
+    /// Point looked at, X,Y,Z (default: the box centre).
+    #[arg(long, value_parser = parse_vec, allow_hyphen_values = true)]
+    target: Option<Vec3>,
+    /// Vertical field of view in degrees.
+    #[arg(long, default_value_t = 40.0)]
+    fov: f32,
+    /// A light: dir:X,Y,Z[:R,G,B] (direction toward the light) or point:X,Y,Z[:R,G,B]
+    /// (position); repeat for up to four. Default: a white key light above-left of the eye.
+    #[arg(long, value_parser = parse_light, allow_hyphen_values = true)]
+    light: Vec<Light>,
+    /// Blinn-Phong material ka,kd,ks,shininess.
+    #[arg(long, value_parser = parse_material, default_value = "0.15,0.85,0.2,32")]
+    material: Material,
+    /// Pre-warp variant: two-pass, asymmetric, compensated, one-pass, reference.
+    #[arg(long, value_parser = parse_variant, default_value = "two-pass")]
+    variant: Variant,
+    /// Output size WxH in pixels.
+    #[arg(long, value_parser = parse_size, default_value = "512x512")]
+    size: (u32, u32),
+    /// Also render this model (OBJ/glTF) directly with the same camera into OUT.mesh.png.
+    #[arg(long)]
+    mesh: Option<PathBuf>,
+    /// Base-colour texture for the --mesh model when its files name none.
+    #[arg(long, requires = "mesh")]
+    mesh_texture: Option<PathBuf>,
+    /// Write world-space normal (RGB) and eye depth (A) as a float EXR (and OUT.mesh.exr
+    /// beside it with --mesh).
+    #[arg(long)]
+    gbuffer: Option<PathBuf>,
+    /// Opaque background colour R,G,B (linear, 0 to 1) instead of transparency.
+    #[arg(long, value_parser = parse_vec)]
+    background: Option<Vec3>,
+    /// Output PNG (alpha = coverage).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Also time N frames of a turntable around the target, sequential and overlapped,
+    /// with a static and a moving eye; medians go to the report.
+    #[arg(long, value_name = "N")]
+    bench: Option<usize>,
+    /// Print a machine-readable JSON report on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+fn parse_vec(s: &str) -> Result<Vec3, String> {
+    parse_vec3(s).ok_or_else(|| format!("expected X,Y,Z (three finite numbers), got `{s}`"))
+}
+
+fn parse_orbit(s: &str) -> Result<(f32, f32, Option<f32>), String> {
+    let v: Vec<f32> = s.split(',').map(|x| x.trim().parse::<f32>()).collect::<Result<_, _>>().map_err(|_| format!("expected AZIMUTH,ELEVATION[,DISTANCE], got `{s}`"))?;
+    match v[..] {
+        [a, e] if a.is_finite() && e.is_finite() => Ok((a, e, None)),
+        [a, e, d] if a.is_finite() && e.is_finite() && d.is_finite() && d > 0.0 => Ok((a, e, Some(d))),
+        _ => Err(format!("expected AZIMUTH,ELEVATION[,DISTANCE] with a positive distance, got `{s}`")),
+    }
+}
+
+fn parse_light(s: &str) -> Result<Light, String> {
+    s.parse()
+}
+
+fn parse_material(s: &str) -> Result<Material, String> {
+    s.parse()
+}
+
+fn parse_variant(s: &str) -> Result<Variant, String> {
+    s.parse::<Variant>().map_err(|e| e.to_string())
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("expected WxH with positive integers, got `{s}`");
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    let (w, h): (u32, u32) = (w.trim().parse().map_err(|_| bad())?, h.trim().parse().map_err(|_| bad())?);
+    if w == 0 || h == 0 {
+        return Err(format!("size `{s}`: both sides must be at least 1 pixel"));
+    }
+    Ok((w, h))
+}
+
+/// `out.png` -> `out.mesh.png`.
+fn sibling(path: &Path, infix: &str) -> PathBuf {
+    let stem = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+    let ext = path.extension().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "png".into());
+    path.with_file_name(format!("{stem}.{infix}.{ext}"))
+}
+
+fn ms(s: f64) -> f64 {
+    (s * 1e6).round() / 1e3
+}
+
+fn timings_json(r: &FrameReport) -> serde_json::Value {
+    let t = r.timings;
+    json!({ "warp_ms": ms(t.warp_s), "upload_ms": ms(t.upload_s), "draw_ms": ms(t.draw_s), "frame_ms": ms(t.frame_s) })
+}
+
+pub fn run(args: RenderArgs) -> Result<ExitCode> {
+    let (width, height) = args.size;
+    let object = Arc::new(relief_core::read_asset(&args.asset)?);
+    let mesh = match &args.mesh {
+        Some(path) => {
+            let options = relief_mesh::LoadOptions { texture: args.mesh_texture.clone() };
+            let (mesh, report) = relief_mesh::load(path, &options)?;
+            for w in &report.warnings {
+                eprintln!("warning: {w}");
+            }
+            Some(mesh)
+        }
+        None => None,
+    };
+    let gpu = Gpu::headless()?;
+    let target = Target::new(&gpu, width, height, args.gbuffer.is_some())?;
+    let mut renderer = Renderer::new(&gpu);
+    renderer.add_relief(object.clone(), Mat4::IDENTITY)?;
+    if let Some(m) = &mesh {
+        renderer.add_mesh(m, Mat4::IDENTITY);
+    }
+    let relief_bounds = renderer.relief_bounds().context("empty scene")?;
+    let scene_bounds = renderer.bounds().unwrap_or(relief_bounds);
+    let look_at = args.target.unwrap_or(relief_bounds.centre);
+    let aspect = width as f32 / height as f32;
+    if !(args.fov > 0.0 && args.fov < 180.0) {
+        bail!("--fov {}: the field of view must be between 0 and 180 degrees", args.fov);
+    }
+    let (az, el, dist) = args.orbit.unwrap_or((30.0, 20.0, None));
+    let frame_radius = Bounds { centre: relief_bounds.centre, radius: relief_bounds.radius };
+    let camera = match args.eye {
+        Some(eye) => {
+            if eye == look_at {
+                bail!("--eye equals the target {look_at:?}; the camera needs a direction");
+            }
+            Camera::look_at(eye, look_at, args.fov, scene_bounds)
+        }
+        None => {
+            let mut c = Camera::orbit(look_at, az, el, dist, args.fov, aspect, frame_radius);
+            c.fit_clip(scene_bounds);
+            c
+        }
+    };
+    let mut spec = FrameSpec::new(camera);
+    if !args.light.is_empty() {
+        spec.lights = args.light.clone();
+    }
+    spec.material = args.material;
+    spec.variant = args.variant;
+    spec.background = match args.background {
+        Some(c) => [c.x as f64, c.y as f64, c.z as f64, 1.0],
+        None => [0.0; 4],
+    };
+    spec.draw_meshes = false;
+    // The first frame compiles the pipelines (the software rasterizer JITs its shaders):
+    // report the second.
+    renderer.render(&target, &spec)?;
+    let relief_report = renderer.render(&target, &spec)?;
+    for w in &relief_report.warnings {
+        eprintln!("warning: {w}");
+    }
+    let relief_img = target.read_color(&gpu)?;
+    output::write_png(&args.output, &relief_img)?;
+    let mut outputs = vec![args.output.clone()];
+    if let Some(g) = &args.gbuffer {
+        let texels = target.read_gbuffer(&gpu)?.unwrap_or_default();
+        output::write_gbuffer_exr(g, width, height, &texels)?;
+        outputs.push(g.clone());
+    }
+    let mut mesh_json = serde_json::Value::Null;
+    if mesh.is_some() {
+        let mut ms_spec = spec.clone();
+        ms_spec.draw_meshes = true;
+        ms_spec.draw_reliefs = false;
+        renderer.render(&target, &ms_spec)?;
+        let report = renderer.render(&target, &ms_spec)?;
+        let img = target.read_color(&gpu)?;
+        let path = sibling(&args.output, "mesh");
+        output::write_png(&path, &img)?;
+        outputs.push(path.clone());
+        if let Some(g) = &args.gbuffer {
+            let texels = target.read_gbuffer(&gpu)?.unwrap_or_default();
+            let gp = sibling(g, "mesh");
+            output::write_gbuffer_exr(&gp, width, height, &texels)?;
+            outputs.push(gp);
+        }
+        let cmp = metrics::compare(&relief_img, &img);
+        mesh_json = json!({
+            "output": path, "triangles": report.mesh_triangles, "timings": timings_json(&report),
+            "psnr_db": if cmp.psnr_db.is_finite() { json!(cmp.psnr_db) } else { json!("inf") },
+            "coverage_iou": cmp.coverage_iou,
+        });
+    }
+    let bench = match args.bench {
+        Some(n) if n > 0 => Some(bench(&mut renderer, &target, &spec, n, mesh.is_some())?),
+        Some(_) => bail!("--bench needs at least one frame"),
+        None => None,
+    };
+    let report = json!({
+        "asset": args.asset,
+        "adapter": gpu.summary,
+        "size": [width, height],
+        "variant": args.variant.name(),
+        "camera": {
+            "eye": camera.eye, "target": camera.target, "up": camera.up, "fov_y_deg": camera.fov_y_deg,
+            "near": camera.near, "far": camera.far,
+            "view": camera.view().to_cols_array(), "projection": camera.projection(aspect).to_cols_array(),
+            "matrix_layout": "column-major, right-handed, clip depth 0..1",
+        },
+        "lights": spec.lights,
+        "material": spec.material,
+        "faces_drawn": relief_report.faces_drawn,
+        "timings": timings_json(&relief_report),
+        "mesh": mesh_json,
+        "bench": bench,
+        "warnings": relief_report.warnings,
+        "outputs": outputs,
+    });
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        let t = relief_report.timings;
+        println!(
+            "{}: {} faces, {}x{}, variant {}, {:.2} ms (warp {:.2}, upload {:.2}, draw {:.2}) on {}",
+            args.output.display(),
+            relief_report.faces_drawn,
+            width,
+            height,
+            args.variant,
+            t.frame_s * 1e3,
+            t.warp_s * 1e3,
+            t.upload_s * 1e3,
+            t.draw_s * 1e3,
+            gpu.summary
+        );
+        if !mesh_json.is_null() {
+            println!("{}: mesh, PSNR {} dB, coverage IoU {:.4}", mesh_json["output"].as_str().unwrap_or(""), mesh_json["psnr_db"], mesh_json["coverage_iou"].as_f64().unwrap_or(0.0));
+        }
+        if let Some(b) = &report.get("bench").filter(|b| !b.is_null()) {
+            println!("{}", serde_json::to_string_pretty(b)?);
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    if v.is_empty() {
+        return 0.0;
+    }
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+fn summary(reports: &[FrameReport]) -> serde_json::Value {
+    let m = |f: &dyn Fn(&FrameReport) -> f64| ms(median(reports.iter().map(f).collect()));
+    json!({
+        "frames": reports.len(),
+        "warp_ms": m(&|r| r.timings.warp_s), "upload_ms": m(&|r| r.timings.upload_s),
+        "draw_ms": m(&|r| r.timings.draw_s), "frame_ms": m(&|r| r.timings.frame_s),
+    })
+}
+
+/// Time `n` frames with a static eye and along a turntable, both schedules; plus the mesh.
+fn bench(renderer: &mut Renderer, target: &Target, spec: &FrameSpec, n: usize, with_mesh: bool) -> Result<serde_json::Value> {
+    let cam = spec.camera;
+    let offset = cam.eye - cam.target;
+    let radius = Vec3::new(offset.x, 0.0, offset.z).length();
+    let start = offset.x.atan2(offset.z);
+    let moving: Vec<FrameSpec> = (0..n)
+        .map(|i| {
+            let a = start + std::f32::consts::TAU * i as f32 / n as f32;
+            let mut s = spec.clone();
+            s.camera.eye = cam.target + Vec3::new(radius * a.sin(), offset.y, radius * a.cos());
+            s.lights = if spec.lights.is_empty() { vec![] } else { spec.lights.clone() };
+            s
+        })
+        .collect();
+    let still: Vec<FrameSpec> = vec![spec.clone(); n];
+    // Warm up (pipelines, first-use allocations).
+    renderer.render_path(target, &moving[..n.min(3)], Schedule::Sequential, |_, _| {})?;
+    let mut out = serde_json::Map::new();
+    for (name, path) in [("static", &still), ("moving", &moving)] {
+        let seq = renderer.render_path(target, path, Schedule::Sequential, |_, _| {})?;
+        let ovl = renderer.render_path(target, path, Schedule::Overlapped, |_, _| {})?;
+        let (s, o) = (summary(&seq), summary(&ovl));
+        let (sf, of) = (s["frame_ms"].as_f64().unwrap_or(0.0), o["frame_ms"].as_f64().unwrap_or(0.0));
+        let ideal = s["warp_ms"].as_f64().unwrap_or(0.0).max(s["upload_ms"].as_f64().unwrap_or(0.0) + s["draw_ms"].as_f64().unwrap_or(0.0));
+        out.insert(
+            name.into(),
+            json!({
+                "sequential": s, "overlapped": o,
+                "gain_percent": if of > 0.0 { (sf / of - 1.0) * 100.0 } else { 0.0 },
+                "ideal_frame_ms": ideal,
+                "efficiency_vs_ideal": if of > 0.0 { ideal / of } else { 0.0 },
+            }),
+        );
+    }
+    if with_mesh {
+        let meshes: Vec<FrameSpec> = moving
+            .iter()
+            .map(|s| {
+                let mut s = s.clone();
+                s.draw_meshes = true;
+                s.draw_reliefs = false;
+                s
+            })
+            .collect();
+        let r = renderer.render_path(target, &meshes, Schedule::Sequential, |_, _| {})?;
+        out.insert("mesh".into(), json!({ "triangles": renderer.mesh_triangles(), "frame": summary(&r) }));
+    }
+    Ok(serde_json::Value::Object(out))
+}

@@ -1,0 +1,45 @@
+//! `relief view`: an interactive window on a relief asset, optionally beside its mesh.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+
+use anyhow::Result;
+use clap::Args;
+use relief_render::viewer::{self, ViewerOptions};
+use relief_render::{Material, Variant};
+
+#[derive(Args)]
+pub struct ViewArgs {
+    /// The relief asset directory (NAME.relief).
+    asset: PathBuf,
+    /// The source model, to toggle to the direct mesh render with `M` for comparison.
+    #[arg(long)]
+    mesh: Option<PathBuf>,
+    /// Base-colour texture for the --mesh model when its files name none.
+    #[arg(long, requires = "mesh")]
+    mesh_texture: Option<PathBuf>,
+    /// Initial pre-warp variant (switch with V or 1-5).
+    #[arg(long, value_parser = |s: &str| s.parse::<Variant>().map_err(|e| e.to_string()), default_value = "two-pass")]
+    variant: Variant,
+    /// Vertical field of view in degrees.
+    #[arg(long, default_value_t = 40.0)]
+    fov: f32,
+}
+
+pub fn run(args: ViewArgs) -> Result<ExitCode> {
+    let object = Arc::new(relief_core::read_asset(&args.asset)?);
+    let mesh = match &args.mesh {
+        Some(path) => {
+            let (mesh, report) = relief_mesh::load(path, &relief_mesh::LoadOptions { texture: args.mesh_texture.clone() })?;
+            for w in &report.warnings {
+                eprintln!("warning: {w}");
+            }
+            Some(mesh)
+        }
+        None => None,
+    };
+    eprintln!("left drag: orbit · wheel: zoom · right or shift+left drag: light · V/1-5: variant · M: mesh/relief · B: both · Esc: quit");
+    viewer::run(ViewerOptions { object, mesh, variant: args.variant, material: Material::default(), fov_y_deg: args.fov, size: (960, 720) })?;
+    Ok(ExitCode::SUCCESS)
+}
