@@ -106,11 +106,11 @@ impl SharedPlane<'_> {
     /// No other thread reads or writes texel `idx` concurrently: each caller owns whole
     /// lines (two-pass) or a rectangle (one-pass quadrants) of the image.
     #[inline(always)]
-    pub unsafe fn put(&self, idx: usize, color: [u8; 4], nd: [f32; 4], uv: [f32; 2]) {
+    pub unsafe fn put(&self, idx: usize, color: u32, nd: [f32; 4], uv: [f32; 2]) {
         assert!(idx < self.len, "target index out of bounds");
         // SAFETY: in bounds (checked above); exclusive by the caller's contract.
         unsafe {
-            *self.color.add(idx) = color;
+            *self.color.add(idx) = color.to_le_bytes();
             *self.nd.add(idx) = nd;
             if self.track {
                 *self.uv.add(idx) = uv;
@@ -122,13 +122,27 @@ impl SharedPlane<'_> {
         self.has_aux
     }
 
+    /// Clear `len` consecutive texels from `idx`.
+    ///
+    /// # Safety
+    /// As for [`SharedPlane::put`], for every texel of the run.
+    #[inline(always)]
+    pub unsafe fn clear_run(&self, idx: usize, len: usize) {
+        assert!(idx.checked_add(len).is_some_and(|end| end <= self.len), "target index out of bounds");
+        // SAFETY: in bounds (checked above); exclusive by the caller's contract.
+        unsafe {
+            std::slice::from_raw_parts_mut(self.color.add(idx), len).fill(EMPTY_COLOR);
+            std::slice::from_raw_parts_mut(self.nd.add(idx), len).fill(EMPTY_ND);
+        }
+    }
+
     /// Write the auxiliary channel of one texel (intermediate images).
     ///
     /// # Safety
     /// As for [`SharedPlane::put`].
     #[inline(always)]
     pub unsafe fn put_aux(&self, idx: usize, a: f32) {
-        assert!(idx < self.len && self.has_aux, "target index out of bounds");
+        assert!(idx < self.len && self.has_aux, "intermediate index out of bounds");
         // SAFETY: in bounds (checked above); exclusive by the caller's contract.
         unsafe { *self.aux.add(idx) = a }
     }

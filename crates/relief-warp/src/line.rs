@@ -26,7 +26,7 @@
 //! weight is linear in `x`, or with `EXACT` the exact inverse of the segment's 1-D projective
 //! map `x(λ) = N(λ)/D(λ)`, `D = 1 + k3·s`: `λ = t·D_p / ((1 − t)·D_q + t·D_p)`.
 
-use crate::buffers::{SharedPlane, SrcPlane, EMPTY_COLOR, EMPTY_ND};
+use crate::buffers::{SharedPlane, SrcPlane};
 use crate::map::PosFn;
 
 /// Intermediate texels whose first-pass source coordinates differ by at most this many
@@ -61,11 +61,40 @@ struct Sample {
     ok: bool,
 }
 
+/// The channels of one texel: normal-depth, colour packed little-endian RGBA, source uv.
 #[derive(Clone, Copy)]
 pub(crate) struct Attrs {
     pub nd: [f32; 4],
-    pub col: [f32; 4],
+    pub col: u32,
     pub uv: [f32; 2],
+}
+
+/// Lerp of packed RGBA8 with an 8-bit weight, two channels per multiply. The result lies
+/// between the ends per channel, so coverage interpolated between covered texels stays ≥ 1.
+#[inline(always)]
+pub(crate) fn lerp_rgba(p: u32, q: u32, t: u32) -> u32 {
+    let u = 256 - t;
+    let rb = ((p & 0x00ff_00ff) * u + (q & 0x00ff_00ff) * t) >> 8 & 0x00ff_00ff;
+    let ga = ((p >> 8 & 0x00ff_00ff) * u + (q >> 8 & 0x00ff_00ff) * t) & 0xff00_ff00;
+    rb | ga
+}
+
+/// Weighted sum of three packed RGBA8 colours (weights sum to 1).
+#[inline(always)]
+pub(crate) fn blend3(c: [u32; 3], w: [f32; 3]) -> u32 {
+    let mut out = 0u32;
+    for k in 0..4 {
+        let ch = |x: u32| (x >> (8 * k) & 0xff) as f32;
+        let v = ch(c[0]) * w[0] + ch(c[1]) * w[1] + ch(c[2]) * w[2];
+        // Within [min, max] of the inputs up to rounding; `as` saturates.
+        let v = (v + 0.5) as u32;
+        out |= v.min(255) << (8 * k);
+    }
+    // Interpolated coverage between covered texels stays ≥ 1.
+    if out >> 24 == 0 {
+        out |= 1 << 24;
+    }
+    out
 }
 
 impl Attrs {
@@ -74,19 +103,31 @@ impl Attrs {
         let mut r = *self;
         for k in 0..4 {
             r.nd[k] = self.nd[k] + t * (o.nd[k] - self.nd[k]);
-            r.col[k] = self.col[k] + t * (o.col[k] - self.col[k]);
         }
         for k in 0..2 {
             r.uv[k] = self.uv[k] + t * (o.uv[k] - self.uv[k]);
         }
+        // t ∈ [0, 1], so the weight is in [0, 256].
+        r.col = lerp_rgba(self.col, o.col, (t * 256.0 + 0.5) as u32);
         r
     }
+}
 
-    #[inline(always)]
-    pub fn color_u8(&self) -> [u8; 4] {
-        // Coverage of an interpolated covered texel stays ≥ 1 (both ends are ≥ 1).
-        self.col.map(|c| (c + 0.5) as u8)
+/// `floor` for values already clamped to the i32 range, without a libm call (the default
+/// x86-64 target has no SSE4.1 `roundss`).
+#[inline(always)]
+pub(crate) fn floor_small(x: f32) -> f32 {
+    let t = x as i32 as f32;
+    if t > x {
+        t - 1.0
+    } else {
+        t
     }
+}
+
+#[inline(always)]
+pub(crate) fn ceil_small(x: f32) -> f32 {
+    -floor_small(-x)
 }
 
 /// Depth of a texel with NaN mapped to 1 and the rest clamped to [0, 1].
@@ -108,10 +149,10 @@ pub(crate) fn covered(color: [u8; 4], nd: [f32; 4]) -> bool {
 #[inline(always)]
 pub(crate) fn load_attrs(color: [u8; 4], nd: [f32; 4], uv: [f32; 2]) -> Attrs {
     let n = if nd[0].is_finite() && nd[1].is_finite() && nd[2].is_finite() { [nd[0], nd[1], nd[2]] } else { [0.0, 0.0, 1.0] };
-    Attrs { nd: [n[0], n[1], n[2], clean_depth(nd[3])], col: color.map(|c| c as f32), uv }
+    Attrs { nd: [n[0], n[1], n[2], clean_depth(nd[3])], col: u32::from_le_bytes(color), uv }
 }
 
-struct Line<'a, P, const EXACT: bool, const TRACK: bool> {
+struct Line<'a, P, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool> {
     src: SrcPlane<'a>,
     dst: SharedPlane<'a>,
     pos: &'a P,
@@ -120,7 +161,7 @@ struct Line<'a, P, const EXACT: bool, const TRACK: bool> {
     spec: LineSpec,
 }
 
-impl<P: PosFn, const EXACT: bool, const TRACK: bool> Line<'_, P, EXACT, TRACK> {
+impl<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool> Line<'_, P, EXACT, TRACK, AUX_IN, AUX_OUT> {
     #[inline(always)]
     fn sample(&self, i: usize) -> Sample {
         let idx = self.spec.src_base + i * self.spec.src_stride;
@@ -128,8 +169,8 @@ impl<P: PosFn, const EXACT: bool, const TRACK: bool> Line<'_, P, EXACT, TRACK> {
         let s = clean_depth(nd[3]);
         let d = if EXACT { self.pos.denom(s) } else { 1.0 };
         let a = match self.src.aux {
-            Some(aux) => aux[idx],
-            None => 0.0,
+            Some(aux) if AUX_IN => aux[idx],
+            _ => 0.0,
         };
         Sample { i, pos: self.pos.pos(i as f32 + 0.5, s), s, d, a, ok: covered(c, nd) }
     }
@@ -154,18 +195,18 @@ impl<P: PosFn, const EXACT: bool, const TRACK: bool> Line<'_, P, EXACT, TRACK> {
         let idx = self.spec.dst_base + c * self.spec.dst_stride;
         // SAFETY: this line's destination texels belong to this call alone (one line per task).
         unsafe {
-            self.dst.put(idx, a.color_u8(), a.nd, a.uv);
-            if self.dst.has_aux() {
+            self.dst.put(idx, a.col, a.nd, a.uv);
+            if AUX_OUT {
                 self.dst.put_aux(idx, coord);
             }
         }
     }
 
     #[inline(always)]
-    fn splat(&self, p: &Sample) {
-        let c = (p.pos + 0.5).floor();
-        if c >= 0.0 && c < self.spec.n_out as f32 {
-            self.put(c as usize, &self.attrs(p.i), p.i as f32 + 0.5);
+    fn splat(&self, p: &Sample, ap: &Attrs) {
+        let x = p.pos + 0.5;
+        if x >= 0.0 && x < self.spec.n_out as f32 {
+            self.put(x as usize, ap, p.i as f32 + 0.5);
         }
     }
 
@@ -176,7 +217,7 @@ impl<P: PosFn, const EXACT: bool, const TRACK: bool> Line<'_, P, EXACT, TRACK> {
             return false;
         }
         let ds = (p.s - q.s).abs();
-        if self.src.aux.is_some() {
+        if AUX_IN {
             let da = (p.a - q.a).abs();
             da > ADJACENT || ds <= self.tear + self.tear_across * da
         } else {
@@ -185,16 +226,16 @@ impl<P: PosFn, const EXACT: bool, const TRACK: bool> Line<'_, P, EXACT, TRACK> {
     }
 
     #[inline(always)]
-    fn fill(&self, p: &Sample, q: &Sample, forward: bool) {
-        let last = self.spec.n_out as f32 - 1.0;
+    fn fill(&self, p: &Sample, q: &Sample, ap: &Attrs, aq: &Attrs, forward: bool) {
+        let n = self.spec.n_out as f32;
         // Centres in [x_p, x_q) going forward, (x_q, x_p] going backward; clamped in float
-        // before the cast, so far-away samples cost nothing and index nothing.
-        let (lo, hi) = if forward { (p.pos.ceil(), q.pos.ceil() - 1.0) } else { (q.pos.floor() + 1.0, p.pos.floor()) };
-        let (lo, hi) = (lo.max(0.0), hi.min(last));
+        // before rounding and the cast, so far-away samples cost nothing and index nothing.
+        let (xp, xq) = (p.pos.clamp(-2.0, n + 1.0), q.pos.clamp(-2.0, n + 1.0));
+        let (lo, hi) = if forward { (ceil_small(xp), ceil_small(xq) - 1.0) } else { (floor_small(xq) + 1.0, floor_small(xp)) };
+        let (lo, hi) = (lo.max(0.0), hi.min(n - 1.0));
         if !(lo <= hi) {
             return;
         }
-        let (ap, aq) = (self.attrs(p.i), self.attrs(q.i));
         let inv = 1.0 / (q.pos - p.pos);
         for c in lo as usize..=hi as usize {
             let mut t = ((c as f32 - p.pos) * inv).clamp(0.0, 1.0);
@@ -202,62 +243,125 @@ impl<P: PosFn, const EXACT: bool, const TRACK: bool> Line<'_, P, EXACT, TRACK> {
                 t = t * p.d / ((1.0 - t) * q.d + t * p.d);
             }
             let coord = p.i as f32 + 0.5 + t * (q.i as f32 - p.i as f32);
-            self.put(c, &ap.lerp(&aq, t), coord);
+            self.put(c, &ap.lerp(aq, t), coord);
         }
     }
 
-    /// Paint one sheet; returns its last sample (nearest the epipole) and whether the
-    /// segment leading to it was filled.
+    /// One step of a sheet: sample `i` follows the state's last sample.
     #[inline(always)]
-    fn sheet(&self, mut order: impl Iterator<Item = usize>, forward: bool) -> Option<(Sample, bool)> {
-        let mut p = self.sample(order.next()?);
-        let mut p_joined = false;
-        for i in order {
-            let q = self.sample(i);
-            let joined = self.joins(&p, &q, forward);
-            if p.ok && !(p_joined && joined) {
-                self.splat(&p);
-            }
-            if joined {
-                self.fill(&p, &q, forward);
-            }
-            p = q;
-            p_joined = joined;
-        }
-        Some((p, p_joined))
-    }
-
-    fn run(&self) {
-        let spec = &self.spec;
-        for c in 0..spec.n_out {
-            // SAFETY: as in `put`.
-            unsafe { self.dst.put(spec.dst_base + c * spec.dst_stride, EMPTY_COLOR, EMPTY_ND, [0.0; 2]) }
-        }
-        let m = spec.split.min(spec.n_in);
-        let before = self.sheet(0..m, true);
-        let after = self.sheet((m..spec.n_in).rev(), false);
-        match (before, after) {
-            (Some((p, pj)), Some((q, qj))) => {
-                let joined = self.joins(&p, &q, true);
-                if p.ok && !(pj && joined) {
-                    self.splat(&p);
-                }
-                if q.ok && !(qj && joined) {
-                    self.splat(&q);
+    fn step(&self, state: &mut Option<Tail>, i: usize, forward: bool) {
+        let q = self.sample(i);
+        let aq = self.attrs(i);
+        let joined = match state {
+            None => false,
+            Some(Tail { p, ap, joined: p_joined }) => {
+                let joined = self.joins(p, &q, forward);
+                if p.ok && !(*p_joined && joined) {
+                    self.splat(p, ap);
                 }
                 if joined {
-                    self.fill(&p, &q, true);
-                    // The straddle's half-open fill stops short of q's own texel.
-                    self.splat(&q);
+                    self.fill(p, &q, ap, &aq, forward);
+                }
+                joined
+            }
+        };
+        *state = Some(Tail { p: q, ap: aq, joined });
+    }
+
+    fn clear(&self) {
+        if self.spec.dst_stride == 1 {
+            // SAFETY: as in `put`. (Strided lines are cleared by the caller, in bulk.)
+            unsafe { self.dst.clear_run(self.spec.dst_base, self.spec.n_out) }
+        }
+    }
+
+    /// After both sheets: the segment straddling the epipole, and the sheets' last splats.
+    fn finish(&self, before: Option<Tail>, after: Option<Tail>) {
+        match (before, after) {
+            (Some(Tail { p, ap, joined: pj }), Some(Tail { p: q, ap: aq, .. })) => {
+                let joined = self.joins(&p, &q, true);
+                if p.ok && !(pj && joined) {
+                    self.splat(&p, &ap);
+                }
+                if joined {
+                    self.fill(&p, &q, &ap, &aq, true);
+                }
+                // The straddle's half-open fill stops short of q's own texel.
+                if q.ok {
+                    self.splat(&q, &aq);
                 }
             }
-            (Some((p, _)), None) | (None, Some((p, _))) => {
+            (Some(Tail { p, ap, .. }), None) | (None, Some(Tail { p, ap, .. })) => {
                 if p.ok {
-                    self.splat(&p);
+                    self.splat(&p, &ap);
                 }
             }
             (None, None) => {}
         }
+    }
+
+    fn run(&self) {
+        self.clear();
+        let m = self.spec.split.min(self.spec.n_in);
+        let mut before = None;
+        for i in 0..m {
+            self.step(&mut before, i, true);
+        }
+        let mut after = None;
+        for i in (m..self.spec.n_in).rev() {
+            self.step(&mut after, i, false);
+        }
+        self.finish(before, after);
+    }
+}
+
+/// The last sample of a sheet so far, its attributes, and whether the segment into it was
+/// filled.
+#[derive(Clone, Copy)]
+struct Tail {
+    p: Sample,
+    ap: Attrs,
+    joined: bool,
+}
+
+/// Columns swept together by [`warp_band`].
+pub(crate) const BAND: usize = 32;
+
+/// Warp up to [`BAND`] neighbouring lines in lockstep, sample by sample: for columns of a
+/// row-major image every access then runs along a row instead of striding across pages.
+/// Same result as warping each line alone (each line's own order is unchanged).
+///
+/// # Safety
+/// No other thread touches the destination texels of these lines while it runs.
+pub(crate) unsafe fn warp_band<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>(
+    src: SrcPlane<'_>,
+    dst: SharedPlane<'_>,
+    pos: &P,
+    (tear, tear_across): (f32, f32),
+    specs: &[LineSpec],
+) {
+    let specs = &specs[..specs.len().min(BAND)];
+    let Some(first) = specs.first() else { return };
+    debug_assert!(specs.iter().all(|s| s.n_in == first.n_in && s.split == first.split));
+    let line = |spec: LineSpec| Line::<P, EXACT, TRACK, AUX_IN, AUX_OUT> { src, dst, pos, tear, tear_across, spec };
+    let (n, m) = (first.n_in, first.split.min(first.n_in));
+    for spec in specs {
+        line(*spec).clear();
+    }
+    let mut before: [Option<Tail>; BAND] = [None; BAND];
+    let mut after: [Option<Tail>; BAND] = [None; BAND];
+    for i in 0..m {
+        for (k, spec) in specs.iter().enumerate() {
+            line(*spec).step(&mut before[k], i, true);
+        }
+    }
+    for i in (m..n).rev() {
+        for (k, spec) in specs.iter().enumerate() {
+            line(*spec).step(&mut after[k], i, false);
+        }
+    }
+    for (k, spec) in specs.iter().enumerate() {
+        line(*spec).finish(before[k], after[k]);
     }
 }
 
@@ -265,12 +369,14 @@ impl<P: PosFn, const EXACT: bool, const TRACK: bool> Line<'_, P, EXACT, TRACK> {
 ///
 /// # Safety
 /// No other thread touches the destination texels of this line while it runs.
-pub(crate) unsafe fn warp_line<P: PosFn, const EXACT: bool, const TRACK: bool>(
+pub(crate) unsafe fn warp_line<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>(
     src: SrcPlane<'_>,
     dst: SharedPlane<'_>,
     pos: &P,
     (tear, tear_across): (f32, f32),
     spec: LineSpec,
 ) {
-    Line::<P, EXACT, TRACK> { src, dst, pos, tear, tear_across, spec }.run()
+    debug_assert_eq!(AUX_IN, src.aux.is_some());
+    debug_assert!(!AUX_OUT || dst.has_aux());
+    Line::<P, EXACT, TRACK, AUX_IN, AUX_OUT> { src, dst, pos, tear, tear_across, spec }.run()
 }

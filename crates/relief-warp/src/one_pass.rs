@@ -17,7 +17,7 @@
 use rayon::prelude::*;
 
 use crate::buffers::{Plane, SharedPlane, EMPTY_COLOR, EMPTY_ND};
-use crate::line::{covered, load_attrs, Attrs};
+use crate::line::{blend3, ceil_small, covered, floor_small, load_attrs, Attrs};
 use crate::map::{AxisMap, PosFn};
 use relief_core::ReliefTexture;
 
@@ -149,13 +149,13 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
         let idx = y as usize * self.tw + x as usize;
         // SAFETY: (x, y) lies in this task's clip rectangle; quadrant rectangles are disjoint
         // and the straddling cells run after all quadrants.
-        unsafe { self.dst.put(idx, a.color_u8(), a.nd, a.uv) }
+        unsafe { self.dst.put(idx, a.col, a.nd, a.uv) }
     }
 
     fn splat(&self, idx: usize, clip: Clip) {
         let [x, y] = self.pos[idx];
-        let (x, y) = ((x + 0.5).floor(), (y + 0.5).floor());
-        if x >= clip.x0 as f32 && x <= clip.x1 as f32 && y >= clip.y0 as f32 && y <= clip.y1 as f32 {
+        let (x, y) = (x + 0.5, y + 0.5);
+        if x >= clip.x0 as f32 && x < (clip.x1 + 1) as f32 && y >= clip.y0 as f32 && y < (clip.y1 + 1) as f32 {
             self.write(x as i64, y as i64, &self.attrs(idx));
         }
     }
@@ -190,10 +190,10 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
             y0 = y0.min(q[1]);
             y1 = y1.max(q[1]);
         }
-        let bx0 = x0.ceil().max(clip.x0 as f32);
-        let bx1 = x1.floor().min(clip.x1 as f32);
-        let by0 = y0.ceil().max(clip.y0 as f32);
-        let by1 = y1.floor().min(clip.y1 as f32);
+        let bx0 = ceil_small(x0.max(clip.x0 as f32 - 1.0)).max(clip.x0 as f32);
+        let bx1 = floor_small(x1.min(clip.x1 as f32 + 1.0)).min(clip.x1 as f32);
+        let by0 = ceil_small(y0.max(clip.y0 as f32 - 1.0)).max(clip.y0 as f32);
+        let by1 = floor_small(y1.min(clip.y1 as f32 + 1.0)).min(clip.y1 as f32);
         if !(bx0 <= bx1 && by0 <= by1) {
             return;
         }
@@ -212,10 +212,11 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
         let inv = 1.0 / area;
         let xs = [p[0][0], p[1][0], p[2][0]];
         let ys = [p[0][1], p[1][1], p[2][1]];
-        let x0 = xs[0].min(xs[1]).min(xs[2]).ceil().max(clip.x0 as f32);
-        let x1 = xs[0].max(xs[1]).max(xs[2]).floor().min(clip.x1 as f32);
-        let y0 = ys[0].min(ys[1]).min(ys[2]).ceil().max(clip.y0 as f32);
-        let y1 = ys[0].max(ys[1]).max(ys[2]).floor().min(clip.y1 as f32);
+        let (cx0, cx1, cy0, cy1) = (clip.x0 as f32, clip.x1 as f32, clip.y0 as f32, clip.y1 as f32);
+        let x0 = ceil_small(xs[0].min(xs[1]).min(xs[2]).max(cx0 - 1.0)).max(cx0);
+        let x1 = floor_small(xs[0].max(xs[1]).max(xs[2]).min(cx1 + 1.0)).min(cx1);
+        let y0 = ceil_small(ys[0].min(ys[1]).min(ys[2]).max(cy0 - 1.0)).max(cy0);
+        let y1 = floor_small(ys[0].max(ys[1]).max(ys[2]).min(cy1 + 1.0)).min(cy1);
         if !(x0 <= x1 && y0 <= y1) {
             return;
         }
@@ -232,8 +233,10 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
                     let mut r = *a[0];
                     for k in 0..4 {
                         r.nd[k] = a[0].nd[k] * w0 + a[1].nd[k] * w1 + a[2].nd[k] * w2;
-                        r.col[k] = a[0].col[k] * w0 + a[1].col[k] * w1 + a[2].col[k] * w2;
                     }
+                    r.col = blend3([a[0].col, a[1].col, a[2].col], [w0, w1, w2]);
+                    // The weights sum to 1 only up to rounding; depth stays in [0, 1].
+                    r.nd[3] = r.nd[3].clamp(0.0, 1.0);
                     for k in 0..2 {
                         r.uv[k] = a[0].uv[k] * w0 + a[1].uv[k] * w1 + a[2].uv[k] * w2;
                     }

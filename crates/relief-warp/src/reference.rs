@@ -13,7 +13,7 @@ use relief_core::{FaceFrame, ReliefTexture};
 
 use crate::buffers::{Plane, SharedPlane};
 use crate::coefficients::Coefficients;
-use crate::line::{clean_depth, covered, load_attrs, Attrs};
+use crate::line::{blend3, clean_depth, covered, load_attrs, Attrs};
 use crate::target::Placement;
 
 pub(crate) struct Reference<'a> {
@@ -127,8 +127,10 @@ impl Reference<'_> {
                 let mut r = v[0].a;
                 for k in 0..4 {
                     r.nd[k] = v[0].a.nd[k] * w0 + v[1].a.nd[k] * w1 + v[2].a.nd[k] * w2;
-                    r.col[k] = v[0].a.col[k] * w0 + v[1].a.col[k] * w1 + v[2].a.col[k] * w2;
                 }
+                r.col = blend3([v[0].a.col, v[1].a.col, v[2].a.col], [w0, w1, w2]);
+                // The weights sum to 1 only up to rounding; depth stays in [0, 1].
+                r.nd[3] = r.nd[3].clamp(0.0, 1.0);
                 for k in 0..2 {
                     r.uv[k] = v[0].a.uv[k] * w0 + v[1].a.uv[k] * w1 + v[2].a.uv[k] * w2;
                 }
@@ -142,6 +144,6 @@ fn depth_write(out: &SharedPlane<'_>, zbuf: &mut [f32], idx: usize, a: &Attrs) {
     if a.nd[3] < zbuf[idx] {
         zbuf[idx] = a.nd[3];
         // SAFETY: the reference runs on one thread.
-        unsafe { out.put(idx, a.color_u8(), a.nd, a.uv) }
+        unsafe { out.put(idx, a.col, a.nd, a.uv) }
     }
 }

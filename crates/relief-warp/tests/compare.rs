@@ -1,31 +1,144 @@
-//! Every variant against the exact 3-D reference, per shape and view class.
+//! Every variant against the exact 3-D reference, per shape and view class, with a stated
+//! bound per variant and view class (measured values are in docs/prewarp.md).
 
 mod common;
 
 use common::*;
-use relief_core::Face;
+use relief_core::glam::DVec3;
+use relief_core::{Face, FaceFrame, ReliefTexture};
 use relief_warp::{Variant, WarpOptions, Warper};
 
 fn tracked() -> Warper {
     Warper::with_options(WarpOptions { track_source: true, ..WarpOptions::default() })
 }
 
+/// Bounds: (min IoU, max fraction > 1 texel off, max crack fraction, max mean colour
+/// difference, max mean depth difference in texels).
+fn bound(v: Variant, view: View) -> (f64, f64, f64, f64, f64) {
+    use View::*;
+    match (v, view) {
+        (Variant::Reference, _) => (1.0, 0.0, 0.0, 0.0, 0.0),
+        (Variant::OnePass, Near | Oblique) => (0.999, 0.003, 0.001, 0.5, 0.05),
+        (Variant::OnePass, Grazing) => (0.97, 0.003, 0.03, 0.5, 0.05),
+        (_, Near) => (0.96, 0.012, 0.003, 1.3, 0.3),
+        (Variant::TwoPass | Variant::Compensated, Oblique) => (0.94, 0.08, 0.035, 6.5, 1.1),
+        (Variant::TwoPass | Variant::Compensated, Grazing) => (0.88, 0.12, 0.04, 8.5, 0.6),
+        (Variant::Asymmetric, Oblique) => (0.85, 0.125, 0.14, 6.5, 2.0),
+        (Variant::Asymmetric, Grazing) => (0.68, 0.15, 0.2, 12.0, 0.9),
+    }
+}
+
+fn check(name: &str, frame: &FaceFrame, tex: &ReliefTexture, view: View, e: DVec3, rw: &mut Warper, vw: &mut Warper, fails: &mut Vec<String>) {
+    let r = rw.warp(frame, tex, e, Variant::Reference).unwrap();
+    for v in Variant::ALL {
+        let w = vw.warp(frame, tex, e, v).unwrap();
+        let d = diff(r, w, frame.depth_extent() / frame.a.length());
+        println!(
+            "{name:>10} {view:>8?} {v:>12}: IoU {:.4}  off {:.4}  cracks {:.4}  colour {:.2}  depth {:.3}",
+            d.iou, d.off, d.cracks, d.color, d.depth
+        );
+        let (iou, off, cracks, color, depth) = bound(v, view);
+        assert!(d.covered > 0, "{name} {view:?}: reference covers nothing");
+        if !(d.iou >= iou && d.off <= off && d.cracks <= cracks && d.color <= color && d.depth <= depth) {
+            fails.push(format!("{name} {view:?} {v}: {d:?}"));
+        }
+    }
+}
+
 #[test]
-fn print_metrics() {
+fn variants_match_reference_on_analytic_shapes() {
     let bbox = test_box(128, 0.3);
     let frame = bbox.frame(Face::PosZ);
-    let mut rw = tracked();
-    let mut vw = tracked();
+    let (mut rw, mut vw) = (tracked(), tracked());
+    let mut fails = Vec::new();
     for shape_kind in SHAPES {
         let tex = shape(&frame, shape_kind);
         for view in VIEWS {
-            let e = eye(&frame, view);
-            let r = rw.warp(&frame, &tex, e, Variant::Reference).unwrap();
-            for v in Variant::ALL {
-                let w = vw.warp(&frame, &tex, e, v).unwrap();
-                let d = diff(r, w, frame.depth_extent() / frame.a.length());
-                println!("{shape_kind:?} {view:?} {v}: {d:?} tw {}x{}", w.target_width, w.target_height);
-            }
+            check(&format!("{shape_kind:?}"), &frame, &tex, view, eye(&frame, view), &mut rw, &mut vw, &mut fails);
         }
     }
+    assert!(fails.is_empty(), "beyond the bounds:\n{}", fails.join("\n"));
+}
+
+#[test]
+fn variants_match_reference_on_a_ray_cast_scene() {
+    let bbox = test_box(128, 1.0);
+    let (mut rw, mut vw) = (tracked(), tracked());
+    let mut fails = Vec::new();
+    for face in [Face::PosZ, Face::PosX, Face::NegY] {
+        let (frame, tex) = scene_face(&bbox, face);
+        for view in VIEWS {
+            check(&format!("scene {face}"), &frame, &tex, view, eye(&frame, view), &mut rw, &mut vw, &mut fails);
+        }
+    }
+    assert!(fails.is_empty(), "beyond the bounds:\n{}", fails.join("\n"));
+}
+
+/// Painting in occlusion-compatible order (one-pass, no depth buffer) gives the image a
+/// depth test gives (the reference: depth-tested, no order): the same source texel at
+/// all but a sliver of pixels, for the epipole inside, outside and at infinity.
+#[test]
+fn occlusion_order_equals_depth_test() {
+    let bbox = test_box(96, 0.3);
+    let frame = bbox.frame(Face::PosZ);
+    let (mut rw, mut vw) = (tracked(), tracked());
+    for shape_kind in [Shape::Boxes, Shape::Bumps] {
+        let tex = shape(&frame, shape_kind);
+        let c = frame.origin + 0.5 * (frame.width as f64 * frame.a + frame.height as f64 * frame.b);
+        let n = frame.normal;
+        let eyes = [
+            c + 1.5 * n + 0.2 * frame.a * 10.0,
+            c + 1.5 * n + frame.a * 200.0 + frame.b * 150.0,
+            c + 1e6 * (n + 0.7 * frame.a.normalize() - 0.4 * frame.b.normalize()),
+        ];
+        for e in eyes {
+            let r = rw.warp(&frame, &tex, e, Variant::Reference).unwrap();
+            let w = vw.warp(&frame, &tex, e, Variant::OnePass).unwrap();
+            let d = diff(r, w, 1.0);
+            println!("order vs depth test {shape_kind:?}: {d:?}");
+            assert!(d.iou > 0.997 && d.off < 0.01, "{shape_kind:?} {e:?}: {d:?}");
+        }
+    }
+}
+
+/// The result does not depend on the number of threads, byte for byte.
+#[test]
+fn identical_for_any_thread_count() {
+    let bbox = test_box(100, 0.5);
+    let frame = bbox.frame(Face::NegX);
+    let tex = shape(&frame, Shape::Bumps);
+    let e = eye(&frame, View::Oblique);
+    for v in Variant::ALL {
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let mut w = tracked();
+            pool.install(|| {
+                let f = w.warp(&frame, &tex, e, v).unwrap();
+                (f.color().to_vec(), f.normal_depth().iter().map(|x| x.map(f32::to_bits)).collect::<Vec<_>>())
+            })
+        };
+        let one = run(1);
+        for t in [2, 3, 5] {
+            assert!(run(t) == one, "{v}: differs with {t} threads");
+        }
+    }
+}
+
+/// Several faces at once give the same images as one at a time.
+#[test]
+fn multi_face_matches_single_face() {
+    let bbox = test_box(64, 1.0);
+    let faces: Vec<_> = [Face::PosX, Face::PosY, Face::PosZ].into_iter().map(|f| scene_face(&bbox, f)).collect();
+    let e = bbox.centre() + DVec3::new(1.5, 1.1, 1.9);
+    let inputs: Vec<_> = faces.iter().map(|(f, t)| (f, t)).collect();
+    let mut multi = Warper::new();
+    let together: Vec<_> = multi.warp_faces(&inputs, e, Variant::TwoPass).map(|r| r.unwrap().color().to_vec()).collect();
+    let mut single = Warper::new();
+    for ((frame, tex), img) in faces.iter().zip(&together) {
+        assert_eq!(single.warp(frame, tex, e, Variant::TwoPass).unwrap().color(), &img[..]);
+    }
+    // The hidden faces are skipped with a reason.
+    let back: Vec<_> = [Face::NegX, Face::NegY].into_iter().map(|f| scene_face(&bbox, f)).collect();
+    let inputs: Vec<_> = back.iter().map(|(f, t)| (f, t)).collect();
+    assert!(multi.warp_faces(&inputs, e, Variant::TwoPass).all(|r| r.is_err()));
 }

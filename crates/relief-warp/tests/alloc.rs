@@ -1,0 +1,58 @@
+//! No allocation per frame once the warper is warm (a counting global allocator; in its
+//! own test binary so it counts nothing else).
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+mod common;
+use common::*;
+use relief_core::glam::DVec3;
+use relief_core::Face;
+use relief_warp::{Variant, Warper};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static A: Counting = Counting;
+
+#[test]
+fn no_allocation_per_frame_after_warm_up() {
+    let bbox = test_box(64, 1.0);
+    let faces: Vec<_> = [Face::PosX, Face::PosY, Face::PosZ].into_iter().map(|f| scene_face(&bbox, f)).collect();
+    let inputs: Vec<_> = faces.iter().map(|(f, t)| (f, t)).collect();
+    let eyes: Vec<DVec3> = (0..8).map(|k| bbox.centre() + DVec3::new(1.5 + 0.1 * k as f64, 1.1, 1.9 - 0.05 * k as f64)).collect();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    pool.install(|| {
+        let mut w = Warper::new();
+        let frame = |w: &mut Warper| {
+            for &e in &eyes {
+                for v in [Variant::TwoPass, Variant::Asymmetric, Variant::Compensated, Variant::OnePass] {
+                    let _ = w.warp(inputs[2].0, inputs[2].1, e, v).map(|f| f.target_width);
+                    let _ = w.warp_faces(&inputs, e, v).filter(|r| r.is_ok()).count();
+                }
+            }
+        };
+        frame(&mut w);
+        frame(&mut w);
+        let before = ALLOCS.load(Ordering::Relaxed);
+        frame(&mut w);
+        frame(&mut w);
+        let after = ALLOCS.load(Ordering::Relaxed);
+        assert_eq!(after - before, 0, "allocations per frame after warm-up");
+    });
+}
