@@ -56,6 +56,9 @@ pub struct RayGrid {
     dr: f64,
     q0: f64,
     dq: f64,
+    /// k / dr and k / dq: sub-samples per object unit along each in-plane axis.
+    kr: f64,
+    kq: f64,
     k: usize,
     tmax: f64,
 }
@@ -75,19 +78,31 @@ impl RayGrid {
             dr: frame.a[right],
             q0: frame.origin[up],
             dq: frame.b[up],
+            kr: k as f64 / frame.a[right],
+            kq: k as f64 / frame.b[up],
             k: k as usize,
             tmax: frame.depth_extent(),
         }
     }
 
     /// Sub-sample index range `[lo, hi]` (inclusive, possibly empty) whose coordinates along
-    /// one in-plane axis fall in `[c_lo, c_hi]`.
-    #[inline]
-    fn index_range(c_lo: f64, c_hi: f64, c0: f64, dc: f64, k: usize) -> (i64, i64) {
-        let (u_a, u_b) = ((c_lo - c0) / dc, (c_hi - c0) / dc);
-        let (u_lo, u_hi) = if u_a <= u_b { (u_a, u_b) } else { (u_b, u_a) };
-        // Index i sits at u = (i + ½)/k.
-        (((u_lo * k as f64) - 0.5).ceil() as i64, ((u_hi * k as f64) - 0.5).floor() as i64)
+    /// one in-plane axis fall in `[c_lo, c_hi]`; `kc` is sub-samples per unit (signed).
+    #[inline(always)]
+    fn index_range(c_lo: f64, c_hi: f64, c0: f64, kc: f64) -> (i64, i64) {
+        // Index i sits at (i + ½) sub-samples from c0.
+        let (a, b) = ((c_lo - c0) * kc - 0.5, (c_hi - c0) * kc - 0.5);
+        let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
+        (ceil_i64(lo), floor_i64(hi))
+    }
+
+    #[inline(always)]
+    fn right_range(&self, lo: f64, hi: f64) -> (i64, i64) {
+        RayGrid::index_range(lo, hi, self.r0, self.kr)
+    }
+
+    #[inline(always)]
+    fn up_range(&self, lo: f64, hi: f64) -> (i64, i64) {
+        RayGrid::index_range(lo, hi, self.q0, self.kq)
     }
 
     /// Distance along the ray from the face plane to a point's coordinate on the axis.
@@ -99,6 +114,20 @@ impl RayGrid {
             c - self.plane
         }
     }
+}
+
+/// floor and ceil to integers without a libm call (x86-64's baseline has no rounding
+/// instruction, and these sit in the innermost loop). Saturates far out of range.
+#[inline(always)]
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    t - ((x < t as f64) as i64)
+}
+
+#[inline(always)]
+fn ceil_i64(x: f64) -> i64 {
+    let t = x as i64;
+    t + ((x > t as f64) as i64)
 }
 
 /// Per-thread scratch for [`Scene::trace_tile`].
@@ -164,8 +193,8 @@ impl<'m> Scene<'m> {
             if near > tile_far {
                 continue;
             }
-            let (a0, a1) = RayGrid::index_range(lo[grid.right] as f64 - NODE_SLACK, hi[grid.right] as f64 + NODE_SLACK, grid.r0, grid.dr, grid.k);
-            let (b0, b1) = RayGrid::index_range(lo[grid.up] as f64 - NODE_SLACK, hi[grid.up] as f64 + NODE_SLACK, grid.q0, grid.dq, grid.k);
+            let (a0, a1) = grid.right_range(lo[grid.right] as f64 - NODE_SLACK, hi[grid.right] as f64 + NODE_SLACK);
+            let (b0, b1) = grid.up_range(lo[grid.up] as f64 - NODE_SLACK, hi[grid.up] as f64 + NODE_SLACK);
             if a1 < ti0 || a0 > ti1 || b1 < tj0 || b0 > tj1 {
                 continue;
             }
@@ -209,15 +238,15 @@ impl<'m> Scene<'m> {
         let inv_area = 1.0 / area;
         let lo = p0.min(p1).min(p2);
         let hi = p0.max(p1).max(p2);
-        let (a0, a1) = RayGrid::index_range(lo.x, hi.x, g.r0, g.dr, g.k);
-        let (b0, b1) = RayGrid::index_range(lo.y, hi.y, g.q0, g.dq, g.k);
+        let (a0, a1) = g.right_range(lo.x, hi.x);
+        let (b0, b1) = g.up_range(lo.y, hi.y);
         let (a0, a1, b0, b1) = (a0.max(ti0), a1.min(ti1), b0.max(tj0), b1.min(tj1));
         let mut updated = false;
-        let kf = g.k as f64;
+        let (sr, sq) = (g.dr / g.k as f64, g.dq / g.k as f64);
         for j in b0..=b1 {
-            let q = g.q0 + g.dq * (j as f64 + 0.5) / kf;
+            let q = g.q0 + sq * (j as f64 + 0.5);
             for i in a0..=a1 {
-                let r = g.r0 + g.dr * (i as f64 + 0.5) / kf;
+                let r = g.r0 + sr * (i as f64 + 0.5);
                 let s = DVec2::new(r, q) - p0;
                 let l1 = s.perp_dot(e2) * inv_area;
                 let l2 = e1.perp_dot(s) * inv_area;
