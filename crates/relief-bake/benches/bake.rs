@@ -66,7 +66,6 @@ fn bench_mesh(c: &mut Criterion, name: &str, mesh: &Mesh) {
 
 fn benches(c: &mut Criterion) {
     let sphere = bumpy_sphere(1000, 500);
-    if std::env::var("QUICK").is_ok() { let options = BakeOptions { resolution: 512, samples: 2, ..BakeOptions::default() }; for _ in 0..2 { let (_, r) = bake(&sphere, source(), &options, &|_| {}).unwrap(); eprintln!("QUICK bvh {:.0} trace {:.0}", r.bvh_build_seconds*1e3, r.trace_seconds*1e3); } return; }
     bench_mesh(c, "bumpy_sphere_1M", &sphere);
     let bunny = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/assets/stanford_bunny/stanford-bunny.obj");
     if bunny.exists() {
