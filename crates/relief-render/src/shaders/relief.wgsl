@@ -74,22 +74,30 @@ fn fs(in: VOut) -> FOut {
     let p0 = floor(p);
     let fr = p - p0;
     let i0 = vec2<i32>(p0);
+    // Colour first: most fragments of the quad outside the relief's silhouette are
+    // discarded before the normal-depth texels are read.
+    var q: array<vec2<i32>, 4>;
+    var wa: array<f32, 4>;
     var acc_c = vec3<f32>(0.0);
-    var acc_nd = vec4<f32>(0.0);
     var cov = 0.0;
     for (var k = 0; k < 4; k = k + 1) {
         let o = vec2<i32>(k & 1, k >> 1u);
-        let q = clamp(i0 + o, vec2<i32>(0), size - vec2<i32>(1));
+        q[k] = clamp(i0 + o, vec2<i32>(0), size - vec2<i32>(1));
         let w = select(1.0 - fr.x, fr.x, o.x == 1) * select(1.0 - fr.y, fr.y, o.y == 1);
-        let c = textureLoad(color_tex, q, 0);
-        let wa = w * c.a;
-        acc_c = acc_c + wa * c.rgb;
-        acc_nd = acc_nd + wa * textureLoad(nd_tex, q, 0);
-        cov = cov + wa;
+        let c = textureLoad(color_tex, q[k], 0);
+        wa[k] = w * c.a;
+        acc_c = acc_c + wa[k] * c.rgb;
+        cov = cov + wa[k];
     }
     // Less than half covered: outside the relief's silhouette.
     if (cov < 0.5) {
         discard;
+    }
+    var acc_nd = vec4<f32>(0.0);
+    for (var k = 0; k < 4; k = k + 1) {
+        if (wa[k] > 0.0) {
+            acc_nd = acc_nd + wa[k] * textureLoad(nd_tex, q[k], 0);
+        }
     }
     let albedo = acc_c / cov;
     let s = clamp(acc_nd.w / cov, 0.0, 1.0);
