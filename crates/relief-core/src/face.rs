@@ -308,6 +308,22 @@ mod tests {
         assert!(f.a.x > 0.0 && f.b.y < 0.0);
     }
 
+    /// The worked example of docs/format.md, number for number.
+    #[test]
+    fn worked_example_in_the_format_spec() {
+        let b = ReliefBox::fit(DVec3::new(-1.0, -0.5, -0.5), DVec3::new(1.0, 0.5, 0.5), 8);
+        assert!((b.texel_size - 2.0 / 7.0).abs() < 1e-12);
+        assert_eq!(b.texels, [8, 5, 5]);
+        let f = b.frame(Face::PosZ);
+        assert_eq!((f.width, f.height), (8, 5));
+        assert!((f.origin - DVec3::new(-8.0 / 7.0, 5.0 / 7.0, 5.0 / 7.0)).length() < 1e-12);
+        assert!((f.f - DVec3::new(0.0, 0.0, -10.0 / 7.0)).length() < 1e-12);
+        let p = f.point(3.5, 1.5, 0.3);
+        assert!((p - DVec3::new(-1.0 / 7.0, 2.0 / 7.0, 2.0 / 7.0)).length() < 1e-12, "{p:?}");
+        let n = f.from_tangent(DVec3::new(0.6, 0.0, 0.8));
+        assert!((n - DVec3::new(0.6, 0.0, 0.8)).length() < 1e-12);
+    }
+
     #[test]
     fn names_round_trip() {
         for f in Face::ALL {

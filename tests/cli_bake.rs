@@ -1,0 +1,206 @@
+//! End-to-end: the built `relief` binary on the models in `assets/`.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn relief(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_relief")).args(args).output().expect("relief runs")
+}
+
+fn asset(rel: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets").join(rel).display().to_string()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn json(o: &Output) -> serde_json::Value {
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {}", String::from_utf8_lossy(&o.stdout)))
+}
+
+fn tmp_path(dir: &tempfile::TempDir, name: &str) -> String {
+    dir.path().join(name).display().to_string()
+}
+
+#[test]
+fn bakes_a_textured_obj_then_info_reads_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = tmp_path(&dir, "spot.relief");
+    let o = relief(&["bake", &asset("spot/spot_triangulated.obj"), "--texture", &asset("spot/spot_texture.png"), "-r", "64", "-o", &out, "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report = json(&o);
+    let r = &report["results"][0];
+    assert_eq!(r["status"], "baked");
+    assert_eq!(r["bake"]["triangles"], 5856);
+    assert_eq!(r["import"]["normals_generated"], true);
+    assert!(r["bake"]["rays"].as_u64().unwrap() > 6 * 32 * 32 * 4);
+    for f in ["relief.json", "pz.color.png", "pz.normal_depth.exr", "nx.color.png"] {
+        assert!(Path::new(&out).join(f).is_file(), "{f} missing");
+    }
+    // The texture made it into the colours: spot is not uniformly white.
+    let img = image::open(Path::new(&out).join("pz.color.png")).unwrap().to_rgba8();
+    let covered: Vec<_> = img.pixels().filter(|p| p[3] == 255).collect();
+    assert!(covered.len() > 500);
+    assert!(covered.iter().any(|p| p[0] != covered[0][0] || p[1] != covered[0][1]));
+
+    let info = relief(&["info", &out, "--json"]);
+    assert!(info.status.success(), "{}", stderr(&info));
+    let info = json(&info);
+    assert_eq!(info["source"]["triangles"], 5856);
+    assert_eq!(info["faces"].as_array().unwrap().len(), 6);
+    assert!(info["source"]["hash"].as_str().unwrap().starts_with("blake3:"));
+    let text = relief(&["info", &out]);
+    assert!(String::from_utf8_lossy(&text.stdout).contains("coverage"));
+}
+
+#[test]
+fn rebakes_only_when_something_changed() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = tmp_path(&dir, "alien.relief");
+    let model = asset("kenney_alien/alien.glb");
+    let status = |extra: &[&str]| {
+        let mut args = vec!["bake", model.as_str(), "-r", "32", "-o", out.as_str(), "--json"];
+        args.extend_from_slice(extra);
+        let o = relief(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        json(&o)["results"][0]["status"].as_str().unwrap().to_string()
+    };
+    assert_eq!(status(&[]), "baked");
+    assert_eq!(status(&[]), "up-to-date");
+    assert_eq!(status(&["--force"]), "baked");
+    assert_eq!(status(&["-s", "3"]), "baked");
+    assert_eq!(status(&["--faces", "+x,-y"]), "baked");
+    let info = json(&relief(&["info", &out, "--json"]));
+    assert_eq!(info["faces"].as_array().unwrap().len(), 2);
+}
+
+#[test]
+fn batch_bakes_into_an_out_dir_and_reports_each_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let outdir = tmp_path(&dir, "assets");
+    let o = relief(&["bake", &asset("box_textured/BoxTextured.glb"), &asset("box_vertex_colors/BoxVertexColors.gltf"), "-r", "16", "--out-dir", &outdir, "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report = json(&o);
+    let results = report["results"].as_array().unwrap();
+    assert_eq!(results.len(), 2);
+    assert!(Path::new(&outdir).join("BoxTextured.relief/relief.json").is_file());
+    assert!(Path::new(&outdir).join("BoxVertexColors.relief/relief.json").is_file());
+}
+
+#[test]
+fn a_failing_model_in_a_batch_fails_the_run_but_not_the_others() {
+    let dir = tempfile::tempdir().unwrap();
+    let outdir = tmp_path(&dir, "out");
+    let missing = tmp_path(&dir, "missing.obj");
+    let o = relief(&["bake", &missing, &asset("box_textured/BoxTextured.glb"), "-r", "16", "--out-dir", &outdir, "--json"]);
+    assert_eq!(o.status.code(), Some(1));
+    let report = json(&o);
+    assert_eq!(report["results"][0]["status"], "failed");
+    assert!(report["results"][0]["error"].as_str().unwrap().contains("missing.obj"));
+    assert_eq!(report["results"][1]["status"], "baked");
+}
+
+/// Each bad input: exit code 1, one line on stderr naming the file, no output left behind.
+fn assert_clean_failure(model: &str, extra: &[&str], expect: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = tmp_path(&dir, "x.relief");
+    let mut args = vec!["bake", model, "-o", out.as_str()];
+    if !extra.contains(&"-r") {
+        args.extend(["-r", "16"]);
+    }
+    args.extend_from_slice(extra);
+    let o = relief(&args);
+    assert_eq!(o.status.code(), Some(1), "{model}: {}", stderr(&o));
+    let err = stderr(&o);
+    let lines: Vec<_> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "{model}: expected one line, got {err:?}");
+    assert!(lines[0].starts_with("error: "), "{err}");
+    assert!(lines[0].contains(expect), "{model}: {err:?} does not mention {expect:?}");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "{model}: something was left on disk");
+}
+
+fn write(dir: &tempfile::TempDir, name: &str, bytes: &[u8]) -> String {
+    let p = dir.path().join(name);
+    std::fs::write(&p, bytes).unwrap();
+    p.display().to_string()
+}
+
+#[test]
+fn bad_inputs_fail_with_one_line_naming_the_file() {
+    let inputs = tempfile::tempdir().unwrap();
+    let missing = tmp_path(&inputs, "nope.obj");
+    assert_clean_failure(&missing, &[], "nope.obj");
+    let ext = write(&inputs, "model.stl", b"solid x");
+    assert_clean_failure(&ext, &[], "model.stl");
+    let glb = std::fs::read(asset("box_textured/BoxTextured.glb")).unwrap();
+    let truncated = write(&inputs, "truncated.glb", &glb[..glb.len() / 2]);
+    assert_clean_failure(&truncated, &[], "truncated.glb");
+    let range = write(&inputs, "range.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n");
+    assert_clean_failure(&range, &[], "range.obj");
+    let nan = write(&inputs, "nan.obj", b"v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n");
+    assert_clean_failure(&nan, &[], "nan.obj");
+    let empty = write(&inputs, "empty.obj", b"# nothing\n");
+    assert_clean_failure(&empty, &[], "empty.obj");
+    let degenerate = write(&inputs, "degenerate.obj", b"v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n");
+    assert_clean_failure(&degenerate, &[], "degenerate.obj");
+    let model = asset("box_textured/BoxTextured.glb");
+    assert_clean_failure(&model, &["-r", "200000"], "memory cap");
+    assert_clean_failure(&model, &["-s", "0"], "samples");
+    assert_clean_failure(&model, &["--texture", &missing], "nope.obj");
+}
+
+#[test]
+fn a_failed_bake_leaves_the_existing_asset_intact() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = tmp_path(&dir, "box.relief");
+    let o = relief(&["bake", &asset("box_textured/BoxTextured.glb"), "-r", "16", "-o", &out]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let before = std::fs::read(Path::new(&out).join("relief.json")).unwrap();
+    let bad = write(&dir, "bad.obj", b"v 0 0 0\nf 1 2 3\n");
+    let o = relief(&["bake", &bad, "-r", "16", "-o", &out]);
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(std::fs::read(Path::new(&out).join("relief.json")).unwrap(), before);
+    assert!(relief(&["info", &out]).status.success());
+    let entries: Vec<PathBuf> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().path()).collect();
+    assert_eq!(entries.len(), 2, "{entries:?}");
+}
+
+#[test]
+fn missing_texture_is_a_warning_and_the_factor_is_used() {
+    let dir = tempfile::tempdir().unwrap();
+    let obj = write(&dir, "m.obj", b"mtllib m.mtl\nusemtl red\nv -1 -1 0\nv 1 -1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n");
+    write(&dir, "m.mtl", b"newmtl red\nKd 1 0 0\nmap_Kd gone.png\n");
+    let out = tmp_path(&dir, "m.relief");
+    let o = relief(&["bake", &obj, "-r", "16", "-o", &out, "--faces", "+z"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("warning") && stderr(&o).contains("gone.png"), "{}", stderr(&o));
+    let img = image::open(Path::new(&out).join("pz.color.png")).unwrap().to_rgba8();
+    let p = img.get_pixel(8, 8);
+    assert_eq!((p[0], p[1], p[2], p[3]), (255, 0, 0, 255));
+}
+
+#[test]
+fn every_command_has_help_and_usage_errors_exit_2() {
+    for cmd in [vec!["--help"], vec!["bake", "--help"], vec!["info", "--help"]] {
+        let o = relief(&cmd);
+        assert!(o.status.success(), "{cmd:?}");
+        assert!(String::from_utf8_lossy(&o.stdout).contains("Usage"), "{cmd:?}");
+    }
+    let o = relief(&["bake"]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = relief(&["bake", "x.obj", "--faces", "+w"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("+w"));
+}
+
+#[test]
+fn info_on_a_broken_asset_names_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = tmp_path(&dir, "b.relief");
+    assert!(relief(&["bake", &asset("box_textured/BoxTextured.glb"), "-r", "8", "-o", &out]).status.success());
+    std::fs::write(Path::new(&out).join("px.normal_depth.exr"), b"junk").unwrap();
+    let o = relief(&["info", &out]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("px.normal_depth.exr"), "{}", stderr(&o));
+}
