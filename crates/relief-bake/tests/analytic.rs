@@ -116,7 +116,7 @@ fn sphere_depth_and_normals_match_the_analytic_sphere() {
     let (c, r) = (DVec3::new(0.3, -0.2, 0.1), 1.0);
     let (nu, nv) = (512, 256);
     let mesh = sphere(c, r, nu, nv);
-    let res = 256;
+    let res = 512;
     let obj = run(&mesh, res, 2);
     let texel = obj.relief_box.texel_size;
     // Tessellation error: the sagitta of the finest grid edge, r(1 − cos(π/nv)).
@@ -150,6 +150,7 @@ fn sphere_depth_and_normals_match_the_analytic_sphere() {
             worst_normal = worst_normal.max(angle_deg(n, analytic_n));
         }
         let mean = sum_err / count as f64;
+        eprintln!("sphere {face}: {count} texels, mean depth error {mean:.4} texel, worst normal error {worst_normal:.3}°");
         assert!(count > 1000, "{face}: only {count} texels checked");
         assert!(mean < 0.1, "{face}: mean depth error {mean} texels");
         assert!(worst_normal < 1.0, "{face}: normal error {worst_normal}°");
