@@ -91,6 +91,11 @@ fn path(renderer: &Renderer, n: usize, moving: bool, reliefs: bool) -> Vec<Frame
 }
 
 fn main() {
+    // `cargo test --all-targets` runs bench binaries too, without `--bench`: do nothing then.
+    if !std::env::args().any(|a| a == "--bench") {
+        println!("frame benchmark: run it with `cargo bench -p relief-render --bench frame`");
+        return;
+    }
     let quick = std::env::args().any(|a| a == "quick");
     let frames = if quick { 8 } else { 24 };
     let gpu = Gpu::headless().expect("the benchmark needs a graphics adapter");
