@@ -32,7 +32,7 @@ fn variants(c: &mut Criterion) {
         let frame = bbox.frame(Face::PosZ);
         let tex = shape(&frame, Shape::Bumps);
         let mut group = c.benchmark_group(format!("warp/{n}"));
-        group.sample_size(20);
+        group.sample_size(10);
         for view in VIEWS {
             let eye = eye(&frame, view);
             for variant in Variant::ALL {
@@ -60,7 +60,7 @@ fn three_faces(c: &mut Criterion) {
     let faces: Vec<_> = [Face::PosX, Face::PosY, Face::PosZ].into_iter().map(|f| scene_face(&bbox, f)).collect();
     let eye = bbox.centre() + DVec3::new(1.3, 0.9, 1.6) * 2.0;
     let mut group = c.benchmark_group("three-faces/512");
-    group.sample_size(20);
+    group.sample_size(10);
     for variant in [Variant::TwoPass, Variant::OnePass] {
         for (threads, pool) in &pools {
             let mut warper = Warper::new();
@@ -80,7 +80,7 @@ fn lut(c: &mut Criterion) {
     let frame = bbox.frame(Face::PosZ);
     let tex = shape(&frame, Shape::Bumps);
     let mut group = c.benchmark_group("lut/512");
-    group.sample_size(20);
+    group.sample_size(10);
     for view in VIEWS {
         let eye = eye(&frame, view);
         for lut in [false, true] {

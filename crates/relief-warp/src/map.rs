@@ -91,3 +91,38 @@ impl PosFn for Lut {
         1.0 + self.k3 * s
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::target::AxisPlacement;
+    use glam::DVec3;
+    use relief_core::{Face, ReliefBox};
+
+    /// The f32 per-texel position against the f64 equation, for near, far and grazing eyes:
+    /// within a few f32 ulps of the target coordinate's magnitude. The tables are within
+    /// their quantisation error.
+    #[test]
+    fn f32_positions_match_f64_equation() {
+        let bbox = ReliefBox::fit(DVec3::ZERO, DVec3::new(1.0, 1.0, 0.4), 512);
+        let frame = bbox.frame(Face::PosZ);
+        let place = AxisPlacement { origin: -37.0, scale: 1.0, texels: 1024 };
+        let eyes = [DVec3::new(0.5, 0.4, 1.5), DVec3::new(3.0, -2.0, 2.0), DVec3::new(5.0, 0.5, 0.45), DVec3::new(1e6, 3e5, 8e5)];
+        for eye in eyes {
+            let c = Coefficients::new(&frame, eye).unwrap();
+            let map = AxisMap::new(&c, true, &place);
+            let mut lut = Lut::default();
+            lut.rebuild(&map);
+            for k in 0..2000 {
+                let u = (k % 512) as f64 + 0.5;
+                let s = (k as f64 * 0.618).fract();
+                let want = (c.warp_u(u, s) - place.origin) / place.scale - 0.5;
+                let got = map.pos(u as f32, s as f32) as f64;
+                assert!((got - want).abs() <= 4e-7 * (1.0 + want.abs() + c.k1.abs()), "{eye:?} u {u} s {s}: {got} vs {want}");
+                let slope = (c.k1 - c.k3 * c.warp_u(u, s)).abs() / (1.0 + c.k3 * s);
+                let lut_err = (lut.pos(u as f32, s as f32) as f64 - want).abs();
+                assert!(lut_err <= slope * 0.5 / (LUT_LEVELS - 1) as f64 + 1e-3 * (1.0 + want.abs() * 1e-3), "lut {lut_err}");
+            }
+        }
+    }
+}
