@@ -1,0 +1,479 @@
+//! The eval driver: bake a model at each resolution, render the mesh and every method from
+//! every view with the same camera, lights, material and size, compare, time.
+
+use std::sync::Arc;
+
+use anyhow::{Context, Result};
+use glam::{Mat4, Vec3};
+use image::RgbaImage;
+use relief_bake::{bake, BakeOptions};
+use relief_core::{ReliefObject, SourceRecord};
+use relief_mesh::Mesh;
+use relief_render::{framing_distance, Bounds, Camera, FrameSpec, FrameTimings, Gpu, Renderer, Target, Variant};
+use serde::Serialize;
+
+use crate::metrics::{compare, Accum, Frame, Metrics};
+use crate::views::{View, ViewClass};
+
+/// A way of drawing the model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Method {
+    /// The full mesh: the reference for error, a baseline for speed.
+    Mesh,
+    /// Relief faces pre-warped on the CPU with a relief-warp variant.
+    Warp(VariantKey),
+}
+
+/// [`Variant`] with an order (for sorting rows).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum VariantKey {
+    TwoPass,
+    Asymmetric,
+    Compensated,
+    OnePass,
+}
+
+impl VariantKey {
+    pub const ALL: [VariantKey; 4] = [
+        VariantKey::TwoPass,
+        VariantKey::Asymmetric,
+        VariantKey::Compensated,
+        VariantKey::OnePass,
+    ];
+    pub fn variant(self) -> Variant {
+        match self {
+            VariantKey::TwoPass => Variant::TwoPass,
+            VariantKey::Asymmetric => Variant::Asymmetric,
+            VariantKey::Compensated => Variant::Compensated,
+            VariantKey::OnePass => Variant::OnePass,
+        }
+    }
+}
+
+impl Method {
+    /// The CPU pre-warp variants, then the mesh.
+    pub fn all() -> Vec<Method> {
+        let mut v: Vec<Method> = VariantKey::ALL.into_iter().map(Method::Warp).collect();
+        v.push(Method::Mesh);
+        v
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Mesh => "mesh",
+            Method::Warp(k) => k.variant().name(),
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Method> {
+        Method::all().into_iter().find(|m| m.name() == s)
+    }
+}
+
+/// What to run.
+#[derive(Clone, Debug)]
+pub struct Config {
+    pub resolutions: Vec<u32>,
+    pub views: Vec<View>,
+    pub width: u32,
+    pub height: u32,
+    /// Timed frames per view and method (after one untimed warm-up frame per method).
+    pub repeats: usize,
+    pub methods: Vec<Method>,
+    /// Bake sub-samples per texel (K for K×K).
+    pub samples: u32,
+    pub fov_y_deg: f32,
+    /// Views (by name) whose images go to the contact sheet, at the highest resolution.
+    pub contact_views: Vec<String>,
+}
+
+impl Config {
+    pub fn new(resolutions: Vec<u32>, views: Vec<View>, width: u32, height: u32) -> Config {
+        Config {
+            resolutions,
+            views,
+            width,
+            height,
+            repeats: 1,
+            methods: Method::all(),
+            samples: 2,
+            fov_y_deg: 40.0,
+            contact_views: Vec::new(),
+        }
+    }
+}
+
+/// A model to evaluate.
+pub struct ModelInput {
+    pub name: String,
+    pub mesh: Mesh,
+    pub source: SourceRecord,
+}
+
+/// Milliseconds per frame step, medians over the timed frames.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct TimingMs {
+    pub warp: f64,
+    pub upload: f64,
+    pub draw: f64,
+    pub total: f64,
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+impl TimingMs {
+    pub fn median_of(t: &[FrameTimings]) -> TimingMs {
+        let pick = |f: fn(&FrameTimings) -> f64| median(&mut t.iter().map(|x| f(x) * 1e3).collect::<Vec<_>>());
+        TimingMs {
+            warp: pick(|x| x.warp_s),
+            upload: pick(|x| x.upload_s),
+            draw: pick(|x| x.draw_s),
+            total: pick(|x| x.frame_s),
+        }
+    }
+}
+
+/// One (model, resolution, method, view) result.
+#[derive(Clone, Debug, Serialize)]
+pub struct ViewRecord {
+    pub model: String,
+    pub resolution: u32,
+    pub method: &'static str,
+    pub view: String,
+    pub class: ViewClass,
+    pub angle_deg: f32,
+    pub metrics: Metrics,
+    pub timing_ms: TimingMs,
+    #[serde(skip)]
+    pub accum: Accum,
+    #[serde(skip)]
+    pub timings: Vec<FrameTimings>,
+}
+
+/// One row of the tables: a (model, resolution, method, view class) aggregate.
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    pub model: String,
+    pub resolution: u32,
+    pub method: &'static str,
+    pub class: ViewClass,
+    pub views: u64,
+    pub metrics: Metrics,
+    pub timing_ms: TimingMs,
+    /// Texture bytes resident per object: the relief asset's face textures in memory (or the
+    /// mesh's vertex, index and texture bytes for the mesh).
+    pub texture_bytes: u64,
+    /// GPU bytes the renderer allocates for it (two texture sets at up to 2× the face per
+    /// axis, colour RGBA8 + normal-depth RGBA32F; or the mesh's buffers and textures).
+    pub gpu_bytes: u64,
+}
+
+/// Images of one contact-sheet view: the mesh, then each method.
+#[derive(Clone, Debug)]
+pub struct ContactView {
+    pub view: String,
+    pub images: Vec<(&'static str, RgbaImage)>,
+}
+
+/// Everything a model's eval produced.
+#[derive(Debug, Default)]
+pub struct ModelResult {
+    pub views: Vec<ViewRecord>,
+    pub rows: Vec<Row>,
+    pub contact: Vec<ContactView>,
+    pub bake_seconds: Vec<(u32, f64)>,
+}
+
+/// Progress events for a caller's progress bar.
+pub enum Progress<'a> {
+    Baking {
+        model: &'a str,
+        resolution: u32,
+    },
+    /// One render done (mesh or method, one view).
+    Rendered {
+        model: &'a str,
+        view: &'a str,
+    },
+}
+
+/// Renders per model: one mesh render per view plus one per method, resolution and view.
+pub fn renders_per_model(cfg: &Config) -> u64 {
+    let relief = cfg.methods.iter().filter(|m| **m != Method::Mesh).count() as u64;
+    cfg.views.len() as u64 * (1 + relief * cfg.resolutions.len() as u64)
+}
+
+fn mesh_bytes(mesh: &Mesh) -> u64 {
+    let tex: u64 = mesh
+        .materials
+        .iter()
+        .filter_map(|m| m.base_color_texture.as_ref())
+        .map(|t| t.width as u64 * t.height as u64 * 4)
+        .sum();
+    mesh.positions.len() as u64 * 48 + mesh.triangles.len() as u64 * 12 + tex
+}
+
+fn relief_gpu_bytes(object: &ReliefObject) -> u64 {
+    object
+        .faces
+        .values()
+        .map(|t| 2 * (2 * t.width as u64) * (2 * t.height as u64) * 20)
+        .sum()
+}
+
+pub fn bake_model(input: &ModelInput, resolution: u32, samples: u32) -> Result<(Arc<ReliefObject>, f64)> {
+    let options = BakeOptions {
+        resolution,
+        samples,
+        ..BakeOptions::default()
+    };
+    let (object, report) =
+        bake(&input.mesh, input.source.clone(), &options, &|_| {}).with_context(|| format!("baking {} at {resolution}²", input.name))?;
+    Ok((Arc::new(object), report.total_seconds))
+}
+
+/// The camera of a view: looking at the model's box centre, from `dir · factor · framing`.
+pub fn camera_for(view: &View, frame: Bounds, clip: Bounds, fov_y_deg: f32, aspect: f32) -> Camera {
+    let d = framing_distance(frame.radius, fov_y_deg, aspect) * view.distance_factor;
+    let mut c = Camera::look_at(frame.centre + view.dir * d, frame.centre, fov_y_deg, clip);
+    c.fit_clip(clip);
+    c
+}
+
+/// Bounds used to frame the views of a mesh, and to place the clip planes.
+pub fn mesh_bounds(mesh: &Mesh) -> (Bounds, Bounds) {
+    let (lo, hi) = mesh.bounds();
+    let frame = Bounds::from_box(lo, hi);
+    // The relief boxes are the mesh's box padded by at most a texel or so; 10% covers them.
+    let clip = Bounds {
+        centre: frame.centre,
+        radius: frame.radius * 1.1,
+    };
+    (frame, clip)
+}
+
+fn read(target: &Target, gpu: &Gpu) -> Result<Frame> {
+    let color = target.read_color(gpu)?;
+    let gbuffer = target.read_gbuffer(gpu)?.context("the target has no G-buffer")?;
+    Ok(Frame { color, gbuffer })
+}
+
+/// Render `spec` once untimed-or-timed `repeats` times; returns the last frame and the timings.
+fn render_timed(
+    renderer: &mut Renderer,
+    target: &Target,
+    spec: &FrameSpec,
+    repeats: usize,
+) -> Result<(Frame, Vec<FrameTimings>, Vec<String>)> {
+    let mut t = Vec::with_capacity(repeats);
+    let mut warnings = Vec::new();
+    for _ in 0..repeats.max(1) {
+        let r = renderer.render(target, spec)?;
+        t.push(r.timings);
+        warnings = r.warnings;
+    }
+    Ok((read(target, renderer.gpu())?, t, warnings))
+}
+
+/// Evaluate one model. `perturb`, when given, changes the methods' camera (not the mesh's):
+/// the CI guard uses it to prove that a wrong render fails the bounds.
+pub fn run_model(
+    gpu: &Gpu,
+    input: &ModelInput,
+    cfg: &Config,
+    progress: &mut dyn FnMut(Progress),
+    perturb: Option<&dyn Fn(&View, Camera) -> Camera>,
+) -> Result<ModelResult> {
+    let mut result = ModelResult::default();
+    let target = Target::new(gpu, cfg.width, cfg.height, true)?;
+    let aspect = cfg.width as f32 / cfg.height as f32;
+    let (frame_b, clip_b) = mesh_bounds(&input.mesh);
+    let mut objects = Vec::new();
+    for &res in &cfg.resolutions {
+        progress(Progress::Baking {
+            model: &input.name,
+            resolution: res,
+        });
+        let (object, secs) = bake_model(input, res, cfg.samples)?;
+        result.bake_seconds.push((res, secs));
+        let mut renderer = Renderer::new(gpu);
+        renderer.add_mesh(&input.mesh, Mat4::IDENTITY);
+        renderer.add_relief(object.clone(), Mat4::IDENTITY)?;
+        objects.push((res, object, renderer));
+    }
+    let relief_methods: Vec<VariantKey> = cfg
+        .methods
+        .iter()
+        .filter_map(|m| if let Method::Warp(k) = m { Some(*k) } else { None })
+        .collect();
+    let with_mesh_rows = cfg.methods.contains(&Method::Mesh);
+    let top_res = cfg.resolutions.iter().copied().max().unwrap_or(0);
+
+    let spec_for = |view: &View| FrameSpec::new(camera_for(view, frame_b, clip_b, cfg.fov_y_deg, aspect));
+    // The methods' camera: the view's, unless perturbed (the mesh always gets the view's).
+    let method_spec = |view: &View, base: &FrameSpec| {
+        let mut s = base.clone();
+        if let Some(p) = perturb {
+            s.camera = p(view, s.camera);
+        }
+        s
+    };
+    // Warm-up: compile pipelines and touch every texture once per renderer and method.
+    if let (Some(first), Some((_, _, r0))) = (cfg.views.first(), objects.first_mut()) {
+        let mut s = spec_for(first);
+        s.draw_reliefs = false;
+        r0.render(&target, &s)?;
+    }
+    for (_, _, renderer) in objects.iter_mut() {
+        if let Some(first) = cfg.views.first() {
+            for &k in &relief_methods {
+                let mut s = spec_for(first);
+                s.draw_meshes = false;
+                s.variant = k.variant();
+                renderer.render(&target, &s)?;
+            }
+        }
+    }
+
+    let mesh_texture_bytes = mesh_bytes(&input.mesh);
+    for view in &cfg.views {
+        let base = spec_for(view);
+        // Ground truth.
+        let mut ms = base.clone();
+        ms.draw_reliefs = false;
+        let (mesh_frame, mesh_t, _) = render_timed(&mut objects[0].2, &target, &ms, cfg.repeats)?;
+        progress(Progress::Rendered {
+            model: &input.name,
+            view: &view.name,
+        });
+        let contact = cfg.contact_views.iter().any(|v| v == &view.name);
+        let mut sheet = ContactView {
+            view: view.name.clone(),
+            images: vec![("mesh", mesh_frame.color.clone())],
+        };
+        for (res, object, renderer) in objects.iter_mut() {
+            let texel = object.relief_box.texel_size;
+            if with_mesh_rows {
+                let acc = compare(&mesh_frame, &mesh_frame, texel);
+                result.views.push(ViewRecord {
+                    model: input.name.clone(),
+                    resolution: *res,
+                    method: Method::Mesh.name(),
+                    view: view.name.clone(),
+                    class: view.class,
+                    angle_deg: view.angle_deg,
+                    metrics: acc.finish(),
+                    timing_ms: TimingMs::median_of(&mesh_t),
+                    accum: acc,
+                    timings: mesh_t.clone(),
+                });
+            }
+            for &k in &relief_methods {
+                let mut s = method_spec(view, &base);
+                s.draw_meshes = false;
+                s.variant = k.variant();
+                let (f, t, _warnings) = render_timed(renderer, &target, &s, cfg.repeats)?;
+                progress(Progress::Rendered {
+                    model: &input.name,
+                    view: &view.name,
+                });
+                let acc = compare(&mesh_frame, &f, texel);
+                if contact && *res == top_res {
+                    sheet.images.push((Method::Warp(k).name(), f.color));
+                }
+                result.views.push(ViewRecord {
+                    model: input.name.clone(),
+                    resolution: *res,
+                    method: Method::Warp(k).name(),
+                    view: view.name.clone(),
+                    class: view.class,
+                    angle_deg: view.angle_deg,
+                    metrics: acc.finish(),
+                    timing_ms: TimingMs::median_of(&t),
+                    accum: acc,
+                    timings: t,
+                });
+            }
+        }
+        if contact {
+            result.contact.push(sheet);
+        }
+    }
+
+    // Aggregate per (resolution, method, class).
+    let mut keys: Vec<(u32, &'static str, ViewClass)> = result.views.iter().map(|v| (v.resolution, v.method, v.class)).collect();
+    keys.sort_by_key(|k| (k.0, Method::parse(k.1), k.2));
+    keys.dedup();
+    for (res, method, class) in keys {
+        let mut acc = Accum::default();
+        let mut times = Vec::new();
+        for v in result
+            .views
+            .iter()
+            .filter(|v| v.resolution == res && v.method == method && v.class == class)
+        {
+            acc.merge(&v.accum);
+            times.extend_from_slice(&v.timings);
+        }
+        let object = &objects.iter().find(|o| o.0 == res).expect("resolution").1;
+        let (texture_bytes, gpu_bytes) = if method == "mesh" {
+            (mesh_texture_bytes, mesh_texture_bytes)
+        } else {
+            (object.byte_size() as u64, relief_gpu_bytes(object))
+        };
+        result.rows.push(Row {
+            model: input.name.clone(),
+            resolution: res,
+            method,
+            class,
+            views: acc.views,
+            metrics: acc.finish(),
+            timing_ms: TimingMs::median_of(&times),
+            texture_bytes,
+            gpu_bytes,
+        });
+    }
+    Ok(result)
+}
+
+/// A model from a file (OBJ or glTF), with an optional base-colour texture.
+pub fn load_model(path: &std::path::Path, texture: Option<&std::path::Path>) -> Result<ModelInput> {
+    let options = relief_mesh::LoadOptions {
+        texture: texture.map(|t| t.to_path_buf()),
+    };
+    let (mesh, report) = relief_mesh::load(path, &options).with_context(|| format!("loading {}", path.display()))?;
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "model".into());
+    let source = SourceRecord {
+        file: path.display().to_string(),
+        hash: report.source_hash.clone(),
+        triangles: mesh.triangles.len() as u64,
+    };
+    Ok(ModelInput { name, mesh, source })
+}
+
+/// Shift the eye sideways by `fraction` of the eye distance (a deliberately wrong camera,
+/// used to prove that the accuracy guard can fail).
+pub fn shifted_camera(fraction: f32) -> impl Fn(&View, Camera) -> Camera {
+    move |_, mut c| {
+        let f = (c.target - c.eye).normalize();
+        let side = f.cross(if f.y.abs() > 0.9 { Vec3::Z } else { Vec3::Y }).normalize();
+        let d = (c.target - c.eye).length() * fraction;
+        c.eye += side * d;
+        c.target += side * d;
+        c
+    }
+}

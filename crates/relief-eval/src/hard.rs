@@ -1,0 +1,168 @@
+//! Hard cases: generated shapes and extreme views, reported with the same metrics, each
+//! required to produce no NaN, no infinity (other than the PSNR of identical images) and no
+//! panic.
+//!
+//! Shapes: a thin plate with a needle (parts under a texel thick), a torus (concave, not a
+//! height field from any face), a flat quad (zero-thickness box), a cube 10⁵ units from the
+//! origin, a sphere of radius 10⁻³. Views (class `hard`): grazing at 89° to +y and 86° to
+//! +x, an eye inside the box, a very distant eye (1000 × the framing distance), and a near
+//! corner view as the control.
+
+use std::f64::consts::PI;
+
+use glam::{DVec3, Vec2, Vec3, Vec4};
+use relief_core::SourceRecord;
+use relief_mesh::{Material, Mesh};
+
+use crate::eval::ModelInput;
+use crate::views::{View, ViewClass};
+
+fn material(color: Vec4) -> Material {
+    Material {
+        base_color_factor: color,
+        ..Material::default()
+    }
+}
+
+fn push_tri(mesh: &mut Mesh, t: [u32; 3]) {
+    let p = |i: u32| mesh.positions[i as usize];
+    if (p(t[1]) - p(t[0])).cross(p(t[2]) - p(t[0])).length_squared() > 0.0 {
+        mesh.triangles.push(t);
+        mesh.triangle_materials.push(0);
+    }
+}
+
+/// A parametric surface on a (nu+1)×(nv+1) grid.
+fn parametric(nu: usize, nv: usize, color: Vec4, f: impl Fn(f64, f64) -> (DVec3, DVec3)) -> Mesh {
+    let mut mesh = Mesh {
+        materials: vec![material(color)],
+        ..Default::default()
+    };
+    for j in 0..=nv {
+        for i in 0..=nu {
+            let (p, n) = f(i as f64 / nu as f64, j as f64 / nv as f64);
+            mesh.positions.push(p.as_vec3());
+            mesh.normals.push(n.as_vec3());
+            mesh.uvs.push(Vec2::new(i as f32 / nu as f32, j as f32 / nv as f32));
+            mesh.colors.push(Vec4::ONE);
+        }
+    }
+    let idx = |i: usize, j: usize| (j * (nu + 1) + i) as u32;
+    for j in 0..nv {
+        for i in 0..nu {
+            let (a, b, c, d) = (idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1));
+            push_tri(&mut mesh, [a, b, c]);
+            push_tri(&mut mesh, [a, c, d]);
+        }
+    }
+    mesh
+}
+
+pub fn sphere(centre: DVec3, r: f64, color: Vec4) -> Mesh {
+    parametric(48, 24, color, |s, t| {
+        let (phi, theta) = (2.0 * PI * s, PI * t);
+        let n = DVec3::new(theta.sin() * phi.cos(), theta.cos(), -theta.sin() * phi.sin());
+        (centre + n * r, n)
+    })
+}
+
+pub fn torus(big_r: f64, r: f64, color: Vec4) -> Mesh {
+    parametric(64, 32, color, |s, t| {
+        let (phi, theta) = (2.0 * PI * s, 2.0 * PI * t);
+        let ring = DVec3::new(phi.cos(), 0.0, -phi.sin());
+        let n = ring * theta.cos() + DVec3::Y * theta.sin();
+        (ring * big_r + n * r, n)
+    })
+}
+
+/// An axis-aligned box, flat-shaded, appended to `mesh`.
+pub fn add_cuboid(mesh: &mut Mesh, lo: DVec3, hi: DVec3) {
+    let c = (lo + hi) * 0.5;
+    let half = (hi - lo) * 0.5;
+    for axis in 0..3 {
+        for sgn in [1.0, -1.0] {
+            let mut n = DVec3::ZERO;
+            n[axis] = sgn;
+            let mut r = DVec3::ZERO;
+            r[(axis + 1) % 3] = 1.0;
+            let u = n.cross(r);
+            let base = mesh.positions.len() as u32;
+            for (sr, su) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+                mesh.positions.push((c + n * half + r * half * sr + u * half * su).as_vec3());
+                mesh.normals.push(n.as_vec3());
+                mesh.uvs.push(Vec2::ZERO);
+                mesh.colors.push(Vec4::ONE);
+            }
+            push_tri(mesh, [base, base + 1, base + 2]);
+            push_tri(mesh, [base, base + 2, base + 3]);
+        }
+    }
+}
+
+fn cuboid(lo: DVec3, hi: DVec3, color: Vec4) -> Mesh {
+    let mut m = Mesh {
+        materials: vec![material(color)],
+        ..Default::default()
+    };
+    add_cuboid(&mut m, lo, hi);
+    m
+}
+
+fn input(name: &str, mesh: Mesh) -> ModelInput {
+    let source = SourceRecord {
+        file: format!("generated:{name}"),
+        hash: "blake3:0".into(),
+        triangles: mesh.triangles.len() as u64,
+    };
+    ModelInput {
+        name: name.into(),
+        mesh,
+        source,
+    }
+}
+
+/// The hard-case shapes.
+pub fn models() -> Vec<ModelInput> {
+    let c = Vec4::new(0.8, 0.6, 0.3, 1.0);
+    let mut thin = cuboid(DVec3::new(-0.5, -0.004, -0.5), DVec3::new(0.5, 0.004, 0.5), c);
+    add_cuboid(&mut thin, DVec3::new(-0.004, 0.0, -0.004), DVec3::new(0.004, 0.6, 0.004));
+    let mut flat = Mesh {
+        materials: vec![material(c)],
+        ..Default::default()
+    };
+    for (x, z) in [(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)] {
+        flat.positions.push(Vec3::new(x, 0.0, z));
+        flat.normals.push(Vec3::Y);
+        flat.uvs.push(Vec2::ZERO);
+        flat.colors.push(Vec4::ONE);
+    }
+    flat.triangles = vec![[0, 2, 1], [0, 3, 2]];
+    flat.triangle_materials = vec![0, 0];
+    let far = cuboid(DVec3::splat(1e5 - 0.5), DVec3::splat(1e5 + 0.5), c);
+    vec![
+        input("hard-thin", thin),
+        input("hard-torus", torus(0.4, 0.15, c)),
+        input("hard-flat", flat),
+        input("hard-far-1e5", far),
+        input("hard-tiny-1e-3", sphere(DVec3::ZERO, 1e-3, c)),
+    ]
+}
+
+/// The hard-case views.
+pub fn views() -> Vec<View> {
+    let graze = |n: Vec3, t: Vec3, deg: f32| (n * deg.to_radians().cos() + t.normalize() * deg.to_radians().sin()).normalize();
+    let v = |name: &str, dir: Vec3, factor: f32, angle: f32| View {
+        name: name.into(),
+        class: ViewClass::Hard,
+        dir: dir.normalize(),
+        distance_factor: factor,
+        angle_deg: angle,
+    };
+    vec![
+        v("control near +++", Vec3::ONE, 1.0, 54.7),
+        v("grazing +y 89°", graze(Vec3::Y, Vec3::new(1.0, 0.0, 1.0), 89.0), 1.0, 89.0),
+        v("grazing +x 86°", graze(Vec3::X, Vec3::new(0.0, 1.0, 1.0), 86.0), 1.0, 86.0),
+        v("eye inside the box", Vec3::new(0.3, 0.2, 1.0), 0.02, 0.0),
+        v("distant eye ×1000", Vec3::new(0.3, 0.5, 1.0), 1000.0, 0.0),
+    ]
+}

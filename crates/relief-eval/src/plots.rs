@@ -1,0 +1,304 @@
+//! PNG plots (plotters, bitmap backend, an embedded font) and the contact sheet.
+
+use std::path::Path;
+
+use anyhow::{anyhow, Result};
+use image::{Rgba, RgbaImage};
+use plotters::prelude::*;
+
+use crate::eval::ContactView;
+
+static FONT: &[u8] = include_bytes!("../fonts/Cantarell-Regular.ttf");
+
+fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(23, 190, 207),
+];
+
+/// A colour per method name, stable across plots.
+pub fn method_color(method: &str) -> RGBColor {
+    let i = ["two-pass", "asymmetric", "compensated", "one-pass", "mesh", "raymarch"]
+        .iter()
+        .position(|m| method.starts_with(m))
+        .unwrap_or(7);
+    PALETTE[i]
+}
+
+fn save_rgb(buf: Vec<u8>, w: u32, h: u32, path: &Path) -> Result<()> {
+    let img = image::RgbImage::from_raw(w, h, buf).ok_or_else(|| anyhow!("plot buffer size"))?;
+    img.save(path)?;
+    Ok(())
+}
+
+fn range(vals: impl Iterator<Item = f64>, pad_zero: bool) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in vals.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    if pad_zero {
+        lo = lo.min(0.0);
+    }
+    let pad = ((hi - lo) * 0.08).max(1e-3);
+    (lo - if pad_zero && lo == 0.0 { 0.0 } else { pad }, hi + pad)
+}
+
+/// A point of the speed-error plot.
+#[derive(Clone, Debug)]
+pub struct SpeedPoint {
+    pub method: String,
+    pub label: String,
+    pub frame_ms: f64,
+    pub error: f64,
+}
+
+/// Indices of the Pareto-optimal points (no other point is both faster and more accurate).
+pub fn pareto_front(points: &[SpeedPoint]) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..points.len())
+        .filter(|&i| {
+            let p = &points[i];
+            !points
+                .iter()
+                .any(|q| q.frame_ms <= p.frame_ms && q.error <= p.error && (q.frame_ms < p.frame_ms || q.error < p.error))
+        })
+        .collect();
+    idx.sort_by(|&a, &b| points[a].frame_ms.total_cmp(&points[b].frame_ms));
+    idx
+}
+
+/// Error against time per frame, one colour per method, the Pareto front as a line.
+pub fn speed_error(points: &[SpeedPoint], title: &str, path: &Path) -> Result<()> {
+    register_font();
+    let (w, h) = (900u32, 600u32);
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        let (x0, x1) = range(points.iter().map(|p| p.frame_ms), true);
+        let (y0, y1) = range(points.iter().map(|p| p.error), true);
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(44)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|e| anyhow!("{e}"))?;
+        chart
+            .configure_mesh()
+            .x_desc("time per frame (ms, median)")
+            .y_desc("RMS colour error (8-bit levels)")
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+        let front = pareto_front(points);
+        chart
+            .draw_series(LineSeries::new(
+                front.iter().map(|&i| (points[i].frame_ms, points[i].error)),
+                BLACK.stroke_width(1),
+            ))
+            .map_err(|e| anyhow!("{e}"))?
+            .label("Pareto front")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK));
+        let mut methods: Vec<&str> = points.iter().map(|p| p.method.as_str()).collect();
+        methods.dedup();
+        let mut seen = std::collections::BTreeSet::new();
+        for m in methods {
+            if !seen.insert(m) {
+                continue;
+            }
+            let c = method_color(m);
+            chart
+                .draw_series(
+                    points
+                        .iter()
+                        .filter(|p| p.method == m)
+                        .map(|p| Circle::new((p.frame_ms, p.error), 5, c.filled())),
+                )
+                .map_err(|e| anyhow!("{e}"))?
+                .label(m)
+                .legend(move |(x, y)| Circle::new((x + 9, y), 5, c.filled()));
+        }
+        for &i in &front {
+            let p = &points[i];
+            chart
+                .draw_series(std::iter::once(Circle::new((p.frame_ms, p.error), 9, BLACK.stroke_width(2))))
+                .map_err(|e| anyhow!("{e}"))?;
+        }
+        chart
+            .draw_series(
+                points
+                    .iter()
+                    .map(|p| Text::new(p.label.clone(), (p.frame_ms, p.error), ("sans-serif", 12).into_font())),
+            )
+            .map_err(|e| anyhow!("{e}"))?;
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+        root.present().map_err(|e| anyhow!("{e}"))?;
+    }
+    save_rgb(buf, w, h, path)
+}
+
+/// One line per series (name, points), x and y labelled.
+pub fn lines(series: &[(String, Vec<(f64, f64)>)], title: &str, x_desc: &str, y_desc: &str, path: &Path) -> Result<()> {
+    register_font();
+    let (w, h) = (900u32, 600u32);
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        let (x0, x1) = range(series.iter().flat_map(|s| s.1.iter().map(|p| p.0)), false);
+        let (y0, y1) = range(series.iter().flat_map(|s| s.1.iter().map(|p| p.1)), true);
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(44)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|e| anyhow!("{e}"))?;
+        chart
+            .configure_mesh()
+            .x_desc(x_desc)
+            .y_desc(y_desc)
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+        for (name, pts) in series {
+            let c = method_color(name);
+            chart
+                .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))
+                .map_err(|e| anyhow!("{e}"))?
+                .label(name.as_str())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+            chart
+                .draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))
+                .map_err(|e| anyhow!("{e}"))?;
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+        root.present().map_err(|e| anyhow!("{e}"))?;
+    }
+    save_rgb(buf, w, h, path)
+}
+
+/// |a − b| per channel × `gain` over the union of coverage (uncovered = black).
+pub fn difference(a: &RgbaImage, b: &RgbaImage, gain: f32) -> RgbaImage {
+    let mut out = RgbaImage::from_pixel(a.width(), a.height(), Rgba([0, 0, 0, 255]));
+    for (o, (p, q)) in out.pixels_mut().zip(a.pixels().zip(b.pixels())) {
+        let c = |img: &Rgba<u8>, k: usize| if img[3] > 0 { img[k] as f32 } else { 0.0 };
+        for k in 0..3 {
+            o[k] = ((c(p, k) - c(q, k)).abs() * gain).min(255.0) as u8;
+        }
+    }
+    out
+}
+
+/// Rows of (mesh, each method) and under each its amplified difference from the mesh.
+pub fn contact_sheet(views: &[ContactView], thumb: u32, gain: f32) -> RgbaImage {
+    let cols = views.iter().map(|v| v.images.len()).max().unwrap_or(1) as u32;
+    let gap = 4;
+    let (w, h) = (cols * (thumb + gap) + gap, views.len() as u32 * 2 * (thumb + gap) + gap);
+    let mut sheet = RgbaImage::from_pixel(w, h, Rgba([48, 48, 48, 255]));
+    let put = |sheet: &mut RgbaImage, img: &RgbaImage, col: u32, row: u32| {
+        let t = image::imageops::resize(img, thumb, thumb, image::imageops::FilterType::Triangle);
+        let (x0, y0) = (gap + col * (thumb + gap), gap + row * (thumb + gap));
+        for (x, y, p) in t.enumerate_pixels() {
+            let bg = [24u8, 24, 24];
+            let a = p[3] as f32 / 255.0;
+            let px = Rgba(
+                [0, 1, 2]
+                    .map(|k| (p[k] as f32 * a + bg[k] as f32 * (1.0 - a)) as u8)
+                    .into_iter()
+                    .chain([255])
+                    .collect::<Vec<_>>()
+                    .try_into()
+                    .unwrap(),
+            );
+            sheet.put_pixel(x0 + x, y0 + y, px);
+        }
+    };
+    for (r, v) in views.iter().enumerate() {
+        let mesh = &v.images[0].1;
+        for (c, (_, img)) in v.images.iter().enumerate() {
+            put(&mut sheet, img, c as u32, 2 * r as u32);
+            if c > 0 {
+                put(&mut sheet, &difference(mesh, img, gain), c as u32, 2 * r as u32 + 1);
+            }
+        }
+    }
+    sheet
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pareto_front_keeps_only_non_dominated_points() {
+        let p = |t: f64, e: f64| SpeedPoint {
+            method: "m".into(),
+            label: String::new(),
+            frame_ms: t,
+            error: e,
+        };
+        let pts = vec![p(1.0, 5.0), p(2.0, 3.0), p(3.0, 4.0), p(4.0, 0.0), p(2.5, 3.0)];
+        assert_eq!(pareto_front(&pts), vec![0, 1, 3]);
+    }
+
+    #[test]
+    fn plots_render_text_without_system_fonts() {
+        let dir = std::env::temp_dir().join(format!("relief-eval-plot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let pts = vec![
+            SpeedPoint {
+                method: "two-pass".into(),
+                label: "256".into(),
+                frame_ms: 10.0,
+                error: 3.0,
+            },
+            SpeedPoint {
+                method: "mesh".into(),
+                label: String::new(),
+                frame_ms: 20.0,
+                error: 0.0,
+            },
+        ];
+        speed_error(&pts, "test", &dir.join("a.png")).unwrap();
+        lines(
+            &[("one-pass".into(), vec![(0.0, 1.0), (45.0, 2.0)])],
+            "t",
+            "x",
+            "y",
+            &dir.join("b.png"),
+        )
+        .unwrap();
+        let img = image::open(dir.join("a.png")).unwrap().to_rgb8();
+        assert_eq!(img.dimensions(), (900, 600));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
