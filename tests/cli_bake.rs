@@ -204,3 +204,13 @@ fn info_on_a_broken_asset_names_the_file() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("px.normal_depth.exr"), "{}", stderr(&o));
 }
+
+#[test]
+fn errors_do_not_repeat_their_cause() {
+    let o = relief(&["info", "/nonexistent/x.relief"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(stderr(&o).matches("no such asset directory").count(), 1, "{}", stderr(&o));
+    let o = relief(&["bake", "/nonexistent/x.obj"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(stderr(&o).matches("No such file").count(), 1, "{}", stderr(&o));
+}

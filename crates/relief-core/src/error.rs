@@ -3,8 +3,9 @@ use std::path::PathBuf;
 /// Everything that can go wrong reading or writing a relief asset. Each variant names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum AssetError {
-    #[error("{path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    #[error("{path}: {error}")]
+    // The io::Error is part of the message, not a `source()`: a chain printer would repeat it.
+    Io { path: PathBuf, error: std::io::Error },
     #[error("{path}: malformed manifest: {message}")]
     Manifest { path: PathBuf, message: String },
     #[error("{path}: unsupported format version {found} (this build reads version {supported})")]
@@ -19,7 +20,7 @@ pub type Result<T, E = AssetError> = std::result::Result<T, E>;
 
 impl AssetError {
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        AssetError::Io { path: path.into(), source }
+        AssetError::Io { path: path.into(), error: source }
     }
     pub(crate) fn invalid(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
         AssetError::Invalid { path: path.into(), message: message.into() }

@@ -320,7 +320,7 @@ fn load_buffers(path: &Path, document: &gltf::Document, dir: &Path, mut blob: Op
             _ => None,
         };
         let data = gltf::buffer::Data::from_source_and_blob(buffer.source(), Some(dir), &mut blob).map_err(|e| match (e, &external) {
-            (gltf::Error::Io(source), Some(file)) => MeshError::Io { path: file.clone(), source },
+            (gltf::Error::Io(source), Some(file)) => MeshError::Io { path: file.clone(), error: source },
             (e, _) => malformed(format!("buffer {}: {e}", buffer.index())),
         })?;
         if data.len() < buffer.length() {

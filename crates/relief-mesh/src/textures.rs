@@ -12,7 +12,7 @@ use crate::{MeshError, Result, Texture};
 /// Decode a PNG or JPEG file as an sRGB base-colour texture. The error names the file:
 /// it is `Io` when the file cannot be read and `Malformed` when it does not decode.
 pub(crate) fn read_texture(path: &Path) -> Result<Texture> {
-    let bytes = std::fs::read(path).map_err(|source| MeshError::Io { path: path.to_path_buf(), source })?;
+    let bytes = std::fs::read(path).map_err(|source| MeshError::Io { path: path.to_path_buf(), error: source })?;
     let image = image::load_from_memory(&bytes)
         .map_err(|e| MeshError::Malformed { path: path.to_path_buf(), message: format!("cannot decode image: {e}") })?
         .to_rgba8();

@@ -19,7 +19,7 @@ fn a_missing_file_is_an_io_error() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("nothing.glb");
     let error = load(&path, &LoadOptions::default()).unwrap_err();
-    assert!(matches!(&error, MeshError::Io { path: p, source } if *p == path && source.kind() == std::io::ErrorKind::NotFound));
+    assert!(matches!(&error, MeshError::Io { path: p, error: source } if *p == path && source.kind() == std::io::ErrorKind::NotFound));
     assert!(error.to_string().contains("nothing.glb"));
 }
 
