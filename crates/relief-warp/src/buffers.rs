@@ -118,6 +118,38 @@ impl SharedPlane<'_> {
         }
     }
 
+    /// Whether every texel `base + c·stride`, `c < n`, is in bounds (and, with `aux`, has an
+    /// auxiliary channel): checked once per line so that the per-texel writes need not be.
+    pub fn holds_run(&self, base: usize, stride: usize, n: usize, aux: bool, track: bool) -> bool {
+        let last = if n == 0 {
+            Some(base)
+        } else {
+            (n - 1).checked_mul(stride).and_then(|o| o.checked_add(base))
+        };
+        (n == 0 || last.is_some_and(|l| l < self.len)) && (!aux || self.has_aux) && (!track || self.track)
+    }
+
+    /// Write one texel (with its auxiliary channel when `aux` is given) without bounds checks.
+    ///
+    /// # Safety
+    /// `idx` lies in a run accepted by [`SharedPlane::holds_run`] (with `aux`/`track` as used
+    /// here), and the contract of [`SharedPlane::put`] holds.
+    #[inline(always)]
+    pub unsafe fn put_unchecked<const TRACK: bool>(&self, idx: usize, color: u32, nd: [f32; 4], uv: [f32; 2], aux: Option<f32>) {
+        debug_assert!(idx < self.len);
+        // SAFETY: in bounds and exclusive by the caller's contract.
+        unsafe {
+            *self.color.add(idx) = color.to_le_bytes();
+            *self.nd.add(idx) = nd;
+            if TRACK {
+                *self.uv.add(idx) = uv;
+            }
+            if let Some(a) = aux {
+                *self.aux.add(idx) = a;
+            }
+        }
+    }
+
     pub fn has_aux(&self) -> bool {
         self.has_aux
     }
@@ -128,22 +160,14 @@ impl SharedPlane<'_> {
     /// As for [`SharedPlane::put`], for every texel of the run.
     #[inline(always)]
     pub unsafe fn clear_run(&self, idx: usize, len: usize) {
-        assert!(idx.checked_add(len).is_some_and(|end| end <= self.len), "target index out of bounds");
+        assert!(
+            idx.checked_add(len).is_some_and(|end| end <= self.len),
+            "target index out of bounds"
+        );
         // SAFETY: in bounds (checked above); exclusive by the caller's contract.
         unsafe {
             std::slice::from_raw_parts_mut(self.color.add(idx), len).fill(EMPTY_COLOR);
             std::slice::from_raw_parts_mut(self.nd.add(idx), len).fill(EMPTY_ND);
         }
-    }
-
-    /// Write the auxiliary channel of one texel (intermediate images).
-    ///
-    /// # Safety
-    /// As for [`SharedPlane::put`].
-    #[inline(always)]
-    pub unsafe fn put_aux(&self, idx: usize, a: f32) {
-        assert!(idx < self.len && self.has_aux, "intermediate index out of bounds");
-        // SAFETY: in bounds (checked above); exclusive by the caller's contract.
-        unsafe { *self.aux.add(idx) = a }
     }
 }

@@ -52,7 +52,7 @@ pub(crate) struct LineSpec {
 
 #[derive(Clone, Copy)]
 struct Sample {
-    i: usize,
+    i: u32,
     pos: f32,
     s: f32,
     d: f32,
@@ -148,9 +148,21 @@ pub(crate) fn covered(color: [u8; 4], nd: [f32; 4]) -> bool {
 /// Attributes of a texel with a non-finite normal replaced by the flat one.
 #[inline(always)]
 pub(crate) fn load_attrs(color: [u8; 4], nd: [f32; 4], uv: [f32; 2]) -> Attrs {
-    let n = if nd[0].is_finite() && nd[1].is_finite() && nd[2].is_finite() { [nd[0], nd[1], nd[2]] } else { [0.0, 0.0, 1.0] };
-    Attrs { nd: [n[0], n[1], n[2], clean_depth(nd[3])], col: u32::from_le_bytes(color), uv }
+    let n = if nd[0].is_finite() && nd[1].is_finite() && nd[2].is_finite() {
+        [nd[0], nd[1], nd[2]]
+    } else {
+        [0.0, 0.0, 1.0]
+    };
+    Attrs {
+        nd: [n[0], n[1], n[2], clean_depth(nd[3])],
+        col: u32::from_le_bytes(color),
+        uv,
+    }
 }
+
+/// Samples loaded per line and step of a sweep: the loads run as one tight loop into this
+/// many stack slots, then the segment loop walks them.
+const CHUNK: usize = 64;
 
 struct Line<'a, P, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool> {
     src: SrcPlane<'a>,
@@ -159,61 +171,98 @@ struct Line<'a, P, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
     tear: f32,
     tear_across: f32,
     spec: LineSpec,
+    /// `n_out` as a float.
+    n: f32,
 }
 
-impl<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool> Line<'_, P, EXACT, TRACK, AUX_IN, AUX_OUT> {
+impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>
+    Line<'a, P, EXACT, TRACK, AUX_IN, AUX_OUT>
+{
+    /// Check once that every source and destination texel of the line is in bounds (a
+    /// panic, never a stray access): the per-texel accesses below rely on it.
+    fn new(src: SrcPlane<'a>, dst: SharedPlane<'a>, pos: &'a P, (tear, tear_across): (f32, f32), spec: LineSpec) -> Self {
+        let n_src = src.color.len().min(src.nd.len());
+        let last = (spec.n_in > 0).then(|| spec.src_base + (spec.n_in - 1) * spec.src_stride);
+        let src_ok = last.is_none_or(|l| {
+            l < n_src && (!AUX_IN || src.aux.is_some_and(|a| l < a.len())) && (!TRACK || src.uv.is_none_or(|uv| l < uv.len()))
+        });
+        assert!(src_ok && spec.n_in <= u32::MAX as usize, "source line out of bounds");
+        assert!(spec.n_out <= i32::MAX as usize, "line too long");
+        assert!(
+            dst.holds_run(spec.dst_base, spec.dst_stride, spec.n_out, AUX_OUT, TRACK),
+            "target line out of bounds"
+        );
+        Line {
+            src,
+            dst,
+            pos,
+            tear,
+            tear_across,
+            spec,
+            n: spec.n_out as f32,
+        }
+    }
+
+    /// Sample `i` and its attributes.
     #[inline(always)]
-    fn sample(&self, i: usize) -> Sample {
+    fn load(&self, i: usize) -> (Sample, Attrs) {
         let idx = self.spec.src_base + i * self.spec.src_stride;
-        let (c, nd) = (self.src.color[idx], self.src.nd[idx]);
+        // SAFETY: i < n_in, and `new` checked the line's last source index against every
+        // channel read here.
+        let (c, nd) = unsafe { (*self.src.color.get_unchecked(idx), *self.src.nd.get_unchecked(idx)) };
         let s = clean_depth(nd[3]);
         let d = if EXACT { self.pos.denom(s) } else { 1.0 };
         let a = match self.src.aux {
-            Some(aux) if AUX_IN => aux[idx],
+            // SAFETY: as above.
+            Some(aux) if AUX_IN => unsafe { *aux.get_unchecked(idx) },
             _ => 0.0,
         };
-        Sample { i, pos: self.pos.pos(i as f32 + 0.5, s), s, d, a, ok: covered(c, nd) }
-    }
-
-    #[inline(always)]
-    fn attrs(&self, i: usize) -> Attrs {
-        let idx = self.spec.src_base + i * self.spec.src_stride;
+        // i < n_in ≤ u32::MAX (checked in `new`); exact as f32 for any realistic line.
+        let fi = i as u32 as f32;
         let uv = if TRACK {
             match self.src.uv {
-                Some(uv) => uv[idx],
-                None if self.spec.along_u => [i as f32 + 0.5, self.spec.line as f32 + 0.5],
-                None => [self.spec.line as f32 + 0.5, i as f32 + 0.5],
+                // SAFETY: as above.
+                Some(uv) => unsafe { *uv.get_unchecked(idx) },
+                None if self.spec.along_u => [fi + 0.5, self.spec.line as f32 + 0.5],
+                None => [self.spec.line as f32 + 0.5, fi + 0.5],
             }
         } else {
             [0.0; 2]
         };
-        load_attrs(self.src.color[idx], self.src.nd[idx], uv)
+        (
+            Sample {
+                i: i as u32,
+                pos: self.pos.pos(fi + 0.5, s),
+                s,
+                d,
+                a,
+                ok: covered(c, nd),
+            },
+            load_attrs(c, nd, uv),
+        )
     }
 
     #[inline(always)]
     fn put(&self, c: usize, a: &Attrs, coord: f32) {
         let idx = self.spec.dst_base + c * self.spec.dst_stride;
-        // SAFETY: this line's destination texels belong to this call alone (one line per task).
-        unsafe {
-            self.dst.put(idx, a.col, a.nd, a.uv);
-            if AUX_OUT {
-                self.dst.put_aux(idx, coord);
-            }
-        }
+        // SAFETY: c < n_out (callers clamp to it), so idx lies in the run `new` checked with
+        // these AUX_OUT/TRACK; this line's destination texels belong to this call alone.
+        unsafe { self.dst.put_unchecked::<TRACK>(idx, a.col, a.nd, a.uv, AUX_OUT.then_some(coord)) }
     }
 
     #[inline(always)]
     fn splat(&self, p: &Sample, ap: &Attrs) {
         let x = p.pos + 0.5;
-        if x >= 0.0 && x < self.spec.n_out as f32 {
-            self.put(x as usize, ap, p.i as f32 + 0.5);
+        if x >= 0.0 && x < self.n {
+            // 0 ≤ x < n_out ≤ i32::MAX: the cast truncates like the unsigned one.
+            self.put(x as i32 as usize, ap, p.i as f32 + 0.5);
         }
     }
 
     /// Whether `p → q` is filled (both covered, no tear, no fold).
     #[inline(always)]
-    fn joins(&self, p: &Sample, q: &Sample, forward: bool) -> bool {
-        if !(p.ok && q.ok && if forward { q.pos > p.pos } else { q.pos < p.pos }) {
+    fn joins<const FORWARD: bool>(&self, p: &Sample, q: &Sample) -> bool {
+        if !(p.ok && q.ok && if FORWARD { q.pos > p.pos } else { q.pos < p.pos }) {
             return false;
         }
         let ds = (p.s - q.s).abs();
@@ -226,46 +275,67 @@ impl<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const A
     }
 
     #[inline(always)]
-    fn fill(&self, p: &Sample, q: &Sample, ap: &Attrs, aq: &Attrs, forward: bool) {
-        let n = self.spec.n_out as f32;
+    fn fill<const FORWARD: bool>(&self, p: &Sample, q: &Sample, ap: &Attrs, aq: &Attrs) {
+        let n = self.n;
         // Centres in [x_p, x_q) going forward, (x_q, x_p] going backward; clamped in float
         // before rounding and the cast, so far-away samples cost nothing and index nothing.
         let (xp, xq) = (p.pos.clamp(-2.0, n + 1.0), q.pos.clamp(-2.0, n + 1.0));
-        let (lo, hi) = if forward { (ceil_small(xp), ceil_small(xq) - 1.0) } else { (floor_small(xq) + 1.0, floor_small(xp)) };
+        let (lo, hi) = if FORWARD {
+            (ceil_small(xp), ceil_small(xq) - 1.0)
+        } else {
+            (floor_small(xq) + 1.0, floor_small(xp))
+        };
         let (lo, hi) = (lo.max(0.0), hi.min(n - 1.0));
         if !(lo <= hi) {
             return;
         }
+        // Whole numbers in [0, n_out − 1].
+        let (lo, hi) = (lo as i32, hi as i32);
         let inv = 1.0 / (q.pos - p.pos);
-        for c in lo as usize..=hi as usize {
+        let (base, di) = (p.i as f32 + 0.5, q.i as f32 - p.i as f32);
+        for c in lo..hi + 1 {
             let mut t = ((c as f32 - p.pos) * inv).clamp(0.0, 1.0);
             if EXACT {
                 t = t * p.d / ((1.0 - t) * q.d + t * p.d);
             }
-            let coord = p.i as f32 + 0.5 + t * (q.i as f32 - p.i as f32);
-            self.put(c, &ap.lerp(aq, t), coord);
+            self.put(c as usize, &ap.lerp(aq, t), base + t * di);
         }
     }
 
-    /// One step of a sheet: sample `i` follows the state's last sample.
+    /// One segment `p → q` of a sheet; returns whether it was filled.
     #[inline(always)]
-    fn step(&self, state: &mut Option<Tail>, i: usize, forward: bool) {
-        let q = self.sample(i);
-        let aq = self.attrs(i);
-        let joined = match state {
+    fn segment<const FORWARD: bool>(&self, p: &Sample, ap: &Attrs, p_joined: bool, q: &Sample, aq: &Attrs) -> bool {
+        let joined = self.joins::<FORWARD>(p, q);
+        if p.ok && !(p_joined && joined) {
+            self.splat(p, ap);
+        }
+        if joined {
+            self.fill::<FORWARD>(p, q, ap, aq);
+        }
+        joined
+    }
+
+    /// Samples `from, from ± 1, …` (`len` of them, `len ≤ CHUNK`) of a sheet, after `tail`.
+    #[inline(always)]
+    fn chunk<const FORWARD: bool>(&self, tail: &mut Option<Tail>, from: usize, len: usize, buf: &mut Buf) {
+        let (ss, aa) = (&mut buf.0[..len], &mut buf.1[..len]);
+        for (j, (s, a)) in ss.iter_mut().zip(aa.iter_mut()).enumerate() {
+            (*s, *a) = self.load(if FORWARD { from + j } else { from - j });
+        }
+        let (ss, aa) = (&*ss, &*aa);
+        let Some((q0, a0)) = ss.first().zip(aa.first()) else { return };
+        let mut joined = match tail {
+            Some(t) => self.segment::<FORWARD>(&t.p, &t.ap, t.joined, q0, a0),
             None => false,
-            Some(Tail { p, ap, joined: p_joined }) => {
-                let joined = self.joins(p, &q, forward);
-                if p.ok && !(*p_joined && joined) {
-                    self.splat(p, ap);
-                }
-                if joined {
-                    self.fill(p, &q, ap, &aq, forward);
-                }
-                joined
-            }
         };
-        *state = Some(Tail { p: q, ap: aq, joined });
+        for j in 1..len {
+            joined = self.segment::<FORWARD>(&ss[j - 1], &aa[j - 1], joined, &ss[j], &aa[j]);
+        }
+        *tail = Some(Tail {
+            p: ss[len - 1],
+            ap: aa[len - 1],
+            joined,
+        });
     }
 
     fn clear(&self) {
@@ -279,13 +349,7 @@ impl<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const A
     fn finish(&self, before: Option<Tail>, after: Option<Tail>) {
         match (before, after) {
             (Some(Tail { p, ap, joined: pj }), Some(Tail { p: q, ap: aq, .. })) => {
-                let joined = self.joins(&p, &q, true);
-                if p.ok && !(pj && joined) {
-                    self.splat(&p, &ap);
-                }
-                if joined {
-                    self.fill(&p, &q, &ap, &aq, true);
-                }
+                self.segment::<true>(&p, &ap, pj, &q, &aq);
                 // The straddle's half-open fill stops short of q's own texel.
                 if q.ok {
                     self.splat(&q, &aq);
@@ -300,19 +364,40 @@ impl<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const A
         }
     }
 
-    fn run(&self) {
+    fn run(&self, buf: &mut Buf) {
         self.clear();
         let m = self.spec.split.min(self.spec.n_in);
         let mut before = None;
-        for i in 0..m {
-            self.step(&mut before, i, true);
+        for from in (0..m).step_by(CHUNK) {
+            self.chunk::<true>(&mut before, from, CHUNK.min(m - from), buf);
         }
         let mut after = None;
-        for i in (m..self.spec.n_in).rev() {
-            self.step(&mut after, i, false);
+        let n = self.spec.n_in;
+        for k in (0..n - m).step_by(CHUNK) {
+            self.chunk::<false>(&mut after, n - 1 - k, CHUNK.min(n - m - k), buf);
         }
         self.finish(before, after);
     }
+}
+
+/// Scratch for one chunk of loaded samples.
+type Buf = ([Sample; CHUNK], [Attrs; CHUNK]);
+
+fn new_buf() -> Buf {
+    const S: Sample = Sample {
+        i: 0,
+        pos: 0.0,
+        s: 0.0,
+        d: 1.0,
+        a: 0.0,
+        ok: false,
+    };
+    const A: Attrs = Attrs {
+        nd: [0.0; 4],
+        col: 0,
+        uv: [0.0; 2],
+    };
+    ([S; CHUNK], [A; CHUNK])
 }
 
 /// The last sample of a sheet so far, its attributes, and whether the segment into it was
@@ -327,9 +412,10 @@ struct Tail {
 /// Columns swept together by [`warp_band`].
 pub(crate) const BAND: usize = 32;
 
-/// Warp up to [`BAND`] neighbouring lines in lockstep, sample by sample: for columns of a
-/// row-major image every access then runs along a row instead of striding across pages.
-/// Same result as warping each line alone (each line's own order is unchanged).
+/// Warp up to [`BAND`] neighbouring lines in lockstep, one chunk of samples at a time: for
+/// columns of a row-major image the rows a chunk touches stay in cache from one column to
+/// the next instead of striding across pages per column. Same result as warping each line
+/// alone (each line's own order is unchanged, and lines write disjoint texels).
 ///
 /// # Safety
 /// No other thread touches the destination texels of these lines while it runs.
@@ -337,31 +423,39 @@ pub(crate) unsafe fn warp_band<P: PosFn, const EXACT: bool, const TRACK: bool, c
     src: SrcPlane<'_>,
     dst: SharedPlane<'_>,
     pos: &P,
-    (tear, tear_across): (f32, f32),
+    tears: (f32, f32),
     specs: &[LineSpec],
 ) {
     let specs = &specs[..specs.len().min(BAND)];
     let Some(first) = specs.first() else { return };
-    debug_assert!(specs.iter().all(|s| s.n_in == first.n_in && s.split == first.split));
-    let line = |spec: LineSpec| Line::<P, EXACT, TRACK, AUX_IN, AUX_OUT> { src, dst, pos, tear, tear_across, spec };
+    assert!(
+        specs.iter().all(|s| s.n_in == first.n_in && s.split == first.split),
+        "band lines differ in length or split"
+    );
+    let mut lines: [Option<Line<P, EXACT, TRACK, AUX_IN, AUX_OUT>>; BAND] = [const { None }; BAND];
+    for (l, spec) in lines.iter_mut().zip(specs) {
+        *l = Some(Line::new(src, dst, pos, tears, *spec));
+    }
+    let lines = &lines[..specs.len()];
     let (n, m) = (first.n_in, first.split.min(first.n_in));
-    for spec in specs {
-        line(*spec).clear();
+    let mut buf = new_buf();
+    for line in lines.iter().flatten() {
+        line.clear();
     }
     let mut before: [Option<Tail>; BAND] = [None; BAND];
     let mut after: [Option<Tail>; BAND] = [None; BAND];
-    for i in 0..m {
-        for (k, spec) in specs.iter().enumerate() {
-            line(*spec).step(&mut before[k], i, true);
+    for from in (0..m).step_by(CHUNK) {
+        for (line, t) in lines.iter().flatten().zip(&mut before) {
+            line.chunk::<true>(t, from, CHUNK.min(m - from), &mut buf);
         }
     }
-    for i in (m..n).rev() {
-        for (k, spec) in specs.iter().enumerate() {
-            line(*spec).step(&mut after[k], i, false);
+    for k in (0..n - m).step_by(CHUNK) {
+        for (line, t) in lines.iter().flatten().zip(&mut after) {
+            line.chunk::<false>(t, n - 1 - k, CHUNK.min(n - m - k), &mut buf);
         }
     }
-    for (k, spec) in specs.iter().enumerate() {
-        line(*spec).finish(before[k], after[k]);
+    for ((line, b), a) in lines.iter().flatten().zip(before).zip(after) {
+        line.finish(b, a);
     }
 }
 
@@ -373,10 +467,10 @@ pub(crate) unsafe fn warp_line<P: PosFn, const EXACT: bool, const TRACK: bool, c
     src: SrcPlane<'_>,
     dst: SharedPlane<'_>,
     pos: &P,
-    (tear, tear_across): (f32, f32),
+    tears: (f32, f32),
     spec: LineSpec,
 ) {
     debug_assert_eq!(AUX_IN, src.aux.is_some());
     debug_assert!(!AUX_OUT || dst.has_aux());
-    Line::<P, EXACT, TRACK, AUX_IN, AUX_OUT> { src, dst, pos, tear, tear_across, spec }.run()
+    Line::<P, EXACT, TRACK, AUX_IN, AUX_OUT>::new(src, dst, pos, tears, spec).run(&mut new_buf())
 }
