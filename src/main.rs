@@ -4,6 +4,7 @@
 //! command-line usage.
 
 mod bake_cmd;
+mod eval_cmd;
 mod info_cmd;
 mod render_cmd;
 mod view_cmd;
@@ -29,6 +30,8 @@ enum Command {
     Render(render_cmd::RenderArgs),
     /// Open an interactive window on a relief asset.
     View(view_cmd::ViewArgs),
+    /// Evaluate accuracy and speed of every method against the mesh (docs/results/).
+    Eval(eval_cmd::EvalArgs),
 }
 
 fn main() -> ExitCode {
@@ -38,6 +41,7 @@ fn main() -> ExitCode {
         Command::Info(args) => info_cmd::run(args),
         Command::Render(args) => render_cmd::run(args),
         Command::View(args) => view_cmd::run(args),
+        Command::Eval(args) => eval_cmd::run(args),
     };
     match result {
         Ok(code) => code,

@@ -24,11 +24,13 @@ fn main() -> Result<()> {
         Some("demo") => demo(&root),
         Some("test") => test(&args[1..]),
         Some("bench") => bench(&args[1..]),
+        Some("eval") => eval(&root, &args[1..]),
         _ => {
             eprintln!("usage: cargo xtask <demo|test|bench> [args]");
             eprintln!("  demo   bake the bundled model and write a contact sheet under out/demo/");
             eprintln!("  test   run the whole test suite");
             eprintln!("  bench  run the benchmarks (extra args go to criterion)");
+            eprintln!("  eval   run `relief eval` on the bundled (and ../shared/assets) models into docs/results/");
             std::process::exit(2);
         }
     }
@@ -58,6 +60,25 @@ fn test(extra: &[String]) -> Result<()> {
 
 fn bench(extra: &[String]) -> Result<()> {
     run(cargo().args(["bench", "--workspace"]).args(["--"]).args(extra))
+}
+
+/// `relief eval` on the bundled models (and the models in ../shared/assets when present);
+/// extra args go to `relief eval` (e.g. `--resolutions 128,256`).
+fn eval(root: &Path, extra: &[String]) -> Result<()> {
+    gpu::ensure_adapter()?;
+    run(cargo().args(["build", "--release", "--bin", "relief"]))?;
+    let relief = root.join("target/release/relief");
+    let mut models: Vec<PathBuf> = ["spot/spot_triangulated.obj", "kenney_alien/alien.glb", "box_textured/BoxTextured.glb", "box_vertex_colors/BoxVertexColors.gltf", "orientation_test/OrientationTest.glb"]
+        .iter()
+        .map(|m| root.join("assets").join(m))
+        .collect();
+    let shared = root.join("../shared/assets");
+    for m in ["spider/spider.obj", "stanford_bunny/stanford-bunny.obj"] {
+        if shared.join(m).is_file() {
+            models.push(shared.join(m));
+        }
+    }
+    run(Command::new(&relief).arg("eval").args(&models).args(["--hard", "--out"]).arg(root.join("docs/results")).args(extra))
 }
 
 fn demo(root: &Path) -> Result<()> {

@@ -48,6 +48,9 @@ pub struct Accum {
     pub normal_sum: f64,
     pub normal_n: u64,
     pub normal_hist: Vec<u64>,
+    pub normal_max: f64,
+    /// Squared colour error over the pixels both cover (3 channels each).
+    pub sse_both: f64,
     pub depth_sum: f64,
     pub depth_n: u64,
     pub depth_max: f64,
@@ -70,6 +73,8 @@ impl Default for Accum {
             normal_sum: 0.0,
             normal_n: 0,
             normal_hist: vec![0; HIST_BINS],
+            normal_max: 0.0,
+            sse_both: 0.0,
             depth_sum: 0.0,
             depth_n: 0,
             depth_max: 0.0,
@@ -82,6 +87,8 @@ impl Default for Accum {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Metrics {
     pub psnr_db: f64,
+    /// PSNR over the pixels both cover only (relief-render's `metrics::compare`).
+    pub psnr_both_db: f64,
     /// Root-mean-square colour error over the union, 8-bit levels (the "error" of the plots).
     pub rmse: f64,
     pub ssim: f64,
@@ -185,6 +192,9 @@ pub fn compare(reference: &Frame, method: &Frame, texel_size: f64) -> Accum {
             let x = if cm { p[c] as f64 } else { 0.0 };
             let y = if cr { q[c] as f64 } else { 0.0 };
             a.sse += (x - y) * (x - y);
+            if cm && cr {
+                a.sse_both += (x - y) * (x - y);
+            }
         }
         a.samples += 3;
         let g = method.gbuffer[k];
@@ -200,6 +210,7 @@ pub fn compare(reference: &Frame, method: &Frame, texel_size: f64) -> Accum {
                 if let (Some(n0), Some(n1)) = (unit(r), unit(g)) {
                     let ang = n0.dot(n1).clamp(-1.0, 1.0).acos().to_degrees();
                     a.normal_sum += ang;
+                    a.normal_max = a.normal_max.max(ang);
                     a.normal_n += 1;
                     a.normal_hist[((ang / HIST_BIN_DEG) as usize).min(HIST_BINS - 1)] += 1;
                 }
@@ -230,6 +241,8 @@ impl Accum {
         self.ssim_sum += o.ssim_sum;
         self.ssim_windows += o.ssim_windows;
         self.normal_sum += o.normal_sum;
+        self.normal_max = self.normal_max.max(o.normal_max);
+        self.sse_both += o.sse_both;
         self.normal_n += o.normal_n;
         for (a, b) in self.normal_hist.iter_mut().zip(&o.normal_hist) {
             *a += b;
@@ -249,7 +262,7 @@ impl Accum {
         for (i, &c) in self.normal_hist.iter().enumerate() {
             seen += c;
             if seen >= want {
-                return (i as f64 + 1.0) * HIST_BIN_DEG;
+                return ((i as f64 + 1.0) * HIST_BIN_DEG).min(self.normal_max);
             }
         }
         180.0
@@ -258,10 +271,20 @@ impl Accum {
     pub fn finish(&self) -> Metrics {
         let mse = if self.samples > 0 { self.sse / self.samples as f64 } else { 0.0 };
         let u = self.union.max(1) as f64;
+        let mse_both = if self.both > 0 {
+            self.sse_both / (3 * self.both) as f64
+        } else {
+            0.0
+        };
         let empty = self.union == 0;
         Metrics {
             psnr_db: if mse > 0.0 {
                 10.0 * (255.0f64 * 255.0 / mse).log10()
+            } else {
+                f64::INFINITY
+            },
+            psnr_both_db: if mse_both > 0.0 {
+                10.0 * (255.0f64 * 255.0 / mse_both).log10()
             } else {
                 f64::INFINITY
             },
@@ -279,8 +302,7 @@ impl Accum {
             } else {
                 0.0
             },
-            // A zero error lands in the first bin; report it as 0, not as the bin's edge.
-            normal_p95_deg: if self.normal_sum == 0.0 { 0.0 } else { self.percentile(0.95) },
+            normal_p95_deg: self.percentile(0.95),
             depth_mean_texels: if self.depth_n > 0 {
                 self.depth_sum / self.depth_n as f64
             } else {
@@ -343,6 +365,7 @@ mod tests {
         let a = disc(16.0);
         let m = compare(&a, &a, 0.1).finish();
         assert_eq!(m.psnr_db, f64::INFINITY);
+        assert_eq!(m.psnr_both_db, f64::INFINITY);
         assert_eq!(m.rmse, 0.0);
         assert!((m.ssim - 1.0).abs() < 1e-12, "{}", m.ssim);
         assert_eq!((m.iou, m.holes, m.spill), (1.0, 0.0, 0.0));
@@ -384,6 +407,8 @@ mod tests {
         // 4 of 6 union pixels differ by 255 in every channel: MSE = 255²·4/6.
         let want = 10.0 * (6.0f64 / 4.0).log10();
         assert!((m.psnr_db - want).abs() < 1e-9, "{}", m.psnr_db);
+        // The two pixels both cover agree exactly.
+        assert_eq!(m.psnr_both_db, f64::INFINITY);
     }
 
     #[test]

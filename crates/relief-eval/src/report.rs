@@ -53,7 +53,7 @@ fn f(v: f64, digits: usize) -> String {
     }
 }
 
-pub const CSV_HEADER: &str = "model,resolution,method,view_class,views,psnr_db,ssim,rmse,iou,holes,spill,normal_mean_deg,normal_p95_deg,depth_mean_texels,depth_max_texels,nonfinite,warp_ms,upload_ms,draw_ms,frame_ms,texture_bytes,gpu_bytes";
+pub const CSV_HEADER: &str = "model,resolution,method,view_class,views,psnr_db,psnr_both_db,ssim,rmse,iou,holes,spill,normal_mean_deg,normal_p95_deg,depth_mean_texels,depth_max_texels,nonfinite,warp_ms,upload_ms,draw_ms,frame_ms,texture_bytes,gpu_bytes";
 
 pub fn csv(rows: &[Row]) -> String {
     let mut s = String::from(CSV_HEADER);
@@ -63,13 +63,14 @@ pub fn csv(rows: &[Row]) -> String {
         let t = &r.timing_ms;
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.model,
             r.resolution,
             r.method,
             r.class.name(),
             r.views,
             f(m.psnr_db, 2),
+            f(m.psnr_both_db, 2),
             f(m.ssim, 4),
             f(m.rmse, 3),
             f(m.iou, 4),
@@ -134,18 +135,19 @@ pub fn markdown_rows(rows: &[Row]) -> String {
 /// A Markdown table of pooled summaries.
 pub fn markdown_summary(rows: &[Summary]) -> String {
     let mut s = String::from(
-        "| res | method | views | PSNR dB | SSIM | IoU | holes | spill | normal mean° | normal p95° | depth mean tx | warp ms | upload ms | draw ms | frame ms |\n|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        "| res | method | views | PSNR dB | PSNR ∩ dB | SSIM | IoU | holes | spill | normal mean° | normal p95° | depth mean tx | warp ms | upload ms | draw ms | frame ms |\n|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for r in rows {
         let m = &r.metrics;
         let t = &r.timing_ms;
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             r.resolution,
             r.method,
             r.views,
             f(m.psnr_db, 2),
+            f(m.psnr_both_db, 2),
             f(m.ssim, 4),
             f(m.iou, 4),
             f(m.holes, 4),

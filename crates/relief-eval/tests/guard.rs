@@ -1,0 +1,144 @@
+//! The accuracy guard run in CI: a reduced eval (the bundled spot model baked at 128²,
+//! 160×160 output, seven views) must keep every method within its stated bounds, so an
+//! accuracy regression cannot land. The same eval with a deliberately wrong camera (the
+//! methods' eye shifted sideways by 0.5% of the eye distance, about one pixel) must break the bounds, which
+//! proves the check can fail. A missing adapter fails the test (it never skips).
+//!
+//! Bounds: measured on lavapipe (figures printed by this test), with margin: PSNR 2.5 dB
+//! below, IoU 0.02 below, mean normal error 2° above the measured values (docs/results/README.md).
+
+use std::path::Path;
+
+use relief_eval::eval::{shifted_camera, Config, Method, VariantKey};
+use relief_eval::{load_model, run_model, views, Metrics, Row};
+use relief_render::Gpu;
+
+struct Bound {
+    method: &'static str,
+    min_psnr_db: f64,
+    min_iou: f64,
+    max_normal_mean_deg: f64,
+}
+
+// Measured (lavapipe, this test's printout): two-pass 15.15 dB / 0.9335 / 1.69°, asymmetric
+// 16.32 / 0.9442 / 2.19°, compensated 15.15 / 0.9335 / 1.69°, one-pass 15.04 / 0.9269 / 1.35°.
+const BOUNDS: [Bound; 4] = [
+    Bound {
+        method: "two-pass",
+        min_psnr_db: 12.6,
+        min_iou: 0.913,
+        max_normal_mean_deg: 3.7,
+    },
+    Bound {
+        method: "asymmetric",
+        min_psnr_db: 13.8,
+        min_iou: 0.924,
+        max_normal_mean_deg: 4.2,
+    },
+    Bound {
+        method: "compensated",
+        min_psnr_db: 12.6,
+        min_iou: 0.913,
+        max_normal_mean_deg: 3.7,
+    },
+    Bound {
+        method: "one-pass",
+        min_psnr_db: 12.5,
+        min_iou: 0.906,
+        max_normal_mean_deg: 3.35,
+    },
+];
+
+fn violations(rows: &[Row]) -> Vec<String> {
+    let mut out = Vec::new();
+    for b in &BOUNDS {
+        let r = rows
+            .iter()
+            .find(|r| r.method == b.method)
+            .unwrap_or_else(|| panic!("no row for {}", b.method));
+        let m: &Metrics = &r.metrics;
+        if !(m.psnr_db >= b.min_psnr_db) {
+            out.push(format!("{}: PSNR {:.2} dB < {:.2}", b.method, m.psnr_db, b.min_psnr_db));
+        }
+        if !(m.iou >= b.min_iou) {
+            out.push(format!("{}: IoU {:.4} < {:.4}", b.method, m.iou, b.min_iou));
+        }
+        if !(m.normal_mean_deg <= b.max_normal_mean_deg) {
+            out.push(format!(
+                "{}: mean normal error {:.2}° > {:.2}°",
+                b.method, m.normal_mean_deg, b.max_normal_mean_deg
+            ));
+        }
+        if !m.is_sane() {
+            out.push(format!("{}: non-finite figures {m:?}", b.method));
+        }
+    }
+    out
+}
+
+fn reduced_config() -> Config {
+    let names = [
+        "near +00",
+        "near 0+0",
+        "near 00-",
+        "near +++",
+        "near -+-",
+        "far +-+",
+        "grazing +y 83°",
+    ];
+    let all = views::select(relief_eval::ViewSet::All);
+    let v: Vec<_> = names
+        .iter()
+        .map(|n| all.iter().find(|v| v.name == *n).unwrap_or_else(|| panic!("view {n}")).clone())
+        .collect();
+    let mut cfg = Config::new(vec![128], v, 160, 160);
+    cfg.methods = VariantKey::ALL.into_iter().map(Method::Warp).collect();
+    cfg
+}
+
+#[test]
+fn reduced_eval_stays_within_the_stated_bounds_and_a_wrong_render_does_not() {
+    let gpu = Gpu::headless().unwrap_or_else(|e| panic!("the eval guard needs a graphics adapter and does not skip without one: {e}"));
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/spot");
+    let model = load_model(&root.join("spot_triangulated.obj"), Some(&root.join("spot_texture.png"))).expect("load spot");
+    let cfg = reduced_config();
+    let pooled = |rows: Vec<Row>| -> Vec<Row> {
+        // Pool the classes: one row per method over all seven views.
+        let mut out: Vec<Row> = Vec::new();
+        for m in BOUNDS.iter().map(|b| b.method) {
+            let rs: Vec<&Row> = rows.iter().filter(|r| r.method == m).collect();
+            let n: u64 = rs.iter().map(|r| r.views).sum();
+            let w = |f: &dyn Fn(&Metrics) -> f64| rs.iter().map(|r| f(&r.metrics) * r.views as f64).sum::<f64>() / n as f64;
+            let mut row = rs[0].clone();
+            // The worst class decides the PSNR and IoU; means are view-weighted.
+            row.metrics.psnr_db = rs.iter().map(|r| r.metrics.psnr_db).fold(f64::INFINITY, f64::min);
+            row.metrics.iou = rs.iter().map(|r| r.metrics.iou).fold(1.0, f64::min);
+            row.metrics.normal_mean_deg = w(&|m| m.normal_mean_deg);
+            row.metrics.nonfinite = rs.iter().map(|r| r.metrics.nonfinite).sum();
+            row.views = n;
+            out.push(row);
+        }
+        out
+    };
+    let good = pooled(run_model(&gpu, &model, &cfg, &mut |_| {}, None).expect("eval").rows);
+    for r in &good {
+        eprintln!(
+            "guard {}: worst-class PSNR {:.2} dB, worst-class IoU {:.4}, mean normal error {:.2}°",
+            r.method, r.metrics.psnr_db, r.metrics.iou, r.metrics.normal_mean_deg
+        );
+    }
+    let v = violations(&good);
+    assert!(v.is_empty(), "accuracy regression against the stated bounds:\n{}", v.join("\n"));
+
+    let shift = shifted_camera(0.005);
+    let bad = pooled(run_model(&gpu, &model, &cfg, &mut |_| {}, Some(&shift)).expect("eval").rows);
+    let v = violations(&bad);
+    eprintln!("shifted camera (must fail): {v:?}");
+    for b in &BOUNDS {
+        assert!(
+            v.iter().any(|s| s.starts_with(&format!("{}:", b.method))),
+            "a shifted camera should break {}'s bounds; got {v:?}",
+            b.method
+        );
+    }
+}

@@ -1,0 +1,317 @@
+//! `relief eval`: accuracy and speed of every method against the mesh over a fixed view set
+//! (docs/results/README.md), written as CSV, Markdown, JSON and PNG plots.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use relief_eval::eval::{renders_per_model, Config, Method, ModelInput, Progress, Row, ViewRecord};
+use relief_eval::plots::{self, SpeedPoint};
+use relief_eval::report::{self, Summary};
+use relief_eval::{hard, views, ViewClass, ViewSet};
+use relief_render::Gpu;
+use serde_json::json;
+
+#[derive(Args)]
+pub struct EvalArgs {
+    /// Models (OBJ, glTF, GLB). An OBJ without an .mtl gets the `*texture*.png` beside it.
+    models: Vec<PathBuf>,
+    /// Bake resolutions (texels along the box's longest side), comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "128,256,512")]
+    resolutions: Vec<u32>,
+    /// View set: standard (26 directions × 2 distances), grazing (80°–89°) or all.
+    #[arg(long, default_value = "all")]
+    views: ViewSet,
+    /// Output size WxH in pixels.
+    #[arg(long, value_parser = parse_size, default_value = "512x512")]
+    size: (u32, u32),
+    /// Timed frames per view and method (one untimed warm-up frame per method first).
+    #[arg(long, default_value_t = 1)]
+    repeats: usize,
+    /// Methods, comma-separated (two-pass, asymmetric, compensated, one-pass, mesh).
+    #[arg(long, value_delimiter = ',', value_parser = parse_method)]
+    methods: Vec<Method>,
+    /// Also run the hard cases (generated shapes, extreme views) at the lowest resolution.
+    #[arg(long)]
+    hard: bool,
+    /// Output directory.
+    #[arg(long, default_value = "docs/results")]
+    out: PathBuf,
+    /// Print the rows as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("expected WxH with positive integers, got `{s}`");
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    let (w, h): (u32, u32) = (w.trim().parse().map_err(|_| bad())?, h.trim().parse().map_err(|_| bad())?);
+    if w == 0 || h == 0 {
+        return Err(bad());
+    }
+    Ok((w, h))
+}
+
+fn parse_method(s: &str) -> Result<Method, String> {
+    Method::parse(s).ok_or_else(|| format!("unknown method `{s}` (expected two-pass, asymmetric, compensated, one-pass or mesh)"))
+}
+
+/// The `*texture*.png` beside an OBJ, if there is exactly one.
+fn obj_texture(path: &Path) -> Option<PathBuf> {
+    if !path.extension().is_some_and(|e| e.eq_ignore_ascii_case("obj")) {
+        return None;
+    }
+    let dir = path.parent()?;
+    let found: Vec<PathBuf> = std::fs::read_dir(dir)
+        .ok()?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            let n = p.file_name().map(|n| n.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
+            n.contains("texture") && n.ends_with(".png")
+        })
+        .collect();
+    (found.len() == 1).then(|| found[0].clone())
+}
+
+const CONTACT_VIEWS: [&str; 3] = ["near +00", "near +++", "grazing +y 86°"];
+
+pub fn run(args: EvalArgs) -> Result<ExitCode> {
+    if args.models.is_empty() && !args.hard {
+        anyhow::bail!("give at least one model (or --hard)");
+    }
+    let start = Instant::now();
+    let mut cfg = Config::new(args.resolutions.clone(), views::select(args.views), args.size.0, args.size.1);
+    cfg.repeats = args.repeats.max(1);
+    if !args.methods.is_empty() {
+        cfg.methods = args.methods.clone();
+    }
+    cfg.contact_views = CONTACT_VIEWS.iter().map(|s| s.to_string()).collect();
+    if cfg.resolutions.is_empty() || cfg.resolutions.contains(&0) {
+        anyhow::bail!("--resolutions must be positive integers");
+    }
+    let mut inputs: Vec<ModelInput> = Vec::new();
+    for m in &args.models {
+        let tex = obj_texture(m);
+        let mut input = relief_eval::load_model(m, tex.as_deref())?;
+        if inputs.iter().any(|i| i.name == input.name) {
+            input.name = format!("{}-{}", input.name, inputs.len());
+        }
+        inputs.push(input);
+    }
+    let hard_models = if args.hard { hard::models() } else { Vec::new() };
+    let mut hard_cfg = Config::new(
+        vec![*cfg.resolutions.iter().min().unwrap()],
+        hard::views(),
+        256.min(args.size.0),
+        256.min(args.size.1),
+    );
+    hard_cfg.methods = cfg.methods.clone();
+
+    let total: u64 = inputs.len() as u64 * renders_per_model(&cfg) + hard_models.len() as u64 * renders_per_model(&hard_cfg);
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} renders, eta {eta}  {msg}")
+            .unwrap()
+            .progress_chars("=> "),
+    );
+    let gpu = Gpu::headless()?;
+    let mut rows: Vec<Row> = Vec::new();
+    let mut records: Vec<ViewRecord> = Vec::new();
+    let mut contacts = Vec::new();
+    let mut on_progress = |p: Progress| match p {
+        Progress::Baking { model, resolution } => bar.set_message(format!("{model}: baking {resolution}²")),
+        Progress::Rendered { model, view } => {
+            bar.set_message(format!("{model}: {view}"));
+            bar.inc(1);
+        }
+    };
+    for input in &inputs {
+        let r = relief_eval::run_model(&gpu, input, &cfg, &mut on_progress, None)?;
+        rows.extend(r.rows);
+        records.extend(r.views);
+        if !r.contact.is_empty() {
+            contacts.push((input.name.clone(), r.contact));
+        }
+    }
+    let mut hard_rows = Vec::new();
+    for input in &hard_models {
+        let r = relief_eval::run_model(&gpu, input, &hard_cfg, &mut on_progress, None)?;
+        hard_rows.extend(r.rows);
+    }
+    bar.finish_and_clear();
+
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let standard = |v: &ViewRecord| matches!(v.class, ViewClass::Near | ViewClass::Far);
+    let std_summary = report::summarize(&records, standard);
+    let grazing_summary = report::summarize(&records, |v| v.class == ViewClass::Grazing);
+    std::fs::write(args.out.join("results.csv"), report::csv(&rows))?;
+    let mut md = String::new();
+    md.push_str(&format!(
+        "# Eval results\n\nGenerated by `relief eval` ({} models; resolutions {:?}; output {}×{}; {} repeats; {:.0} s).\n\n",
+        inputs.len(),
+        cfg.resolutions,
+        cfg.width,
+        cfg.height,
+        cfg.repeats,
+        start.elapsed().as_secs_f64()
+    ));
+    if !std_summary.is_empty() {
+        md.push_str("## Standard views, pooled over models\n\n");
+        md.push_str(&report::markdown_summary(&std_summary));
+    }
+    if !grazing_summary.is_empty() {
+        md.push_str("\n## Grazing views, pooled over models\n\n");
+        md.push_str(&report::markdown_summary(&grazing_summary));
+    }
+    md.push_str("\n## Per model, resolution, method and view class\n\n");
+    md.push_str(&report::markdown_rows(&rows));
+    if !hard_rows.is_empty() {
+        let sane = hard_rows.iter().all(|r| r.metrics.is_sane());
+        md.push_str(&format!(
+            "\n## Hard cases (all figures finite, no NaN: {})\n\n",
+            if sane { "yes" } else { "NO" }
+        ));
+        md.push_str(&report::markdown_rows(&hard_rows));
+        std::fs::write(args.out.join("hard_cases.csv"), report::csv(&hard_rows))?;
+    }
+    std::fs::write(args.out.join("results.md"), &md)?;
+    write_view_csv(&args.out.join("views.csv"), &records)?;
+
+    // Plots.
+    let points: Vec<SpeedPoint> = std_summary
+        .iter()
+        .filter(|s| s.method != "mesh" || s.resolution == *cfg.resolutions.iter().max().unwrap())
+        .map(|s| SpeedPoint {
+            method: s.method.to_string(),
+            label: if s.method == "mesh" {
+                String::new()
+            } else {
+                format!(" {}", s.resolution)
+            },
+            frame_ms: s.timing_ms.total,
+            error: s.metrics.rmse,
+        })
+        .collect();
+    if !points.is_empty() {
+        plots::speed_error(
+            &points,
+            "Error against time per frame (standard views; labels: bake resolution)",
+            &args.out.join("speed_error.png"),
+        )?;
+        let top = *cfg.resolutions.iter().max().unwrap();
+        let mut by_angle = Vec::new();
+        for m in methods_of(&std_summary) {
+            let mut angles: Vec<f32> = records
+                .iter()
+                .filter(|v| v.method == m && v.class != ViewClass::Far)
+                .map(|v| v.angle_deg)
+                .collect();
+            angles.sort_by(|a, b| a.total_cmp(b));
+            angles.dedup_by(|a, b| (*a - *b).abs() < 0.05);
+            let pts = angles
+                .iter()
+                .filter_map(|&a| {
+                    let s = report::summarize(&records, |v| {
+                        v.method == m && v.resolution == top && v.class != ViewClass::Far && (v.angle_deg - a).abs() < 0.05
+                    });
+                    s.first().map(|s| (a as f64, s.metrics.rmse))
+                })
+                .collect();
+            by_angle.push((m.to_string(), pts));
+        }
+        plots::lines(
+            &by_angle,
+            &format!("Error against view angle ({top}² faces, near and grazing views)"),
+            "angle between view direction and face normal (°)",
+            "RMS colour error",
+            &args.out.join("error_vs_angle.png"),
+        )?;
+        let by_res: Vec<(String, Vec<(f64, f64)>)> = methods_of(&std_summary)
+            .into_iter()
+            .map(|m| {
+                (
+                    m.to_string(),
+                    std_summary
+                        .iter()
+                        .filter(|s| s.method == m)
+                        .map(|s| (s.resolution as f64, s.metrics.rmse))
+                        .collect(),
+                )
+            })
+            .collect();
+        plots::lines(
+            &by_res,
+            "Error against bake resolution (standard views)",
+            "bake resolution (texels along the longest side)",
+            "RMS colour error",
+            &args.out.join("error_vs_resolution.png"),
+        )?;
+    }
+    for (name, views) in &contacts {
+        plots::contact_sheet(views, 200, 4.0).save(args.out.join(format!("contact_{name}.png")))?;
+    }
+
+    let top = *cfg.resolutions.iter().max().unwrap();
+    if let Some(best) = report::best_variant(&std_summary, top) {
+        let mesh = std_summary.iter().find(|s| s.method == "mesh" && s.resolution == top);
+        eprintln!(
+            "best CPU variant at {top}², standard views: {} — PSNR {:.2} dB, IoU {:.4}, {:.1} ms/frame (mesh {:.1} ms)",
+            best.method,
+            best.metrics.psnr_db,
+            best.metrics.iou,
+            best.timing_ms.total,
+            mesh.map_or(f64::NAN, |m| m.timing_ms.total)
+        );
+    }
+    eprintln!("wrote {} in {:.0} s", args.out.display(), start.elapsed().as_secs_f64());
+    if args.json {
+        let v = json!({ "rows": rows, "standard": std_summary, "grazing": grazing_summary, "hard": hard_rows });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        std::fs::write(args.out.join("results.json"), serde_json::to_string_pretty(&v)?)?;
+    }
+    let insane = rows.iter().chain(&hard_rows).filter(|r| !r.metrics.is_sane()).count();
+    if insane > 0 {
+        eprintln!("error: {insane} rows have non-finite figures");
+        return Ok(ExitCode::FAILURE);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn methods_of(s: &[Summary]) -> Vec<&'static str> {
+    let mut m: Vec<&'static str> = s.iter().map(|s| s.method).collect();
+    m.sort_by_key(|n| Method::parse(n));
+    m.dedup();
+    m
+}
+
+fn write_view_csv(path: &Path, records: &[ViewRecord]) -> Result<()> {
+    let mut s = String::from("model,resolution,method,view,view_class,angle_deg,psnr_db,ssim,rmse,iou,holes,spill,normal_mean_deg,normal_p95_deg,depth_mean_texels,depth_max_texels,frame_ms\n");
+    for v in records {
+        let m = &v.metrics;
+        s.push_str(&format!(
+            "{},{},{},{},{},{:.1},{:.2},{:.4},{:.3},{:.4},{:.4},{:.4},{:.2},{:.2},{:.3},{:.2},{:.2}\n",
+            v.model,
+            v.resolution,
+            v.method,
+            v.view,
+            v.class.name(),
+            v.angle_deg,
+            m.psnr_db,
+            m.ssim,
+            m.rmse,
+            m.iou,
+            m.holes,
+            m.spill,
+            m.normal_mean_deg,
+            m.normal_p95_deg,
+            m.depth_mean_texels,
+            m.depth_max_texels,
+            v.timing_ms.total
+        ));
+    }
+    std::fs::write(path, s)?;
+    Ok(())
+}
