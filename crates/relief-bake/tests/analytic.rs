@@ -8,7 +8,7 @@ use std::f64::consts::PI;
 use glam::{DVec3, Vec2, Vec3, Vec4};
 use relief_bake::{bake, BakeOptions};
 use relief_core::{Face, FaceFrame, ReliefObject, ReliefTexture, SourceRecord};
-use relief_mesh::{Material, Mesh, Texture, Wrap};
+use relief_mesh::{shapes, Material, Mesh, Texture, Wrap};
 
 fn source() -> SourceRecord {
     SourceRecord { file: "generated".into(), hash: "blake3:0".into(), triangles: 0 }
@@ -19,73 +19,16 @@ fn run(mesh: &Mesh, resolution: u32, samples: u32) -> ReliefObject {
     bake(mesh, source(), &options, &|_| {}).unwrap().0
 }
 
-/// Build a mesh from a parametric surface on a (nu+1)×(nv+1) grid; `wrap_u` joins the seam.
-fn parametric(nu: usize, nv: usize, f: impl Fn(f64, f64) -> (DVec3, DVec3)) -> Mesh {
-    let mut mesh = Mesh { materials: vec![Material::default()], ..Default::default() };
-    for j in 0..=nv {
-        for i in 0..=nu {
-            let (p, n) = f(i as f64 / nu as f64, j as f64 / nv as f64);
-            mesh.positions.push(p.as_vec3());
-            mesh.normals.push(n.as_vec3());
-            mesh.uvs.push(Vec2::new(i as f32 / nu as f32, j as f32 / nv as f32));
-            mesh.colors.push(Vec4::ONE);
-        }
-    }
-    let idx = |i: usize, j: usize| (j * (nu + 1) + i) as u32;
-    for j in 0..nv {
-        for i in 0..nu {
-            let (a, b, c, d) = (idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1));
-            for t in [[a, b, c], [a, c, d]] {
-                let (p0, p1, p2) = (mesh.positions[t[0] as usize], mesh.positions[t[1] as usize], mesh.positions[t[2] as usize]);
-                if (p1 - p0).cross(p2 - p0).length_squared() > 0.0 {
-                    mesh.triangles.push(t);
-                    mesh.triangle_materials.push(0);
-                }
-            }
-        }
-    }
-    mesh
-}
-
 fn sphere(centre: DVec3, r: f64, nu: usize, nv: usize) -> Mesh {
-    parametric(nu, nv, |s, t| {
-        let (phi, theta) = (2.0 * PI * s, PI * t);
-        let n = DVec3::new(theta.sin() * phi.cos(), theta.cos(), -theta.sin() * phi.sin());
-        (centre + n * r, n)
-    })
+    shapes::sphere(centre, r, nu, nv, Material::default())
 }
 
 fn torus(big_r: f64, r: f64, nu: usize, nv: usize) -> Mesh {
-    parametric(nu, nv, |s, t| {
-        let (phi, theta) = (2.0 * PI * s, 2.0 * PI * t);
-        let ring = DVec3::new(phi.cos(), 0.0, -phi.sin());
-        let n = ring * theta.cos() + DVec3::Y * theta.sin();
-        (ring * big_r + n * r, n)
-    })
+    shapes::torus(big_r, r, nu, nv, Material::default())
 }
 
-/// An axis-aligned box as 12 triangles with flat normals.
 fn cuboid(lo: DVec3, hi: DVec3) -> Mesh {
-    let mut mesh = Mesh { materials: vec![Material::default()], ..Default::default() };
-    for face in Face::ALL {
-        let n = face.normal().as_dvec3();
-        let (r, u) = face.right_up();
-        let (r, u) = (r.as_dvec3(), u.as_dvec3());
-        let c = (lo + hi) * 0.5 + n * (hi - lo) * 0.5;
-        let half = (hi - lo) * 0.5;
-        let base = mesh.positions.len() as u32;
-        for (sr, su) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
-            let p = c + r * half * sr + u * half * su;
-            mesh.positions.push(p.as_vec3());
-            mesh.normals.push(n.as_vec3());
-            mesh.uvs.push(Vec2::ZERO);
-            mesh.colors.push(Vec4::ONE);
-        }
-        mesh.triangles.push([base, base + 1, base + 2]);
-        mesh.triangles.push([base, base + 2, base + 3]);
-        mesh.triangle_materials.extend([0, 0]);
-    }
-    mesh
+    shapes::cuboid(lo, hi, Material::default())
 }
 
 /// Per covered texel: the reconstructed point and object-space normal.

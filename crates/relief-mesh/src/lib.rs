@@ -24,6 +24,7 @@ mod error;
 mod gltf_import;
 mod material;
 mod mesh;
+pub mod shapes;
 mod mtl;
 mod normals;
 mod obj;

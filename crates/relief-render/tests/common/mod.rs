@@ -4,13 +4,12 @@
 
 #![allow(dead_code)]
 
-use std::f64::consts::PI;
 use std::sync::Arc;
 
 use glam::{DVec3, Mat4, Vec2, Vec3, Vec4};
 use relief_bake::{bake, BakeOptions};
-use relief_core::{Face, ReliefObject, SourceRecord};
-use relief_mesh::{Material, Mesh};
+use relief_core::{ReliefObject, SourceRecord};
+use relief_mesh::{shapes, Material, Mesh};
 use relief_render::{Camera, FrameSpec, Gpu, Renderer, Target};
 
 pub fn gpu() -> Gpu {
@@ -26,71 +25,21 @@ pub fn material(color: Vec4) -> Material {
 
 /// A parametric surface on a (nu+1)×(nv+1) grid, counter-clockwise seen from outside.
 pub fn parametric(nu: usize, nv: usize, color: Vec4, f: impl Fn(f64, f64) -> (DVec3, DVec3)) -> Mesh {
-    let mut mesh = Mesh { materials: vec![material(color)], ..Default::default() };
-    for j in 0..=nv {
-        for i in 0..=nu {
-            let (p, n) = f(i as f64 / nu as f64, j as f64 / nv as f64);
-            mesh.positions.push(p.as_vec3());
-            mesh.normals.push(n.as_vec3());
-            mesh.uvs.push(Vec2::new(i as f32 / nu as f32, j as f32 / nv as f32));
-            mesh.colors.push(Vec4::ONE);
-        }
-    }
-    let idx = |i: usize, j: usize| (j * (nu + 1) + i) as u32;
-    for j in 0..nv {
-        for i in 0..nu {
-            let (a, b, c, d) = (idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1));
-            for t in [[a, b, c], [a, c, d]] {
-                let (p0, p1, p2) = (mesh.positions[t[0] as usize], mesh.positions[t[1] as usize], mesh.positions[t[2] as usize]);
-                if (p1 - p0).cross(p2 - p0).length_squared() > 0.0 {
-                    mesh.triangles.push(t);
-                    mesh.triangle_materials.push(0);
-                }
-            }
-        }
-    }
-    mesh
+    shapes::parametric(nu, nv, material(color), f)
 }
 
 pub fn sphere(centre: DVec3, r: f64, nu: usize, nv: usize, color: Vec4) -> Mesh {
-    parametric(nu, nv, color, |s, t| {
-        let (phi, theta) = (2.0 * PI * s, PI * t);
-        let n = DVec3::new(theta.sin() * phi.cos(), theta.cos(), -theta.sin() * phi.sin());
-        (centre + n * r, n)
-    })
+    shapes::sphere(centre, r, nu, nv, material(color))
 }
 
 /// A torus around +y: a shape with concavities and self-occlusion.
 pub fn torus(big_r: f64, r: f64, nu: usize, nv: usize, color: Vec4) -> Mesh {
-    parametric(nu, nv, color, |s, t| {
-        let (phi, theta) = (2.0 * PI * s, 2.0 * PI * t);
-        let ring = DVec3::new(phi.cos(), 0.0, -phi.sin());
-        let n = ring * theta.cos() + DVec3::Y * theta.sin();
-        (ring * big_r + n * r, n)
-    })
+    shapes::torus(big_r, r, nu, nv, material(color))
 }
 
 /// An axis-aligned box, flat-shaded.
 pub fn cuboid(lo: DVec3, hi: DVec3, color: Vec4) -> Mesh {
-    let mut mesh = Mesh { materials: vec![material(color)], ..Default::default() };
-    for face in Face::ALL {
-        let n = face.normal().as_dvec3();
-        let (r, u) = face.right_up();
-        let (r, u) = (r.as_dvec3(), u.as_dvec3());
-        let c = (lo + hi) * 0.5 + n * (hi - lo) * 0.5;
-        let half = (hi - lo) * 0.5;
-        let base = mesh.positions.len() as u32;
-        for (sr, su) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
-            mesh.positions.push((c + r * half * sr + u * half * su).as_vec3());
-            mesh.normals.push(n.as_vec3());
-            mesh.uvs.push(Vec2::ZERO);
-            mesh.colors.push(Vec4::ONE);
-        }
-        mesh.triangles.push([base, base + 1, base + 2]);
-        mesh.triangles.push([base, base + 2, base + 3]);
-        mesh.triangle_materials.extend([0, 0]);
-    }
-    mesh
+    shapes::cuboid(lo, hi, material(color))
 }
 
 /// A two-sided square in the plane through `centre` spanned by `u` and `v` (half-extents).

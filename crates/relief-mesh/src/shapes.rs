@@ -1,0 +1,112 @@
+//! Analytic meshes for tests, benchmarks and the evaluation's hard cases: parametric
+//! surfaces (sphere, torus), flat-shaded boxes. Counter-clockwise seen from outside.
+
+use std::f64::consts::PI;
+
+use glam::{DVec3, Vec2, Vec4};
+
+use crate::{Material, Mesh};
+
+/// A parametric surface sampled on a (nu+1)×(nv+1) grid of (s, t) ∈ [0, 1]², where `f`
+/// gives the position and unit normal; zero-area triangles (at poles) are left out. Each
+/// triangle is wound counter-clockwise around the normals `f` gives, whatever the
+/// orientation of the parametrisation.
+pub fn parametric(nu: usize, nv: usize, material: Material, f: impl Fn(f64, f64) -> (DVec3, DVec3)) -> Mesh {
+    let mut mesh = Mesh { materials: vec![material], ..Default::default() };
+    for j in 0..=nv {
+        for i in 0..=nu {
+            let (p, n) = f(i as f64 / nu as f64, j as f64 / nv as f64);
+            mesh.positions.push(p.as_vec3());
+            mesh.normals.push(n.as_vec3());
+            mesh.uvs.push(Vec2::new(i as f32 / nu as f32, j as f32 / nv as f32));
+            mesh.colors.push(Vec4::ONE);
+        }
+    }
+    let idx = |i: usize, j: usize| (j * (nu + 1) + i) as u32;
+    for j in 0..nv {
+        for i in 0..nu {
+            let (a, b, c, d) = (idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1));
+            for t in [[a, b, c], [a, c, d]] {
+                let [p0, p1, p2] = t.map(|k| mesh.positions[k as usize]);
+                let n = (p1 - p0).cross(p2 - p0);
+                if n.length_squared() > 0.0 {
+                    let shading: glam::Vec3 = t.iter().map(|&k| mesh.normals[k as usize]).sum();
+                    mesh.triangles.push(if n.dot(shading) >= 0.0 { t } else { [t[0], t[2], t[1]] });
+                    mesh.triangle_materials.push(0);
+                }
+            }
+        }
+    }
+    mesh
+}
+
+/// A UV sphere: `nu` segments around +y, `nv` from pole to pole.
+pub fn sphere(centre: DVec3, r: f64, nu: usize, nv: usize, material: Material) -> Mesh {
+    parametric(nu, nv, material, |s, t| {
+        let (phi, theta) = (2.0 * PI * s, PI * t);
+        let n = DVec3::new(theta.sin() * phi.cos(), theta.cos(), -theta.sin() * phi.sin());
+        (centre + n * r, n)
+    })
+}
+
+/// A torus around +y through the origin: ring radius `big_r`, tube radius `r`.
+pub fn torus(big_r: f64, r: f64, nu: usize, nv: usize, material: Material) -> Mesh {
+    parametric(nu, nv, material, |s, t| {
+        let (phi, theta) = (2.0 * PI * s, 2.0 * PI * t);
+        let ring = DVec3::new(phi.cos(), 0.0, -phi.sin());
+        let n = ring * theta.cos() + DVec3::Y * theta.sin();
+        (ring * big_r + n * r, n)
+    })
+}
+
+/// An axis-aligned box as 12 flat-shaded triangles.
+pub fn cuboid(lo: DVec3, hi: DVec3, material: Material) -> Mesh {
+    let mut mesh = Mesh { materials: vec![material], ..Default::default() };
+    let (c, half) = ((lo + hi) * 0.5, (hi - lo) * 0.5);
+    for axis in 0..3 {
+        for sign in [1.0, -1.0] {
+            let mut n = DVec3::ZERO;
+            n[axis] = sign;
+            // Two in-plane axes with r × u = n, so the quad is counter-clockwise from outside.
+            let mut r = DVec3::ZERO;
+            r[(axis + 1) % 3] = 1.0;
+            let u = n.cross(r);
+            let base = mesh.positions.len() as u32;
+            for (sr, su) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+                mesh.positions.push((c + n * half + r * half * sr + u * half * su).as_vec3());
+                mesh.normals.push(n.as_vec3());
+                mesh.uvs.push(Vec2::new((sr as f32 + 1.0) / 2.0, (1.0 - su as f32) / 2.0));
+                mesh.colors.push(Vec4::ONE);
+            }
+            mesh.triangles.extend([[base, base + 1, base + 2], [base, base + 2, base + 3]]);
+            mesh.triangle_materials.extend([0, 0]);
+        }
+    }
+    mesh
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shapes_are_closed_counter_clockwise_and_on_their_surface() {
+        let sphere = sphere(DVec3::new(1.0, 2.0, 3.0), 0.5, 32, 16, Material::default());
+        let cube = cuboid(DVec3::splat(-1.0), DVec3::new(1.0, 2.0, 3.0), Material::default());
+        let torus = torus(1.0, 0.25, 32, 16, Material::default());
+        for mesh in [&sphere, &cube, &torus] {
+            assert!(!mesh.triangles.is_empty());
+            for t in &mesh.triangles {
+                let [p0, p1, p2] = t.map(|k| mesh.positions[k as usize]);
+                let n = (p1 - p0).cross(p2 - p0);
+                let shading = mesh.normals[t[0] as usize] + mesh.normals[t[1] as usize] + mesh.normals[t[2] as usize];
+                assert!(n.dot(shading) > 0.0, "triangle {t:?} is clockwise");
+            }
+        }
+        for p in &sphere.positions {
+            assert!((p.as_dvec3() - DVec3::new(1.0, 2.0, 3.0)).length() - 0.5 < 1e-6);
+        }
+        assert_eq!(cube.triangles.len(), 12);
+        assert_eq!(cube.bounds(), (glam::Vec3::splat(-1.0), glam::Vec3::new(1.0, 2.0, 3.0)));
+    }
+}
