@@ -59,6 +59,9 @@ struct Sample {
     /// First-pass source coordinate (second pass only).
     a: f32,
     ok: bool,
+    /// The whole-texel edge of `pos` that bounds the segments at this sample: in a forward
+    /// sheet `ceil(pos)`, in a backward one `floor(pos)`, of `pos` clamped to `[−2, n + 1]`.
+    e: i32,
 }
 
 /// The channels of one texel: normal-depth, colour packed little-endian RGBA, source uv.
@@ -108,7 +111,8 @@ impl Attrs {
             r.uv[k] = self.uv[k] + t * (o.uv[k] - self.uv[k]);
         }
         // t ∈ [0, 1], so the weight is in [0, 256].
-        r.col = lerp_rgba(self.col, o.col, (t * 256.0 + 0.5) as u32);
+        // (Through i32: the same value, a cheaper conversion.)
+        r.col = lerp_rgba(self.col, o.col, (t * 256.0 + 0.5) as i32 as u32);
         r
     }
 }
@@ -171,8 +175,9 @@ struct Line<'a, P, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
     tear: f32,
     tear_across: f32,
     spec: LineSpec,
-    /// `n_out` as a float.
+    /// `n_out` as a float, and the last target index.
     n: f32,
+    n_last: i32,
 }
 
 impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>
@@ -187,7 +192,8 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
             l < n_src && (!AUX_IN || src.aux.is_some_and(|a| l < a.len())) && (!TRACK || src.uv.is_none_or(|uv| l < uv.len()))
         });
         assert!(src_ok && spec.n_in <= u32::MAX as usize, "source line out of bounds");
-        assert!(spec.n_out <= i32::MAX as usize, "line too long");
+        // Whole texel indices up to n_out are exact in f32.
+        assert!(spec.n_out <= 1 << 24, "line too long");
         assert!(
             dst.holds_run(spec.dst_base, spec.dst_stride, spec.n_out, AUX_OUT, TRACK),
             "target line out of bounds"
@@ -200,12 +206,20 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
             tear_across,
             spec,
             n: spec.n_out as f32,
+            n_last: spec.n_out as i32 - 1,
         }
+    }
+
+    /// `ceil` (forward) or `floor` (backward) of `x` clamped to `[−2, n + 1]`, as an integer.
+    #[inline(always)]
+    fn edge<const FORWARD: bool>(&self, x: f32) -> i32 {
+        let x = x.clamp(-2.0, self.n + 1.0);
+        (if FORWARD { ceil_small(x) } else { floor_small(x) }) as i32
     }
 
     /// Sample `i` and its attributes.
     #[inline(always)]
-    fn load(&self, i: usize) -> (Sample, Attrs) {
+    fn load<const FORWARD: bool>(&self, i: usize) -> (Sample, Attrs) {
         let idx = self.spec.src_base + i * self.spec.src_stride;
         // SAFETY: i < n_in, and `new` checked the line's last source index against every
         // channel read here.
@@ -229,14 +243,17 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
         } else {
             [0.0; 2]
         };
+        let pos = self.pos.pos(fi + 0.5, s);
+        let e = self.edge::<FORWARD>(pos);
         (
             Sample {
                 i: i as u32,
-                pos: self.pos.pos(fi + 0.5, s),
+                pos,
                 s,
                 d,
                 a,
                 ok: covered(c, nd),
+                e,
             },
             load_attrs(c, nd, uv),
         )
@@ -276,21 +293,13 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
 
     #[inline(always)]
     fn fill<const FORWARD: bool>(&self, p: &Sample, q: &Sample, ap: &Attrs, aq: &Attrs) {
-        let n = self.n;
-        // Centres in [x_p, x_q) going forward, (x_q, x_p] going backward; clamped in float
-        // before rounding and the cast, so far-away samples cost nothing and index nothing.
-        let (xp, xq) = (p.pos.clamp(-2.0, n + 1.0), q.pos.clamp(-2.0, n + 1.0));
-        let (lo, hi) = if FORWARD {
-            (ceil_small(xp), ceil_small(xq) - 1.0)
-        } else {
-            (floor_small(xq) + 1.0, floor_small(xp))
-        };
-        let (lo, hi) = (lo.max(0.0), hi.min(n - 1.0));
-        if !(lo <= hi) {
+        // Centres in [x_p, x_q) going forward, (x_q, x_p] going backward, from the samples'
+        // edges (clamped before rounding, so far-away samples cost nothing and index nothing).
+        let (lo, hi) = if FORWARD { (p.e, q.e - 1) } else { (q.e + 1, p.e) };
+        let (lo, hi) = (if lo < 0 { 0 } else { lo }, if hi > self.n_last { self.n_last } else { hi });
+        if lo > hi {
             return;
         }
-        // Whole numbers in [0, n_out − 1].
-        let (lo, hi) = (lo as i32, hi as i32);
         let inv = 1.0 / (q.pos - p.pos);
         let (base, di) = (p.i as f32 + 0.5, q.i as f32 - p.i as f32);
         for c in lo..hi + 1 {
@@ -320,7 +329,7 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
     fn chunk<const FORWARD: bool>(&self, tail: &mut Option<Tail>, from: usize, len: usize, buf: &mut Buf) {
         let (ss, aa) = (&mut buf.0[..len], &mut buf.1[..len]);
         for (j, (s, a)) in ss.iter_mut().zip(aa.iter_mut()).enumerate() {
-            (*s, *a) = self.load(if FORWARD { from + j } else { from - j });
+            (*s, *a) = self.load::<FORWARD>(if FORWARD { from + j } else { from - j });
         }
         let (ss, aa) = (&*ss, &*aa);
         let Some((q0, a0)) = ss.first().zip(aa.first()) else { return };
@@ -348,7 +357,9 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
     /// After both sheets: the segment straddling the epipole, and the sheets' last splats.
     fn finish(&self, before: Option<Tail>, after: Option<Tail>) {
         match (before, after) {
-            (Some(Tail { p, ap, joined: pj }), Some(Tail { p: q, ap: aq, .. })) => {
+            (Some(Tail { p, ap, joined: pj }), Some(Tail { p: mut q, ap: aq, .. })) => {
+                // q ends the backward sheet; the straddle runs forward.
+                q.e = self.edge::<true>(q.pos);
                 self.segment::<true>(&p, &ap, pj, &q, &aq);
                 // The straddle's half-open fill stops short of q's own texel.
                 if q.ok {
@@ -391,6 +402,7 @@ fn new_buf() -> Buf {
         d: 1.0,
         a: 0.0,
         ok: false,
+        e: 0,
     };
     const A: Attrs = Attrs {
         nd: [0.0; 4],
@@ -444,18 +456,60 @@ pub(crate) unsafe fn warp_band<P: PosFn, const EXACT: bool, const TRACK: bool, c
     }
     let mut before: [Option<Tail>; BAND] = [None; BAND];
     let mut after: [Option<Tail>; BAND] = [None; BAND];
+    let cols = specs.len();
     for from in (0..m).step_by(CHUNK) {
+        prefetch_rows(src, first, from + CHUNK..(from + 2 * CHUNK).min(m), cols);
         for (line, t) in lines.iter().flatten().zip(&mut before) {
             line.chunk::<true>(t, from, CHUNK.min(m - from), &mut buf);
         }
     }
     for k in (0..n - m).step_by(CHUNK) {
+        prefetch_rows(
+            src,
+            first,
+            (n - m).saturating_sub(k + 2 * CHUNK) + m..(n - k).saturating_sub(CHUNK).max(m),
+            cols,
+        );
         for (line, t) in lines.iter().flatten().zip(&mut after) {
             line.chunk::<false>(t, n - 1 - k, CHUNK.min(n - m - k), &mut buf);
         }
     }
     for ((line, b), a) in lines.iter().flatten().zip(before).zip(after) {
         line.finish(b, a);
+    }
+}
+
+/// Ask the cache for source samples `rows` of a band of `cols` lines starting with `first`
+/// (a hint only: the column pass reads an image larger than L2 across rows, which the
+/// hardware prefetcher does not follow).
+#[inline(always)]
+fn prefetch_rows(src: SrcPlane<'_>, first: &LineSpec, rows: std::ops::Range<usize>, cols: usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        fn run<T>(v: &[T], idx: usize, n: usize) {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            let bytes = n * std::mem::size_of::<T>();
+            let p = v.as_ptr().wrapping_add(idx) as *const i8;
+            for off in (0..bytes).step_by(64) {
+                // SAFETY: SSE is part of the x86-64 baseline, and a prefetch is a hint that
+                // never faults whatever the address (`wrapping_add` keeps the arithmetic defined).
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(off)) };
+            }
+        }
+        if first.src_stride == 1 {
+            return;
+        }
+        for i in rows {
+            let idx = first.src_base + i * first.src_stride;
+            run(src.color, idx, cols);
+            run(src.nd, idx, cols);
+            if let Some(aux) = src.aux {
+                run(aux, idx, cols);
+            }
+            if let Some(uv) = src.uv {
+                run(uv, idx, cols);
+            }
+        }
     }
 }
 
