@@ -153,9 +153,10 @@ impl<'m> Scene<'m> {
     /// Build the BVH. `very_fast_build` keeps the build short for bakes of a few million
     /// rays; the tile traversal amortises the looser tree (measured in `docs/bake.md`).
     pub fn build(mesh: &'m Mesh) -> Scene<'m> {
+        use rayon::prelude::*;
         let tris: Vec<Triangle> = mesh
             .triangles
-            .iter()
+            .par_iter()
             .map(|t| Triangle {
                 v0: Vec3A::from(mesh.positions[t[0] as usize]),
                 v1: Vec3A::from(mesh.positions[t[1] as usize]),
@@ -163,7 +164,7 @@ impl<'m> Scene<'m> {
             })
             .collect();
         let bvh = build_bvh2_from_tris(&tris, BvhBuildParams::very_fast_build(), &mut Default::default());
-        let bvh_tris = bvh.primitive_indices.iter().map(|&i| mesh.triangles[i as usize].map(|v| mesh.positions[v as usize].as_dvec3())).collect();
+        let bvh_tris = bvh.primitive_indices.par_iter().map(|&i| mesh.triangles[i as usize].map(|v| mesh.positions[v as usize].as_dvec3())).collect();
         Scene { mesh, bvh, bvh_tris }
     }
 
