@@ -142,3 +142,27 @@ fn reduced_eval_stays_within_the_stated_bounds_and_a_wrong_render_does_not() {
         );
     }
 }
+
+/// Every hard case (thin, concave, flat, far from the origin, tiny; grazing, eye inside the
+/// box, very distant eye) renders without a panic and gives finite figures for every method.
+#[test]
+fn hard_cases_give_finite_figures_and_no_panic() {
+    let gpu = Gpu::headless().unwrap_or_else(|e| panic!("the eval guard needs a graphics adapter and does not skip without one: {e}"));
+    let mut cfg = Config::new(vec![64], relief_eval::hard::views(), 96, 96);
+    cfg.methods = Method::all();
+    for model in relief_eval::hard::models() {
+        let r = run_model(&gpu, &model, &cfg, &mut |_| {}, None).unwrap_or_else(|e| panic!("{}: {e:#}", model.name));
+        for v in &r.views {
+            assert!(v.metrics.is_sane(), "{} {} {}: {:?}", model.name, v.method, v.view, v.metrics);
+        }
+        let control = r
+            .views
+            .iter()
+            .find(|v| v.method == "two-pass" && v.view.starts_with("control"))
+            .unwrap();
+        eprintln!(
+            "hard {}: control view PSNR {:.2} dB, IoU {:.3}",
+            model.name, control.metrics.psnr_db, control.metrics.iou
+        );
+    }
+}
