@@ -21,6 +21,33 @@ use crate::line::{blend3, ceil_small, covered, floor_small, load_attrs, Attrs};
 use crate::map::{AxisMap, PosFn};
 use relief_core::ReliefTexture;
 
+/// `min`/`max` as one `minss`/`maxss`: equal to `f32::min`/`max` unless the receiver is NaN,
+/// which the rasteriser's positions and weights never are (finite coefficients, clean depths;
+/// the property tests check that no coefficient or output is NaN).
+trait FastMinMax {
+    fn fmin(self, o: f32) -> f32;
+    fn fmax(self, o: f32) -> f32;
+}
+
+impl FastMinMax for f32 {
+    #[inline(always)]
+    fn fmin(self, o: f32) -> f32 {
+        if o < self {
+            o
+        } else {
+            self
+        }
+    }
+    #[inline(always)]
+    fn fmax(self, o: f32) -> f32 {
+        if o > self {
+            o
+        } else {
+            self
+        }
+    }
+}
+
 /// Barycentric tolerance: a texel centre on a shared edge belongs to both triangles, so no
 /// crack opens between cells whatever the rounding of the edge functions.
 const BARY_EPS: f32 = 1e-5;
@@ -50,13 +77,16 @@ pub(crate) fn positions(tex: &ReliefTexture, pu: &AxisMap, pv: &AxisMap, out: &m
     if w == 0 {
         return;
     }
-    out.par_chunks_mut(w).zip(tex.normal_depth.par_chunks(w)).enumerate().for_each(|(r, (row, nd))| {
-        let v = r as f32 + 0.5;
-        for (i, (p, nd)) in row.iter_mut().zip(nd).enumerate() {
-            let s = crate::line::clean_depth(nd[3]);
-            *p = [pu.pos(i as f32 + 0.5, s), pv.pos(v, s)];
-        }
-    });
+    out.par_chunks_mut(w)
+        .zip(tex.normal_depth.par_chunks(w))
+        .enumerate()
+        .for_each(|(r, (row, nd))| {
+            let v = r as f32 + 0.5;
+            for (i, (p, nd)) in row.iter_mut().zip(nd).enumerate() {
+                let s = crate::line::clean_depth(nd[3]);
+                *p = [pu.pos(i as f32 + 0.5, s), pv.pos(v, s)];
+            }
+        });
 }
 
 /// Clear the target in parallel by rows.
@@ -80,7 +110,12 @@ fn after(m: usize, n: usize) -> impl DoubleEndedIterator<Item = i64> + Clone {
 impl<const TRACK: bool> OnePass<'_, TRACK> {
     pub fn run(&self, (mu, mv): (usize, usize), (xe, ye): (Option<f32>, Option<f32>)) {
         let (w, h) = (self.tex.width as usize, self.tex.height as usize);
-        let full = Clip { x0: 0, x1: self.tw as i64 - 1, y0: 0, y1: self.th as i64 - 1 };
+        let full = Clip {
+            x0: 0,
+            x1: self.tw as i64 - 1,
+            y0: 0,
+            y1: self.th as i64 - 1,
+        };
         // Texel centres before the epipole land at x < xe, after it at x ≥ xe.
         let cut = |e: Option<f32>, hi: i64, both: bool| match e {
             Some(e) if both => (e.ceil() as i64).clamp(0, hi + 1),
@@ -88,9 +123,15 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
         };
         let cx = cut(xe, full.x1, mu > 0 && mu < w);
         let cy = cut(ye, full.y1, mv > 0 && mv < h);
-        let left = Clip { x1: if mu > 0 && mu < w { cx - 1 } else { full.x1 }, ..full };
+        let left = Clip {
+            x1: if mu > 0 && mu < w { cx - 1 } else { full.x1 },
+            ..full
+        };
         let right = Clip { x0: cx, ..full };
-        let top = |c: Clip| Clip { y1: if mv > 0 && mv < h { cy - 1 } else { full.y1 }, ..c };
+        let top = |c: Clip| Clip {
+            y1: if mv > 0 && mv < h { cy - 1 } else { full.y1 },
+            ..c
+        };
         let bottom = |c: Clip| Clip { y0: cy, ..c };
         rayon::join(
             || {
@@ -140,7 +181,11 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
     #[inline(always)]
     fn attrs(&self, idx: usize) -> Attrs {
         let w = self.tex.width as usize;
-        let uv = if TRACK { [(idx % w) as f32 + 0.5, (idx / w) as f32 + 0.5] } else { [0.0; 2] };
+        let uv = if TRACK {
+            [(idx % w) as f32 + 0.5, (idx / w) as f32 + 0.5]
+        } else {
+            [0.0; 2]
+        };
         load_attrs(self.tex.color[idx], self.tex.normal_depth[idx], uv)
     }
 
@@ -162,7 +207,12 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
 
     #[inline(always)]
     fn cell(&self, i: i64, j: i64, clip: Clip) {
-        let c = [self.texel(i, j), self.texel(i + 1, j), self.texel(i, j + 1), self.texel(i + 1, j + 1)];
+        let c = [
+            self.texel(i, j),
+            self.texel(i + 1, j),
+            self.texel(i, j + 1),
+            self.texel(i + 1, j + 1),
+        ];
         let valid = match c {
             [Some(a), Some(b), Some(cc), Some(d)] => {
                 let s = |k: usize| crate::line::clean_depth(self.tex.normal_depth[k][3]);
@@ -185,15 +235,15 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
         // Early out: no texel centre inside the cell's bounding box (minification).
         let (mut x0, mut x1, mut y0, mut y1) = (p[0][0], p[0][0], p[0][1], p[0][1]);
         for q in &p[1..] {
-            x0 = x0.min(q[0]);
-            x1 = x1.max(q[0]);
-            y0 = y0.min(q[1]);
-            y1 = y1.max(q[1]);
+            x0 = x0.fmin(q[0]);
+            x1 = x1.fmax(q[0]);
+            y0 = y0.fmin(q[1]);
+            y1 = y1.fmax(q[1]);
         }
-        let bx0 = ceil_small(x0.max(clip.x0 as f32 - 1.0)).max(clip.x0 as f32);
-        let bx1 = floor_small(x1.min(clip.x1 as f32 + 1.0)).min(clip.x1 as f32);
-        let by0 = ceil_small(y0.max(clip.y0 as f32 - 1.0)).max(clip.y0 as f32);
-        let by1 = floor_small(y1.min(clip.y1 as f32 + 1.0)).min(clip.y1 as f32);
+        let bx0 = ceil_small(x0.fmax(clip.x0 as f32 - 1.0)).fmax(clip.x0 as f32);
+        let bx1 = floor_small(x1.fmin(clip.x1 as f32 + 1.0)).fmin(clip.x1 as f32);
+        let by0 = ceil_small(y0.fmax(clip.y0 as f32 - 1.0)).fmax(clip.y0 as f32);
+        let by1 = floor_small(y1.fmin(clip.y1 as f32 + 1.0)).fmin(clip.y1 as f32);
         if !(bx0 <= bx1 && by0 <= by1) {
             return;
         }
@@ -213,10 +263,10 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
         let xs = [p[0][0], p[1][0], p[2][0]];
         let ys = [p[0][1], p[1][1], p[2][1]];
         let (cx0, cx1, cy0, cy1) = (clip.x0 as f32, clip.x1 as f32, clip.y0 as f32, clip.y1 as f32);
-        let x0 = ceil_small(xs[0].min(xs[1]).min(xs[2]).max(cx0 - 1.0)).max(cx0);
-        let x1 = floor_small(xs[0].max(xs[1]).max(xs[2]).min(cx1 + 1.0)).min(cx1);
-        let y0 = ceil_small(ys[0].min(ys[1]).min(ys[2]).max(cy0 - 1.0)).max(cy0);
-        let y1 = floor_small(ys[0].max(ys[1]).max(ys[2]).min(cy1 + 1.0)).min(cy1);
+        let x0 = ceil_small(xs[0].fmin(xs[1]).fmin(xs[2]).fmax(cx0 - 1.0)).fmax(cx0);
+        let x1 = floor_small(xs[0].fmax(xs[1]).fmax(xs[2]).fmin(cx1 + 1.0)).fmin(cx1);
+        let y0 = ceil_small(ys[0].fmin(ys[1]).fmin(ys[2]).fmax(cy0 - 1.0)).fmax(cy0);
+        let y1 = floor_small(ys[0].fmax(ys[1]).fmax(ys[2]).fmin(cy1 + 1.0)).fmin(cy1);
         if !(x0 <= x1 && y0 <= y1) {
             return;
         }
@@ -229,7 +279,7 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
                 let w2 = 1.0 - w0 - w1;
                 if w0 >= -BARY_EPS && w1 >= -BARY_EPS && w2 >= -BARY_EPS {
                     let (w0, w1) = (w0.clamp(0.0, 1.0), w1.clamp(0.0, 1.0));
-                    let w2 = (1.0 - w0 - w1).max(0.0);
+                    let w2 = (1.0 - w0 - w1).fmax(0.0);
                     let mut r = *a[0];
                     for k in 0..4 {
                         r.nd[k] = a[0].nd[k] * w0 + a[1].nd[k] * w1 + a[2].nd[k] * w2;
