@@ -6,7 +6,6 @@
 //! (for `valgrind --tool=callgrind`).
 
 #[path = "../tests/common/mod.rs"]
-#[allow(dead_code)]
 mod common;
 
 use common::*;
@@ -35,12 +34,15 @@ fn main() {
                 let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
                 pool.install(|| {
                     for track in [false, true] {
-                        let mut warper = Warper::with_options(WarpOptions { track_source: track, ..WarpOptions::default() });
+                        let mut warper = Warper::with_options(WarpOptions {
+                            track_source: track,
+                            ..WarpOptions::default()
+                        });
                         for n in [96u32, 131] {
                             let bbox = test_box(n, 0.3);
                             let frame = bbox.frame(Face::PosZ);
                             let sbox = test_box(n, 1.0);
-                            let mut inputs: Vec<_> = SHAPES.iter().map(|&s| (frame.clone(), shape(&frame, s))).collect();
+                            let mut inputs: Vec<_> = SHAPES.iter().map(|&s| (frame, shape(&frame, s))).collect();
                             for f in [Face::PosZ, Face::PosX, Face::NegY] {
                                 inputs.push(scene_face(&sbox, f));
                             }
@@ -62,7 +64,10 @@ fn main() {
         }
         Some("run") => {
             let variant = Variant::ALL.into_iter().find(|v| v.name() == args[2]).expect("variant");
-            let view = VIEWS.into_iter().find(|v| format!("{v:?}").eq_ignore_ascii_case(&args[3])).expect("view");
+            let view = VIEWS
+                .into_iter()
+                .find(|v| format!("{v:?}").eq_ignore_ascii_case(&args[3]))
+                .expect("view");
             let n: u32 = args[4].parse().unwrap();
             let iters: usize = args[5].parse().unwrap();
             let threads: usize = args.get(6).map_or(1, |t| t.parse().unwrap());

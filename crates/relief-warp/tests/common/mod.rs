@@ -77,7 +77,12 @@ pub fn shape(frame: &FaceFrame, shape: Shape) -> ReliefTexture {
         Shape::SphereCap => Box::new(move |u, v| sphere(u, v, 0.3, Some(floor))),
         Shape::Island => Box::new(move |u, v| sphere(u, v, 0.35, None)),
         Shape::Bumps => Box::new(move |u, v| {
-            let bumps = [(0.3, 0.3, 0.12, 0.5), (0.7, 0.4, 0.08, 0.7), (0.45, 0.75, 0.15, 0.4), (0.8, 0.8, 0.05, 0.3)];
+            let bumps = [
+                (0.3, 0.3, 0.12, 0.5),
+                (0.7, 0.4, 0.08, 0.7),
+                (0.45, 0.75, 0.15, 0.4),
+                (0.8, 0.8, 0.05, 0.3),
+            ];
             let (mut s, mut su, mut sv) = (floor, 0.0, 0.0);
             for (cx, cy, sig, amp) in bumps {
                 let (du, dv) = ((u - cx * w) / (sig * w), (v - cy * h) / (sig * h));
@@ -89,7 +94,11 @@ pub fn shape(frame: &FaceFrame, shape: Shape) -> ReliefTexture {
             Some((s.max(0.0), su, sv))
         }),
         Shape::Boxes => Box::new(move |u, v| {
-            let boxes = [(0.15, 0.2, 0.4, 0.45, 0.35), (0.55, 0.3, 0.85, 0.5, 0.6), (0.3, 0.6, 0.7, 0.85, 0.1)];
+            let boxes = [
+                (0.15, 0.2, 0.4, 0.45, 0.35),
+                (0.55, 0.3, 0.85, 0.5, 0.6),
+                (0.3, 0.6, 0.7, 0.85, 0.1),
+            ];
             for (x0, y0, x1, y1, s) in boxes {
                 if u > x0 * w && u < x1 * w && v > y0 * h && v < y1 * h {
                     return Some((s, 0.0, 0.0));
@@ -106,7 +115,10 @@ pub fn shape(frame: &FaceFrame, shape: Shape) -> ReliefTexture {
 pub fn scene_face(bbox: &ReliefBox, face: Face) -> (FaceFrame, ReliefTexture) {
     let frame = bbox.frame(face);
     let mut tex = ReliefTexture::empty(frame.width, frame.height);
-    let spheres = [(DVec3::new(0.35, 0.4, 0.45), 0.25, [220u8, 60, 40]), (DVec3::new(0.7, 0.65, 0.6), 0.2, [40, 200, 90])];
+    let spheres = [
+        (DVec3::new(0.35, 0.4, 0.45), 0.25, [220u8, 60, 40]),
+        (DVec3::new(0.7, 0.65, 0.6), 0.2, [40, 200, 90]),
+    ];
     let (blo, bhi, bcol) = (DVec3::new(0.15, 0.1, 0.05), DVec3::new(0.85, 0.3, 0.5), [60u8, 80, 230]);
     let dir = -frame.normal;
     let ext = frame.depth_extent();
