@@ -17,7 +17,7 @@ use serde_json::json;
 
 #[derive(Args)]
 pub struct EvalArgs {
-    /// Models (OBJ, glTF, GLB). An OBJ without an .mtl gets the `*texture*.png` beside it.
+    /// Models (OBJ, glTF, GLB). An OBJ gets the one `*texture*.png` beside it (if exactly one) for materials naming no texture.
     models: Vec<PathBuf>,
     /// Bake resolutions (texels along the box's longest side), comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "128,256,512")]
