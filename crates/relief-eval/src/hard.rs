@@ -8,11 +8,9 @@
 //! +x, an eye inside the box, a very distant eye (1000 × the framing distance), and a near
 //! corner view as the control.
 
-use std::f64::consts::PI;
-
 use glam::{DVec3, Vec2, Vec3, Vec4};
 use relief_core::SourceRecord;
-use relief_mesh::{Material, Mesh};
+use relief_mesh::{shapes, Material, Mesh};
 
 use crate::eval::ModelInput;
 use crate::views::{View, ViewClass};
@@ -32,47 +30,12 @@ fn push_tri(mesh: &mut Mesh, t: [u32; 3]) {
     }
 }
 
-/// A parametric surface on a (nu+1)×(nv+1) grid.
-fn parametric(nu: usize, nv: usize, color: Vec4, f: impl Fn(f64, f64) -> (DVec3, DVec3)) -> Mesh {
-    let mut mesh = Mesh {
-        materials: vec![material(color)],
-        ..Default::default()
-    };
-    for j in 0..=nv {
-        for i in 0..=nu {
-            let (p, n) = f(i as f64 / nu as f64, j as f64 / nv as f64);
-            mesh.positions.push(p.as_vec3());
-            mesh.normals.push(n.as_vec3());
-            mesh.uvs.push(Vec2::new(i as f32 / nu as f32, j as f32 / nv as f32));
-            mesh.colors.push(Vec4::ONE);
-        }
-    }
-    let idx = |i: usize, j: usize| (j * (nu + 1) + i) as u32;
-    for j in 0..nv {
-        for i in 0..nu {
-            let (a, b, c, d) = (idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1));
-            push_tri(&mut mesh, [a, b, c]);
-            push_tri(&mut mesh, [a, c, d]);
-        }
-    }
-    mesh
-}
-
 pub fn sphere(centre: DVec3, r: f64, color: Vec4) -> Mesh {
-    parametric(48, 24, color, |s, t| {
-        let (phi, theta) = (2.0 * PI * s, PI * t);
-        let n = DVec3::new(theta.sin() * phi.cos(), theta.cos(), -theta.sin() * phi.sin());
-        (centre + n * r, n)
-    })
+    shapes::sphere(centre, r, 48, 24, material(color))
 }
 
 pub fn torus(big_r: f64, r: f64, color: Vec4) -> Mesh {
-    parametric(64, 32, color, |s, t| {
-        let (phi, theta) = (2.0 * PI * s, 2.0 * PI * t);
-        let ring = DVec3::new(phi.cos(), 0.0, -phi.sin());
-        let n = ring * theta.cos() + DVec3::Y * theta.sin();
-        (ring * big_r + n * r, n)
-    })
+    shapes::torus(big_r, r, 64, 32, material(color))
 }
 
 /// An axis-aligned box, flat-shaded, appended to `mesh`.
