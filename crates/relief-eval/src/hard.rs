@@ -22,14 +22,6 @@ fn material(color: Vec4) -> Material {
     }
 }
 
-fn push_tri(mesh: &mut Mesh, t: [u32; 3]) {
-    let p = |i: u32| mesh.positions[i as usize];
-    if (p(t[1]) - p(t[0])).cross(p(t[2]) - p(t[0])).length_squared() > 0.0 {
-        mesh.triangles.push(t);
-        mesh.triangle_materials.push(0);
-    }
-}
-
 pub fn sphere(centre: DVec3, r: f64, color: Vec4) -> Mesh {
     shapes::sphere(centre, r, 48, 24, material(color))
 }
@@ -38,37 +30,8 @@ pub fn torus(big_r: f64, r: f64, color: Vec4) -> Mesh {
     shapes::torus(big_r, r, 64, 32, material(color))
 }
 
-/// An axis-aligned box, flat-shaded, appended to `mesh`.
-pub fn add_cuboid(mesh: &mut Mesh, lo: DVec3, hi: DVec3) {
-    let c = (lo + hi) * 0.5;
-    let half = (hi - lo) * 0.5;
-    for axis in 0..3 {
-        for sgn in [1.0, -1.0] {
-            let mut n = DVec3::ZERO;
-            n[axis] = sgn;
-            let mut r = DVec3::ZERO;
-            r[(axis + 1) % 3] = 1.0;
-            let u = n.cross(r);
-            let base = mesh.positions.len() as u32;
-            for (sr, su) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
-                mesh.positions.push((c + n * half + r * half * sr + u * half * su).as_vec3());
-                mesh.normals.push(n.as_vec3());
-                mesh.uvs.push(Vec2::ZERO);
-                mesh.colors.push(Vec4::ONE);
-            }
-            push_tri(mesh, [base, base + 1, base + 2]);
-            push_tri(mesh, [base, base + 2, base + 3]);
-        }
-    }
-}
-
 fn cuboid(lo: DVec3, hi: DVec3, color: Vec4) -> Mesh {
-    let mut m = Mesh {
-        materials: vec![material(color)],
-        ..Default::default()
-    };
-    add_cuboid(&mut m, lo, hi);
-    m
+    shapes::cuboid(lo, hi, material(color))
 }
 
 fn input(name: &str, mesh: Mesh) -> ModelInput {
@@ -88,7 +51,7 @@ fn input(name: &str, mesh: Mesh) -> ModelInput {
 pub fn models() -> Vec<ModelInput> {
     let c = Vec4::new(0.8, 0.6, 0.3, 1.0);
     let mut thin = cuboid(DVec3::new(-0.5, -0.004, -0.5), DVec3::new(0.5, 0.004, 0.5), c);
-    add_cuboid(&mut thin, DVec3::new(-0.004, 0.0, -0.004), DVec3::new(0.004, 0.6, 0.004));
+    thin.append(cuboid(DVec3::new(-0.004, 0.0, -0.004), DVec3::new(0.004, 0.6, 0.004), c));
     let mut flat = Mesh {
         materials: vec![material(c)],
         ..Default::default()

@@ -41,6 +41,19 @@ impl Mesh {
     pub fn triangle_count(&self) -> usize {
         self.triangles.len()
     }
+
+    /// Append `other`'s vertices, triangles and materials (indices are offset).
+    pub fn append(&mut self, other: Mesh) {
+        let base = self.positions.len() as u32;
+        let material_base = self.materials.len() as u32;
+        self.positions.extend(other.positions);
+        self.normals.extend(other.normals);
+        self.uvs.extend(other.uvs);
+        self.colors.extend(other.colors);
+        self.triangles.extend(other.triangles.into_iter().map(|t| t.map(|i| i + base)));
+        self.triangle_materials.extend(other.triangle_materials.into_iter().map(|m| m + material_base));
+        self.materials.extend(other.materials);
+    }
 }
 
 /// What an import dropped, assumed or could not find.
