@@ -18,7 +18,10 @@ fn pools() -> Vec<(usize, rayon::ThreadPool)> {
     if all > 1 {
         counts.push(all);
     }
-    counts.into_iter().map(|n| (n, rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap())).collect()
+    counts
+        .into_iter()
+        .map(|n| (n, rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap()))
+        .collect()
 }
 
 fn variants(c: &mut Criterion) {
@@ -57,7 +60,10 @@ fn variants(c: &mut Criterion) {
 fn three_faces(c: &mut Criterion) {
     let pools = pools();
     let bbox = test_box(512, 1.0);
-    let faces: Vec<_> = [Face::PosX, Face::PosY, Face::PosZ].into_iter().map(|f| scene_face(&bbox, f)).collect();
+    let faces: Vec<_> = [Face::PosX, Face::PosY, Face::PosZ]
+        .into_iter()
+        .map(|f| scene_face(&bbox, f))
+        .collect();
     let eye = bbox.centre() + DVec3::new(1.3, 0.9, 1.6) * 2.0;
     let mut group = c.benchmark_group("three-faces/512");
     group.sample_size(10);
@@ -85,7 +91,10 @@ fn lut(c: &mut Criterion) {
         let eye = eye(&frame, view);
         for lut in [false, true] {
             let (_, pool) = &pools[0];
-            let mut warper = Warper::with_options(WarpOptions { lut, ..WarpOptions::default() });
+            let mut warper = Warper::with_options(WarpOptions {
+                lut,
+                ..WarpOptions::default()
+            });
             let name = if lut { "two-pass-lut" } else { "two-pass-direct" };
             group.bench_function(BenchmarkId::new(name, format!("{view:?}/1t")), |b| {
                 pool.install(|| b.iter(|| warper.warp(&frame, &tex, eye, Variant::TwoPass).map(|w| w.target_width).unwrap()))

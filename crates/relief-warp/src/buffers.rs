@@ -154,12 +154,13 @@ impl SharedPlane<'_> {
         self.has_aux
     }
 
-    /// Clear `len` consecutive texels from `idx`.
+    /// Clear `len` consecutive texels from `idx`: coverage always, normal-depth with `nd`,
+    /// source coordinates with `uv` (when tracked).
     ///
     /// # Safety
     /// As for [`SharedPlane::put`], for every texel of the run.
     #[inline(always)]
-    pub unsafe fn clear_run(&self, idx: usize, len: usize) {
+    pub unsafe fn clear_run(&self, idx: usize, len: usize, nd: bool, uv: bool) {
         assert!(
             idx.checked_add(len).is_some_and(|end| end <= self.len),
             "target index out of bounds"
@@ -167,7 +168,12 @@ impl SharedPlane<'_> {
         // SAFETY: in bounds (checked above); exclusive by the caller's contract.
         unsafe {
             std::slice::from_raw_parts_mut(self.color.add(idx), len).fill(EMPTY_COLOR);
-            std::slice::from_raw_parts_mut(self.nd.add(idx), len).fill(EMPTY_ND);
+            if nd {
+                std::slice::from_raw_parts_mut(self.nd.add(idx), len).fill(EMPTY_ND);
+            }
+            if uv && self.track {
+                std::slice::from_raw_parts_mut(self.uv.add(idx), len).fill([0.0; 2]);
+            }
         }
     }
 }

@@ -89,7 +89,9 @@ impl Coefficients {
         let (ea, eb, ef) = (r.dot(da), r.dot(db), r.dot(df));
         // Height test in object units, against both the face's size and the eye's distance
         // from the face centre, so a far grazing eye and a near eye on the plane both skip.
-        let size = (a.length() * frame.width as f64).max(b.length() * frame.height as f64).max(f.length());
+        let size = (a.length() * frame.width as f64)
+            .max(b.length() * frame.height as f64)
+            .max(f.length());
         let centre = 0.5 * frame.width as f64 * a + 0.5 * frame.height as f64 * b;
         let dist = (r - w * centre).length();
         let height = r.dot(n);
@@ -110,7 +112,17 @@ impl Coefficients {
         if !k.is_finite() || !g.is_finite() {
             return Err(Skip::EdgeOn);
         }
-        Ok(Coefficients { k1: k.x, k2: k.y, k3: k.z, eye_frame: g, eye, du: da, dv: db, origin: frame.origin, normal: n })
+        Ok(Coefficients {
+            k1: k.x,
+            k2: k.y,
+            k3: k.z,
+            eye_frame: g,
+            eye,
+            du: da,
+            dv: db,
+            origin: frame.origin,
+            normal: n,
+        })
     }
 
     /// The epipole `(e_u, e_v)` in texel coordinates, or `None` for an eye at infinity.

@@ -47,6 +47,7 @@ mod map;
 mod one_pass;
 mod order;
 mod reference;
+mod sse;
 mod target;
 mod two_pass;
 mod variant;

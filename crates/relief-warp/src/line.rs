@@ -27,7 +27,7 @@
 //! map `x(λ) = N(λ)/D(λ)`, `D = 1 + k3·s`: `λ = t·D_p / ((1 − t)·D_q + t·D_p)`.
 
 use crate::buffers::{SharedPlane, SrcPlane};
-use crate::map::PosFn;
+use crate::map::{AxisMap, PosFn};
 
 /// Intermediate texels whose first-pass source coordinates differ by at most this many
 /// texels are treated as neighbours on the surface in the second pass.
@@ -48,20 +48,6 @@ pub(crate) struct LineSpec {
     /// whether the line runs along u (a row).
     pub line: usize,
     pub along_u: bool,
-}
-
-#[derive(Clone, Copy)]
-struct Sample {
-    i: u32,
-    pos: f32,
-    s: f32,
-    d: f32,
-    /// First-pass source coordinate (second pass only).
-    a: f32,
-    ok: bool,
-    /// The whole-texel edge of `pos` that bounds the segments at this sample: in a forward
-    /// sheet `ceil(pos)`, in a backward one `floor(pos)`, of `pos` clamped to `[−2, n + 1]`.
-    e: i32,
 }
 
 /// The channels of one texel: normal-depth, colour packed little-endian RGBA, source uv.
@@ -98,23 +84,6 @@ pub(crate) fn blend3(c: [u32; 3], w: [f32; 3]) -> u32 {
         out |= 1 << 24;
     }
     out
-}
-
-impl Attrs {
-    #[inline(always)]
-    pub fn lerp(&self, o: &Attrs, t: f32) -> Attrs {
-        let mut r = *self;
-        for k in 0..4 {
-            r.nd[k] = self.nd[k] + t * (o.nd[k] - self.nd[k]);
-        }
-        for k in 0..2 {
-            r.uv[k] = self.uv[k] + t * (o.uv[k] - self.uv[k]);
-        }
-        // t ∈ [0, 1], so the weight is in [0, 256].
-        // (Through i32: the same value, a cheaper conversion.)
-        r.col = lerp_rgba(self.col, o.col, (t * 256.0 + 0.5) as i32 as u32);
-        r
-    }
 }
 
 /// `floor` for values already clamped to the i32 range, without a libm call (the default
@@ -164,9 +133,137 @@ pub(crate) fn load_attrs(color: [u8; 4], nd: [f32; 4], uv: [f32; 2]) -> Attrs {
     }
 }
 
-/// Samples loaded per line and step of a sweep: the loads run as one tight loop into this
-/// many stack slots, then the segment loop walks them.
-const CHUNK: usize = 64;
+/// Samples one [`Stage`] holds: a row stages up to this many of its samples at a time, a band
+/// of the column pass [`BAND_ROWS`] rows of its [`BAND`] columns.
+const CAP: usize = 512;
+
+/// Columns swept together by [`warp_band`].
+pub(crate) const BAND: usize = 32;
+
+/// Rows of a band staged at a time.
+const BAND_ROWS: usize = CAP / BAND;
+
+/// Staged samples, a structure of arrays: position, edge, depth, coverage and the cleaned
+/// attributes of each sample are computed in one branch-free loop over contiguous source
+/// texels (a row, or one row of a band's columns), then the segment walk reads them.
+/// Slots are written before they are read; `d`, `a` and `uv` only when the pass uses them.
+/// Slots `CAP + lane` and `CAP + BAND + lane` hold the last sample of lane `lane`'s sheet
+/// before and after the epipole (see [`Tail`]).
+#[repr(C, align(64))]
+pub(crate) struct Stage {
+    pos: [f32; SLOTS],
+    s: [f32; SLOTS],
+    d: [f32; SLOTS],
+    a: [f32; SLOTS],
+    e: [i32; SLOTS],
+    ok: [bool; SLOTS],
+    nd: [[f32; 4]; SLOTS],
+    col: [u32; SLOTS],
+    uv: [[f32; 2]; SLOTS],
+}
+
+const SLOTS: usize = CAP + 2 * BAND;
+
+impl Stage {
+    pub(crate) fn new() -> Stage {
+        Stage {
+            pos: [0.0; SLOTS],
+            s: [0.0; SLOTS],
+            d: [1.0; SLOTS],
+            a: [0.0; SLOTS],
+            e: [0; SLOTS],
+            ok: [false; SLOTS],
+            nd: [[0.0; 4]; SLOTS],
+            col: [0; SLOTS],
+            uv: [[0.0; 2]; SLOTS],
+        }
+    }
+
+    /// [`Stage::get`] without bounds checks.
+    ///
+    /// # Safety
+    /// `k < SLOTS`.
+    #[inline(always)]
+    unsafe fn get_unchecked(&self, k: usize, i: u32) -> Sample {
+        debug_assert!(k < SLOTS);
+        // SAFETY: k < SLOTS, the length of every array.
+        unsafe {
+            Sample {
+                i,
+                pos: *self.pos.get_unchecked(k),
+                s: *self.s.get_unchecked(k),
+                d: *self.d.get_unchecked(k),
+                a: *self.a.get_unchecked(k),
+                e: *self.e.get_unchecked(k),
+                ok: *self.ok.get_unchecked(k),
+                nd: *self.nd.get_unchecked(k),
+                col: *self.col.get_unchecked(k),
+                uv: *self.uv.get_unchecked(k),
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn copy(&mut self, from: usize, to: usize) {
+        self.pos[to] = self.pos[from];
+        self.s[to] = self.s[from];
+        self.d[to] = self.d[from];
+        self.a[to] = self.a[from];
+        self.e[to] = self.e[from];
+        self.ok[to] = self.ok[from];
+        self.nd[to] = self.nd[from];
+        self.col[to] = self.col[from];
+        self.uv[to] = self.uv[from];
+    }
+
+    #[inline(always)]
+    fn get(&self, k: usize, i: u32) -> Sample {
+        Sample {
+            i,
+            pos: self.pos[k],
+            s: self.s[k],
+            d: self.d[k],
+            a: self.a[k],
+            e: self.e[k],
+            ok: self.ok[k],
+            nd: self.nd[k],
+            col: self.col[k],
+            uv: self.uv[k],
+        }
+    }
+}
+
+/// One staged sample: line index `i` (texel centre `i + 0.5`), target position, depth `s`,
+/// projective denominator `d` (exact inversion only), first-pass source coordinate `a`
+/// (second pass only), coverage, and its cleaned channels.
+#[derive(Clone, Copy)]
+struct Sample {
+    i: u32,
+    pos: f32,
+    s: f32,
+    d: f32,
+    a: f32,
+    /// The whole-texel edge of `pos` that bounds the segments at this sample: in a forward
+    /// sheet `ceil(pos)`, in a backward one `floor(pos)`, of `pos` clamped to `[−2, n + 1]`.
+    e: i32,
+    ok: bool,
+    nd: [f32; 4],
+    col: u32,
+    uv: [f32; 2],
+}
+
+/// The last sample of a sheet so far (kept in the lane's tail slot of the [`Stage`]): its
+/// line index, and whether the segment into it was filled.
+#[derive(Clone, Copy)]
+struct Tail {
+    i: u32,
+    joined: bool,
+}
+
+/// The tail slots of lane `lane`: before the epipole, after it.
+fn tail_slots(lane: usize) -> (usize, usize) {
+    (CAP + lane, CAP + BAND + lane)
+}
 
 struct Line<'a, P, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool> {
     src: SrcPlane<'a>,
@@ -217,62 +314,186 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
         (if FORWARD { ceil_small(x) } else { floor_small(x) }) as i32
     }
 
-    /// Sample `i` and its attributes.
+    /// Stage sample `i` of a line (source texel `idx`; `line`: the line's index along the
+    /// other axis, for implicit source coordinates) into slot `k`.
+    ///
+    /// # Safety
+    /// `idx` is a source index of a line that [`Line::new`] checked with these parameters.
     #[inline(always)]
-    fn load<const FORWARD: bool>(&self, i: usize) -> (Sample, Attrs) {
-        let idx = self.spec.src_base + i * self.spec.src_stride;
-        // SAFETY: i < n_in, and `new` checked the line's last source index against every
-        // channel read here.
+    unsafe fn stage<const FORWARD: bool>(&self, st: &mut Stage, k: usize, idx: usize, i: usize, line: usize) {
+        // SAFETY: by the contract, `idx` is in bounds of every channel read here.
         let (c, nd) = unsafe { (*self.src.color.get_unchecked(idx), *self.src.nd.get_unchecked(idx)) };
         let s = clean_depth(nd[3]);
-        let d = if EXACT { self.pos.denom(s) } else { 1.0 };
-        let a = match self.src.aux {
-            // SAFETY: as above.
-            Some(aux) if AUX_IN => unsafe { *aux.get_unchecked(idx) },
-            _ => 0.0,
-        };
+        st.s[k] = s;
+        if EXACT {
+            st.d[k] = self.pos.denom(s);
+        }
+        if AUX_IN {
+            if let Some(aux) = self.src.aux {
+                // SAFETY: as above.
+                st.a[k] = unsafe { *aux.get_unchecked(idx) };
+            }
+        }
         // i < n_in ≤ u32::MAX (checked in `new`); exact as f32 for any realistic line.
         let fi = i as u32 as f32;
-        let uv = if TRACK {
-            match self.src.uv {
+        if TRACK {
+            st.uv[k] = match self.src.uv {
                 // SAFETY: as above.
                 Some(uv) => unsafe { *uv.get_unchecked(idx) },
-                None if self.spec.along_u => [fi + 0.5, self.spec.line as f32 + 0.5],
-                None => [self.spec.line as f32 + 0.5, fi + 0.5],
-            }
-        } else {
-            [0.0; 2]
-        };
+                None if self.spec.along_u => [fi + 0.5, line as f32 + 0.5],
+                None => [line as f32 + 0.5, fi + 0.5],
+            };
+        }
         let pos = self.pos.pos(fi + 0.5, s);
-        let e = self.edge::<FORWARD>(pos);
-        (
-            Sample {
-                i: i as u32,
-                pos,
+        st.pos[k] = pos;
+        st.e[k] = self.edge::<FORWARD>(pos);
+        st.ok[k] = covered(c, nd);
+        let at = load_attrs(c, nd, [0.0; 2]);
+        st.nd[k] = at.nd;
+        st.col[k] = at.col;
+    }
+
+    /// [`Line::stage`] for the four consecutive source texels `idx .. idx + 4` into slots
+    /// `k .. k + 4`, lane `j` being sample `i[j]` at texel coordinate `coord[j]` of line
+    /// `line[j]`: the same arithmetic, four lanes at a time, through the direct map `map`.
+    ///
+    /// # Safety
+    /// `k + 4 ≤ CAP`, and every `idx + j` is as for [`Line::stage`].
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn stage4<const FORWARD: bool>(&self, map: &AxisMap, st: &mut Stage, k: usize, idx: usize, i: [usize; 4], line: [usize; 4]) {
+        use crate::sse;
+        use std::arch::x86_64::*;
+        debug_assert!(k + 4 <= CAP);
+        // SAFETY: loads of texels idx..idx + 4 and stores to slots k..k + 4, in bounds by the
+        // contract; SSE2 is baseline on x86-64.
+        unsafe {
+            let ndp = self.src.nd.as_ptr().add(idx) as *const f32;
+            let rows = [
+                _mm_loadu_ps(ndp),
+                _mm_loadu_ps(ndp.add(4)),
+                _mm_loadu_ps(ndp.add(8)),
+                _mm_loadu_ps(ndp.add(12)),
+            ];
+            let [x, y, z, w] = sse::transpose(rows);
+            let (zero, one) = (_mm_setzero_ps(), _mm_set1_ps(1.0));
+            let fin_w = sse::finite(w);
+            let s = sse::select(fin_w, sse::clamp(w, zero, one), one);
+            _mm_storeu_ps(st.s.as_mut_ptr().add(k), s);
+            if EXACT {
+                _mm_storeu_ps(st.d.as_mut_ptr().add(k), _mm_add_ps(one, _mm_mul_ps(_mm_set1_ps(map.k3), s)));
+            }
+            if AUX_IN {
+                if let Some(aux) = self.src.aux {
+                    _mm_storeu_ps(st.a.as_mut_ptr().add(k), _mm_loadu_ps(aux.as_ptr().add(idx)));
+                }
+            }
+            let fi = i.map(|i| i as u32 as f32);
+            if TRACK {
+                for j in 0..4 {
+                    st.uv[k + j] = match self.src.uv {
+                        Some(uv) => *uv.get_unchecked(idx + j),
+                        None if self.spec.along_u => [fi[j] + 0.5, line[j] as f32 + 0.5],
+                        None => [line[j] as f32 + 0.5, fi[j] + 0.5],
+                    };
+                }
+            }
+            // (coord + k·s)·(scale/(1 + k3·s)) − offset, as `AxisMap::pos`.
+            let coord = _mm_add_ps(_mm_setr_ps(fi[0], fi[1], fi[2], fi[3]), _mm_set1_ps(0.5));
+            let num = _mm_add_ps(coord, _mm_mul_ps(_mm_set1_ps(map.k), s));
+            let den = _mm_div_ps(_mm_set1_ps(map.scale), _mm_add_ps(one, _mm_mul_ps(_mm_set1_ps(map.k3), s)));
+            let pos = _mm_sub_ps(_mm_mul_ps(num, den), _mm_set1_ps(map.offset));
+            _mm_storeu_ps(st.pos.as_mut_ptr().add(k), pos);
+            let x_e = sse::clamp(pos, _mm_set1_ps(-2.0), _mm_set1_ps(self.n + 1.0));
+            let e = if FORWARD { sse::ceil_small(x_e) } else { sse::floor_small(x_e) };
+            _mm_storeu_si128(st.e.as_mut_ptr().add(k) as *mut __m128i, _mm_cvttps_epi32(e));
+            let col = _mm_loadu_si128(self.src.color.as_ptr().add(idx) as *const __m128i);
+            _mm_storeu_si128(st.col.as_mut_ptr().add(k) as *mut __m128i, col);
+            let alpha = _mm_srli_epi32::<24>(col);
+            let ok = _mm_andnot_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(alpha, _mm_setzero_si128())), fin_w);
+            let bits = _mm_movemask_ps(ok);
+            for j in 0..4 {
+                st.ok[k + j] = bits >> j & 1 != 0;
+            }
+            // Attributes: a non-finite normal becomes the flat one; depth is the clean one.
+            let fin_n = _mm_and_ps(_mm_and_ps(sse::finite(x), sse::finite(y)), sse::finite(z));
+            let out = sse::transpose([
+                sse::select(fin_n, x, zero),
+                sse::select(fin_n, y, zero),
+                sse::select(fin_n, z, one),
                 s,
-                d,
-                a,
-                ok: covered(c, nd),
-                e,
-            },
-            load_attrs(c, nd, uv),
-        )
+            ]);
+            let ndo = st.nd.as_mut_ptr().add(k) as *mut f32;
+            for (j, v) in out.into_iter().enumerate() {
+                _mm_storeu_ps(ndo.add(4 * j), v);
+            }
+        }
+    }
+
+    /// Stage samples `i0 .. i0 + cnt` of this line into slots `0 .. cnt`.
+    #[inline(always)]
+    fn stage_line<const FORWARD: bool>(&self, st: &mut Stage, i0: usize, cnt: usize) {
+        let cnt = cnt.min(CAP).min(self.spec.n_in.saturating_sub(i0));
+        let mut j0 = 0;
+        #[cfg(target_arch = "x86_64")]
+        if let (Some(map), 1) = (self.pos.direct(), self.spec.src_stride) {
+            while j0 + 4 <= cnt {
+                let i = i0 + j0;
+                let line = [self.spec.line; 4];
+                // SAFETY: slots j0..j0 + 4 ≤ cnt ≤ CAP; samples i..i + 4 < n_in are texels of
+                // this line, consecutive in the source (stride 1).
+                unsafe { self.stage4::<FORWARD>(map, st, j0, self.spec.src_base + i, [i, i + 1, i + 2, i + 3], line) };
+                j0 += 4;
+            }
+        }
+        for j in j0..cnt {
+            let i = i0 + j;
+            // SAFETY: i < n_in, a texel of this line.
+            unsafe { self.stage::<FORWARD>(st, j, self.spec.src_base + i * self.spec.src_stride, i, self.spec.line) }
+        }
+    }
+
+    /// Stage rows `lo .. lo + cnt` of the `cols` neighbouring columns starting at `first` (a
+    /// band, this line the first of them): slot `r·BAND + k` for row `lo + r`, column k.
+    #[inline(always)]
+    fn stage_band<const FORWARD: bool>(&self, st: &mut Stage, first: &LineSpec, lo: usize, cnt: usize, cols: usize) {
+        let (cnt, cols) = (cnt.min(BAND_ROWS).min(first.n_in.saturating_sub(lo)), cols.min(BAND));
+        for r in 0..cnt {
+            let i = lo + r;
+            let base = first.src_base + i * first.src_stride;
+            let mut k0 = 0;
+            #[cfg(target_arch = "x86_64")]
+            if let Some(map) = self.pos.direct() {
+                while k0 + 4 <= cols {
+                    let l = first.line + k0;
+                    // SAFETY: slots r·BAND + k0 + 4 ≤ CAP; texels base + k0.. are texel i of
+                    // columns k0..k0 + 4 of the band.
+                    unsafe { self.stage4::<FORWARD>(map, st, r * BAND + k0, base + k0, [i; 4], [l, l + 1, l + 2, l + 3]) };
+                    k0 += 4;
+                }
+            }
+            for k in k0..cols {
+                // SAFETY: i < n_in, so `base + k` is texel i of column k of the band, which
+                // `warp_band` checked with `Line::new`.
+                unsafe { self.stage::<FORWARD>(st, r * BAND + k, base + k, i, first.line + k) }
+            }
+        }
     }
 
     #[inline(always)]
-    fn put(&self, c: usize, a: &Attrs, coord: f32) {
+    fn put(&self, c: usize, col: u32, nd: [f32; 4], uv: [f32; 2], coord: f32) {
         let idx = self.spec.dst_base + c * self.spec.dst_stride;
         // SAFETY: c < n_out (callers clamp to it), so idx lies in the run `new` checked with
         // these AUX_OUT/TRACK; this line's destination texels belong to this call alone.
-        unsafe { self.dst.put_unchecked::<TRACK>(idx, a.col, a.nd, a.uv, AUX_OUT.then_some(coord)) }
+        unsafe { self.dst.put_unchecked::<TRACK>(idx, col, nd, uv, AUX_OUT.then_some(coord)) }
     }
 
     #[inline(always)]
-    fn splat(&self, p: &Sample, ap: &Attrs) {
+    fn splat(&self, p: &Sample) {
         let x = p.pos + 0.5;
         if x >= 0.0 && x < self.n {
             // 0 ≤ x < n_out ≤ i32::MAX: the cast truncates like the unsigned one.
-            self.put(x as i32 as usize, ap, p.i as f32 + 0.5);
+            self.put(x as i32 as usize, p.col, p.nd, p.uv, p.i as f32 + 0.5);
         }
     }
 
@@ -292,7 +513,7 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
     }
 
     #[inline(always)]
-    fn fill<const FORWARD: bool>(&self, p: &Sample, q: &Sample, ap: &Attrs, aq: &Attrs) {
+    fn fill<const FORWARD: bool>(&self, p: &Sample, q: &Sample) {
         // Centres in [x_p, x_q) going forward, (x_q, x_p] going backward, from the samples'
         // edges (clamped before rounding, so far-away samples cost nothing and index nothing).
         let (lo, hi) = if FORWARD { (p.e, q.e - 1) } else { (q.e + 1, p.e) };
@@ -302,131 +523,146 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
         }
         let inv = 1.0 / (q.pos - p.pos);
         let (base, di) = (p.i as f32 + 0.5, q.i as f32 - p.i as f32);
+        let dn: [f32; 4] = std::array::from_fn(|k| q.nd[k] - p.nd[k]);
+        let duv = [q.uv[0] - p.uv[0], q.uv[1] - p.uv[1]];
         for c in lo..hi + 1 {
             let mut t = ((c as f32 - p.pos) * inv).clamp(0.0, 1.0);
             if EXACT {
                 t = t * p.d / ((1.0 - t) * q.d + t * p.d);
             }
-            self.put(c as usize, &ap.lerp(aq, t), base + t * di);
+            let nd: [f32; 4] = std::array::from_fn(|k| p.nd[k] + t * dn[k]);
+            let uv = if TRACK {
+                [p.uv[0] + t * duv[0], p.uv[1] + t * duv[1]]
+            } else {
+                [0.0; 2]
+            };
+            // t ∈ [0, 1], so the weight is in [0, 256]. (Through i32: the same value, a
+            // cheaper conversion.)
+            let col = lerp_rgba(p.col, q.col, (t * 256.0 + 0.5) as i32 as u32);
+            self.put(c as usize, col, nd, uv, base + t * di);
         }
     }
 
     /// One segment `p → q` of a sheet; returns whether it was filled.
     #[inline(always)]
-    fn segment<const FORWARD: bool>(&self, p: &Sample, ap: &Attrs, p_joined: bool, q: &Sample, aq: &Attrs) -> bool {
+    fn segment<const FORWARD: bool>(&self, p: &Sample, p_joined: bool, q: &Sample) -> bool {
         let joined = self.joins::<FORWARD>(p, q);
         if p.ok && !(p_joined && joined) {
-            self.splat(p, ap);
+            self.splat(p);
         }
         if joined {
-            self.fill::<FORWARD>(p, q, ap, aq);
+            self.fill::<FORWARD>(p, q);
         }
         joined
     }
 
-    /// Samples `from, from ± 1, …` (`len` of them, `len ≤ CHUNK`) of a sheet, after `tail`.
+    /// Walk staged samples `j = 0 .. cnt` (slot `lane + j·stride`, line index `i0 + j`) in the
+    /// sheet's direction, after `tail` (held in slot `tslot`, where the new tail goes too).
+    /// Samples are read from the stage where a segment uses them, not copied along.
     #[inline(always)]
-    fn chunk<const FORWARD: bool>(&self, tail: &mut Option<Tail>, from: usize, len: usize, buf: &mut Buf) {
-        let (ss, aa) = (&mut buf.0[..len], &mut buf.1[..len]);
-        for (j, (s, a)) in ss.iter_mut().zip(aa.iter_mut()).enumerate() {
-            (*s, *a) = self.load::<FORWARD>(if FORWARD { from + j } else { from - j });
+    fn walk<const FORWARD: bool>(
+        &self,
+        st: &mut Stage,
+        (lane, stride): (usize, usize),
+        i0: usize,
+        cnt: usize,
+        tail: &mut Option<Tail>,
+        tslot: usize,
+    ) {
+        if cnt == 0 {
+            return;
         }
-        let (ss, aa) = (&*ss, &*aa);
-        let Some((q0, a0)) = ss.first().zip(aa.first()) else { return };
-        let mut joined = match tail {
-            Some(t) => self.segment::<FORWARD>(&t.p, &t.ap, t.joined, q0, a0),
-            None => false,
+        // Every slot read below is in bounds: checked once here, not per sample.
+        assert!(
+            lane + (cnt - 1) * stride < CAP && (CAP..SLOTS).contains(&tslot),
+            "stage slot out of bounds"
+        );
+        let first = if FORWARD { 0 } else { cnt - 1 };
+        let (mut ps, mut ip, mut pj, rest) = match *tail {
+            Some(t) => (tslot, t.i, t.joined, cnt),
+            None => (lane + first * stride, (i0 + first) as u32, false, cnt - 1),
         };
-        for j in 1..len {
-            joined = self.segment::<FORWARD>(&ss[j - 1], &aa[j - 1], joined, &ss[j], &aa[j]);
+        let st_r = &*st;
+        if FORWARD {
+            for j in cnt - rest..cnt {
+                let (qs, iq) = (lane + j * stride, (i0 + j) as u32);
+                // SAFETY: ps and qs are slots checked above.
+                pj = unsafe { self.segment::<true>(&st_r.get_unchecked(ps, ip), pj, &st_r.get_unchecked(qs, iq)) };
+                (ps, ip) = (qs, iq);
+            }
+        } else {
+            for j in (0..rest).rev() {
+                let (qs, iq) = (lane + j * stride, (i0 + j) as u32);
+                // SAFETY: as above.
+                pj = unsafe { self.segment::<false>(&st_r.get_unchecked(ps, ip), pj, &st_r.get_unchecked(qs, iq)) };
+                (ps, ip) = (qs, iq);
+            }
         }
-        *tail = Some(Tail {
-            p: ss[len - 1],
-            ap: aa[len - 1],
-            joined,
-        });
+        if ps != tslot {
+            st.copy(ps, tslot);
+        }
+        *tail = Some(Tail { i: ip, joined: pj });
     }
 
+    /// Clear a row's destination before painting it. An intermediate image (`AUX_OUT`) only
+    /// needs its coverage cleared: the next pass reads nothing else of an uncovered texel.
     fn clear(&self) {
         if self.spec.dst_stride == 1 {
-            // SAFETY: as in `put`. (Strided lines are cleared by the caller, in bulk.)
-            unsafe { self.dst.clear_run(self.spec.dst_base, self.spec.n_out) }
+            // SAFETY: as in `put`. (Columns are cleared by `warp_band`, band by band.)
+            unsafe { self.dst.clear_run(self.spec.dst_base, self.spec.n_out, !AUX_OUT, false) }
         }
     }
 
-    /// After both sheets: the segment straddling the epipole, and the sheets' last splats.
-    fn finish(&self, before: Option<Tail>, after: Option<Tail>) {
+    /// After both sheets (tails in lane `lane`'s slots): the segment straddling the
+    /// epipole, and the sheets' last splats.
+    fn finish(&self, st: &Stage, lane: usize, before: Option<Tail>, after: Option<Tail>) {
+        let (sb, sa) = tail_slots(lane);
         match (before, after) {
-            (Some(Tail { p, ap, joined: pj }), Some(Tail { p: mut q, ap: aq, .. })) => {
+            (Some(b), Some(a)) => {
+                let (p, mut q) = (st.get(sb, b.i), st.get(sa, a.i));
                 // q ends the backward sheet; the straddle runs forward.
                 q.e = self.edge::<true>(q.pos);
-                self.segment::<true>(&p, &ap, pj, &q, &aq);
+                self.segment::<true>(&p, b.joined, &q);
                 // The straddle's half-open fill stops short of q's own texel.
                 if q.ok {
-                    self.splat(&q, &aq);
+                    self.splat(&q);
                 }
             }
-            (Some(Tail { p, ap, .. }), None) | (None, Some(Tail { p, ap, .. })) => {
+            (Some(t), None) | (None, Some(t)) => {
+                let p = st.get(if before.is_some() { sb } else { sa }, t.i);
                 if p.ok {
-                    self.splat(&p, &ap);
+                    self.splat(&p);
                 }
             }
             (None, None) => {}
         }
     }
 
-    fn run(&self, buf: &mut Buf) {
+    fn run(&self, st: &mut Stage) {
         self.clear();
-        let m = self.spec.split.min(self.spec.n_in);
+        let (n, m) = (self.spec.n_in, self.spec.split.min(self.spec.n_in));
+        let (tb, ta) = tail_slots(0);
         let mut before = None;
-        for from in (0..m).step_by(CHUNK) {
-            self.chunk::<true>(&mut before, from, CHUNK.min(m - from), buf);
+        for from in (0..m).step_by(CAP) {
+            let cnt = CAP.min(m - from);
+            self.stage_line::<true>(st, from, cnt);
+            self.walk::<true>(st, (0, 1), from, cnt, &mut before, tb);
         }
         let mut after = None;
-        let n = self.spec.n_in;
-        for k in (0..n - m).step_by(CHUNK) {
-            self.chunk::<false>(&mut after, n - 1 - k, CHUNK.min(n - m - k), buf);
+        let mut hi = n;
+        while hi > m {
+            let lo = hi.saturating_sub(CAP).max(m);
+            self.stage_line::<false>(st, lo, hi - lo);
+            self.walk::<false>(st, (0, 1), lo, hi - lo, &mut after, ta);
+            hi = lo;
         }
-        self.finish(before, after);
+        self.finish(st, 0, before, after);
     }
 }
 
-/// Scratch for one chunk of loaded samples.
-type Buf = ([Sample; CHUNK], [Attrs; CHUNK]);
-
-fn new_buf() -> Buf {
-    const S: Sample = Sample {
-        i: 0,
-        pos: 0.0,
-        s: 0.0,
-        d: 1.0,
-        a: 0.0,
-        ok: false,
-        e: 0,
-    };
-    const A: Attrs = Attrs {
-        nd: [0.0; 4],
-        col: 0,
-        uv: [0.0; 2],
-    };
-    ([S; CHUNK], [A; CHUNK])
-}
-
-/// The last sample of a sheet so far, its attributes, and whether the segment into it was
-/// filled.
-#[derive(Clone, Copy)]
-struct Tail {
-    p: Sample,
-    ap: Attrs,
-    joined: bool,
-}
-
-/// Columns swept together by [`warp_band`].
-pub(crate) const BAND: usize = 32;
-
-/// Warp up to [`BAND`] neighbouring lines in lockstep, one chunk of samples at a time: for
-/// columns of a row-major image the rows a chunk touches stay in cache from one column to
-/// the next instead of striding across pages per column. Same result as warping each line
+/// Warp up to [`BAND`] neighbouring columns in lockstep, [`BAND_ROWS`] rows at a time: one
+/// row of the band is contiguous in memory, so staging runs over it as over a row, and the
+/// rows a step touches stay in cache from column to column. Same result as warping each line
 /// alone (each line's own order is unchanged, and lines write disjoint texels).
 ///
 /// # Safety
@@ -437,45 +673,59 @@ pub(crate) unsafe fn warp_band<P: PosFn, const EXACT: bool, const TRACK: bool, c
     pos: &P,
     tears: (f32, f32),
     specs: &[LineSpec],
+    st: &mut Stage,
 ) {
     let specs = &specs[..specs.len().min(BAND)];
     let Some(first) = specs.first() else { return };
     assert!(
-        specs.iter().all(|s| s.n_in == first.n_in && s.split == first.split),
-        "band lines differ in length or split"
+        specs.iter().enumerate().all(|(k, s)| s.n_in == first.n_in
+            && s.split == first.split
+            && s.src_stride == first.src_stride
+            && s.src_base == first.src_base + k
+            && s.line == first.line + k
+            && s.along_u == first.along_u),
+        "band lines are not neighbouring columns of one length and split"
     );
     let mut lines: [Option<Line<P, EXACT, TRACK, AUX_IN, AUX_OUT>>; BAND] = [const { None }; BAND];
     for (l, spec) in lines.iter_mut().zip(specs) {
         *l = Some(Line::new(src, dst, pos, tears, *spec));
     }
     let lines = &lines[..specs.len()];
+    let Some(Some(lead)) = lines.first() else { return };
     let (n, m) = (first.n_in, first.split.min(first.n_in));
-    let mut buf = new_buf();
-    for line in lines.iter().flatten() {
-        line.clear();
+    let cols = specs.len();
+    // Clear the band's destination columns, row by row: in this task, so the clear runs on
+    // every core and the texels are still cached when painted. As for rows, an intermediate
+    // image only needs its coverage cleared.
+    if first.dst_stride != 1 {
+        for y in 0..first.n_out {
+            // SAFETY: texels y of the band's columns, neighbours in the destination row; this
+            // task alone writes them (checked in bounds by `clear_run`).
+            unsafe { dst.clear_run(first.dst_base + y * first.dst_stride, cols, !AUX_OUT, !AUX_OUT && TRACK) }
+        }
     }
     let mut before: [Option<Tail>; BAND] = [None; BAND];
     let mut after: [Option<Tail>; BAND] = [None; BAND];
-    let cols = specs.len();
-    for from in (0..m).step_by(CHUNK) {
-        prefetch_rows(src, first, from + CHUNK..(from + 2 * CHUNK).min(m), cols);
-        for (line, t) in lines.iter().flatten().zip(&mut before) {
-            line.chunk::<true>(t, from, CHUNK.min(m - from), &mut buf);
+    for from in (0..m).step_by(BAND_ROWS) {
+        let cnt = BAND_ROWS.min(m - from);
+        prefetch_rows(src, first, from + cnt..(from + 2 * cnt).min(m), cols);
+        lead.stage_band::<true>(st, first, from, cnt, cols);
+        for (k, (line, t)) in lines.iter().flatten().zip(&mut before).enumerate() {
+            line.walk::<true>(st, (k, BAND), from, cnt, t, tail_slots(k).0);
         }
     }
-    for k in (0..n - m).step_by(CHUNK) {
-        prefetch_rows(
-            src,
-            first,
-            (n - m).saturating_sub(k + 2 * CHUNK) + m..(n - k).saturating_sub(CHUNK).max(m),
-            cols,
-        );
-        for (line, t) in lines.iter().flatten().zip(&mut after) {
-            line.chunk::<false>(t, n - 1 - k, CHUNK.min(n - m - k), &mut buf);
+    let mut hi = n;
+    while hi > m {
+        let lo = hi.saturating_sub(BAND_ROWS).max(m);
+        prefetch_rows(src, first, lo.saturating_sub(BAND_ROWS).max(m)..lo, cols);
+        lead.stage_band::<false>(st, first, lo, hi - lo, cols);
+        for (k, (line, t)) in lines.iter().flatten().zip(&mut after).enumerate() {
+            line.walk::<false>(st, (k, BAND), lo, hi - lo, t, tail_slots(k).1);
         }
+        hi = lo;
     }
-    for ((line, b), a) in lines.iter().flatten().zip(before).zip(after) {
-        line.finish(b, a);
+    for (k, ((line, b), a)) in lines.iter().flatten().zip(before).zip(after).enumerate() {
+        line.finish(st, k, b, a);
     }
 }
 
@@ -513,7 +763,7 @@ fn prefetch_rows(src: SrcPlane<'_>, first: &LineSpec, rows: std::ops::Range<usiz
     }
 }
 
-/// Warp one line of `src` into `dst`.
+/// Warp one line of `src` into `dst`, staging through `st`.
 ///
 /// # Safety
 /// No other thread touches the destination texels of this line while it runs.
@@ -523,8 +773,132 @@ pub(crate) unsafe fn warp_line<P: PosFn, const EXACT: bool, const TRACK: bool, c
     pos: &P,
     tears: (f32, f32),
     spec: LineSpec,
+    st: &mut Stage,
 ) {
     debug_assert_eq!(AUX_IN, src.aux.is_some());
     debug_assert!(!AUX_OUT || dst.has_aux());
-    Line::<P, EXACT, TRACK, AUX_IN, AUX_OUT>::new(src, dst, pos, tears, spec).run(&mut new_buf())
+    Line::<P, EXACT, TRACK, AUX_IN, AUX_OUT>::new(src, dst, pos, tears, spec).run(st)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::buffers::Plane;
+
+    /// The vector staging gives the scalar staging's samples bit for bit, on garbage too
+    /// (NaN, ±∞, −0, out-of-range depths, non-finite normals, empty texels).
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn vector_staging_matches_scalar() {
+        let vals = [
+            0.0,
+            -0.0,
+            0.25,
+            1.0,
+            1.5,
+            -3.0,
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            1e-40,
+            0.999_999_9,
+            7e37,
+            -7e37,
+        ];
+        let n = 64;
+        let mut color = Vec::new();
+        let mut nd = Vec::new();
+        let mut aux = Vec::new();
+        for k in 0..n {
+            let v = |j: usize| vals[(k * 7 + j * 5) % vals.len()];
+            nd.push([v(0), v(1), v(2), v(3)]);
+            color.push([k as u8, 3, 200, [0, 255, 1, 128][k % 4]]);
+            aux.push(v(4));
+        }
+        let src = SrcPlane {
+            w: n,
+            h: 1,
+            color: &color,
+            nd: &nd,
+            uv: None,
+            aux: Some(&aux),
+        };
+        let mut dst = Plane::default();
+        dst.resize_intermediate(100, 1, true);
+        let maps = [
+            AxisMap {
+                k: 0.7,
+                k3: 0.05,
+                scale: 1.0,
+                offset: -3.5,
+            },
+            AxisMap {
+                k: -40.0,
+                k3: 2.0,
+                scale: 0.5,
+                offset: 12.25,
+            },
+            AxisMap {
+                k: 1e30,
+                k3: 1e30,
+                scale: 1e30,
+                offset: 0.5,
+            },
+        ];
+        for map in maps {
+            let spec = LineSpec {
+                src_base: 0,
+                src_stride: 1,
+                n_in: n,
+                dst_base: 0,
+                dst_stride: 1,
+                n_out: 100,
+                split: 0,
+                line: 3,
+                along_u: true,
+            };
+            let line = Line::<AxisMap, true, true, true, true>::new(src, dst.shared(), &map, (0.1, 0.1), spec);
+            for forward in [false, true] {
+                let (mut a, mut b) = (Stage::new(), Stage::new());
+                for k in 0..n {
+                    // SAFETY: k < n_in, a texel of the line.
+                    unsafe {
+                        if forward {
+                            line.stage::<true>(&mut a, k, k, k, 3);
+                        } else {
+                            line.stage::<false>(&mut a, k, k, k, 3);
+                        }
+                    }
+                }
+                for k in (0..n).step_by(4) {
+                    let i = [k, k + 1, k + 2, k + 3];
+                    // SAFETY: slots and texels k..k + 4 ≤ n ≤ CAP.
+                    unsafe {
+                        if forward {
+                            line.stage4::<true>(&map, &mut b, k, k, i, [3; 4]);
+                        } else {
+                            line.stage4::<false>(&map, &mut b, k, k, i, [3; 4]);
+                        }
+                    }
+                }
+                for k in 0..n {
+                    let (p, q) = (a.get(k, k as u32), b.get(k, k as u32));
+                    let bits = |s: &Sample| {
+                        (
+                            s.pos.to_bits(),
+                            s.s.to_bits(),
+                            s.d.to_bits(),
+                            s.a.to_bits(),
+                            s.e,
+                            s.ok,
+                            s.nd.map(f32::to_bits),
+                            s.col,
+                            s.uv.map(f32::to_bits),
+                        )
+                    };
+                    assert_eq!(bits(&p), bits(&q), "texel {k}, {:?}, {:?}, forward {forward}", nd[k], color[k]);
+                }
+            }
+        }
+    }
 }

@@ -14,6 +14,11 @@ pub(crate) trait PosFn: Sync {
     fn pos(&self, coord: f32, s: f32) -> f32;
     /// `1 + k3·s`, the projective denominator.
     fn denom(&self, s: f32) -> f32;
+    /// The direct evaluation, when that is what `pos` computes (for the vector staging,
+    /// which repeats its arithmetic lane by lane).
+    fn direct(&self) -> Option<&AxisMap> {
+        None
+    }
 }
 
 /// f64 coefficients narrowed to f32 without overflowing to infinity.
@@ -24,16 +29,21 @@ fn narrow(x: f64) -> f32 {
 /// Direct evaluation along one axis.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct AxisMap {
-    k: f32,
-    k3: f32,
-    scale: f32,
-    offset: f32,
+    pub k: f32,
+    pub k3: f32,
+    pub scale: f32,
+    pub offset: f32,
 }
 
 impl AxisMap {
     pub fn new(c: &Coefficients, along_u: bool, place: &AxisPlacement) -> AxisMap {
         let k = if along_u { c.k1 } else { c.k2 };
-        AxisMap { k: narrow(k), k3: narrow(c.k3), scale: narrow(1.0 / place.scale), offset: narrow(place.origin / place.scale + 0.5) }
+        AxisMap {
+            k: narrow(k),
+            k3: narrow(c.k3),
+            scale: narrow(1.0 / place.scale),
+            offset: narrow(place.origin / place.scale + 0.5),
+        }
     }
 }
 
@@ -45,6 +55,10 @@ impl PosFn for AxisMap {
     #[inline(always)]
     fn denom(&self, s: f32) -> f32 {
         1.0 + self.k3 * s
+    }
+    #[inline(always)]
+    fn direct(&self) -> Option<&AxisMap> {
+        Some(self)
     }
 }
 
@@ -61,7 +75,11 @@ pub(crate) struct Lut {
 
 impl Default for Lut {
     fn default() -> Lut {
-        Lut { table: Vec::new(), k3: 0.0, offset: 0.0 }
+        Lut {
+            table: Vec::new(),
+            k3: 0.0,
+            offset: 0.0,
+        }
     }
 }
 
@@ -106,8 +124,17 @@ mod tests {
     fn f32_positions_match_f64_equation() {
         let bbox = ReliefBox::fit(DVec3::ZERO, DVec3::new(1.0, 1.0, 0.4), 512);
         let frame = bbox.frame(Face::PosZ);
-        let place = AxisPlacement { origin: -37.0, scale: 1.0, texels: 1024 };
-        let eyes = [DVec3::new(0.5, 0.4, 1.5), DVec3::new(3.0, -2.0, 2.0), DVec3::new(5.0, 0.5, 0.45), DVec3::new(1e6, 3e5, 8e5)];
+        let place = AxisPlacement {
+            origin: -37.0,
+            scale: 1.0,
+            texels: 1024,
+        };
+        let eyes = [
+            DVec3::new(0.5, 0.4, 1.5),
+            DVec3::new(3.0, -2.0, 2.0),
+            DVec3::new(5.0, 0.5, 0.45),
+            DVec3::new(1e6, 3e5, 8e5),
+        ];
         for eye in eyes {
             let c = Coefficients::new(&frame, eye).unwrap();
             let map = AxisMap::new(&c, true, &place);
@@ -118,10 +145,16 @@ mod tests {
                 let s = (k as f64 * 0.618).fract();
                 let want = (c.warp_u(u, s) - place.origin) / place.scale - 0.5;
                 let got = map.pos(u as f32, s as f32) as f64;
-                assert!((got - want).abs() <= 4e-7 * (1.0 + want.abs() + c.k1.abs()), "{eye:?} u {u} s {s}: {got} vs {want}");
+                assert!(
+                    (got - want).abs() <= 4e-7 * (1.0 + want.abs() + c.k1.abs()),
+                    "{eye:?} u {u} s {s}: {got} vs {want}"
+                );
                 let slope = (c.k1 - c.k3 * c.warp_u(u, s)).abs() / (1.0 + c.k3 * s);
                 let lut_err = (lut.pos(u as f32, s as f32) as f64 - want).abs();
-                assert!(lut_err <= slope * 0.5 / (LUT_LEVELS - 1) as f64 + 1e-3 * (1.0 + want.abs() * 1e-3), "lut {lut_err}");
+                assert!(
+                    lut_err <= slope * 0.5 / (LUT_LEVELS - 1) as f64 + 1e-3 * (1.0 + want.abs() * 1e-3),
+                    "lut {lut_err}"
+                );
             }
         }
     }

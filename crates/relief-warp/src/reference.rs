@@ -45,7 +45,12 @@ impl Reference<'_> {
         let x = (p.x - self.place.u.origin) / self.place.u.scale - 0.5;
         let y = (p.y - self.place.v.origin) / self.place.v.scale - 0.5;
         let uv = if self.track { [u as f32, v as f32] } else { [0.0; 2] };
-        Vertex { x, y, inv_d: 1.0 / self.c.depth_factor(s), a: load_attrs(self.tex.color[idx], nd, uv) }
+        Vertex {
+            x,
+            y,
+            inv_d: 1.0 / self.c.depth_factor(s),
+            a: load_attrs(self.tex.color[idx], nd, uv),
+        }
     }
 
     fn texel(&self, i: i64, j: i64) -> Option<usize> {
@@ -66,7 +71,12 @@ impl Reference<'_> {
         let (w, h) = (self.tex.width as i64, self.tex.height as i64);
         for j in -1..h {
             for i in -1..w {
-                let c = [self.texel(i, j), self.texel(i + 1, j), self.texel(i, j + 1), self.texel(i + 1, j + 1)];
+                let c = [
+                    self.texel(i, j),
+                    self.texel(i + 1, j),
+                    self.texel(i, j + 1),
+                    self.texel(i + 1, j + 1),
+                ];
                 let valid = match c {
                     [Some(a), Some(b), Some(cc), Some(d)] => {
                         let s = |k: usize| clean_depth(self.tex.normal_depth[k][3]);

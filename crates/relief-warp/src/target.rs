@@ -51,7 +51,11 @@ pub struct AxisPlacement {
 }
 
 impl AxisPlacement {
-    const EMPTY: AxisPlacement = AxisPlacement { origin: 0.0, scale: 1.0, texels: 0 };
+    const EMPTY: AxisPlacement = AxisPlacement {
+        origin: 0.0,
+        scale: 1.0,
+        texels: 0,
+    };
 
     /// Place the interval `[lo, hi]` of warped coordinates of an axis with `n` source texels.
     fn fit(lo: f64, hi: f64, n: u32) -> AxisPlacement {
@@ -66,9 +70,17 @@ impl AxisPlacement {
         let span = (hi.floor() - origin + 1.0).max(1.0);
         let cap = (MAX_SCALE * n).ceil().max(1.0);
         if span <= cap {
-            AxisPlacement { origin, scale: 1.0, texels: span as usize }
+            AxisPlacement {
+                origin,
+                scale: 1.0,
+                texels: span as usize,
+            }
         } else {
-            AxisPlacement { origin, scale: span / cap, texels: cap as usize }
+            AxisPlacement {
+                origin,
+                scale: span / cap,
+                texels: cap as usize,
+            }
         }
     }
 
@@ -86,20 +98,29 @@ pub(crate) struct Placement {
 }
 
 impl Placement {
-    pub const EMPTY: Placement = Placement { u: AxisPlacement::EMPTY, v: AxisPlacement::EMPTY };
+    pub const EMPTY: Placement = Placement {
+        u: AxisPlacement::EMPTY,
+        v: AxisPlacement::EMPTY,
+    };
 
     /// The target for a source of `width × height` texels whose covered texels are `cov`.
     pub fn new(c: &Coefficients, width: u32, height: u32, cov: Option<Coverage>) -> Placement {
         let Some(cov) = cov else { return Placement::EMPTY };
         let (s0, s1) = (cov.s_lo as f64, cov.s_hi as f64);
         let extremes = |vals: [f64; 4]| {
-            (vals.iter().copied().fold(f64::INFINITY, f64::min), vals.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+            (
+                vals.iter().copied().fold(f64::INFINITY, f64::min),
+                vals.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            )
         };
         let (u0, u1) = (cov.c0 as f64 + 0.5, cov.c1 as f64 + 0.5);
         let (v0, v1) = (cov.r0 as f64 + 0.5, cov.r1 as f64 + 0.5);
         let (ul, uh) = extremes([c.warp_u(u0, s0), c.warp_u(u0, s1), c.warp_u(u1, s0), c.warp_u(u1, s1)]);
         let (vl, vh) = extremes([c.warp_v(v0, s0), c.warp_v(v0, s1), c.warp_v(v1, s0), c.warp_v(v1, s1)]);
-        let p = Placement { u: AxisPlacement::fit(ul, uh, width), v: AxisPlacement::fit(vl, vh, height) };
+        let p = Placement {
+            u: AxisPlacement::fit(ul, uh, width),
+            v: AxisPlacement::fit(vl, vh, height),
+        };
         if p.is_empty() {
             Placement::EMPTY
         } else {

@@ -11,7 +11,7 @@
 use rayon::prelude::*;
 
 use crate::buffers::{Plane, SrcPlane};
-use crate::line::{warp_band, warp_line, LineSpec, BAND};
+use crate::line::{warp_band, warp_line, LineSpec, Stage, BAND};
 use crate::map::PosFn;
 
 /// One 1-D pass: the positions, the tear threshold (in depth units) and the epipole split.
@@ -25,11 +25,15 @@ pub(crate) struct Pass<'a, P> {
 }
 
 /// Rows of `src` to the same rows of `dst` (`dst.h == src.h`, any `dst.w`).
-pub(crate) fn row_pass<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>(src: SrcPlane<'_>, dst: &mut Plane, pass: Pass<'_, P>) {
+pub(crate) fn row_pass<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>(
+    src: SrcPlane<'_>,
+    dst: &mut Plane,
+    pass: Pass<'_, P>,
+) {
     debug_assert_eq!(src.h, dst.h);
     let (w_in, w_out, h) = (src.w, dst.w, src.h.min(dst.h));
     let shared = dst.shared();
-    (0..h).into_par_iter().with_min_len(4).for_each(|r| {
+    (0..h).into_par_iter().with_min_len(4).for_each_init(Stage::new, |st, r| {
         let spec = LineSpec {
             src_base: r * w_in,
             src_stride: 1,
@@ -42,22 +46,35 @@ pub(crate) fn row_pass<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX
             along_u: true,
         };
         // SAFETY: row r of dst is written by this task only.
-        unsafe { warp_line::<P, EXACT, TRACK, AUX_IN, AUX_OUT>(src, shared, pass.pos, (pass.tear, pass.tear_across), spec) }
+        unsafe { warp_line::<P, EXACT, TRACK, AUX_IN, AUX_OUT>(src, shared, pass.pos, (pass.tear, pass.tear_across), spec, st) }
     });
 }
 
 /// Columns of `src` to the same columns of `dst` (`dst.w == src.w`, any `dst.h`).
 /// Neighbouring columns run in the same task, so the rows they stride over stay in cache.
-pub(crate) fn column_pass<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>(src: SrcPlane<'_>, dst: &mut Plane, pass: Pass<'_, P>) {
+pub(crate) fn column_pass<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>(
+    src: SrcPlane<'_>,
+    dst: &mut Plane,
+    pass: Pass<'_, P>,
+) {
     debug_assert_eq!(src.w, dst.w);
     let (w, h_in, h_out) = (src.w.min(dst.w), src.h, dst.h);
     let (w_src, w_dst) = (src.w, dst.w);
-    crate::one_pass::clear(dst);
     let shared = dst.shared();
     let bands = w.div_ceil(BAND);
     (0..bands).into_par_iter().for_each(|band| {
         let x0 = band * BAND;
-        let mut specs = [LineSpec { src_base: 0, src_stride: 0, n_in: 0, dst_base: 0, dst_stride: 0, n_out: 0, split: 0, line: 0, along_u: false }; BAND];
+        let mut specs = [LineSpec {
+            src_base: 0,
+            src_stride: 0,
+            n_in: 0,
+            dst_base: 0,
+            dst_stride: 0,
+            n_out: 0,
+            split: 0,
+            line: 0,
+            along_u: false,
+        }; BAND];
         let count = BAND.min(w - x0);
         for (k, spec) in specs[..count].iter_mut().enumerate() {
             let x = x0 + k;
@@ -74,7 +91,16 @@ pub(crate) fn column_pass<P: PosFn, const EXACT: bool, const TRACK: bool, const 
             };
         }
         // SAFETY: columns x0..x0 + count of dst are written by this task only.
-        unsafe { warp_band::<P, EXACT, TRACK, AUX_IN, AUX_OUT>(src, shared, pass.pos, (pass.tear, pass.tear_across), &specs[..count]) }
+        unsafe {
+            warp_band::<P, EXACT, TRACK, AUX_IN, AUX_OUT>(
+                src,
+                shared,
+                pass.pos,
+                (pass.tear, pass.tear_across),
+                &specs[..count],
+                &mut Stage::new(),
+            )
+        }
     });
 }
 

@@ -21,7 +21,13 @@ pub enum Variant {
 }
 
 impl Variant {
-    pub const ALL: [Variant; 5] = [Variant::TwoPass, Variant::Asymmetric, Variant::Compensated, Variant::OnePass, Variant::Reference];
+    pub const ALL: [Variant; 5] = [
+        Variant::TwoPass,
+        Variant::Asymmetric,
+        Variant::Compensated,
+        Variant::OnePass,
+        Variant::Reference,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -48,6 +54,9 @@ pub struct UnknownVariant(pub String);
 impl FromStr for Variant {
     type Err = UnknownVariant;
     fn from_str(s: &str) -> Result<Variant, UnknownVariant> {
-        Variant::ALL.into_iter().find(|v| v.name() == s).ok_or_else(|| UnknownVariant(s.to_string()))
+        Variant::ALL
+            .into_iter()
+            .find(|v| v.name() == s)
+            .ok_or_else(|| UnknownVariant(s.to_string()))
     }
 }

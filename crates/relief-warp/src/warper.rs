@@ -32,7 +32,11 @@ pub struct WarpOptions {
 
 impl Default for WarpOptions {
     fn default() -> WarpOptions {
-        WarpOptions { tear_slope: 4.0, lut: false, track_source: false }
+        WarpOptions {
+            tear_slope: 4.0,
+            lut: false,
+            track_source: false,
+        }
     }
 }
 
@@ -107,7 +111,12 @@ impl WarpedFace {
     /// Object-space corners of the quad to draw: top-left, top-right, bottom-left, bottom-right.
     pub fn quad(&self, frame: &FaceFrame) -> [DVec3; 4] {
         let p = |u: f64, v: f64| frame.origin + u * frame.a + v * frame.b;
-        let (u0, v0, u1, v1) = (self.origin_u, self.origin_v, self.origin_u + self.width, self.origin_v + self.height);
+        let (u0, v0, u1, v1) = (
+            self.origin_u,
+            self.origin_v,
+            self.origin_u + self.width,
+            self.origin_v + self.height,
+        );
         [p(u0, v0), p(u1, v0), p(u0, v1), p(u1, v1)]
     }
 }
@@ -158,7 +167,10 @@ impl Warper {
     }
 
     pub fn with_options(options: WarpOptions) -> Warper {
-        Warper { slots: vec![Slot::new()], options }
+        Warper {
+            slots: vec![Slot::new()],
+            options,
+        }
     }
 
     pub fn options(&self) -> &WarpOptions {
@@ -196,9 +208,12 @@ impl Warper {
         }
         let options = self.options;
         let eye = eye.extend(1.0);
-        self.slots[..faces.len()].par_iter_mut().zip(faces.par_iter()).for_each(|(slot, (frame, tex))| {
-            slot.result = run(slot, frame, tex, eye, variant, &options);
-        });
+        self.slots[..faces.len()]
+            .par_iter_mut()
+            .zip(faces.par_iter())
+            .for_each(|(slot, (frame, tex))| {
+                slot.result = run(slot, frame, tex, eye, variant, &options);
+            });
         self.slots[..faces.len()].iter().map(|s| s.result.map(|_| &s.out))
     }
 }
@@ -216,21 +231,81 @@ fn coverage(tex: &ReliefTexture) -> Option<Coverage> {
         .enumerate()
         .with_min_len(8)
         .map(|(r, (c, nd))| {
-            let mut cov: Option<Coverage> = None;
-            for (i, (c, nd)) in c.iter().zip(nd).enumerate() {
-                if covered(*c, *nd) {
-                    let s = clean_depth(nd[3]);
-                    let here = Coverage { c0: i as u32, c1: i as u32, r0: r as u32, r1: r as u32, s_lo: s, s_hi: s };
-                    cov = Some(cov.map_or(here, |k| k.merge(here)));
+            row_coverage(c, nd).map(|(c0, c1, s_lo, s_hi)| Coverage {
+                c0,
+                c1,
+                r0: r as u32,
+                r1: r as u32,
+                s_lo,
+                s_hi,
+            })
+        })
+        .reduce(
+            || None,
+            |a, b| match (a, b) {
+                (Some(a), Some(b)) => Some(a.merge(b)),
+                (a, None) => a,
+                (None, b) => b,
+            },
+        )
+}
+
+/// First and last covered texel of a row and the depth range over its covered texels.
+fn row_coverage(c: &[[u8; 4]], nd: &[[f32; 4]]) -> Option<(u32, u32, f32, f32)> {
+    let n = c.len().min(nd.len());
+    let (mut first, mut last) = (usize::MAX, 0usize);
+    let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+    let mut i0 = 0;
+    #[cfg(target_arch = "x86_64")]
+    {
+        use crate::sse;
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is baseline on x86-64; loads of texels i0..i0 + 4 < n.
+        unsafe {
+            let (mut vlo, mut vhi) = (_mm_set1_ps(f32::INFINITY), _mm_set1_ps(f32::NEG_INFINITY));
+            let (zero, one) = (_mm_setzero_ps(), _mm_set1_ps(1.0));
+            while i0 + 4 <= n {
+                let p = nd.as_ptr().add(i0) as *const f32;
+                let [_, _, _, w] = sse::transpose([
+                    _mm_loadu_ps(p),
+                    _mm_loadu_ps(p.add(4)),
+                    _mm_loadu_ps(p.add(8)),
+                    _mm_loadu_ps(p.add(12)),
+                ]);
+                let col = _mm_loadu_si128(c.as_ptr().add(i0) as *const __m128i);
+                let alpha0 = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_srli_epi32::<24>(col), _mm_setzero_si128()));
+                let fin = sse::finite(w);
+                let ok = _mm_andnot_ps(alpha0, fin);
+                let bits = _mm_movemask_ps(ok) as u32;
+                if bits != 0 {
+                    // Covered lanes have a finite depth: clean_depth is the clamp.
+                    let s = sse::clamp(w, zero, one);
+                    vlo = _mm_min_ps(vlo, sse::select(ok, s, _mm_set1_ps(f32::INFINITY)));
+                    vhi = _mm_max_ps(vhi, sse::select(ok, s, _mm_set1_ps(f32::NEG_INFINITY)));
+                    first = first.min(i0 + bits.trailing_zeros() as usize);
+                    last = i0 + 31 - bits.leading_zeros() as usize;
                 }
+                i0 += 4;
             }
-            cov
-        })
-        .reduce(|| None, |a, b| match (a, b) {
-            (Some(a), Some(b)) => Some(a.merge(b)),
-            (a, None) => a,
-            (None, b) => b,
-        })
+            let (mut l, mut h) = ([0.0f32; 4], [0.0f32; 4]);
+            _mm_storeu_ps(l.as_mut_ptr(), vlo);
+            _mm_storeu_ps(h.as_mut_ptr(), vhi);
+            for k in 0..4 {
+                lo = lo.min(l[k]);
+                hi = hi.max(h[k]);
+            }
+        }
+    }
+    for i in i0..n {
+        if covered(c[i], nd[i]) {
+            let s = clean_depth(nd[i][3]);
+            first = first.min(i);
+            last = i;
+            lo = lo.min(s);
+            hi = hi.max(s);
+        }
+    }
+    (first != usize::MAX).then_some((first as u32, last as u32, lo, hi))
 }
 
 fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, variant: Variant, opt: &WarpOptions) -> Result<(), Skip> {
@@ -270,7 +345,14 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
     let (mu, mv) = (split(&c, true, frame.width as usize), split(&c, false, frame.height as usize));
     let pu = AxisMap::new(&c, true, &place.u);
     let pv = AxisMap::new(&c, false, &place.v);
-    let src = SrcPlane { w: tex.width as usize, h: tex.height as usize, color: &tex.color, nd: &tex.normal_depth, uv: None, aux: None };
+    let src = SrcPlane {
+        w: tex.width as usize,
+        h: tex.height as usize,
+        color: &tex.color,
+        nd: &tex.normal_depth,
+        uv: None,
+        aux: None,
+    };
     match variant {
         Variant::TwoPass | Variant::Asymmetric | Variant::Compensated => {
             let h_first = match variant {
@@ -288,9 +370,33 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
                 slot.lut_u.rebuild(&pu);
                 slot.lut_v.rebuild(&pv);
                 let (lu, lv) = (&slot.lut_u, &slot.lut_v);
-                dispatch(src, &mut slot.inter, &mut out.plane, (tw, th), lu, lv, (tear_u, tear_v), (mu, mv), h_first, exact, track);
+                dispatch(
+                    src,
+                    &mut slot.inter,
+                    &mut out.plane,
+                    (tw, th),
+                    lu,
+                    lv,
+                    (tear_u, tear_v),
+                    (mu, mv),
+                    h_first,
+                    exact,
+                    track,
+                );
             } else {
-                dispatch(src, &mut slot.inter, &mut out.plane, (tw, th), &pu, &pv, (tear_u, tear_v), (mu, mv), h_first, exact, track);
+                dispatch(
+                    src,
+                    &mut slot.inter,
+                    &mut out.plane,
+                    (tw, th),
+                    &pu,
+                    &pv,
+                    (tear_u, tear_v),
+                    (mu, mv),
+                    h_first,
+                    exact,
+                    track,
+                );
             }
         }
         Variant::OnePass => {
@@ -302,15 +408,42 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
             let ye = epi.map(|e| pv.pos(e.y as f32, 0.0));
             let dst = out.plane.shared();
             if track {
-                OnePass::<true> { tex, pos: &slot.pos, dst, tw, th, tear_u, tear_v }.run((mu, mv), (xe, ye));
+                OnePass::<true> {
+                    tex,
+                    pos: &slot.pos,
+                    dst,
+                    tw,
+                    th,
+                    tear_u,
+                    tear_v,
+                }
+                .run((mu, mv), (xe, ye));
             } else {
-                OnePass::<false> { tex, pos: &slot.pos, dst, tw, th, tear_u, tear_v }.run((mu, mv), (xe, ye));
+                OnePass::<false> {
+                    tex,
+                    pos: &slot.pos,
+                    dst,
+                    tw,
+                    th,
+                    tear_u,
+                    tear_v,
+                }
+                .run((mu, mv), (xe, ye));
             }
         }
         Variant::Reference => {
             out.plane.resize(tw, th, track);
             one_pass::clear(&mut out.plane);
-            Reference { frame, tex, c: &c, place, tear_u, tear_v, track }.run(&mut out.plane, &mut slot.zbuf);
+            Reference {
+                frame,
+                tex,
+                c: &c,
+                place,
+                tear_u,
+                tear_v,
+                track,
+            }
+            .run(&mut out.plane, &mut slot.zbuf);
         }
     }
     Ok(())
@@ -330,7 +463,17 @@ fn dispatch<P: PosFn>(
     exact: bool,
     track: bool,
 ) {
-    let pass_u = Pass { pos: pu, tear: tear_u, tear_across: tear_v, split: mu };
-    let pass_v = Pass { pos: pv, tear: tear_v, tear_across: tear_u, split: mv };
+    let pass_u = Pass {
+        pos: pu,
+        tear: tear_u,
+        tear_across: tear_v,
+        split: mu,
+    };
+    let pass_v = Pass {
+        pos: pv,
+        tear: tear_v,
+        tear_across: tear_u,
+        split: mv,
+    };
     two_pass(src, inter, dst, size, pass_u, pass_v, h_first, exact, track);
 }

@@ -33,9 +33,14 @@ static A: Counting = Counting;
 #[test]
 fn no_allocation_per_frame_after_warm_up() {
     let bbox = test_box(64, 1.0);
-    let faces: Vec<_> = [Face::PosX, Face::PosY, Face::PosZ].into_iter().map(|f| scene_face(&bbox, f)).collect();
+    let faces: Vec<_> = [Face::PosX, Face::PosY, Face::PosZ]
+        .into_iter()
+        .map(|f| scene_face(&bbox, f))
+        .collect();
     let inputs: Vec<_> = faces.iter().map(|(f, t)| (f, t)).collect();
-    let eyes: Vec<DVec3> = (0..8).map(|k| bbox.centre() + DVec3::new(1.5 + 0.1 * k as f64, 1.1, 1.9 - 0.05 * k as f64)).collect();
+    let eyes: Vec<DVec3> = (0..8)
+        .map(|k| bbox.centre() + DVec3::new(1.5 + 0.1 * k as f64, 1.1, 1.9 - 0.05 * k as f64))
+        .collect();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
     pool.install(|| {
         let mut w = Warper::new();

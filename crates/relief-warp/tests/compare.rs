@@ -9,7 +9,10 @@ use relief_core::{Face, FaceFrame, ReliefTexture};
 use relief_warp::{Variant, WarpOptions, Warper};
 
 fn tracked() -> Warper {
-    Warper::with_options(WarpOptions { track_source: true, ..WarpOptions::default() })
+    Warper::with_options(WarpOptions {
+        track_source: true,
+        ..WarpOptions::default()
+    })
 }
 
 /// Bounds: (min IoU, max fraction > 1 texel off, max crack fraction, max mean colour
@@ -28,7 +31,16 @@ fn bound(v: Variant, view: View) -> (f64, f64, f64, f64, f64) {
     }
 }
 
-fn check(name: &str, frame: &FaceFrame, tex: &ReliefTexture, view: View, e: DVec3, rw: &mut Warper, vw: &mut Warper, fails: &mut Vec<String>) {
+fn check(
+    name: &str,
+    frame: &FaceFrame,
+    tex: &ReliefTexture,
+    view: View,
+    e: DVec3,
+    rw: &mut Warper,
+    vw: &mut Warper,
+    fails: &mut Vec<String>,
+) {
     let r = rw.warp(frame, tex, e, Variant::Reference).unwrap();
     for v in Variant::ALL {
         let w = vw.warp(frame, tex, e, v).unwrap();
@@ -54,7 +66,16 @@ fn variants_match_reference_on_analytic_shapes() {
     for shape_kind in SHAPES {
         let tex = shape(&frame, shape_kind);
         for view in VIEWS {
-            check(&format!("{shape_kind:?}"), &frame, &tex, view, eye(&frame, view), &mut rw, &mut vw, &mut fails);
+            check(
+                &format!("{shape_kind:?}"),
+                &frame,
+                &tex,
+                view,
+                eye(&frame, view),
+                &mut rw,
+                &mut vw,
+                &mut fails,
+            );
         }
     }
     assert!(fails.is_empty(), "beyond the bounds:\n{}", fails.join("\n"));
@@ -68,7 +89,16 @@ fn variants_match_reference_on_a_ray_cast_scene() {
     for face in [Face::PosZ, Face::PosX, Face::NegY] {
         let (frame, tex) = scene_face(&bbox, face);
         for view in VIEWS {
-            check(&format!("scene {face}"), &frame, &tex, view, eye(&frame, view), &mut rw, &mut vw, &mut fails);
+            check(
+                &format!("scene {face}"),
+                &frame,
+                &tex,
+                view,
+                eye(&frame, view),
+                &mut rw,
+                &mut vw,
+                &mut fails,
+            );
         }
     }
     assert!(fails.is_empty(), "beyond the bounds:\n{}", fails.join("\n"));
@@ -114,7 +144,10 @@ fn identical_for_any_thread_count() {
             let mut w = tracked();
             pool.install(|| {
                 let f = w.warp(&frame, &tex, e, v).unwrap();
-                (f.color().to_vec(), f.normal_depth().iter().map(|x| x.map(f32::to_bits)).collect::<Vec<_>>())
+                (
+                    f.color().to_vec(),
+                    f.normal_depth().iter().map(|x| x.map(f32::to_bits)).collect::<Vec<_>>(),
+                )
             })
         };
         let one = run(1);
@@ -128,11 +161,17 @@ fn identical_for_any_thread_count() {
 #[test]
 fn multi_face_matches_single_face() {
     let bbox = test_box(64, 1.0);
-    let faces: Vec<_> = [Face::PosX, Face::PosY, Face::PosZ].into_iter().map(|f| scene_face(&bbox, f)).collect();
+    let faces: Vec<_> = [Face::PosX, Face::PosY, Face::PosZ]
+        .into_iter()
+        .map(|f| scene_face(&bbox, f))
+        .collect();
     let e = bbox.centre() + DVec3::new(1.5, 1.1, 1.9);
     let inputs: Vec<_> = faces.iter().map(|(f, t)| (f, t)).collect();
     let mut multi = Warper::new();
-    let together: Vec<_> = multi.warp_faces(&inputs, e, Variant::TwoPass).map(|r| r.unwrap().color().to_vec()).collect();
+    let together: Vec<_> = multi
+        .warp_faces(&inputs, e, Variant::TwoPass)
+        .map(|r| r.unwrap().color().to_vec())
+        .collect();
     let mut single = Warper::new();
     for ((frame, tex), img) in faces.iter().zip(&together) {
         assert_eq!(single.warp(frame, tex, e, Variant::TwoPass).unwrap().color(), &img[..]);

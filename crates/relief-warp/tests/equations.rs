@@ -75,8 +75,14 @@ fn skips_say_why() {
         assert_eq!(Coefficients::new(&f, bbox.centre()), Err(Skip::Behind));
     }
     // Direction in the plane, or away from it.
-    assert_eq!(Coefficients::from_homogeneous(&frame, DVec4::new(1.0, 0.0, 0.0, 0.0)), Err(Skip::EdgeOn));
-    assert_eq!(Coefficients::from_homogeneous(&frame, DVec4::new(0.0, 0.0, -1.0, 0.0)), Err(Skip::Behind));
+    assert_eq!(
+        Coefficients::from_homogeneous(&frame, DVec4::new(1.0, 0.0, 0.0, 0.0)),
+        Err(Skip::EdgeOn)
+    );
+    assert_eq!(
+        Coefficients::from_homogeneous(&frame, DVec4::new(0.0, 0.0, -1.0, 0.0)),
+        Err(Skip::Behind)
+    );
     assert_eq!(Coefficients::new(&frame, DVec3::NAN), Err(Skip::EdgeOn));
     assert!(Skip::Behind.to_string().contains("behind"));
 }
@@ -87,5 +93,8 @@ fn variant_names_round_trip() {
         assert_eq!(v.to_string().parse::<Variant>(), Ok(v));
     }
     assert!("three-pass".parse::<Variant>().is_err());
-    assert_eq!(Variant::ALL.map(|v| v.name()), ["two-pass", "asymmetric", "compensated", "one-pass", "reference"]);
+    assert_eq!(
+        Variant::ALL.map(|v| v.name()),
+        ["two-pass", "asymmetric", "compensated", "one-pass", "reference"]
+    );
 }

@@ -53,7 +53,11 @@ fn texture(frame: &FaceFrame, fill: Fill, seed: u64) -> ReliefTexture {
         };
         if cov {
             t.color[k] = [(rnd() * 255.0) as u8, 100, 50, 1 + (rnd() * 254.0) as u8];
-            t.normal_depth[k] = if matches!(fill, Fill::Garbage) { [f32::NAN, 0.0, 1.0, s] } else { [0.0, 0.0, 1.0, s] };
+            t.normal_depth[k] = if matches!(fill, Fill::Garbage) {
+                [f32::NAN, 0.0, 1.0, s]
+            } else {
+                [0.0, 0.0, 1.0, s]
+            };
         }
     }
     t
@@ -106,7 +110,14 @@ fn eye_kind() -> impl Strategy<Value = EyeKind> {
 }
 
 fn fill() -> impl Strategy<Value = Fill> {
-    prop_oneof![Just(Fill::Random), Just(Fill::AllZero), Just(Fill::AllOne), Just(Fill::Empty), Just(Fill::Sparse), Just(Fill::Garbage)]
+    prop_oneof![
+        Just(Fill::Random),
+        Just(Fill::AllZero),
+        Just(Fill::AllOne),
+        Just(Fill::Empty),
+        Just(Fill::Sparse),
+        Just(Fill::Garbage)
+    ]
 }
 
 proptest! {

@@ -1,0 +1,77 @@
+//! Four-lane SSE2 forms of the scalar helpers in [`crate::line`], lane for lane the same
+//! IEEE operations (no fused multiply-add, NaN and signed zero handled as the scalar code
+//! handles them), so vector and scalar staging give bit-identical samples. SSE2 is part of
+//! the x86-64 baseline: no runtime detection is needed.
+
+#![cfg(target_arch = "x86_64")]
+
+use std::arch::x86_64::*;
+
+/// `mask ? a : b`, per lane.
+#[inline(always)]
+pub(crate) fn select(mask: __m128, a: __m128, b: __m128) -> __m128 {
+    // SAFETY: SSE2 is baseline on x86-64.
+    unsafe { _mm_or_ps(_mm_and_ps(mask, a), _mm_andnot_ps(mask, b)) }
+}
+
+/// All-ones where the lane is finite (`f32::is_finite`).
+#[inline(always)]
+pub(crate) fn finite(x: __m128) -> __m128 {
+    // SAFETY: SSE2 is baseline on x86-64.
+    unsafe {
+        let bits = _mm_and_si128(_mm_castps_si128(x), _mm_set1_epi32(0x7fff_ffff));
+        _mm_castsi128_ps(_mm_cmplt_epi32(bits, _mm_set1_epi32(0x7f80_0000)))
+    }
+}
+
+/// `f32::clamp(x, lo, hi)`: `x < lo → lo`, then `x > hi → hi`; NaN and −0.0 pass unchanged.
+#[inline(always)]
+pub(crate) fn clamp(x: __m128, lo: __m128, hi: __m128) -> __m128 {
+    // SAFETY: SSE2 is baseline on x86-64.
+    unsafe {
+        let x = select(_mm_cmplt_ps(x, lo), lo, x);
+        select(_mm_cmpgt_ps(x, hi), hi, x)
+    }
+}
+
+/// [`crate::line::floor_small`]: `t = x as i32 as f32` (NaN → 0), minus one where `t > x`.
+/// For lanes within the i32 range or NaN (callers clamp first).
+#[inline(always)]
+pub(crate) fn floor_small(x: __m128) -> __m128 {
+    // SAFETY: SSE2 is baseline on x86-64.
+    unsafe {
+        let t = _mm_cvtepi32_ps(_mm_cvttps_epi32(x));
+        // `as i32` maps NaN to 0, where cvttps2dq gives i32::MIN.
+        let t = _mm_and_ps(t, _mm_cmpord_ps(x, x));
+        let gt = _mm_cmpgt_ps(t, x);
+        select(gt, _mm_sub_ps(t, _mm_set1_ps(1.0)), t)
+    }
+}
+
+/// [`crate::line::ceil_small`]: `−floor_small(−x)`.
+#[inline(always)]
+pub(crate) fn ceil_small(x: __m128) -> __m128 {
+    // SAFETY: SSE2 is baseline on x86-64.
+    unsafe {
+        let sign = _mm_set1_ps(-0.0);
+        _mm_xor_ps(floor_small(_mm_xor_ps(x, sign)), sign)
+    }
+}
+
+/// Transpose four rows of four lanes.
+#[inline(always)]
+pub(crate) fn transpose(r: [__m128; 4]) -> [__m128; 4] {
+    // SAFETY: SSE2 is baseline on x86-64.
+    unsafe {
+        let t0 = _mm_unpacklo_ps(r[0], r[1]);
+        let t1 = _mm_unpacklo_ps(r[2], r[3]);
+        let t2 = _mm_unpackhi_ps(r[0], r[1]);
+        let t3 = _mm_unpackhi_ps(r[2], r[3]);
+        [
+            _mm_movelh_ps(t0, t1),
+            _mm_movehl_ps(t1, t0),
+            _mm_movelh_ps(t2, t3),
+            _mm_movehl_ps(t3, t2),
+        ]
+    }
+}
