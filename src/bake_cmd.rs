@@ -70,6 +70,13 @@ struct ModelResult {
     import: Option<ImportSummary>,
     #[serde(skip_serializing_if = "Option::is_none")]
     bake: Option<BakeReport>,
+    /// Reading and importing the model (parse, normals, hash).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    import_seconds: Option<f64>,
+    /// Encoding and writing the asset.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    write_seconds: Option<f64>,
+    /// The whole model, import to written asset.
     seconds: f64,
 }
 
@@ -99,13 +106,27 @@ pub fn run(args: BakeArgs) -> Result<ExitCode> {
         bail!("-o/--output names one asset; use --out-dir for several models");
     }
     if let Some(n) = args.threads {
-        rayon::ThreadPoolBuilder::new().num_threads(n).build_global().context("setting the thread count")?;
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .context("setting the thread count")?;
     }
     let mut results = Vec::new();
     for model in &args.models {
         let output = output_path(&args, model);
         let started = Instant::now();
-        let mut result = ModelResult { model: model.clone(), output: output.clone(), status: "failed", error: None, warnings: vec![], import: None, bake: None, seconds: 0.0 };
+        let mut result = ModelResult {
+            model: model.clone(),
+            output: output.clone(),
+            status: "failed",
+            error: None,
+            warnings: vec![],
+            import: None,
+            bake: None,
+            import_seconds: None,
+            write_seconds: None,
+            seconds: 0.0,
+        };
         match bake_one(&args, model, &output, &mut result) {
             Ok(status) => result.status = status,
             Err(e) => {
@@ -128,8 +149,14 @@ fn output_path(args: &BakeArgs, model: &Path) -> PathBuf {
     if let Some(o) = &args.output {
         return o.clone();
     }
-    let stem = model.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "model".into());
-    let dir = args.out_dir.clone().unwrap_or_else(|| model.parent().map(Path::to_path_buf).unwrap_or_default());
+    let stem = model
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "model".into());
+    let dir = args
+        .out_dir
+        .clone()
+        .unwrap_or_else(|| model.parent().map(Path::to_path_buf).unwrap_or_default());
     dir.join(format!("{stem}.relief"))
 }
 
@@ -141,7 +168,14 @@ fn bake_one(args: &BakeArgs, model: &Path, output: &Path, result: &mut ModelResu
         memory_cap: args.max_memory_mib.saturating_mul(1 << 20),
         ..BakeOptions::default()
     };
-    let (mesh, import) = relief_mesh::load(model, &LoadOptions { texture: args.texture.clone() })?;
+    let import_started = Instant::now();
+    let (mesh, import) = relief_mesh::load(
+        model,
+        &LoadOptions {
+            texture: args.texture.clone(),
+        },
+    )?;
+    result.import_seconds = Some(import_started.elapsed().as_secs_f64());
     for w in &import.warnings {
         eprintln!("warning: {w}");
     }
@@ -159,16 +193,27 @@ fn bake_one(args: &BakeArgs, model: &Path, output: &Path, result: &mut ModelResu
     let relief_box = relief_bake::check_options(&mesh, &options).map_err(|e| anyhow!("{}: {e}", model.display()))?;
     let rows = relief_bake::total_rows(&relief_box, &options.faces);
     let bar = ProgressBar::with_draw_target(Some(rows), ProgressDrawTarget::stderr());
-    bar.set_style(ProgressStyle::with_template("{msg} [{bar:30}] {percent}% {eta}").unwrap().progress_chars("=> "));
+    bar.set_style(
+        ProgressStyle::with_template("{msg} [{bar:30}] {percent}% {eta}")
+            .unwrap()
+            .progress_chars("=> "),
+    );
     bar.set_message(format!("baking {}", model.display()));
-    let source = SourceRecord { file: model.file_name().unwrap_or_default().to_string_lossy().into_owned(), hash: import.source_hash.clone(), triangles: 0 };
-    let (mut object, report) = relief_bake::bake(&mesh, source, &options, &|n| bar.inc(n)).map_err(|e| anyhow!("{}: {e}", model.display()))?;
+    let source = SourceRecord {
+        file: model.file_name().unwrap_or_default().to_string_lossy().into_owned(),
+        hash: import.source_hash.clone(),
+        triangles: 0,
+    };
+    let (mut object, report) =
+        relief_bake::bake(&mesh, source, &options, &|n| bar.inc(n)).map_err(|e| anyhow!("{}: {e}", model.display()))?;
     bar.finish_and_clear();
     object.bake.texture = texture;
     let precision = if args.half { DepthPrecision::F16 } else { DepthPrecision::F32 };
+    let write_started = Instant::now();
     relief_core::write_asset(output, &object, WriteOptions { precision })?;
+    result.write_seconds = Some(write_started.elapsed().as_secs_f64());
     if !args.json {
-        print_summary(model, output, &import, &report);
+        print_summary(model, output, &import, &report, result);
     }
     result.bake = Some(report);
     Ok("baked")
@@ -176,7 +221,9 @@ fn bake_one(args: &BakeArgs, model: &Path, output: &Path, result: &mut ModelResu
 
 /// An existing asset is up to date when it was baked from the same bytes with the same options.
 fn up_to_date(output: &Path, hash: &str, options: &BakeOptions, texture: Option<&str>) -> bool {
-    let Ok(existing) = relief_core::read_asset(output) else { return false };
+    let Ok(existing) = relief_core::read_asset(output) else {
+        return false;
+    };
     let mut faces = options.faces.clone();
     faces.sort();
     faces.dedup();
@@ -188,7 +235,7 @@ fn up_to_date(output: &Path, hash: &str, options: &BakeOptions, texture: Option<
         && existing.bake.tool == format!("relief {}", env!("CARGO_PKG_VERSION"))
 }
 
-fn print_summary(model: &Path, output: &Path, import: &ImportReport, r: &BakeReport) {
+fn print_summary(model: &Path, output: &Path, import: &ImportReport, r: &BakeReport, result: &ModelResult) {
     println!("baked {} -> {}", model.display(), output.display());
     println!(
         "  triangles {} (read {}, degenerate dropped {}{})",
@@ -197,9 +244,26 @@ fn print_summary(model: &Path, output: &Path, import: &ImportReport, r: &BakeRep
         import.degenerate_dropped,
         if import.normals_generated { ", normals generated" } else { "" }
     );
-    println!("  BVH build {:.1} ms, tracing {:.1} ms, total {:.1} ms on {} threads", r.bvh_build_seconds * 1e3, r.trace_seconds * 1e3, r.total_seconds * 1e3, r.threads);
+    println!(
+        "  BVH build {:.1} ms, tracing {:.1} ms, total {:.1} ms on {} threads",
+        r.bvh_build_seconds * 1e3,
+        r.trace_seconds * 1e3,
+        r.total_seconds * 1e3,
+        r.threads
+    );
     println!("  rays {} ({:.2} M rays/s)", r.rays, r.rays_per_second / 1e6);
+    println!(
+        "  import {:.1} ms, write {:.1} ms",
+        result.import_seconds.unwrap_or_default() * 1e3,
+        result.write_seconds.unwrap_or_default() * 1e3
+    );
     for f in &r.faces {
-        println!("  face {:>2}: {:>4}x{:<4} coverage {:5.1}%", f.face.name(), f.width, f.height, f.coverage * 100.0);
+        println!(
+            "  face {:>2}: {:>4}x{:<4} coverage {:5.1}%",
+            f.face.name(),
+            f.width,
+            f.height,
+            f.coverage * 100.0
+        );
     }
 }

@@ -8,11 +8,12 @@
 //! * A missing library or texture is a warning; the base colour factor is used instead.
 //! * OBJ vertex colours (`v x y z r g b`) are taken as linear, like `Kd`.
 //!
-//! tobj gets the text only after [`obj_scan`](crate::obj_scan) has checked every face
-//! index, so it cannot panic on a bad index. Its errors carry no line number either.
+//! [`obj_scan`](crate::obj_scan) checks every face index, because tobj's errors carry no
+//! line number and a bad index can make it panic. The scan runs on a second thread while
+//! tobj parses the same text; when the scan rejects the file its error is returned and
+//! whatever tobj did (including a panic, caught and kept off stderr) is discarded.
 
-use std::borrow::Cow;
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 use std::collections::HashMap;
 use std::io::Cursor;
 use std::path::Path;
@@ -33,22 +34,17 @@ struct Library {
 
 pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> {
     let text = String::from_utf8_lossy(bytes);
-    let scan = obj_scan::scan(path, &text)?;
-    let text: Cow<str> = if scan.long_polylines > 0 {
-        // tobj reads `l` like `f`, so a polyline of three or more points would come
-        // back as a polygon. Blank those lines.
-        text.lines().map(|l| if l.split_whitespace().next() == Some("l") { "" } else { l }).collect::<Vec<_>>().join("\n").into()
-    } else {
-        text
-    };
-
     let dir = path.parent().unwrap_or(Path::new("."));
     let libraries = RefCell::new(Vec::<Library>::new());
     let warnings = RefCell::new(Vec::<String>::new());
     let load_library = |written: &Path| -> tobj::MTLLoadResult {
         let written = written.to_string_lossy();
         // `mtllib` may list several files, but one name may also contain spaces.
-        let names: Vec<&str> = if mtl::resolve(dir, &written).is_ok() { vec![&*written] } else { written.split_whitespace().collect() };
+        let names: Vec<&str> = if mtl::resolve(dir, &written).is_ok() {
+            vec![&*written]
+        } else {
+            written.split_whitespace().collect()
+        };
         let mut all: Materials = Default::default();
         for name in names {
             let read = mtl::resolve(dir, name)
@@ -58,7 +54,10 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
                 Ok((path, (materials, names))) => {
                     let offset = all.0.len();
                     all.1.extend(names.into_iter().map(|(n, i)| (n, i + offset)));
-                    libraries.borrow_mut().push(Library { path, count: materials.len() });
+                    libraries.borrow_mut().push(Library {
+                        path,
+                        count: materials.len(),
+                    });
                     all.0.extend(materials);
                 }
                 Err(message) => warnings.borrow_mut().push(message),
@@ -73,13 +72,37 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
 
     // tobj's `merging` and `reordering` features add fields; they must stay off.
     #[allow(clippy::needless_update)]
-    let options =
-        tobj::LoadOptions { triangulate: true, single_index: true, ignore_points: true, ignore_lines: true, ..Default::default() };
-    // The scan has removed every panic we know of; this keeps an unknown one from
-    // taking the whole program down with it.
-    let loaded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        tobj::load_obj_buf(&mut Cursor::new(text.as_bytes()), &options, load_library)
-    }));
+    let options = tobj::LoadOptions {
+        triangulate: true,
+        single_index: true,
+        ignore_points: true,
+        ignore_lines: true,
+        ..Default::default()
+    };
+    let parse = |text: &str| quietly(|| tobj::load_obj_buf(&mut Cursor::new(text.as_bytes()), &options, load_library));
+    let (scan, loaded) = if has_line_elements(&text) {
+        // tobj reads `l` like `f`, so a polyline of three or more points would come
+        // back as a polygon: the scan must find those lines, and they are blanked
+        // before tobj sees the text.
+        let scan = obj_scan::scan(path, &text)?;
+        let loaded = if scan.long_polylines > 0 {
+            let blanked = text
+                .lines()
+                .map(|l| if l.split_whitespace().next() == Some("l") { "" } else { l })
+                .collect::<Vec<_>>();
+            parse(&blanked.join("\n"))
+        } else {
+            parse(&text)
+        };
+        (Ok(scan), loaded)
+    } else {
+        std::thread::scope(|s| {
+            let scan = s.spawn(|| obj_scan::scan(path, &text));
+            let loaded = parse(&text);
+            (scan.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)), loaded)
+        })
+    };
+    let scan = scan?;
     let (models, materials) = match loaded {
         Ok(Ok(loaded)) => loaded,
         Ok(Err(
@@ -89,20 +112,40 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
             | tobj::LoadError::FaceColorOutOfBounds),
         )) => {
             // Indices that refer forward past the end of their object.
-            return Err(MeshError::Invalid { path: path.to_path_buf(), message: e.to_string() });
+            return Err(MeshError::Invalid {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            });
         }
-        Ok(Err(e)) => return Err(MeshError::Malformed { path: path.to_path_buf(), message: e.to_string() }),
-        Err(_) => return Err(MeshError::Malformed { path: path.to_path_buf(), message: "the OBJ reader failed on this file".into() }),
+        Ok(Err(e)) => {
+            return Err(MeshError::Malformed {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            })
+        }
+        Err(_) => {
+            return Err(MeshError::Malformed {
+                path: path.to_path_buf(),
+                message: "the OBJ reader failed on this file".into(),
+            })
+        }
     };
     let mtl_materials = materials.unwrap_or_default();
     let libraries = libraries.into_inner();
     let mut warnings = warnings.into_inner();
     if scan.points_and_lines > 0 {
-        warnings.push(format!("{}: {} point and line elements ignored", path.display(), scan.points_and_lines));
+        warnings.push(format!(
+            "{}: {} point and line elements ignored",
+            path.display(),
+            scan.points_and_lines
+        ));
     }
     if !libraries.is_empty() {
         for name in scan.material_names.iter().filter(|n| !mtl_materials.iter().any(|m| &m.name == *n)) {
-            warnings.push(format!("{}: material \"{name}\" is not in any material library; using the default material", path.display()));
+            warnings.push(format!(
+                "{}: material \"{name}\" is not in any material library; using the default material",
+                path.display()
+            ));
         }
     }
 
@@ -114,22 +157,30 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
     let mut builder = MeshBuilder::new(path);
     for model in models {
         let m = model.mesh;
-        let material = *material_index.entry(m.material_id.filter(|&i| i < mtl_materials.len())).or_insert_with_key(|id| {
-            materials.push(match id {
-                Some(i) => convert_material(&mtl_materials[*i], library_of(&libraries, *i), &mut textures, &mut warnings),
-                None => Material::default(),
+        let material = *material_index
+            .entry(m.material_id.filter(|&i| i < mtl_materials.len()))
+            .or_insert_with_key(|id| {
+                materials.push(match id {
+                    Some(i) => convert_material(&mtl_materials[*i], library_of(&libraries, *i), &mut textures, &mut warnings),
+                    None => Material::default(),
+                });
+                materials.len() as u32 - 1
             });
-            materials.len() as u32 - 1
-        });
         let n = m.positions.len() / 3;
         let label = format!("object \"{}\"", model.name);
         let normals = (!m.normals.is_empty()).then(|| m.normals.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect::<Vec<_>>());
         if normals.as_ref().is_some_and(|v| v.len() != n) {
-            warnings.push(format!("{}: {label}: only some faces have normals; generating smooth normals", path.display()));
+            warnings.push(format!(
+                "{}: {label}: only some faces have normals; generating smooth normals",
+                path.display()
+            ));
         }
         let uvs = (!m.texcoords.is_empty()).then(|| m.texcoords.chunks_exact(2).map(|c| Vec2::new(c[0], 1.0 - c[1])).collect::<Vec<_>>());
         if uvs.as_ref().is_some_and(|v| v.len() != n) {
-            warnings.push(format!("{}: {label}: only some faces have texture coordinates; using (0, 0)", path.display()));
+            warnings.push(format!(
+                "{}: {label}: only some faces have texture coordinates; using (0, 0)",
+                path.display()
+            ));
         }
         let colors =
             (m.vertex_color.len() == 3 * n).then(|| m.vertex_color.chunks_exact(3).map(|c| Vec4::new(c[0], c[1], c[2], 1.0)).collect());
@@ -144,6 +195,46 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
         })?;
     }
     builder.finish(materials, warnings)
+}
+
+/// Whether any line of `text` is an `l` (polyline) element.
+fn has_line_elements(text: &str) -> bool {
+    let bytes = text.as_bytes();
+    let starts_line = |i: usize| {
+        bytes[..i]
+            .iter()
+            .rev()
+            .find(|&&b| b != b' ' && b != b'\t')
+            .is_none_or(|&b| b == b'\n' || b == b'\r')
+    };
+    let mut from = 0;
+    while let Some(i) = bytes[from..].iter().position(|&b| b == b'l').map(|i| i + from) {
+        if bytes.get(i + 1).is_none_or(|b| b.is_ascii_whitespace()) && starts_line(i) {
+            return true;
+        }
+        from = i + 1;
+    }
+    false
+}
+
+/// Runs `f` and catches a panic, keeping the panic message off stderr: tobj may panic on
+/// a file that the scan rejects, and then the scan's error is the one to report. Other
+/// panics still reach the hook that was installed before.
+fn quietly<R>(f: impl FnOnce() -> R) -> std::thread::Result<R> {
+    thread_local!(static QUIET: Cell<bool> = const { Cell::new(false) });
+    static HOOK: std::sync::Once = std::sync::Once::new();
+    HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !QUIET.with(Cell::get) {
+                previous(info)
+            }
+        }));
+    });
+    QUIET.with(|q| q.set(true));
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    QUIET.with(|q| q.set(false));
+    result
 }
 
 /// The library that material `index` of tobj's merged list came from.
@@ -161,11 +252,17 @@ fn library_of(libraries: &[Library], index: usize) -> &Path {
 
 fn convert_material(m: &tobj::Material, library: &Path, textures: &mut TextureCache, warnings: &mut Vec<String>) -> Material {
     let base_color_factor = m.diffuse.map_or(Vec4::ONE, |[r, g, b]| Vec4::new(r, g, b, 1.0));
-    let mut material = Material { name: m.name.clone(), base_color_factor, ..Material::default() };
+    let mut material = Material {
+        name: m.name.clone(),
+        base_color_factor,
+        ..Material::default()
+    };
     let Some(statement) = &m.diffuse_texture else { return material };
     let context = format!("{}: material \"{}\"", library.display(), m.name);
     let Some(texture) = mtl::parse_texture_statement(statement) else {
-        warnings.push(format!("{context}: no file name in 'map_Kd {statement}'; using the base colour factor"));
+        warnings.push(format!(
+            "{context}: no file name in 'map_Kd {statement}'; using the base colour factor"
+        ));
         return material;
     };
     if texture.clamp {
@@ -178,7 +275,25 @@ fn convert_material(m: &tobj::Material, library: &Path, textures: &mut TextureCa
             Ok(t) => material.base_color_texture = Some(t),
             Err(message) => warnings.push(format!("{context}: {message}; using the base colour factor")),
         },
-        Err(looked) => warnings.push(format!("{context}: texture {} not found; using the base colour factor", looked.display())),
+        Err(looked) => warnings.push(format!(
+            "{context}: texture {} not found; using the base colour factor",
+            looked.display()
+        )),
     }
     material
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_elements_are_found_only_at_the_start_of_a_line() {
+        assert!(has_line_elements("l 1 2"));
+        assert!(has_line_elements("v 0 0 0\n  l\t1 2 3\n"));
+        assert!(has_line_elements("v 0 0 0\r\nl 1 2\r\n"));
+        assert!(has_line_elements("v 0 0 0\nl"));
+        assert!(!has_line_elements("mtllib a.mtl\nusemtl l\nv 0 0 0\nf 1 1 1\n# l 1 2\n"));
+        assert!(!has_line_elements("lx 1 2\nvl 1 2\n"));
+    }
 }
