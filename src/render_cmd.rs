@@ -8,7 +8,10 @@ use std::sync::Arc;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use relief_render::glam::{Mat4, Vec3};
-use relief_render::{metrics, output, parse_vec3, Bounds, Camera, FrameReport, FrameSpec, Gpu, Light, Material, Renderer, Schedule, Target, Variant};
+use relief_render::{
+    metrics, output, parse_vec3, Bounds, Camera, FrameReport, FrameSpec, Gpu, Light, Material, RayMarch, Renderer, Schedule, Target,
+    Variant,
+};
 use serde_json::json;
 
 #[derive(Args)]
@@ -35,9 +38,16 @@ pub struct RenderArgs {
     /// Blinn-Phong material ka,kd,ks,shininess.
     #[arg(long, value_parser = parse_material, default_value = "0.15,0.85,0.2,32")]
     material: Material,
-    /// Pre-warp variant: two-pass, asymmetric, compensated, one-pass, reference.
-    #[arg(long, value_parser = parse_variant, default_value = "two-pass")]
-    variant: Variant,
+    /// How the relief is drawn: a CPU pre-warp variant (two-pass, asymmetric, compensated,
+    /// one-pass, reference), or raymarch (GPU per-pixel relief mapping of the baked faces).
+    #[arg(long, value_parser = parse_method, default_value = "two-pass")]
+    variant: RenderMethod,
+    /// With --variant raymarch: linear search steps through the box per ray.
+    #[arg(long, value_name = "N")]
+    steps: Option<u32>,
+    /// With --variant raymarch: binary refinement steps after the linear search.
+    #[arg(long, value_name = "M")]
+    binary_steps: Option<u32>,
     /// Output size WxH in pixels.
     #[arg(long, value_parser = parse_size, default_value = "512x512")]
     size: (u32, u32),
@@ -71,7 +81,11 @@ fn parse_vec(s: &str) -> Result<Vec3, String> {
 }
 
 fn parse_orbit(s: &str) -> Result<(f32, f32, Option<f32>), String> {
-    let v: Vec<f32> = s.split(',').map(|x| x.trim().parse::<f32>()).collect::<Result<_, _>>().map_err(|_| format!("expected AZIMUTH,ELEVATION[,DISTANCE], got `{s}`"))?;
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("expected AZIMUTH,ELEVATION[,DISTANCE], got `{s}`"))?;
     match v[..] {
         [a, e] if a.is_finite() && e.is_finite() => Ok((a, e, None)),
         [a, e, d] if a.is_finite() && e.is_finite() && d.is_finite() && d > 0.0 => Ok((a, e, Some(d))),
@@ -87,8 +101,29 @@ fn parse_material(s: &str) -> Result<Material, String> {
     s.parse()
 }
 
-fn parse_variant(s: &str) -> Result<Variant, String> {
-    s.parse::<Variant>().map_err(|e| e.to_string())
+/// A pre-warp variant or the GPU ray-march.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum RenderMethod {
+    Warp(Variant),
+    RayMarch,
+}
+
+impl RenderMethod {
+    fn name(self) -> &'static str {
+        match self {
+            RenderMethod::Warp(v) => v.name(),
+            RenderMethod::RayMarch => "raymarch",
+        }
+    }
+}
+
+fn parse_method(s: &str) -> Result<RenderMethod, String> {
+    if s == "raymarch" {
+        return Ok(RenderMethod::RayMarch);
+    }
+    s.parse::<Variant>()
+        .map(RenderMethod::Warp)
+        .map_err(|_| format!("unknown variant `{s}` (expected one of: two-pass, asymmetric, compensated, one-pass, reference, raymarch)"))
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -101,10 +136,19 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
     Ok((w, h))
 }
 
+/// A command-line usage error: one line, exit code 2 (like clap's own).
+fn usage_error(message: &str) -> ExitCode {
+    eprintln!("error: {message}");
+    ExitCode::from(2)
+}
+
 /// `out.png` -> `out.mesh.png`.
 fn sibling(path: &Path, infix: &str) -> PathBuf {
     let stem = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
-    let ext = path.extension().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "png".into());
+    let ext = path
+        .extension()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "png".into());
     path.with_file_name(format!("{stem}.{infix}.{ext}"))
 }
 
@@ -119,10 +163,30 @@ fn timings_json(r: &FrameReport) -> serde_json::Value {
 
 pub fn run(args: RenderArgs) -> Result<ExitCode> {
     let (width, height) = args.size;
+    let raymarch = match args.variant {
+        RenderMethod::RayMarch => {
+            let m = RayMarch {
+                linear_steps: args.steps.unwrap_or(RayMarch::DEFAULT_LINEAR_STEPS),
+                binary_steps: args.binary_steps.unwrap_or(RayMarch::DEFAULT_BINARY_STEPS),
+            };
+            if let Err(e) = m.check() {
+                return Ok(usage_error(&format!("--steps/--binary-steps: {e}")));
+            }
+            Some(m)
+        }
+        RenderMethod::Warp(_) => {
+            if args.steps.is_some() || args.binary_steps.is_some() {
+                return Ok(usage_error("--steps and --binary-steps apply to --variant raymarch only"));
+            }
+            None
+        }
+    };
     let object = Arc::new(relief_core::read_asset(&args.asset)?);
     let mesh = match &args.mesh {
         Some(path) => {
-            let options = relief_mesh::LoadOptions { texture: args.mesh_texture.clone() };
+            let options = relief_mesh::LoadOptions {
+                texture: args.mesh_texture.clone(),
+            };
             let (mesh, report) = relief_mesh::load(path, &options)?;
             for w in &report.warnings {
                 eprintln!("warning: {w}");
@@ -146,7 +210,10 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
         bail!("--fov {}: the field of view must be between 0 and 180 degrees", args.fov);
     }
     let (az, el, dist) = args.orbit.unwrap_or((30.0, 20.0, None));
-    let frame_radius = Bounds { centre: relief_bounds.centre, radius: relief_bounds.radius };
+    let frame_radius = Bounds {
+        centre: relief_bounds.centre,
+        radius: relief_bounds.radius,
+    };
     let camera = match args.eye {
         Some(eye) => {
             if eye == look_at {
@@ -165,7 +232,10 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
         spec.lights = args.light.clone();
     }
     spec.material = args.material;
-    spec.variant = args.variant;
+    if let RenderMethod::Warp(v) = args.variant {
+        spec.variant = v;
+    }
+    spec.raymarch = raymarch;
     spec.background = match args.background {
         Some(c) => [c.x as f64, c.y as f64, c.z as f64, 1.0],
         None => [0.0; 4],
@@ -220,6 +290,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
         "adapter": gpu.summary,
         "size": [width, height],
         "variant": args.variant.name(),
+        "raymarch": raymarch,
         "camera": {
             "eye": camera.eye, "target": camera.target, "up": camera.up, "fov_y_deg": camera.fov_y_deg,
             "near": camera.near, "far": camera.far,
@@ -245,7 +316,10 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
             relief_report.faces_drawn,
             width,
             height,
-            args.variant,
+            match raymarch {
+                Some(m) => format!("raymarch ({} + {} steps)", m.linear_steps, m.binary_steps),
+                None => args.variant.name().to_string(),
+            },
             t.frame_s * 1e3,
             t.warp_s * 1e3,
             t.upload_s * 1e3,
@@ -253,7 +327,12 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
             gpu.summary
         );
         if !mesh_json.is_null() {
-            println!("{}: mesh, PSNR {} dB, coverage IoU {:.4}", mesh_json["output"].as_str().unwrap_or(""), mesh_json["psnr_db"], mesh_json["coverage_iou"].as_f64().unwrap_or(0.0));
+            println!(
+                "{}: mesh, PSNR {} dB, coverage IoU {:.4}",
+                mesh_json["output"].as_str().unwrap_or(""),
+                mesh_json["psnr_db"],
+                mesh_json["coverage_iou"].as_f64().unwrap_or(0.0)
+            );
         }
         if let Some(b) = &report.get("bench").filter(|b| !b.is_null()) {
             println!("{}", serde_json::to_string_pretty(b)?);
@@ -308,7 +387,10 @@ fn bench(renderer: &mut Renderer, target: &Target, spec: &FrameSpec, n: usize, w
         let ovl = renderer.render_path(target, path, Schedule::Overlapped, |_, _| {})?;
         let (s, o) = (summary(&seq), summary(&ovl));
         let (sf, of) = (s["frame_ms"].as_f64().unwrap_or(0.0), o["frame_ms"].as_f64().unwrap_or(0.0));
-        let ideal = s["warp_ms"].as_f64().unwrap_or(0.0).max(s["upload_ms"].as_f64().unwrap_or(0.0) + s["draw_ms"].as_f64().unwrap_or(0.0));
+        let ideal = s["warp_ms"]
+            .as_f64()
+            .unwrap_or(0.0)
+            .max(s["upload_ms"].as_f64().unwrap_or(0.0) + s["draw_ms"].as_f64().unwrap_or(0.0));
         out.insert(
             name.into(),
             json!({
@@ -330,7 +412,10 @@ fn bench(renderer: &mut Renderer, target: &Target, spec: &FrameSpec, n: usize, w
             })
             .collect();
         let r = renderer.render_path(target, &meshes, Schedule::Sequential, |_, _| {})?;
-        out.insert("mesh".into(), json!({ "triangles": renderer.mesh_triangles(), "frame": summary(&r) }));
+        out.insert(
+            "mesh".into(),
+            json!({ "triangles": renderer.mesh_triangles(), "frame": summary(&r) }),
+        );
     }
     Ok(serde_json::Value::Object(out))
 }

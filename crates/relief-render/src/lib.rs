@@ -6,6 +6,8 @@
 //!   uploaded into textures created once, drawn as face quads with per-pixel tangent-space
 //!   Blinn–Phong lighting and corrected fragment depth) and meshes (drawn from their
 //!   triangles with the same camera, lights, material and lighting WGSL), in one depth buffer.
+//! * [`RayMarch`]: GPU per-pixel relief mapping instead of the pre-warp (the fragment shader
+//!   ray-marches the baked faces' depth maps, linear then binary search), for comparison.
 //! * [`Schedule`]: sequential, or CPU warp of frame n+1 overlapped with the GPU draw of frame n.
 //! * [`Camera`] (orbit convention in docs/render.md), [`Light`], [`Material`].
 //! * [`metrics`]: PSNR and coverage IoU between renders; [`output`]: PNG and EXR writers.
@@ -20,6 +22,7 @@ mod lighting;
 mod mesh_gpu;
 pub mod metrics;
 pub mod output;
+mod raymarch;
 mod relief_gpu;
 mod renderer;
 mod target;
@@ -29,6 +32,7 @@ pub use camera::{framing_distance, orbit_direction, Bounds, Camera};
 pub use device::{AdapterSummary, Gpu};
 pub use error::{RenderError, Result};
 pub use lighting::{parse_vec3, Light, Material, MAX_LIGHTS};
+pub use raymarch::{raymarch_texture_bytes, RayMarch};
 pub use relief_warp::Variant;
 pub use renderer::{FrameReport, FrameSpec, FrameTimings, Renderer, Schedule};
 pub use target::{check_size, DepthBuffer, Target, Views, COLOR_FORMAT, DEPTH_FORMAT, GBUFFER_FORMAT};

@@ -42,6 +42,14 @@ pub(crate) struct FaceGpu {
     pub sets: [FaceSet; 2],
 }
 
+impl FaceGpu {
+    /// A face is visible iff the (object-space) eye is on its outward side: n·(Ct − p) > 0
+    /// (at most three faces).
+    pub fn visible_from(&self, eye: DVec3) -> bool {
+        self.frame.normal.dot(eye - self.frame.origin) > 0.0
+    }
+}
+
 pub(crate) struct ReliefGpu {
     pub object: Arc<ReliefObject>,
     pub model: Mat4,
@@ -127,6 +135,22 @@ impl ReliefGpu {
         Ok(ReliefGpu { object, model, inverse: model.inverse(), faces, bounds: Bounds::from_box(wlo, whi) })
     }
 
+    /// The eye in object space, or `None` (with a warning) when it is not finite; warns when
+    /// it is inside the box (then no face is visible).
+    pub fn object_eye(&self, ri: usize, eye_world: Vec3, warnings: &mut Vec<String>) -> Option<DVec3> {
+        let eye = self.inverse.transform_point3(eye_world).as_dvec3();
+        if !eye.is_finite() {
+            warnings.push(format!("relief object {ri}: the eye is not finite in object space; nothing drawn"));
+            return None;
+        }
+        if self.eye_inside(eye) {
+            warnings.push(format!(
+                "relief object {ri}: the eye is inside its box; relief faces are only seen from outside, so none of its faces is drawn"
+            ));
+        }
+        Some(eye)
+    }
+
     /// Whether an object-space eye is inside (or on) the bake box.
     pub fn eye_inside(&self, eye: DVec3) -> bool {
         let b = &self.object.relief_box;
@@ -165,21 +189,11 @@ pub(crate) fn warp_and_upload(queue: &wgpu::Queue, reliefs: &[ReliefGpu], warper
     let mut inputs = Vec::with_capacity(3);
     let mut visible = Vec::with_capacity(3);
     for (ri, (relief, warper)) in reliefs.iter().zip(warpers.iter_mut()).enumerate() {
-        let eye = relief.inverse.transform_point3(eye_world).as_dvec3();
-        if !eye.is_finite() {
-            out.warnings.push(format!("relief object {ri}: the eye is not finite in object space; nothing drawn"));
-            continue;
-        }
-        if relief.eye_inside(eye) {
-            out.warnings.push(format!(
-                "relief object {ri}: the eye is inside its box; relief faces are only seen from outside, so none of its faces is drawn"
-            ));
-        }
-        // A face is visible iff the eye is on its outward side: n·(Ct − p) > 0 (at most three).
+        let Some(eye) = relief.object_eye(ri, eye_world, &mut out.warnings) else { continue };
         visible.clear();
         inputs.clear();
         for (fi, fg) in relief.faces.iter().enumerate() {
-            if fg.frame.normal.dot(eye - fg.frame.origin) > 0.0 {
+            if fg.visible_from(eye) {
                 visible.push(fi);
                 inputs.push((&fg.frame, &relief.object.faces[&fg.face]));
             }
@@ -209,5 +223,22 @@ pub(crate) fn warp_and_upload(queue: &wgpu::Queue, reliefs: &[ReliefGpu], warper
         }
         out.warp_s += (t1 - t0).as_secs_f64();
         out.upload_s += t1.elapsed().as_secs_f64();
+    }
+}
+
+/// The faces of every relief visible from `eye_world`, for the ray-march (nothing to warp or
+/// upload: the timings stay zero).
+pub(crate) fn visible_faces(reliefs: &[ReliefGpu], eye_world: Vec3, out: &mut Prepared) {
+    out.faces.clear();
+    out.warnings.clear();
+    out.warp_s = 0.0;
+    out.upload_s = 0.0;
+    for (ri, relief) in reliefs.iter().enumerate() {
+        let Some(eye) = relief.object_eye(ri, eye_world, &mut out.warnings) else { continue };
+        for (fi, fg) in relief.faces.iter().enumerate() {
+            if fg.visible_from(eye) {
+                out.faces.push((ri, fi));
+            }
+        }
     }
 }

@@ -4,6 +4,10 @@
 //! (relief-warp), upload the warped images, draw one quad per face. Meshes are drawn in the
 //! same pass with the same globals (camera, lights, material) and the same lighting WGSL.
 //!
+//! With [`FrameSpec::raymarch`] set, relief objects are drawn instead by GPU per-pixel relief
+//! mapping ([`RayMarch`]): the fragment shader ray-marches the baked faces' depth maps,
+//! uploaded once; nothing is warped or uploaded per frame.
+//!
 //! Two schedules ([`Schedule`]): `Sequential` does warp → upload → draw → wait per frame;
 //! `Overlapped` warps and uploads frame n+1 on a worker thread (into the other texture set)
 //! while the main thread draws frame n and waits for the GPU (Fonseca's parallel scheme).
@@ -22,12 +26,14 @@ use crate::device::Gpu;
 use crate::error::{RenderError, Result};
 use crate::lighting::{Light, LightRaw, Material, MAX_LIGHTS};
 use crate::mesh_gpu::{MeshGpu, Vertex};
-use crate::relief_gpu::{warp_and_upload, Prepared, ReliefGpu};
+use crate::raymarch::{MarchObject, MarchParamsRaw, RayMarch};
+use crate::relief_gpu::{visible_faces, warp_and_upload, Prepared, ReliefGpu};
 use crate::target::{Target, Views, DEPTH_FORMAT, GBUFFER_FORMAT};
 
 const LIGHTING_WGSL: &str = include_str!("shaders/lighting.wgsl");
 const MESH_WGSL: &str = include_str!("shaders/mesh.wgsl");
 const RELIEF_WGSL: &str = include_str!("shaders/relief.wgsl");
+const RAYMARCH_WGSL: &str = include_str!("shaders/raymarch.wgsl");
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
@@ -49,6 +55,9 @@ pub struct FrameSpec {
     pub material: Material,
     #[serde(serialize_with = "ser_variant")]
     pub variant: Variant,
+    /// Draw relief objects by GPU ray-marching of the baked faces with these step counts
+    /// instead of the CPU pre-warp (`variant` is then unused).
+    pub raymarch: Option<RayMarch>,
     pub draw_reliefs: bool,
     pub draw_meshes: bool,
     /// Linear RGBA clear colour; alpha 0 gives a transparent background.
@@ -66,6 +75,7 @@ impl FrameSpec {
             lights: vec![Light::key_light(camera.eye, camera.target)],
             material: Material::default(),
             variant: Variant::TwoPass,
+            raymarch: None,
             draw_reliefs: true,
             draw_meshes: true,
             background: [0.0; 4],
@@ -107,6 +117,7 @@ struct Pipelines {
     key: (wgpu::TextureFormat, bool),
     mesh: wgpu::RenderPipeline,
     relief: wgpu::RenderPipeline,
+    raymarch: wgpu::RenderPipeline,
 }
 
 /// GPU state shared by the draw (main thread) and the warp worker.
@@ -118,10 +129,17 @@ struct Core {
     object_layout: wgpu::BindGroupLayout,
     material_layout: wgpu::BindGroupLayout,
     face_layout: wgpu::BindGroupLayout,
+    march_layout: wgpu::BindGroupLayout,
+    march_params_layout: wgpu::BindGroupLayout,
+    march_params: wgpu::Buffer,
+    march_params_bg: wgpu::BindGroup,
     mesh_module: wgpu::ShaderModule,
     relief_module: wgpu::ShaderModule,
+    raymarch_module: wgpu::ShaderModule,
     pipelines: Vec<Pipelines>,
     reliefs: Vec<ReliefGpu>,
+    /// Ray-march resources per relief object, created the first time a frame ray-marches.
+    marches: Vec<Option<MarchObject>>,
     meshes: Vec<MeshGpu>,
 }
 
@@ -173,6 +191,23 @@ impl Renderer {
             label: Some("face"),
             entries: &[uniform_entry(0, vf), texture_entry(1, false), texture_entry(2, false)],
         });
+        let march_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("march face"),
+            entries: &[uniform_entry(0, vf), texture_entry(1, false), texture_entry(2, false), texture_entry(3, false)],
+        });
+        let march_params_layout =
+            device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("march params"), entries: &[uniform_entry(0, wgpu::ShaderStages::FRAGMENT)] });
+        let march_params = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("march params"),
+            size: std::mem::size_of::<MarchParamsRaw>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let march_params_bg = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("march params"),
+            layout: &march_params_layout,
+            entries: &[wgpu::BindGroupEntry { binding: 0, resource: march_params.as_entire_binding() }],
+        });
         let globals = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("globals"),
             size: std::mem::size_of::<GlobalsRaw>() as u64,
@@ -185,6 +220,7 @@ impl Renderer {
         };
         let mesh_module = module("mesh.wgsl", MESH_WGSL);
         let relief_module = module("relief.wgsl", RELIEF_WGSL);
+        let raymarch_module = module("raymarch.wgsl", RAYMARCH_WGSL);
         let core = Core {
             gpu: gpu.clone(),
             globals,
@@ -193,10 +229,16 @@ impl Renderer {
             object_layout,
             material_layout,
             face_layout,
+            march_layout,
+            march_params_layout,
+            march_params,
+            march_params_bg,
             mesh_module,
             relief_module,
+            raymarch_module,
             pipelines: Vec::new(),
             reliefs: Vec::new(),
+            marches: Vec::new(),
             meshes: Vec::new(),
         };
         Renderer { core, warpers: Vec::new(), prepared: Default::default() }
@@ -213,6 +255,7 @@ impl Renderer {
         }
         let r = ReliefGpu::new(&self.core.gpu, object, model, &self.core.face_layout).map_err(RenderError::Invalid)?;
         self.core.reliefs.push(r);
+        self.core.marches.push(None);
         self.warpers.push([Warper::new(), Warper::new()]);
         Ok(self.core.reliefs.len() - 1)
     }
@@ -255,7 +298,10 @@ impl Renderer {
         let start = Instant::now();
         let Renderer { core, warpers, prepared } = self;
         let prep = &mut prepared[0];
-        if spec.draw_reliefs {
+        if spec.draw_reliefs && spec.raymarch.is_some() {
+            core.ensure_marches();
+            visible_faces(&core.reliefs, spec.camera.eye, prep);
+        } else if spec.draw_reliefs {
             let mut ws: Vec<&mut Warper> = warpers.iter_mut().map(|w| &mut w[0]).collect();
             warp_and_upload(&core.gpu.queue, &core.reliefs, &mut ws, 0, spec.camera.eye, spec.variant, prep);
         } else {
@@ -282,6 +328,9 @@ impl Renderer {
         }
         let views = target.views();
         self.core.ensure_pipelines(views.color_format, views.gbuffer.is_some());
+        if specs.iter().any(|s| s.draw_reliefs && s.raymarch.is_some()) {
+            self.core.ensure_marches();
+        }
         let mut reports = Vec::with_capacity(specs.len());
         if schedule == Schedule::Sequential {
             for (i, s) in specs.iter().enumerate() {
@@ -294,7 +343,9 @@ impl Renderer {
         let Renderer { core, warpers, prepared } = self;
         let core: &Core = core;
         let prepare = |ws: &mut [[Warper; 2]], set: usize, spec: &FrameSpec, out: &mut Prepared| {
-            if spec.draw_reliefs {
+            if spec.draw_reliefs && spec.raymarch.is_some() {
+                visible_faces(&core.reliefs, spec.camera.eye, out);
+            } else if spec.draw_reliefs {
                 let mut ws: Vec<&mut Warper> = ws.iter_mut().map(|w| &mut w[set]).collect();
                 warp_and_upload(&core.gpu.queue, &core.reliefs, &mut ws, set, spec.camera.eye, spec.variant, out);
             } else {
@@ -351,10 +402,22 @@ fn check_spec(spec: &FrameSpec) -> Result<()> {
     if spec.lights.len() > MAX_LIGHTS {
         return Err(RenderError::Invalid(format!("at most {MAX_LIGHTS} lights are supported, {} given", spec.lights.len())));
     }
+    if let Some(m) = &spec.raymarch {
+        m.check().map_err(RenderError::Invalid)?;
+    }
     Ok(())
 }
 
 impl Core {
+    /// Upload the baked faces of every relief object for the ray-march (once per object).
+    fn ensure_marches(&mut self) {
+        for (relief, march) in self.reliefs.iter().zip(self.marches.iter_mut()) {
+            if march.is_none() {
+                *march = Some(MarchObject::new(&self.gpu, relief, &self.march_layout));
+            }
+        }
+    }
+
     fn ensure_pipelines(&mut self, format: wgpu::TextureFormat, gbuffer: bool) {
         if self.pipelines.iter().any(|p| p.key == (format, gbuffer)) {
             return;
@@ -381,6 +444,11 @@ impl Core {
             bind_group_layouts: &[Some(&self.globals_layout), Some(&self.face_layout)],
             immediate_size: 0,
         });
+        let raymarch_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("raymarch"),
+            bind_group_layouts: &[Some(&self.globals_layout), Some(&self.march_layout), Some(&self.march_params_layout)],
+            immediate_size: 0,
+        });
         let mesh = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("mesh"),
             layout: Some(&mesh_layout),
@@ -398,12 +466,23 @@ impl Core {
             vertex: wgpu::VertexState { module: &self.relief_module, entry_point: Some("vs"), compilation_options: Default::default(), buffers: &[] },
             fragment: Some(wgpu::FragmentState { module: &self.relief_module, entry_point: Some("fs"), compilation_options: Default::default(), targets: &targets }),
             primitive: wgpu::PrimitiveState { topology: wgpu::PrimitiveTopology::TriangleStrip, cull_mode: None, ..Default::default() },
+            depth_stencil: depth.clone(),
+            multisample: Default::default(),
+            multiview_mask: None,
+            cache: None,
+        });
+        let raymarch = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("raymarch"),
+            layout: Some(&raymarch_layout),
+            vertex: wgpu::VertexState { module: &self.raymarch_module, entry_point: Some("vs"), compilation_options: Default::default(), buffers: &[] },
+            fragment: Some(wgpu::FragmentState { module: &self.raymarch_module, entry_point: Some("fs"), compilation_options: Default::default(), targets: &targets }),
+            primitive: wgpu::PrimitiveState { topology: wgpu::PrimitiveTopology::TriangleList, cull_mode: None, ..Default::default() },
             depth_stencil: depth,
             multisample: Default::default(),
             multiview_mask: None,
             cache: None,
         });
-        self.pipelines.push(Pipelines { key: (format, gbuffer), mesh, relief });
+        self.pipelines.push(Pipelines { key: (format, gbuffer), mesh, relief, raymarch });
     }
 
     /// Encode and submit the frame, then wait for the GPU; returns the seconds it took.
@@ -429,6 +508,9 @@ impl Core {
         };
         let queue = &self.gpu.queue;
         queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&globals));
+        if let Some(m) = &spec.raymarch {
+            queue.write_buffer(&self.march_params, 0, bytemuck::bytes_of(&MarchParamsRaw::new(m)));
+        }
         let mut enc = self.gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
         {
             let bg = spec.background;
@@ -469,7 +551,17 @@ impl Core {
                     }
                 }
             }
-            if spec.draw_reliefs && !prepared.faces.is_empty() {
+            if spec.draw_reliefs && spec.raymarch.is_some() && !prepared.faces.is_empty() {
+                // Each visible face's height field over the whole box (36 vertices: the sides
+                // facing the eye), merged by the depth test.
+                pass.set_pipeline(&pipes.raymarch);
+                pass.set_bind_group(2, &self.march_params_bg, &[]);
+                for &(ri, fi) in &prepared.faces {
+                    let march = self.marches[ri].as_ref().expect("ray-march textures are uploaded before drawing");
+                    pass.set_bind_group(1, &march.faces[fi].bind_group, &[]);
+                    pass.draw(0..36, 0..1);
+                }
+            } else if spec.draw_reliefs && !prepared.faces.is_empty() {
                 pass.set_pipeline(&pipes.relief);
                 for &(ri, fi) in &prepared.faces {
                     pass.set_bind_group(1, &self.reliefs[ri].faces[fi].sets[set].bind_group, &[]);

@@ -1,7 +1,8 @@
 //! The interactive viewer behind `relief view` (winit 0.30).
 //!
 //! Left drag orbits the camera, the wheel zooms, right drag (or shift + left drag) moves the
-//! light around the object. Keys: `V` / `1`–`5` switch the pre-warp variant, `M` toggles
+//! light around the object. Keys: `V` / `1`–`5` switch the pre-warp variant, `R` toggles
+//! GPU ray-marching of the baked faces (32 + 6 steps) instead of the pre-warp, `M` toggles
 //! between the relief object and the mesh (when one was given), `B` draws both, `Esc`
 //! quits. The title shows the variant, what is drawn and the frame time split.
 
@@ -22,6 +23,7 @@ use crate::camera::{framing_distance, orbit_direction, Camera};
 use crate::device::Gpu;
 use crate::error::{RenderError, Result};
 use crate::lighting::{Light, Material};
+use crate::raymarch::RayMarch;
 use crate::renderer::{FrameSpec, Renderer};
 use crate::target::{DepthBuffer, Views};
 
@@ -62,6 +64,7 @@ struct App {
     light_azimuth: f32,
     light_elevation: f32,
     variant: Variant,
+    raymarch: bool,
     show: Show,
     cursor: (f64, f64),
     orbiting: bool,
@@ -90,6 +93,7 @@ pub fn run(options: ViewerOptions) -> Result<()> {
         light_azimuth: 0.0,
         light_elevation: 45.0,
         variant,
+        raymarch: false,
         show: Show::Relief,
         cursor: (0.0, 0.0),
         orbiting: false,
@@ -139,6 +143,7 @@ impl App {
         spec.lights = vec![Light::directional(orbit_direction(self.light_azimuth, self.light_elevation), Vec3::ONE)];
         spec.material = self.options.material;
         spec.variant = self.variant;
+        spec.raymarch = self.raymarch.then(RayMarch::default);
         spec.draw_reliefs = self.show != Show::Mesh;
         spec.draw_meshes = self.show != Show::Relief;
         spec.background = [0.08, 0.08, 0.1, 1.0];
@@ -171,8 +176,8 @@ impl App {
             };
             let t = report.timings;
             s.window.set_title(&format!(
-                "relief view: {what}, variant {} | {:.1} ms (warp {:.1}, upload {:.1}, draw {:.1}) | V/1-5 variant, M mesh, B both",
-                self.variant,
+                "relief view: {what}, {} | {:.1} ms (warp {:.1}, upload {:.1}, draw {:.1}) | V/1-5 variant, R ray-march, M mesh, B both",
+                if self.raymarch { "raymarch".to_string() } else { format!("variant {}", self.variant) },
                 self.frame_ms,
                 t.warp_s * 1e3,
                 t.upload_s * 1e3,
@@ -183,18 +188,22 @@ impl App {
     }
 
     fn key(&mut self, key: &Key) {
-        match key {
-            Key::Character(c) => match c.as_str() {
+        if let Key::Character(c) = key {
+            match c.as_str() {
                 "v" | "V" => {
                     let i = Variant::ALL.iter().position(|&v| v == self.variant).unwrap_or(0);
                     self.variant = Variant::ALL[(i + 1) % Variant::ALL.len()];
+                    self.raymarch = false;
                 }
-                "1" | "2" | "3" | "4" | "5" => self.variant = Variant::ALL[c.parse::<usize>().unwrap() - 1],
+                "1" | "2" | "3" | "4" | "5" => {
+                    self.variant = Variant::ALL[c.parse::<usize>().unwrap() - 1];
+                    self.raymarch = false;
+                }
+                "r" | "R" => self.raymarch = !self.raymarch,
                 "m" | "M" if self.options.mesh.is_some() => self.show = if self.show == Show::Relief { Show::Mesh } else { Show::Relief },
                 "b" | "B" if self.options.mesh.is_some() => self.show = Show::Both,
                 _ => {}
-            },
-            _ => {}
+            }
         }
     }
 }

@@ -1,0 +1,189 @@
+//! GPU per-pixel relief mapping: the comparison method to the CPU pre-warp. The fragment
+//! shader (`shaders/raymarch.wgsl`) ray-marches each visible baked face's depth map, linear
+//! search then binary refinement (Policarpo, Oliveira and Comba 2005), and shades the hit
+//! with the baked colour and normal through the shared lighting WGSL.
+//!
+//! The baked textures are uploaded once per relief object, the first time a frame asks for
+//! ray-marching (colour RGBA8 sRGB, normal-depth RGBA32F as baked, and an RG32F height map
+//! (coverage · depth, coverage)); the face uniforms hold only the face frame and the model
+//! matrix, so nothing is warped or uploaded per frame. See docs/render.md.
+
+use glam::{DVec3, Mat3, Vec3};
+use relief_core::FaceFrame;
+use serde::Serialize;
+
+use crate::device::Gpu;
+use crate::relief_gpu::ReliefGpu;
+
+/// Step counts of the ray-march: `linear_steps` equal steps through the box along the ray,
+/// then `binary_steps` bisections of the bracket the linear search found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct RayMarch {
+    pub linear_steps: u32,
+    pub binary_steps: u32,
+}
+
+impl Default for RayMarch {
+    fn default() -> RayMarch {
+        RayMarch { linear_steps: RayMarch::DEFAULT_LINEAR_STEPS, binary_steps: RayMarch::DEFAULT_BINARY_STEPS }
+    }
+}
+
+impl RayMarch {
+    pub const DEFAULT_LINEAR_STEPS: u32 = 32;
+    pub const DEFAULT_BINARY_STEPS: u32 = 6;
+    pub const MAX_LINEAR_STEPS: u32 = 4096;
+    pub const MAX_BINARY_STEPS: u32 = 32;
+
+    /// `linear_steps` linear steps and the default binary steps.
+    pub fn with_steps(linear_steps: u32) -> RayMarch {
+        RayMarch { linear_steps, ..RayMarch::default() }
+    }
+
+    /// Whether the step counts are usable (at least one linear step, bounded loops).
+    pub fn check(&self) -> Result<(), String> {
+        if !(1..=RayMarch::MAX_LINEAR_STEPS).contains(&self.linear_steps) {
+            return Err(format!("ray-march linear steps {} must be between 1 and {}", self.linear_steps, RayMarch::MAX_LINEAR_STEPS));
+        }
+        if self.binary_steps > RayMarch::MAX_BINARY_STEPS {
+            return Err(format!("ray-march binary steps {} must be at most {}", self.binary_steps, RayMarch::MAX_BINARY_STEPS));
+        }
+        Ok(())
+    }
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct MarchFaceRaw {
+    model: [[f32; 4]; 4],
+    inverse: [[f32; 4]; 4],
+    to_u: [f32; 4],
+    to_v: [f32; 4],
+    to_s: [f32; 4],
+    box_min: [f32; 4],
+    box_max: [f32; 4],
+    tangent: [f32; 4],
+    bitangent: [f32; 4],
+    normal: [f32; 4],
+    params: [f32; 4],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct MarchParamsRaw {
+    pub steps: [u32; 4],
+}
+
+impl MarchParamsRaw {
+    pub fn new(m: &RayMarch) -> MarchParamsRaw {
+        MarchParamsRaw { steps: [m.linear_steps, m.binary_steps, 0, 0] }
+    }
+}
+
+/// One face's textures and bind group (group 1 of the ray-march pipeline).
+pub(crate) struct MarchFace {
+    pub bind_group: wgpu::BindGroup,
+    _textures: [wgpu::Texture; 3],
+    _uniform: wgpu::Buffer,
+}
+
+/// The ray-march resources of one relief object, faces in the order of `ReliefGpu::faces`.
+pub(crate) struct MarchObject {
+    pub faces: Vec<MarchFace>,
+}
+
+/// The affine map from object space to one face coordinate: `dot(axis, x) + w` with
+/// `axis = e / |e|²` and `w = −origin·axis`.
+fn row(e: DVec3, origin: DVec3) -> [f32; 4] {
+    let axis = e / e.length_squared();
+    [axis.x as f32, axis.y as f32, axis.z as f32, (-origin.dot(axis)) as f32]
+}
+
+fn face_raw(relief: &ReliefGpu, frame: &FaceFrame) -> MarchFaceRaw {
+    let b = &relief.object.relief_box;
+    let lin = Mat3::from_mat4(relief.model);
+    let (t, bt, n) = frame.tangent_frame();
+    let world = |d: DVec3| (lin * d.as_vec3()).normalize_or(Vec3::Z).extend(0.0).to_array();
+    MarchFaceRaw {
+        model: relief.model.to_cols_array_2d(),
+        inverse: relief.inverse.to_cols_array_2d(),
+        to_u: row(frame.a, frame.origin),
+        to_v: row(frame.b, frame.origin),
+        to_s: row(frame.f, frame.origin),
+        box_min: b.min.as_vec3().extend(1.0).to_array(),
+        box_max: b.max().as_vec3().extend(1.0).to_array(),
+        tangent: world(t),
+        bitangent: world(bt),
+        normal: world(n),
+        params: [frame.width as f32, frame.height as f32, (frame.a.length() / frame.depth_extent()) as f32, 0.0],
+    }
+}
+
+impl MarchObject {
+    /// Upload every baked face of `relief` (once).
+    pub fn new(gpu: &Gpu, relief: &ReliefGpu, layout: &wgpu::BindGroupLayout) -> MarchObject {
+        use wgpu::util::DeviceExt;
+        let device = &gpu.device;
+        let faces = relief
+            .faces
+            .iter()
+            .map(|fg| {
+                let tex = &relief.object.faces[&fg.face];
+                let size = wgpu::Extent3d { width: tex.width, height: tex.height, depth_or_array_layers: 1 };
+                let make = |label: &str, format, data: &[u8]| {
+                    device.create_texture_with_data(
+                        &gpu.queue,
+                        &wgpu::TextureDescriptor {
+                            label: Some(&format!("{} march {label}", fg.face)),
+                            size,
+                            mip_level_count: 1,
+                            sample_count: 1,
+                            dimension: wgpu::TextureDimension::D2,
+                            format,
+                            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                            view_formats: &[],
+                        },
+                        wgpu::util::TextureDataOrder::LayerMajor,
+                        data,
+                    )
+                };
+                let height: Vec<[f32; 2]> = tex
+                    .color
+                    .iter()
+                    .zip(&tex.normal_depth)
+                    .map(|(c, nd)| {
+                        let cov = c[3] as f32 / 255.0;
+                        [cov * nd[3], cov]
+                    })
+                    .collect();
+                let color = make("colour", wgpu::TextureFormat::Rgba8UnormSrgb, bytemuck::cast_slice(&tex.color));
+                let normal = make("normal-depth", wgpu::TextureFormat::Rgba32Float, bytemuck::cast_slice(&tex.normal_depth));
+                let height = make("height", wgpu::TextureFormat::Rg32Float, bytemuck::cast_slice(&height));
+                let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("march face"),
+                    contents: bytemuck::bytes_of(&face_raw(relief, &fg.frame)),
+                    usage: wgpu::BufferUsages::UNIFORM,
+                });
+                let views = [&color, &normal, &height].map(|t| t.create_view(&Default::default()));
+                let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("march face"),
+                    layout,
+                    entries: &[
+                        wgpu::BindGroupEntry { binding: 0, resource: uniform.as_entire_binding() },
+                        wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&views[0]) },
+                        wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(&views[1]) },
+                        wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(&views[2]) },
+                    ],
+                });
+                MarchFace { bind_group, _textures: [color, normal, height], _uniform: uniform }
+            })
+            .collect();
+        MarchObject { faces }
+    }
+}
+
+/// GPU bytes the ray-march textures of an object take: colour RGBA8, normal-depth RGBA32F and
+/// height RG32F per baked texel.
+pub fn raymarch_texture_bytes(object: &relief_core::ReliefObject) -> u64 {
+    object.faces.values().map(|t| t.width as u64 * t.height as u64 * (4 + 16 + 8)).sum()
+}

@@ -1,0 +1,233 @@
+//! GPU per-pixel relief mapping (ray-marching the baked faces) against the mesh render, on the
+//! real device (lavapipe in CI). Every test fails, never skips, without an adapter.
+
+mod common;
+
+use common::*;
+use glam::{DVec3, Mat4, Vec3, Vec4};
+use relief_mesh::Mesh;
+use relief_render::metrics::compare;
+use relief_render::{Camera, FrameSpec, RayMarch, Renderer, Schedule, Target};
+
+fn raymarch_spec(camera: Camera, linear_steps: u32) -> FrameSpec {
+    let mut spec = FrameSpec::new(camera);
+    spec.raymarch = Some(RayMarch::with_steps(linear_steps));
+    spec
+}
+
+/// Ray-march `mesh`'s bake from several views and check PSNR (over the pixels both cover) and
+/// coverage IoU against the mesh render (bounds quoted in docs/render.md).
+fn raymarch_against_mesh(name: &str, mesh: &relief_mesh::Mesh, resolution: u32, steps: u32, min_psnr_db: f64, min_iou: f64) {
+    let gpu = gpu();
+    let object = bake_mesh(mesh, resolution);
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(object, Mat4::IDENTITY).unwrap();
+    r.add_mesh(mesh, Mat4::IDENTITY);
+    let target = Target::new(&gpu, 192, 192, false).unwrap();
+    for (i, (az, el)) in [(0.0, 0.0), (35.0, 25.0), (120.0, -30.0), (210.0, 60.0), (300.0, 10.0)].into_iter().enumerate() {
+        let spec = raymarch_spec(orbit(&r, az, el), steps);
+        let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
+        let c = compare(&relief, &mesh_img);
+        keep_diff(&format!("raymarch_{name}_{i}"), &relief, &mesh_img);
+        eprintln!("raymarch {name} view {i} ({az}, {el}) {steps} steps: PSNR {:.1} dB, IoU {:.4}", c.psnr_db, c.coverage_iou);
+        assert!(c.psnr_db >= min_psnr_db, "{name} view {i}: PSNR {:.2} dB < {min_psnr_db}", c.psnr_db);
+        assert!(c.coverage_iou >= min_iou, "{name} view {i}: IoU {:.4} < {min_iou}", c.coverage_iou);
+    }
+}
+
+#[test]
+fn raymarched_sphere_matches_the_mesh_render_from_several_views() {
+    let mesh = sphere(DVec3::ZERO, 1.0, 96, 48, Vec4::new(0.8, 0.5, 0.3, 1.0));
+    raymarch_against_mesh("sphere", &mesh, 128, 32, 45.0, 0.99);
+}
+
+#[test]
+fn raymarched_bumpy_ellipsoid_matches_the_mesh_render_from_several_views() {
+    let mesh = parametric(128, 64, Vec4::new(0.8, 0.5, 0.3, 1.0), |s, t| {
+        let (phi, theta) = (2.0 * std::f64::consts::PI * s, std::f64::consts::PI * t);
+        let d = DVec3::new(theta.sin() * phi.cos(), theta.cos(), -theta.sin() * phi.sin());
+        let radii = DVec3::new(1.3, 0.8, 1.0) * (1.0 + 0.06 * (5.0 * phi).sin() * (3.0 * theta).sin());
+        let p = d * radii;
+        (p, (p / (radii * radii)).normalize())
+    });
+    raymarch_against_mesh("ellipsoid", &mesh, 128, 32, 28.0, 0.98);
+}
+
+/// RMS colour error (8-bit levels) over the pixels either render covers, an uncovered pixel
+/// counting as black: holes and spill are errors too.
+fn union_rmse(a: &image::RgbaImage, b: &image::RgbaImage) -> f64 {
+    let (mut se, mut n) = (0.0, 0u64);
+    for (p, q) in a.pixels().zip(b.pixels()) {
+        if p[3] == 0 && q[3] == 0 {
+            continue;
+        }
+        n += 1;
+        for k in 0..3 {
+            let (x, y) = (if p[3] > 0 { p[k] } else { 0 }, if q[3] > 0 { q[k] } else { 0 });
+            se += (x as f64 - y as f64).powi(2);
+        }
+    }
+    (se / (3.0 * n.max(1) as f64)).sqrt()
+}
+
+/// An egg-crate height field, y = A·sin(ωx)·sin(ωz) over [−1, 1]²: seen at a low angle, the
+/// ray crosses several bumps per step of a coarse linear search.
+fn egg_crate() -> Mesh {
+    let (a, w) = (0.25, 2.0 * std::f64::consts::PI);
+    parametric(192, 192, Vec4::new(0.7, 0.6, 0.4, 1.0), |s, t| {
+        let (x, z) = (2.0 * s - 1.0, 1.0 - 2.0 * t);
+        let y = a * (w * x).sin() * (w * z).sin();
+        let (dx, dz) = (a * w * (w * x).cos() * (w * z).sin(), a * w * (w * x).sin() * (w * z).cos());
+        (DVec3::new(x, y, z), DVec3::new(-dx, 1.0, -dz).normalize())
+    })
+}
+
+#[test]
+fn more_steps_do_not_get_worse_on_a_view_with_strong_parallax() {
+    let gpu = gpu();
+    let mesh = egg_crate();
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(bake_mesh(&mesh, 128), Mat4::IDENTITY).unwrap();
+    r.add_mesh(&mesh, Mat4::IDENTITY);
+    let target = Target::new(&gpu, 192, 192, false).unwrap();
+    // 15° above the plane (75° from the +y face's normal): strong parallax.
+    let camera = orbit(&r, 30.0, 15.0);
+    let mut errors = Vec::new();
+    for steps in [2, 4, 8, 16, 32, 64] {
+        let spec = raymarch_spec(camera, steps);
+        let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
+        let e = union_rmse(&relief, &mesh_img);
+        let c = compare(&relief, &mesh_img);
+        keep_diff(&format!("raymarch_eggcrate_{steps}"), &relief, &mesh_img);
+        eprintln!("egg crate, {steps} linear steps: RMS error {e:.2}, PSNR ∩ {:.1} dB, IoU {:.4}", c.psnr_db, c.coverage_iou);
+        errors.push((steps, e));
+    }
+    for w in errors.windows(2) {
+        let ((s0, e0), (s1, e1)) = (w[0], w[1]);
+        // Allow a little noise between neighbours; the trend must not go up.
+        assert!(e1 <= e0 + 0.5, "{s1} steps ({e1:.2}) worse than {s0} steps ({e0:.2})");
+    }
+    let (first, last) = (errors[0].1, errors.last().unwrap().1);
+    assert!(last < 0.75 * first, "64 steps ({last:.2}) should clearly beat 2 steps ({first:.2}) on this view");
+}
+
+#[test]
+fn raymarch_frames_warp_and_upload_nothing_and_draw_at_most_three_faces() {
+    let gpu = gpu();
+    let mesh = sphere(DVec3::ZERO, 1.0, 32, 16, Vec4::ONE);
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(bake_mesh(&mesh, 48), Mat4::IDENTITY).unwrap();
+    let target = Target::new(&gpu, 64, 64, false).unwrap();
+    let spec = raymarch_spec(orbit(&r, 45.0, 35.0), 16);
+    for _ in 0..2 {
+        let rep = r.render(&target, &spec).unwrap();
+        assert_eq!(rep.faces_drawn, 3, "a corner view sees three faces");
+        assert_eq!(rep.timings.warp_s, 0.0);
+        assert_eq!(rep.timings.upload_s, 0.0);
+        assert!(rep.timings.draw_s > 0.0);
+    }
+    assert!(relief_render::metrics::coverage(&target.read_color(&gpu).unwrap()) > 0.1);
+    let face_on = raymarch_spec(Camera::look_at(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO, 40.0, r.bounds().unwrap()), 16);
+    assert_eq!(r.render(&target, &face_on).unwrap().faces_drawn, 1, "a face-on view sees one face");
+}
+
+/// Share of covered pixels whose dominant channel agrees between two renders.
+fn channel_agreement(a: &image::RgbaImage, b: &image::RgbaImage) -> f64 {
+    let dominant = |p: &image::Rgba<u8>| (0..3).max_by_key(|&k| p[k]).unwrap();
+    let (mut same, mut n) = (0, 0);
+    for (p, q) in a.pixels().zip(b.pixels()) {
+        if p[3] > 0 && q[3] > 0 {
+            n += 1;
+            if dominant(p) == dominant(q) {
+                same += 1;
+            }
+        }
+    }
+    same as f64 / n.max(1) as f64
+}
+
+#[test]
+fn raymarched_objects_intersect_each_other_and_meshes_correctly() {
+    let gpu = gpu();
+    let red = sphere(DVec3::ZERO, 1.0, 64, 32, Vec4::new(0.9, 0.1, 0.1, 1.0));
+    let green = sphere(DVec3::ZERO, 1.0, 64, 32, Vec4::new(0.1, 0.9, 0.1, 1.0));
+    let (m_red, m_green) = (Mat4::from_translation(Vec3::new(-0.5, 0.0, 0.0)), Mat4::from_translation(Vec3::new(0.5, 0.1, 0.2)));
+    // Two interpenetrating relief spheres and a blue plane mesh cutting both.
+    let plane = quad(Vec3::new(0.0, 0.1, 0.0), Vec3::new(1.9, 0.0, 0.5), Vec3::new(0.0, 0.4, 1.4), Vec4::new(0.1, 0.1, 0.9, 1.0));
+    let mut with_relief = Renderer::new(&gpu);
+    with_relief.add_relief(bake_mesh(&red, 96), m_red).unwrap();
+    with_relief.add_relief(bake_mesh(&green, 96), m_green).unwrap();
+    with_relief.add_mesh(&plane, Mat4::IDENTITY);
+    let mut ground_truth = Renderer::new(&gpu);
+    ground_truth.add_mesh(&red, m_red);
+    ground_truth.add_mesh(&green, m_green);
+    ground_truth.add_mesh(&plane, Mat4::IDENTITY);
+    let target = Target::new(&gpu, 160, 160, false).unwrap();
+    for (az, el) in [(0.0, 10.0), (70.0, 30.0), (160.0, -20.0), (250.0, -25.0)] {
+        let spec = raymarch_spec(orbit(&ground_truth, az, el), 32);
+        with_relief.render(&target, &spec).unwrap();
+        let a = target.read_color(&gpu).unwrap();
+        ground_truth.render(&target, &spec).unwrap();
+        let b = target.read_color(&gpu).unwrap();
+        keep(&format!("raymarch_scene_{az}_relief"), &a);
+        keep(&format!("raymarch_scene_{az}_mesh"), &b);
+        let agree = channel_agreement(&a, &b);
+        let c = compare(&a, &b);
+        eprintln!("({az}, {el}): agreement {agree:.4}, IoU {:.4}, PSNR {:.1}", c.coverage_iou, c.psnr_db);
+        assert!(agree > 0.99, "which surface is in front disagrees on {:.2}% of pixels", 100.0 * (1.0 - agree));
+        assert!(c.coverage_iou > 0.97);
+    }
+}
+
+#[test]
+fn overlapped_schedule_draws_the_same_raymarched_frames_as_sequential() {
+    let gpu = gpu();
+    let mesh = torus(1.0, 0.4, 48, 24, Vec4::new(0.8, 0.6, 0.2, 1.0));
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(bake_mesh(&mesh, 64), Mat4::IDENTITY).unwrap();
+    let target = Target::new(&gpu, 96, 96, false).unwrap();
+    let specs: Vec<FrameSpec> = (0..4).map(|i| raymarch_spec(orbit(&r, 50.0 * i as f32, 20.0), 16)).collect();
+    let mut frames = [Vec::new(), Vec::new()];
+    for (k, schedule) in [Schedule::Sequential, Schedule::Overlapped].into_iter().enumerate() {
+        let out = &mut frames[k];
+        let reports = r.render_path(&target, &specs, schedule, |_, _| out.push(target.read_color(&gpu).unwrap())).unwrap();
+        assert!(reports.iter().all(|rep| rep.faces_drawn >= 1 && rep.faces_drawn <= 3 && rep.timings.warp_s == 0.0));
+    }
+    for (i, (a, b)) in frames[0].iter().zip(&frames[1]).enumerate() {
+        assert!(a == b, "frame {i} differs between schedules");
+    }
+}
+
+#[test]
+fn raymarch_with_the_eye_inside_the_box_warns_and_renders_no_nan() {
+    let gpu = gpu();
+    let mesh = sphere(DVec3::ZERO, 1.0, 32, 16, Vec4::ONE);
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(bake_mesh(&mesh, 32), Mat4::IDENTITY).unwrap();
+    let plane = quad(Vec3::new(0.0, 0.0, -3.0), Vec3::X * 2.0, Vec3::Y * 2.0, Vec4::ONE);
+    r.add_mesh(&plane, Mat4::IDENTITY);
+    let target = Target::new(&gpu, 64, 64, true).unwrap();
+    let b = r.bounds().unwrap();
+    for eye in [Vec3::ZERO, Vec3::new(0.3, -0.2, 0.95)] {
+        let spec = raymarch_spec(Camera::look_at(eye, Vec3::new(0.0, 0.0, -3.0), 60.0, b), 32);
+        let report = r.render(&target, &spec).unwrap();
+        assert!(!report.warnings.is_empty(), "eye {eye:?}: expected a warning");
+        let g = target.read_gbuffer(&gpu).unwrap().unwrap();
+        assert!(g.iter().flatten().all(|x| x.is_finite()), "NaN in the G-buffer");
+        assert!(target.read_color(&gpu).unwrap().get_pixel(32, 32)[3] == 255, "the mesh behind is drawn");
+    }
+}
+
+#[test]
+fn bad_step_counts_are_rejected() {
+    let gpu = gpu();
+    let mut r = Renderer::new(&gpu);
+    let target = Target::new(&gpu, 8, 8, false).unwrap();
+    let camera = Camera::look_at(Vec3::Z * 3.0, Vec3::ZERO, 40.0, relief_render::Bounds { centre: Vec3::ZERO, radius: 1.0 });
+    for m in [RayMarch { linear_steps: 0, binary_steps: 6 }, RayMarch { linear_steps: 8, binary_steps: 1000 }] {
+        let mut spec = FrameSpec::new(camera);
+        spec.raymarch = Some(m);
+        let err = r.render(&target, &spec).unwrap_err().to_string();
+        assert!(err.contains("steps"), "{err}");
+    }
+}
