@@ -9,7 +9,7 @@ use image::RgbaImage;
 use relief_bake::{bake, BakeOptions};
 use relief_core::{ReliefObject, SourceRecord};
 use relief_mesh::Mesh;
-use relief_render::{framing_distance, Bounds, Camera, FrameSpec, FrameTimings, Gpu, Renderer, Target, Variant};
+use relief_render::{framing_distance, Bounds, Camera, FrameSpec, FrameTimings, Gpu, RayMarch, Renderer, Target, Variant};
 use serde::Serialize;
 
 use crate::metrics::{compare, Accum, Frame, Metrics};
@@ -22,6 +22,10 @@ pub enum Method {
     Mesh,
     /// Relief faces pre-warped on the CPU with a relief-warp variant.
     Warp(VariantKey),
+    /// GPU per-pixel relief mapping: the baked faces ray-marched in the fragment shader with
+    /// this many linear steps (and [`RayMarch::DEFAULT_BINARY_STEPS`] binary steps). Named
+    /// `raymarch-N`.
+    RayMarch(u32),
 }
 
 /// [`Variant`] with an order (for sorting rows).
@@ -50,10 +54,15 @@ impl VariantKey {
     }
 }
 
+/// Linear step counts of the ray-marching methods in the default method list: the points of
+/// its own speed-error curve.
+pub const RAYMARCH_STEPS: [u32; 4] = [8, 16, 32, 64];
+
 impl Method {
-    /// The CPU pre-warp variants, then the mesh.
+    /// The CPU pre-warp variants, the ray-march at each of [`RAYMARCH_STEPS`], then the mesh.
     pub fn all() -> Vec<Method> {
         let mut v: Vec<Method> = VariantKey::ALL.into_iter().map(Method::Warp).collect();
+        v.extend(RAYMARCH_STEPS.into_iter().map(Method::RayMarch));
         v.push(Method::Mesh);
         v
     }
@@ -62,12 +71,49 @@ impl Method {
         match self {
             Method::Mesh => "mesh",
             Method::Warp(k) => k.variant().name(),
+            Method::RayMarch(n) => raymarch_name(n),
         }
     }
 
+    /// A method by name: `mesh`, a pre-warp variant, or `raymarch-N` for N linear steps
+    /// (1 to [`RayMarch::MAX_LINEAR_STEPS`]; plain `raymarch` is `raymarch-32`).
     pub fn parse(s: &str) -> Option<Method> {
+        if s == "raymarch" {
+            return Some(Method::RayMarch(RayMarch::DEFAULT_LINEAR_STEPS));
+        }
+        if let Some(digits) = s.strip_prefix("raymarch-") {
+            // Canonical digits only, so that the name round-trips.
+            return digits
+                .parse::<u32>()
+                .ok()
+                .filter(|n| (1..=RayMarch::MAX_LINEAR_STEPS).contains(n) && n.to_string() == digits)
+                .map(Method::RayMarch);
+        }
         Method::all().into_iter().find(|m| m.name() == s)
     }
+
+    /// Set `spec` up to draw the relief object with this method (the mesh: nothing to set).
+    pub fn apply(self, spec: &mut FrameSpec) {
+        match self {
+            Method::Mesh => {}
+            Method::Warp(k) => {
+                spec.variant = k.variant();
+                spec.raymarch = None;
+            }
+            Method::RayMarch(n) => spec.raymarch = Some(RayMarch::with_steps(n)),
+        }
+    }
+}
+
+/// `raymarch-N`, interned so that method names stay `&'static str`.
+fn raymarch_name(steps: u32) -> &'static str {
+    use std::collections::BTreeMap;
+    use std::sync::{Mutex, OnceLock};
+    static NAMES: OnceLock<Mutex<BTreeMap<u32, &'static str>>> = OnceLock::new();
+    let mut names = NAMES.get_or_init(Default::default).lock().unwrap_or_else(|e| e.into_inner());
+    names
+        .entry(steps)
+        .or_insert_with(|| Box::leak(format!("raymarch-{steps}").into_boxed_str()))
 }
 
 /// What to run.
@@ -174,8 +220,9 @@ pub struct Row {
     /// Texture bytes resident per object: the relief asset's face textures in memory (or the
     /// mesh's vertex, index and texture bytes for the mesh).
     pub texture_bytes: u64,
-    /// GPU bytes the renderer allocates for it (two texture sets at up to 2× the face per
-    /// axis, colour RGBA8 + normal-depth RGBA32F; or the mesh's buffers and textures).
+    /// GPU bytes the renderer allocates for it (pre-warp: two texture sets at up to 2× the face
+    /// per axis, colour RGBA8 + normal-depth RGBA32F; ray-march: the baked faces once, colour
+    /// RGBA8 + normal-depth RGBA32F + height RG32F; or the mesh's buffers and textures).
     pub gpu_bytes: u64,
 }
 
@@ -312,11 +359,7 @@ pub fn run_model(
         renderer.add_relief(object.clone(), Mat4::IDENTITY)?;
         objects.push((res, object, renderer));
     }
-    let relief_methods: Vec<VariantKey> = cfg
-        .methods
-        .iter()
-        .filter_map(|m| if let Method::Warp(k) = m { Some(*k) } else { None })
-        .collect();
+    let relief_methods: Vec<Method> = cfg.methods.iter().copied().filter(|m| *m != Method::Mesh).collect();
     let with_mesh_rows = cfg.methods.contains(&Method::Mesh);
     let top_res = cfg.resolutions.iter().copied().max().unwrap_or(0);
 
@@ -340,7 +383,7 @@ pub fn run_model(
             for &k in &relief_methods {
                 let mut s = spec_for(first);
                 s.draw_meshes = false;
-                s.variant = k.variant();
+                k.apply(&mut s);
                 renderer.render(&target, &s)?;
             }
         }
@@ -382,7 +425,7 @@ pub fn run_model(
             for &k in &relief_methods {
                 let mut s = method_spec(view, &base);
                 s.draw_meshes = false;
-                s.variant = k.variant();
+                k.apply(&mut s);
                 let (f, t, _warnings) = render_timed(renderer, &target, &s, cfg.repeats)?;
                 progress(Progress::Rendered {
                     model: &input.name,
@@ -390,12 +433,12 @@ pub fn run_model(
                 });
                 let acc = compare(&mesh_frame, &f, texel);
                 if contact && *res == top_res {
-                    sheet.images.push((Method::Warp(k).name(), f.color));
+                    sheet.images.push((k.name(), f.color));
                 }
                 result.views.push(ViewRecord {
                     model: input.name.clone(),
                     resolution: *res,
-                    method: Method::Warp(k).name(),
+                    method: k.name(),
                     view: view.name.clone(),
                     class: view.class,
                     angle_deg: view.angle_deg,
@@ -427,10 +470,10 @@ pub fn run_model(
             times.extend_from_slice(&v.timings);
         }
         let object = &objects.iter().find(|o| o.0 == res).expect("resolution").1;
-        let (texture_bytes, gpu_bytes) = if method == "mesh" {
-            (mesh_texture_bytes, mesh_texture_bytes)
-        } else {
-            (object.byte_size() as u64, relief_gpu_bytes(object))
+        let (texture_bytes, gpu_bytes) = match Method::parse(method) {
+            Some(Method::Mesh) => (mesh_texture_bytes, mesh_texture_bytes),
+            Some(Method::RayMarch(_)) => (object.byte_size() as u64, relief_render::raymarch_texture_bytes(object)),
+            _ => (object.byte_size() as u64, relief_gpu_bytes(object)),
         };
         result.rows.push(Row {
             model: input.name.clone(),
@@ -475,5 +518,58 @@ pub fn shifted_camera(fraction: f32) -> impl Fn(&View, Camera) -> Camera {
         c.eye += side * d;
         c.target += side * d;
         c
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn method_names_round_trip_and_raymarch_steps_parse() {
+        for m in Method::all() {
+            assert_eq!(Method::parse(m.name()), Some(m), "{}", m.name());
+        }
+        assert_eq!(Method::parse("raymarch-24"), Some(Method::RayMarch(24)));
+        assert_eq!(Method::RayMarch(24).name(), "raymarch-24");
+        assert_eq!(Method::parse("raymarch"), Some(Method::RayMarch(32)));
+        for bad in ["raymarch-0", "raymarch-08", "raymarch-x", "raymarch-99999", "ray-march"] {
+            assert_eq!(Method::parse(bad), None, "{bad}");
+        }
+        // Rows sort mesh, pre-warp variants, then ray-march by step count.
+        let mut v = vec![
+            Method::RayMarch(64),
+            Method::RayMarch(8),
+            Method::Mesh,
+            Method::Warp(VariantKey::OnePass),
+        ];
+        v.sort();
+        assert_eq!(
+            v,
+            vec![
+                Method::Mesh,
+                Method::Warp(VariantKey::OnePass),
+                Method::RayMarch(8),
+                Method::RayMarch(64)
+            ]
+        );
+    }
+
+    #[test]
+    fn apply_sets_the_relief_method() {
+        let cam = Camera::look_at(
+            Vec3::Z,
+            Vec3::ZERO,
+            40.0,
+            Bounds {
+                centre: Vec3::ZERO,
+                radius: 1.0,
+            },
+        );
+        let mut s = FrameSpec::new(cam);
+        Method::RayMarch(16).apply(&mut s);
+        assert_eq!(s.raymarch.map(|m| m.linear_steps), Some(16));
+        Method::Warp(VariantKey::Compensated).apply(&mut s);
+        assert_eq!((s.raymarch, s.variant), (None, Variant::Compensated));
     }
 }

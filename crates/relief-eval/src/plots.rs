@@ -28,13 +28,22 @@ const PALETTE: [RGBColor; 8] = [
     RGBColor(23, 190, 207),
 ];
 
-/// A colour per method name, stable across plots.
+/// A colour per method name, stable across plots. The ray-march methods (`raymarch-N`) share
+/// one hue, darker with more steps (8 → light, 64 → dark).
 pub fn method_color(method: &str) -> RGBColor {
     let i = ["two-pass", "asymmetric", "compensated", "one-pass", "mesh", "raymarch"]
         .iter()
         .position(|m| method.starts_with(m))
         .unwrap_or(7);
-    PALETTE[i]
+    let c = PALETTE[i];
+    if i != 5 {
+        return c;
+    }
+    let steps = method.strip_prefix("raymarch-").and_then(|n| n.parse::<f64>().ok()).unwrap_or(32.0);
+    // Mix with white: 8 steps 55% white, 64 steps none.
+    let white = ((6.0 - steps.max(1.0).log2()) / 3.0 * 0.55).clamp(0.0, 0.8);
+    let mix = |v: u8| (v as f64 + (255.0 - v as f64) * white).round() as u8;
+    RGBColor(mix(c.0), mix(c.1), mix(c.2))
 }
 
 fn save_rgb(buf: Vec<u8>, w: u32, h: u32, path: &Path) -> Result<()> {

@@ -164,10 +164,11 @@ pub fn markdown_summary(rows: &[Summary]) -> String {
     s
 }
 
-/// The best CPU variant of a summary at a resolution: highest PSNR.
+/// The best CPU variant of a summary at a resolution: highest PSNR (neither the mesh nor the
+/// GPU ray-march).
 pub fn best_variant(rows: &[Summary], resolution: u32) -> Option<&Summary> {
     rows.iter()
-        .filter(|r| r.resolution == resolution && r.method != "mesh")
+        .filter(|r| r.resolution == resolution && matches!(Method::parse(r.method), Some(Method::Warp(_))))
         .max_by(|a, b| a.metrics.psnr_db.total_cmp(&b.metrics.psnr_db))
 }
 

@@ -1,6 +1,7 @@
 //! The accuracy guard run in CI: a reduced eval (the bundled spot model baked at 128²,
 //! 160×160 output, seven views) must keep every method within its stated bounds, so an
-//! accuracy regression cannot land. The same eval with a deliberately wrong camera (the
+//! accuracy regression cannot land (the four CPU variants and the GPU ray-march,
+//! `raymarch-32`). The same eval with a deliberately wrong camera (the
 //! methods' eye shifted sideways by 0.5% of the eye distance, about one pixel) must break the bounds, which
 //! proves the check can fail. A missing adapter fails the test (it never skips).
 //!
@@ -21,8 +22,9 @@ struct Bound {
 }
 
 // Measured (lavapipe, this test's printout): two-pass 15.15 dB / 0.9335 / 1.69°, asymmetric
-// 16.32 / 0.9442 / 2.19°, compensated 15.15 / 0.9335 / 1.69°, one-pass 15.04 / 0.9269 / 1.35°.
-const BOUNDS: [Bound; 4] = [
+// 16.32 / 0.9442 / 2.19°, compensated 15.15 / 0.9335 / 1.69°, one-pass 15.04 / 0.9269 / 1.35°,
+// GPU ray-march with 32 linear + 6 binary steps 18.49 / 0.9705 / 0.90°.
+const BOUNDS: [Bound; 5] = [
     Bound {
         method: "two-pass",
         min_psnr_db: 12.6,
@@ -46,6 +48,12 @@ const BOUNDS: [Bound; 4] = [
         min_psnr_db: 12.5,
         min_iou: 0.906,
         max_normal_mean_deg: 3.35,
+    },
+    Bound {
+        method: "raymarch-32",
+        min_psnr_db: 16.0,
+        min_iou: 0.950,
+        max_normal_mean_deg: 2.9,
     },
 ];
 
@@ -93,6 +101,7 @@ fn reduced_config() -> Config {
         .collect();
     let mut cfg = Config::new(vec![128], v, 160, 160);
     cfg.methods = VariantKey::ALL.into_iter().map(Method::Warp).collect();
+    cfg.methods.push(Method::RayMarch(32));
     cfg
 }
 
