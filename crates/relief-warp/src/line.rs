@@ -48,6 +48,10 @@ pub(crate) struct LineSpec {
     /// whether the line runs along u (a row).
     pub line: usize,
     pub along_u: bool,
+    /// The line index of the first source texel at `src_base`: 0, or for a band reading a
+    /// chunk of rows held alone (the fused passes' ring), the chunk's first row. The line's
+    /// `n_in` texels from `src_base` are then indices `row0 .. row0 + n_in`.
+    pub row0: usize,
 }
 
 /// The channels of one texel: normal-depth, colour packed little-endian RGBA, source uv.
@@ -201,6 +205,18 @@ impl Stage {
                 uv: *self.uv.get_unchecked(k),
             }
         }
+    }
+
+    fn set(&mut self, k: usize, p: &Sample) {
+        self.pos[k] = p.pos;
+        self.s[k] = p.s;
+        self.d[k] = p.d;
+        self.a[k] = p.a;
+        self.e[k] = p.e;
+        self.ok[k] = p.ok;
+        self.nd[k] = p.nd;
+        self.col[k] = p.col;
+        self.uv[k] = p.uv;
     }
 
     #[inline(always)]
@@ -457,24 +473,25 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
     /// band, this line the first of them): slot `r·BAND + k` for row `lo + r`, column k.
     #[inline(always)]
     fn stage_band<const FORWARD: bool>(&self, st: &mut Stage, first: &LineSpec, lo: usize, cnt: usize, cols: usize) {
-        let (cnt, cols) = (cnt.min(BAND_ROWS).min(first.n_in.saturating_sub(lo)), cols.min(BAND));
+        let (cnt, cols) = (cnt.min(BAND_ROWS).min((first.row0 + first.n_in).saturating_sub(lo)), cols.min(BAND));
+        assert!(lo >= first.row0, "band rows before the staged source");
         for r in 0..cnt {
             let i = lo + r;
-            let base = first.src_base + i * first.src_stride;
+            let base = first.src_base + (i - first.row0) * first.src_stride;
             let mut k0 = 0;
             #[cfg(target_arch = "x86_64")]
             if let Some(map) = self.pos.direct() {
                 while k0 + 4 <= cols {
                     let l = first.line + k0;
                     // SAFETY: slots r·BAND + k0 + 4 ≤ CAP; texels base + k0.. are texel i of
-                    // columns k0..k0 + 4 of the band.
+                    // columns k0..k0 + 4 of the band (as below).
                     unsafe { self.stage4::<FORWARD>(map, st, r * BAND + k0, base + k0, [i; 4], [l, l + 1, l + 2, l + 3]) };
                     k0 += 4;
                 }
             }
             for k in k0..cols {
-                // SAFETY: i < n_in, so `base + k` is texel i of column k of the band, which
-                // `warp_band` checked with `Line::new`.
+                // SAFETY: row0 ≤ i < row0 + n_in, so `base + k` is texel i of column k of
+                // the band, which `Band::new` checked with `Line::new`.
                 unsafe { self.stage::<FORWARD>(st, r * BAND + k, base + k, i, first.line + k) }
             }
         }
@@ -660,10 +677,105 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
     }
 }
 
-/// Warp up to [`BAND`] neighbouring columns in lockstep, [`BAND_ROWS`] rows at a time: one
+/// Up to [`BAND`] neighbouring columns warped in lockstep, [`BAND_ROWS`] rows at a time: one
 /// row of the band is contiguous in memory, so staging runs over it as over a row, and the
 /// rows a step touches stay in cache from column to column. Same result as warping each line
 /// alone (each line's own order is unchanged, and lines write disjoint texels).
+struct Band<'a, P, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool> {
+    lines: [Option<Line<'a, P, EXACT, TRACK, AUX_IN, AUX_OUT>>; BAND],
+    first: LineSpec,
+    cols: usize,
+}
+
+impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>
+    Band<'a, P, EXACT, TRACK, AUX_IN, AUX_OUT>
+{
+    fn new(src: SrcPlane<'a>, dst: SharedPlane<'a>, pos: &'a P, tears: (f32, f32), specs: &[LineSpec]) -> Option<Self> {
+        let specs = &specs[..specs.len().min(BAND)];
+        let first = *specs.first()?;
+        assert!(
+            specs.iter().enumerate().all(|(k, s)| s.n_in == first.n_in
+                && s.split == first.split
+                && s.src_stride == first.src_stride
+                && s.src_base == first.src_base + k
+                && s.line == first.line + k
+                && s.along_u == first.along_u
+                && s.row0 == first.row0
+                && s.n_out == first.n_out
+                && s.dst_stride == first.dst_stride
+                && s.dst_base == first.dst_base + k),
+            "band lines are not neighbouring columns of one length and split"
+        );
+        let mut lines = [const { None }; BAND];
+        for (l, spec) in lines.iter_mut().zip(specs) {
+            *l = Some(Line::new(src, dst, pos, tears, *spec));
+        }
+        Some(Band {
+            lines,
+            first,
+            cols: specs.len(),
+        })
+    }
+
+    fn lines(&self) -> impl Iterator<Item = &Line<'a, P, EXACT, TRACK, AUX_IN, AUX_OUT>> {
+        self.lines[..self.cols].iter().flatten()
+    }
+
+    /// Clear the band's destination columns, row by row: in the band's task, so the clear
+    /// runs on every core and the texels are still cached when painted. As for rows, an
+    /// intermediate image only needs its coverage cleared.
+    fn clear(&self) {
+        let (f, lead) = (&self.first, self.lines().next());
+        if let (Some(lead), true) = (lead, f.dst_stride != 1) {
+            for y in 0..f.n_out {
+                // SAFETY: texel y of the band's columns, neighbours in the destination row;
+                // this band alone writes them (`clear_run` checks the bounds).
+                unsafe {
+                    lead.dst
+                        .clear_run(f.dst_base + y * f.dst_stride, self.cols, !AUX_OUT, !AUX_OUT && TRACK)
+                }
+            }
+        }
+    }
+
+    /// Paint rows `lo .. hi` of every column (a sheet's rows, or a chunk of them), in the
+    /// sheet's order, after the sheets' `tails` (whose samples are in the stage's tail slots).
+    fn advance<const FORWARD: bool>(&self, st: &mut Stage, (lo, hi): (usize, usize), tails: &mut [Option<Tail>; BAND]) {
+        let (f, cols) = (&self.first, self.cols);
+        let Some(lead) = self.lines().next() else { return };
+        let tail_slot = |k: usize| if FORWARD { tail_slots(k).0 } else { tail_slots(k).1 };
+        if FORWARD {
+            for from in (lo..hi).step_by(BAND_ROWS) {
+                let cnt = BAND_ROWS.min(hi - from);
+                prefetch_rows(f, lead.src, (from + cnt - f.row0)..((from + 2 * cnt).min(hi) - f.row0), cols);
+                lead.stage_band::<true>(st, f, from, cnt, cols);
+                for (k, (line, t)) in self.lines().zip(tails.iter_mut()).enumerate() {
+                    line.walk::<true>(st, (k, BAND), from, cnt, t, tail_slot(k));
+                }
+            }
+        } else {
+            let mut top = hi;
+            while top > lo {
+                let from = top.saturating_sub(BAND_ROWS).max(lo);
+                let next = from.saturating_sub(BAND_ROWS).max(lo);
+                prefetch_rows(f, lead.src, next.saturating_sub(f.row0)..from.saturating_sub(f.row0), cols);
+                lead.stage_band::<false>(st, f, from, top - from, cols);
+                for (k, (line, t)) in self.lines().zip(tails.iter_mut()).enumerate() {
+                    line.walk::<false>(st, (k, BAND), from, top - from, t, tail_slot(k));
+                }
+                top = from;
+            }
+        }
+    }
+
+    fn finish(&self, st: &Stage, before: &[Option<Tail>; BAND], after: &[Option<Tail>; BAND]) {
+        for (k, line) in self.lines().enumerate() {
+            line.finish(st, k, before[k], after[k]);
+        }
+    }
+}
+
+/// Warp up to [`BAND`] neighbouring columns (see [`Band`]), all rows.
 ///
 /// # Safety
 /// No other thread touches the destination texels of these lines while it runs.
@@ -675,65 +787,127 @@ pub(crate) unsafe fn warp_band<P: PosFn, const EXACT: bool, const TRACK: bool, c
     specs: &[LineSpec],
     st: &mut Stage,
 ) {
-    let specs = &specs[..specs.len().min(BAND)];
-    let Some(first) = specs.first() else { return };
-    assert!(
-        specs.iter().enumerate().all(|(k, s)| s.n_in == first.n_in
-            && s.split == first.split
-            && s.src_stride == first.src_stride
-            && s.src_base == first.src_base + k
-            && s.line == first.line + k
-            && s.along_u == first.along_u),
-        "band lines are not neighbouring columns of one length and split"
-    );
-    let mut lines: [Option<Line<P, EXACT, TRACK, AUX_IN, AUX_OUT>>; BAND] = [const { None }; BAND];
-    for (l, spec) in lines.iter_mut().zip(specs) {
-        *l = Some(Line::new(src, dst, pos, tears, *spec));
-    }
-    let lines = &lines[..specs.len()];
-    let Some(Some(lead)) = lines.first() else { return };
-    let (n, m) = (first.n_in, first.split.min(first.n_in));
-    let cols = specs.len();
-    // Clear the band's destination columns, row by row: in this task, so the clear runs on
-    // every core and the texels are still cached when painted. As for rows, an intermediate
-    // image only needs its coverage cleared.
-    if first.dst_stride != 1 {
-        for y in 0..first.n_out {
-            // SAFETY: texels y of the band's columns, neighbours in the destination row; this
-            // task alone writes them (checked in bounds by `clear_run`).
-            unsafe { dst.clear_run(first.dst_base + y * first.dst_stride, cols, !AUX_OUT, !AUX_OUT && TRACK) }
-        }
-    }
-    let mut before: [Option<Tail>; BAND] = [None; BAND];
-    let mut after: [Option<Tail>; BAND] = [None; BAND];
-    for from in (0..m).step_by(BAND_ROWS) {
-        let cnt = BAND_ROWS.min(m - from);
-        prefetch_rows(src, first, from + cnt..(from + 2 * cnt).min(m), cols);
-        lead.stage_band::<true>(st, first, from, cnt, cols);
-        for (k, (line, t)) in lines.iter().flatten().zip(&mut before).enumerate() {
-            line.walk::<true>(st, (k, BAND), from, cnt, t, tail_slots(k).0);
-        }
-    }
-    let mut hi = n;
-    while hi > m {
-        let lo = hi.saturating_sub(BAND_ROWS).max(m);
-        prefetch_rows(src, first, lo.saturating_sub(BAND_ROWS).max(m)..lo, cols);
-        lead.stage_band::<false>(st, first, lo, hi - lo, cols);
-        for (k, (line, t)) in lines.iter().flatten().zip(&mut after).enumerate() {
-            line.walk::<false>(st, (k, BAND), lo, hi - lo, t, tail_slots(k).1);
-        }
-        hi = lo;
-    }
-    for (k, ((line, b), a)) in lines.iter().flatten().zip(before).zip(after).enumerate() {
-        line.finish(st, k, b, a);
+    let Some(band) = Band::<P, EXACT, TRACK, AUX_IN, AUX_OUT>::new(src, dst, pos, tears, specs) else {
+        return;
+    };
+    let f = band.first;
+    let (n, m) = (f.row0 + f.n_in, (f.row0 + f.split).min(f.row0 + f.n_in));
+    band.clear();
+    let mut before = [None; BAND];
+    let mut after = [None; BAND];
+    band.advance::<true>(st, (f.row0, m), &mut before);
+    band.advance::<false>(st, (m, n), &mut after);
+    band.finish(st, &before, &after);
+}
+
+/// One column of a fused vertical pass between chunks: each sheet's tail and its sample.
+#[derive(Clone, Copy)]
+pub(crate) struct ColumnState {
+    before: Option<(Tail, Sample)>,
+    after: Option<(Tail, Sample)>,
+}
+
+impl std::fmt::Debug for ColumnState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ColumnState")
+            .field("before", &self.before.is_some())
+            .field("after", &self.after.is_some())
+            .finish()
     }
 }
 
-/// Ask the cache for source samples `rows` of a band of `cols` lines starting with `first`
-/// (a hint only: the column pass reads an image larger than L2 across rows, which the
-/// hardware prefetcher does not follow).
+impl ColumnState {
+    pub(crate) const NEW: ColumnState = ColumnState { before: None, after: None };
+}
+
+/// Advance up to [`BAND`] neighbouring columns by rows `lo .. hi` of one sheet (`forward`:
+/// before the epipole, ascending; else descending), read from `src`, which holds just those
+/// rows (`specs[k].row0 == lo`, `n_in == hi − lo`). `states` carries each column from chunk to
+/// chunk; `first`: the band's first chunk, which clears its destination columns.
+///
+/// # Safety
+/// No other thread touches the destination texels of these lines while it runs.
+#[allow(clippy::too_many_arguments)]
+pub(crate) unsafe fn band_chunk<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>(
+    src: SrcPlane<'_>,
+    dst: SharedPlane<'_>,
+    pos: &P,
+    tears: (f32, f32),
+    specs: &[LineSpec],
+    forward: bool,
+    (states, first): (&mut [ColumnState], bool),
+    st: &mut Stage,
+) {
+    let Some(band) = Band::<P, EXACT, TRACK, AUX_IN, AUX_OUT>::new(src, dst, pos, tears, specs) else {
+        return;
+    };
+    if first {
+        band.clear();
+    }
+    let f = band.first;
+    let mut tails = [None; BAND];
+    for (k, cs) in states.iter().take(band.cols).enumerate() {
+        let held = if forward { cs.before } else { cs.after };
+        if let Some((t, p)) = held {
+            tails[k] = Some(t);
+            st.set(if forward { tail_slots(k).0 } else { tail_slots(k).1 }, &p);
+        }
+    }
+    let rows = (f.row0, f.row0 + f.n_in);
+    if forward {
+        band.advance::<true>(st, rows, &mut tails);
+    } else {
+        band.advance::<false>(st, rows, &mut tails);
+    }
+    for (k, cs) in states.iter_mut().take(band.cols).enumerate() {
+        if let Some(t) = tails[k] {
+            let slot = if forward { tail_slots(k).0 } else { tail_slots(k).1 };
+            let held = Some((t, st.get(slot, t.i)));
+            if forward {
+                cs.before = held;
+            } else {
+                cs.after = held;
+            }
+        }
+    }
+}
+
+/// The end of a fused vertical pass for up to [`BAND`] columns: each column's segment across
+/// the epipole and the sheets' last splats (as [`warp_band`] ends).
+///
+/// # Safety
+/// As for [`band_chunk`].
+pub(crate) unsafe fn band_finish<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>(
+    src: SrcPlane<'_>,
+    dst: SharedPlane<'_>,
+    pos: &P,
+    tears: (f32, f32),
+    specs: &[LineSpec],
+    states: &[ColumnState],
+    st: &mut Stage,
+) {
+    let Some(band) = Band::<P, EXACT, TRACK, AUX_IN, AUX_OUT>::new(src, dst, pos, tears, specs) else {
+        return;
+    };
+    let (mut before, mut after) = ([None; BAND], [None; BAND]);
+    for (k, cs) in states.iter().take(band.cols).enumerate() {
+        if let Some((t, p)) = cs.before {
+            before[k] = Some(t);
+            st.set(tail_slots(k).0, &p);
+        }
+        if let Some((t, p)) = cs.after {
+            after[k] = Some(t);
+            st.set(tail_slots(k).1, &p);
+        }
+    }
+    band.finish(st, &before, &after);
+}
+
+/// Ask the cache for the staged rows `rows` (counted from `first.row0`) of a band of `cols`
+/// lines starting with `first` (a hint only: the column pass reads an image larger than L2
+/// across rows, which the hardware prefetcher does not follow).
 #[inline(always)]
-fn prefetch_rows(src: SrcPlane<'_>, first: &LineSpec, rows: std::ops::Range<usize>, cols: usize) {
+fn prefetch_rows(first: &LineSpec, src: SrcPlane<'_>, rows: std::ops::Range<usize>, cols: usize) {
     #[cfg(target_arch = "x86_64")]
     {
         fn run<T>(v: &[T], idx: usize, n: usize) {
@@ -856,6 +1030,7 @@ mod tests {
                 split: 0,
                 line: 3,
                 along_u: true,
+                row0: 0,
             };
             let line = Line::<AxisMap, true, true, true, true>::new(src, dst.shared(), &map, (0.1, 0.1), spec);
             for forward in [false, true] {

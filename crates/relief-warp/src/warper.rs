@@ -12,7 +12,7 @@ use crate::one_pass::{self, OnePass};
 use crate::order::split;
 use crate::reference::Reference;
 use crate::target::{Coverage, Placement};
-use crate::two_pass::{two_pass, Pass};
+use crate::two_pass::{two_pass, Pass, Scratch};
 use crate::variant::Variant;
 
 /// Tuning of the warp. The defaults are what the tests and benchmarks use.
@@ -125,6 +125,7 @@ impl WarpedFace {
 #[derive(Clone, Debug)]
 struct Slot {
     inter: Plane,
+    scratch: Scratch,
     pos: Vec<[f32; 2]>,
     zbuf: Vec<f32>,
     lut_u: Lut,
@@ -137,6 +138,7 @@ impl Slot {
     fn new() -> Slot {
         Slot {
             inter: Plane::default(),
+            scratch: Scratch::default(),
             pos: Vec::new(),
             zbuf: Vec::new(),
             lut_u: Lut::default(),
@@ -372,7 +374,7 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
                 let (lu, lv) = (&slot.lut_u, &slot.lut_v);
                 dispatch(
                     src,
-                    &mut slot.inter,
+                    (&mut slot.inter, &mut slot.scratch),
                     &mut out.plane,
                     (tw, th),
                     lu,
@@ -386,7 +388,7 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
             } else {
                 dispatch(
                     src,
-                    &mut slot.inter,
+                    (&mut slot.inter, &mut slot.scratch),
                     &mut out.plane,
                     (tw, th),
                     &pu,
@@ -452,7 +454,7 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
 #[allow(clippy::too_many_arguments)]
 fn dispatch<P: PosFn>(
     src: SrcPlane<'_>,
-    inter: &mut Plane,
+    (inter, scratch): (&mut Plane, &mut Scratch),
     dst: &mut Plane,
     size: (usize, usize),
     pu: &P,
@@ -475,5 +477,5 @@ fn dispatch<P: PosFn>(
         tear_across: tear_u,
         split: mv,
     };
-    two_pass(src, inter, dst, size, pass_u, pass_v, h_first, exact, track);
+    two_pass(src, inter, dst, scratch, size, pass_u, pass_v, h_first, exact, track);
 }
