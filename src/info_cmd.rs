@@ -22,8 +22,16 @@ pub fn run(args: InfoArgs) -> Result<ExitCode> {
         .faces
         .iter()
         .map(|(face, tex)| {
-            let depths: Vec<f32> = tex.normal_depth.iter().zip(&tex.color).filter(|(_, c)| c[3] > 0).map(|(n, _)| n[3]).collect();
-            let (lo, hi) = depths.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &d| (lo.min(d), hi.max(d)));
+            let depths: Vec<f32> = tex
+                .normal_depth
+                .iter()
+                .zip(&tex.color)
+                .filter(|(_, c)| c[3] > 0)
+                .map(|(n, _)| n[3])
+                .collect();
+            let (lo, hi) = depths
+                .iter()
+                .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &d| (lo.min(d), hi.max(d)));
             serde_json::json!({
                 "face": face.name(), "width": tex.width, "height": tex.height, "coverage": tex.coverage(),
                 "depth_min": if depths.is_empty() { None } else { Some(lo) },
@@ -44,9 +52,21 @@ pub fn run(args: InfoArgs) -> Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     println!("{}", args.asset.display());
-    println!("  source   {} ({} triangles, {})", object.source.file, object.source.triangles, object.source.hash);
-    println!("  bake     resolution {}, {}×{} samples, {}", object.bake.resolution, object.bake.samples, object.bake.samples, object.bake.tool);
-    println!("  box      {:?} – {:?}, texel {:.6}, {:?} texels", b.min.to_array(), b.max().to_array(), b.texel_size, b.texels);
+    println!(
+        "  source   {} ({} triangles, {})",
+        object.source.file, object.source.triangles, object.source.hash
+    );
+    println!(
+        "  bake     resolution {}, {}×{} samples, {}",
+        object.bake.resolution, object.bake.samples, object.bake.samples, object.bake.tool
+    );
+    println!(
+        "  box      {:?} – {:?}, texel {:.6}, {:?} texels",
+        b.min.to_array(),
+        b.max().to_array(),
+        b.texel_size,
+        b.texels
+    );
     for f in &faces {
         println!(
             "  face {:>2}  {:>4}x{:<4} coverage {:5.1}%  depth {}",

@@ -14,7 +14,11 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "relief", version, about = "Bake polygon models into six-face relief textures and inspect them")]
+#[command(
+    name = "relief",
+    version,
+    about = "Bake polygon models into six-face relief textures and inspect them"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -31,7 +31,12 @@ pub fn run(args: ViewArgs) -> Result<ExitCode> {
     let object = Arc::new(relief_core::read_asset(&args.asset)?);
     let mesh = match &args.mesh {
         Some(path) => {
-            let (mesh, report) = relief_mesh::load(path, &relief_mesh::LoadOptions { texture: args.mesh_texture.clone() })?;
+            let (mesh, report) = relief_mesh::load(
+                path,
+                &relief_mesh::LoadOptions {
+                    texture: args.mesh_texture.clone(),
+                },
+            )?;
             for w in &report.warnings {
                 eprintln!("warning: {w}");
             }
@@ -40,6 +45,13 @@ pub fn run(args: ViewArgs) -> Result<ExitCode> {
         None => None,
     };
     eprintln!("left drag: orbit · wheel: zoom · right or shift+left drag: light · V/1-5: variant · M: mesh/relief · B: both · Esc: quit");
-    viewer::run(ViewerOptions { object, mesh, variant: args.variant, material: Material::default(), fov_y_deg: args.fov, size: (960, 720) })?;
+    viewer::run(ViewerOptions {
+        object,
+        mesh,
+        variant: args.variant,
+        material: Material::default(),
+        fov_y_deg: args.fov,
+        size: (960, 720),
+    })?;
     Ok(ExitCode::SUCCESS)
 }

@@ -27,7 +27,17 @@ fn tmp_path(dir: &tempfile::TempDir, name: &str) -> String {
 fn bakes_a_textured_obj_then_info_reads_it() {
     let dir = tempfile::tempdir().unwrap();
     let out = tmp_path(&dir, "spot.relief");
-    let o = relief(&["bake", &asset("spot/spot_triangulated.obj"), "--texture", &asset("spot/spot_texture.png"), "-r", "64", "-o", &out, "--json"]);
+    let o = relief(&[
+        "bake",
+        &asset("spot/spot_triangulated.obj"),
+        "--texture",
+        &asset("spot/spot_texture.png"),
+        "-r",
+        "64",
+        "-o",
+        &out,
+        "--json",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let report = json(&o);
     let r = &report["results"][0];
@@ -79,7 +89,16 @@ fn rebakes_only_when_something_changed() {
 fn batch_bakes_into_an_out_dir_and_reports_each_model() {
     let dir = tempfile::tempdir().unwrap();
     let outdir = tmp_path(&dir, "assets");
-    let o = relief(&["bake", &asset("box_textured/BoxTextured.glb"), &asset("box_vertex_colors/BoxVertexColors.gltf"), "-r", "16", "--out-dir", &outdir, "--json"]);
+    let o = relief(&[
+        "bake",
+        &asset("box_textured/BoxTextured.glb"),
+        &asset("box_vertex_colors/BoxVertexColors.gltf"),
+        "-r",
+        "16",
+        "--out-dir",
+        &outdir,
+        "--json",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let report = json(&o);
     let results = report["results"].as_array().unwrap();
@@ -93,7 +112,16 @@ fn a_failing_model_in_a_batch_fails_the_run_but_not_the_others() {
     let dir = tempfile::tempdir().unwrap();
     let outdir = tmp_path(&dir, "out");
     let missing = tmp_path(&dir, "missing.obj");
-    let o = relief(&["bake", &missing, &asset("box_textured/BoxTextured.glb"), "-r", "16", "--out-dir", &outdir, "--json"]);
+    let o = relief(&[
+        "bake",
+        &missing,
+        &asset("box_textured/BoxTextured.glb"),
+        "-r",
+        "16",
+        "--out-dir",
+        &outdir,
+        "--json",
+    ]);
     assert_eq!(o.status.code(), Some(1));
     let report = json(&o);
     assert_eq!(report["results"][0]["status"], "failed");
@@ -117,7 +145,11 @@ fn assert_clean_failure(model: &str, extra: &[&str], expect: &str) {
     assert_eq!(lines.len(), 1, "{model}: expected one line, got {err:?}");
     assert!(lines[0].starts_with("error: "), "{err}");
     assert!(lines[0].contains(expect), "{model}: {err:?} does not mention {expect:?}");
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "{model}: something was left on disk");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "{model}: something was left on disk"
+    );
 }
 
 fn write(dir: &tempfile::TempDir, name: &str, bytes: &[u8]) -> String {
@@ -169,7 +201,11 @@ fn a_failed_bake_leaves_the_existing_asset_intact() {
 #[test]
 fn missing_texture_is_a_warning_and_the_factor_is_used() {
     let dir = tempfile::tempdir().unwrap();
-    let obj = write(&dir, "m.obj", b"mtllib m.mtl\nusemtl red\nv -1 -1 0\nv 1 -1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n");
+    let obj = write(
+        &dir,
+        "m.obj",
+        b"mtllib m.mtl\nusemtl red\nv -1 -1 0\nv 1 -1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n",
+    );
     write(&dir, "m.mtl", b"newmtl red\nKd 1 0 0\nmap_Kd gone.png\n");
     let out = tmp_path(&dir, "m.relief");
     let o = relief(&["bake", &obj, "-r", "16", "-o", &out, "--faces", "+z"]);
@@ -198,7 +234,9 @@ fn every_command_has_help_and_usage_errors_exit_2() {
 fn info_on_a_broken_asset_names_the_file() {
     let dir = tempfile::tempdir().unwrap();
     let out = tmp_path(&dir, "b.relief");
-    assert!(relief(&["bake", &asset("box_textured/BoxTextured.glb"), "-r", "8", "-o", &out]).status.success());
+    assert!(relief(&["bake", &asset("box_textured/BoxTextured.glb"), "-r", "8", "-o", &out])
+        .status
+        .success());
     std::fs::write(Path::new(&out).join("px.normal_depth.exr"), b"junk").unwrap();
     let o = relief(&["info", &out]);
     assert_eq!(o.status.code(), Some(1));

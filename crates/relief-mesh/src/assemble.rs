@@ -38,12 +38,19 @@ pub(crate) struct MeshBuilder<'a> {
 
 impl<'a> MeshBuilder<'a> {
     pub fn new(path: &'a Path) -> Self {
-        MeshBuilder { path, mesh: Mesh::default(), report: ImportReport::default() }
+        MeshBuilder {
+            path,
+            mesh: Mesh::default(),
+            report: ImportReport::default(),
+        }
     }
 
     fn invalid(&self, label: &str, message: String) -> MeshError {
         let message = if label.is_empty() { message } else { format!("{label}: {message}") };
-        MeshError::Invalid { path: self.path.to_path_buf(), message }
+        MeshError::Invalid {
+            path: self.path.to_path_buf(),
+            message,
+        }
     }
 
     /// Every index must be in range, and every vertex a triangle uses must be finite.
@@ -59,7 +66,10 @@ impl<'a> MeshBuilder<'a> {
                 if !p.is_finite() {
                     return Err(self.invalid(
                         label,
-                        format!("triangle {t} uses vertex {i}, whose position ({}, {}, {}) is not finite", p.x, p.y, p.z),
+                        format!(
+                            "triangle {t} uses vertex {i}, whose position ({}, {}, {}) is not finite",
+                            p.x, p.y, p.z
+                        ),
                     ));
                 }
             }
@@ -69,7 +79,15 @@ impl<'a> MeshBuilder<'a> {
 
     /// Check, clean and append one part.
     pub fn add(&mut self, part: Part) -> Result<()> {
-        let Part { label, positions, normals, uvs, colors, triangles, material } = part;
+        let Part {
+            label,
+            positions,
+            normals,
+            uvs,
+            colors,
+            triangles,
+            material,
+        } = part;
         self.check(&label, &positions, &triangles)?;
         let n = positions.len();
         self.report.triangles_read += triangles.len() as u64;

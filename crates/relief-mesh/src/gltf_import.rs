@@ -31,7 +31,10 @@ use crate::assemble::{MeshBuilder, Part};
 use crate::{ImportReport, Material, Mesh, MeshError, Result, Texture, Wrap};
 
 pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> {
-    let malformed = |message: String| MeshError::Malformed { path: path.to_path_buf(), message };
+    let malformed = |message: String| MeshError::Malformed {
+        path: path.to_path_buf(),
+        message,
+    };
     let gltf::Gltf { document, blob } = gltf::Gltf::from_slice(bytes).map_err(|e| malformed(e.to_string()))?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let buffers = load_buffers(path, &document, dir, blob)?;
@@ -53,7 +56,9 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
         Some(scene) => scene.nodes().collect(),
         None => {
             // Not rendered by a strict viewer, but the user asked for this file.
-            importer.warnings.push(format!("{}: no scene; using every root node", path.display()));
+            importer
+                .warnings
+                .push(format!("{}: no scene; using every root node", path.display()));
             let mut is_child = vec![false; document.nodes().len()];
             for child in document.nodes().flat_map(|n| n.children()) {
                 is_child[child.index()] = true;
@@ -80,7 +85,13 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
         stack.extend(children.into_iter().rev().map(|c| (c, world, depth + 1)));
     }
 
-    let Importer { builder, materials, warnings, non_triangle_primitives, .. } = importer;
+    let Importer {
+        builder,
+        materials,
+        warnings,
+        non_triangle_primitives,
+        ..
+    } = importer;
     let (mesh, mut report) = builder.finish(materials, warnings)?;
     report.non_triangle_primitives_ignored = non_triangle_primitives;
     Ok((mesh, report))
@@ -107,7 +118,11 @@ impl Importer<'_> {
         let det = linear.determinant();
         // A singular W flattens every triangle, so they are all dropped as degenerate;
         // its normal matrix does not matter.
-        let normal_matrix = if det != 0.0 && det.is_finite() { linear.inverse().transpose() } else { linear };
+        let normal_matrix = if det != 0.0 && det.is_finite() {
+            linear.inverse().transpose()
+        } else {
+            linear
+        };
         let mirrored = det < 0.0;
         for (p, primitive) in mesh.primitives().enumerate() {
             if !matches!(primitive.mode(), Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
@@ -137,7 +152,10 @@ impl Importer<'_> {
         let buffers = self.buffers;
         let reader = primitive.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
         let path = self.path;
-        let malformed = |message: String| MeshError::Malformed { path: path.to_path_buf(), message: format!("{label}: {message}") };
+        let malformed = |message: String| MeshError::Malformed {
+            path: path.to_path_buf(),
+            message: format!("{label}: {message}"),
+        };
         let check = |semantic: &str, accessor: &gltf::Accessor, dims: &[Dimensions], types: &[DataType]| {
             check_accessor(accessor, dims, types).map_err(|e| malformed(format!("{semantic} accessor {}: {e}", accessor.index())))
         };
@@ -147,12 +165,21 @@ impl Importer<'_> {
             return Err(malformed("no POSITION attribute".into()));
         };
         check("POSITION", &accessor, &[Dimensions::Vec3], &[DataType::F32])?;
-        let mut positions: Vec<Vec3> = reader.read_positions().ok_or_else(|| unreadable("POSITION"))?.map(Vec3::from).collect();
+        let mut positions: Vec<Vec3> = reader
+            .read_positions()
+            .ok_or_else(|| unreadable("POSITION"))?
+            .map(Vec3::from)
+            .collect();
         let n = positions.len();
 
         let indices: Vec<u32> = match primitive.indices() {
             Some(accessor) => {
-                check("indices", &accessor, &[Dimensions::Scalar], &[DataType::U8, DataType::U16, DataType::U32])?;
+                check(
+                    "indices",
+                    &accessor,
+                    &[Dimensions::Scalar],
+                    &[DataType::U8, DataType::U16, DataType::U32],
+                )?;
                 reader.read_indices().ok_or_else(|| unreadable("indices"))?.into_u32().collect()
             }
             None => (0..n as u32).collect(),
@@ -179,8 +206,11 @@ impl Importer<'_> {
         let normals = match primitive.get(&Semantic::Normals) {
             Some(accessor) => {
                 check("NORMAL", &accessor, &[Dimensions::Vec3], &[DataType::F32])?;
-                let normals: Vec<Vec3> =
-                    reader.read_normals().ok_or_else(|| unreadable("NORMAL"))?.map(|v| *normal_matrix * Vec3::from(v)).collect();
+                let normals: Vec<Vec3> = reader
+                    .read_normals()
+                    .ok_or_else(|| unreadable("NORMAL"))?
+                    .map(|v| *normal_matrix * Vec3::from(v))
+                    .collect();
                 same_count("NORMAL", normals.len())?;
                 Some(normals)
             }
@@ -190,9 +220,18 @@ impl Importer<'_> {
         let uv_semantic = format!("TEXCOORD_{uv_set}");
         let uvs = match primitive.get(&Semantic::TexCoords(uv_set)) {
             Some(accessor) => {
-                check(&uv_semantic, &accessor, &[Dimensions::Vec2], &[DataType::F32, DataType::U8, DataType::U16])?;
-                let uvs: Vec<Vec2> =
-                    reader.read_tex_coords(uv_set).ok_or_else(|| unreadable(&uv_semantic))?.into_f32().map(Vec2::from).collect();
+                check(
+                    &uv_semantic,
+                    &accessor,
+                    &[Dimensions::Vec2],
+                    &[DataType::F32, DataType::U8, DataType::U16],
+                )?;
+                let uvs: Vec<Vec2> = reader
+                    .read_tex_coords(uv_set)
+                    .ok_or_else(|| unreadable(&uv_semantic))?
+                    .into_f32()
+                    .map(Vec2::from)
+                    .collect();
                 same_count(&uv_semantic, uvs.len())?;
                 Some(uvs)
             }
@@ -209,16 +248,33 @@ impl Importer<'_> {
 
         let colors = match primitive.get(&Semantic::Colors(0)) {
             Some(accessor) => {
-                check("COLOR_0", &accessor, &[Dimensions::Vec3, Dimensions::Vec4], &[DataType::F32, DataType::U8, DataType::U16])?;
-                let colors: Vec<Vec4> =
-                    reader.read_colors(0).ok_or_else(|| unreadable("COLOR_0"))?.into_rgba_f32().map(Vec4::from).collect();
+                check(
+                    "COLOR_0",
+                    &accessor,
+                    &[Dimensions::Vec3, Dimensions::Vec4],
+                    &[DataType::F32, DataType::U8, DataType::U16],
+                )?;
+                let colors: Vec<Vec4> = reader
+                    .read_colors(0)
+                    .ok_or_else(|| unreadable("COLOR_0"))?
+                    .into_rgba_f32()
+                    .map(Vec4::from)
+                    .collect();
                 same_count("COLOR_0", colors.len())?;
                 Some(colors)
             }
             None => None,
         };
 
-        Ok(Part { label, positions, normals, uvs, colors, triangles, material })
+        Ok(Part {
+            label,
+            positions,
+            normals,
+            uvs,
+            colors,
+            triangles,
+            material,
+        })
     }
 
     /// Our material index for a glTF material, converting it on first use, and the UV
@@ -234,7 +290,11 @@ impl Importer<'_> {
             (None, Some(i)) => format!("material {i}"),
             (None, None) => "default".to_owned(),
         };
-        let mut converted = Material { name, base_color_factor: Vec4::from(pbr.base_color_factor()), ..Material::default() };
+        let mut converted = Material {
+            name,
+            base_color_factor: Vec4::from(pbr.base_color_factor()),
+            ..Material::default()
+        };
         let mut uv_set = 0;
         if let Some(info) = pbr.base_color_texture() {
             uv_set = info.tex_coord();
@@ -262,10 +322,12 @@ impl Importer<'_> {
         let decoded = if uri.is_some_and(|u| percent_decode(u).is_none()) {
             Err("its URI is not valid percent-encoded UTF-8".to_owned())
         } else {
-            gltf::image::Data::from_source(image.source(), Some(self.dir), self.buffers).map_err(|e| e.to_string()).and_then(|data| {
-                let rgba = rgba8(&data).ok_or_else(|| format!("unexpected pixel data ({:?})", data.format))?;
-                Ok(Texture::from_srgb8(data.width, data.height, &rgba, source.clone()))
-            })
+            gltf::image::Data::from_source(image.source(), Some(self.dir), self.buffers)
+                .map_err(|e| e.to_string())
+                .and_then(|data| {
+                    let rgba = rgba8(&data).ok_or_else(|| format!("unexpected pixel data ({:?})", data.format))?;
+                    Ok(Texture::from_srgb8(data.width, data.height, &rgba, source.clone()))
+                })
         };
         let texture = match decoded {
             Ok(texture) => Some(Arc::new(texture)),
@@ -300,15 +362,22 @@ pub(crate) fn assemble_triangles(mode: Mode, indices: &[u32]) -> Vec<[u32; 3]> {
     let n = indices.len();
     match mode {
         Mode::Triangles => indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
-        Mode::TriangleStrip => (0..n.saturating_sub(2)).map(|i| [indices[i], indices[i + 1 + i % 2], indices[i + 2 - i % 2]]).collect(),
-        Mode::TriangleFan => (0..n.saturating_sub(2)).map(|i| [indices[i + 1], indices[i + 2], indices[0]]).collect(),
+        Mode::TriangleStrip => (0..n.saturating_sub(2))
+            .map(|i| [indices[i], indices[i + 1 + i % 2], indices[i + 2 - i % 2]])
+            .collect(),
+        Mode::TriangleFan => (0..n.saturating_sub(2))
+            .map(|i| [indices[i + 1], indices[i + 2], indices[0]])
+            .collect(),
         _ => Vec::new(),
     }
 }
 
 /// Load every buffer. A missing external file is an `Io` error naming that file.
 fn load_buffers(path: &Path, document: &gltf::Document, dir: &Path, mut blob: Option<Vec<u8>>) -> Result<Vec<gltf::buffer::Data>> {
-    let malformed = |message: String| MeshError::Malformed { path: path.to_path_buf(), message };
+    let malformed = |message: String| MeshError::Malformed {
+        path: path.to_path_buf(),
+        message,
+    };
     let mut buffers = Vec::with_capacity(document.buffers().len());
     for buffer in document.buffers() {
         let external = match buffer.source() {
@@ -320,11 +389,19 @@ fn load_buffers(path: &Path, document: &gltf::Document, dir: &Path, mut blob: Op
             _ => None,
         };
         let data = gltf::buffer::Data::from_source_and_blob(buffer.source(), Some(dir), &mut blob).map_err(|e| match (e, &external) {
-            (gltf::Error::Io(source), Some(file)) => MeshError::Io { path: file.clone(), error: source },
+            (gltf::Error::Io(source), Some(file)) => MeshError::Io {
+                path: file.clone(),
+                error: source,
+            },
             (e, _) => malformed(format!("buffer {}: {e}", buffer.index())),
         })?;
         if data.len() < buffer.length() {
-            return Err(malformed(format!("buffer {} holds {} bytes but declares {}", buffer.index(), data.len(), buffer.length())));
+            return Err(malformed(format!(
+                "buffer {} holds {} bytes but declares {}",
+                buffer.index(),
+                data.len(),
+                buffer.length()
+            )));
         }
         buffers.push(data);
     }
@@ -336,7 +413,11 @@ fn check_views(document: &gltf::Document, buffers: &[gltf::buffer::Data]) -> std
     for view in document.views() {
         let len = buffers.get(view.buffer().index()).map_or(0, |b| b.len());
         if view.offset().checked_add(view.length()).is_none_or(|end| end > len) {
-            return Err(format!("buffer view {} runs past the end of buffer {}", view.index(), view.buffer().index()));
+            return Err(format!(
+                "buffer view {} runs past the end of buffer {}",
+                view.index(),
+                view.buffer().index()
+            ));
         }
     }
     Ok(())
@@ -345,7 +426,11 @@ fn check_views(document: &gltf::Document, buffers: &[gltf::buffer::Data]) -> std
 /// Check what gltf's readers assume about an accessor.
 fn check_accessor(accessor: &gltf::Accessor, dims: &[Dimensions], types: &[DataType]) -> std::result::Result<(), String> {
     if !dims.contains(&accessor.dimensions()) || !types.contains(&accessor.data_type()) {
-        return Err(format!("unsupported type {:?} of {:?}", accessor.dimensions(), accessor.data_type()));
+        return Err(format!(
+            "unsupported type {:?} of {:?}",
+            accessor.dimensions(),
+            accessor.data_type()
+        ));
     }
     let count = accessor.count();
     if count == 0 {
@@ -355,9 +440,15 @@ fn check_accessor(accessor: &gltf::Accessor, dims: &[Dimensions], types: &[DataT
     let fits = |view: &gltf::buffer::View, offset: usize, count: usize, size: usize| -> std::result::Result<(), String> {
         let stride = view.stride().unwrap_or(size);
         if stride < size {
-            return Err(format!("buffer view {} has a stride of {stride} bytes, less than the {size}-byte element", view.index()));
+            return Err(format!(
+                "buffer view {} has a stride of {stride} bytes, less than the {size}-byte element",
+                view.index()
+            ));
         }
-        let end = stride.checked_mul(count - 1).and_then(|s| s.checked_add(offset)).and_then(|s| s.checked_add(size));
+        let end = stride
+            .checked_mul(count - 1)
+            .and_then(|s| s.checked_add(offset))
+            .and_then(|s| s.checked_add(size));
         if end.is_none_or(|end| end > view.length()) {
             return Err(format!("runs past the end of buffer view {}", view.index()));
         }
@@ -389,7 +480,11 @@ fn percent_decode(uri: &str) -> Option<String> {
     let mut i = 0;
     while i < bytes.len() {
         let hex = |b: u8| (b as char).to_digit(16);
-        match (bytes[i], bytes.get(i + 1).copied().and_then(hex), bytes.get(i + 2).copied().and_then(hex)) {
+        match (
+            bytes[i],
+            bytes.get(i + 1).copied().and_then(hex),
+            bytes.get(i + 2).copied().and_then(hex),
+        ) {
             (b'%', Some(h), Some(l)) => {
                 out.push((h * 16 + l) as u8);
                 i += 3;
@@ -475,7 +570,10 @@ mod tests {
 
     #[test]
     fn strips_keep_their_orientation() {
-        assert_eq!(assemble_triangles(Mode::TriangleStrip, &[0, 1, 2, 3, 4]), [[0, 1, 2], [1, 3, 2], [2, 3, 4]]);
+        assert_eq!(
+            assemble_triangles(Mode::TriangleStrip, &[0, 1, 2, 3, 4]),
+            [[0, 1, 2], [1, 3, 2], [2, 3, 4]]
+        );
         assert_eq!(assemble_triangles(Mode::TriangleFan, &[0, 1, 2, 3]), [[1, 2, 0], [2, 3, 0]]);
         assert_eq!(assemble_triangles(Mode::Triangles, &[0, 1, 2, 3, 4]), [[0, 1, 2]]);
         assert!(assemble_triangles(Mode::TriangleStrip, &[0, 1]).is_empty());
@@ -484,7 +582,12 @@ mod tests {
     #[test]
     fn pixels_expand_to_rgba8() {
         use gltf::image::{Data, Format};
-        let data = |format, pixels: Vec<u8>| Data { pixels, format, width: 1, height: 1 };
+        let data = |format, pixels: Vec<u8>| Data {
+            pixels,
+            format,
+            width: 1,
+            height: 1,
+        };
         let grey16 = 0x8080u16.to_ne_bytes().to_vec();
         assert_eq!(rgba8(&data(Format::R16, grey16)).as_deref(), Some(&[128, 128, 128, 255][..]));
         assert_eq!(rgba8(&data(Format::R8G8, vec![7, 9])).as_deref(), Some(&[7, 7, 7, 9][..]));

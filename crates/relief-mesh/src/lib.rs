@@ -24,11 +24,11 @@ mod error;
 mod gltf_import;
 mod material;
 mod mesh;
-pub mod shapes;
 mod mtl;
 mod normals;
 mod obj;
 mod obj_scan;
+pub mod shapes;
 mod textures;
 
 pub use error::{MeshError, Result};
@@ -79,7 +79,10 @@ impl Format {
 /// asked for it, so a file that is missing or does not decode is an error.
 pub fn load(path: &Path, options: &LoadOptions) -> Result<(Mesh, ImportReport)> {
     let format = Format::of(path)?;
-    let bytes = std::fs::read(path).map_err(|source| MeshError::Io { path: path.to_path_buf(), error: source })?;
+    let bytes = std::fs::read(path).map_err(|source| MeshError::Io {
+        path: path.to_path_buf(),
+        error: source,
+    })?;
     let (mut mesh, mut report) = match format {
         Format::Obj => obj::import(path, &bytes)?,
         Format::Gltf => gltf_import::import(path, &bytes)?,

@@ -79,7 +79,12 @@ impl Texture {
             .chunks_exact(4)
             .map(|p| Vec4::new(lut[p[0] as usize], lut[p[1] as usize], lut[p[2] as usize], p[3] as f32 / 255.0))
             .collect();
-        Texture { width, height, texels, source: source.into() }
+        Texture {
+            width,
+            height,
+            texels,
+            source: source.into(),
+        }
     }
 
     pub fn texel(&self, x: u32, y: u32) -> Vec4 {
@@ -113,7 +118,12 @@ impl Texture {
             .decode()
             .map_err(|e| e.to_string())?
             .to_rgba8();
-        Ok(Texture::from_srgb8(img.width(), img.height(), img.as_raw(), path.display().to_string()))
+        Ok(Texture::from_srgb8(
+            img.width(),
+            img.height(),
+            img.as_raw(),
+            path.display().to_string(),
+        ))
     }
 }
 
@@ -130,7 +140,11 @@ pub fn srgb_to_linear(c: u8) -> f32 {
 /// Linear value in [0, 1] to 8-bit sRGB (rounded; clamped).
 pub fn linear_to_srgb(c: f32) -> u8 {
     let c = if c.is_finite() { c.clamp(0.0, 1.0) } else { 0.0 };
-    let s = if c <= 0.0031308 { c * 12.92 } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 };
+    let s = if c <= 0.0031308 {
+        c * 12.92
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    };
     (s * 255.0 + 0.5).floor().clamp(0.0, 255.0) as u8
 }
 
@@ -157,9 +171,20 @@ mod tests {
 
     #[test]
     fn bilinear_hits_texel_centres() {
-        let t = Texture { width: 2, height: 1, texels: vec![Vec4::ZERO, Vec4::ONE], source: String::new() };
-        assert_eq!(t.sample_bilinear(Vec2::new(0.25, 0.5), Wrap::ClampToEdge, Wrap::ClampToEdge), Vec4::ZERO);
-        assert_eq!(t.sample_bilinear(Vec2::new(0.75, 0.5), Wrap::ClampToEdge, Wrap::ClampToEdge), Vec4::ONE);
+        let t = Texture {
+            width: 2,
+            height: 1,
+            texels: vec![Vec4::ZERO, Vec4::ONE],
+            source: String::new(),
+        };
+        assert_eq!(
+            t.sample_bilinear(Vec2::new(0.25, 0.5), Wrap::ClampToEdge, Wrap::ClampToEdge),
+            Vec4::ZERO
+        );
+        assert_eq!(
+            t.sample_bilinear(Vec2::new(0.75, 0.5), Wrap::ClampToEdge, Wrap::ClampToEdge),
+            Vec4::ONE
+        );
         assert!((t.sample_bilinear(Vec2::new(0.5, 0.5), Wrap::ClampToEdge, Wrap::ClampToEdge).x - 0.5).abs() < 1e-6);
     }
 }

@@ -51,7 +51,8 @@ impl Mesh {
         self.uvs.extend(other.uvs);
         self.colors.extend(other.colors);
         self.triangles.extend(other.triangles.into_iter().map(|t| t.map(|i| i + base)));
-        self.triangle_materials.extend(other.triangle_materials.into_iter().map(|m| m + material_base));
+        self.triangle_materials
+            .extend(other.triangle_materials.into_iter().map(|m| m + material_base));
         self.materials.extend(other.materials);
     }
 }

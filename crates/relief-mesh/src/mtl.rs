@@ -45,7 +45,9 @@ pub(crate) fn resolve(dir: &Path, written: &str) -> Result<PathBuf, PathBuf> {
     if direct.is_file() {
         return Ok(direct);
     }
-    let Some(name) = Path::new(&written).file_name() else { return Err(direct) };
+    let Some(name) = Path::new(&written).file_name() else {
+        return Err(direct);
+    };
     let beside = dir.join(name);
     if beside.is_file() {
         return Ok(beside);
@@ -102,7 +104,10 @@ pub(crate) fn parse_texture_statement(text: &str) -> Option<TextureStatement<'_>
     let first = words.next()?;
     // `first` is a subslice of `text`; the file name runs from it to the end of the line.
     let start = first.as_ptr() as usize - text.as_ptr() as usize;
-    Some(TextureStatement { file: text[start..].trim_end(), clamp })
+    Some(TextureStatement {
+        file: text[start..].trim_end(),
+        clamp,
+    })
 }
 
 #[cfg(test)]
@@ -119,11 +124,26 @@ mod tests {
         assert_eq!(file("-bm 1.0 wood.png"), Some("wood.png"));
         assert_eq!(file("-o 0.5 0.5 -s 2 -mm 0 1 my wood.png"), Some("my wood.png"));
         assert_eq!(file("-s 1 1 1 -t 0 0 0 .\\wood.jpg"), Some(".\\wood.jpg"));
-        assert_eq!(file("-blendu on -blendv off -bm 0.2 -imfchan r -texres 512 -type sphere wood.png"), Some("wood.png"));
+        assert_eq!(
+            file("-blendu on -blendv off -bm 0.2 -imfchan r -texres 512 -type sphere wood.png"),
+            Some("wood.png")
+        );
         assert_eq!(file("-bm 1.0"), None);
         assert_eq!(file(""), None);
-        assert_eq!(parse_texture_statement("-clamp on a.png"), Some(TextureStatement { file: "a.png", clamp: true }));
-        assert_eq!(parse_texture_statement("-clamp off a.png"), Some(TextureStatement { file: "a.png", clamp: false }));
+        assert_eq!(
+            parse_texture_statement("-clamp on a.png"),
+            Some(TextureStatement {
+                file: "a.png",
+                clamp: true
+            })
+        );
+        assert_eq!(
+            parse_texture_statement("-clamp off a.png"),
+            Some(TextureStatement {
+                file: "a.png",
+                clamp: false
+            })
+        );
     }
 
     #[test]

@@ -113,7 +113,13 @@ mod tests {
     #[test]
     fn smooth_normals_are_area_weighted() {
         // Two faces sharing vertex 0: a big one facing +Z and a small one facing +X.
-        let p = [Vec3::ZERO, Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 2.0, 0.0), Vec3::new(0.0, 0.1, 0.0), Vec3::new(0.0, 0.0, 0.1)];
+        let p = [
+            Vec3::ZERO,
+            Vec3::new(2.0, 0.0, 0.0),
+            Vec3::new(0.0, 2.0, 0.0),
+            Vec3::new(0.0, 0.1, 0.0),
+            Vec3::new(0.0, 0.0, 0.1),
+        ];
         let n = smooth(&p, &[[0, 1, 2], [0, 3, 4]]);
         let expected = DVec3::new(0.01, 0.0, 4.0).normalize().as_vec3();
         assert!((n[0] - expected).length() < 1e-6, "{:?}", n[0]);

@@ -49,10 +49,14 @@ impl Kind {
 }
 
 pub(crate) fn scan(path: &Path, text: &str) -> Result<Scan> {
-    let malformed =
-        |line: usize, message: String| MeshError::Malformed { path: path.to_path_buf(), message: format!("line {line}: {message}") };
-    let invalid =
-        |line: usize, message: String| MeshError::Invalid { path: path.to_path_buf(), message: format!("line {line}: {message}") };
+    let malformed = |line: usize, message: String| MeshError::Malformed {
+        path: path.to_path_buf(),
+        message: format!("line {line}: {message}"),
+    };
+    let invalid = |line: usize, message: String| MeshError::Invalid {
+        path: path.to_path_buf(),
+        message: format!("line {line}: {message}"),
+    };
 
     // Totals first: absolute indices may refer forward, as long as tobj has read the
     // vertex by the end of the object.
@@ -126,10 +130,16 @@ pub(crate) fn scan(path: &Path, text: &str) -> Result<Scan> {
                             };
                             index
                         } else {
-                            return Err(invalid(number, format!("triangle {t} refers to {noun} 0, but OBJ indices start at 1")));
+                            return Err(invalid(
+                                number,
+                                format!("triangle {t} refers to {noun} 0, but OBJ indices start at 1"),
+                            ));
                         };
                         if slot == 0 && nonfinite.contains(&index) {
-                            return Err(invalid(number, format!("triangle {t} uses vertex {}, whose position is not finite", index + 1)));
+                            return Err(invalid(
+                                number,
+                                format!("triangle {t} uses vertex {}, whose position is not finite", index + 1),
+                            ));
                         }
                     }
                     if parts.any(|p| !p.is_empty()) {
@@ -210,7 +220,10 @@ mod tests {
             message(&format!("{verts}f -1 -2 -4\n")),
             "m.obj: line 4: triangle 0 refers to vertex -4 (relative) but it is preceded by 3 vertices"
         );
-        assert_eq!(message(&format!("{verts}f 0 1 2\n")), "m.obj: line 4: triangle 0 refers to vertex 0, but OBJ indices start at 1");
+        assert_eq!(
+            message(&format!("{verts}f 0 1 2\n")),
+            "m.obj: line 4: triangle 0 refers to vertex 0, but OBJ indices start at 1"
+        );
         assert_eq!(
             message(&format!("{verts}vt 0 0\nf 1/1 2/-9 3/1\n")),
             "m.obj: line 5: triangle 0 refers to texture coordinate -9 (relative) but it is preceded by 1 texture coordinate"
@@ -223,9 +236,18 @@ mod tests {
 
     #[test]
     fn parse_errors_and_non_finite_vertices() {
-        assert_eq!(message("v 0 0 zero\n"), "m.obj: malformed file: line 1: cannot parse vertex 'v 0 0 zero'");
-        assert_eq!(message("v 0 0 0\nf 1 1 x\n"), "m.obj: malformed file: line 2: cannot parse face corner 'x'");
-        assert_eq!(message("v 0 0 0\nf 1/1/1/1 1 1\n"), "m.obj: malformed file: line 2: face corner '1/1/1/1' has more than three indices");
+        assert_eq!(
+            message("v 0 0 zero\n"),
+            "m.obj: malformed file: line 1: cannot parse vertex 'v 0 0 zero'"
+        );
+        assert_eq!(
+            message("v 0 0 0\nf 1 1 x\n"),
+            "m.obj: malformed file: line 2: cannot parse face corner 'x'"
+        );
+        assert_eq!(
+            message("v 0 0 0\nf 1/1/1/1 1 1\n"),
+            "m.obj: malformed file: line 2: face corner '1/1/1/1' has more than three indices"
+        );
         assert_eq!(
             message("v 0 0 0\nv nan 0 0\nv 1e39 0 0\nf 1 2 3\n"),
             "m.obj: line 4: triangle 0 uses vertex 2, whose position is not finite"

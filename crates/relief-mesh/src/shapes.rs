@@ -12,7 +12,10 @@ use crate::{Material, Mesh};
 /// triangle is wound counter-clockwise around the normals `f` gives, whatever the
 /// orientation of the parametrisation.
 pub fn parametric(nu: usize, nv: usize, material: Material, f: impl Fn(f64, f64) -> (DVec3, DVec3)) -> Mesh {
-    let mut mesh = Mesh { materials: vec![material], ..Default::default() };
+    let mut mesh = Mesh {
+        materials: vec![material],
+        ..Default::default()
+    };
     for j in 0..=nv {
         for i in 0..=nu {
             let (p, n) = f(i as f64 / nu as f64, j as f64 / nv as f64);
@@ -61,7 +64,10 @@ pub fn torus(big_r: f64, r: f64, nu: usize, nv: usize, material: Material) -> Me
 
 /// An axis-aligned box as 12 flat-shaded triangles.
 pub fn cuboid(lo: DVec3, hi: DVec3, material: Material) -> Mesh {
-    let mut mesh = Mesh { materials: vec![material], ..Default::default() };
+    let mut mesh = Mesh {
+        materials: vec![material],
+        ..Default::default()
+    };
     let (c, half) = ((lo + hi) * 0.5, (hi - lo) * 0.5);
     for axis in 0..3 {
         for sign in [1.0, -1.0] {

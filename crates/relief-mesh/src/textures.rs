@@ -12,11 +12,22 @@ use crate::{MeshError, Result, Texture};
 /// Decode a PNG or JPEG file as an sRGB base-colour texture. The error names the file:
 /// it is `Io` when the file cannot be read and `Malformed` when it does not decode.
 pub(crate) fn read_texture(path: &Path) -> Result<Texture> {
-    let bytes = std::fs::read(path).map_err(|source| MeshError::Io { path: path.to_path_buf(), error: source })?;
+    let bytes = std::fs::read(path).map_err(|source| MeshError::Io {
+        path: path.to_path_buf(),
+        error: source,
+    })?;
     let image = image::load_from_memory(&bytes)
-        .map_err(|e| MeshError::Malformed { path: path.to_path_buf(), message: format!("cannot decode image: {e}") })?
+        .map_err(|e| MeshError::Malformed {
+            path: path.to_path_buf(),
+            message: format!("cannot decode image: {e}"),
+        })?
         .to_rgba8();
-    Ok(Texture::from_srgb8(image.width(), image.height(), image.as_raw(), path.display().to_string()))
+    Ok(Texture::from_srgb8(
+        image.width(),
+        image.height(),
+        image.as_raw(),
+        path.display().to_string(),
+    ))
 }
 
 /// Textures by resolved path. A failure is remembered too, as its message.
@@ -27,6 +38,9 @@ pub(crate) struct TextureCache {
 
 impl TextureCache {
     pub fn load(&mut self, path: &Path) -> Result<Arc<Texture>, String> {
-        self.by_path.entry(path.to_path_buf()).or_insert_with(|| read_texture(path).map(Arc::new).map_err(|e| e.to_string())).clone()
+        self.by_path
+            .entry(path.to_path_buf())
+            .or_insert_with(|| read_texture(path).map(Arc::new).map_err(|e| e.to_string()))
+            .clone()
     }
 }

@@ -16,7 +16,10 @@ macro_rules! asset {
 
 fn assert_bounds(mesh: &Mesh, lo: Vec3, hi: Vec3, tolerance: f32) {
     let (l, h) = mesh.bounds();
-    assert!((l - lo).abs().max_element() < tolerance && (h - hi).abs().max_element() < tolerance, "bounds {l} – {h}");
+    assert!(
+        (l - lo).abs().max_element() < tolerance && (h - hi).abs().max_element() < tolerance,
+        "bounds {l} – {h}"
+    );
 }
 
 /// Every mesh invariant the other crates rely on.
@@ -100,7 +103,10 @@ fn spot() {
     assert!(report.warnings.is_empty(), "{:?}", report.warnings);
     assert_bounds(&mesh, Vec3::new(-0.4716, -0.7368, -0.6689), Vec3::new(0.4716, 0.9536, 1.049), 1e-3);
     // A few of spot's `vt` lie just outside the unit square (down to -0.052).
-    assert!(mesh.uvs.iter().all(|uv| (-0.1..=1.1).contains(&uv.x) && (-0.1..=1.1).contains(&uv.y)));
+    assert!(mesh
+        .uvs
+        .iter()
+        .all(|uv| (-0.1..=1.1).contains(&uv.x) && (-0.1..=1.1).contains(&uv.y)));
     // A closed genus-0 surface: the generated normals point away from the centroid
     // on the whole, and agree with the winding of each triangle.
     for t in 0..mesh.triangle_count() {
@@ -111,7 +117,9 @@ fn spot() {
     }
 
     // spot has no .mtl; the texture is named on the command line.
-    let options = LoadOptions { texture: Some(asset!("spot/spot_texture.png").to_path_buf()) };
+    let options = LoadOptions {
+        texture: Some(asset!("spot/spot_texture.png").to_path_buf()),
+    };
     let (mesh, _) = load(path, &options).unwrap();
     let texture = mesh.materials[0].base_color_texture.as_ref().expect("texture option");
     assert_eq!((texture.width, texture.height), (1024, 1024));
@@ -130,9 +138,18 @@ fn spider() {
     assert_eq!(report.degenerate_dropped, 56);
     assert!(!report.normals_generated);
     assert!(report.warnings.is_empty(), "{:?}", report.warnings);
-    assert_bounds(&mesh, Vec3::new(-92.6552, -42.2338, -106.6912), Vec3::new(57.9362, 37.504, 86.6912), 1e-3);
+    assert_bounds(
+        &mesh,
+        Vec3::new(-92.6552, -42.2338, -106.6912),
+        Vec3::new(57.9362, 37.504, 86.6912),
+        1e-3,
+    );
     assert_eq!(mesh.materials.len(), 4, "4 of the 5 MTL materials are used");
     for m in &mesh.materials {
-        assert!(m.base_color_texture.is_some(), "material {} has its texture despite the .\\ path", m.name);
+        assert!(
+            m.base_color_texture.is_some(),
+            "material {} has its texture despite the .\\ path",
+            m.name
+        );
     }
 }

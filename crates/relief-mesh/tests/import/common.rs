@@ -29,7 +29,9 @@ pub fn load_err(path: &Path) -> String {
 /// PNG bytes of a `w`×`h` image of one colour.
 pub fn png(w: u32, h: u32, rgba: [u8; 4]) -> Vec<u8> {
     let mut bytes = std::io::Cursor::new(Vec::new());
-    image::RgbaImage::from_pixel(w, h, image::Rgba(rgba)).write_to(&mut bytes, image::ImageFormat::Png).unwrap();
+    image::RgbaImage::from_pixel(w, h, image::Rgba(rgba))
+        .write_to(&mut bytes, image::ImageFormat::Png)
+        .unwrap();
     bytes.into_inner()
 }
 
@@ -64,14 +66,20 @@ impl Gltf {
         while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
-        self.views.push(json(&format!(r#"{{"buffer":0,"byteOffset":{},"byteLength":{}}}"#, self.bin.len(), bytes.len())));
+        self.views.push(json(&format!(
+            r#"{{"buffer":0,"byteOffset":{},"byteLength":{}}}"#,
+            self.bin.len(),
+            bytes.len()
+        )));
         self.bin.extend_from_slice(bytes);
         self.views.len() - 1
     }
 
     fn accessor(&mut self, bytes: &[u8], component: u32, count: usize, ty: &str, extra: &str) -> usize {
         let view = self.view(bytes);
-        self.accessors.push(json(&format!(r#"{{"bufferView":{view},"componentType":{component},"count":{count},"type":"{ty}"{extra}}}"#)));
+        self.accessors.push(json(&format!(
+            r#"{{"bufferView":{view},"componentType":{component},"count":{count},"type":"{ty}"{extra}}}"#
+        )));
         self.accessors.len() - 1
     }
 
@@ -86,8 +94,19 @@ impl Gltf {
         }
         let bytes: Vec<u8> = data.iter().flatten().flat_map(|f| f.to_le_bytes()).collect();
         // NaN makes min/max meaningless (and JSON has no NaN); gltf only needs them present.
-        let fmt = |v: [f32; 3]| format!("[{}]", v.map(|x| if x.is_finite() { x } else { 0.0 }).map(|x| x.to_string()).join(","));
-        self.accessor(&bytes, 5126, data.len(), "VEC3", &format!(r#","min":{},"max":{}"#, fmt(lo), fmt(hi)))
+        let fmt = |v: [f32; 3]| {
+            format!(
+                "[{}]",
+                v.map(|x| if x.is_finite() { x } else { 0.0 }).map(|x| x.to_string()).join(",")
+            )
+        };
+        self.accessor(
+            &bytes,
+            5126,
+            data.len(),
+            "VEC3",
+            &format!(r#","min":{},"max":{}"#, fmt(lo), fmt(hi)),
+        )
     }
 
     pub fn vec2(&mut self, data: &[[f32; 2]]) -> usize {

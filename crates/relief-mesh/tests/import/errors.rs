@@ -69,21 +69,32 @@ fn out_of_range_indices_are_invalid() {
     let obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 3\nf 3 2 900\n";
     let error = load(&write(dir.path(), "far.obj", obj), &LoadOptions::default()).unwrap_err();
     assert!(matches!(error, MeshError::Invalid { .. }));
-    assert!(error.to_string().ends_with("far.obj: line 6: triangle 2 refers to vertex 900 but there are 3 vertices"), "{error}");
+    assert!(
+        error
+            .to_string()
+            .ends_with("far.obj: line 6: triangle 2 refers to vertex 900 but there are 3 vertices"),
+        "{error}"
+    );
 
     let mut f = Gltf::default();
     f.vec3(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);
     f.indices_u16(&[0, 1, 2, 2, 1, 5]);
     let rest = r#"{"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],"meshes":[{"primitives":[{"attributes":{"POSITION":0},"indices":1}]}]}"#;
     let message = load_err(&f.write(dir.path(), "far.gltf", rest));
-    assert!(message.ends_with("far.gltf: node 0 mesh 0 primitive 0: triangle 1 refers to vertex 5 but there are 3 vertices"), "{message}");
+    assert!(
+        message.ends_with("far.gltf: node 0 mesh 0 primitive 0: triangle 1 refers to vertex 5 but there are 3 vertices"),
+        "{message}"
+    );
 }
 
 #[test]
 fn non_finite_positions_used_by_a_triangle_are_invalid() {
     let dir = tempfile::tempdir().unwrap();
     let message = load_err(&write(dir.path(), "nan.obj", "v 0 0 0\nv NaN 0 0\nv 0 1 0\nv inf 0 0\nf 1 2 3\n"));
-    assert!(message.ends_with("nan.obj: line 5: triangle 0 uses vertex 2, whose position is not finite"), "{message}");
+    assert!(
+        message.ends_with("nan.obj: line 5: triangle 0 uses vertex 2, whose position is not finite"),
+        "{message}"
+    );
     // An unused non-finite vertex is harmless.
     let (mesh, _) = load_ok(&write(dir.path(), "unused.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv inf 0 0\nf 1 2 3\n"));
     assert_eq!(mesh.triangle_count(), 1);
@@ -103,7 +114,11 @@ fn empty_meshes_are_invalid() {
     let dir = tempfile::tempdir().unwrap();
     let message = load_err(&write(dir.path(), "empty.obj", "# nothing\nv 0 0 0\n"));
     assert!(message.ends_with("empty.obj: no triangles"), "{message}");
-    let message = load_err(&write(dir.path(), "empty.gltf", r#"{"asset":{"version":"2.0"},"scenes":[{"nodes":[]}]}"#));
+    let message = load_err(&write(
+        dir.path(),
+        "empty.gltf",
+        r#"{"asset":{"version":"2.0"},"scenes":[{"nodes":[]}]}"#,
+    ));
     assert!(message.ends_with("empty.gltf: no triangles"), "{message}");
 }
 
@@ -157,6 +172,10 @@ fn obj_index_overflow_does_not_panic() {
     let text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\nf 1/-4611686018427387904 2/1 3/1\n";
     let message = load_err(&write(dir.path(), "huge.obj", text));
     assert!(message.contains("line 6: triangle 0 refers to texture coordinate"), "{message}");
-    let message = load_err(&write(dir.path(), "huge2.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//99999999999999999999\n"));
+    let message = load_err(&write(
+        dir.path(),
+        "huge2.obj",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//99999999999999999999\n",
+    ));
     assert!(message.contains("line 5"), "{message}");
 }

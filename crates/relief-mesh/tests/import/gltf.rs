@@ -73,7 +73,11 @@ fn a_mirroring_transform_flips_the_winding() {
     let g = geometric_normal(&mesh, 0);
     assert!(close(g, Vec3::Z), "{g}");
     for &i in &mesh.triangles[0] {
-        assert!(mesh.normals[i as usize].dot(g) > 0.99, "vertex normal {} disagrees with {g}", mesh.normals[i as usize]);
+        assert!(
+            mesh.normals[i as usize].dot(g) > 0.99,
+            "vertex normal {} disagrees with {g}",
+            mesh.normals[i as usize]
+        );
     }
     assert!(mesh.positions.iter().all(|p| p.x <= 0.0));
 }
@@ -94,7 +98,11 @@ fn strips_and_fans_become_counter_clockwise_triangles() {
     assert_eq!(mesh.triangle_count(), 6);
     assert!(report.normals_generated);
     for t in 0..6 {
-        assert!(close(geometric_normal(&mesh, t), Vec3::Z), "triangle {t}: {}", geometric_normal(&mesh, t));
+        assert!(
+            close(geometric_normal(&mesh, t), Vec3::Z),
+            "triangle {t}: {}",
+            geometric_normal(&mesh, t)
+        );
     }
     assert!(mesh.normals.iter().all(|&n| close(n, Vec3::Z)));
 }
@@ -125,7 +133,14 @@ fn color_0_and_the_default_material() {
         "meshes":[{"primitives":[{"attributes":{"POSITION":0,"NORMAL":1,"COLOR_0":2}}]}]}"#;
     let (mesh, _) = load_ok(&f.write(dir.path(), "colors.gltf", rest));
     let colors: Vec<Vec4> = mesh.triangles[0].iter().map(|&i| mesh.colors[i as usize]).collect();
-    assert_eq!(colors, [Vec4::new(1.0, 0.0, 0.0, 1.0), Vec4::new(0.0, 1.0, 0.0, 128.0 / 255.0), Vec4::new(0.0, 0.0, 1.0, 0.0)]);
+    assert_eq!(
+        colors,
+        [
+            Vec4::new(1.0, 0.0, 0.0, 1.0),
+            Vec4::new(0.0, 1.0, 0.0, 128.0 / 255.0),
+            Vec4::new(0.0, 0.0, 1.0, 0.0)
+        ]
+    );
     assert_eq!(mesh.materials.len(), 1);
     assert_eq!(mesh.materials[0].base_color_factor, Vec4::ONE);
     assert!(mesh.materials[0].base_color_texture.is_none());
@@ -156,7 +171,10 @@ fn base_colour_texture_sampler_and_uv_set() {
     assert_eq!((m.wrap_s, m.wrap_t), (Wrap::ClampToEdge, Wrap::MirroredRepeat));
     let t = m.base_color_texture.as_ref().expect("texture");
     assert_eq!((t.width, t.height), (3, 2));
-    assert_eq!(t.texel(2, 1), Vec4::new(srgb_to_linear(128), srgb_to_linear(64), srgb_to_linear(32), 1.0));
+    assert_eq!(
+        t.texel(2, 1),
+        Vec4::new(srgb_to_linear(128), srgb_to_linear(64), srgb_to_linear(32), 1.0)
+    );
     let uvs: Vec<Vec2> = mesh.triangles[0].iter().map(|&i| mesh.uvs[i as usize]).collect();
     assert_eq!(uvs, [Vec2::ZERO, Vec2::X, Vec2::Y], "TEXCOORD_1, not flipped");
 }

@@ -61,7 +61,11 @@ fn polygons_are_fan_triangulated_and_points_and_lines_skipped() {
     let (mesh, report) = load_ok(&write(dir.path(), "pentagon.obj", text));
     assert_eq!(report.triangles_read, 3);
     assert_eq!(mesh.triangle_count(), 3);
-    assert!(report.warnings.iter().any(|w| w.contains("3 point and line elements ignored")), "{:?}", report.warnings);
+    assert!(
+        report.warnings.iter().any(|w| w.contains("3 point and line elements ignored")),
+        "{:?}",
+        report.warnings
+    );
     for t in 0..3 {
         assert!(close(geometric_normal(&mesh, t), Vec3::Z));
     }
@@ -95,7 +99,11 @@ fn groups_materials_kd_and_map_kd_relative_to_the_mtl() {
     assert!(lost.base_color_texture.is_none());
     assert_eq!(lost.base_color_factor, Vec4::new(0.1, 0.2, 0.3, 1.0));
     assert_eq!(report.warnings.len(), 1, "{:?}", report.warnings);
-    assert!(report.warnings[0].contains("lost.png") && report.warnings[0].contains("not found"), "{}", report.warnings[0]);
+    assert!(
+        report.warnings[0].contains("lost.png") && report.warnings[0].contains("not found"),
+        "{}",
+        report.warnings[0]
+    );
 }
 
 #[test]
@@ -120,11 +128,20 @@ fn the_texture_option_fills_untextured_materials_and_must_exist() {
     assert_eq!(texture.width, 4);
 
     let missing = d.join("missing.png");
-    let error = load(&obj, &LoadOptions { texture: Some(missing.clone()) }).unwrap_err();
+    let error = load(
+        &obj,
+        &LoadOptions {
+            texture: Some(missing.clone()),
+        },
+    )
+    .unwrap_err();
     assert!(matches!(&error, MeshError::Io { path, .. } if *path == missing), "{error}");
     let junk = write(d, "junk.png", b"not a png");
     let error = load(&obj, &LoadOptions { texture: Some(junk) }).unwrap_err();
-    assert!(matches!(error, MeshError::Malformed { .. }) && error.to_string().contains("junk.png"), "{error}");
+    assert!(
+        matches!(error, MeshError::Malformed { .. }) && error.to_string().contains("junk.png"),
+        "{error}"
+    );
 }
 
 #[test]
