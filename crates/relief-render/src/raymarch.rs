@@ -4,9 +4,10 @@
 //! with the baked colour and normal through the shared lighting WGSL.
 //!
 //! The baked textures are uploaded once per relief object, the first time a frame asks for
-//! ray-marching (colour RGBA8 sRGB, normal-depth RGBA32F as baked, and an RG32F height map
-//! (coverage · depth, coverage)); the face uniforms hold only the face frame and the model
-//! matrix, so nothing is warped or uploaded per frame. See docs/render.md.
+//! ray-marching, into texture arrays with one layer per baked face (colour RGBA8 sRGB,
+//! normal-depth RGBA32F as baked, and an RG32F height map (coverage · depth, coverage)); the
+//! object's uniform holds only the face frames and the model matrix, so nothing is warped or
+//! uploaded per frame. See docs/render.md.
 
 use glam::{DVec3, Mat3, Vec3};
 use relief_core::FaceFrame;
@@ -54,18 +55,25 @@ impl RayMarch {
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
-struct MarchFaceRaw {
-    model: [[f32; 4]; 4],
-    inverse: [[f32; 4]; 4],
+struct FaceDataRaw {
     to_u: [f32; 4],
     to_v: [f32; 4],
     to_s: [f32; 4],
-    box_min: [f32; 4],
-    box_max: [f32; 4],
     tangent: [f32; 4],
     bitangent: [f32; 4],
     normal: [f32; 4],
     params: [f32; 4],
+    plane: [f32; 4],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct MarchObjectRaw {
+    model: [[f32; 4]; 4],
+    inverse: [[f32; 4]; 4],
+    box_min: [f32; 4],
+    box_max: [f32; 4],
+    faces: [FaceDataRaw; 6],
 }
 
 #[repr(C)]
@@ -80,16 +88,12 @@ impl MarchParamsRaw {
     }
 }
 
-/// One face's textures and bind group (group 1 of the ray-march pipeline).
-pub(crate) struct MarchFace {
+/// The ray-march resources of one relief object (group 1 of the ray-march pipeline): one
+/// uniform with every face's frame, and three texture arrays with a layer per baked face.
+pub(crate) struct MarchObject {
     pub bind_group: wgpu::BindGroup,
     _textures: [wgpu::Texture; 3],
     _uniform: wgpu::Buffer,
-}
-
-/// The ray-march resources of one relief object, faces in the order of `ReliefGpu::faces`.
-pub(crate) struct MarchObject {
-    pub faces: Vec<MarchFace>,
 }
 
 /// The affine map from object space to one face coordinate: `dot(axis, x) + w` with
@@ -99,23 +103,20 @@ fn row(e: DVec3, origin: DVec3) -> [f32; 4] {
     [axis.x as f32, axis.y as f32, axis.z as f32, (-origin.dot(axis)) as f32]
 }
 
-fn face_raw(relief: &ReliefGpu, frame: &FaceFrame) -> MarchFaceRaw {
-    let b = &relief.object.relief_box;
+fn face_raw(relief: &ReliefGpu, frame: &FaceFrame, layer: f32) -> FaceDataRaw {
     let lin = Mat3::from_mat4(relief.model);
     let (t, bt, n) = frame.tangent_frame();
     let world = |d: DVec3| (lin * d.as_vec3()).normalize_or(Vec3::Z).extend(0.0).to_array();
-    MarchFaceRaw {
-        model: relief.model.to_cols_array_2d(),
-        inverse: relief.inverse.to_cols_array_2d(),
+    let nrm = frame.normal;
+    FaceDataRaw {
         to_u: row(frame.a, frame.origin),
         to_v: row(frame.b, frame.origin),
         to_s: row(frame.f, frame.origin),
-        box_min: b.min.as_vec3().extend(1.0).to_array(),
-        box_max: b.max().as_vec3().extend(1.0).to_array(),
         tangent: world(t),
         bitangent: world(bt),
         normal: world(n),
-        params: [frame.width as f32, frame.height as f32, (frame.a.length() / frame.depth_extent()) as f32, 0.0],
+        params: [frame.width as f32, frame.height as f32, (frame.a.length() / frame.depth_extent()) as f32, layer],
+        plane: [nrm.x as f32, nrm.y as f32, nrm.z as f32, nrm.dot(frame.origin) as f32],
     }
 }
 
@@ -124,66 +125,91 @@ impl MarchObject {
     pub fn new(gpu: &Gpu, relief: &ReliefGpu, layout: &wgpu::BindGroupLayout) -> MarchObject {
         use wgpu::util::DeviceExt;
         let device = &gpu.device;
-        let faces = relief
-            .faces
-            .iter()
-            .map(|fg| {
-                let tex = &relief.object.faces[&fg.face];
-                let size = wgpu::Extent3d { width: tex.width, height: tex.height, depth_or_array_layers: 1 };
-                let make = |label: &str, format, data: &[u8]| {
-                    device.create_texture_with_data(
-                        &gpu.queue,
-                        &wgpu::TextureDescriptor {
-                            label: Some(&format!("{} march {label}", fg.face)),
-                            size,
-                            mip_level_count: 1,
-                            sample_count: 1,
-                            dimension: wgpu::TextureDimension::D2,
-                            format,
-                            usage: wgpu::TextureUsages::TEXTURE_BINDING,
-                            view_formats: &[],
-                        },
-                        wgpu::util::TextureDataOrder::LayerMajor,
-                        data,
-                    )
-                };
-                let height: Vec<[f32; 2]> = tex
-                    .color
-                    .iter()
-                    .zip(&tex.normal_depth)
-                    .map(|(c, nd)| {
-                        let cov = c[3] as f32 / 255.0;
-                        [cov * nd[3], cov]
-                    })
-                    .collect();
-                let color = make("colour", wgpu::TextureFormat::Rgba8UnormSrgb, bytemuck::cast_slice(&tex.color));
-                let normal = make("normal-depth", wgpu::TextureFormat::Rgba32Float, bytemuck::cast_slice(&tex.normal_depth));
-                let height = make("height", wgpu::TextureFormat::Rg32Float, bytemuck::cast_slice(&height));
-                let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some("march face"),
-                    contents: bytemuck::bytes_of(&face_raw(relief, &fg.frame)),
-                    usage: wgpu::BufferUsages::UNIFORM,
-                });
-                let views = [&color, &normal, &height].map(|t| t.create_view(&Default::default()));
-                let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some("march face"),
-                    layout,
-                    entries: &[
-                        wgpu::BindGroupEntry { binding: 0, resource: uniform.as_entire_binding() },
-                        wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&views[0]) },
-                        wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(&views[1]) },
-                        wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(&views[2]) },
-                    ],
-                });
-                MarchFace { bind_group, _textures: [color, normal, height], _uniform: uniform }
+        let object = &relief.object;
+        let b = &object.relief_box;
+        let mut raw = MarchObjectRaw {
+            model: relief.model.to_cols_array_2d(),
+            inverse: relief.inverse.to_cols_array_2d(),
+            box_min: [b.min.x as f32, b.min.y as f32, b.min.z as f32, b.texel_size as f32],
+            box_max: b.max().as_vec3().extend(1.0).to_array(),
+            faces: Default::default(),
+        };
+        for (k, frame) in b.frames().iter().enumerate() {
+            raw.faces[k] = face_raw(relief, frame, -1.0);
+        }
+        let layers = relief.faces.len().max(1) as u32;
+        let width = relief.faces.iter().map(|f| f.frame.width).max().unwrap_or(1);
+        let height = relief.faces.iter().map(|f| f.frame.height).max().unwrap_or(1);
+        let make = |label: &str, format, width, height| {
+            device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d { width, height, depth_or_array_layers: layers },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+                view_formats: &[],
             })
-            .collect();
-        MarchObject { faces }
+        };
+        let color = make("march colour", wgpu::TextureFormat::Rgba8UnormSrgb, width, height);
+        let normal = make("march normal-depth", wgpu::TextureFormat::Rgba32Float, width, height);
+        let height_tex = make("march height", wgpu::TextureFormat::Rg32Float, width, height);
+        for (layer, fg) in relief.faces.iter().enumerate() {
+            let tex = &object.faces[&fg.face];
+            let k = b.frames().iter().position(|f| f.face == fg.face).expect("a face of the box");
+            raw.faces[k] = face_raw(relief, &fg.frame, layer as f32);
+            let heights: Vec<[f32; 2]> = tex
+                .color
+                .iter()
+                .zip(&tex.normal_depth)
+                .map(|(c, nd)| {
+                    let cov = c[3] as f32 / 255.0;
+                    [cov * nd[3], cov]
+                })
+                .collect();
+            let write = |t: &wgpu::Texture, data: &[u8], bytes_per_texel: u32, width: u32, height: u32| {
+                gpu.queue.write_texture(
+                    wgpu::TexelCopyTextureInfo {
+                        texture: t,
+                        mip_level: 0,
+                        origin: wgpu::Origin3d { x: 0, y: 0, z: layer as u32 },
+                        aspect: wgpu::TextureAspect::All,
+                    },
+                    data,
+                    wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(bytes_per_texel * width), rows_per_image: Some(height) },
+                    wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+                );
+            };
+            write(&color, bytemuck::cast_slice(&tex.color), 4, tex.width, tex.height);
+            write(&normal, bytemuck::cast_slice(&tex.normal_depth), 16, tex.width, tex.height);
+            write(&height_tex, bytemuck::cast_slice(&heights), 8, tex.width, tex.height);
+        }
+        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("march object"),
+            contents: bytemuck::bytes_of(&raw),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let array = wgpu::TextureViewDescriptor { dimension: Some(wgpu::TextureViewDimension::D2Array), ..Default::default() };
+        let views = [&color, &normal, &height_tex].map(|t| t.create_view(&array));
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("march object"),
+            layout,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: uniform.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&views[0]) },
+                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(&views[1]) },
+                wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(&views[2]) },
+            ],
+        });
+        MarchObject { bind_group, _textures: [color, normal, height_tex], _uniform: uniform }
     }
 }
 
-/// GPU bytes the ray-march textures of an object take: colour RGBA8, normal-depth RGBA32F and
-/// height RG32F per baked texel.
+/// GPU bytes the ray-march textures of an object take: one layer per baked face, each the size
+/// of the largest face, colour RGBA8 + normal-depth RGBA32F + height RG32F per texel.
 pub fn raymarch_texture_bytes(object: &relief_core::ReliefObject) -> u64 {
-    object.faces.values().map(|t| t.width as u64 * t.height as u64 * (4 + 16 + 8)).sum()
+    let w = object.faces.values().map(|t| t.width as u64).max().unwrap_or(1);
+    let h = object.faces.values().map(|t| t.height as u64).max().unwrap_or(1);
+    object.faces.len().max(1) as u64 * w * h * (4 + 16 + 8)
 }

@@ -173,6 +173,19 @@ fn texture_entry(binding: u32, filterable: bool) -> wgpu::BindGroupLayoutEntry {
     }
 }
 
+fn array_texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Float { filterable: false },
+            view_dimension: wgpu::TextureViewDimension::D2Array,
+            multisampled: false,
+        },
+        count: None,
+    }
+}
+
 impl Renderer {
     pub fn new(gpu: &Gpu) -> Renderer {
         let device = &gpu.device;
@@ -192,8 +205,8 @@ impl Renderer {
             entries: &[uniform_entry(0, vf), texture_entry(1, false), texture_entry(2, false)],
         });
         let march_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("march face"),
-            entries: &[uniform_entry(0, vf), texture_entry(1, false), texture_entry(2, false), texture_entry(3, false)],
+            label: Some("march object"),
+            entries: &[uniform_entry(0, vf), array_texture_entry(1), array_texture_entry(2), array_texture_entry(3)],
         });
         let march_params_layout =
             device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("march params"), entries: &[uniform_entry(0, wgpu::ShaderStages::FRAGMENT)] });
@@ -552,13 +565,18 @@ impl Core {
                 }
             }
             if spec.draw_reliefs && spec.raymarch.is_some() && !prepared.faces.is_empty() {
-                // Each visible face's height field over the whole box (36 vertices: the sides
-                // facing the eye), merged by the depth test.
+                // One draw per object with a visible face: the box's sides facing the eye (36
+                // vertices), every visible face's height field marched per fragment.
                 pass.set_pipeline(&pipes.raymarch);
                 pass.set_bind_group(2, &self.march_params_bg, &[]);
-                for &(ri, fi) in &prepared.faces {
+                let mut last = usize::MAX;
+                for &(ri, _) in &prepared.faces {
+                    if ri == last {
+                        continue;
+                    }
+                    last = ri;
                     let march = self.marches[ri].as_ref().expect("ray-march textures are uploaded before drawing");
-                    pass.set_bind_group(1, &march.faces[fi].bind_group, &[]);
+                    pass.set_bind_group(1, &march.bind_group, &[]);
                     pass.draw(0..36, 0..1);
                 }
             } else if spec.draw_reliefs && !prepared.faces.is_empty() {

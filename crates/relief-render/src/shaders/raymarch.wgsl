@@ -1,42 +1,49 @@
-// GPU per-pixel relief mapping (after Policarpo, Oliveira and Comba 2005): one baked face's
-// height field ray-marched in the fragment shader, straight from the baked textures (no
+// GPU per-pixel relief mapping (after Policarpo, Oliveira and Comba 2005): the baked faces'
+// height fields ray-marched in the fragment shader, straight from the baked textures (no
 // pre-warp, nothing uploaded per frame).
 //
-// One draw per visible baked face covers the box's sides that face the eye (36 vertices, the
-// sides facing away collapse to nothing), so every ray through the box is tested against
-// this face's height field, also rays that enter the box through another side: a surface
-// point seen by this face is drawn wherever it shows, and the depth test merges the faces
-// (like the pre-warp path's enlarged quads).
+// One draw per relief object covers the box's sides that face the eye (36 vertices; the sides
+// facing away collapse to nothing). Per fragment, the ray from the eye through the fragment's
+// point on the box is clipped to the box and tested against the height field of every baked
+// face the eye is outside of (at most three), the face that looks most directly along the
+// ray first; once a face has a hit, the others only search the part of the ray in front of
+// it. So every ray through the box can show a surface point any visible face sampled, also
+// through another side of the box, and the nearest one wins.
 //
-// Per fragment: the ray from the eye through the fragment's point on the box, clipped to the
-// box, is expressed in the face's texture space (u, v in texels, depth s in [0, 1]; the box
-// is [0, W] x [0, H] x [0, 1] there). A linear search of `steps.x` equal steps along the
-// clipped segment finds the first sample at or below the surface, then `steps.y` bisection
-// steps refine it. The depth map is sampled bilinearly between texel centres (texel (i, j)
-// holds the surface at u = i + 0.5, v = j + 0.5, docs/format.md), weighted by coverage;
-// less than half covered means "no surface" (never hit). A hit whose refined point lies more
-// than two texels (plus the final bracket) below the surface is the ray entering the face's
-// height field through its side, not crossing the surface: it is discarded, since the
-// surface there is what another face saw. Rays that reach the far side of the box without a
-// hit are discarded.
+// Per face, in its texture space (u, v in texels, depth s in [0, 1]; the box is
+// [0, W] x [0, H] x [0, 1] there): a linear search in equal steps of 1/N of the clipped
+// segment finds the first sample at or below the surface after one above it, then M bisection
+// steps refine the bracket. The depth map is sampled between texel centres (texel (i, j)
+// holds the surface at u = i + 0.5, v = j + 0.5, docs/format.md): bilinear and weighted by
+// coverage where the 2x2 footprint is smooth, less than half covered meaning "no surface";
+// across a depth discontinuity only the nearest texel, as a patch in its tangent plane (see
+// `surface_depth`). A refined hit more than one texel below the surface is the ray entering
+// the height field through a side, not a surface sample: it is dropped and the search goes on.
 
-struct MarchFace {
-    model: mat4x4<f32>,
-    inverse: mat4x4<f32>,
+struct FaceData {
     // Object space to face coordinates: u = dot(to_u.xyz, x) + to_u.w (texels), v likewise,
-    // s (depth, 0 on the face plane, 1 on the opposite side of the box).
+    // s (depth: 0 on the face plane, 1 on the opposite side of the box).
     to_u: vec4<f32>,
     to_v: vec4<f32>,
     to_s: vec4<f32>,
-    // The relief box, object space.
-    box_min: vec4<f32>,
-    box_max: vec4<f32>,
     // World-space orthonormal tangent frame (x, y, z) = (â, n × â, n) of the baked normals.
     tangent: vec4<f32>,
     bitangent: vec4<f32>,
     normal: vec4<f32>,
-    // Face width and height (texels), one texel in depth units, unused.
+    // Width and height (texels), one texel in depth units, texture layer (< 0: not baked).
     params: vec4<f32>,
+    // Object-space outward normal (xyz) and plane offset (w): the eye is outside the face
+    // when dot(plane.xyz, eye) > plane.w.
+    plane: vec4<f32>,
+};
+
+struct MarchObject {
+    model: mat4x4<f32>,
+    inverse: mat4x4<f32>,
+    // The relief box, object space; box_min.w = one texel's object-space length.
+    box_min: vec4<f32>,
+    box_max: vec4<f32>,
+    faces: array<FaceData, 6>,
 };
 
 struct March {
@@ -44,17 +51,18 @@ struct March {
     steps: vec4<u32>,
 };
 
-@group(1) @binding(0) var<uniform> face: MarchFace;
-@group(1) @binding(1) var color_tex: texture_2d<f32>;
-@group(1) @binding(2) var normal_tex: texture_2d<f32>;
-// rg = (coverage · depth, coverage).
-@group(1) @binding(3) var height_tex: texture_2d<f32>;
+@group(1) @binding(0) var<uniform> obj: MarchObject;
+// One layer per baked face (padded to the largest face): colour, tangent normal and depth as
+// baked, and (coverage · depth, coverage).
+@group(1) @binding(1) var color_tex: texture_2d_array<f32>;
+@group(1) @binding(2) var normal_tex: texture_2d_array<f32>;
+@group(1) @binding(3) var height_tex: texture_2d_array<f32>;
 @group(2) @binding(0) var<uniform> march: March;
 
 struct VOut {
     @builtin(position) clip: vec4<f32>,
     // Object-space point on the box surface.
-    @location(0) obj: vec3<f32>,
+    @location(0) pos: vec3<f32>,
 };
 
 @vertex
@@ -66,168 +74,111 @@ fn vs(@builtin(vertex_index) index: u32) -> VOut {
     let positive = (side & 1u) == 0u;
     let i1 = (axis + 1u) % 3u;
     let i2 = (axis + 2u) % 3u;
-    let lo = face.box_min.xyz;
-    let hi = face.box_max.xyz;
+    let lo = obj.box_min.xyz;
+    let hi = obj.box_max.xyz;
     var p = lo;
     p[axis] = select(lo[axis], hi[axis], positive);
     p[i1] = select(lo[i1], hi[i1], c == 1u || c == 2u);
     p[i2] = select(lo[i2], hi[i2], c >= 2u);
-    let eye = (face.inverse * globals.eye).xyz;
+    let eye = (obj.inverse * globals.eye).xyz;
     // Only the sides the eye is outside of: the ray enters the box there.
     let facing = select(eye[axis] < lo[axis], eye[axis] > hi[axis], positive);
     var o: VOut;
-    o.obj = p;
-    o.clip = select(vec4<f32>(0.0, 0.0, 0.0, 1.0), globals.view_proj * (face.model * vec4<f32>(p, 1.0)), facing);
+    o.pos = p;
+    o.clip = select(vec4<f32>(0.0, 0.0, 0.0, 1.0), globals.view_proj * (obj.model * vec4<f32>(p, 1.0)), facing);
     return o;
 }
 
-fn to_face(x: vec3<f32>) -> vec3<f32> {
-    return vec3<f32>(dot(face.to_u.xyz, x) + face.to_u.w, dot(face.to_v.xyz, x) + face.to_v.w, dot(face.to_s.xyz, x) + face.to_s.w);
+fn to_face(k: u32, x: vec3<f32>) -> vec3<f32> {
+    let f = obj.faces[k];
+    return vec3<f32>(dot(f.to_u.xyz, x) + f.to_u.w, dot(f.to_v.xyz, x) + f.to_v.w, dot(f.to_s.xyz, x) + f.to_s.w);
 }
 
-fn texel_size() -> vec2<i32> {
-    return vec2<i32>(i32(face.params.x), i32(face.params.y));
-}
-
-// The 2×2 texel footprint of (u, v) (texel centres at i + 0.5) with the weights that
-// reconstruct the surface there, and its depth. Where the covered texels of the footprint lie
-// within three texels of depth of each other, the weights are bilinear times coverage (a
-// smooth surface); otherwise the footprint straddles a depth discontinuity (an occluding
-// contour, or a part this face sees too steeply) and only the nearest texel counts, as a
-// patch in its tangent plane, so no "rubber sheet" is stretched across the gap: the patch is
-// a surface sample, the sides of the column below it are not (see the hit test in `fs`).
-// The depth is 2 (below the box: never hit) where less than half covered.
-struct Footprint {
-    q: array<vec2<i32>, 4>,
-    w: array<f32, 4>,
-    depth: f32,
-    // Whether only the nearest texel counts (a depth discontinuity under the footprint).
-    single: bool,
-};
-
-fn footprint(uv: vec2<f32>) -> Footprint {
-    let size = texel_size();
-    let p = uv - vec2<f32>(0.5);
-    let p0 = floor(p);
-    let fr = p - p0;
-    let i0 = vec2<i32>(p0);
-    var f: Footprint;
-    f.single = false;
-    var h: array<vec2<f32>, 4>;
-    var lo = 2.0;
-    var hi = -1.0;
-    let nearest = select(0, 1, fr.x > 0.5) + select(0, 2, fr.y > 0.5);
-    for (var k = 0; k < 4; k = k + 1) {
-        let o = vec2<i32>(k & 1, k >> 1u);
-        f.q[k] = clamp(i0 + o, vec2<i32>(0), size - vec2<i32>(1));
-        let w = select(1.0 - fr.x, fr.x, o.x == 1) * select(1.0 - fr.y, fr.y, o.y == 1);
-        h[k] = textureLoad(height_tex, f.q[k], 0).rg;
-        f.w[k] = w * h[k].y;
-        if (h[k].y > 0.0) {
-            let d = h[k].x / h[k].y;
-            lo = min(lo, d);
-            hi = max(hi, d);
-        }
-    }
-    if (hi - lo > 3.0 * face.params.z) {
-        // The nearest texel alone, as a small patch in its tangent plane: with tangent-space
-        // normal (x, y, z), depth changes by (x·du − y·dv)/z texels of depth per texel (v runs
-        // down the image, y up), the slope capped at 4.
-        for (var k = 0; k < 4; k = k + 1) {
-            f.w[k] = select(0.0, h[k].y, k == nearest);
-        }
-        let c = h[nearest];
-        let n = textureLoad(normal_tex, f.q[nearest], 0).xyz;
-        let slope = vec2<f32>(n.x, -n.y) / max(n.z, 0.25);
-        let offset = uv - (vec2<f32>(f.q[nearest]) + vec2<f32>(0.5));
-        f.depth = select(c.x / max(c.y, 1e-6) + face.params.z * dot(slope, offset), 2.0, c.y < 0.5);
-        f.single = true;
-        return f;
-    }
-    var acc = vec2<f32>(0.0);
-    for (var k = 0; k < 4; k = k + 1) {
-        acc = acc + f.w[k] * vec2<f32>(h[k].x / max(h[k].y, 1e-6), 1.0);
-    }
-    // acc.y is the bilinear coverage.
-    f.depth = select(acc.x / max(acc.y, 1e-6), 2.0, acc.y < 0.5);
-    return f;
-}
-
-// `footprint(uv).depth` without the arrays (the march's inner loop).
-fn surface_depth(uv: vec2<f32>) -> f32 {
-    let size = texel_size() - vec2<i32>(1);
+// The depth of face k's surface at (u, v); 2 (below the box: never hit) where there is none.
+//
+// The 2x2 footprint of texel centres around (u, v): where its covered texels lie within three
+// texels of depth of each other, the depth is bilinear weighted by coverage (a smooth
+// surface), none where less than half covered. Otherwise the footprint straddles a depth
+// discontinuity (an occluding contour, or a part this face sees too steeply) and only the
+// nearest texel counts, as a patch in its tangent plane (with tangent-space normal (x, y, z)
+// depth changes by (x·du − y·dv)/z texels of depth per texel, v running down the image and y
+// up; the slope capped at 4), so no "rubber sheet" is stretched across the gap.
+// `fc` is the face's (last texel u, last texel v, layer) and `tz` one texel in depth units.
+fn surface_depth(fc: vec3<i32>, tz: f32, uv: vec2<f32>) -> f32 {
+    let layer = fc.z;
+    let size = fc.xy;
     let p = uv - vec2<f32>(0.5);
     let p0 = floor(p);
     let fr = p - p0;
     let i0 = vec2<i32>(p0);
     let q00 = clamp(i0, vec2<i32>(0), size);
     let q11 = clamp(i0 + vec2<i32>(1), vec2<i32>(0), size);
-    let h00 = textureLoad(height_tex, q00, 0).rg;
-    let h10 = textureLoad(height_tex, vec2<i32>(q11.x, q00.y), 0).rg;
-    let h01 = textureLoad(height_tex, vec2<i32>(q00.x, q11.y), 0).rg;
-    let h11 = textureLoad(height_tex, q11, 0).rg;
-    let d = vec4<f32>(h00.x, h10.x, h01.x, h11.x) / max(vec4<f32>(h00.y, h10.y, h01.y, h11.y), vec4<f32>(1e-6));
-    let covered = vec4<f32>(h00.y, h10.y, h01.y, h11.y) > vec4<f32>(0.0);
-    let lo = min(min(select(2.0, d.x, covered.x), select(2.0, d.y, covered.y)), min(select(2.0, d.z, covered.z), select(2.0, d.w, covered.w)));
-    let hi = max(max(select(-1.0, d.x, covered.x), select(-1.0, d.y, covered.y)), max(select(-1.0, d.z, covered.z), select(-1.0, d.w, covered.w)));
-    if (hi - lo > 3.0 * face.params.z) {
-        // The nearest texel's tangent-plane patch (as in `footprint`).
-        let k = select(0, 1, fr.x > 0.5) + select(0, 2, fr.y > 0.5);
-        let hk = select(select(h00, h10, k == 1), select(h01, h11, k == 3), k >= 2);
-        let qk = vec2<i32>(select(q00.x, q11.x, fr.x > 0.5), select(q00.y, q11.y, fr.y > 0.5));
+    let h00 = textureLoad(height_tex, q00, layer, 0).rg;
+    let h10 = textureLoad(height_tex, vec2<i32>(q11.x, q00.y), layer, 0).rg;
+    let h01 = textureLoad(height_tex, vec2<i32>(q00.x, q11.y), layer, 0).rg;
+    let h11 = textureLoad(height_tex, q11, layer, 0).rg;
+    let cv = vec4<f32>(h00.y, h10.y, h01.y, h11.y);
+    let d = vec4<f32>(h00.x, h10.x, h01.x, h11.x) / max(cv, vec4<f32>(1e-6));
+    let covered = cv > vec4<f32>(0.0);
+    let dl = select(vec4<f32>(2.0), d, covered);
+    let dh = select(vec4<f32>(-1.0), d, covered);
+    let lo = min(min(dl.x, dl.y), min(dl.z, dl.w));
+    let hi = max(max(dh.x, dh.y), max(dh.z, dh.w));
+    if (hi - lo > 3.0 * tz) {
+        let right = fr.x > 0.5;
+        let down = fr.y > 0.5;
+        let hk = select(select(h00, h10, right), select(h01, h11, right), down);
         if (hk.y < 0.5) {
             return 2.0;
         }
-        let n = textureLoad(normal_tex, qk, 0).xyz;
+        let qk = vec2<i32>(select(q00.x, q11.x, right), select(q00.y, q11.y, down));
+        let n = textureLoad(normal_tex, qk, layer, 0).xyz;
         let slope = vec2<f32>(n.x, -n.y) / max(n.z, 0.25);
-        return hk.x / hk.y + face.params.z * dot(slope, uv - (vec2<f32>(qk) + vec2<f32>(0.5)));
+        return hk.x / hk.y + tz * dot(slope, uv - (vec2<f32>(qk) + vec2<f32>(0.5)));
     }
     let w = vec4<f32>((1.0 - fr.x) * (1.0 - fr.y), fr.x * (1.0 - fr.y), (1.0 - fr.x) * fr.y, fr.x * fr.y);
-    let cov = dot(w, vec4<f32>(h00.y, h10.y, h01.y, h11.y));
+    let cov = dot(w, cv);
     if (cov < 0.5) {
         return 2.0;
     }
     return dot(w, vec4<f32>(h00.x, h10.x, h01.x, h11.x)) / cov;
 }
 
-struct FOut {
-    @location(0) color: vec4<f32>,
-    @location(1) gbuffer: vec4<f32>,
-    @builtin(frag_depth) depth: f32,
-};
-
-fn to_tangent(d: vec3<f32>) -> vec3<f32> {
-    return vec3<f32>(dot(d, face.tangent.xyz), dot(d, face.bitangent.xyz), dot(d, face.normal.xyz));
+// Whether `surface_depth` used the nearest texel alone (a discontinuity under the footprint).
+fn is_patch(fc: vec3<i32>, tz: f32, uv: vec2<f32>) -> bool {
+    let layer = fc.z;
+    let size = fc.xy;
+    let i0 = vec2<i32>(floor(uv - vec2<f32>(0.5)));
+    var lo = 2.0;
+    var hi = -1.0;
+    for (var j = 0; j < 4; j = j + 1) {
+        let h = textureLoad(height_tex, clamp(i0 + vec2<i32>(j & 1, j >> 1u), vec2<i32>(0), size), layer, 0).rg;
+        if (h.y > 0.0) {
+            lo = min(lo, h.x / h.y);
+            hi = max(hi, h.x / h.y);
+        }
+    }
+    return hi - lo > 3.0 * tz;
 }
 
-@fragment
-fn fs(in: VOut) -> FOut {
-    let eye = (face.inverse * globals.eye).xyz;
-    let x0 = in.obj;
-    let d = x0 - eye;
-    // Where the ray leaves the box (ray parameter t, x = eye + t·d; the entry x0 is t = 1).
-    let dd = select(d, vec3<f32>(1e-20), abs(d) < vec3<f32>(1e-20));
-    let ta = (face.box_min.xyz - eye) / dd;
-    let tb = (face.box_max.xyz - eye) / dd;
-    let tf = max(ta, tb);
-    let t_exit = max(min(tf.x, min(tf.y, tf.z)), 1.0);
-    let x1 = eye + t_exit * d;
-    let p0 = to_face(x0);
-    let dp = to_face(x1) - p0;
+fn face_coords(k: u32) -> vec3<i32> {
+    let f = obj.faces[k].params;
+    return vec3<i32>(i32(f.x) - 1, i32(f.y) - 1, i32(f.w));
+}
 
-    // Linear search for the first sample at or below the surface after one above it (or at
-    // the entry), then binary refinement of that bracket. A refined hit that is not on the
-    // sampled surface (the test below) is dropped and the search goes on once the ray is
-    // above the surface again.
-    let steps = max(march.steps.x, 1u);
-    let tol = 1.0 * face.params.z;
+// The first hit of face k along p0 + τ·dp with τ at most `tau_max`, or −1: linear search in
+// steps of 1/n, binary refinement, hits below the sampled surface skipped.
+fn march_face(k: u32, p0: vec3<f32>, dp: vec3<f32>, n: u32, tau_max: f32) -> f32 {
+    let fc = face_coords(k);
+    let tz = obj.faces[k].params.z;
+    let tol = tz;
+    let last = min(n, u32(ceil(tau_max * f32(n))));
     var lo = 0.0;
-    var hi = -1.0;
     var searching = true;
-    for (var i = 0u; i <= steps; i = i + 1u) {
-        let t = f32(i) / f32(steps);
+    for (var i = 0u; i <= last; i = i + 1u) {
+        let t = f32(i) / f32(n);
         let p = p0 + t * dp;
-        if (p.z < surface_depth(p.xy)) {
+        if (p.z < surface_depth(fc, tz, p.xy)) {
             searching = true;
             lo = t;
             continue;
@@ -241,7 +192,7 @@ fn fs(in: VOut) -> FOut {
             for (var j = 0u; j < march.steps.y; j = j + 1u) {
                 let mid = 0.5 * (a + b);
                 let pm = p0 + mid * dp;
-                if (pm.z >= surface_depth(pm.xy)) {
+                if (pm.z >= surface_depth(fc, tz, pm.xy)) {
                     b = mid;
                 } else {
                     a = mid;
@@ -249,58 +200,140 @@ fn fs(in: VOut) -> FOut {
             }
         }
         let ph = p0 + b * dp;
-        // On the sampled surface: not more than two texels (plus the bracket left) below it.
+        // On the sampled surface: not more than a texel (plus the bracket left) below it.
         // Deeper, the ray entered the height field through a side (a silhouette, or the side
-        // of a texel column at a depth discontinuity): what it shows there is a part this
-        // face did not see, drawn by a face that did.
-        if (ph.z - surface_depth(ph.xy) <= tol + abs(dp.z) * (b - a)) {
-            lo = a;
-            hi = b;
-            break;
+        // of a patch): what shows there is a part this face did not see.
+        if (ph.z - surface_depth(fc, tz, ph.xy) <= tol + abs(dp.z) * (b - a)) {
+            return b;
         }
         searching = false;
     }
-    if (hi < 0.0) {
+    return -1.0;
+}
+
+struct FOut {
+    @location(0) color: vec4<f32>,
+    @location(1) gbuffer: vec4<f32>,
+    @builtin(frag_depth) depth: f32,
+};
+
+fn to_tangent(k: u32, d: vec3<f32>) -> vec3<f32> {
+    let f = obj.faces[k];
+    return vec3<f32>(dot(d, f.tangent.xyz), dot(d, f.bitangent.xyz), dot(d, f.normal.xyz));
+}
+
+@fragment
+fn fs(in: VOut) -> FOut {
+    let eye = (obj.inverse * globals.eye).xyz;
+    let x0 = in.pos;
+    let d = x0 - eye;
+    // Where the ray leaves the box (ray parameter t, x = eye + t·d; the entry x0 is t = 1).
+    let dd = select(d, vec3<f32>(1e-20), abs(d) < vec3<f32>(1e-20));
+    let tf = max((obj.box_min.xyz - eye) / dd, (obj.box_max.xyz - eye) / dd);
+    let t_exit = max(min(tf.x, min(tf.y, tf.z)), 1.0);
+    let x1 = eye + t_exit * d;
+    let seg = length(x1 - x0);
+
+    // The baked faces the eye is outside of, most directly facing the ray first.
+    var order = array<u32, 3>(6u, 6u, 6u);
+    var align = array<f32, 3>(-2.0, -2.0, -2.0);
+    let dir = normalize(d);
+    for (var k = 0u; k < 6u; k = k + 1u) {
+        let f = obj.faces[k];
+        if (f.params.w < 0.0 || dot(f.plane.xyz, eye) <= f.plane.w) {
+            continue;
+        }
+        var a = -dot(dir, f.plane.xyz);
+        var id = k;
+        for (var j = 0u; j < 3u; j = j + 1u) {
+            if (a > align[j]) {
+                let ta = align[j];
+                let ti = order[j];
+                align[j] = a;
+                order[j] = id;
+                a = ta;
+                id = ti;
+            }
+        }
+    }
+
+    // The nearest hit over the faces. A patch hit (a part its face sees steeply or at a
+    // contour) counts a texel and a half farther along the ray, so that it loses against a
+    // smooth reconstruction of the same surface by another face.
+    let n = max(march.steps.x, 1u);
+    let push = 1.5 * obj.box_min.w / max(seg, 1e-30);
+    var best_key = 2.0;
+    var best_tau = -1.0;
+    var best_face = 6u;
+    for (var j = 0u; j < 3u; j = j + 1u) {
+        let k = order[j];
+        if (k >= 6u) {
+            break;
+        }
+        let p0 = to_face(k, x0);
+        let dp = to_face(k, x1) - p0;
+        let tau = march_face(k, p0, dp, n, min(best_key, 1.0));
+        if (tau < 0.0) {
+            continue;
+        }
+        let key = tau + select(0.0, push, is_patch(face_coords(k), obj.faces[k].params.z, (p0 + tau * dp).xy));
+        if (key < best_key) {
+            best_key = key;
+            best_tau = tau;
+            best_face = k;
+        }
+    }
+    if (best_face >= 6u) {
         discard;
     }
-    let p = p0 + hi * dp;
+    let k = best_face;
+    let f = obj.faces[k];
+    let layer = i32(f.params.w);
+    let p = to_face(k, x0) + best_tau * (to_face(k, x1) - to_face(k, x0));
 
-    // Shade the hit with the baked colour and normal, reconstructed with the same weights.
-    let fp = footprint(p.xy);
+    // Shade with the baked colour and normal, reconstructed with the depth's weights (the
+    // nearest texel alone on a patch).
+    let size = vec2<i32>(i32(f.params.x), i32(f.params.y)) - vec2<i32>(1);
+    let q = p.xy - vec2<f32>(0.5);
+    let q0 = floor(q);
+    let fr = q - q0;
+    let i0 = vec2<i32>(q0);
+    let single = is_patch(face_coords(k), f.params.z, p.xy);
+    let nearest = vec2<i32>(select(0, 1, fr.x > 0.5), select(0, 1, fr.y > 0.5));
     var acc_c = vec3<f32>(0.0);
     var acc_n = vec3<f32>(0.0);
     var cov = 0.0;
-    for (var k = 0; k < 4; k = k + 1) {
-        let w = fp.w[k];
+    for (var j = 0; j < 4; j = j + 1) {
+        let o = vec2<i32>(j & 1, j >> 1u);
+        let t = clamp(i0 + o, vec2<i32>(0), size);
+        let bil = select(1.0 - fr.x, fr.x, o.x == 1) * select(1.0 - fr.y, fr.y, o.y == 1);
+        let w = select(bil, select(0.0, 1.0, all(o == nearest)), single) * textureLoad(height_tex, t, layer, 0).g;
         if (w > 0.0) {
-            acc_c = acc_c + w * textureLoad(color_tex, fp.q[k], 0).rgb;
-            acc_n = acc_n + w * textureLoad(normal_tex, fp.q[k], 0).xyz;
+            acc_c = acc_c + w * textureLoad(color_tex, t, layer, 0).rgb;
+            acc_n = acc_n + w * textureLoad(normal_tex, t, layer, 0).xyz;
             cov = cov + w;
         }
     }
     let albedo = acc_c / max(cov, 1e-6);
-    let n = safe_normalize(acc_n, vec3<f32>(0.0, 0.0, 1.0));
+    let nt = safe_normalize(acc_n, vec3<f32>(0.0, 0.0, 1.0));
 
-    let x_obj = x0 + hi * (x1 - x0);
-    let world = (face.model * vec4<f32>(x_obj, 1.0)).xyz;
-    let v = safe_normalize(to_tangent(globals.eye.xyz - world), vec3<f32>(0.0, 0.0, 1.0));
+    let x_obj = x0 + best_tau * (x1 - x0);
+    let world = (obj.model * vec4<f32>(x_obj, 1.0)).xyz;
+    let v = safe_normalize(to_tangent(k, globals.eye.xyz - world), vec3<f32>(0.0, 0.0, 1.0));
     var l: array<vec3<f32>, 4>;
     for (var i = 0u; i < 4u; i = i + 1u) {
         let lp = globals.lights[i].position;
-        l[i] = to_tangent(lp.xyz - lp.w * world);
+        l[i] = to_tangent(k, lp.xyz - lp.w * world);
     }
     var o: FOut;
-    o.color = vec4<f32>(shade(albedo, n, v, l), 1.0);
-    // A patch (a part this face sees steeply or at a contour) loses the depth test against
-    // a smooth reconstruction of the same surface by another face: its depth is pushed back
-    // by a texel and a half along the ray.
-    let texel_len = 1.0 / length(face.to_u.xyz);
-    let x_depth = x_obj + select(0.0, 1.5 * texel_len, fp.single) * normalize(x1 - x0);
-    let world_depth = (face.model * vec4<f32>(x_depth, 1.0)).xyz;
-    let clip = globals.view_proj * vec4<f32>(world_depth, 1.0);
+    o.color = vec4<f32>(shade(albedo, nt, v, l), 1.0);
+    // The depth of the hit (pushed back like its key for a patch, so that the depth test
+    // against other relief objects and meshes agrees with the choice above).
+    let x_depth = x0 + min(best_key, 1.0) * (x1 - x0);
+    let clip = globals.view_proj * (obj.model * vec4<f32>(x_depth, 1.0));
     o.depth = clamp(clip.z / clip.w, 0.0, 1.0);
     let view_z = (globals.view * vec4<f32>(world, 1.0)).z;
-    let n_world = n.x * face.tangent.xyz + n.y * face.bitangent.xyz + n.z * face.normal.xyz;
+    let n_world = nt.x * f.tangent.xyz + nt.y * f.bitangent.xyz + nt.z * f.normal.xyz;
     o.gbuffer = vec4<f32>(n_world, -view_z);
     return o;
 }
