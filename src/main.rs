@@ -6,6 +6,7 @@
 mod bake_cmd;
 mod eval_cmd;
 mod info_cmd;
+mod mesh_arg;
 mod render_cmd;
 mod view_cmd;
 

@@ -54,7 +54,7 @@ pub struct RenderArgs {
     /// Also render this model (OBJ/glTF) directly with the same camera into OUT.mesh.png.
     #[arg(long)]
     mesh: Option<PathBuf>,
-    /// Base-colour texture for the --mesh model when its files name none.
+    /// Base-colour texture for the --mesh model when its files name none (default: the texture the asset was baked with).
     #[arg(long, requires = "mesh")]
     mesh_texture: Option<PathBuf>,
     /// Write world-space normal (RGB) and eye depth (A) as a float EXR (and OUT.mesh.exr
@@ -183,16 +183,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
     };
     let object = Arc::new(relief_core::read_asset(&args.asset)?);
     let mesh = match &args.mesh {
-        Some(path) => {
-            let options = relief_mesh::LoadOptions {
-                texture: args.mesh_texture.clone(),
-            };
-            let (mesh, report) = relief_mesh::load(path, &options)?;
-            for w in &report.warnings {
-                eprintln!("warning: {w}");
-            }
-            Some(mesh)
-        }
+        Some(path) => Some(crate::mesh_arg::load(path, args.mesh_texture.as_deref(), &args.asset, &object)?),
         None => None,
     };
     let gpu = Gpu::headless()?;

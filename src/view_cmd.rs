@@ -16,7 +16,7 @@ pub struct ViewArgs {
     /// The source model, to toggle to the direct mesh render with `M` for comparison.
     #[arg(long)]
     mesh: Option<PathBuf>,
-    /// Base-colour texture for the --mesh model when its files name none.
+    /// Base-colour texture for the --mesh model when its files name none (default: the texture the asset was baked with).
     #[arg(long, requires = "mesh")]
     mesh_texture: Option<PathBuf>,
     /// Initial pre-warp variant (switch with V or 1-5).
@@ -30,18 +30,7 @@ pub struct ViewArgs {
 pub fn run(args: ViewArgs) -> Result<ExitCode> {
     let object = Arc::new(relief_core::read_asset(&args.asset)?);
     let mesh = match &args.mesh {
-        Some(path) => {
-            let (mesh, report) = relief_mesh::load(
-                path,
-                &relief_mesh::LoadOptions {
-                    texture: args.mesh_texture.clone(),
-                },
-            )?;
-            for w in &report.warnings {
-                eprintln!("warning: {w}");
-            }
-            Some(mesh)
-        }
+        Some(path) => Some(crate::mesh_arg::load(path, args.mesh_texture.as_deref(), &args.asset, &object)?),
         None => None,
     };
     eprintln!("left drag: orbit · wheel: zoom · right or shift+left drag: light · V/1-5: variant · M: mesh/relief · B: both · Esc: quit");

@@ -1,0 +1,92 @@
+//! End-to-end: `relief render --mesh` on a bundled model (needs a Vulkan adapter; under
+//! `cargo xtask test` that is Mesa's software driver when there is no GPU).
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn relief_in(dir: &Path, args: &[&str]) -> Output {
+    let o = Command::new(env!("CARGO_BIN_EXE_relief"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .expect("relief runs");
+    assert!(o.status.success(), "relief {args:?} failed: {}", String::from_utf8_lossy(&o.stderr));
+    o
+}
+
+fn mesh_report(o: &Output) -> serde_json::Value {
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON on stdout");
+    v["mesh"].clone()
+}
+
+/// An OBJ without a material library, baked with `--texture`: `--mesh` without
+/// `--mesh-texture` renders the mesh with the texture the asset was baked with (found
+/// relative to the working directory the bake ran in), the same as passing it explicitly.
+#[test]
+fn the_mesh_gets_the_texture_the_asset_was_baked_with() {
+    let dir = tempfile::tempdir().unwrap();
+    let spot = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/spot");
+    for f in ["spot_triangulated.obj", "spot_texture.png"] {
+        std::fs::copy(spot.join(f), dir.path().join(f)).unwrap();
+    }
+    let d = dir.path();
+    relief_in(
+        d,
+        &[
+            "bake",
+            "spot_triangulated.obj",
+            "-r",
+            "64",
+            "--texture",
+            "spot_texture.png",
+            "-o",
+            "spot.relief",
+        ],
+    );
+    let render = |extra: &[&str]| {
+        let mut args = vec![
+            "render",
+            "spot.relief",
+            "--orbit",
+            "30,20",
+            "--size",
+            "128x128",
+            "--mesh",
+            "spot_triangulated.obj",
+        ];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["-o", "out.png", "--json"]);
+        mesh_report(&relief_in(d, &args))
+    };
+    let default = render(&[]);
+    let explicit = render(&["--mesh-texture", "spot_texture.png"]);
+    let psnr = |v: &serde_json::Value| v["psnr_db"].as_f64().expect("psnr_db");
+    assert_eq!(psnr(&default), psnr(&explicit), "default {default} explicit {explicit}");
+
+    // Without the texture file the mesh falls back to its base colour (white): the render
+    // still succeeds, warns, and no longer matches the textured relief as well.
+    std::fs::remove_file(d.join("spot_texture.png")).unwrap();
+    let o = relief_in(
+        d,
+        &[
+            "render",
+            "spot.relief",
+            "--orbit",
+            "30,20",
+            "--size",
+            "128x128",
+            "--mesh",
+            "spot_triangulated.obj",
+            "-o",
+            "out.png",
+            "--json",
+        ],
+    );
+    let warning = String::from_utf8_lossy(&o.stderr);
+    assert!(warning.contains("spot_texture.png, which is not found"), "{warning}");
+    let untextured = mesh_report(&o);
+    assert!(
+        psnr(&untextured) < psnr(&default) - 1.0,
+        "untextured {untextured} textured {default}"
+    );
+}
