@@ -30,6 +30,7 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     match args.get(1).map(String::as_str) {
         Some("hash") => {
+            relief_warp::set_scalar_only(args.get(2).is_some_and(|a| a == "scalar"));
             for threads in [1, 2] {
                 let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
                 pool.install(|| {
@@ -71,6 +72,7 @@ fn main() {
             let n: u32 = args[4].parse().unwrap();
             let iters: usize = args[5].parse().unwrap();
             let threads: usize = args.get(6).map_or(1, |t| t.parse().unwrap());
+            relief_warp::set_scalar_only(args.get(7).is_some_and(|a| a == "scalar"));
             let bbox = test_box(n, 0.3);
             let frame = bbox.frame(Face::PosZ);
             let tex = shape(&frame, Shape::Bumps);
@@ -86,6 +88,6 @@ fn main() {
                 eprintln!("{:.3} ms/warp ({sum})", t.elapsed().as_secs_f64() * 1e3 / iters as f64);
             });
         }
-        _ => eprintln!("usage: prof hash | prof run <variant> <view> <size> <iters> [threads]"),
+        _ => eprintln!("usage: prof hash [scalar] | prof run <variant> <view> <size> <iters> [threads [scalar]]"),
     }
 }

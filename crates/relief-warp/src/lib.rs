@@ -54,6 +54,8 @@ mod variant;
 mod warper;
 
 pub use coefficients::{Coefficients, Skip, EDGE_ON_MARGIN};
+#[doc(hidden)]
+pub use line::set_scalar_only;
 pub use map::LUT_LEVELS;
 pub use target::{GUARD, MAX_SCALE};
 pub use variant::{UnknownVariant, Variant};

@@ -27,6 +27,10 @@
 //! map `x(λ) = N(λ)/D(λ)`, `D = 1 + k3·s`: `λ = t·D_p / ((1 − t)·D_q + t·D_p)`.
 
 use crate::buffers::{SharedPlane, SrcPlane};
+
+#[cfg(target_arch = "x86_64")]
+#[path = "line_lanes.rs"]
+mod lanes;
 use crate::map::{AxisMap, PosFn};
 
 /// Intermediate texels whose first-pass source coordinates differ by at most this many
@@ -140,6 +144,27 @@ pub(crate) fn load_attrs(color: [u8; 4], nd: [f32; 4], uv: [f32; 2]) -> Attrs {
 /// Samples one [`Stage`] holds: a row stages up to this many of its samples at a time, a band
 /// of the column pass [`BAND_ROWS`] rows of its [`BAND`] columns.
 const CAP: usize = 512;
+
+static SCALAR_ONLY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Use only the scalar kernels (for tests and profiling: the vector kernels must give the
+/// same bits). Not meant for callers.
+#[doc(hidden)]
+pub fn set_scalar_only(on: bool) {
+    SCALAR_ONLY.store(on, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// Whether the eight-lane walk may run: AVX2 present (detected once by std) and not disabled.
+fn lanes_enabled() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && !SCALAR_ONLY.load(std::sync::atomic::Ordering::Relaxed)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
 
 /// Columns swept together by [`warp_band`].
 pub(crate) const BAND: usize = 32;
@@ -377,10 +402,18 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
     /// `k + 4 ≤ CAP`, and every `idx + j` is as for [`Line::stage`].
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
-    unsafe fn stage4<const FORWARD: bool>(&self, map: &AxisMap, st: &mut Stage, k: usize, idx: usize, i: [usize; 4], line: [usize; 4]) {
+    unsafe fn stage4<const FORWARD: bool>(
+        &self,
+        map: &AxisMap,
+        st: &mut Stage,
+        (k, ks): (usize, usize),
+        idx: usize,
+        i: [usize; 4],
+        line: [usize; 4],
+    ) {
         use crate::sse;
         use std::arch::x86_64::*;
-        debug_assert!(k + 4 <= CAP);
+        debug_assert!(k + 3 * ks < CAP && ks > 0);
         // SAFETY: loads of texels idx..idx + 4 and stores to slots k..k + 4, in bounds by the
         // contract; SSE2 is baseline on x86-64.
         unsafe {
@@ -395,19 +428,19 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
             let (zero, one) = (_mm_setzero_ps(), _mm_set1_ps(1.0));
             let fin_w = sse::finite(w);
             let s = sse::select(fin_w, sse::clamp(w, zero, one), one);
-            _mm_storeu_ps(st.s.as_mut_ptr().add(k), s);
+            sse::store4(st.s.as_mut_ptr(), (k, ks), s);
             if EXACT {
-                _mm_storeu_ps(st.d.as_mut_ptr().add(k), _mm_add_ps(one, _mm_mul_ps(_mm_set1_ps(map.k3), s)));
+                sse::store4(st.d.as_mut_ptr(), (k, ks), _mm_add_ps(one, _mm_mul_ps(_mm_set1_ps(map.k3), s)));
             }
             if AUX_IN {
                 if let Some(aux) = self.src.aux {
-                    _mm_storeu_ps(st.a.as_mut_ptr().add(k), _mm_loadu_ps(aux.as_ptr().add(idx)));
+                    sse::store4(st.a.as_mut_ptr(), (k, ks), _mm_loadu_ps(aux.as_ptr().add(idx)));
                 }
             }
             let fi = i.map(|i| i as u32 as f32);
             if TRACK {
                 for j in 0..4 {
-                    st.uv[k + j] = match self.src.uv {
+                    st.uv[k + j * ks] = match self.src.uv {
                         Some(uv) => *uv.get_unchecked(idx + j),
                         None if self.spec.along_u => [fi[j] + 0.5, line[j] as f32 + 0.5],
                         None => [line[j] as f32 + 0.5, fi[j] + 0.5],
@@ -419,17 +452,17 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
             let num = _mm_add_ps(coord, _mm_mul_ps(_mm_set1_ps(map.k), s));
             let den = _mm_div_ps(_mm_set1_ps(map.scale), _mm_add_ps(one, _mm_mul_ps(_mm_set1_ps(map.k3), s)));
             let pos = _mm_sub_ps(_mm_mul_ps(num, den), _mm_set1_ps(map.offset));
-            _mm_storeu_ps(st.pos.as_mut_ptr().add(k), pos);
+            sse::store4(st.pos.as_mut_ptr(), (k, ks), pos);
             let x_e = sse::clamp(pos, _mm_set1_ps(-2.0), _mm_set1_ps(self.n + 1.0));
             let e = if FORWARD { sse::ceil_small(x_e) } else { sse::floor_small(x_e) };
-            _mm_storeu_si128(st.e.as_mut_ptr().add(k) as *mut __m128i, _mm_cvttps_epi32(e));
+            sse::store4(st.e.as_mut_ptr() as *mut f32, (k, ks), _mm_castsi128_ps(_mm_cvttps_epi32(e)));
             let col = _mm_loadu_si128(self.src.color.as_ptr().add(idx) as *const __m128i);
-            _mm_storeu_si128(st.col.as_mut_ptr().add(k) as *mut __m128i, col);
+            sse::store4(st.col.as_mut_ptr() as *mut f32, (k, ks), _mm_castsi128_ps(col));
             let alpha = _mm_srli_epi32::<24>(col);
             let ok = _mm_andnot_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(alpha, _mm_setzero_si128())), fin_w);
             let bits = _mm_movemask_ps(ok);
             for j in 0..4 {
-                st.ok[k + j] = bits >> j & 1 != 0;
+                st.ok[k + j * ks] = bits >> j & 1 != 0;
             }
             // Attributes: a non-finite normal becomes the flat one; depth is the clean one.
             let fin_n = _mm_and_ps(_mm_and_ps(sse::finite(x), sse::finite(y)), sse::finite(z));
@@ -439,33 +472,42 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
                 sse::select(fin_n, z, one),
                 s,
             ]);
-            let ndo = st.nd.as_mut_ptr().add(k) as *mut f32;
             for (j, v) in out.into_iter().enumerate() {
-                _mm_storeu_ps(ndo.add(4 * j), v);
+                _mm_storeu_ps(st.nd.as_mut_ptr().add(k + j * ks) as *mut f32, v);
             }
         }
     }
 
-    /// Stage samples `i0 .. i0 + cnt` of this line into slots `0 .. cnt`.
+    /// Stage samples `i0 .. i0 + cnt` of this line into slots `slot0 + j·ks`, `j < cnt`.
     #[inline(always)]
-    fn stage_line<const FORWARD: bool>(&self, st: &mut Stage, i0: usize, cnt: usize) {
-        let cnt = cnt.min(CAP).min(self.spec.n_in.saturating_sub(i0));
+    fn stage_line<const FORWARD: bool>(&self, st: &mut Stage, i0: usize, cnt: usize, (slot0, ks): (usize, usize)) {
+        let cnt = cnt.min(self.spec.n_in.saturating_sub(i0));
+        assert!(ks > 0 && (cnt == 0 || slot0 + (cnt - 1) * ks < CAP), "stage slots out of bounds");
         let mut j0 = 0;
         #[cfg(target_arch = "x86_64")]
         if let (Some(map), 1) = (self.pos.direct(), self.spec.src_stride) {
             while j0 + 4 <= cnt {
                 let i = i0 + j0;
                 let line = [self.spec.line; 4];
-                // SAFETY: slots j0..j0 + 4 ≤ cnt ≤ CAP; samples i..i + 4 < n_in are texels of
+                // SAFETY: slots below CAP (checked above); samples i..i + 4 < n_in are texels of
                 // this line, consecutive in the source (stride 1).
-                unsafe { self.stage4::<FORWARD>(map, st, j0, self.spec.src_base + i, [i, i + 1, i + 2, i + 3], line) };
+                unsafe {
+                    self.stage4::<FORWARD>(
+                        map,
+                        st,
+                        (slot0 + j0 * ks, ks),
+                        self.spec.src_base + i,
+                        [i, i + 1, i + 2, i + 3],
+                        line,
+                    )
+                };
                 j0 += 4;
             }
         }
         for j in j0..cnt {
             let i = i0 + j;
             // SAFETY: i < n_in, a texel of this line.
-            unsafe { self.stage::<FORWARD>(st, j, self.spec.src_base + i * self.spec.src_stride, i, self.spec.line) }
+            unsafe { self.stage::<FORWARD>(st, slot0 + j * ks, self.spec.src_base + i * self.spec.src_stride, i, self.spec.line) }
         }
     }
 
@@ -485,7 +527,7 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
                     let l = first.line + k0;
                     // SAFETY: slots r·BAND + k0 + 4 ≤ CAP; texels base + k0.. are texel i of
                     // columns k0..k0 + 4 of the band (as below).
-                    unsafe { self.stage4::<FORWARD>(map, st, r * BAND + k0, base + k0, [i; 4], [l, l + 1, l + 2, l + 3]) };
+                    unsafe { self.stage4::<FORWARD>(map, st, (r * BAND + k0, 1), base + k0, [i; 4], [l, l + 1, l + 2, l + 3]) };
                     k0 += 4;
                 }
             }
@@ -662,14 +704,14 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
         let mut before = None;
         for from in (0..m).step_by(CAP) {
             let cnt = CAP.min(m - from);
-            self.stage_line::<true>(st, from, cnt);
+            self.stage_line::<true>(st, from, cnt, (0, 1));
             self.walk::<true>(st, (0, 1), from, cnt, &mut before, tb);
         }
         let mut after = None;
         let mut hi = n;
         while hi > m {
             let lo = hi.saturating_sub(CAP).max(m);
-            self.stage_line::<false>(st, lo, hi - lo);
+            self.stage_line::<false>(st, lo, hi - lo, (0, 1));
             self.walk::<false>(st, (0, 1), lo, hi - lo, &mut after, ta);
             hi = lo;
         }
@@ -685,6 +727,8 @@ struct Band<'a, P, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
     lines: [Option<Line<'a, P, EXACT, TRACK, AUX_IN, AUX_OUT>>; BAND],
     first: LineSpec,
     cols: usize,
+    /// The eight-lane walk is available (AVX2).
+    lanes: bool,
 }
 
 impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>
@@ -714,6 +758,7 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
             lines,
             first,
             cols: specs.len(),
+            lanes: lanes_enabled(),
         })
     }
 
@@ -749,7 +794,8 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
                 let cnt = BAND_ROWS.min(hi - from);
                 prefetch_rows(f, lead.src, (from + cnt - f.row0)..((from + 2 * cnt).min(hi) - f.row0), cols);
                 lead.stage_band::<true>(st, f, from, cnt, cols);
-                for (k, (line, t)) in self.lines().zip(tails.iter_mut()).enumerate() {
+                let k0 = self.walk_lanes::<true>(st, from, cnt, tails);
+                for (k, (line, t)) in self.lines().zip(tails.iter_mut()).enumerate().skip(k0) {
                     line.walk::<true>(st, (k, BAND), from, cnt, t, tail_slot(k));
                 }
             }
@@ -760,12 +806,33 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
                 let next = from.saturating_sub(BAND_ROWS).max(lo);
                 prefetch_rows(f, lead.src, next.saturating_sub(f.row0)..from.saturating_sub(f.row0), cols);
                 lead.stage_band::<false>(st, f, from, top - from, cols);
-                for (k, (line, t)) in self.lines().zip(tails.iter_mut()).enumerate() {
+                let k0 = self.walk_lanes::<false>(st, from, top - from, tails);
+                for (k, (line, t)) in self.lines().zip(tails.iter_mut()).enumerate().skip(k0) {
                     line.walk::<false>(st, (k, BAND), from, top - from, t, tail_slot(k));
                 }
                 top = from;
             }
         }
+    }
+
+    /// Walk the staged rows `i0 .. i0 + cnt` eight columns at a time where the lane walk
+    /// applies (AVX2 present; painting the target: no tracking, no auxiliary output);
+    /// returns how many leading columns it walked (the rest take the scalar walk).
+    #[inline(always)]
+    fn walk_lanes<const FORWARD: bool>(&self, st: &mut Stage, i0: usize, cnt: usize, tails: &mut [Option<Tail>; BAND]) -> usize {
+        #[cfg(target_arch = "x86_64")]
+        if !TRACK && !AUX_OUT && self.lanes {
+            // SAFETY: with TRACK and AUX_OUT false this is the same type.
+            let me = unsafe { &*(self as *const Self as *const Band<'a, P, EXACT, false, AUX_IN, false>) };
+            let groups = self.cols / 8;
+            for g in 0..groups {
+                // SAFETY: AVX2 was detected (`self.lanes`).
+                unsafe { me.walk_columns8::<FORWARD>(st, 8 * g, i0, cnt.min(BAND_ROWS), tails) };
+            }
+            return 8 * groups;
+        }
+        let _ = (st, i0, cnt, tails);
+        0
     }
 
     fn finish(&self, st: &Stage, before: &[Option<Tail>; BAND], after: &[Option<Tail>; BAND]) {
@@ -937,6 +1004,67 @@ fn prefetch_rows(first: &LineSpec, src: SrcPlane<'_>, rows: std::ops::Range<usiz
     }
 }
 
+/// Warp eight lines of `src` into `dst` (rows of one length and split), as eight
+/// [`warp_line`] calls would: in lockstep, one lane per line, where the lane walk applies
+/// (AVX2, no tracking), else one after the other.
+///
+/// # Safety
+/// No other thread touches the destination texels of these lines while it runs.
+pub(crate) unsafe fn warp_lines8<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>(
+    src: SrcPlane<'_>,
+    dst: SharedPlane<'_>,
+    pos: &P,
+    tears: (f32, f32),
+    specs: &[LineSpec; 8],
+    st: &mut Stage,
+) {
+    let s0 = specs[0];
+    let same = specs
+        .iter()
+        .all(|s| s.n_in == s0.n_in && s.split == s0.split && s.n_out == s0.n_out && s.dst_stride == s0.dst_stride);
+    #[cfg(target_arch = "x86_64")]
+    if !TRACK && same && lanes_enabled() {
+        let lines: [Line<P, EXACT, TRACK, AUX_IN, AUX_OUT>; 8] = std::array::from_fn(|l| Line::new(src, dst, pos, tears, specs[l]));
+        // SAFETY: with TRACK false this is the same type.
+        let lanes: [&Line<P, EXACT, false, AUX_IN, AUX_OUT>; 8] = std::array::from_fn(|l| unsafe {
+            &*(&lines[l] as *const Line<P, EXACT, TRACK, AUX_IN, AUX_OUT> as *const Line<P, EXACT, false, AUX_IN, AUX_OUT>)
+        });
+        for line in &lines {
+            line.clear();
+        }
+        let (n, m) = (s0.n_in, s0.split.min(s0.n_in));
+        let per = CAP / 8;
+        let (mut before, mut after) = ([None; 8], [None; 8]);
+        for from in (0..m).step_by(per) {
+            let cnt = per.min(m - from);
+            for (l, line) in lines.iter().enumerate() {
+                line.stage_line::<true>(st, from, cnt, (l, 8));
+            }
+            // SAFETY: AVX2 was detected.
+            unsafe { lanes::walk8::<P, true, EXACT, AUX_IN, AUX_OUT>(&lanes, st, (0, 8), tail_slots(0).0, from, cnt, &mut before) };
+        }
+        let mut hi = n;
+        while hi > m {
+            let lo = hi.saturating_sub(per).max(m);
+            for (l, line) in lines.iter().enumerate() {
+                line.stage_line::<false>(st, lo, hi - lo, (l, 8));
+            }
+            // SAFETY: as above.
+            unsafe { lanes::walk8::<P, false, EXACT, AUX_IN, AUX_OUT>(&lanes, st, (0, 8), tail_slots(0).1, lo, hi - lo, &mut after) };
+            hi = lo;
+        }
+        for (l, line) in lines.iter().enumerate() {
+            line.finish(st, l, before[l], after[l]);
+        }
+        return;
+    }
+    let _ = same;
+    for spec in specs {
+        // SAFETY: by the contract, for each line.
+        unsafe { warp_line::<P, EXACT, TRACK, AUX_IN, AUX_OUT>(src, dst, pos, tears, *spec, st) }
+    }
+}
+
 /// Warp one line of `src` into `dst`, staging through `st`.
 ///
 /// # Safety
@@ -1050,9 +1178,9 @@ mod tests {
                     // SAFETY: slots and texels k..k + 4 ≤ n ≤ CAP.
                     unsafe {
                         if forward {
-                            line.stage4::<true>(&map, &mut b, k, k, i, [3; 4]);
+                            line.stage4::<true>(&map, &mut b, (k, 1), k, i, [3; 4]);
                         } else {
-                            line.stage4::<false>(&map, &mut b, k, k, i, [3; 4]);
+                            line.stage4::<false>(&map, &mut b, (k, 1), k, i, [3; 4]);
                         }
                     }
                 }

@@ -75,3 +75,23 @@ pub(crate) fn transpose(r: [__m128; 4]) -> [__m128; 4] {
         ]
     }
 }
+
+/// Store the four lanes of `v` at `p[k + j·ks]`.
+///
+/// # Safety
+/// Those four elements are in bounds of `p`'s allocation.
+#[inline(always)]
+pub(crate) unsafe fn store4(p: *mut f32, (k, ks): (usize, usize), v: __m128) {
+    // SAFETY: in bounds by the contract; SSE2 is baseline on x86-64.
+    unsafe {
+        if ks == 1 {
+            _mm_storeu_ps(p.add(k), v);
+        } else {
+            let mut t = [0.0f32; 4];
+            _mm_storeu_ps(t.as_mut_ptr(), v);
+            for (j, x) in t.into_iter().enumerate() {
+                *p.add(k + j * ks) = x;
+            }
+        }
+    }
+}

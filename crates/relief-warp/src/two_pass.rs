@@ -18,7 +18,7 @@
 use rayon::prelude::*;
 
 use crate::buffers::{Plane, SrcPlane};
-use crate::line::{band_chunk, band_finish, warp_band, warp_line, ColumnState, LineSpec, Stage, BAND};
+use crate::line::{band_chunk, band_finish, warp_band, warp_line, warp_lines8, ColumnState, LineSpec, Stage, BAND};
 use crate::map::PosFn;
 
 /// One 1-D pass: the positions, the tear threshold (in depth units) and the epipole split.
@@ -65,8 +65,8 @@ impl Scratch {
     }
 }
 
-/// Rows per task of the fused horizontal pass.
-const ROW_GROUP: usize = 4;
+/// Rows per task of the horizontal pass: eight, warped in lockstep (see `warp_lines8`).
+const ROW_GROUP: usize = 8;
 
 /// Bytes of ring the fused passes aim for per chunk (well inside L2).
 const RING_BYTES: usize = 1 << 20;
@@ -137,17 +137,20 @@ pub(crate) fn row_pass<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX
     debug_assert_eq!(src.h, dst.h);
     let (w_in, w_out, h) = (src.w, dst.w, src.h.min(dst.h));
     let shared = dst.shared();
-    (0..h).into_par_iter().with_min_len(4).for_each_init(Stage::new, |st, r| {
-        // SAFETY: row r of dst is written by this task only.
-        unsafe {
-            warp_line::<P, EXACT, TRACK, AUX_IN, AUX_OUT>(
-                src,
-                shared,
-                pass.pos,
-                (pass.tear, pass.tear_across),
-                row_spec(r, w_in, w_out, r, pass.split),
-                st,
-            )
+    let tears = (pass.tear, pass.tear_across);
+    (0..h.div_ceil(ROW_GROUP)).into_par_iter().for_each_init(Stage::new, |st, g| {
+        let r0 = g * ROW_GROUP;
+        if r0 + ROW_GROUP <= h {
+            let specs: [LineSpec; ROW_GROUP] = std::array::from_fn(|k| row_spec(r0 + k, w_in, w_out, r0 + k, pass.split));
+            // SAFETY: rows r0 .. r0 + 8 of dst are written by this task only.
+            unsafe { warp_lines8::<P, EXACT, TRACK, AUX_IN, AUX_OUT>(src, shared, pass.pos, tears, &specs, st) }
+        } else {
+            for r in r0..h {
+                // SAFETY: row r of dst is written by this task only.
+                unsafe {
+                    warp_line::<P, EXACT, TRACK, AUX_IN, AUX_OUT>(src, shared, pass.pos, tears, row_spec(r, w_in, w_out, r, pass.split), st)
+                }
+            }
         }
     });
 }
@@ -208,17 +211,25 @@ fn fused<P: PosFn, const EXACT: bool, const TRACK: bool>(
                 .par_iter_mut()
                 .enumerate()
                 .for_each(|(g, st)| {
-                    for r in lo + g * ROW_GROUP..(lo + (g + 1) * ROW_GROUP).min(hi) {
-                        // SAFETY: ring row r − lo is written by this task only.
-                        unsafe {
-                            warp_line::<P, EXACT, TRACK, false, true>(
-                                src,
-                                ring_shared,
-                                pu.pos,
-                                (pu.tear, pu.tear_across),
-                                row_spec(r, w_in, tw, r - lo, pu.split),
-                                st,
-                            )
+                    let r0 = lo + g * ROW_GROUP;
+                    let tears = (pu.tear, pu.tear_across);
+                    if r0 + ROW_GROUP <= hi {
+                        let specs: [LineSpec; ROW_GROUP] = std::array::from_fn(|k| row_spec(r0 + k, w_in, tw, r0 + k - lo, pu.split));
+                        // SAFETY: ring rows r0 − lo .. r0 − lo + 8 are written by this task only.
+                        unsafe { warp_lines8::<P, EXACT, TRACK, false, true>(src, ring_shared, pu.pos, tears, &specs, st) }
+                    } else {
+                        for r in r0..hi {
+                            // SAFETY: ring row r − lo is written by this task only.
+                            unsafe {
+                                warp_line::<P, EXACT, TRACK, false, true>(
+                                    src,
+                                    ring_shared,
+                                    pu.pos,
+                                    tears,
+                                    row_spec(r, w_in, tw, r - lo, pu.split),
+                                    st,
+                                )
+                            }
                         }
                     }
                 });

@@ -1,0 +1,374 @@
+//! The segment walk of eight neighbouring columns of a band at once (AVX2, detected at run
+//! time), for the vertical pass into the target (no source tracking, no auxiliary output):
+//! lane `k` is column `k0 + k`, and every lane takes the same decisions, in the same order,
+//! with the same IEEE operations as the scalar walk ([`Line::walk`]) of its column: the
+//! joins test, the splat, then the fill of each texel of the segment, lerped and written
+//! for the lanes that have it. Columns write disjoint texels, so only each lane's own order
+//! matters; the result is bit-identical to the scalar walk.
+
+use std::arch::x86_64::*;
+
+use super::{tail_slots, Band, Line, Stage, Tail, ADJACENT, BAND, CAP};
+use crate::map::PosFn;
+
+/// Eight samples, one per lane, structure of arrays.
+#[derive(Clone, Copy)]
+struct Lanes {
+    pos: __m256,
+    s: __m256,
+    d: __m256,
+    a: __m256,
+    e: __m256i,
+    ok: __m256,
+    n: [__m256; 4],
+    col: __m256i,
+}
+
+/// Load slots `k .. k + 8` of the stage.
+///
+/// # Safety
+/// AVX2 is available and `k + 8 ≤ SLOTS`.
+#[target_feature(enable = "avx2")]
+unsafe fn load(st: &Stage, k: usize, exact: bool, aux: bool) -> Lanes {
+    // SAFETY: slots k..k + 8 are in bounds by the contract.
+    unsafe {
+        let f = |a: &[f32]| _mm256_loadu_ps(a.as_ptr().add(k));
+        let ok8 = std::ptr::read_unaligned(st.ok.as_ptr().add(k) as *const u64);
+        let ok = _mm256_castsi256_ps(_mm256_cmpgt_epi32(
+            _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(ok8 as i64)),
+            _mm256_setzero_si256(),
+        ));
+        let ndp = st.nd.as_ptr().add(k) as *const f32;
+        let r = [
+            _mm256_loadu_ps(ndp),
+            _mm256_loadu_ps(ndp.add(8)),
+            _mm256_loadu_ps(ndp.add(16)),
+            _mm256_loadu_ps(ndp.add(24)),
+        ];
+        // [nd0, nd4], [nd1, nd5], [nd2, nd6], [nd3, nd7], then a 4 × 4 transpose per half.
+        let a0 = _mm256_permute2f128_ps::<0x20>(r[0], r[2]);
+        let a1 = _mm256_permute2f128_ps::<0x31>(r[0], r[2]);
+        let a2 = _mm256_permute2f128_ps::<0x20>(r[1], r[3]);
+        let a3 = _mm256_permute2f128_ps::<0x31>(r[1], r[3]);
+        let t0 = _mm256_unpacklo_ps(a0, a1);
+        let t1 = _mm256_unpacklo_ps(a2, a3);
+        let t2 = _mm256_unpackhi_ps(a0, a1);
+        let t3 = _mm256_unpackhi_ps(a2, a3);
+        let n = [
+            _mm256_shuffle_ps::<0x44>(t0, t1),
+            _mm256_shuffle_ps::<0xEE>(t0, t1),
+            _mm256_shuffle_ps::<0x44>(t2, t3),
+            _mm256_shuffle_ps::<0xEE>(t2, t3),
+        ];
+        Lanes {
+            pos: f(&st.pos),
+            s: f(&st.s),
+            d: if exact { f(&st.d) } else { _mm256_set1_ps(1.0) },
+            a: if aux { f(&st.a) } else { _mm256_setzero_ps() },
+            e: _mm256_loadu_si256(st.e.as_ptr().add(k) as *const __m256i),
+            ok,
+            n,
+            col: _mm256_loadu_si256(st.col.as_ptr().add(k) as *const __m256i),
+        }
+    }
+}
+
+/// Store eight samples to slots `k .. k + 8` (a tail).
+///
+/// # Safety
+/// AVX2 is available and `k + 8 ≤ SLOTS`.
+#[target_feature(enable = "avx2")]
+unsafe fn store(st: &mut Stage, k: usize, p: &Lanes, exact: bool, aux: bool) {
+    // SAFETY: slots k..k + 8 are in bounds by the contract.
+    unsafe {
+        _mm256_storeu_ps(st.pos.as_mut_ptr().add(k), p.pos);
+        _mm256_storeu_ps(st.s.as_mut_ptr().add(k), p.s);
+        if exact {
+            _mm256_storeu_ps(st.d.as_mut_ptr().add(k), p.d);
+        }
+        if aux {
+            _mm256_storeu_ps(st.a.as_mut_ptr().add(k), p.a);
+        }
+        _mm256_storeu_si256(st.e.as_mut_ptr().add(k) as *mut __m256i, p.e);
+        _mm256_storeu_si256(st.col.as_mut_ptr().add(k) as *mut __m256i, p.col);
+        let bits = _mm256_movemask_ps(p.ok);
+        for j in 0..8 {
+            st.ok[k + j] = bits >> j & 1 != 0;
+        }
+        let nd = aos(&p.n);
+        for (j, v) in nd.iter().enumerate() {
+            st.nd[k + j] = *v;
+        }
+    }
+}
+
+/// Four lanes-of-eight channels back to eight texels of four channels.
+#[target_feature(enable = "avx2")]
+fn aos(n: &[__m256; 4]) -> [[f32; 4]; 8] {
+    let mut out = [[0.0f32; 4]; 8];
+    let t0 = _mm256_unpacklo_ps(n[0], n[1]);
+    let t1 = _mm256_unpackhi_ps(n[0], n[1]);
+    let t2 = _mm256_unpacklo_ps(n[2], n[3]);
+    let t3 = _mm256_unpackhi_ps(n[2], n[3]);
+    let b0 = _mm256_shuffle_ps::<0x44>(t0, t2);
+    let b1 = _mm256_shuffle_ps::<0xEE>(t0, t2);
+    let b2 = _mm256_shuffle_ps::<0x44>(t1, t3);
+    let b3 = _mm256_shuffle_ps::<0xEE>(t1, t3);
+    let p = out.as_mut_ptr() as *mut f32;
+    // SAFETY: 32 floats of `out`, written 8 at a time.
+    unsafe {
+        _mm256_storeu_ps(p, _mm256_permute2f128_ps::<0x20>(b0, b1));
+        _mm256_storeu_ps(p.add(8), _mm256_permute2f128_ps::<0x20>(b2, b3));
+        _mm256_storeu_ps(p.add(16), _mm256_permute2f128_ps::<0x31>(b0, b1));
+        _mm256_storeu_ps(p.add(24), _mm256_permute2f128_ps::<0x31>(b2, b3));
+    }
+    out
+}
+
+/// `mask ? a : b`.
+#[target_feature(enable = "avx2")]
+fn select(mask: __m256, a: __m256, b: __m256) -> __m256 {
+    _mm256_blendv_ps(b, a, mask)
+}
+
+/// `f32::clamp(x, 0, 1)` lane by lane (NaN and −0.0 pass unchanged).
+#[target_feature(enable = "avx2")]
+fn clamp01(x: __m256) -> __m256 {
+    let (zero, one) = (_mm256_setzero_ps(), _mm256_set1_ps(1.0));
+    let x = select(_mm256_cmp_ps::<_CMP_LT_OQ>(x, zero), zero, x);
+    select(_mm256_cmp_ps::<_CMP_GT_OQ>(x, one), one, x)
+}
+
+/// [`super::lerp_rgba`] lane by lane.
+#[target_feature(enable = "avx2")]
+fn lerp_rgba(p: __m256i, q: __m256i, t: __m256i) -> __m256i {
+    let m = _mm256_set1_epi32(0x00ff_00ff);
+    let u = _mm256_sub_epi32(_mm256_set1_epi32(256), t);
+    let rb = _mm256_add_epi32(
+        _mm256_mullo_epi32(_mm256_and_si256(p, m), u),
+        _mm256_mullo_epi32(_mm256_and_si256(q, m), t),
+    );
+    let rb = _mm256_and_si256(_mm256_srli_epi32::<8>(rb), m);
+    let ga = _mm256_add_epi32(
+        _mm256_mullo_epi32(_mm256_and_si256(_mm256_srli_epi32::<8>(p), m), u),
+        _mm256_mullo_epi32(_mm256_and_si256(_mm256_srli_epi32::<8>(q), m), t),
+    );
+    let ga = _mm256_and_si256(ga, _mm256_set1_epi32(0xff00_ff00u32 as i32));
+    _mm256_or_si256(rb, ga)
+}
+
+impl<'a, P: PosFn, const EXACT: bool, const AUX_IN: bool> Band<'a, P, EXACT, false, AUX_IN, false> {
+    /// [`walk8`] for columns `k0 .. k0 + 8` of the band.
+    ///
+    /// # Safety
+    /// AVX2 is available.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn walk_columns8<const FORWARD: bool>(
+        &self,
+        st: &mut Stage,
+        k0: usize,
+        i0: usize,
+        cnt: usize,
+        tails: &mut [Option<Tail>; BAND],
+    ) {
+        assert!(k0 + 8 <= self.cols, "lanes beyond the band");
+        let lines: [&Line<'a, P, EXACT, false, AUX_IN, false>; 8] =
+            std::array::from_fn(|j| self.lines[k0 + j].as_ref().expect("band line"));
+        let tslot = if FORWARD { tail_slots(k0).0 } else { tail_slots(k0).1 };
+        // SAFETY: AVX2 by the contract.
+        unsafe { walk8::<P, FORWARD, EXACT, AUX_IN, false>(&lines, st, (k0, BAND), tslot, i0, cnt, &mut tails[k0..k0 + 8]) }
+    }
+}
+
+/// [`Line::walk`] for eight lines at once: lane `l` is `lines[l]`, whose staged sample `j`
+/// (line index `i0 + j`, `j < cnt`) is in slot `slot0 + j·ks + l` and whose tail is in slot
+/// `tslot + l`; `tails` are the lines' tails, all present or all absent (the lines advance
+/// together).
+///
+/// # Safety
+/// AVX2 is available.
+#[target_feature(enable = "avx2")]
+pub(super) unsafe fn walk8<P: PosFn, const FORWARD: bool, const EXACT: bool, const AUX_IN: bool, const AUX_OUT: bool>(
+    lines: &[&Line<'_, P, EXACT, false, AUX_IN, AUX_OUT>; 8],
+    st: &mut Stage,
+    (slot0, ks): (usize, usize),
+    tslot: usize,
+    i0: usize,
+    cnt: usize,
+    tails: &mut [Option<Tail>],
+) {
+    {
+        if cnt == 0 {
+            return;
+        }
+        let l0 = lines[0];
+        assert!(
+            ks >= 8 && slot0 + 8 + (cnt - 1) * ks <= CAP && tslot >= CAP && tslot + 8 <= super::SLOTS && tails.len() == 8,
+            "lanes out of the stage"
+        );
+        let have = tails[0].is_some();
+        assert!(tails.iter().all(|t| t.is_some() == have), "lines out of step");
+        assert!(
+            lines
+                .iter()
+                .all(|l| l.n_last == l0.n_last && l.spec.dst_stride == l0.spec.dst_stride),
+            "lines of different lengths"
+        );
+        let first = if FORWARD { 0 } else { cnt - 1 };
+        // SAFETY: slots checked above (tail slots tslot..tslot + 8 ≤ SLOTS by construction).
+        let (mut p, mut pj, mut p_slot, rest) = unsafe {
+            if have {
+                let bits: [bool; 8] = std::array::from_fn(|j| tails[j].is_some_and(|t| t.joined));
+                let pj = _mm256_castsi256_ps(_mm256_setr_epi32(
+                    -(bits[0] as i32),
+                    -(bits[1] as i32),
+                    -(bits[2] as i32),
+                    -(bits[3] as i32),
+                    -(bits[4] as i32),
+                    -(bits[5] as i32),
+                    -(bits[6] as i32),
+                    -(bits[7] as i32),
+                ));
+                (load(st, tslot, EXACT, AUX_IN), pj, tslot, cnt)
+            } else {
+                let k = slot0 + first * ks;
+                (load(st, k, EXACT, AUX_IN), _mm256_setzero_ps(), k, cnt - 1)
+            }
+        };
+        let mut ip = match tails[0] {
+            Some(t) => t.i,
+            None => (i0 + first) as u32,
+        };
+        let (n, n_last) = (_mm256_set1_ps(l0.n), _mm256_set1_epi32(l0.n_last));
+        let (tear, tear_across) = (_mm256_set1_ps(l0.tear), _mm256_set1_ps(l0.tear_across));
+        let abs_mask = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fff_ffff));
+        let stride = l0.spec.dst_stride;
+        let bases: [usize; 8] = std::array::from_fn(|j| lines[j].spec.dst_base);
+        let step = |j: usize, p: &mut Lanes, pj: &mut __m256, p_slot: &mut usize, ip: &mut u32| {
+            let q_slot = slot0 + j * ks;
+            let iq = (i0 + j) as u32;
+            // SAFETY: q_slot + 8 ≤ CAP (checked above); AVX2 by the contract.
+            let q = unsafe { load(st, q_slot, EXACT, AUX_IN) };
+            let fold = if FORWARD {
+                _mm256_cmp_ps::<_CMP_GT_OQ>(q.pos, p.pos)
+            } else {
+                _mm256_cmp_ps::<_CMP_LT_OQ>(q.pos, p.pos)
+            };
+            let both = _mm256_and_ps(_mm256_and_ps(p.ok, q.ok), fold);
+            let ds = _mm256_and_ps(_mm256_sub_ps(p.s, q.s), abs_mask);
+            let tear_ok = if AUX_IN {
+                let da = _mm256_and_ps(_mm256_sub_ps(p.a, q.a), abs_mask);
+                _mm256_or_ps(
+                    _mm256_cmp_ps::<_CMP_GT_OQ>(da, _mm256_set1_ps(ADJACENT)),
+                    _mm256_cmp_ps::<_CMP_LE_OQ>(ds, _mm256_add_ps(tear, _mm256_mul_ps(tear_across, da))),
+                )
+            } else {
+                _mm256_cmp_ps::<_CMP_LE_OQ>(ds, tear)
+            };
+            let joined = _mm256_and_ps(both, tear_ok);
+            // Splat p where it is covered and not inside a filled run.
+            let x = _mm256_add_ps(p.pos, _mm256_set1_ps(0.5));
+            let inside = _mm256_and_ps(
+                _mm256_cmp_ps::<_CMP_GE_OQ>(x, _mm256_setzero_ps()),
+                _mm256_cmp_ps::<_CMP_LT_OQ>(x, n),
+            );
+            let splat = _mm256_and_ps(_mm256_andnot_ps(_mm256_and_ps(*pj, joined), p.ok), inside);
+            let mut bits = _mm256_movemask_ps(splat) as u32;
+            if bits != 0 {
+                let mut xi = [0i32; 8];
+                // SAFETY: eight i32 stores into `xi`.
+                unsafe { _mm256_storeu_si256(xi.as_mut_ptr() as *mut __m256i, _mm256_cvttps_epi32(x)) };
+                while bits != 0 {
+                    let l = bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    // The lane's p is slot p_slot + l of the stage (0 ≤ x < n_out: a texel of its line).
+                    let (col, nd) = (st.col[*p_slot + l], st.nd[*p_slot + l]);
+                    lines[l].put(xi[l] as usize, col, nd, [0.0; 2], *ip as f32 + 0.5);
+                }
+            }
+            // Fill the texel centres of the segment.
+            let (lo, hi) = if FORWARD {
+                (p.e, _mm256_sub_epi32(q.e, _mm256_set1_epi32(1)))
+            } else {
+                (_mm256_add_epi32(q.e, _mm256_set1_epi32(1)), p.e)
+            };
+            let (lo, hi) = (_mm256_max_epi32(lo, _mm256_setzero_si256()), _mm256_min_epi32(hi, n_last));
+            let fill = _mm256_andnot_ps(_mm256_castsi256_ps(_mm256_cmpgt_epi32(lo, hi)), joined);
+            if _mm256_movemask_ps(fill) != 0 {
+                let inv = _mm256_div_ps(_mm256_set1_ps(1.0), _mm256_sub_ps(q.pos, p.pos));
+                let dn: [__m256; 4] = std::array::from_fn(|k| _mm256_sub_ps(q.n[k], p.n[k]));
+                let (base, di) = (_mm256_set1_ps(*ip as f32 + 0.5), _mm256_set1_ps(iq as f32 - *ip as f32));
+                let fill_i = _mm256_castps_si256(fill);
+                let span = _mm256_and_si256(_mm256_sub_epi32(hi, lo), fill_i);
+                let mut spans = [0i32; 8];
+                // SAFETY: eight i32 stores into `spans`.
+                unsafe { _mm256_storeu_si256(spans.as_mut_ptr() as *mut __m256i, span) };
+                let steps = spans.iter().copied().max().unwrap_or(0);
+                for k in 0..=steps {
+                    let c = _mm256_add_epi32(lo, _mm256_set1_epi32(k));
+                    let m = _mm256_andnot_si256(_mm256_cmpgt_epi32(c, hi), fill_i);
+                    let mut bits = _mm256_movemask_ps(_mm256_castsi256_ps(m)) as u32;
+                    if bits == 0 {
+                        continue;
+                    }
+                    let mut t = clamp01(_mm256_mul_ps(_mm256_sub_ps(_mm256_cvtepi32_ps(c), p.pos), inv));
+                    if EXACT {
+                        let one = _mm256_set1_ps(1.0);
+                        t = _mm256_div_ps(
+                            _mm256_mul_ps(t, p.d),
+                            _mm256_add_ps(_mm256_mul_ps(_mm256_sub_ps(one, t), q.d), _mm256_mul_ps(t, p.d)),
+                        );
+                    }
+                    let nd: [__m256; 4] = std::array::from_fn(|k| _mm256_add_ps(p.n[k], _mm256_mul_ps(t, dn[k])));
+                    let wf = _mm256_add_ps(_mm256_mul_ps(t, _mm256_set1_ps(256.0)), _mm256_set1_ps(0.5));
+                    // `as i32` maps NaN to 0 (cvttps2dq gives i32::MIN); t ≤ 1 otherwise.
+                    let w = _mm256_and_si256(_mm256_cvttps_epi32(wf), _mm256_castps_si256(_mm256_cmp_ps::<_CMP_ORD_Q>(wf, wf)));
+                    let col = lerp_rgba(p.col, q.col, w);
+                    let nd = aos(&nd);
+                    let (mut cols, mut cs, mut coords) = ([0u32; 8], [0i32; 8], [0.0f32; 8]);
+                    // SAFETY: eight 32-bit stores into each array.
+                    unsafe {
+                        _mm256_storeu_si256(cols.as_mut_ptr() as *mut __m256i, col);
+                        _mm256_storeu_si256(cs.as_mut_ptr() as *mut __m256i, c);
+                        if AUX_OUT {
+                            _mm256_storeu_ps(coords.as_mut_ptr(), _mm256_add_ps(base, _mm256_mul_ps(t, di)));
+                        }
+                    }
+                    while bits != 0 {
+                        let l = bits.trailing_zeros() as usize;
+                        bits &= bits - 1;
+                        let idx = bases[l] + cs[l] as usize * stride;
+                        // SAFETY: 0 ≤ c ≤ n_last: a texel of lane l's line, which `Line::new`
+                        // checked with AUX_OUT; this call alone writes it.
+                        unsafe {
+                            l0.dst
+                                .put_unchecked::<false>(idx, cols[l], nd[l], [0.0; 2], AUX_OUT.then_some(coords[l]))
+                        };
+                    }
+                }
+            }
+            *pj = joined;
+            *p = q;
+            *p_slot = q_slot;
+            *ip = iq;
+        };
+        if FORWARD {
+            for j in cnt - rest..cnt {
+                step(j, &mut p, &mut pj, &mut p_slot, &mut ip);
+            }
+        } else {
+            for j in (0..rest).rev() {
+                step(j, &mut p, &mut pj, &mut p_slot, &mut ip);
+            }
+        }
+        // SAFETY: tail slots tslot..tslot + 8 ≤ SLOTS.
+        unsafe { store(st, tslot, &p, EXACT, AUX_IN) };
+        let bits = _mm256_movemask_ps(pj);
+        for (j, t) in tails.iter_mut().enumerate() {
+            *t = Some(Tail {
+                i: ip,
+                joined: bits >> j & 1 != 0,
+            });
+        }
+    }
+}
