@@ -188,7 +188,7 @@ pub fn read_asset(path: &Path) -> Result<ReliefObject> {
     let manifest: Manifest = serde_json::from_value(value).map_err(|e| AssetError::Manifest { path: mpath.clone(), message: e.to_string() })?;
     let bad = |m: String| AssetError::Manifest { path: mpath.clone(), message: m };
     let rb = &manifest.relief_box;
-    if !(rb.texel_size.is_finite() && rb.texel_size > 0.0) || !rb.min.is_finite() || !rb.max.is_finite() {
+    if !(rb.texel_size.is_finite() && rb.texel_size > 0.0 && rb.min.is_finite() && rb.max.is_finite()) {
         return Err(bad(format!("box has a non-finite or non-positive texel size ({})", rb.texel_size)));
     }
     if rb.texels.contains(&0) {
