@@ -63,6 +63,7 @@ pub(crate) struct Clip {
 pub(crate) struct OnePass<'a, const TRACK: bool> {
     pub tex: &'a ReliefTexture,
     pub pos: &'a [[f32; 2]],
+    pub prep: &'a [Prep],
     pub dst: SharedPlane<'a>,
     pub tw: usize,
     pub th: usize,
@@ -70,21 +71,39 @@ pub(crate) struct OnePass<'a, const TRACK: bool> {
     pub tear_v: f32,
 }
 
-/// Per-texel target positions, computed once per frame in parallel by rows.
-pub(crate) fn positions(tex: &ReliefTexture, pu: &AxisMap, pv: &AxisMap, out: &mut Vec<[f32; 2]>) {
+/// A texel prepared once per frame for the four cells that share it: coverage, and the
+/// cleaned attributes (`load_attrs`: non-finite normal → flat; depth cleaned, in `nd[3]`).
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Prep {
+    pub nd: [f32; 4],
+    pub col: u32,
+    pub ok: bool,
+}
+
+/// Per-texel target positions and prepared texels, computed once per frame in parallel by
+/// rows.
+pub(crate) fn positions(tex: &ReliefTexture, pu: &AxisMap, pv: &AxisMap, out: &mut Vec<[f32; 2]>, prep: &mut Vec<Prep>) {
     let w = tex.width as usize;
     out.resize(tex.len(), [0.0; 2]);
+    prep.resize(tex.len(), Prep::default());
     if w == 0 {
         return;
     }
     out.par_chunks_mut(w)
-        .zip(tex.normal_depth.par_chunks(w))
+        .zip(prep.par_chunks_mut(w))
+        .zip(tex.normal_depth.par_chunks(w).zip(tex.color.par_chunks(w)))
         .enumerate()
-        .for_each(|(r, (row, nd))| {
+        .for_each(|(r, ((row, prow), (nd, col)))| {
             let v = r as f32 + 0.5;
-            for (i, (p, nd)) in row.iter_mut().zip(nd).enumerate() {
+            for (i, ((p, q), (nd, c))) in row.iter_mut().zip(prow.iter_mut()).zip(nd.iter().zip(col)).enumerate() {
                 let s = crate::line::clean_depth(nd[3]);
                 *p = [pu.pos(i as f32 + 0.5, s), pv.pos(v, s)];
+                let a = load_attrs(*c, *nd, [0.0; 2]);
+                *q = Prep {
+                    nd: a.nd,
+                    col: a.col,
+                    ok: covered(*c, *nd),
+                };
             }
         });
 }
@@ -175,7 +194,7 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
             return None;
         }
         let idx = (j * w + i) as usize;
-        covered(self.tex.color[idx], self.tex.normal_depth[idx]).then_some(idx)
+        self.prep[idx].ok.then_some(idx)
     }
 
     #[inline(always)]
@@ -186,7 +205,8 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
         } else {
             [0.0; 2]
         };
-        load_attrs(self.tex.color[idx], self.tex.normal_depth[idx], uv)
+        let p = &self.prep[idx];
+        Attrs { nd: p.nd, col: p.col, uv }
     }
 
     #[inline(always)]
@@ -207,15 +227,23 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
 
     #[inline(always)]
     fn cell(&self, i: i64, j: i64, clip: Clip) {
-        let c = [
-            self.texel(i, j),
-            self.texel(i + 1, j),
-            self.texel(i, j + 1),
-            self.texel(i + 1, j + 1),
-        ];
+        let w = self.tex.width as i64;
+        let c = if i >= 0 && j >= 0 && i + 1 < w && j + 1 < self.tex.height as i64 {
+            // An interior cell: its corners are in range.
+            let k = (j * w + i) as usize;
+            let ok = |k: usize| self.prep[k].ok.then_some(k);
+            [ok(k), ok(k + 1), ok(k + w as usize), ok(k + w as usize + 1)]
+        } else {
+            [
+                self.texel(i, j),
+                self.texel(i + 1, j),
+                self.texel(i, j + 1),
+                self.texel(i + 1, j + 1),
+            ]
+        };
         let valid = match c {
             [Some(a), Some(b), Some(cc), Some(d)] => {
-                let s = |k: usize| crate::line::clean_depth(self.tex.normal_depth[k][3]);
+                let s = |k: usize| self.prep[k].nd[3];
                 let (s00, s10, s01, s11) = (s(a), s(b), s(cc), s(d));
                 (s00 - s10).abs() <= self.tear_u
                     && (s01 - s11).abs() <= self.tear_u

@@ -127,6 +127,7 @@ struct Slot {
     inter: Plane,
     scratch: Scratch,
     pos: Vec<[f32; 2]>,
+    prep: Vec<one_pass::Prep>,
     zbuf: Vec<f32>,
     lut_u: Lut,
     lut_v: Lut,
@@ -140,6 +141,7 @@ impl Slot {
             inter: Plane::default(),
             scratch: Scratch::default(),
             pos: Vec::new(),
+            prep: Vec::new(),
             zbuf: Vec::new(),
             lut_u: Lut::default(),
             lut_v: Lut::default(),
@@ -402,7 +404,7 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
             }
         }
         Variant::OnePass => {
-            one_pass::positions(tex, &pu, &pv, &mut slot.pos);
+            one_pass::positions(tex, &pu, &pv, &mut slot.pos, &mut slot.prep);
             out.plane.resize(tw, th, track);
             one_pass::clear(&mut out.plane);
             let epi = c.epipole();
@@ -413,6 +415,7 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
                 OnePass::<true> {
                     tex,
                     pos: &slot.pos,
+                    prep: &slot.prep,
                     dst,
                     tw,
                     th,
@@ -424,6 +427,7 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
                 OnePass::<false> {
                     tex,
                     pos: &slot.pos,
+                    prep: &slot.prep,
                     dst,
                     tw,
                     th,
