@@ -17,7 +17,9 @@
 use rayon::prelude::*;
 
 use crate::buffers::{Plane, SharedPlane, EMPTY_COLOR, EMPTY_ND};
-use crate::line::{blend3, ceil_small, covered, floor_small, load_attrs, Attrs};
+use crate::line::{blend3, covered, load_attrs, Attrs};
+#[cfg(not(target_arch = "x86_64"))]
+use crate::line::{ceil_small, floor_small};
 use crate::map::{AxisMap, PosFn};
 use relief_core::ReliefTexture;
 
@@ -25,6 +27,7 @@ use relief_core::ReliefTexture;
 /// which the rasteriser's positions and weights never are (finite coefficients, clean depths;
 /// the property tests check that no coefficient or output is NaN).
 trait FastMinMax {
+    #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
     fn fmin(self, o: f32) -> f32;
     fn fmax(self, o: f32) -> f32;
 }
@@ -124,6 +127,55 @@ fn before(m: usize) -> impl DoubleEndedIterator<Item = i64> + Clone {
 }
 fn after(m: usize, n: usize) -> impl DoubleEndedIterator<Item = i64> + Clone {
     (m as i64..n as i64).rev()
+}
+
+/// The texel centres `[x0, y0, x1, y1]` (inclusive, clipped) that the points' bounding box
+/// spans: `x0 = ceil(min x)` and `x1 = floor(max x)`, the extremes folded in order with
+/// `fmin`/`fmax` and clamped to one texel beyond `clip` before rounding, then to `clip`.
+#[inline(always)]
+fn texel_box<const N: usize>(p: &[[f32; 2]; N], clip: Clip) -> [f32; 4] {
+    let (cx0, cx1, cy0, cy1) = (clip.x0 as f32, clip.x1 as f32, clip.y0 as f32, clip.y1 as f32);
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is baseline on x86-64.
+        unsafe {
+            // Lanes (x, y, x, y): minima in the first two, maxima in the last two.
+            // `a.fmin(b)` is `b < a ? b : a`, which is `minps(b, a)`; likewise for max.
+            let at = |q: [f32; 2]| _mm_setr_ps(q[0], q[1], q[0], q[1]);
+            let (mut lo, mut hi) = (at(p[0]), at(p[0]));
+            for q in &p[1..] {
+                lo = _mm_min_ps(at(*q), lo);
+                hi = _mm_max_ps(at(*q), hi);
+            }
+            // ceil(t) = −floor(−t) and t.fmax(c) = −(−t).fmin(−c): the minima run negated, so
+            // all four lanes take fmin with the bound, floor, then fmin with the clip.
+            let sign = _mm_setr_ps(-0.0, -0.0, 0.0, 0.0);
+            let v = _mm_shuffle_ps::<0b11_10_01_00>(_mm_xor_ps(lo, sign), hi);
+            let bound = _mm_xor_ps(_mm_setr_ps(cx0 - 1.0, cy0 - 1.0, cx1 + 1.0, cy1 + 1.0), sign);
+            let v = crate::sse::floor_small(_mm_min_ps(bound, v));
+            let v = _mm_xor_ps(_mm_min_ps(_mm_xor_ps(_mm_setr_ps(cx0, cy0, cx1, cy1), sign), v), sign);
+            let mut out = [0.0f32; 4];
+            _mm_storeu_ps(out.as_mut_ptr(), v);
+            out
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let (mut x0, mut x1, mut y0, mut y1) = (p[0][0], p[0][0], p[0][1], p[0][1]);
+        for q in &p[1..] {
+            x0 = x0.fmin(q[0]);
+            x1 = x1.fmax(q[0]);
+            y0 = y0.fmin(q[1]);
+            y1 = y1.fmax(q[1]);
+        }
+        [
+            ceil_small(x0.fmax(cx0 - 1.0)).fmax(cx0),
+            ceil_small(y0.fmax(cy0 - 1.0)).fmax(cy0),
+            floor_small(x1.fmin(cx1 + 1.0)).fmin(cx1),
+            floor_small(y1.fmin(cy1 + 1.0)).fmin(cy1),
+        ]
+    }
 }
 
 impl<const TRACK: bool> OnePass<'_, TRACK> {
@@ -261,17 +313,7 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
         let [a, b, cc, d] = c.map(|k| k.unwrap_or(0));
         let p = [self.pos[a], self.pos[b], self.pos[cc], self.pos[d]];
         // Early out: no texel centre inside the cell's bounding box (minification).
-        let (mut x0, mut x1, mut y0, mut y1) = (p[0][0], p[0][0], p[0][1], p[0][1]);
-        for q in &p[1..] {
-            x0 = x0.fmin(q[0]);
-            x1 = x1.fmax(q[0]);
-            y0 = y0.fmin(q[1]);
-            y1 = y1.fmax(q[1]);
-        }
-        let bx0 = ceil_small(x0.fmax(clip.x0 as f32 - 1.0)).fmax(clip.x0 as f32);
-        let bx1 = floor_small(x1.fmin(clip.x1 as f32 + 1.0)).fmin(clip.x1 as f32);
-        let by0 = ceil_small(y0.fmax(clip.y0 as f32 - 1.0)).fmax(clip.y0 as f32);
-        let by1 = floor_small(y1.fmin(clip.y1 as f32 + 1.0)).fmin(clip.y1 as f32);
+        let [bx0, by0, bx1, by1] = texel_box(&p, clip);
         if !(bx0 <= bx1 && by0 <= by1) {
             return;
         }
@@ -288,13 +330,7 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
             return;
         }
         let inv = 1.0 / area;
-        let xs = [p[0][0], p[1][0], p[2][0]];
-        let ys = [p[0][1], p[1][1], p[2][1]];
-        let (cx0, cx1, cy0, cy1) = (clip.x0 as f32, clip.x1 as f32, clip.y0 as f32, clip.y1 as f32);
-        let x0 = ceil_small(xs[0].fmin(xs[1]).fmin(xs[2]).fmax(cx0 - 1.0)).fmax(cx0);
-        let x1 = floor_small(xs[0].fmax(xs[1]).fmax(xs[2]).fmin(cx1 + 1.0)).fmin(cx1);
-        let y0 = ceil_small(ys[0].fmin(ys[1]).fmin(ys[2]).fmax(cy0 - 1.0)).fmax(cy0);
-        let y1 = floor_small(ys[0].fmax(ys[1]).fmax(ys[2]).fmin(cy1 + 1.0)).fmin(cy1);
+        let [x0, y0, x1, y1] = texel_box(&p, clip);
         if !(x0 <= x1 && y0 <= y1) {
             return;
         }
@@ -321,6 +357,62 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
                     self.write(x, y, &r);
                 }
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::line::{ceil_small, floor_small};
+
+    /// `texel_box` against its scalar definition, NaN, signed zeros and far values included.
+    #[test]
+    fn texel_box_matches_definition() {
+        let vals = [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            3.0,
+            2.999_999_8,
+            -1.0,
+            7.25,
+            1e9,
+            -1e9,
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            12.5,
+        ];
+        let clip = Clip {
+            x0: 0,
+            x1: 9,
+            y0: 2,
+            y1: 11,
+        };
+        let mut k = 0usize;
+        let mut next = || {
+            k = (k * 7 + 3) % vals.len();
+            vals[k]
+        };
+        for _ in 0..3000 {
+            let p = [[next(), next()], [next(), next()], [next(), next()]];
+            let (mut x0, mut x1, mut y0, mut y1) = (p[0][0], p[0][0], p[0][1], p[0][1]);
+            for q in &p[1..] {
+                x0 = x0.fmin(q[0]);
+                x1 = x1.fmax(q[0]);
+                y0 = y0.fmin(q[1]);
+                y1 = y1.fmax(q[1]);
+            }
+            let (cx0, cx1, cy0, cy1) = (clip.x0 as f32, clip.x1 as f32, clip.y0 as f32, clip.y1 as f32);
+            let want = [
+                ceil_small(x0.fmax(cx0 - 1.0)).fmax(cx0),
+                ceil_small(y0.fmax(cy0 - 1.0)).fmax(cy0),
+                floor_small(x1.fmin(cx1 + 1.0)).fmin(cx1),
+                floor_small(y1.fmin(cy1 + 1.0)).fmin(cy1),
+            ];
+            assert_eq!(texel_box(&p, clip).map(f32::to_bits), want.map(f32::to_bits), "{p:?}");
         }
     }
 }
