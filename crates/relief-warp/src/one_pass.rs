@@ -67,6 +67,9 @@ pub(crate) struct OnePass<'a, const TRACK: bool> {
     pub tex: &'a ReliefTexture,
     pub pos: &'a [[f32; 2]],
     pub prep: &'a [Prep],
+    /// Per source column, a conservative range of the target x its covered texels land on
+    /// (see [`column_reach`]).
+    pub reach: &'a [[f32; 2]],
     pub dst: SharedPlane<'a>,
     pub tw: usize,
     pub th: usize,
@@ -109,6 +112,20 @@ pub(crate) fn positions(tex: &ReliefTexture, pu: &AxisMap, pv: &AxisMap, out: &m
                 };
             }
         });
+}
+
+/// Target stripes per quadrant at most (one per thread).
+const STRIPES: usize = 8;
+
+/// Per source column `i`, a range of target x that holds the positions of all its texels
+/// with depth in `[s_lo, s_hi]` (the covered depth range): `u'` is monotone in `s`, so the
+/// extremes are at the ends; widened by a texel against rounding.
+pub(crate) fn column_reach(pu: &AxisMap, width: usize, (s_lo, s_hi): (f32, f32), out: &mut Vec<[f32; 2]>) {
+    out.clear();
+    out.extend((0..width).map(|i| {
+        let (a, b) = (pu.pos(i as f32 + 0.5, s_lo), pu.pos(i as f32 + 0.5, s_hi));
+        [a.min(b) - 1.0, a.max(b) + 1.0]
+    }));
 }
 
 /// Clear the target in parallel by rows.
@@ -204,20 +221,40 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
             ..c
         };
         let bottom = |c: Clip| Clip { y0: cy, ..c };
-        rayon::join(
-            || {
-                rayon::join(
-                    || self.quadrant(before(mv), before(mu), top(left)),
-                    || self.quadrant(before(mv), after(mu, w), top(right)),
-                )
-            },
-            || {
-                rayon::join(
-                    || self.quadrant(after(mv, h), before(mu), bottom(left)),
-                    || self.quadrant(after(mv, h), after(mu, w), bottom(right)),
-                )
-            },
-        );
+        // Each quadrant in vertical stripes of the target, one task each: a stripe's task
+        // paints the quadrant's cells in the same order, clipped to its stripe, so every
+        // texel gets the same writes in the same order whatever the split (and the thread
+        // count); `reach` lets it skip the source columns that cannot land in its stripe.
+        let quads = [
+            (false, false, top(left)),
+            (false, true, top(right)),
+            (true, false, bottom(left)),
+            (true, true, bottom(right)),
+        ];
+        let k = rayon::current_num_threads().clamp(1, STRIPES);
+        let mut tasks = [(false, false, full); 4 * STRIPES];
+        let mut n = 0;
+        for (after_v, after_u, clip) in quads {
+            if clip.x0 > clip.x1 || clip.y0 > clip.y1 {
+                continue;
+            }
+            let width = clip.x1 - clip.x0 + 1;
+            let parts = (k as i64).min(width);
+            for p in 0..parts {
+                let (x0, x1) = (clip.x0 + width * p / parts, clip.x0 + width * (p + 1) / parts - 1);
+                tasks[n] = (after_v, after_u, Clip { x0, x1, ..clip });
+                n += 1;
+            }
+        }
+        tasks[..n]
+            .par_iter()
+            .with_max_len(1)
+            .for_each(|&(after_v, after_u, clip)| match (after_v, after_u) {
+                (false, false) => self.quadrant(before(mv), before(mu), clip),
+                (false, true) => self.quadrant(before(mv), after(mu, w), clip),
+                (true, false) => self.quadrant(after(mv, h), before(mu), clip),
+                (true, true) => self.quadrant(after(mv, h), after(mu, w), clip),
+            });
         let (si, sj) = (mu as i64 - 1, mv as i64 - 1);
         for j in before(mv).chain(after(mv, h)) {
             self.cell(si, j, full);
@@ -232,9 +269,38 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
         if clip.x0 > clip.x1 || clip.y0 > clip.y1 {
             return;
         }
+        // The cells (columns i, i + 1) that can reach the stripe: splats land at x + 0.5 in
+        // [x0, x1 + 1), triangles cover centres in [x0, x1].
+        let reaches = |i: i64| {
+            let w = self.reach.len() as i64;
+            let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+            for c in [i, i + 1] {
+                if (0..w).contains(&c) {
+                    let [l, h] = self.reach[c as usize];
+                    if !(l.is_finite() && h.is_finite()) {
+                        return true;
+                    }
+                    lo = lo.min(l);
+                    hi = hi.max(h);
+                }
+            }
+            hi >= clip.x0 as f32 - 1.0 && lo <= clip.x1 as f32 + 1.0
+        };
+        let (mut first, mut last) = (i64::MAX, i64::MIN);
+        for i in cols.clone() {
+            if reaches(i) {
+                first = first.min(i);
+                last = last.max(i);
+            }
+        }
+        if first > last {
+            return;
+        }
         for j in rows {
             for i in cols.clone() {
-                self.cell(i, j, clip);
+                if (first..=last).contains(&i) {
+                    self.cell(i, j, clip);
+                }
             }
         }
     }

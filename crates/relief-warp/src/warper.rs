@@ -128,6 +128,7 @@ struct Slot {
     scratch: Scratch,
     pos: Vec<[f32; 2]>,
     prep: Vec<one_pass::Prep>,
+    reach: Vec<[f32; 2]>,
     zbuf: Vec<f32>,
     lut_u: Lut,
     lut_v: Lut,
@@ -142,6 +143,7 @@ impl Slot {
             scratch: Scratch::default(),
             pos: Vec::new(),
             prep: Vec::new(),
+            reach: Vec::new(),
             zbuf: Vec::new(),
             lut_u: Lut::default(),
             lut_v: Lut::default(),
@@ -405,6 +407,8 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
         }
         Variant::OnePass => {
             one_pass::positions(tex, &pu, &pv, &mut slot.pos, &mut slot.prep);
+            let depths = cov.map_or((0.0, 1.0), |k| (k.s_lo, k.s_hi));
+            one_pass::column_reach(&pu, frame.width as usize, depths, &mut slot.reach);
             out.plane.resize(tw, th, track);
             one_pass::clear(&mut out.plane);
             let epi = c.epipole();
@@ -416,6 +420,7 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
                     tex,
                     pos: &slot.pos,
                     prep: &slot.prep,
+                    reach: &slot.reach,
                     dst,
                     tw,
                     th,
@@ -428,6 +433,7 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
                     tex,
                     pos: &slot.pos,
                     prep: &slot.prep,
+                    reach: &slot.reach,
                     dst,
                     tw,
                     th,
