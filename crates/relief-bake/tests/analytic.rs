@@ -267,8 +267,8 @@ fn textured_quad_reads_back_texel_by_texel() {
                     sum[c] += s[c] / 4.0;
                 }
             }
-            for c in 0..3 {
-                let want = relief_mesh::linear_to_srgb(sum[c]) as i32;
+            for (c, &sum) in sum.iter().enumerate().take(3) {
+                let want = relief_mesh::linear_to_srgb(sum) as i32;
                 let got = tex.color[i][c] as i32;
                 assert!((want - got).abs() <= 1, "texel ({x},{y}) channel {c}: {got} vs {want}");
             }

@@ -52,6 +52,33 @@ pub fn sphere(centre: DVec3, r: f64, nu: usize, nv: usize, material: Material) -
     })
 }
 
+/// A unit sphere at the origin whose radius is modulated by a sum of sines (deterministic
+/// "noise", ±16 %), with normals from the surface's partial derivatives: a large, detailed,
+/// closed mesh for benchmarks (`nu` = 1000, `nv` = 500 gives about 1M triangles).
+pub fn bumpy_sphere(nu: usize, nv: usize, material: Material) -> Mesh {
+    let dir = |s: f64, t: f64| {
+        let (phi, theta) = (2.0 * PI * s, PI * t);
+        DVec3::new(theta.sin() * phi.cos(), theta.cos(), -theta.sin() * phi.sin())
+    };
+    let point = |s: f64, t: f64| {
+        let d = dir(s, t);
+        d * (1.0 + 0.08 * (7.0 * d.x).sin() * (5.0 * d.y).cos() + 0.05 * (11.0 * d.z + 3.0 * d.x).sin() + 0.03 * (23.0 * d.y).sin())
+    };
+    parametric(nu, nv, material, |s, t| {
+        let h = 1e-5;
+        let ds = point(s + h, t) - point(s - h, t);
+        let dt = point(s, (t + h).min(1.0)) - point(s, (t - h).max(0.0));
+        // s runs around +y and t from +y to −y, so ∂t × ∂s points outward; at the poles
+        // ∂s vanishes and the radial direction stands in.
+        let n = dt
+            .cross(ds)
+            .try_normalize()
+            .filter(|n| n.dot(dir(s, t)) > 0.0)
+            .unwrap_or_else(|| dir(s, t));
+        (point(s, t), n)
+    })
+}
+
 /// A torus around +y through the origin: ring radius `big_r`, tube radius `r`.
 pub fn torus(big_r: f64, r: f64, nu: usize, nv: usize, material: Material) -> Mesh {
     parametric(nu, nv, material, |s, t| {
@@ -94,6 +121,34 @@ pub fn cuboid(lo: DVec3, hi: DVec3, material: Material) -> Mesh {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bumpy_sphere_normals_face_outward_and_follow_the_surface() {
+        let m = bumpy_sphere(128, 64, Material::default());
+        assert!((2 * 128 * 64 - 2 * 128..=2 * 128 * 64).contains(&m.triangles.len()));
+        for t in &m.triangles {
+            let [p0, p1, p2] = t.map(|k| m.positions[k as usize]);
+            let face = (p1 - p0).cross(p2 - p0).normalize();
+            let centroid = (p0 + p1 + p2) / 3.0;
+            assert!(face.dot(centroid) > 0.0, "triangle {t:?} faces inward");
+            for &k in t {
+                let n = m.normals[k as usize];
+                assert!((n.length() - 1.0).abs() < 1e-5 && n.dot(m.positions[k as usize]) > 0.0);
+            }
+        }
+        // Away from the poles the vertex normal is close to the faces around it.
+        let mean_dot: f32 = m
+            .triangles
+            .iter()
+            .map(|t| {
+                let [p0, p1, p2] = t.map(|k| m.positions[k as usize]);
+                let face = (p1 - p0).cross(p2 - p0).normalize();
+                t.iter().map(|&k| m.normals[k as usize].dot(face)).sum::<f32>() / 3.0
+            })
+            .sum::<f32>()
+            / m.triangles.len() as f32;
+        assert!(mean_dot > 0.98, "mean cos between vertex and face normals {mean_dot}");
+    }
 
     #[test]
     fn shapes_are_closed_counter_clockwise_and_on_their_surface() {
