@@ -158,6 +158,9 @@ pub fn speed_error(points: &[SpeedPoint], title: &str, path: &Path) -> Result<()
             .map_err(|e| anyhow!("{e}"))?;
         chart
             .configure_series_labels()
+            // The mesh (error 0) pins the y axis at 0 and every relief method lies well above
+            // it: the lower right is the emptiest corner.
+            .position(SeriesLabelPosition::LowerRight)
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .label_font(("sans-serif", 14))
