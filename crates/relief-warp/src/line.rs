@@ -553,12 +553,21 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
     fn stage_band<const FORWARD: bool>(&self, st: &mut Stage, first: &LineSpec, lo: usize, cnt: usize, cols: usize) {
         let (cnt, cols) = (cnt.min(BAND_ROWS).min((first.row0 + first.n_in).saturating_sub(lo)), cols.min(BAND));
         assert!(lo >= first.row0, "band rows before the staged source");
+        let wide = lanes_enabled();
         for r in 0..cnt {
             let i = lo + r;
             let base = first.src_base + (i - first.row0) * first.src_stride;
             let mut k0 = 0;
             #[cfg(target_arch = "x86_64")]
             if let Some(map) = self.pos.direct() {
+                if wide {
+                    while k0 + 8 <= cols {
+                        // SAFETY: AVX2 was detected; slots r·BAND + k0 + 8 ≤ CAP; texels base +
+                        // k0.. are texel i of columns k0..k0 + 8 of the band (as below).
+                        unsafe { self.stage8::<FORWARD>(map, st, r * BAND + k0, base + k0, i, first.line + k0) };
+                        k0 += 8;
+                    }
+                }
                 while k0 + 4 <= cols {
                     let l = first.line + k0;
                     // SAFETY: slots r·BAND + k0 + 4 ≤ CAP; texels base + k0.. are texel i of
@@ -1272,6 +1281,46 @@ mod tests {
                         } else {
                             line.stage4::<false>(&map, &mut b, (k, 1), k, i, [3; 4]);
                         }
+                    }
+                }
+                if lanes_enabled() {
+                    // Eight columns of a band: one sample index, eight lines.
+                    let (mut c8, mut s8) = (Stage::new(), Stage::new());
+                    for k in (0..n).step_by(8) {
+                        for j in 0..8 {
+                            // SAFETY: texels k + j < n of the line.
+                            unsafe {
+                                if forward {
+                                    line.stage::<true>(&mut s8, k + j, k + j, 5, 3 + j);
+                                } else {
+                                    line.stage::<false>(&mut s8, k + j, k + j, 5, 3 + j);
+                                }
+                            }
+                        }
+                        // SAFETY: AVX2 detected; slots and texels k..k + 8 ≤ n ≤ CAP.
+                        unsafe {
+                            if forward {
+                                line.stage8::<true>(&map, &mut c8, k, k, 5, 3);
+                            } else {
+                                line.stage8::<false>(&map, &mut c8, k, k, 5, 3);
+                            }
+                        }
+                    }
+                    for k in 0..n {
+                        let bits = |s: &Sample| {
+                            (
+                                s.pos.to_bits(),
+                                s.s.to_bits(),
+                                s.d.to_bits(),
+                                s.a.to_bits(),
+                                s.e,
+                                s.ok,
+                                s.nd.map(f32::to_bits),
+                                s.col,
+                                s.uv.map(f32::to_bits),
+                            )
+                        };
+                        assert_eq!(bits(&s8.get(k, 5)), bits(&c8.get(k, 5)), "stage8 texel {k}, forward {forward}");
                     }
                 }
                 for k in 0..n {

@@ -372,3 +372,126 @@ pub(super) unsafe fn walk8<P: PosFn, const FORWARD: bool, const EXACT: bool, con
         }
     }
 }
+
+/// All-ones where the lane is finite.
+#[target_feature(enable = "avx2")]
+fn finite(x: __m256) -> __m256 {
+    let bits = _mm256_and_si256(_mm256_castps_si256(x), _mm256_set1_epi32(0x7fff_ffff));
+    _mm256_castsi256_ps(_mm256_cmpgt_epi32(_mm256_set1_epi32(0x7f80_0000), bits))
+}
+
+/// `f32::clamp(x, lo, hi)` lane by lane (NaN and −0.0 pass unchanged).
+#[target_feature(enable = "avx2")]
+fn clamp(x: __m256, lo: __m256, hi: __m256) -> __m256 {
+    let x = select(_mm256_cmp_ps::<_CMP_LT_OQ>(x, lo), lo, x);
+    select(_mm256_cmp_ps::<_CMP_GT_OQ>(x, hi), hi, x)
+}
+
+/// [`super::floor_small`] lane by lane (as [`crate::sse::floor_small`]).
+#[target_feature(enable = "avx2")]
+fn floor_small(x: __m256) -> __m256 {
+    let t = _mm256_cvtepi32_ps(_mm256_cvttps_epi32(x));
+    let t = _mm256_and_ps(t, _mm256_cmp_ps::<_CMP_ORD_Q>(x, x));
+    let gt = _mm256_cmp_ps::<_CMP_GT_OQ>(t, x);
+    select(gt, _mm256_sub_ps(t, _mm256_set1_ps(1.0)), t)
+}
+
+impl<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool> Line<'_, P, EXACT, TRACK, AUX_IN, AUX_OUT> {
+    /// [`Line::stage4`] for eight neighbouring columns of a band: source texels
+    /// `idx .. idx + 8`, all sample `i` of lines `line0 .. line0 + 8`, into slots `k .. k + 8`.
+    ///
+    /// # Safety
+    /// AVX2 is available, `k + 8 ≤ CAP`, and every `idx + j` is as for [`Line::stage`].
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn stage8<const FORWARD: bool>(
+        &self,
+        map: &crate::map::AxisMap,
+        st: &mut Stage,
+        k: usize,
+        idx: usize,
+        i: usize,
+        line0: usize,
+    ) {
+        debug_assert!(k + 8 <= CAP);
+        // SAFETY: loads of texels idx..idx + 8 and stores to slots k..k + 8, in bounds by the
+        // contract.
+        unsafe {
+            let ndp = self.src.nd.as_ptr().add(idx) as *const f32;
+            let r = [
+                _mm256_loadu_ps(ndp),
+                _mm256_loadu_ps(ndp.add(8)),
+                _mm256_loadu_ps(ndp.add(16)),
+                _mm256_loadu_ps(ndp.add(24)),
+            ];
+            let a0 = _mm256_permute2f128_ps::<0x20>(r[0], r[2]);
+            let a1 = _mm256_permute2f128_ps::<0x31>(r[0], r[2]);
+            let a2 = _mm256_permute2f128_ps::<0x20>(r[1], r[3]);
+            let a3 = _mm256_permute2f128_ps::<0x31>(r[1], r[3]);
+            let t0 = _mm256_unpacklo_ps(a0, a1);
+            let t1 = _mm256_unpacklo_ps(a2, a3);
+            let t2 = _mm256_unpackhi_ps(a0, a1);
+            let t3 = _mm256_unpackhi_ps(a2, a3);
+            let (x, y, z, w) = (
+                _mm256_shuffle_ps::<0x44>(t0, t1),
+                _mm256_shuffle_ps::<0xEE>(t0, t1),
+                _mm256_shuffle_ps::<0x44>(t2, t3),
+                _mm256_shuffle_ps::<0xEE>(t2, t3),
+            );
+            let (zero, one) = (_mm256_setzero_ps(), _mm256_set1_ps(1.0));
+            let fin_w = finite(w);
+            let s = select(fin_w, clamp(w, zero, one), one);
+            _mm256_storeu_ps(st.s.as_mut_ptr().add(k), s);
+            if EXACT {
+                _mm256_storeu_ps(
+                    st.d.as_mut_ptr().add(k),
+                    _mm256_add_ps(one, _mm256_mul_ps(_mm256_set1_ps(map.k3), s)),
+                );
+            }
+            if AUX_IN {
+                if let Some(aux) = self.src.aux {
+                    _mm256_storeu_ps(st.a.as_mut_ptr().add(k), _mm256_loadu_ps(aux.as_ptr().add(idx)));
+                }
+            }
+            let fi = i as u32 as f32;
+            if TRACK {
+                for j in 0..8 {
+                    st.uv[k + j] = match self.src.uv {
+                        Some(uv) => *uv.get_unchecked(idx + j),
+                        None if self.spec.along_u => [fi + 0.5, (line0 + j) as f32 + 0.5],
+                        None => [(line0 + j) as f32 + 0.5, fi + 0.5],
+                    };
+                }
+            }
+            // (coord + k·s)·(scale/(1 + k3·s)) − offset, as `AxisMap::pos`.
+            let num = _mm256_add_ps(_mm256_set1_ps(fi + 0.5), _mm256_mul_ps(_mm256_set1_ps(map.k), s));
+            let den = _mm256_div_ps(
+                _mm256_set1_ps(map.scale),
+                _mm256_add_ps(one, _mm256_mul_ps(_mm256_set1_ps(map.k3), s)),
+            );
+            let pos = _mm256_sub_ps(_mm256_mul_ps(num, den), _mm256_set1_ps(map.offset));
+            _mm256_storeu_ps(st.pos.as_mut_ptr().add(k), pos);
+            let x_e = clamp(pos, _mm256_set1_ps(-2.0), _mm256_set1_ps(self.n + 1.0));
+            let e = if FORWARD {
+                let sign = _mm256_set1_ps(-0.0);
+                _mm256_xor_ps(floor_small(_mm256_xor_ps(x_e, sign)), sign)
+            } else {
+                floor_small(x_e)
+            };
+            _mm256_storeu_si256(st.e.as_mut_ptr().add(k) as *mut __m256i, _mm256_cvttps_epi32(e));
+            let col = _mm256_loadu_si256(self.src.color.as_ptr().add(idx) as *const __m256i);
+            _mm256_storeu_si256(st.col.as_mut_ptr().add(k) as *mut __m256i, col);
+            let alpha0 = _mm256_cmpeq_epi32(_mm256_srli_epi32::<24>(col), _mm256_setzero_si256());
+            let ok = _mm256_andnot_ps(_mm256_castsi256_ps(alpha0), fin_w);
+            let bits = _mm256_movemask_ps(ok);
+            for j in 0..8 {
+                st.ok[k + j] = bits >> j & 1 != 0;
+            }
+            // Attributes: a non-finite normal becomes the flat one; depth is the clean one.
+            let fin_n = _mm256_and_ps(_mm256_and_ps(finite(x), finite(y)), finite(z));
+            let nd = aos(&[select(fin_n, x, zero), select(fin_n, y, zero), select(fin_n, z, one), s]);
+            for (j, v) in nd.iter().enumerate() {
+                st.nd[k + j] = *v;
+            }
+        }
+    }
+}
