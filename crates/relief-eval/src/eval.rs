@@ -333,6 +333,9 @@ fn render_timed(
     Ok((read(target, renderer.gpu())?, t, warnings))
 }
 
+/// A change of a view's camera (see [`run_model`]).
+pub type CameraChange = dyn Fn(&View, Camera) -> Camera;
+
 /// Evaluate one model. `perturb`, when given, changes the methods' camera (not the mesh's):
 /// the CI guard uses it to prove that a wrong render fails the bounds.
 pub fn run_model(
@@ -340,7 +343,7 @@ pub fn run_model(
     input: &ModelInput,
     cfg: &Config,
     progress: &mut dyn FnMut(Progress),
-    perturb: Option<&dyn Fn(&View, Camera) -> Camera>,
+    perturb: Option<&CameraChange>,
 ) -> Result<ModelResult> {
     let mut result = ModelResult::default();
     let target = Target::new(gpu, cfg.width, cfg.height, true)?;

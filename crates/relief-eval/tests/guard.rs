@@ -57,6 +57,8 @@ const BOUNDS: [Bound; 5] = [
     },
 ];
 
+// `!(x >= bound)` rather than `x < bound`: a NaN figure must break the bound too.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 fn violations(rows: &[Row]) -> Vec<String> {
     let mut out = Vec::new();
     for b in &BOUNDS {
