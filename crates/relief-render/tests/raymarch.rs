@@ -231,3 +231,31 @@ fn bad_step_counts_are_rejected() {
         assert!(err.contains("steps"), "{err}");
     }
 }
+
+#[test]
+fn a_rotated_and_scaled_raymarched_object_matches_its_mesh() {
+    let gpu = gpu();
+    let mesh = parametric(96, 48, Vec4::new(0.3, 0.6, 0.8, 1.0), |s, t| {
+        let (phi, theta) = (2.0 * std::f64::consts::PI * s, std::f64::consts::PI * t);
+        let d = DVec3::new(theta.sin() * phi.cos(), theta.cos(), -theta.sin() * phi.sin());
+        let radii = DVec3::new(1.2, 0.7, 0.9);
+        let p = d * radii;
+        (p, (p / (radii * radii)).normalize())
+    });
+    let model = Mat4::from_translation(Vec3::new(0.4, -0.2, 0.3))
+        * Mat4::from_rotation_y(0.6)
+        * Mat4::from_rotation_x(-0.4)
+        * Mat4::from_scale(Vec3::splat(1.5));
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(bake_mesh(&mesh, 128), model).unwrap();
+    r.add_mesh(&mesh, model);
+    let target = Target::new(&gpu, 160, 160, false).unwrap();
+    for (az, el) in [(20.0, 15.0), (140.0, -35.0)] {
+        let spec = raymarch_spec(orbit(&r, az, el), 32);
+        let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
+        let c = compare(&relief, &mesh_img);
+        keep_diff(&format!("raymarch_transformed_{az}"), &relief, &mesh_img);
+        eprintln!("transformed ({az}, {el}): PSNR {:.1} dB, IoU {:.4}", c.psnr_db, c.coverage_iou);
+        assert!(c.psnr_db >= 45.0 && c.coverage_iou >= 0.98, "({az}, {el}): PSNR {:.2} dB, IoU {:.4}", c.psnr_db, c.coverage_iou);
+    }
+}
