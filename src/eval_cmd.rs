@@ -31,7 +31,7 @@ pub struct EvalArgs {
     /// Timed frames per view and method (one untimed warm-up frame per method first).
     #[arg(long, default_value_t = 1)]
     repeats: usize,
-    /// Methods, comma-separated (two-pass, asymmetric, compensated, one-pass, mesh).
+    /// Methods, comma-separated: mesh, the pre-warp variants two-pass, asymmetric, compensated, one-pass, and the GPU ray-march raymarch-N (N linear steps, 1 to 4096; raymarch = raymarch-32).
     #[arg(long, value_delimiter = ',', value_parser = parse_method)]
     methods: Vec<Method>,
     /// Also run the hard cases (generated shapes, extreme views) at the lowest resolution.
@@ -56,7 +56,7 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
 }
 
 fn parse_method(s: &str) -> Result<Method, String> {
-    Method::parse(s).ok_or_else(|| format!("unknown method `{s}` (expected two-pass, asymmetric, compensated, one-pass or mesh)"))
+    Method::parse(s).ok_or_else(|| format!("unknown method `{s}` (expected mesh, two-pass, asymmetric, compensated, one-pass, or raymarch-N with N linear steps from 1 to 4096)"))
 }
 
 /// The `*texture*.png` beside an OBJ, if there is exactly one.
