@@ -13,7 +13,12 @@ use std::process::Command;
 use anyhow::{bail, Context, Result};
 
 const PACKAGES: [&str; 2] = ["mesa-vulkan-drivers", "libvulkan1"];
-const ICD_DIRS: [&str; 4] = ["/usr/share/vulkan/icd.d", "/etc/vulkan/icd.d", "/usr/local/share/vulkan/icd.d", "/usr/lib/x86_64-linux-gnu/vulkan/icd.d"];
+const ICD_DIRS: [&str; 4] = [
+    "/usr/share/vulkan/icd.d",
+    "/etc/vulkan/icd.d",
+    "/usr/local/share/vulkan/icd.d",
+    "/usr/lib/x86_64-linux-gnu/vulkan/icd.d",
+];
 
 /// Vulkan ICD manifests found on this machine.
 fn icd_files() -> Vec<PathBuf> {
@@ -25,7 +30,12 @@ fn icd_files() -> Vec<PathBuf> {
     }
     for dir in ICD_DIRS {
         if let Ok(entries) = std::fs::read_dir(dir) {
-            found.extend(entries.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|e| e == "json")));
+            found.extend(
+                entries
+                    .flatten()
+                    .map(|e| e.path())
+                    .filter(|p| p.extension().is_some_and(|e| e == "json")),
+            );
         }
     }
     found
@@ -37,17 +47,30 @@ fn has_vulkan_loader() -> bool {
             return true;
         }
     }
-    ["/usr/lib/x86_64-linux-gnu/libvulkan.so.1", "/usr/lib/aarch64-linux-gnu/libvulkan.so.1", "/usr/lib64/libvulkan.so.1", "/usr/lib/libvulkan.so.1"]
-        .iter()
-        .any(|p| Path::new(p).exists())
+    [
+        "/usr/lib/x86_64-linux-gnu/libvulkan.so.1",
+        "/usr/lib/aarch64-linux-gnu/libvulkan.so.1",
+        "/usr/lib64/libvulkan.so.1",
+        "/usr/lib/libvulkan.so.1",
+    ]
+    .iter()
+    .any(|p| Path::new(p).exists())
 }
 
 fn is_root() -> bool {
-    Command::new("id").arg("-u").output().map(|o| String::from_utf8_lossy(&o.stdout).trim() == "0").unwrap_or(false)
+    Command::new("id")
+        .arg("-u")
+        .output()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim() == "0")
+        .unwrap_or(false)
 }
 
 fn has_apt() -> bool {
-    Command::new("apt-get").arg("--version").output().map(|o| o.status.success()).unwrap_or(false)
+    Command::new("apt-get")
+        .arg("--version")
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false)
 }
 
 fn adapter_present() -> bool {
@@ -68,17 +91,31 @@ pub fn ensure_adapter() -> Result<()> {
         eprintln!("xtask: no Vulkan driver found; installing Mesa's software Vulkan driver (lavapipe):");
         for args in [vec!["update"], ["install", "-y"].into_iter().chain(PACKAGES).collect()] {
             eprintln!("+ apt-get {}", args.join(" "));
-            let status = Command::new("apt-get").args(&args).env("DEBIAN_FRONTEND", "noninteractive").status().context("running apt-get")?;
+            let status = Command::new("apt-get")
+                .args(&args)
+                .env("DEBIAN_FRONTEND", "noninteractive")
+                .status()
+                .context("running apt-get")?;
             if !status.success() {
-                bail!("`apt-get {}` failed with {status}; run `apt-get update && {install}` yourself", args.join(" "));
+                bail!(
+                    "`apt-get {}` failed with {status}; run `apt-get update && {install}` yourself",
+                    args.join(" ")
+                );
             }
         }
         if !adapter_present() {
-            bail!("installed {} but still found no Vulkan driver (looked in {})", PACKAGES.join(" "), ICD_DIRS.join(", "));
+            bail!(
+                "installed {} but still found no Vulkan driver (looked in {})",
+                PACKAGES.join(" "),
+                ICD_DIRS.join(", ")
+            );
         }
         return Ok(());
     }
-    eprintln!("xtask: no graphics adapter: no Vulkan driver (ICD in {}) or no Vulkan loader (libvulkan.so.1).", ICD_DIRS[0]);
+    eprintln!(
+        "xtask: no graphics adapter: no Vulkan driver (ICD in {}) or no Vulkan loader (libvulkan.so.1).",
+        ICD_DIRS[0]
+    );
     eprintln!("On a machine without a GPU, install Mesa's software Vulkan driver. On Debian or Ubuntu run:");
     eprintln!();
     eprintln!("    sudo apt-get update && sudo {install}");
@@ -132,7 +169,11 @@ pub fn render_demo(relief: &Path, asset: &Path, model: &Path, texture: &Path, ou
     let views = [(30.0, 20.0), (120.0, 10.0), (210.0, 35.0), (300.0, -15.0)];
     let size = 320u32;
     let pad = 8u32;
-    let mut sheet = image::RgbaImage::from_pixel(2 * size + 3 * pad, views.len() as u32 * (size + pad) + pad, image::Rgba([24, 24, 24, 255]));
+    let mut sheet = image::RgbaImage::from_pixel(
+        2 * size + 3 * pad,
+        views.len() as u32 * (size + pad) + pad,
+        image::Rgba([24, 24, 24, 255]),
+    );
     println!("view              relief vs mesh: PSNR (dB)   coverage IoU   relief frame (ms)   mesh frame (ms)");
     for (i, (az, el)) in views.iter().enumerate() {
         let png = out.join(format!("view{i}.png"));
@@ -162,7 +203,9 @@ pub fn render_demo(relief: &Path, asset: &Path, model: &Path, texture: &Path, ou
         }
     }
     let sheet_path = out.join("contact_sheet.png");
-    sheet.save(&sheet_path).with_context(|| format!("writing {}", sheet_path.display()))?;
+    sheet
+        .save(&sheet_path)
+        .with_context(|| format!("writing {}", sheet_path.display()))?;
 
     // Turntable: relief only.
     let frames = 24;

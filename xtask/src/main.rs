@@ -68,17 +68,28 @@ fn eval(root: &Path, extra: &[String]) -> Result<()> {
     gpu::ensure_adapter()?;
     run(cargo().args(["build", "--release", "--bin", "relief"]))?;
     let relief = root.join("target/release/relief");
-    let mut models: Vec<PathBuf> = ["spot/spot_triangulated.obj", "kenney_alien/alien.glb", "box_textured/BoxTextured.glb", "box_vertex_colors/BoxVertexColors.gltf", "orientation_test/OrientationTest.glb"]
-        .iter()
-        .map(|m| root.join("assets").join(m))
-        .collect();
+    let mut models: Vec<PathBuf> = [
+        "spot/spot_triangulated.obj",
+        "kenney_alien/alien.glb",
+        "box_textured/BoxTextured.glb",
+        "box_vertex_colors/BoxVertexColors.gltf",
+        "orientation_test/OrientationTest.glb",
+    ]
+    .iter()
+    .map(|m| root.join("assets").join(m))
+    .collect();
     let shared = root.join("../shared/assets");
     for m in ["spider/spider.obj", "stanford_bunny/stanford-bunny.obj"] {
         if shared.join(m).is_file() {
             models.push(shared.join(m));
         }
     }
-    run(Command::new(&relief).arg("eval").args(&models).args(["--hard", "--out"]).arg(root.join("docs/results")).args(extra))
+    run(Command::new(&relief)
+        .arg("eval")
+        .args(&models)
+        .args(["--hard", "--out"])
+        .arg(root.join("docs/results"))
+        .args(extra))
 }
 
 fn demo(root: &Path) -> Result<()> {
@@ -90,7 +101,13 @@ fn demo(root: &Path) -> Result<()> {
     let model = root.join("assets/spot/spot_triangulated.obj");
     let texture = root.join("assets/spot/spot_texture.png");
     let asset = out.join("spot.relief");
-    run(Command::new(&relief).arg("bake").arg(&model).arg("--texture").arg(&texture).args(["--resolution", "256", "--force", "-o"]).arg(&asset))?;
+    run(Command::new(&relief)
+        .arg("bake")
+        .arg(&model)
+        .arg("--texture")
+        .arg(&texture)
+        .args(["--resolution", "256", "--force", "-o"])
+        .arg(&asset))?;
     run(Command::new(&relief).arg("info").arg(&asset))?;
     let sheet = out.join("faces.png");
     contact_sheet(&asset, &sheet)?;

@@ -11,14 +11,22 @@ use relief_core::SourceRecord;
 use relief_mesh::{Material, Mesh};
 
 fn source() -> SourceRecord {
-    SourceRecord { file: "bench".into(), hash: "blake3:0".into(), triangles: 0 }
+    SourceRecord {
+        file: "bench".into(),
+        hash: "blake3:0".into(),
+        triangles: 0,
+    }
 }
 
 fn bench_mesh(c: &mut Criterion, name: &str, mesh: &Mesh) {
     let mut group = c.benchmark_group(format!("bake/{name}"));
     group.sample_size(10);
     group.bench_function("bvh_build", |b| b.iter(|| Scene::build(mesh)));
-    let options = BakeOptions { resolution: 512, samples: 2, ..BakeOptions::default() };
+    let options = BakeOptions {
+        resolution: 512,
+        samples: 2,
+        ..BakeOptions::default()
+    };
     group.bench_function("6x512²x2x2", |b| b.iter(|| bake(mesh, source(), &options, &|_| {}).unwrap()));
     group.finish();
     let (_, report) = bake(mesh, source(), &options, &|_| {}).unwrap();

@@ -40,7 +40,11 @@ pub fn dilate(tex: &mut ReliefTexture, rings: u32) {
                 if count > 0 {
                     let c = |v: u32| ((v + count / 2) / count) as u8;
                     let len = (nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2]).sqrt();
-                    let n = if len > 1e-6 { [nrm[0] / len, nrm[1] / len, nrm[2] / len] } else { [0.0, 0.0, 1.0] };
+                    let n = if len > 1e-6 {
+                        [nrm[0] / len, nrm[1] / len, nrm[2] / len]
+                    } else {
+                        [0.0, 0.0, 1.0]
+                    };
                     next.push((y * w + x, [c(rgb[0]), c(rgb[1]), c(rgb[2])], n));
                 }
             }

@@ -40,7 +40,11 @@ pub fn bake_face(scene: &Scene, frame: &FaceFrame, samples: u32, progress: &(dyn
         .zip(tex.normal_depth.par_chunks_mut(w * TILE))
         .enumerate()
         .for_each_init(
-            || Scratch { tile: TileScratch::default(), tile_hits: vec![TileHit::NONE; TILE * TILE * k * k], texel_hits: Vec::with_capacity(k * k) },
+            || Scratch {
+                tile: TileScratch::default(),
+                tile_hits: vec![TileHit::NONE; TILE * TILE * k * k],
+                texel_hits: Vec::with_capacity(k * k),
+            },
             |s, (band, (cband, ndband))| {
                 let y0 = band * TILE;
                 let th = TILE.min(h - y0);
@@ -100,7 +104,12 @@ fn resolve(hits: &mut [Hit], k: usize, gap: f32, extent: f64, (tx, ty, tz): (Vec
     let nt = Vec3::new(normal.dot(tx), normal.dot(ty), normal.dot(tz)).normalize_or(Vec3::Z);
     let depth = ((t / n as f64) / extent).clamp(0.0, 1.0) as f32;
     Some((
-        [linear_to_srgb(color.x), linear_to_srgb(color.y), linear_to_srgb(color.z), (coverage * 255.0).round() as u8],
+        [
+            linear_to_srgb(color.x),
+            linear_to_srgb(color.y),
+            linear_to_srgb(color.z),
+            (coverage * 255.0).round() as u8,
+        ],
         [nt.x, nt.y, nt.z, depth],
     ))
 }

@@ -44,7 +44,13 @@ pub struct BakeOptions {
 
 impl Default for BakeOptions {
     fn default() -> Self {
-        BakeOptions { resolution: 256, samples: 2, faces: Face::ALL.to_vec(), dilation: 4, memory_cap: DEFAULT_MEMORY_CAP }
+        BakeOptions {
+            resolution: 256,
+            samples: 2,
+            faces: Face::ALL.to_vec(),
+            dilation: 4,
+            memory_cap: DEFAULT_MEMORY_CAP,
+        }
     }
 }
 
@@ -111,13 +117,19 @@ pub fn check_options(mesh: &Mesh, options: &BakeOptions) -> Result<ReliefBox, Ba
     // copies take about 400 B per triangle.
     let faces = options.faces.len() as u64;
     let texels = faces.saturating_mul(r.saturating_mul(r));
-    let needed = texels.saturating_mul(40).saturating_add((mesh.triangles.len() as u64).saturating_mul(400));
+    let needed = texels
+        .saturating_mul(40)
+        .saturating_add((mesh.triangles.len() as u64).saturating_mul(400));
     // The sub-sample count per texel bounds the per-texel work and the scratch for one row.
     let per_texel_samples = k.saturating_mul(k);
     if needed > options.memory_cap || per_texel_samples > 4096 {
         return Err(BakeError::TooBig {
             what: format!("{faces}-face {r}² × {k}×{k}"),
-            needed: if per_texel_samples > 4096 { format!("{per_texel_samples} samples per texel (at most 4096)") } else { human_bytes(needed) },
+            needed: if per_texel_samples > 4096 {
+                format!("{per_texel_samples} samples per texel (at most 4096)")
+            } else {
+                human_bytes(needed)
+            },
             cap: human_bytes(options.memory_cap),
         });
     }
@@ -127,7 +139,12 @@ pub fn check_options(mesh: &Mesh, options: &BakeOptions) -> Result<ReliefBox, Ba
 
 /// Bake `mesh`. `progress` is called with the number of texel rows just finished (from
 /// worker threads) so a caller can drive a progress bar; the total is [`total_rows`].
-pub fn bake(mesh: &Mesh, source: SourceRecord, options: &BakeOptions, progress: &(dyn Fn(u64) + Sync)) -> Result<(ReliefObject, BakeReport), BakeError> {
+pub fn bake(
+    mesh: &Mesh,
+    source: SourceRecord,
+    options: &BakeOptions,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<(ReliefObject, BakeReport), BakeError> {
     let start = Instant::now();
     let relief_box = check_options(mesh, options)?;
     let mut faces: Vec<Face> = options.faces.clone();
@@ -154,11 +171,28 @@ pub fn bake(mesh: &Mesh, source: SourceRecord, options: &BakeOptions, progress: 
     let trace_seconds = trace_start.elapsed().as_secs_f64();
 
     let rays: u64 = baked.iter().map(|(_, t)| t.len() as u64).sum::<u64>() * (options.samples as u64).pow(2);
-    let face_reports = baked.iter().map(|(f, t)| FaceReport { face: *f, width: t.width, height: t.height, coverage: t.coverage() }).collect();
+    let face_reports = baked
+        .iter()
+        .map(|(f, t)| FaceReport {
+            face: *f,
+            width: t.width,
+            height: t.height,
+            coverage: t.coverage(),
+        })
+        .collect();
     let object = ReliefObject {
         relief_box,
-        source: SourceRecord { triangles: scene.triangle_count() as u64, ..source },
-        bake: BakeRecord { resolution: options.resolution, samples: options.samples, faces: faces.clone(), texture: None, tool: format!("relief {}", env!("CARGO_PKG_VERSION")) },
+        source: SourceRecord {
+            triangles: scene.triangle_count() as u64,
+            ..source
+        },
+        bake: BakeRecord {
+            resolution: options.resolution,
+            samples: options.samples,
+            faces: faces.clone(),
+            texture: None,
+            tool: format!("relief {}", env!("CARGO_PKG_VERSION")),
+        },
         faces: baked.into_iter().collect::<BTreeMap<_, _>>(),
     };
     let report = BakeReport {

@@ -12,7 +12,9 @@
 //! kept as the independent reference the tests compare against.
 
 use glam::{DVec2, DVec3, Vec2, Vec3, Vec3A, Vec4};
-use obvhs::{bvh2::builder::build_bvh2_from_tris, bvh2::Bvh2, ray::Ray, ray::RayHit, rt_triangle::RtTriangle, triangle::Triangle, BvhBuildParams};
+use obvhs::{
+    bvh2::builder::build_bvh2_from_tris, bvh2::Bvh2, ray::Ray, ray::RayHit, rt_triangle::RtTriangle, triangle::Triangle, BvhBuildParams,
+};
 use relief_core::FaceFrame;
 use relief_mesh::Mesh;
 
@@ -36,7 +38,11 @@ pub struct TileHit {
 }
 
 impl TileHit {
-    pub const NONE: TileHit = TileHit { t: f64::INFINITY, triangle: u32::MAX, bary: DVec2::ZERO };
+    pub const NONE: TileHit = TileHit {
+        t: f64::INFINITY,
+        triangle: u32::MAX,
+        bary: DVec2::ZERO,
+    };
 
     pub fn is_hit(&self) -> bool {
         self.triangle != u32::MAX
@@ -164,7 +170,11 @@ impl<'m> Scene<'m> {
             })
             .collect();
         let bvh = build_bvh2_from_tris(&tris, BvhBuildParams::very_fast_build(), &mut Default::default());
-        let bvh_tris = bvh.primitive_indices.par_iter().map(|&i| mesh.triangles[i as usize].map(|v| mesh.positions[v as usize].as_dvec3())).collect();
+        let bvh_tris = bvh
+            .primitive_indices
+            .par_iter()
+            .map(|&i| mesh.triangles[i as usize].map(|v| mesh.positions[v as usize].as_dvec3()))
+            .collect();
         Scene { mesh, bvh, bvh_tris }
     }
 
@@ -174,7 +184,13 @@ impl<'m> Scene<'m> {
 
     /// Nearest hits of every sub-sample ray of the tile with sub-sample indices
     /// `i ∈ [i0, i0 + ni)`, `j ∈ [j0, j0 + nj)`, written to `hits[(j − j0)·ni + (i − i0)]`.
-    pub fn trace_tile(&self, grid: &RayGrid, (i0, j0, ni, nj): (usize, usize, usize, usize), hits: &mut [TileHit], scratch: &mut TileScratch) {
+    pub fn trace_tile(
+        &self,
+        grid: &RayGrid,
+        (i0, j0, ni, nj): (usize, usize, usize, usize),
+        hits: &mut [TileHit],
+        scratch: &mut TileScratch,
+    ) {
         let hits = &mut hits[..ni * nj];
         hits.fill(TileHit::NONE);
         if self.bvh.nodes.is_empty() {
@@ -190,7 +206,11 @@ impl<'m> Scene<'m> {
         while let Some(index) = stack.pop() {
             let node = &self.bvh.nodes[index as usize];
             let (lo, hi) = (node.aabb().min, node.aabb().max);
-            let near = grid.depth_of(if grid.positive { hi[grid.axis] as f64 } else { lo[grid.axis] as f64 }) - NODE_SLACK;
+            let near = grid.depth_of(if grid.positive {
+                hi[grid.axis] as f64
+            } else {
+                lo[grid.axis] as f64
+            }) - NODE_SLACK;
             if near > tile_far {
                 continue;
             }
@@ -204,7 +224,11 @@ impl<'m> Scene<'m> {
                 let (l, r) = (node.first_index, node.first_index + 1);
                 let near_of = |n: u32| {
                     let b = self.bvh.nodes[n as usize].aabb();
-                    grid.depth_of(if grid.positive { b.max[grid.axis] as f64 } else { b.min[grid.axis] as f64 })
+                    grid.depth_of(if grid.positive {
+                        b.max[grid.axis] as f64
+                    } else {
+                        b.min[grid.axis] as f64
+                    })
                 };
                 if near_of(l) <= near_of(r) {
                     stack.push(r);
@@ -229,7 +253,11 @@ impl<'m> Scene<'m> {
     #[inline]
     fn intersect_tile(&self, g: &RayGrid, p: usize, (ti0, ti1, tj0, tj1): (i64, i64, i64, i64), ni: usize, hits: &mut [TileHit]) -> bool {
         let [v0, v1, v2] = self.bvh_tris[p];
-        let (p0, p1, p2) = (DVec2::new(v0[g.right], v0[g.up]), DVec2::new(v1[g.right], v1[g.up]), DVec2::new(v2[g.right], v2[g.up]));
+        let (p0, p1, p2) = (
+            DVec2::new(v0[g.right], v0[g.up]),
+            DVec2::new(v1[g.right], v1[g.up]),
+            DVec2::new(v2[g.right], v2[g.up]),
+        );
         let (e1, e2) = (p1 - p0, p2 - p0);
         let area = e1.perp_dot(e2);
         // Edge-on to the rays (or degenerate): parallel rays cannot hit it.
@@ -258,7 +286,11 @@ impl<'m> Scene<'m> {
                 let t = g.depth_of(l0 * v0[g.axis] + l1 * v1[g.axis] + l2 * v2[g.axis]);
                 let slot = &mut hits[(j - tj0) as usize * ni + (i - ti0) as usize];
                 if t >= -NODE_SLACK && t <= g.tmax + NODE_SLACK && t < slot.t {
-                    *slot = TileHit { t: t.clamp(0.0, g.tmax), triangle: self.bvh.primitive_indices[p], bary: DVec2::new(l1.clamp(0.0, 1.0), l2.clamp(0.0, 1.0)) };
+                    *slot = TileHit {
+                        t: t.clamp(0.0, g.tmax),
+                        triangle: self.bvh.primitive_indices[p],
+                        bary: DVec2::new(l1.clamp(0.0, 1.0), l2.clamp(0.0, 1.0)),
+                    };
                     updated = true;
                 }
             }
@@ -290,7 +322,11 @@ impl<'m> Scene<'m> {
         let (d11, d12, d22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
         let (dp1, dp2) = (ep.dot(e1), ep.dot(e2));
         let den = d11 * d22 - d12 * d12;
-        let bary = if den > 0.0 { Vec2::new((d22 * dp1 - d12 * dp2) / den, (d11 * dp2 - d12 * dp1) / den) } else { Vec2::ZERO };
+        let bary = if den > 0.0 {
+            Vec2::new((d22 * dp1 - d12 * dp2) / den, (d11 * dp2 - d12 * dp1) / den)
+        } else {
+            Vec2::ZERO
+        };
         Some(self.shade(index, bary.as_dvec2(), dir, hit.t))
     }
 
@@ -313,7 +349,11 @@ impl<'m> Scene<'m> {
         let uv: Vec2 = m.uvs[i0] * b0 + m.uvs[i1] * b1 + m.uvs[i2] * b2;
         let vc: Vec4 = m.colors[i0] * b0 + m.colors[i1] * b1 + m.colors[i2] * b2;
         let mat = &m.materials[m.triangle_materials[tri] as usize];
-        Hit { t, color: mat.base_color(uv) * vc, normal }
+        Hit {
+            t,
+            color: mat.base_color(uv) * vc,
+            normal,
+        }
     }
 }
 
@@ -351,7 +391,10 @@ mod tests {
     /// The tile traversal agrees with obvhs' single rays on a cloud of random triangles.
     #[test]
     fn tile_traversal_matches_single_rays() {
-        let mut mesh = Mesh { materials: vec![Material::default()], ..Default::default() };
+        let mut mesh = Mesh {
+            materials: vec![Material::default()],
+            ..Default::default()
+        };
         let mut seed = 12345u64;
         let mut rnd = move || {
             seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);

@@ -11,11 +11,19 @@ use relief_core::{Face, FaceFrame, ReliefObject, ReliefTexture, SourceRecord};
 use relief_mesh::{shapes, Material, Mesh, Texture, Wrap};
 
 fn source() -> SourceRecord {
-    SourceRecord { file: "generated".into(), hash: "blake3:0".into(), triangles: 0 }
+    SourceRecord {
+        file: "generated".into(),
+        hash: "blake3:0".into(),
+        triangles: 0,
+    }
 }
 
 fn run(mesh: &Mesh, resolution: u32, samples: u32) -> ReliefObject {
-    let options = BakeOptions { resolution, samples, ..BakeOptions::default() };
+    let options = BakeOptions {
+        resolution,
+        samples,
+        ..BakeOptions::default()
+    };
     bake(mesh, source(), &options, &|_| {}).unwrap().0
 }
 
@@ -100,13 +108,20 @@ fn sphere_depth_and_normals_match_the_analytic_sphere() {
         // Coverage of the face: the sphere's disc, π r² over the face area.
         let area = frame.width as f64 * frame.height as f64 * texel * texel;
         let expected = PI * r * r / area;
-        assert!((tex.coverage() - expected).abs() < 0.01, "{face}: coverage {} vs {expected}", tex.coverage());
+        assert!(
+            (tex.coverage() - expected).abs() < 0.01,
+            "{face}: coverage {} vs {expected}",
+            tex.coverage()
+        );
     }
 }
 
 #[test]
 fn cube_and_off_centre_box_bake_flat_faces_at_the_padding_depth() {
-    for (lo, hi) in [(DVec3::splat(-1.0), DVec3::splat(1.0)), (DVec3::new(2.0, -1.0, 10.0), DVec3::new(5.0, 0.0, 10.5))] {
+    for (lo, hi) in [
+        (DVec3::splat(-1.0), DVec3::splat(1.0)),
+        (DVec3::new(2.0, -1.0, 10.0), DVec3::new(5.0, 0.0, 10.5)),
+    ] {
         let obj = run(&cuboid(lo, hi), 64, 2);
         for (&face, tex) in &obj.faces {
             let frame = obj.frame(face);
@@ -161,12 +176,20 @@ fn torus_points_lie_on_the_torus() {
             let q = (p.x * p.x + p.z * p.z).sqrt() - big_r;
             let dist = (q * q + p.y * p.y).sqrt() - r;
             // Distance to the surface is at most the depth error along the ray.
-            assert!(dist.abs() <= 0.5 * texel + tess, "{face} ({x},{y}): {dist} from the torus ({} texels)", dist / texel);
+            assert!(
+                dist.abs() <= 0.5 * texel + tess,
+                "{face} ({x},{y}): {dist} from the torus ({} texels)",
+                dist / texel
+            );
             // Where the surface faces the ray steeply enough, the normal is the analytic one.
             let ring = DVec3::new(p.x, 0.0, p.z).normalize() * big_r;
             let analytic = (p - ring).normalize();
             if analytic.dot(frame.normal) > 0.5 {
-                assert!(angle_deg(n, analytic) < 2.0, "{face} ({x},{y}): normal off by {}°", angle_deg(n, analytic));
+                assert!(
+                    angle_deg(n, analytic) < 2.0,
+                    "{face} ({x},{y}): normal off by {}°",
+                    angle_deg(n, analytic)
+                );
                 checked += 1;
             }
         }
@@ -181,7 +204,12 @@ fn torus_points_lie_on_the_torus() {
 
 fn quad(z: f32, material: Material) -> Mesh {
     Mesh {
-        positions: vec![Vec3::new(-1.0, -1.0, z), Vec3::new(1.0, -1.0, z), Vec3::new(1.0, 1.0, z), Vec3::new(-1.0, 1.0, z)],
+        positions: vec![
+            Vec3::new(-1.0, -1.0, z),
+            Vec3::new(1.0, -1.0, z),
+            Vec3::new(1.0, 1.0, z),
+            Vec3::new(-1.0, 1.0, z),
+        ],
         normals: vec![Vec3::Z; 4],
         // Image convention: uv (0, 0) is the texture's top-left, at the quad's top-left (−1, +1).
         uvs: vec![Vec2::new(0.0, 1.0), Vec2::new(1.0, 1.0), Vec2::new(1.0, 0.0), Vec2::new(0.0, 0.0)],
@@ -241,13 +269,22 @@ fn textured_quad_reads_back_texel_by_texel() {
     let mut srgb = Vec::new();
     for y in 0..n {
         for x in 0..n {
-            let px: [u8; 4] = if (x, y) == (0, 0) { [255, 0, 0, 255] } else { [(x * 60) as u8, (y * 60) as u8, 128, 255] };
+            let px: [u8; 4] = if (x, y) == (0, 0) {
+                [255, 0, 0, 255]
+            } else {
+                [(x * 60) as u8, (y * 60) as u8, 128, 255]
+            };
             srgb.extend(px);
         }
     }
     let texture = Texture::from_srgb8(n as u32, n as u32, &srgb, "test");
     let linear: Vec<[f32; 4]> = texture.texels.iter().map(|t| t.to_array()).collect();
-    let material = Material { base_color_texture: Some(std::sync::Arc::new(texture)), wrap_s: Wrap::ClampToEdge, wrap_t: Wrap::ClampToEdge, ..Material::default() };
+    let material = Material {
+        base_color_texture: Some(std::sync::Arc::new(texture)),
+        wrap_s: Wrap::ClampToEdge,
+        wrap_t: Wrap::ClampToEdge,
+        ..Material::default()
+    };
     let obj = run(&quad(0.0, material), 32, 2);
     let tex = &obj.faces[&Face::PosZ];
     let frame = obj.frame(Face::PosZ);
@@ -316,7 +353,8 @@ fn nested_surfaces_keep_the_nearest_cluster() {
     let mut mesh = quad(0.0, Material::default());
     let near = quad(1.0, Material::default());
     let base = mesh.positions.len() as u32;
-    mesh.positions.extend(near.positions.iter().map(|p| Vec3::new(p.x.min(0.0), p.y, p.z)));
+    mesh.positions
+        .extend(near.positions.iter().map(|p| Vec3::new(p.x.min(0.0), p.y, p.z)));
     mesh.normals.extend(near.normals);
     mesh.uvs.extend(near.uvs);
     mesh.colors.extend(near.colors);
@@ -326,7 +364,11 @@ fn nested_surfaces_keep_the_nearest_cluster() {
     let tex = &obj.faces[&Face::PosZ];
     let frame = obj.frame(Face::PosZ);
     for (_, _, p, _) in covered(&frame, tex, false) {
-        assert!((p.z - 1.0).abs() < 1e-4 || p.z.abs() < 1e-4, "depth averaged across surfaces: z = {}", p.z);
+        assert!(
+            (p.z - 1.0).abs() < 1e-4 || p.z.abs() < 1e-4,
+            "depth averaged across surfaces: z = {}",
+            p.z
+        );
     }
 }
 
@@ -334,20 +376,48 @@ fn nested_surfaces_keep_the_nearest_cluster() {
 fn options_out_of_range_are_refused_with_the_figure() {
     let mesh = cuboid(DVec3::ZERO, DVec3::ONE);
     let bad = |o: BakeOptions| bake(&mesh, source(), &o, &|_| {}).unwrap_err().to_string();
-    assert!(bad(BakeOptions { resolution: 0, ..Default::default() }).contains("resolution"));
-    assert!(bad(BakeOptions { samples: 0, ..Default::default() }).contains("samples"));
-    let msg = bad(BakeOptions { resolution: 100_000, ..Default::default() });
+    assert!(bad(BakeOptions {
+        resolution: 0,
+        ..Default::default()
+    })
+    .contains("resolution"));
+    assert!(bad(BakeOptions {
+        samples: 0,
+        ..Default::default()
+    })
+    .contains("samples"));
+    let msg = bad(BakeOptions {
+        resolution: 100_000,
+        ..Default::default()
+    });
     assert!(msg.contains("GiB") && msg.contains("memory cap"), "{msg}");
-    let msg = bad(BakeOptions { samples: 100, ..Default::default() });
+    let msg = bad(BakeOptions {
+        samples: 100,
+        ..Default::default()
+    });
     assert!(msg.contains("10000 samples per texel"), "{msg}");
-    assert!(bad(BakeOptions { faces: vec![], ..Default::default() }).contains("no faces"));
-    let empty = Mesh { materials: vec![Material::default()], ..Default::default() };
-    assert!(bake(&empty, source(), &BakeOptions::default(), &|_| {}).unwrap_err().to_string().contains("no triangles"));
+    assert!(bad(BakeOptions {
+        faces: vec![],
+        ..Default::default()
+    })
+    .contains("no faces"));
+    let empty = Mesh {
+        materials: vec![Material::default()],
+        ..Default::default()
+    };
+    assert!(bake(&empty, source(), &BakeOptions::default(), &|_| {})
+        .unwrap_err()
+        .to_string()
+        .contains("no triangles"));
 }
 
 #[test]
 fn only_requested_faces_are_baked() {
-    let options = BakeOptions { resolution: 16, faces: vec![Face::NegY, Face::PosX, Face::PosX], ..Default::default() };
+    let options = BakeOptions {
+        resolution: 16,
+        faces: vec![Face::NegY, Face::PosX, Face::PosX],
+        ..Default::default()
+    };
     let (obj, report) = bake(&cuboid(DVec3::ZERO, DVec3::ONE), source(), &options, &|_| {}).unwrap();
     assert_eq!(obj.faces.keys().copied().collect::<Vec<_>>(), vec![Face::PosX, Face::NegY]);
     assert_eq!(report.rays, obj.faces.values().map(|t| t.len() as u64 * 4).sum::<u64>());

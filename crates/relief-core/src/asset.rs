@@ -92,7 +92,10 @@ pub fn write_asset(path: &Path, object: &ReliefObject, options: WriteOptions) ->
     if path.is_file() {
         return Err(AssetError::invalid(path, "exists and is a file, not a relief asset directory"));
     }
-    let stamp = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos()).unwrap_or(0);
+    let stamp = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or(0);
     let tmp = parent.join(format!(".{name}.tmp-{}-{stamp}", std::process::id()));
     fs::create_dir_all(&parent).map_err(|e| AssetError::io(&parent, e))?;
     fs::create_dir(&tmp).map_err(|e| AssetError::io(&tmp, e))?;
@@ -107,7 +110,10 @@ fn replace_dir(tmp: &Path, path: &Path) -> Result<()> {
     if path.exists() {
         // Refuse to clobber a directory that is not a relief asset.
         if !path.join(MANIFEST_FILE).is_file() && fs::read_dir(path).map(|mut d| d.next().is_some()).unwrap_or(true) {
-            return Err(AssetError::invalid(path, "exists and is not a relief asset; refusing to replace it"));
+            return Err(AssetError::invalid(
+                path,
+                "exists and is not a relief asset; refusing to replace it",
+            ));
         }
         let old = tmp.with_extension("old");
         fs::rename(path, &old).map_err(|e| AssetError::io(path, e))?;
@@ -130,13 +136,20 @@ fn write_contents(dir: &Path, object: &ReliefObject, options: WriteOptions) -> R
         if tex.width != frame.width || tex.height != frame.height || tex.color.len() != tex.len() || tex.normal_depth.len() != tex.len() {
             return Err(AssetError::invalid(
                 dir,
-                format!("face {face}: texture is {}x{} but the box gives {}x{}", tex.width, tex.height, frame.width, frame.height),
+                format!(
+                    "face {face}: texture is {}x{} but the box gives {}x{}",
+                    tex.width, tex.height, frame.width, frame.height
+                ),
             ));
         }
         let cpath = dir.join(color_file(face));
-        let img = image::RgbaImage::from_raw(tex.width, tex.height, tex.color.iter().flatten().copied().collect())
-            .expect("size checked above");
-        img.save_with_format(&cpath, image::ImageFormat::Png).map_err(|e| AssetError::Image { path: cpath.clone(), message: e.to_string() })?;
+        let img =
+            image::RgbaImage::from_raw(tex.width, tex.height, tex.color.iter().flatten().copied().collect()).expect("size checked above");
+        img.save_with_format(&cpath, image::ImageFormat::Png)
+            .map_err(|e| AssetError::Image {
+                path: cpath.clone(),
+                message: e.to_string(),
+            })?;
         let npath = dir.join(normal_depth_file(face));
         let w = tex.width as usize;
         let px = |x: usize, y: usize| tex.normal_depth[y * w + x];
@@ -150,15 +163,30 @@ fn write_contents(dir: &Path, object: &ReliefObject, options: WriteOptions) -> R
                 (f16::from_f32(p[0]), f16::from_f32(p[1]), f16::from_f32(p[2]), f16::from_f32(p[3]))
             }),
         };
-        written.map_err(|e| AssetError::Image { path: npath.clone(), message: e.to_string() })?;
-        faces.push(ManifestFace { record: FaceRecord { frame, coverage: tex.coverage() }, color: color_file(face), normal_depth: normal_depth_file(face) });
+        written.map_err(|e| AssetError::Image {
+            path: npath.clone(),
+            message: e.to_string(),
+        })?;
+        faces.push(ManifestFace {
+            record: FaceRecord {
+                frame,
+                coverage: tex.coverage(),
+            },
+            color: color_file(face),
+            normal_depth: normal_depth_file(face),
+        });
     }
     let manifest = Manifest {
         format: FORMAT_NAME.into(),
         version: FORMAT_VERSION,
         source: object.source.clone(),
         bake: object.bake.clone(),
-        relief_box: BoxRecord { min: b.min, max: b.max(), texel_size: b.texel_size, texels: b.texels },
+        relief_box: BoxRecord {
+            min: b.min,
+            max: b.max(),
+            texel_size: b.texel_size,
+            texels: b.texels,
+        },
         normal_depth_precision: options.precision,
         faces,
     };
@@ -171,22 +199,41 @@ fn write_contents(dir: &Path, object: &ReliefObject, options: WriteOptions) -> R
 pub fn read_asset(path: &Path) -> Result<ReliefObject> {
     let mpath = path.join(MANIFEST_FILE);
     if !path.exists() {
-        return Err(AssetError::io(path, std::io::Error::new(std::io::ErrorKind::NotFound, "no such asset directory")));
+        return Err(AssetError::io(
+            path,
+            std::io::Error::new(std::io::ErrorKind::NotFound, "no such asset directory"),
+        ));
     }
     let text = fs::read_to_string(&mpath).map_err(|e| AssetError::io(&mpath, e))?;
-    let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| AssetError::Manifest { path: mpath.clone(), message: e.to_string() })?;
+    let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| AssetError::Manifest {
+        path: mpath.clone(),
+        message: e.to_string(),
+    })?;
     match value.get("format").and_then(|f| f.as_str()) {
         Some(FORMAT_NAME) => {}
         other => {
-            return Err(AssetError::Manifest { path: mpath, message: format!("\"format\" is {other:?}, expected \"{FORMAT_NAME}\"") });
+            return Err(AssetError::Manifest {
+                path: mpath,
+                message: format!("\"format\" is {other:?}, expected \"{FORMAT_NAME}\""),
+            });
         }
     }
     let version = value.get("version").and_then(|v| v.as_u64()).unwrap_or(0) as u32;
     if version != FORMAT_VERSION {
-        return Err(AssetError::Version { path: mpath, found: version, supported: FORMAT_VERSION });
+        return Err(AssetError::Version {
+            path: mpath,
+            found: version,
+            supported: FORMAT_VERSION,
+        });
     }
-    let manifest: Manifest = serde_json::from_value(value).map_err(|e| AssetError::Manifest { path: mpath.clone(), message: e.to_string() })?;
-    let bad = |m: String| AssetError::Manifest { path: mpath.clone(), message: m };
+    let manifest: Manifest = serde_json::from_value(value).map_err(|e| AssetError::Manifest {
+        path: mpath.clone(),
+        message: e.to_string(),
+    })?;
+    let bad = |m: String| AssetError::Manifest {
+        path: mpath.clone(),
+        message: m,
+    };
     let rb = &manifest.relief_box;
     if !(rb.texel_size.is_finite() && rb.texel_size > 0.0 && rb.min.is_finite() && rb.max.is_finite()) {
         return Err(bad(format!("box has a non-finite or non-positive texel size ({})", rb.texel_size)));
@@ -194,9 +241,17 @@ pub fn read_asset(path: &Path) -> Result<ReliefObject> {
     if rb.texels.contains(&0) {
         return Err(bad(format!("box has a zero texel count {:?}", rb.texels)));
     }
-    let relief_box = ReliefBox { min: rb.min, texel_size: rb.texel_size, texels: rb.texels };
+    let relief_box = ReliefBox {
+        min: rb.min,
+        texel_size: rb.texel_size,
+        texels: rb.texels,
+    };
     if (relief_box.max() - rb.max).abs().max_element() > FRAME_TOLERANCE * rb.texel_size.max(rb.max.abs().max_element() * 1e-9) * 1e3 {
-        return Err(bad(format!("box max {:?} disagrees with min + texels × texel_size = {:?}", rb.max, relief_box.max())));
+        return Err(bad(format!(
+            "box max {:?} disagrees with min + texels × texel_size = {:?}",
+            rb.max,
+            relief_box.max()
+        )));
     }
     let mut faces = BTreeMap::new();
     for mf in &manifest.faces {
@@ -208,18 +263,32 @@ pub fn read_asset(path: &Path) -> Result<ReliefObject> {
         let fr = &mf.record.frame;
         let tol = FRAME_TOLERANCE * rb.texel_size * 1e3;
         let close = |a: DVec3, b: DVec3| (a - b).abs().max_element() <= tol;
-        if fr.width != expected.width || fr.height != expected.height || !close(fr.origin, expected.origin) || !close(fr.a, expected.a) || !close(fr.b, expected.b) || !close(fr.f, expected.f) || !close(fr.normal, expected.normal) {
+        if fr.width != expected.width
+            || fr.height != expected.height
+            || !close(fr.origin, expected.origin)
+            || !close(fr.a, expected.a)
+            || !close(fr.b, expected.b)
+            || !close(fr.f, expected.f)
+            || !close(fr.normal, expected.normal)
+        {
             return Err(bad(format!("face {face}: frame does not match the box (see docs/format.md)")));
         }
         for name in [&mf.color, &mf.normal_depth] {
             if name.contains('/') || name.contains('\\') || name.starts_with('.') {
-                return Err(bad(format!("face {face}: file name {name:?} must be a plain name inside the asset")));
+                return Err(bad(format!(
+                    "face {face}: file name {name:?} must be a plain name inside the asset"
+                )));
             }
         }
         let tex = read_face(path, &mf.color, &mf.normal_depth, expected.width, expected.height)?;
         faces.insert(face, tex);
     }
-    Ok(ReliefObject { relief_box, source: manifest.source, bake: manifest.bake, faces })
+    Ok(ReliefObject {
+        relief_box,
+        source: manifest.source,
+        bake: manifest.bake,
+        faces,
+    })
 }
 
 fn read_face(dir: &Path, color: &str, normal_depth: &str, width: u32, height: u32) -> Result<ReliefTexture> {
@@ -229,9 +298,15 @@ fn read_face(dir: &Path, color: &str, normal_depth: &str, width: u32, height: u3
         .with_guessed_format()
         .map_err(|e| AssetError::io(&cpath, e))?
         .decode()
-        .map_err(|e| AssetError::Image { path: cpath.clone(), message: e.to_string() })?;
+        .map_err(|e| AssetError::Image {
+            path: cpath.clone(),
+            message: e.to_string(),
+        })?;
     if img.width() != width || img.height() != height {
-        return Err(AssetError::invalid(&cpath, format!("image is {}x{}, the manifest says {width}x{height}", img.width(), img.height())));
+        return Err(AssetError::invalid(
+            &cpath,
+            format!("image is {}x{}, the manifest says {width}x{height}", img.width(), img.height()),
+        ));
     }
     let color: Vec<[u8; 4]> = img.to_rgba8().pixels().map(|p| p.0).collect();
     let npath = dir.join(normal_depth);
@@ -240,10 +315,16 @@ fn read_face(dir: &Path, color: &str, normal_depth: &str, width: u32, height: u3
         |res, _| (res.width(), vec![[0f32; 4]; res.width() * res.height()]),
         |(w, px), p, (r, g, b, a): (f32, f32, f32, f32)| px[p.y() * *w + p.x()] = [r, g, b, a],
     )
-    .map_err(|e| AssetError::Image { path: npath.clone(), message: e.to_string() })?;
+    .map_err(|e| AssetError::Image {
+        path: npath.clone(),
+        message: e.to_string(),
+    })?;
     let size = layer.layer_data.size;
     if size.width() != width as usize || size.height() != height as usize {
-        return Err(AssetError::invalid(&npath, format!("image is {}x{}, the manifest says {width}x{height}", size.width(), size.height())));
+        return Err(AssetError::invalid(
+            &npath,
+            format!("image is {}x{}, the manifest says {width}x{height}", size.width(), size.height()),
+        ));
     }
     let normal_depth = layer.layer_data.channel_data.pixels.1;
     for (i, p) in normal_depth.iter().enumerate() {
@@ -252,14 +333,25 @@ fn read_face(dir: &Path, color: &str, normal_depth: &str, width: u32, height: u3
             return Err(AssetError::invalid(&npath, format!("texel ({x}, {y}) is not finite: {p:?}")));
         }
         if !(0.0..=1.0).contains(&p[3]) {
-            return Err(AssetError::invalid(&npath, format!("texel ({x}, {y}) has depth {} outside [0, 1]", p[3])));
+            return Err(AssetError::invalid(
+                &npath,
+                format!("texel ({x}, {y}) has depth {} outside [0, 1]", p[3]),
+            ));
         }
         let len = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
         if (len - 1.0).abs() > UNIT_TOLERANCE {
-            return Err(AssetError::invalid(&npath, format!("texel ({x}, {y}) has a normal of length {len}, expected 1")));
+            return Err(AssetError::invalid(
+                &npath,
+                format!("texel ({x}, {y}) has a normal of length {len}, expected 1"),
+            ));
         }
     }
-    Ok(ReliefTexture { width, height, color, normal_depth })
+    Ok(ReliefTexture {
+        width,
+        height,
+        color,
+        normal_depth,
+    })
 }
 
 #[cfg(test)]
@@ -282,8 +374,18 @@ mod tests {
         }
         ReliefObject {
             relief_box,
-            source: SourceRecord { file: "test.obj".into(), hash: "blake3:00".into(), triangles: 12 },
-            bake: BakeRecord { resolution: 16, samples: 2, faces: vec![Face::PosX, Face::NegY, Face::PosZ], texture: None, tool: "test".into() },
+            source: SourceRecord {
+                file: "test.obj".into(),
+                hash: "blake3:00".into(),
+                triangles: 12,
+            },
+            bake: BakeRecord {
+                resolution: 16,
+                samples: 2,
+                faces: vec![Face::PosX, Face::NegY, Face::PosZ],
+                texture: None,
+                tool: "test".into(),
+            },
             faces,
         }
     }
@@ -312,7 +414,14 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("thing.relief");
         let obj = sample_object();
-        write_asset(&path, &obj, WriteOptions { precision: DepthPrecision::F16 }).unwrap();
+        write_asset(
+            &path,
+            &obj,
+            WriteOptions {
+                precision: DepthPrecision::F16,
+            },
+        )
+        .unwrap();
         let back = read_asset(&path).unwrap();
         for (face, t) in &obj.faces {
             let b = &back.faces[face];
@@ -394,16 +503,26 @@ mod tests {
         let (_d, path) = written();
         let fr = sample_object().relief_box.frame(Face::PosZ);
         write_rgba_file(path.join("pz.normal_depth.exr"), fr.width as usize, fr.height as usize, |x, _| {
-            if x == 1 { (0.0f32, 0.0, 1.0, 1.5) } else { (0.0, 0.0, 1.0, 0.5) }
+            if x == 1 {
+                (0.0f32, 0.0, 1.0, 1.5)
+            } else {
+                (0.0, 0.0, 1.0, 0.5)
+            }
         })
         .unwrap();
         let err = read_asset(&path).unwrap_err().to_string();
         assert!(err.contains("pz.normal_depth.exr") && err.contains("outside [0, 1]"), "{err}");
 
-        write_rgba_file(path.join("pz.normal_depth.exr"), fr.width as usize, fr.height as usize, |_, _| (0.0f32, 0.5, 0.5, 0.5)).unwrap();
+        write_rgba_file(path.join("pz.normal_depth.exr"), fr.width as usize, fr.height as usize, |_, _| {
+            (0.0f32, 0.5, 0.5, 0.5)
+        })
+        .unwrap();
         assert!(read_asset(&path).unwrap_err().to_string().contains("length"));
 
-        write_rgba_file(path.join("pz.normal_depth.exr"), fr.width as usize, fr.height as usize, |_, _| (f32::NAN, 0.0, 1.0, 0.5)).unwrap();
+        write_rgba_file(path.join("pz.normal_depth.exr"), fr.width as usize, fr.height as usize, |_, _| {
+            (f32::NAN, 0.0, 1.0, 0.5)
+        })
+        .unwrap();
         assert!(read_asset(&path).unwrap_err().to_string().contains("not finite"));
 
         fs::write(path.join("pz.normal_depth.exr"), b"truncated").unwrap();

@@ -20,9 +20,15 @@ pub type Result<T, E = AssetError> = std::result::Result<T, E>;
 
 impl AssetError {
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        AssetError::Io { path: path.into(), error: source }
+        AssetError::Io {
+            path: path.into(),
+            error: source,
+        }
     }
     pub(crate) fn invalid(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
-        AssetError::Invalid { path: path.into(), message: message.into() }
+        AssetError::Invalid {
+            path: path.into(),
+            message: message.into(),
+        }
     }
 }

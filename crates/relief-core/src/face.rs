@@ -191,7 +191,16 @@ impl ReliefBox {
             origin[up_axis] += size[up_axis];
         }
         let depth_extent = size[axis];
-        FaceFrame { face, width, height, origin, a, b, f: -n * depth_extent, normal: n }
+        FaceFrame {
+            face,
+            width,
+            height,
+            origin,
+            a,
+            b,
+            f: -n * depth_extent,
+            normal: n,
+        }
     }
 
     pub fn frames(&self) -> [FaceFrame; 6] {
@@ -252,7 +261,11 @@ impl FaceFrame {
     /// Continuous texel coordinates and depth of an object-space point.
     pub fn locate(&self, p: DVec3) -> (f64, f64, f64) {
         let d = p - self.origin;
-        (d.dot(self.a) / self.a.length_squared(), d.dot(self.b) / self.b.length_squared(), d.dot(self.f) / self.f.length_squared())
+        (
+            d.dot(self.a) / self.a.length_squared(),
+            d.dot(self.b) / self.b.length_squared(),
+            d.dot(self.f) / self.f.length_squared(),
+        )
     }
 }
 
@@ -287,7 +300,12 @@ mod tests {
             let (x, y, z) = frame.tangent_frame();
             assert!((x.cross(y) - z).length() < 1e-12);
             // Every corner of the face rectangle lies on the box boundary, the far side at depth 1.
-            for (u, v) in [(0.0, 0.0), (frame.width as f64, 0.0), (0.0, frame.height as f64), (frame.width as f64, frame.height as f64)] {
+            for (u, v) in [
+                (0.0, 0.0),
+                (frame.width as f64, 0.0),
+                (0.0, frame.height as f64),
+                (frame.width as f64, frame.height as f64),
+            ] {
                 for s in [0.0, 1.0] {
                     let p = frame.point(u, v, s);
                     let inside = (p - b.min).min_element() > -1e-9 && (b.max() - p).min_element() > -1e-9;

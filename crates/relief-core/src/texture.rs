@@ -17,7 +17,12 @@ impl ReliefTexture {
     /// An empty texture: nothing covered, flat normals, depth 1.
     pub fn empty(width: u32, height: u32) -> ReliefTexture {
         let n = width as usize * height as usize;
-        ReliefTexture { width, height, color: vec![[0, 0, 0, 0]; n], normal_depth: vec![[0.0, 0.0, 1.0, 1.0]; n] }
+        ReliefTexture {
+            width,
+            height,
+            color: vec![[0, 0, 0, 0]; n],
+            normal_depth: vec![[0.0, 0.0, 1.0, 1.0]; n],
+        }
     }
 
     pub fn len(&self) -> usize {

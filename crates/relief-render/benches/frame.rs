@@ -17,8 +17,15 @@ use relief_render::{Camera, FrameReport, FrameSpec, Gpu, Renderer, Schedule, Tar
 
 /// A bumpy sphere: radius modulated by a sum of sines (deterministic "noise").
 fn bumpy_sphere(nu: usize, nv: usize) -> Mesh {
-    let r = |d: DVec3| 1.0 + 0.08 * (7.0 * d.x).sin() * (5.0 * d.y).cos() + 0.05 * (11.0 * d.z + 3.0 * d.x).sin() + 0.03 * (23.0 * d.y).sin();
-    let mut mesh = Mesh { materials: vec![Material { base_color_factor: Vec4::new(0.75, 0.55, 0.35, 1.0), ..Material::default() }], ..Default::default() };
+    let r =
+        |d: DVec3| 1.0 + 0.08 * (7.0 * d.x).sin() * (5.0 * d.y).cos() + 0.05 * (11.0 * d.z + 3.0 * d.x).sin() + 0.03 * (23.0 * d.y).sin();
+    let mut mesh = Mesh {
+        materials: vec![Material {
+            base_color_factor: Vec4::new(0.75, 0.55, 0.35, 1.0),
+            ..Material::default()
+        }],
+        ..Default::default()
+    };
     for j in 0..=nv {
         for i in 0..=nu {
             let (phi, theta) = (2.0 * PI * i as f64 / nu as f64, PI * j as f64 / nv as f64);
@@ -33,7 +40,11 @@ fn bumpy_sphere(nu: usize, nv: usize) -> Mesh {
         for i in 0..nu {
             let (a, b, c, d) = (idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1));
             for t in [[a, b, c], [a, c, d]] {
-                let (p0, p1, p2) = (mesh.positions[t[0] as usize], mesh.positions[t[1] as usize], mesh.positions[t[2] as usize]);
+                let (p0, p1, p2) = (
+                    mesh.positions[t[0] as usize],
+                    mesh.positions[t[1] as usize],
+                    mesh.positions[t[2] as usize],
+                );
                 if (p1 - p0).cross(p2 - p0).length_squared() > 0.0 {
                     mesh.triangles.push(t);
                     mesh.triangle_materials.push(0);
@@ -44,7 +55,11 @@ fn bumpy_sphere(nu: usize, nv: usize) -> Mesh {
     // Area-weighted vertex normals.
     let mut normals = vec![glam::Vec3::ZERO; mesh.positions.len()];
     for t in &mesh.triangles {
-        let (p0, p1, p2) = (mesh.positions[t[0] as usize], mesh.positions[t[1] as usize], mesh.positions[t[2] as usize]);
+        let (p0, p1, p2) = (
+            mesh.positions[t[0] as usize],
+            mesh.positions[t[1] as usize],
+            mesh.positions[t[2] as usize],
+        );
         let n = (p1 - p0).cross(p2 - p0);
         for &k in t {
             normals[k as usize] += n;
@@ -55,8 +70,25 @@ fn bumpy_sphere(nu: usize, nv: usize) -> Mesh {
 }
 
 fn bake_at(mesh: &Mesh, resolution: u32) -> Arc<ReliefObject> {
-    let source = SourceRecord { file: "bumpy".into(), hash: "blake3:0".into(), triangles: mesh.triangles.len() as u64 };
-    Arc::new(bake(mesh, source, &BakeOptions { resolution, samples: 2, ..BakeOptions::default() }, &|_| {}).unwrap().0)
+    let source = SourceRecord {
+        file: "bumpy".into(),
+        hash: "blake3:0".into(),
+        triangles: mesh.triangles.len() as u64,
+    };
+    Arc::new(
+        bake(
+            mesh,
+            source,
+            &BakeOptions {
+                resolution,
+                samples: 2,
+                ..BakeOptions::default()
+            },
+            &|_| {},
+        )
+        .unwrap()
+        .0,
+    )
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -73,7 +105,12 @@ struct Stats {
 
 fn stats(r: &[FrameReport]) -> Stats {
     let m = |f: &dyn Fn(&FrameReport) -> f64| 1e3 * median(r.iter().map(f).collect());
-    Stats { warp: m(&|r| r.timings.warp_s), upload: m(&|r| r.timings.upload_s), draw: m(&|r| r.timings.draw_s), frame: m(&|r| r.timings.frame_s) }
+    Stats {
+        warp: m(&|r| r.timings.warp_s),
+        upload: m(&|r| r.timings.upload_s),
+        draw: m(&|r| r.timings.draw_s),
+        frame: m(&|r| r.timings.frame_s),
+    }
 }
 
 fn path(renderer: &Renderer, n: usize, moving: bool, reliefs: bool) -> Vec<FrameSpec> {
@@ -99,10 +136,19 @@ fn main() {
     let quick = std::env::args().any(|a| a == "quick");
     let frames = if quick { 8 } else { 24 };
     let gpu = Gpu::headless().expect("the benchmark needs a graphics adapter");
-    println!("adapter: {}; {} frames per median; {} CPU threads", gpu.summary, frames, std::thread::available_parallelism().map_or(1, |n| n.get()));
+    println!(
+        "adapter: {}; {} frames per median; {} CPU threads",
+        gpu.summary,
+        frames,
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    );
     let t = Instant::now();
     let big = bumpy_sphere(if quick { 250 } else { 708 }, if quick { 125 } else { 708 });
-    println!("model: bumpy sphere, {} triangles (generated in {:.1} s)", big.triangles.len(), t.elapsed().as_secs_f64());
+    println!(
+        "model: bumpy sphere, {} triangles (generated in {:.1} s)",
+        big.triangles.len(),
+        t.elapsed().as_secs_f64()
+    );
 
     println!("\n### Frame time split (ms, medians, moving eye, two-pass)\n");
     println!("| face | output | warp | upload | draw | sequential frame | overlapped frame | ideal max(warp, upload+draw) | overlap efficiency | mesh frame ({} tris) | mesh / relief |", big.triangles.len());
@@ -128,7 +174,15 @@ fn main() {
             let ideal = seq.warp.max(seq.upload + seq.draw);
             println!(
                 "| {res}² | {out}² | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.0}% | {:.1} | {:.1}× |",
-                seq.warp, seq.upload, seq.draw, seq.frame, ovl.frame, ideal, 100.0 * ideal / ovl.frame, mesh.frame, mesh.frame / seq.frame
+                seq.warp,
+                seq.upload,
+                seq.draw,
+                seq.frame,
+                ovl.frame,
+                ideal,
+                100.0 * ideal / ovl.frame,
+                mesh.frame,
+                mesh.frame / seq.frame
             );
             // Static eye, same sizes.
             let still = path(&r, frames, false, true);
@@ -141,24 +195,50 @@ fn main() {
     println!("| face | output | moving: seq → ovl (ms) | gain | static: seq → ovl (ms) | gain |");
     println!("|---|---|---|---|---|---|");
     for (res, out, ms, mo, ss, so) in gains {
-        println!("| {res}² | {out}² | {ms:.2} → {mo:.2} | {:.0}% | {ss:.2} → {so:.2} | {:.0}% |", 100.0 * (ms / mo - 1.0), 100.0 * (ss / so - 1.0));
+        println!(
+            "| {res}² | {out}² | {ms:.2} → {mo:.2} | {:.0}% | {ss:.2} → {so:.2} | {:.0}% |",
+            100.0 * (ms / mo - 1.0),
+            100.0 * (ss / so - 1.0)
+        );
     }
 
     println!("\n### Cost against triangle count (256² faces, 512² output, sequential, moving eye)\n");
     println!("| triangles | relief frame (ms) | mesh frame (ms) | mesh / relief |");
     println!("|---|---|---|---|");
     let target = Target::new(&gpu, 512, 512, false).unwrap();
-    let sizes: &[(usize, usize)] = if quick { &[(50, 25), (250, 125)] } else { &[(71, 71), (224, 224), (708, 708)] };
+    let sizes: &[(usize, usize)] = if quick {
+        &[(50, 25), (250, 125)]
+    } else {
+        &[(71, 71), (224, 224), (708, 708)]
+    };
     for &(nu, nv) in sizes {
-        let mesh = if (nu, nv) == (708, 708) && !quick { big.clone() } else { bumpy_sphere(nu, nv) };
+        let mesh = if (nu, nv) == (708, 708) && !quick {
+            big.clone()
+        } else {
+            bumpy_sphere(nu, nv)
+        };
         let object = bake_at(&mesh, 256);
         let mut r = Renderer::new(&gpu);
         r.add_relief(object, Mat4::IDENTITY).unwrap();
         r.add_mesh(&mesh, Mat4::IDENTITY);
-        r.render_path(&target, &path(&r, 3, true, true), Schedule::Sequential, |_, _| {}).unwrap();
-        let relief = stats(&r.render_path(&target, &path(&r, frames, true, true), Schedule::Sequential, |_, _| {}).unwrap());
-        r.render_path(&target, &path(&r, 2, true, false), Schedule::Sequential, |_, _| {}).unwrap();
-        let m = stats(&r.render_path(&target, &path(&r, frames.min(12), true, false), Schedule::Sequential, |_, _| {}).unwrap());
-        println!("| {} | {:.2} | {:.2} | {:.1}× |", mesh.triangles.len(), relief.frame, m.frame, m.frame / relief.frame);
+        r.render_path(&target, &path(&r, 3, true, true), Schedule::Sequential, |_, _| {})
+            .unwrap();
+        let relief = stats(
+            &r.render_path(&target, &path(&r, frames, true, true), Schedule::Sequential, |_, _| {})
+                .unwrap(),
+        );
+        r.render_path(&target, &path(&r, 2, true, false), Schedule::Sequential, |_, _| {})
+            .unwrap();
+        let m = stats(
+            &r.render_path(&target, &path(&r, frames.min(12), true, false), Schedule::Sequential, |_, _| {})
+                .unwrap(),
+        );
+        println!(
+            "| {} | {:.2} | {:.2} | {:.1}× |",
+            mesh.triangles.len(),
+            relief.frame,
+            m.frame,
+            m.frame / relief.frame
+        );
     }
 }

@@ -29,7 +29,10 @@ pub struct Bounds {
 
 impl Bounds {
     pub fn from_box(min: Vec3, max: Vec3) -> Bounds {
-        Bounds { centre: 0.5 * (min + max), radius: (0.5 * (max - min).length()).max(1e-6) }
+        Bounds {
+            centre: 0.5 * (min + max),
+            radius: (0.5 * (max - min).length()).max(1e-6),
+        }
     }
 
     pub fn union(self, o: Bounds) -> Bounds {
@@ -58,17 +61,41 @@ impl Camera {
     pub fn look_at(eye: Vec3, target: Vec3, fov_y_deg: f32, bounds: Bounds) -> Camera {
         let dir = (target - eye).normalize_or(Vec3::NEG_Z);
         // +Y up unless looking (almost) straight up or down.
-        let up = if dir.y.abs() > 0.999 { Vec3::new(0.0, 0.0, -dir.y.signum()) } else { Vec3::Y };
-        let mut c = Camera { eye, target, up, fov_y_deg, near: 0.01, far: 100.0 };
+        let up = if dir.y.abs() > 0.999 {
+            Vec3::new(0.0, 0.0, -dir.y.signum())
+        } else {
+            Vec3::Y
+        };
+        let mut c = Camera {
+            eye,
+            target,
+            up,
+            fov_y_deg,
+            near: 0.01,
+            far: 100.0,
+        };
         c.fit_clip(bounds);
         c
     }
 
     /// An orbit camera around `target`; `distance` defaults to framing `bounds` for the
     /// field of view and aspect ratio (the narrower of the two angles).
-    pub fn orbit(target: Vec3, azimuth_deg: f32, elevation_deg: f32, distance: Option<f32>, fov_y_deg: f32, aspect: f32, bounds: Bounds) -> Camera {
+    pub fn orbit(
+        target: Vec3,
+        azimuth_deg: f32,
+        elevation_deg: f32,
+        distance: Option<f32>,
+        fov_y_deg: f32,
+        aspect: f32,
+        bounds: Bounds,
+    ) -> Camera {
         let distance = distance.unwrap_or_else(|| framing_distance(bounds.radius + (bounds.centre - target).length(), fov_y_deg, aspect));
-        Camera::look_at(target + distance * orbit_direction(azimuth_deg, elevation_deg), target, fov_y_deg, bounds)
+        Camera::look_at(
+            target + distance * orbit_direction(azimuth_deg, elevation_deg),
+            target,
+            fov_y_deg,
+            bounds,
+        )
     }
 
     /// Near and far planes that enclose `bounds` (with a margin), the near plane kept
@@ -127,7 +154,10 @@ mod tests {
 
     #[test]
     fn framing_puts_the_sphere_inside_the_frustum() {
-        let b = Bounds { centre: Vec3::ONE, radius: 2.0 };
+        let b = Bounds {
+            centre: Vec3::ONE,
+            radius: 2.0,
+        };
         let c = Camera::orbit(b.centre, 30.0, 20.0, None, 45.0, 1.0, b);
         let vp = c.projection(1.0) * c.view();
         for p in [Vec3::X, Vec3::Y, Vec3::Z, -Vec3::X, -Vec3::Y, -Vec3::Z] {

@@ -57,7 +57,15 @@ pub struct Gpu {
 impl Gpu {
     /// A device for offscreen rendering; needs no display.
     pub fn headless() -> Result<Gpu> {
-        let (instance, adapter) = Self::adapter(|backends| wgpu::Instance::new(wgpu::InstanceDescriptor { backends, ..wgpu::InstanceDescriptor::new_without_display_handle() }), None)?;
+        let (instance, adapter) = Self::adapter(
+            |backends| {
+                wgpu::Instance::new(wgpu::InstanceDescriptor {
+                    backends,
+                    ..wgpu::InstanceDescriptor::new_without_display_handle()
+                })
+            },
+            None,
+        )?;
         Self::open(instance, adapter)
     }
 
@@ -108,8 +116,17 @@ impl Gpu {
             required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
             ..Default::default()
         }))
-        .map_err(|e| RenderError::Device { adapter: summary.to_string(), message: e.to_string() })?;
-        Ok(Gpu { instance, adapter, device, queue, summary })
+        .map_err(|e| RenderError::Device {
+            adapter: summary.to_string(),
+            message: e.to_string(),
+        })?;
+        Ok(Gpu {
+            instance,
+            adapter,
+            device,
+            queue,
+            summary,
+        })
     }
 
     /// Largest texture side the device accepts.
@@ -119,6 +136,9 @@ impl Gpu {
 
     /// Block until all submitted work is done.
     pub fn wait(&self) -> Result<()> {
-        self.device.poll(wgpu::PollType::wait_indefinitely()).map(|_| ()).map_err(|e| RenderError::Readback(e.to_string()))
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map(|_| ())
+            .map_err(|e| RenderError::Readback(e.to_string()))
     }
 }

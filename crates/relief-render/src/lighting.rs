@@ -25,7 +25,10 @@ pub enum Light {
 
 impl Light {
     pub fn directional(toward: Vec3, color: Vec3) -> Light {
-        Light::Directional { toward: toward.normalize_or(Vec3::Y), color }
+        Light::Directional {
+            toward: toward.normalize_or(Vec3::Y),
+            color,
+        }
     }
 
     /// The default light for a camera: white, from above-left behind the eye.
@@ -37,8 +40,14 @@ impl Light {
 
     pub(crate) fn raw(&self) -> LightRaw {
         match *self {
-            Light::Directional { toward, color } => LightRaw { position: toward.normalize_or(Vec3::Y).extend(0.0).into(), color: color.extend(1.0).into() },
-            Light::Point { position, color } => LightRaw { position: position.extend(1.0).into(), color: color.extend(1.0).into() },
+            Light::Directional { toward, color } => LightRaw {
+                position: toward.normalize_or(Vec3::Y).extend(0.0).into(),
+                color: color.extend(1.0).into(),
+            },
+            Light::Point { position, color } => LightRaw {
+                position: position.extend(1.0).into(),
+                color: color.extend(1.0).into(),
+            },
         }
     }
 }
@@ -88,7 +97,12 @@ pub struct Material {
 
 impl Default for Material {
     fn default() -> Material {
-        Material { ambient: 0.15, diffuse: 0.85, specular: 0.2, shininess: 32.0 }
+        Material {
+            ambient: 0.15,
+            diffuse: 0.85,
+            specular: 0.2,
+            shininess: 32.0,
+        }
     }
 }
 
@@ -96,9 +110,18 @@ impl Default for Material {
 impl FromStr for Material {
     type Err = String;
     fn from_str(s: &str) -> Result<Material, String> {
-        let v: Vec<f32> = s.split(',').map(|x| x.trim().parse::<f32>()).collect::<Result<_, _>>().map_err(|e| format!("bad material `{s}`: {e}"))?;
+        let v: Vec<f32> = s
+            .split(',')
+            .map(|x| x.trim().parse::<f32>())
+            .collect::<Result<_, _>>()
+            .map_err(|e| format!("bad material `{s}`: {e}"))?;
         match v[..] {
-            [ambient, diffuse, specular, shininess] if v.iter().all(|x| x.is_finite() && *x >= 0.0) => Ok(Material { ambient, diffuse, specular, shininess }),
+            [ambient, diffuse, specular, shininess] if v.iter().all(|x| x.is_finite() && *x >= 0.0) => Ok(Material {
+                ambient,
+                diffuse,
+                specular,
+                shininess,
+            }),
             _ => Err(format!("bad material `{s}`: expected four non-negative numbers ka,kd,ks,shininess")),
         }
     }

@@ -20,9 +20,14 @@ pub(crate) struct Vertex {
 }
 
 impl Vertex {
-    pub const ATTRIBUTES: [wgpu::VertexAttribute; 4] = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2, 3 => Float32x4];
+    pub const ATTRIBUTES: [wgpu::VertexAttribute; 4] =
+        wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2, 3 => Float32x4];
     pub fn layout() -> wgpu::VertexBufferLayout<'static> {
-        wgpu::VertexBufferLayout { array_stride: std::mem::size_of::<Vertex>() as u64, step_mode: wgpu::VertexStepMode::Vertex, attributes: &Self::ATTRIBUTES }
+        wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<Vertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &Self::ATTRIBUTES,
+        }
     }
 }
 
@@ -36,7 +41,10 @@ pub(crate) struct ObjectRaw {
 impl ObjectRaw {
     pub fn new(model: Mat4) -> ObjectRaw {
         let n = Mat3::from_mat4(model).inverse().transpose();
-        ObjectRaw { model: model.to_cols_array_2d(), normal_matrix: Mat4::from_mat3(n).to_cols_array_2d() }
+        ObjectRaw {
+            model: model.to_cols_array_2d(),
+            normal_matrix: Mat4::from_mat3(n).to_cols_array_2d(),
+        }
     }
 }
 
@@ -59,7 +67,13 @@ fn address_mode(w: Wrap) -> wgpu::AddressMode {
 }
 
 impl MeshGpu {
-    pub fn new(gpu: &Gpu, mesh: &Mesh, model: Mat4, object_layout: &wgpu::BindGroupLayout, material_layout: &wgpu::BindGroupLayout) -> MeshGpu {
+    pub fn new(
+        gpu: &Gpu,
+        mesh: &Mesh,
+        model: Mat4,
+        object_layout: &wgpu::BindGroupLayout,
+        material_layout: &wgpu::BindGroupLayout,
+    ) -> MeshGpu {
         let device = &gpu.device;
         let vertices: Vec<Vertex> = (0..mesh.positions.len())
             .map(|i| Vertex {
@@ -83,15 +97,35 @@ impl MeshGpu {
                 _ => ranges.push((m, start..start + 3)),
             }
         }
-        let vb = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("mesh vertices"), contents: bytemuck::cast_slice(&vertices), usage: wgpu::BufferUsages::VERTEX });
-        let ib = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("mesh indices"), contents: bytemuck::cast_slice(&indices), usage: wgpu::BufferUsages::INDEX });
+        let vb = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("mesh vertices"),
+            contents: bytemuck::cast_slice(&vertices),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+        let ib = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("mesh indices"),
+            contents: bytemuck::cast_slice(&indices),
+            usage: wgpu::BufferUsages::INDEX,
+        });
         let ob = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("mesh object"),
             contents: bytemuck::bytes_of(&ObjectRaw::new(model)),
             usage: wgpu::BufferUsages::UNIFORM,
         });
-        let object = device.create_bind_group(&wgpu::BindGroupDescriptor { label: None, layout: object_layout, entries: &[wgpu::BindGroupEntry { binding: 0, resource: ob.as_entire_binding() }] });
-        let white = relief_mesh::Texture { width: 1, height: 1, texels: vec![Vec4::ONE], source: String::new() };
+        let object = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: None,
+            layout: object_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: ob.as_entire_binding(),
+            }],
+        });
+        let white = relief_mesh::Texture {
+            width: 1,
+            height: 1,
+            texels: vec![Vec4::ONE],
+            source: String::new(),
+        };
         let groups = ranges
             .into_iter()
             .map(|(m, r)| {
@@ -101,13 +135,24 @@ impl MeshGpu {
                 let texels: Vec<[u8; 4]> = tex
                     .texels
                     .iter()
-                    .map(|c| [relief_mesh::linear_to_srgb(c.x), relief_mesh::linear_to_srgb(c.y), relief_mesh::linear_to_srgb(c.z), (c.w.clamp(0.0, 1.0) * 255.0).round() as u8])
+                    .map(|c| {
+                        [
+                            relief_mesh::linear_to_srgb(c.x),
+                            relief_mesh::linear_to_srgb(c.y),
+                            relief_mesh::linear_to_srgb(c.z),
+                            (c.w.clamp(0.0, 1.0) * 255.0).round() as u8,
+                        ]
+                    })
                     .collect();
                 let texture = device.create_texture_with_data(
                     &gpu.queue,
                     &wgpu::TextureDescriptor {
                         label: Some("base colour"),
-                        size: wgpu::Extent3d { width: tex.width.max(1), height: tex.height.max(1), depth_or_array_layers: 1 },
+                        size: wgpu::Extent3d {
+                            width: tex.width.max(1),
+                            height: tex.height.max(1),
+                            depth_or_array_layers: 1,
+                        },
                         mip_level_count: 1,
                         sample_count: 1,
                         dimension: wgpu::TextureDimension::D2,
@@ -126,29 +171,62 @@ impl MeshGpu {
                     ..Default::default()
                 });
                 let factor: [f32; 4] = mat.base_color_factor.into();
-                let mb = device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("material"), contents: bytemuck::bytes_of(&factor), usage: wgpu::BufferUsages::UNIFORM });
+                let mb = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("material"),
+                    contents: bytemuck::bytes_of(&factor),
+                    usage: wgpu::BufferUsages::UNIFORM,
+                });
                 let view = texture.create_view(&Default::default());
                 let bg = device.create_bind_group(&wgpu::BindGroupDescriptor {
                     label: Some("material"),
                     layout: material_layout,
                     entries: &[
-                        wgpu::BindGroupEntry { binding: 0, resource: mb.as_entire_binding() },
-                        wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&view) },
-                        wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&sampler) },
+                        wgpu::BindGroupEntry {
+                            binding: 0,
+                            resource: mb.as_entire_binding(),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 1,
+                            resource: wgpu::BindingResource::TextureView(&view),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 2,
+                            resource: wgpu::BindingResource::Sampler(&sampler),
+                        },
                     ],
                 });
                 (r, bg)
             })
             .collect();
         let (lo, hi) = mesh.bounds();
-        let (lo, hi) = if lo.is_finite() && hi.is_finite() { (lo, hi) } else { (Vec3::ZERO, Vec3::ZERO) };
-        let corners = [lo, hi, Vec3::new(lo.x, lo.y, hi.z), Vec3::new(lo.x, hi.y, lo.z), Vec3::new(hi.x, lo.y, lo.z), Vec3::new(lo.x, hi.y, hi.z), Vec3::new(hi.x, lo.y, hi.z), Vec3::new(hi.x, hi.y, lo.z)];
+        let (lo, hi) = if lo.is_finite() && hi.is_finite() {
+            (lo, hi)
+        } else {
+            (Vec3::ZERO, Vec3::ZERO)
+        };
+        let corners = [
+            lo,
+            hi,
+            Vec3::new(lo.x, lo.y, hi.z),
+            Vec3::new(lo.x, hi.y, lo.z),
+            Vec3::new(hi.x, lo.y, lo.z),
+            Vec3::new(lo.x, hi.y, hi.z),
+            Vec3::new(hi.x, lo.y, hi.z),
+            Vec3::new(hi.x, hi.y, lo.z),
+        ];
         let (mut wlo, mut whi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
         for c in corners {
             let p = model.transform_point3(c);
             wlo = wlo.min(p);
             whi = whi.max(p);
         }
-        MeshGpu { vertices: vb, indices: ib, groups, object, bounds: Bounds::from_box(wlo, whi), triangles: mesh.triangles.len() }
+        MeshGpu {
+            vertices: vb,
+            indices: ib,
+            groups,
+            object,
+            bounds: Bounds::from_box(wlo, whi),
+            triangles: mesh.triangles.len(),
+        }
     }
 }

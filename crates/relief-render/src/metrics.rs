@@ -34,9 +34,18 @@ pub fn compare(a: &RgbaImage, b: &RgbaImage) -> Comparison {
         }
     }
     let mse = if both > 0 { se / (3.0 * both as f64) } else { 0.0 };
-    let psnr_db = if mse > 0.0 { 10.0 * (255.0f64 * 255.0 / mse).log10() } else { f64::INFINITY };
+    let psnr_db = if mse > 0.0 {
+        10.0 * (255.0f64 * 255.0 / mse).log10()
+    } else {
+        f64::INFINITY
+    };
     let coverage_iou = if either > 0 { both as f64 / either as f64 } else { 1.0 };
-    Comparison { psnr_db, coverage_iou, both, either }
+    Comparison {
+        psnr_db,
+        coverage_iou,
+        both,
+        either,
+    }
 }
 
 /// Fraction of pixels with alpha > 0.

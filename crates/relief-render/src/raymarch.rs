@@ -26,7 +26,10 @@ pub struct RayMarch {
 
 impl Default for RayMarch {
     fn default() -> RayMarch {
-        RayMarch { linear_steps: RayMarch::DEFAULT_LINEAR_STEPS, binary_steps: RayMarch::DEFAULT_BINARY_STEPS }
+        RayMarch {
+            linear_steps: RayMarch::DEFAULT_LINEAR_STEPS,
+            binary_steps: RayMarch::DEFAULT_BINARY_STEPS,
+        }
     }
 }
 
@@ -38,16 +41,27 @@ impl RayMarch {
 
     /// `linear_steps` linear steps and the default binary steps.
     pub fn with_steps(linear_steps: u32) -> RayMarch {
-        RayMarch { linear_steps, ..RayMarch::default() }
+        RayMarch {
+            linear_steps,
+            ..RayMarch::default()
+        }
     }
 
     /// Whether the step counts are usable (at least one linear step, bounded loops).
     pub fn check(&self) -> Result<(), String> {
         if !(1..=RayMarch::MAX_LINEAR_STEPS).contains(&self.linear_steps) {
-            return Err(format!("ray-march linear steps {} must be between 1 and {}", self.linear_steps, RayMarch::MAX_LINEAR_STEPS));
+            return Err(format!(
+                "ray-march linear steps {} must be between 1 and {}",
+                self.linear_steps,
+                RayMarch::MAX_LINEAR_STEPS
+            ));
         }
         if self.binary_steps > RayMarch::MAX_BINARY_STEPS {
-            return Err(format!("ray-march binary steps {} must be at most {}", self.binary_steps, RayMarch::MAX_BINARY_STEPS));
+            return Err(format!(
+                "ray-march binary steps {} must be at most {}",
+                self.binary_steps,
+                RayMarch::MAX_BINARY_STEPS
+            ));
         }
         Ok(())
     }
@@ -84,7 +98,9 @@ pub(crate) struct MarchParamsRaw {
 
 impl MarchParamsRaw {
     pub fn new(m: &RayMarch) -> MarchParamsRaw {
-        MarchParamsRaw { steps: [m.linear_steps, m.binary_steps, 0, 0] }
+        MarchParamsRaw {
+            steps: [m.linear_steps, m.binary_steps, 0, 0],
+        }
     }
 }
 
@@ -115,7 +131,12 @@ fn face_raw(relief: &ReliefGpu, frame: &FaceFrame, layer: f32) -> FaceDataRaw {
         tangent: world(t),
         bitangent: world(bt),
         normal: world(n),
-        params: [frame.width as f32, frame.height as f32, (frame.a.length() / frame.depth_extent()) as f32, layer],
+        params: [
+            frame.width as f32,
+            frame.height as f32,
+            (frame.a.length() / frame.depth_extent()) as f32,
+            layer,
+        ],
         plane: [nrm.x as f32, nrm.y as f32, nrm.z as f32, nrm.dot(frame.origin) as f32],
     }
 }
@@ -143,7 +164,11 @@ impl MarchObject {
         let make = |label: &str, format, width, height| {
             device.create_texture(&wgpu::TextureDescriptor {
                 label: Some(label),
-                size: wgpu::Extent3d { width, height, depth_or_array_layers: layers },
+                size: wgpu::Extent3d {
+                    width,
+                    height,
+                    depth_or_array_layers: layers,
+                },
                 mip_level_count: 1,
                 sample_count: 1,
                 dimension: wgpu::TextureDimension::D2,
@@ -173,12 +198,24 @@ impl MarchObject {
                     wgpu::TexelCopyTextureInfo {
                         texture: t,
                         mip_level: 0,
-                        origin: wgpu::Origin3d { x: 0, y: 0, z: layer as u32 },
+                        origin: wgpu::Origin3d {
+                            x: 0,
+                            y: 0,
+                            z: layer as u32,
+                        },
                         aspect: wgpu::TextureAspect::All,
                     },
                     data,
-                    wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(bytes_per_texel * width), rows_per_image: Some(height) },
-                    wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+                    wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(bytes_per_texel * width),
+                        rows_per_image: Some(height),
+                    },
+                    wgpu::Extent3d {
+                        width,
+                        height,
+                        depth_or_array_layers: 1,
+                    },
                 );
             };
             write(&color, bytemuck::cast_slice(&tex.color), 4, tex.width, tex.height);
@@ -190,19 +227,38 @@ impl MarchObject {
             contents: bytemuck::bytes_of(&raw),
             usage: wgpu::BufferUsages::UNIFORM,
         });
-        let array = wgpu::TextureViewDescriptor { dimension: Some(wgpu::TextureViewDimension::D2Array), ..Default::default() };
+        let array = wgpu::TextureViewDescriptor {
+            dimension: Some(wgpu::TextureViewDimension::D2Array),
+            ..Default::default()
+        };
         let views = [&color, &normal, &height_tex].map(|t| t.create_view(&array));
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("march object"),
             layout,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: uniform.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&views[0]) },
-                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(&views[1]) },
-                wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(&views[2]) },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniform.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&views[0]),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&views[1]),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: wgpu::BindingResource::TextureView(&views[2]),
+                },
             ],
         });
-        MarchObject { bind_group, _textures: [color, normal, height_tex], _uniform: uniform }
+        MarchObject {
+            bind_group,
+            _textures: [color, normal, height_tex],
+            _uniform: uniform,
+        }
     }
 }
 

@@ -80,17 +80,26 @@ impl ReliefGpu {
         for (&face, tex) in &object.faces {
             let frame = object.frame(face);
             if tex.width != frame.width || tex.height != frame.height {
-                return Err(format!("face {face}: texture is {}x{} but the box needs {}x{}", tex.width, tex.height, frame.width, frame.height));
+                return Err(format!(
+                    "face {face}: texture is {}x{} but the box needs {}x{}",
+                    tex.width, tex.height, frame.width, frame.height
+                ));
             }
             let (w, h) = (max_target(frame.width), max_target(frame.height));
             if w > max_side || h > max_side {
-                return Err(format!("face {face}: a warped target of {w}x{h} exceeds the device's {max_side} texels per side"));
+                return Err(format!(
+                    "face {face}: a warped target of {w}x{h} exceeds the device's {max_side} texels per side"
+                ));
             }
             let set = |k: usize| {
                 let make = |label: &str, format| {
                     gpu.device.create_texture(&wgpu::TextureDescriptor {
                         label: Some(&format!("{face} {label} {k}")),
-                        size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+                        size: wgpu::Extent3d {
+                            width: w,
+                            height: h,
+                            depth_or_array_layers: 1,
+                        },
                         mip_level_count: 1,
                         sample_count: 1,
                         dimension: wgpu::TextureDimension::D2,
@@ -113,26 +122,54 @@ impl ReliefGpu {
                     label: Some("face"),
                     layout,
                     entries: &[
-                        wgpu::BindGroupEntry { binding: 0, resource: uniform.as_entire_binding() },
-                        wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&cv) },
-                        wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(&nv) },
+                        wgpu::BindGroupEntry {
+                            binding: 0,
+                            resource: uniform.as_entire_binding(),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 1,
+                            resource: wgpu::BindingResource::TextureView(&cv),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 2,
+                            resource: wgpu::BindingResource::TextureView(&nv),
+                        },
                     ],
                 });
-                FaceSet { color, normal_depth, uniform, bind_group }
+                FaceSet {
+                    color,
+                    normal_depth,
+                    uniform,
+                    bind_group,
+                }
             };
-            faces.push(FaceGpu { face, frame, sets: [set(0), set(1)] });
+            faces.push(FaceGpu {
+                face,
+                frame,
+                sets: [set(0), set(1)],
+            });
         }
         let b = &object.relief_box;
         let (lo, hi) = (b.min.as_vec3(), b.max().as_vec3());
         let mut wlo = Vec3::splat(f32::INFINITY);
         let mut whi = Vec3::splat(f32::NEG_INFINITY);
         for i in 0..8 {
-            let c = Vec3::new(if i & 1 == 0 { lo.x } else { hi.x }, if i & 2 == 0 { lo.y } else { hi.y }, if i & 4 == 0 { lo.z } else { hi.z });
+            let c = Vec3::new(
+                if i & 1 == 0 { lo.x } else { hi.x },
+                if i & 2 == 0 { lo.y } else { hi.y },
+                if i & 4 == 0 { lo.z } else { hi.z },
+            );
             let p = model.transform_point3(c);
             wlo = wlo.min(p);
             whi = whi.max(p);
         }
-        Ok(ReliefGpu { object, model, inverse: model.inverse(), faces, bounds: Bounds::from_box(wlo, whi) })
+        Ok(ReliefGpu {
+            object,
+            model,
+            inverse: model.inverse(),
+            faces,
+            bounds: Bounds::from_box(wlo, whi),
+        })
     }
 
     /// The eye in object space, or `None` (with a warning) when it is not finite; warns when
@@ -181,7 +218,15 @@ impl ReliefGpu {
 
 /// Pre-warp the faces of every relief visible from `eye_world` with `warpers` (one per
 /// relief, holding this set's CPU staging) and upload them into texture set `set`.
-pub(crate) fn warp_and_upload(queue: &wgpu::Queue, reliefs: &[ReliefGpu], warpers: &mut [&mut Warper], set: usize, eye_world: Vec3, variant: Variant, out: &mut Prepared) {
+pub(crate) fn warp_and_upload(
+    queue: &wgpu::Queue,
+    reliefs: &[ReliefGpu],
+    warpers: &mut [&mut Warper],
+    set: usize,
+    eye_world: Vec3,
+    variant: Variant,
+    out: &mut Prepared,
+) {
     out.faces.clear();
     out.warnings.clear();
     out.warp_s = 0.0;
@@ -189,7 +234,9 @@ pub(crate) fn warp_and_upload(queue: &wgpu::Queue, reliefs: &[ReliefGpu], warper
     let mut inputs = Vec::with_capacity(3);
     let mut visible = Vec::with_capacity(3);
     for (ri, (relief, warper)) in reliefs.iter().zip(warpers.iter_mut()).enumerate() {
-        let Some(eye) = relief.object_eye(ri, eye_world, &mut out.warnings) else { continue };
+        let Some(eye) = relief.object_eye(ri, eye_world, &mut out.warnings) else {
+            continue;
+        };
         visible.clear();
         inputs.clear();
         for (fi, fg) in relief.faces.iter().enumerate() {
@@ -199,23 +246,38 @@ pub(crate) fn warp_and_upload(queue: &wgpu::Queue, reliefs: &[ReliefGpu], warper
             }
         }
         let t0 = Instant::now();
-        let results: Vec<Option<&WarpedFace>> = warper.warp_faces(&inputs, eye, variant).map(|r| r.ok().filter(|w| !w.is_empty())).collect();
+        let results: Vec<Option<&WarpedFace>> = warper
+            .warp_faces(&inputs, eye, variant)
+            .map(|r| r.ok().filter(|w| !w.is_empty()))
+            .collect();
         let t1 = Instant::now();
         for (&fi, w) in visible.iter().zip(results) {
             let Some(w) = w else { continue };
             let fg = &relief.faces[fi];
             let fs = &fg.sets[set];
-            let size = wgpu::Extent3d { width: w.target_width, height: w.target_height, depth_or_array_layers: 1 };
+            let size = wgpu::Extent3d {
+                width: w.target_width,
+                height: w.target_height,
+                depth_or_array_layers: 1,
+            };
             queue.write_texture(
                 fs.color.as_image_copy(),
                 bytemuck::cast_slice(w.color()),
-                wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(4 * w.target_width), rows_per_image: Some(w.target_height) },
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(4 * w.target_width),
+                    rows_per_image: Some(w.target_height),
+                },
                 size,
             );
             queue.write_texture(
                 fs.normal_depth.as_image_copy(),
                 bytemuck::cast_slice(w.normal_depth()),
-                wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(16 * w.target_width), rows_per_image: Some(w.target_height) },
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(16 * w.target_width),
+                    rows_per_image: Some(w.target_height),
+                },
                 size,
             );
             queue.write_buffer(&fs.uniform, 0, bytemuck::bytes_of(&relief.face_raw(fg, w)));
@@ -234,7 +296,9 @@ pub(crate) fn visible_faces(reliefs: &[ReliefGpu], eye_world: Vec3, out: &mut Pr
     out.warp_s = 0.0;
     out.upload_s = 0.0;
     for (ri, relief) in reliefs.iter().enumerate() {
-        let Some(eye) = relief.object_eye(ri, eye_world, &mut out.warnings) else { continue };
+        let Some(eye) = relief.object_eye(ri, eye_world, &mut out.warnings) else {
+            continue;
+        };
         for (fi, fg) in relief.faces.iter().enumerate() {
             if fg.visible_from(eye) {
                 out.faces.push((ri, fi));

@@ -155,7 +155,11 @@ fn uniform_entry(binding: u32, visibility: wgpu::ShaderStages) -> wgpu::BindGrou
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility,
-        ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
         count: None,
     }
 }
@@ -190,14 +194,25 @@ impl Renderer {
     pub fn new(gpu: &Gpu) -> Renderer {
         let device = &gpu.device;
         let vf = wgpu::ShaderStages::VERTEX_FRAGMENT;
-        let globals_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("globals"), entries: &[uniform_entry(0, vf)] });
-        let object_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("object"), entries: &[uniform_entry(0, vf)] });
+        let globals_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("globals"),
+            entries: &[uniform_entry(0, vf)],
+        });
+        let object_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("object"),
+            entries: &[uniform_entry(0, vf)],
+        });
         let material_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("material"),
             entries: &[
                 uniform_entry(0, vf),
                 texture_entry(1, true),
-                wgpu::BindGroupLayoutEntry { binding: 2, visibility: wgpu::ShaderStages::FRAGMENT, ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering), count: None },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
             ],
         });
         let face_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -206,10 +221,17 @@ impl Renderer {
         });
         let march_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("march object"),
-            entries: &[uniform_entry(0, vf), array_texture_entry(1), array_texture_entry(2), array_texture_entry(3)],
+            entries: &[
+                uniform_entry(0, vf),
+                array_texture_entry(1),
+                array_texture_entry(2),
+                array_texture_entry(3),
+            ],
         });
-        let march_params_layout =
-            device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("march params"), entries: &[uniform_entry(0, wgpu::ShaderStages::FRAGMENT)] });
+        let march_params_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("march params"),
+            entries: &[uniform_entry(0, wgpu::ShaderStages::FRAGMENT)],
+        });
         let march_params = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("march params"),
             size: std::mem::size_of::<MarchParamsRaw>() as u64,
@@ -219,7 +241,10 @@ impl Renderer {
         let march_params_bg = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("march params"),
             layout: &march_params_layout,
-            entries: &[wgpu::BindGroupEntry { binding: 0, resource: march_params.as_entire_binding() }],
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: march_params.as_entire_binding(),
+            }],
         });
         let globals = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("globals"),
@@ -227,9 +252,19 @@ impl Renderer {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let globals_bg = device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some("globals"), layout: &globals_layout, entries: &[wgpu::BindGroupEntry { binding: 0, resource: globals.as_entire_binding() }] });
+        let globals_bg = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("globals"),
+            layout: &globals_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: globals.as_entire_binding(),
+            }],
+        });
         let module = |label, src: &str| {
-            device.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some(label), source: wgpu::ShaderSource::Wgsl(format!("{LIGHTING_WGSL}\n{src}").into()) })
+            device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(label),
+                source: wgpu::ShaderSource::Wgsl(format!("{LIGHTING_WGSL}\n{src}").into()),
+            })
         };
         let mesh_module = module("mesh.wgsl", MESH_WGSL);
         let relief_module = module("relief.wgsl", RELIEF_WGSL);
@@ -254,7 +289,11 @@ impl Renderer {
             marches: Vec::new(),
             meshes: Vec::new(),
         };
-        Renderer { core, warpers: Vec::new(), prepared: Default::default() }
+        Renderer {
+            core,
+            warpers: Vec::new(),
+            prepared: Default::default(),
+        }
     }
 
     pub fn gpu(&self) -> &Gpu {
@@ -290,13 +329,23 @@ impl Renderer {
 
     /// Bounding sphere of all relief boxes and meshes.
     pub fn bounds(&self) -> Option<Bounds> {
-        let all = self.core.reliefs.iter().map(|r| r.bounds).chain(self.core.meshes.iter().map(|m| m.bounds));
+        let all = self
+            .core
+            .reliefs
+            .iter()
+            .map(|r| r.bounds)
+            .chain(self.core.meshes.iter().map(|m| m.bounds));
         all.reduce(Bounds::union)
     }
 
     /// Bounding sphere of the relief boxes only (or of everything when there are none).
     pub fn relief_bounds(&self) -> Option<Bounds> {
-        self.core.reliefs.iter().map(|r| r.bounds).reduce(Bounds::union).or_else(|| self.bounds())
+        self.core
+            .reliefs
+            .iter()
+            .map(|r| r.bounds)
+            .reduce(Bounds::union)
+            .or_else(|| self.bounds())
     }
 
     /// Render one frame into an offscreen target (sequentially) and wait for it.
@@ -325,9 +374,18 @@ impl Renderer {
         }
         let draw_s = core.draw(views, spec, prep, 0)?;
         Ok(FrameReport {
-            timings: FrameTimings { warp_s: prep.warp_s, upload_s: prep.upload_s, draw_s, frame_s: start.elapsed().as_secs_f64() },
+            timings: FrameTimings {
+                warp_s: prep.warp_s,
+                upload_s: prep.upload_s,
+                draw_s,
+                frame_s: start.elapsed().as_secs_f64(),
+            },
             faces_drawn: if spec.draw_reliefs { prep.faces.len() } else { 0 },
-            mesh_triangles: if spec.draw_meshes { core.meshes.iter().map(|m| m.triangles).sum() } else { 0 },
+            mesh_triangles: if spec.draw_meshes {
+                core.meshes.iter().map(|m| m.triangles).sum()
+            } else {
+                0
+            },
             warnings: prep.warnings.clone(),
         })
     }
@@ -335,7 +393,13 @@ impl Renderer {
     /// Render a camera path, one frame per spec, waiting for the GPU after each frame. With
     /// [`Schedule::Overlapped`], frame n+1 is warped and uploaded on a worker thread while
     /// frame n is drawn. `after_frame` sees each frame's report (e.g. to read the target back).
-    pub fn render_path(&mut self, target: &Target, specs: &[FrameSpec], schedule: Schedule, mut after_frame: impl FnMut(usize, &FrameReport)) -> Result<Vec<FrameReport>> {
+    pub fn render_path(
+        &mut self,
+        target: &Target,
+        specs: &[FrameSpec],
+        schedule: Schedule,
+        mut after_frame: impl FnMut(usize, &FrameReport),
+    ) -> Result<Vec<FrameReport>> {
         for s in specs {
             check_spec(s)?;
         }
@@ -386,9 +450,18 @@ impl Renderer {
                 d
             })?;
             let r = FrameReport {
-                timings: FrameTimings { warp_s: this.warp_s, upload_s: this.upload_s, draw_s, frame_s: start.elapsed().as_secs_f64() },
+                timings: FrameTimings {
+                    warp_s: this.warp_s,
+                    upload_s: this.upload_s,
+                    draw_s,
+                    frame_s: start.elapsed().as_secs_f64(),
+                },
                 faces_drawn: this.faces.len(),
-                mesh_triangles: if spec.draw_meshes { core.meshes.iter().map(|m| m.triangles).sum() } else { 0 },
+                mesh_triangles: if spec.draw_meshes {
+                    core.meshes.iter().map(|m| m.triangles).sum()
+                } else {
+                    0
+                },
                 warnings: this.warnings.clone(),
             };
             after_frame(i, &r);
@@ -407,13 +480,19 @@ fn check_spec(spec: &FrameSpec) -> Result<()> {
         return Err(RenderError::Invalid("the camera's eye and target coincide".into()));
     }
     if !(c.fov_y_deg > 0.0 && c.fov_y_deg < 180.0) {
-        return Err(RenderError::Invalid(format!("field of view {} is not between 0 and 180 degrees", c.fov_y_deg)));
+        return Err(RenderError::Invalid(format!(
+            "field of view {} is not between 0 and 180 degrees",
+            c.fov_y_deg
+        )));
     }
     if !(c.near > 0.0 && c.far > c.near) {
         return Err(RenderError::Invalid(format!("bad clip planes near {} far {}", c.near, c.far)));
     }
     if spec.lights.len() > MAX_LIGHTS {
-        return Err(RenderError::Invalid(format!("at most {MAX_LIGHTS} lights are supported, {} given", spec.lights.len())));
+        return Err(RenderError::Invalid(format!(
+            "at most {MAX_LIGHTS} lights are supported, {} given",
+            spec.lights.len()
+        )));
     }
     if let Some(m) = &spec.raymarch {
         m.check().map_err(RenderError::Invalid)?;
@@ -437,8 +516,16 @@ impl Core {
         }
         let device = &self.gpu.device;
         let targets = [
-            Some(wgpu::ColorTargetState { format, blend: None, write_mask: wgpu::ColorWrites::ALL }),
-            gbuffer.then_some(wgpu::ColorTargetState { format: GBUFFER_FORMAT, blend: None, write_mask: wgpu::ColorWrites::ALL }),
+            Some(wgpu::ColorTargetState {
+                format,
+                blend: None,
+                write_mask: wgpu::ColorWrites::ALL,
+            }),
+            gbuffer.then_some(wgpu::ColorTargetState {
+                format: GBUFFER_FORMAT,
+                blend: None,
+                write_mask: wgpu::ColorWrites::ALL,
+            }),
         ];
         let depth = Some(wgpu::DepthStencilState {
             format: DEPTH_FORMAT,
@@ -459,15 +546,33 @@ impl Core {
         });
         let raymarch_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("raymarch"),
-            bind_group_layouts: &[Some(&self.globals_layout), Some(&self.march_layout), Some(&self.march_params_layout)],
+            bind_group_layouts: &[
+                Some(&self.globals_layout),
+                Some(&self.march_layout),
+                Some(&self.march_params_layout),
+            ],
             immediate_size: 0,
         });
         let mesh = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("mesh"),
             layout: Some(&mesh_layout),
-            vertex: wgpu::VertexState { module: &self.mesh_module, entry_point: Some("vs"), compilation_options: Default::default(), buffers: &[Some(Vertex::layout())] },
-            fragment: Some(wgpu::FragmentState { module: &self.mesh_module, entry_point: Some("fs"), compilation_options: Default::default(), targets: &targets }),
-            primitive: wgpu::PrimitiveState { topology: wgpu::PrimitiveTopology::TriangleList, cull_mode: None, ..Default::default() },
+            vertex: wgpu::VertexState {
+                module: &self.mesh_module,
+                entry_point: Some("vs"),
+                compilation_options: Default::default(),
+                buffers: &[Some(Vertex::layout())],
+            },
+            fragment: Some(wgpu::FragmentState {
+                module: &self.mesh_module,
+                entry_point: Some("fs"),
+                compilation_options: Default::default(),
+                targets: &targets,
+            }),
+            primitive: wgpu::PrimitiveState {
+                topology: wgpu::PrimitiveTopology::TriangleList,
+                cull_mode: None,
+                ..Default::default()
+            },
             depth_stencil: depth.clone(),
             multisample: Default::default(),
             multiview_mask: None,
@@ -476,9 +581,23 @@ impl Core {
         let relief = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("relief"),
             layout: Some(&relief_layout),
-            vertex: wgpu::VertexState { module: &self.relief_module, entry_point: Some("vs"), compilation_options: Default::default(), buffers: &[] },
-            fragment: Some(wgpu::FragmentState { module: &self.relief_module, entry_point: Some("fs"), compilation_options: Default::default(), targets: &targets }),
-            primitive: wgpu::PrimitiveState { topology: wgpu::PrimitiveTopology::TriangleStrip, cull_mode: None, ..Default::default() },
+            vertex: wgpu::VertexState {
+                module: &self.relief_module,
+                entry_point: Some("vs"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            fragment: Some(wgpu::FragmentState {
+                module: &self.relief_module,
+                entry_point: Some("fs"),
+                compilation_options: Default::default(),
+                targets: &targets,
+            }),
+            primitive: wgpu::PrimitiveState {
+                topology: wgpu::PrimitiveTopology::TriangleStrip,
+                cull_mode: None,
+                ..Default::default()
+            },
             depth_stencil: depth.clone(),
             multisample: Default::default(),
             multiview_mask: None,
@@ -487,21 +606,44 @@ impl Core {
         let raymarch = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("raymarch"),
             layout: Some(&raymarch_layout),
-            vertex: wgpu::VertexState { module: &self.raymarch_module, entry_point: Some("vs"), compilation_options: Default::default(), buffers: &[] },
-            fragment: Some(wgpu::FragmentState { module: &self.raymarch_module, entry_point: Some("fs"), compilation_options: Default::default(), targets: &targets }),
-            primitive: wgpu::PrimitiveState { topology: wgpu::PrimitiveTopology::TriangleList, cull_mode: None, ..Default::default() },
+            vertex: wgpu::VertexState {
+                module: &self.raymarch_module,
+                entry_point: Some("vs"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            fragment: Some(wgpu::FragmentState {
+                module: &self.raymarch_module,
+                entry_point: Some("fs"),
+                compilation_options: Default::default(),
+                targets: &targets,
+            }),
+            primitive: wgpu::PrimitiveState {
+                topology: wgpu::PrimitiveTopology::TriangleList,
+                cull_mode: None,
+                ..Default::default()
+            },
             depth_stencil: depth,
             multisample: Default::default(),
             multiview_mask: None,
             cache: None,
         });
-        self.pipelines.push(Pipelines { key: (format, gbuffer), mesh, relief, raymarch });
+        self.pipelines.push(Pipelines {
+            key: (format, gbuffer),
+            mesh,
+            relief,
+            raymarch,
+        });
     }
 
     /// Encode and submit the frame, then wait for the GPU; returns the seconds it took.
     fn draw(&self, views: Views<'_>, spec: &FrameSpec, prepared: &Prepared, set: usize) -> Result<f64> {
         let start = Instant::now();
-        let pipes = self.pipelines.iter().find(|p| p.key == (views.color_format, views.gbuffer.is_some())).expect("pipelines are built before drawing");
+        let pipes = self
+            .pipelines
+            .iter()
+            .find(|p| p.key == (views.color_format, views.gbuffer.is_some()))
+            .expect("pipelines are built before drawing");
         let aspect = views.width as f32 / views.height as f32;
         let cam = &spec.camera;
         let (view, proj) = (cam.view(), cam.projection(aspect));
@@ -524,7 +666,10 @@ impl Core {
         if let Some(m) = &spec.raymarch {
             queue.write_buffer(&self.march_params, 0, bytemuck::bytes_of(&MarchParamsRaw::new(m)));
         }
-        let mut enc = self.gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
+        let mut enc = self
+            .gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
         {
             let bg = spec.background;
             let attachments = [
@@ -532,13 +677,24 @@ impl Core {
                     view: views.color,
                     depth_slice: None,
                     resolve_target: None,
-                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color { r: bg[0], g: bg[1], b: bg[2], a: bg[3] }), store: wgpu::StoreOp::Store },
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color {
+                            r: bg[0],
+                            g: bg[1],
+                            b: bg[2],
+                            a: bg[3],
+                        }),
+                        store: wgpu::StoreOp::Store,
+                    },
                 }),
                 views.gbuffer.map(|g| wgpu::RenderPassColorAttachment {
                     view: g,
                     depth_slice: None,
                     resolve_target: None,
-                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store },
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                        store: wgpu::StoreOp::Store,
+                    },
                 }),
             ];
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -546,7 +702,10 @@ impl Core {
                 color_attachments: &attachments,
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: views.depth,
-                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }),
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
                     stencil_ops: None,
                 }),
                 ..Default::default()

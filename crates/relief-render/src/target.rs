@@ -31,7 +31,11 @@ impl DepthBuffer {
     pub fn new(gpu: &Gpu, width: u32, height: u32) -> DepthBuffer {
         let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
             label: Some("depth"),
-            size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+            size: wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
@@ -59,10 +63,18 @@ pub struct Target {
 pub fn check_size(gpu: &Gpu, width: u32, height: u32) -> Result<()> {
     let max = gpu.max_texture_side();
     if width == 0 || height == 0 {
-        return Err(RenderError::BadSize { width, height, why: "both sides must be at least 1 pixel".into() });
+        return Err(RenderError::BadSize {
+            width,
+            height,
+            why: "both sides must be at least 1 pixel".into(),
+        });
     }
     if width > max || height > max {
-        return Err(RenderError::BadSize { width, height, why: format!("the device allows at most {max} pixels per side") });
+        return Err(RenderError::BadSize {
+            width,
+            height,
+            why: format!("the device allows at most {max} pixels per side"),
+        });
     }
     Ok(())
 }
@@ -73,7 +85,11 @@ impl Target {
         let make = |label, format| {
             let t = gpu.device.create_texture(&wgpu::TextureDescriptor {
                 label: Some(label),
-                size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+                size: wgpu::Extent3d {
+                    width,
+                    height,
+                    depth_or_array_layers: 1,
+                },
                 mip_level_count: 1,
                 sample_count: 1,
                 dimension: wgpu::TextureDimension::D2,
@@ -86,7 +102,14 @@ impl Target {
         };
         let (color, color_view) = make("color", COLOR_FORMAT);
         let gbuffer = gbuffer.then(|| make("gbuffer", GBUFFER_FORMAT));
-        Ok(Target { width, height, color, color_view, gbuffer, depth: DepthBuffer::new(gpu, width, height) })
+        Ok(Target {
+            width,
+            height,
+            color,
+            color_view,
+            gbuffer,
+            depth: DepthBuffer::new(gpu, width, height),
+        })
     }
 
     pub fn views(&self) -> Views<'_> {
@@ -131,8 +154,19 @@ fn read_texture(gpu: &Gpu, texture: &wgpu::Texture, width: u32, height: u32, byt
     let mut enc = gpu.device.create_command_encoder(&Default::default());
     enc.copy_texture_to_buffer(
         texture.as_image_copy(),
-        wgpu::TexelCopyBufferInfo { buffer: &buffer, layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(padded), rows_per_image: Some(height) } },
-        wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+        wgpu::TexelCopyBufferInfo {
+            buffer: &buffer,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(padded),
+                rows_per_image: Some(height),
+            },
+        },
+        wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
     );
     gpu.queue.submit([enc.finish()]);
     let slice = buffer.slice(..);
@@ -141,7 +175,9 @@ fn read_texture(gpu: &Gpu, texture: &wgpu::Texture, width: u32, height: u32, byt
         let _ = tx.send(r);
     });
     gpu.wait()?;
-    rx.recv().map_err(|e| RenderError::Readback(e.to_string()))?.map_err(|e| RenderError::Readback(e.to_string()))?;
+    rx.recv()
+        .map_err(|e| RenderError::Readback(e.to_string()))?
+        .map_err(|e| RenderError::Readback(e.to_string()))?;
     let data = slice.get_mapped_range().map_err(|e| RenderError::Readback(e.to_string()))?;
     let mut out = Vec::with_capacity((row * height) as usize);
     for chunk in data.chunks(padded as usize) {

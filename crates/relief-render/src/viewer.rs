@@ -76,11 +76,15 @@ struct App {
 
 /// Open a window and run until it is closed.
 pub fn run(options: ViewerOptions) -> Result<()> {
-    let event_loop = EventLoop::new().map_err(|e| RenderError::Window(format!("{e} (is a display available? set DISPLAY or WAYLAND_DISPLAY)")))?;
+    let event_loop =
+        EventLoop::new().map_err(|e| RenderError::Window(format!("{e} (is a display available? set DISPLAY or WAYLAND_DISPLAY)")))?;
     event_loop.set_control_flow(ControlFlow::Poll);
     let display = event_loop.owned_display_handle();
     let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY | wgpu::Backends::GL);
-    let instance = wgpu::Instance::new(wgpu::InstanceDescriptor { backends, ..wgpu::InstanceDescriptor::new_with_display_handle(Box::new(display)) });
+    let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
+        backends,
+        ..wgpu::InstanceDescriptor::new_with_display_handle(Box::new(display))
+    });
     let variant = options.variant;
     let mut app = App {
         options,
@@ -112,9 +116,14 @@ pub fn run(options: ViewerOptions) -> Result<()> {
 impl App {
     fn init(&mut self, event_loop: &ActiveEventLoop) -> Result<()> {
         let (w, h) = self.options.size;
-        let attrs = Window::default_attributes().with_title("relief view").with_inner_size(winit::dpi::PhysicalSize::new(w, h));
+        let attrs = Window::default_attributes()
+            .with_title("relief view")
+            .with_inner_size(winit::dpi::PhysicalSize::new(w, h));
         let window = Arc::new(event_loop.create_window(attrs).map_err(|e| RenderError::Window(e.to_string()))?);
-        let surface = self.instance.create_surface(window.clone()).map_err(|e| RenderError::Window(e.to_string()))?;
+        let surface = self
+            .instance
+            .create_surface(window.clone())
+            .map_err(|e| RenderError::Window(e.to_string()))?;
         let gpu = Gpu::for_surface(self.instance.clone(), &surface)?;
         let size = window.inner_size();
         let mut config = surface
@@ -127,20 +136,36 @@ impl App {
         if let Some(mesh) = &self.options.mesh {
             renderer.add_mesh(mesh, Mat4::IDENTITY);
         }
-        let b = renderer.relief_bounds().unwrap_or(crate::camera::Bounds { centre: Vec3::ZERO, radius: 1.0 });
+        let b = renderer.relief_bounds().unwrap_or(crate::camera::Bounds {
+            centre: Vec3::ZERO,
+            radius: 1.0,
+        });
         self.distance = framing_distance(b.radius, self.options.fov_y_deg, config.width as f32 / config.height as f32);
         let depth = DepthBuffer::new(&gpu, config.width, config.height);
-        self.state = Some(State { window, surface, config, gpu, renderer, depth });
+        self.state = Some(State {
+            window,
+            surface,
+            config,
+            gpu,
+            renderer,
+            depth,
+        });
         Ok(())
     }
 
     fn spec(&self, s: &State) -> FrameSpec {
-        let b = s.renderer.bounds().unwrap_or(crate::camera::Bounds { centre: Vec3::ZERO, radius: 1.0 });
+        let b = s.renderer.bounds().unwrap_or(crate::camera::Bounds {
+            centre: Vec3::ZERO,
+            radius: 1.0,
+        });
         let target = s.renderer.relief_bounds().map_or(Vec3::ZERO, |r| r.centre);
         let eye = target + self.distance * orbit_direction(self.azimuth, self.elevation);
         let camera = Camera::look_at(eye, target, self.options.fov_y_deg, b);
         let mut spec = FrameSpec::new(camera);
-        spec.lights = vec![Light::directional(orbit_direction(self.light_azimuth, self.light_elevation), Vec3::ONE)];
+        spec.lights = vec![Light::directional(
+            orbit_direction(self.light_azimuth, self.light_elevation),
+            Vec3::ONE,
+        )];
         spec.material = self.options.material;
         spec.variant = self.variant;
         spec.raymarch = self.raymarch.then(RayMarch::default);
@@ -162,7 +187,14 @@ impl App {
             }
         };
         let view = frame.texture.create_view(&Default::default());
-        let views = Views { color: &view, color_format: s.config.format, gbuffer: None, depth: &s.depth.view, width: s.config.width, height: s.config.height };
+        let views = Views {
+            color: &view,
+            color_format: s.config.format,
+            gbuffer: None,
+            depth: &s.depth.view,
+            width: s.config.width,
+            height: s.config.height,
+        };
         let report = s.renderer.render_views(views, &spec)?;
         s.gpu.queue.present(frame);
         let ms = report.timings.frame_s * 1e3;
@@ -177,7 +209,11 @@ impl App {
             let t = report.timings;
             s.window.set_title(&format!(
                 "relief view: {what}, {} | {:.1} ms (warp {:.1}, upload {:.1}, draw {:.1}) | V/1-5 variant, R ray-march, M mesh, B both",
-                if self.raymarch { "raymarch".to_string() } else { format!("variant {}", self.variant) },
+                if self.raymarch {
+                    "raymarch".to_string()
+                } else {
+                    format!("variant {}", self.variant)
+                },
                 self.frame_ms,
                 t.warp_s * 1e3,
                 t.upload_s * 1e3,

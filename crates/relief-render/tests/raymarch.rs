@@ -24,13 +24,23 @@ fn raymarch_against_mesh(name: &str, mesh: &relief_mesh::Mesh, resolution: u32, 
     r.add_relief(object, Mat4::IDENTITY).unwrap();
     r.add_mesh(mesh, Mat4::IDENTITY);
     let target = Target::new(&gpu, 192, 192, false).unwrap();
-    for (i, (az, el)) in [(0.0, 0.0), (35.0, 25.0), (120.0, -30.0), (210.0, 60.0), (300.0, 10.0)].into_iter().enumerate() {
+    for (i, (az, el)) in [(0.0, 0.0), (35.0, 25.0), (120.0, -30.0), (210.0, 60.0), (300.0, 10.0)]
+        .into_iter()
+        .enumerate()
+    {
         let spec = raymarch_spec(orbit(&r, az, el), steps);
         let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
         let c = compare(&relief, &mesh_img);
         keep_diff(&format!("raymarch_{name}_{i}"), &relief, &mesh_img);
-        eprintln!("raymarch {name} view {i} ({az}, {el}) {steps} steps: PSNR {:.1} dB, IoU {:.4}", c.psnr_db, c.coverage_iou);
-        assert!(c.psnr_db >= min_psnr_db, "{name} view {i}: PSNR {:.2} dB < {min_psnr_db}", c.psnr_db);
+        eprintln!(
+            "raymarch {name} view {i} ({az}, {el}) {steps} steps: PSNR {:.1} dB, IoU {:.4}",
+            c.psnr_db, c.coverage_iou
+        );
+        assert!(
+            c.psnr_db >= min_psnr_db,
+            "{name} view {i}: PSNR {:.2} dB < {min_psnr_db}",
+            c.psnr_db
+        );
         assert!(c.coverage_iou >= min_iou, "{name} view {i}: IoU {:.4} < {min_iou}", c.coverage_iou);
     }
 }
@@ -99,7 +109,10 @@ fn more_steps_do_not_get_worse_on_a_view_with_strong_parallax() {
         let e = union_rmse(&relief, &mesh_img);
         let c = compare(&relief, &mesh_img);
         keep_diff(&format!("raymarch_eggcrate_{steps}"), &relief, &mesh_img);
-        eprintln!("egg crate, {steps} linear steps: RMS error {e:.2}, PSNR ∩ {:.1} dB, IoU {:.4}", c.psnr_db, c.coverage_iou);
+        eprintln!(
+            "egg crate, {steps} linear steps: RMS error {e:.2}, PSNR ∩ {:.1} dB, IoU {:.4}",
+            c.psnr_db, c.coverage_iou
+        );
         errors.push((steps, e));
     }
     for w in errors.windows(2) {
@@ -108,7 +121,10 @@ fn more_steps_do_not_get_worse_on_a_view_with_strong_parallax() {
         assert!(e1 <= e0 + 0.5, "{s1} steps ({e1:.2}) worse than {s0} steps ({e0:.2})");
     }
     let (first, last) = (errors[0].1, errors.last().unwrap().1);
-    assert!(last < 0.75 * first, "64 steps ({last:.2}) should clearly beat 2 steps ({first:.2}) on this view");
+    assert!(
+        last < 0.75 * first,
+        "64 steps ({last:.2}) should clearly beat 2 steps ({first:.2}) on this view"
+    );
 }
 
 #[test]
@@ -151,9 +167,17 @@ fn raymarched_objects_intersect_each_other_and_meshes_correctly() {
     let gpu = gpu();
     let red = sphere(DVec3::ZERO, 1.0, 64, 32, Vec4::new(0.9, 0.1, 0.1, 1.0));
     let green = sphere(DVec3::ZERO, 1.0, 64, 32, Vec4::new(0.1, 0.9, 0.1, 1.0));
-    let (m_red, m_green) = (Mat4::from_translation(Vec3::new(-0.5, 0.0, 0.0)), Mat4::from_translation(Vec3::new(0.5, 0.1, 0.2)));
+    let (m_red, m_green) = (
+        Mat4::from_translation(Vec3::new(-0.5, 0.0, 0.0)),
+        Mat4::from_translation(Vec3::new(0.5, 0.1, 0.2)),
+    );
     // Two interpenetrating relief spheres and a blue plane mesh cutting both.
-    let plane = quad(Vec3::new(0.0, 0.1, 0.0), Vec3::new(1.9, 0.0, 0.5), Vec3::new(0.0, 0.4, 1.4), Vec4::new(0.1, 0.1, 0.9, 1.0));
+    let plane = quad(
+        Vec3::new(0.0, 0.1, 0.0),
+        Vec3::new(1.9, 0.0, 0.5),
+        Vec3::new(0.0, 0.4, 1.4),
+        Vec4::new(0.1, 0.1, 0.9, 1.0),
+    );
     let mut with_relief = Renderer::new(&gpu);
     with_relief.add_relief(bake_mesh(&red, 96), m_red).unwrap();
     with_relief.add_relief(bake_mesh(&green, 96), m_green).unwrap();
@@ -173,8 +197,15 @@ fn raymarched_objects_intersect_each_other_and_meshes_correctly() {
         keep(&format!("raymarch_scene_{az}_mesh"), &b);
         let agree = channel_agreement(&a, &b);
         let c = compare(&a, &b);
-        eprintln!("({az}, {el}): agreement {agree:.4}, IoU {:.4}, PSNR {:.1}", c.coverage_iou, c.psnr_db);
-        assert!(agree > 0.99, "which surface is in front disagrees on {:.2}% of pixels", 100.0 * (1.0 - agree));
+        eprintln!(
+            "({az}, {el}): agreement {agree:.4}, IoU {:.4}, PSNR {:.1}",
+            c.coverage_iou, c.psnr_db
+        );
+        assert!(
+            agree > 0.99,
+            "which surface is in front disagrees on {:.2}% of pixels",
+            100.0 * (1.0 - agree)
+        );
         assert!(c.coverage_iou > 0.97);
     }
 }
@@ -190,8 +221,12 @@ fn overlapped_schedule_draws_the_same_raymarched_frames_as_sequential() {
     let mut frames = [Vec::new(), Vec::new()];
     for (k, schedule) in [Schedule::Sequential, Schedule::Overlapped].into_iter().enumerate() {
         let out = &mut frames[k];
-        let reports = r.render_path(&target, &specs, schedule, |_, _| out.push(target.read_color(&gpu).unwrap())).unwrap();
-        assert!(reports.iter().all(|rep| rep.faces_drawn >= 1 && rep.faces_drawn <= 3 && rep.timings.warp_s == 0.0));
+        let reports = r
+            .render_path(&target, &specs, schedule, |_, _| out.push(target.read_color(&gpu).unwrap()))
+            .unwrap();
+        assert!(reports
+            .iter()
+            .all(|rep| rep.faces_drawn >= 1 && rep.faces_drawn <= 3 && rep.timings.warp_s == 0.0));
     }
     for (i, (a, b)) in frames[0].iter().zip(&frames[1]).enumerate() {
         assert!(a == b, "frame {i} differs between schedules");
@@ -214,7 +249,10 @@ fn raymarch_with_the_eye_inside_the_box_warns_and_renders_no_nan() {
         assert!(!report.warnings.is_empty(), "eye {eye:?}: expected a warning");
         let g = target.read_gbuffer(&gpu).unwrap().unwrap();
         assert!(g.iter().flatten().all(|x| x.is_finite()), "NaN in the G-buffer");
-        assert!(target.read_color(&gpu).unwrap().get_pixel(32, 32)[3] == 255, "the mesh behind is drawn");
+        assert!(
+            target.read_color(&gpu).unwrap().get_pixel(32, 32)[3] == 255,
+            "the mesh behind is drawn"
+        );
     }
 }
 
@@ -223,8 +261,25 @@ fn bad_step_counts_are_rejected() {
     let gpu = gpu();
     let mut r = Renderer::new(&gpu);
     let target = Target::new(&gpu, 8, 8, false).unwrap();
-    let camera = Camera::look_at(Vec3::Z * 3.0, Vec3::ZERO, 40.0, relief_render::Bounds { centre: Vec3::ZERO, radius: 1.0 });
-    for m in [RayMarch { linear_steps: 0, binary_steps: 6 }, RayMarch { linear_steps: 8, binary_steps: 1000 }] {
+    let camera = Camera::look_at(
+        Vec3::Z * 3.0,
+        Vec3::ZERO,
+        40.0,
+        relief_render::Bounds {
+            centre: Vec3::ZERO,
+            radius: 1.0,
+        },
+    );
+    for m in [
+        RayMarch {
+            linear_steps: 0,
+            binary_steps: 6,
+        },
+        RayMarch {
+            linear_steps: 8,
+            binary_steps: 1000,
+        },
+    ] {
         let mut spec = FrameSpec::new(camera);
         spec.raymarch = Some(m);
         let err = r.render(&target, &spec).unwrap_err().to_string();
@@ -256,6 +311,11 @@ fn a_rotated_and_scaled_raymarched_object_matches_its_mesh() {
         let c = compare(&relief, &mesh_img);
         keep_diff(&format!("raymarch_transformed_{az}"), &relief, &mesh_img);
         eprintln!("transformed ({az}, {el}): PSNR {:.1} dB, IoU {:.4}", c.psnr_db, c.coverage_iou);
-        assert!(c.psnr_db >= 45.0 && c.coverage_iou >= 0.98, "({az}, {el}): PSNR {:.2} dB, IoU {:.4}", c.psnr_db, c.coverage_iou);
+        assert!(
+            c.psnr_db >= 45.0 && c.coverage_iou >= 0.98,
+            "({az}, {el}): PSNR {:.2} dB, IoU {:.4}",
+            c.psnr_db,
+            c.coverage_iou
+        );
     }
 }

@@ -27,7 +27,12 @@ fn flat_face_under_a_known_light_renders_the_expected_colour() {
     let camera = Camera::look_at(Vec3::new(0.0, 0.0, 6.0), Vec3::ZERO, 30.0, b);
     let mut spec = FrameSpec::new(camera);
     spec.lights = vec![Light::directional(Vec3::Z, Vec3::ONE)];
-    spec.material = Material { ambient: 0.1, diffuse: 0.8, specular: 0.0, shininess: 16.0 };
+    spec.material = Material {
+        ambient: 0.1,
+        diffuse: 0.8,
+        specular: 0.0,
+        shininess: 16.0,
+    };
     let expected = (albedo * 0.9).to_array().map(srgb);
     let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
     keep("flat_relief", &relief);
@@ -59,16 +64,30 @@ fn relief_against_mesh(name: &str, mesh: &relief_mesh::Mesh, resolution: u32, mi
     r.add_relief(object, Mat4::IDENTITY).unwrap();
     r.add_mesh(mesh, Mat4::IDENTITY);
     let target = Target::new(&gpu, 192, 192, false).unwrap();
-    for (i, (az, el)) in [(0.0, 0.0), (35.0, 25.0), (120.0, -30.0), (210.0, 60.0), (300.0, 10.0)].into_iter().enumerate() {
+    for (i, (az, el)) in [(0.0, 0.0), (35.0, 25.0), (120.0, -30.0), (210.0, 60.0), (300.0, 10.0)]
+        .into_iter()
+        .enumerate()
+    {
         for variant in [Variant::TwoPass, Variant::OnePass] {
             let mut spec = FrameSpec::new(orbit(&r, az, el));
             spec.variant = variant;
             let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
             let c = compare(&relief, &mesh_img);
             keep_diff(&format!("{name}_{i}_{variant}"), &relief, &mesh_img);
-            eprintln!("{name} view {i} ({az}, {el}) {variant}: PSNR {:.1} dB, IoU {:.4}", c.psnr_db, c.coverage_iou);
-            assert!(c.psnr_db >= min_psnr_db, "{name} view {i} {variant}: PSNR {:.2} dB < {min_psnr_db}", c.psnr_db);
-            assert!(c.coverage_iou >= min_iou, "{name} view {i} {variant}: IoU {:.4} < {min_iou}", c.coverage_iou);
+            eprintln!(
+                "{name} view {i} ({az}, {el}) {variant}: PSNR {:.1} dB, IoU {:.4}",
+                c.psnr_db, c.coverage_iou
+            );
+            assert!(
+                c.psnr_db >= min_psnr_db,
+                "{name} view {i} {variant}: PSNR {:.2} dB < {min_psnr_db}",
+                c.psnr_db
+            );
+            assert!(
+                c.coverage_iou >= min_iou,
+                "{name} view {i} {variant}: IoU {:.4} < {min_iou}",
+                c.coverage_iou
+            );
         }
     }
 }
@@ -120,7 +139,10 @@ fn two_overlapping_relief_objects_intersect_correctly() {
     let green = sphere(DVec3::ZERO, 1.0, 64, 32, Vec4::new(0.1, 0.9, 0.1, 1.0));
     let (red_obj, green_obj) = (bake_mesh(&red, 96), bake_mesh(&green, 96));
     // Interpenetrating spheres: the intersection curve is only right with corrected depth.
-    let (m_red, m_green) = (Mat4::from_translation(Vec3::new(-0.5, 0.0, 0.0)), Mat4::from_translation(Vec3::new(0.5, 0.1, 0.2)));
+    let (m_red, m_green) = (
+        Mat4::from_translation(Vec3::new(-0.5, 0.0, 0.0)),
+        Mat4::from_translation(Vec3::new(0.5, 0.1, 0.2)),
+    );
     let mut r = Renderer::new(&gpu);
     r.add_relief(red_obj, m_red).unwrap();
     r.add_relief(green_obj, m_green).unwrap();
@@ -134,8 +156,15 @@ fn two_overlapping_relief_objects_intersect_correctly() {
         keep(&format!("two_spheres_{az}_mesh"), &mesh_img);
         let agree = channel_agreement(&relief, &mesh_img);
         let c = compare(&relief, &mesh_img);
-        eprintln!("({az}, {el}): agreement {agree:.4}, IoU {:.4}, PSNR {:.1}", c.coverage_iou, c.psnr_db);
-        assert!(agree > 0.99, "which sphere is in front disagrees on {:.2}% of pixels", 100.0 * (1.0 - agree));
+        eprintln!(
+            "({az}, {el}): agreement {agree:.4}, IoU {:.4}, PSNR {:.1}",
+            c.coverage_iou, c.psnr_db
+        );
+        assert!(
+            agree > 0.99,
+            "which sphere is in front disagrees on {:.2}% of pixels",
+            100.0 * (1.0 - agree)
+        );
         assert!(c.coverage_iou > MIN_IOU);
     }
 }
@@ -146,7 +175,12 @@ fn relief_object_crossing_an_ordinary_mesh_is_depth_correct() {
     let red = sphere(DVec3::ZERO, 1.0, 64, 32, Vec4::new(0.9, 0.1, 0.1, 1.0));
     let object = bake_mesh(&red, 96);
     // A green plane cutting the sphere obliquely.
-    let plane = quad(Vec3::new(0.0, 0.1, 0.0), Vec3::new(1.6, 0.0, 0.5), Vec3::new(0.0, 0.4, 1.4), Vec4::new(0.1, 0.9, 0.1, 1.0));
+    let plane = quad(
+        Vec3::new(0.0, 0.1, 0.0),
+        Vec3::new(1.6, 0.0, 0.5),
+        Vec3::new(0.0, 0.4, 1.4),
+        Vec4::new(0.1, 0.9, 0.1, 1.0),
+    );
     let mut with_relief = Renderer::new(&gpu);
     with_relief.add_relief(object, Mat4::IDENTITY).unwrap();
     with_relief.add_mesh(&plane, Mat4::IDENTITY);
@@ -164,7 +198,11 @@ fn relief_object_crossing_an_ordinary_mesh_is_depth_correct() {
         keep(&format!("plane_{az}_mesh"), &b);
         let agree = channel_agreement(&a, &b);
         eprintln!("({az}, {el}): agreement {agree:.4}");
-        assert!(agree > 0.99, "relief and mesh disagree on which is in front on {:.2}% of pixels", 100.0 * (1.0 - agree));
+        assert!(
+            agree > 0.99,
+            "relief and mesh disagree on which is in front on {:.2}% of pixels",
+            100.0 * (1.0 - agree)
+        );
     }
 }
 
@@ -201,7 +239,9 @@ fn overlapped_schedule_draws_the_same_frames_as_sequential() {
     let mut frames = [Vec::new(), Vec::new()];
     for (k, schedule) in [Schedule::Sequential, Schedule::Overlapped].into_iter().enumerate() {
         let out = &mut frames[k];
-        let reports = r.render_path(&target, &specs, schedule, |_, _| out.push(target.read_color(&gpu).unwrap())).unwrap();
+        let reports = r
+            .render_path(&target, &specs, schedule, |_, _| out.push(target.read_color(&gpu).unwrap()))
+            .unwrap();
         assert_eq!(reports.len(), specs.len());
         assert!(reports.iter().all(|rep| rep.faces_drawn >= 1 && rep.faces_drawn <= 3));
     }
@@ -224,7 +264,11 @@ fn every_variant_renders_and_at_most_three_faces_are_drawn() {
         assert_eq!(rep.faces_drawn, 3, "{variant}: a corner view sees three faces");
         assert!(relief_render::metrics::coverage(&target.read_color(&gpu).unwrap()) > 0.1);
         spec.camera = Camera::look_at(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO, 40.0, r.bounds().unwrap());
-        assert_eq!(r.render(&target, &spec).unwrap().faces_drawn, 1, "{variant}: a face-on view sees one face");
+        assert_eq!(
+            r.render(&target, &spec).unwrap().faces_drawn,
+            1,
+            "{variant}: a face-on view sees one face"
+        );
     }
 }
 
@@ -235,13 +279,23 @@ fn bad_arguments_give_clear_errors() {
     let gpu = gpu();
     let err = Target::new(&gpu, 0, 64, false).unwrap_err().to_string();
     assert!(err.contains("0x64"), "{err}");
-    let err = relief_core::read_asset(std::path::Path::new("/nonexistent/thing.relief")).unwrap_err().to_string();
+    let err = relief_core::read_asset(std::path::Path::new("/nonexistent/thing.relief"))
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("thing.relief"), "{err}");
     assert!("dir:0,0,0".parse::<Light>().is_err());
     assert!("spot:1,2,3".parse::<Light>().unwrap_err().contains("dir:X,Y,Z"));
     let mut r = Renderer::new(&gpu);
     let target = Target::new(&gpu, 8, 8, false).unwrap();
-    let mut spec = FrameSpec::new(Camera::look_at(Vec3::Z, Vec3::ZERO, 40.0, relief_render::Bounds { centre: Vec3::ZERO, radius: 1.0 }));
+    let mut spec = FrameSpec::new(Camera::look_at(
+        Vec3::Z,
+        Vec3::ZERO,
+        40.0,
+        relief_render::Bounds {
+            centre: Vec3::ZERO,
+            radius: 1.0,
+        },
+    ));
     spec.camera.fov_y_deg = 0.0;
     assert!(r.render(&target, &spec).unwrap_err().to_string().contains("field of view"));
 }

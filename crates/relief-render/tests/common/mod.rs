@@ -20,7 +20,10 @@ pub fn gpu() -> Gpu {
 }
 
 pub fn material(color: Vec4) -> Material {
-    Material { base_color_factor: color, ..Material::default() }
+    Material {
+        base_color_factor: color,
+        ..Material::default()
+    }
 }
 
 /// A parametric surface on a (nu+1)×(nv+1) grid, counter-clockwise seen from outside.
@@ -45,7 +48,10 @@ pub fn cuboid(lo: DVec3, hi: DVec3, color: Vec4) -> Mesh {
 /// A two-sided square in the plane through `centre` spanned by `u` and `v` (half-extents).
 pub fn quad(centre: Vec3, u: Vec3, v: Vec3, color: Vec4) -> Mesh {
     let n = u.cross(v).normalize();
-    let mut mesh = Mesh { materials: vec![material(color)], ..Default::default() };
+    let mut mesh = Mesh {
+        materials: vec![material(color)],
+        ..Default::default()
+    };
     for (su, sv) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
         mesh.positions.push(centre + u * su + v * sv);
         mesh.normals.push(n);
@@ -58,8 +64,16 @@ pub fn quad(centre: Vec3, u: Vec3, v: Vec3, color: Vec4) -> Mesh {
 }
 
 pub fn bake_mesh(mesh: &Mesh, resolution: u32) -> Arc<ReliefObject> {
-    let source = SourceRecord { file: "generated".into(), hash: "blake3:0".into(), triangles: mesh.triangles.len() as u64 };
-    let options = BakeOptions { resolution, samples: 2, ..BakeOptions::default() };
+    let source = SourceRecord {
+        file: "generated".into(),
+        hash: "blake3:0".into(),
+        triangles: mesh.triangles.len() as u64,
+    };
+    let options = BakeOptions {
+        resolution,
+        samples: 2,
+        ..BakeOptions::default()
+    };
     Arc::new(bake(mesh, source, &options, &|_| {}).expect("bake").0)
 }
 
