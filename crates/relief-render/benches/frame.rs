@@ -5,68 +5,19 @@
 //! source of the figures in docs/render.md). The model is a noise-displaced sphere generated
 //! here at several triangle counts (up to about 1M), baked with relief-bake.
 
-use std::f64::consts::PI;
 use std::sync::Arc;
 use std::time::Instant;
 
-use glam::{DVec3, Mat4, Vec2, Vec4};
+use glam::{Mat4, Vec4};
 use relief_bake::{bake, BakeOptions};
 use relief_core::{ReliefObject, SourceRecord};
 use relief_mesh::{Material, Mesh};
 use relief_render::{Camera, FrameReport, FrameSpec, Gpu, Renderer, Schedule, Target, Variant};
 
-/// A bumpy sphere: radius modulated by a sum of sines (deterministic "noise").
+/// The benchmark model: a bumpy sphere with a plain material.
 fn bumpy_sphere(nu: usize, nv: usize) -> Mesh {
-    let r =
-        |d: DVec3| 1.0 + 0.08 * (7.0 * d.x).sin() * (5.0 * d.y).cos() + 0.05 * (11.0 * d.z + 3.0 * d.x).sin() + 0.03 * (23.0 * d.y).sin();
-    let mut mesh = Mesh {
-        materials: vec![Material {
-            base_color_factor: Vec4::new(0.75, 0.55, 0.35, 1.0),
-            ..Material::default()
-        }],
-        ..Default::default()
-    };
-    for j in 0..=nv {
-        for i in 0..=nu {
-            let (phi, theta) = (2.0 * PI * i as f64 / nu as f64, PI * j as f64 / nv as f64);
-            let d = DVec3::new(theta.sin() * phi.cos(), theta.cos(), -theta.sin() * phi.sin());
-            mesh.positions.push((d * r(d)).as_vec3());
-            mesh.uvs.push(Vec2::ZERO);
-            mesh.colors.push(Vec4::ONE);
-        }
-    }
-    let idx = |i: usize, j: usize| (j * (nu + 1) + i) as u32;
-    for j in 0..nv {
-        for i in 0..nu {
-            let (a, b, c, d) = (idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1));
-            for t in [[a, b, c], [a, c, d]] {
-                let (p0, p1, p2) = (
-                    mesh.positions[t[0] as usize],
-                    mesh.positions[t[1] as usize],
-                    mesh.positions[t[2] as usize],
-                );
-                if (p1 - p0).cross(p2 - p0).length_squared() > 0.0 {
-                    mesh.triangles.push(t);
-                    mesh.triangle_materials.push(0);
-                }
-            }
-        }
-    }
-    // Area-weighted vertex normals.
-    let mut normals = vec![glam::Vec3::ZERO; mesh.positions.len()];
-    for t in &mesh.triangles {
-        let (p0, p1, p2) = (
-            mesh.positions[t[0] as usize],
-            mesh.positions[t[1] as usize],
-            mesh.positions[t[2] as usize],
-        );
-        let n = (p1 - p0).cross(p2 - p0);
-        for &k in t {
-            normals[k as usize] += n;
-        }
-    }
-    mesh.normals = normals.into_iter().map(|n| n.normalize_or(glam::Vec3::Y)).collect();
-    mesh
+    let material = Material { base_color_factor: Vec4::new(0.75, 0.55, 0.35, 1.0), ..Material::default() };
+    relief_mesh::shapes::bumpy_sphere(nu, nv, material)
 }
 
 fn bake_at(mesh: &Mesh, resolution: u32) -> Arc<ReliefObject> {
