@@ -55,8 +55,10 @@ impl VariantKey {
 }
 
 /// Linear step counts of the ray-marching methods in the default method list: the points of
-/// its own speed-error curve.
-pub const RAYMARCH_STEPS: [u32; 4] = [8, 16, 32, 64];
+/// its own speed-error curve. Two keep the whole `cargo xtask eval` within its time budget
+/// (on lavapipe a 512² ray-marched frame costs 90–320 ms); `--methods raymarch-16,raymarch-64`
+/// adds others.
+pub const RAYMARCH_STEPS: [u32; 2] = [8, 32];
 
 impl Method {
     /// The CPU pre-warp variants, the ray-march at each of [`RAYMARCH_STEPS`], then the mesh.
