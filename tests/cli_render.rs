@@ -56,32 +56,17 @@ fn the_mesh_gets_the_texture_the_asset_was_baked_with() {
         ];
         args.extend_from_slice(extra);
         args.extend_from_slice(&["-o", "out.png", "--json"]);
-        mesh_report(&relief_in(d, &args))
+        relief_in(d, &args)
     };
-    let default = render(&[]);
-    let explicit = render(&["--mesh-texture", "spot_texture.png"]);
+    let default = mesh_report(&render(&[]));
+    let explicit = mesh_report(&render(&["--mesh-texture", "spot_texture.png"]));
     let psnr = |v: &serde_json::Value| v["psnr_db"].as_f64().expect("psnr_db");
     assert_eq!(psnr(&default), psnr(&explicit), "default {default} explicit {explicit}");
 
     // Without the texture file the mesh falls back to its base colour (white): the render
     // still succeeds, warns, and no longer matches the textured relief as well.
     std::fs::remove_file(d.join("spot_texture.png")).unwrap();
-    let o = relief_in(
-        d,
-        &[
-            "render",
-            "spot.relief",
-            "--orbit",
-            "30,20",
-            "--size",
-            "128x128",
-            "--mesh",
-            "spot_triangulated.obj",
-            "-o",
-            "out.png",
-            "--json",
-        ],
-    );
+    let o = render(&[]);
     let warning = String::from_utf8_lossy(&o.stderr);
     assert!(warning.contains("spot_texture.png, which is not found"), "{warning}");
     let untextured = mesh_report(&o);

@@ -16,7 +16,10 @@ use relief_render::{Camera, FrameReport, FrameSpec, Gpu, Renderer, Schedule, Tar
 
 /// The benchmark model: a bumpy sphere with a plain material.
 fn bumpy_sphere(nu: usize, nv: usize) -> Mesh {
-    let material = Material { base_color_factor: Vec4::new(0.75, 0.55, 0.35, 1.0), ..Material::default() };
+    let material = Material {
+        base_color_factor: Vec4::new(0.75, 0.55, 0.35, 1.0),
+        ..Material::default()
+    };
     relief_mesh::shapes::bumpy_sphere(nu, nv, material)
 }
 

@@ -147,21 +147,6 @@ fn raymarch_frames_warp_and_upload_nothing_and_draw_at_most_three_faces() {
     assert_eq!(r.render(&target, &face_on).unwrap().faces_drawn, 1, "a face-on view sees one face");
 }
 
-/// Share of covered pixels whose dominant channel agrees between two renders.
-fn channel_agreement(a: &image::RgbaImage, b: &image::RgbaImage) -> f64 {
-    let dominant = |p: &image::Rgba<u8>| (0..3).max_by_key(|&k| p[k]).unwrap();
-    let (mut same, mut n) = (0, 0);
-    for (p, q) in a.pixels().zip(b.pixels()) {
-        if p[3] > 0 && q[3] > 0 {
-            n += 1;
-            if dominant(p) == dominant(q) {
-                same += 1;
-            }
-        }
-    }
-    same as f64 / n.max(1) as f64
-}
-
 #[test]
 fn raymarched_objects_intersect_each_other_and_meshes_correctly() {
     let gpu = gpu();

@@ -117,21 +117,6 @@ fn relief_of_a_torus_matches_the_mesh_render_up_to_disocclusion() {
     relief_against_mesh("torus", &mesh, 128, 27.0, 0.85);
 }
 
-/// Share of covered pixels whose dominant channel agrees between two renders.
-fn channel_agreement(a: &image::RgbaImage, b: &image::RgbaImage) -> f64 {
-    let dominant = |p: &image::Rgba<u8>| (0..3).max_by_key(|&k| p[k]).unwrap();
-    let (mut same, mut n) = (0, 0);
-    for (p, q) in a.pixels().zip(b.pixels()) {
-        if p[3] > 0 && q[3] > 0 {
-            n += 1;
-            if dominant(p) == dominant(q) {
-                same += 1;
-            }
-        }
-    }
-    same as f64 / n.max(1) as f64
-}
-
 #[test]
 fn two_overlapping_relief_objects_intersect_correctly() {
     let gpu = gpu();

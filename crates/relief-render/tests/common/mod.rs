@@ -129,3 +129,18 @@ pub fn keep_diff(name: &str, a: &image::RgbaImage, b: &image::RgbaImage) {
     }
     keep(name, &out);
 }
+
+/// Share of covered pixels whose dominant channel agrees between two renders.
+pub fn channel_agreement(a: &image::RgbaImage, b: &image::RgbaImage) -> f64 {
+    let dominant = |p: &image::Rgba<u8>| (0..3).max_by_key(|&k| p[k]).unwrap();
+    let (mut same, mut n) = (0, 0);
+    for (p, q) in a.pixels().zip(b.pixels()) {
+        if p[3] > 0 && q[3] > 0 {
+            n += 1;
+            if dominant(p) == dominant(q) {
+                same += 1;
+            }
+        }
+    }
+    same as f64 / n.max(1) as f64
+}
