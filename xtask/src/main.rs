@@ -64,10 +64,21 @@ fn bench(extra: &[String]) -> Result<()> {
 
 /// `relief eval` on the bundled models (and the models in ../shared/assets when present);
 /// extra args go to `relief eval` (e.g. `--resolutions 128,256`).
+/// The release `relief` that `cargo build --release` just built, wherever the target
+/// directory is (`CARGO_TARGET_DIR`, relative to the workspace root, or `target/`).
+fn release_relief(root: &Path) -> PathBuf {
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("target"));
+    root.join(target)
+        .join("release")
+        .join(format!("relief{}", std::env::consts::EXE_SUFFIX))
+}
+
 fn eval(root: &Path, extra: &[String]) -> Result<()> {
     gpu::ensure_adapter()?;
     run(cargo().args(["build", "--release", "--bin", "relief"]))?;
-    let relief = root.join("target/release/relief");
+    let relief = release_relief(root);
     let mut models: Vec<PathBuf> = [
         "spot/spot_triangulated.obj",
         "kenney_alien/alien.glb",
@@ -95,7 +106,7 @@ fn eval(root: &Path, extra: &[String]) -> Result<()> {
 fn demo(root: &Path) -> Result<()> {
     gpu::ensure_adapter()?;
     run(cargo().args(["build", "--release", "--bin", "relief"]))?;
-    let relief = root.join("target/release/relief");
+    let relief = release_relief(root);
     let out = root.join("out/demo");
     std::fs::create_dir_all(&out)?;
     let model = root.join("assets/spot/spot_triangulated.obj");
