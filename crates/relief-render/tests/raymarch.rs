@@ -7,7 +7,7 @@ use common::*;
 use glam::{DVec3, Mat4, Vec3, Vec4};
 use relief_mesh::Mesh;
 use relief_render::metrics::compare;
-use relief_render::{Camera, FrameSpec, RayMarch, Renderer, Schedule, Target};
+use relief_render::{Camera, FrameSpec, RayMarch, Renderer, Target};
 
 fn raymarch_spec(camera: Camera, linear_steps: u32) -> FrameSpec {
     let mut spec = FrameSpec::new(camera);
@@ -203,18 +203,10 @@ fn overlapped_schedule_draws_the_same_raymarched_frames_as_sequential() {
     r.add_relief(bake_mesh(&mesh, 64), Mat4::IDENTITY).unwrap();
     let target = Target::new(&gpu, 96, 96, false).unwrap();
     let specs: Vec<FrameSpec> = (0..4).map(|i| raymarch_spec(orbit(&r, 50.0 * i as f32, 20.0), 16)).collect();
-    let mut frames = [Vec::new(), Vec::new()];
-    for (k, schedule) in [Schedule::Sequential, Schedule::Overlapped].into_iter().enumerate() {
-        let out = &mut frames[k];
-        let reports = r
-            .render_path(&target, &specs, schedule, |_, _| out.push(target.read_color(&gpu).unwrap()))
-            .unwrap();
+    for reports in frames_under_both_schedules(&gpu, &mut r, &target, &specs) {
         assert!(reports
             .iter()
             .all(|rep| rep.faces_drawn >= 1 && rep.faces_drawn <= 3 && rep.timings.warp_s == 0.0));
-    }
-    for (i, (a, b)) in frames[0].iter().zip(&frames[1]).enumerate() {
-        assert!(a == b, "frame {i} differs between schedules");
     }
 }
 

@@ -6,7 +6,7 @@ mod common;
 use common::*;
 use glam::{DVec3, Mat4, Vec3, Vec4};
 use relief_render::metrics::compare;
-use relief_render::{Camera, FrameSpec, Light, Material, Renderer, Schedule, Target, Variant};
+use relief_render::{Camera, FrameSpec, Light, Material, Renderer, Target, Variant};
 
 fn srgb(c: f32) -> u8 {
     relief_mesh::linear_to_srgb(c)
@@ -221,17 +221,9 @@ fn overlapped_schedule_draws_the_same_frames_as_sequential() {
     r.add_relief(bake_mesh(&mesh, 64), Mat4::IDENTITY).unwrap();
     let target = Target::new(&gpu, 96, 96, false).unwrap();
     let specs: Vec<FrameSpec> = (0..5).map(|i| FrameSpec::new(orbit(&r, 40.0 * i as f32, 20.0))).collect();
-    let mut frames = [Vec::new(), Vec::new()];
-    for (k, schedule) in [Schedule::Sequential, Schedule::Overlapped].into_iter().enumerate() {
-        let out = &mut frames[k];
-        let reports = r
-            .render_path(&target, &specs, schedule, |_, _| out.push(target.read_color(&gpu).unwrap()))
-            .unwrap();
+    for reports in frames_under_both_schedules(&gpu, &mut r, &target, &specs) {
         assert_eq!(reports.len(), specs.len());
         assert!(reports.iter().all(|rep| rep.faces_drawn >= 1 && rep.faces_drawn <= 3));
-    }
-    for (i, (a, b)) in frames[0].iter().zip(&frames[1]).enumerate() {
-        assert!(a == b, "frame {i} differs between schedules");
     }
 }
 

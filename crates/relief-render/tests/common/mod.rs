@@ -10,7 +10,7 @@ use glam::{DVec3, Mat4, Vec2, Vec3, Vec4};
 use relief_bake::{bake, BakeOptions};
 use relief_core::{ReliefObject, SourceRecord};
 use relief_mesh::{shapes, Material, Mesh};
-use relief_render::{Camera, FrameSpec, Gpu, Renderer, Target};
+use relief_render::{Camera, FrameReport, FrameSpec, Gpu, Renderer, Schedule, Target};
 
 pub fn gpu() -> Gpu {
     match Gpu::headless() {
@@ -143,4 +143,20 @@ pub fn channel_agreement(a: &image::RgbaImage, b: &image::RgbaImage) -> f64 {
         }
     }
     same as f64 / n.max(1) as f64
+}
+
+/// Renders `specs` sequentially, then overlapped; asserts that both schedules give the same
+/// frames and returns the reports of each.
+pub fn frames_under_both_schedules(gpu: &Gpu, r: &mut Renderer, target: &Target, specs: &[FrameSpec]) -> [Vec<FrameReport>; 2] {
+    let (mut frames, mut reports) = ([Vec::new(), Vec::new()], [Vec::new(), Vec::new()]);
+    for (k, schedule) in [Schedule::Sequential, Schedule::Overlapped].into_iter().enumerate() {
+        let out = &mut frames[k];
+        reports[k] = r
+            .render_path(target, specs, schedule, |_, _| out.push(target.read_color(gpu).unwrap()))
+            .unwrap();
+    }
+    for (i, (a, b)) in frames[0].iter().zip(&frames[1]).enumerate() {
+        assert!(a == b, "frame {i} differs between schedules");
+    }
+    reports
 }
