@@ -211,10 +211,22 @@ impl ReliefGpu {
             tangent: world(t),
             bitangent: world(b),
             normal: world(n),
-            params: [w.coefficients.k3 as f32, w.target_width as f32, w.target_height as f32, 0.0],
+            params: [
+                w.coefficients.k3 as f32,
+                w.target_width as f32,
+                w.target_height as f32,
+                OBLIQUE_DEPTH_BIAS * (lin * fr.a.as_vec3()).length(),
+            ],
         }
     }
 }
+
+/// How far (in bake texels, along the view ray) a relief fragment's depth-test depth is
+/// pushed back when the face sees its surface edge-on, scaled by `1 − n_z` of the warped
+/// tangent-space normal. Where two faces both show a surface, the one that sees it more
+/// squarely (and so samples it more densely) wins the depth test instead of fighting with a
+/// stretched edge-on view. Fragment depth only; the G-buffer's eye depth is the true one.
+pub(crate) const OBLIQUE_DEPTH_BIAS: f32 = 2.0;
 
 /// Pre-warp the faces of every relief visible from `eye_world` with `warpers` (one per
 /// relief, holding this set's CPU staging) and upload them into texture set `set`.

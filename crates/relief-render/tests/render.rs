@@ -117,6 +117,47 @@ fn relief_of_a_torus_matches_the_mesh_render_up_to_disocclusion() {
     relief_against_mesh("torus", &mesh, 128, 27.0, 0.85);
 }
 
+/// Seen obliquely from near, deep samples of a face slide far toward the epipole, and the
+/// face's quad reaches nearer to the eye than the bounding sphere (the near plane). The quad
+/// must not be clipped there: the fragments carry the depth of the relief points they show.
+#[test]
+fn oblique_near_views_are_not_cut_by_the_near_plane() {
+    let gpu = gpu();
+    // A body, a neck and a head in front of the body (+z): seen from below at 45 degrees,
+    // the bottom face shows the head's underside, deep in it, and warps it far toward the
+    // eye.
+    let color = Vec4::new(0.8, 0.5, 0.3, 1.0);
+    let mut mesh = cuboid(DVec3::new(-0.4, -0.5, -1.0), DVec3::new(0.4, 0.1, 0.3), color);
+    mesh.append(cuboid(DVec3::new(-0.15, 0.1, 0.15), DVec3::new(0.15, 0.6, 0.45), color));
+    mesh.append(cuboid(DVec3::new(-0.35, 0.5, 0.3), DVec3::new(0.35, 1.0, 1.0), color));
+    let object = bake_mesh(&mesh, 128);
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(object, Mat4::IDENTITY).unwrap();
+    r.add_mesh(&mesh, Mat4::IDENTITY);
+    let target = Target::new(&gpu, 192, 192, false).unwrap();
+    for (az, el) in [(0.0, -45.0), (30.0, -40.0), (-30.0, -50.0)] {
+        for variant in [Variant::TwoPass, Variant::OnePass] {
+            let mut spec = FrameSpec::new(orbit(&r, az, el));
+            spec.variant = variant;
+            let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
+            let c = compare(&relief, &mesh_img);
+            keep_diff(&format!("near_plane_{az}_{el}_{variant}"), &relief, &mesh_img);
+            eprintln!(
+                "near plane ({az}, {el}) {variant}: PSNR {:.1} dB, IoU {:.4}",
+                c.psnr_db, c.coverage_iou
+            );
+            // Measured 0.93-0.98 (two-pass: rubber sheets under the head); with the quad cut
+            // at the near plane, 0.66 from (0, -45).
+            let min_iou = 0.9;
+            assert!(
+                c.coverage_iou >= min_iou,
+                "({az}, {el}) {variant}: IoU {:.4} < {min_iou}",
+                c.coverage_iou
+            );
+        }
+    }
+}
+
 #[test]
 fn two_overlapping_relief_objects_intersect_correctly() {
     let gpu = gpu();

@@ -42,6 +42,7 @@
 
 mod buffers;
 mod coefficients;
+mod joins;
 mod line;
 mod map;
 mod one_pass;

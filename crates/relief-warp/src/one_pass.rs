@@ -17,6 +17,7 @@
 use rayon::prelude::*;
 
 use crate::buffers::{Plane, SharedPlane, EMPTY_COLOR, EMPTY_ND};
+use crate::joins::Joins;
 use crate::line::{blend3, covered, load_attrs, Attrs};
 #[cfg(not(target_arch = "x86_64"))]
 use crate::line::{ceil_small, floor_small};
@@ -73,8 +74,7 @@ pub(crate) struct OnePass<'a, const TRACK: bool> {
     pub dst: SharedPlane<'a>,
     pub tw: usize,
     pub th: usize,
-    pub tear_u: f32,
-    pub tear_v: f32,
+    pub joins: Joins,
 }
 
 /// A texel prepared once per frame for the four cells that share it: coverage, and the
@@ -361,12 +361,8 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
         };
         let valid = match c {
             [Some(a), Some(b), Some(cc), Some(d)] => {
-                let s = |k: usize| self.prep[k].nd[3];
-                let (s00, s10, s01, s11) = (s(a), s(b), s(cc), s(d));
-                (s00 - s10).abs() <= self.tear_u
-                    && (s01 - s11).abs() <= self.tear_u
-                    && (s00 - s01).abs() <= self.tear_v
-                    && (s10 - s11).abs() <= self.tear_v
+                let nd = |k: usize| &self.prep[k].nd;
+                self.joins.cell([nd(a), nd(b), nd(cc), nd(d)])
             }
             _ => false,
         };

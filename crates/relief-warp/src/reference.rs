@@ -13,6 +13,7 @@ use relief_core::{FaceFrame, ReliefTexture};
 
 use crate::buffers::{Plane, SharedPlane};
 use crate::coefficients::Coefficients;
+use crate::joins::Joins;
 use crate::line::{blend3, clean_depth, covered, load_attrs, Attrs};
 use crate::target::Placement;
 
@@ -21,8 +22,7 @@ pub(crate) struct Reference<'a> {
     pub tex: &'a ReliefTexture,
     pub c: &'a Coefficients,
     pub place: Placement,
-    pub tear_u: f32,
-    pub tear_v: f32,
+    pub joins: Joins,
     pub track: bool,
 }
 
@@ -79,11 +79,8 @@ impl Reference<'_> {
                 ];
                 let valid = match c {
                     [Some(a), Some(b), Some(cc), Some(d)] => {
-                        let s = |k: usize| clean_depth(self.tex.normal_depth[k][3]);
-                        (s(a) - s(b)).abs() <= self.tear_u
-                            && (s(cc) - s(d)).abs() <= self.tear_u
-                            && (s(a) - s(cc)).abs() <= self.tear_v
-                            && (s(b) - s(d)).abs() <= self.tear_v
+                        let nd = |k: usize| load_attrs(self.tex.color[k], self.tex.normal_depth[k], [0.0; 2]).nd;
+                        self.joins.cell([&nd(a), &nd(b), &nd(cc), &nd(d)])
                     }
                     _ => false,
                 };

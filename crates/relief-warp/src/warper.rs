@@ -6,6 +6,7 @@ use relief_core::{Face, FaceFrame, ReliefTexture};
 
 use crate::buffers::{Plane, SrcPlane};
 use crate::coefficients::{Coefficients, Skip};
+use crate::joins::Joins;
 use crate::line::{clean_depth, covered};
 use crate::map::{AxisMap, Lut, PosFn};
 use crate::one_pass::{self, OnePass};
@@ -21,6 +22,10 @@ pub struct WarpOptions {
     /// A step between neighbouring texels whose depth changes by more than this many texel
     /// sizes is a tear (a discontinuity): nothing is interpolated across it.
     pub tear_slope: f64,
+    /// A steeper step is still joined (interpolated, not torn) when both texels' normals lie
+    /// within `asin(join_sine)` of the chord between them: a continuous flank the face sees
+    /// nearly edge-on (one-pass and reference; see docs/prewarp.md). 0 turns this off.
+    pub join_sine: f64,
     /// Evaluate positions through per-frame lookup tables over quantised depth instead of
     /// directly (two-pass variants only). Off by default: measured slower on the benchmark
     /// machine, and lossy (see docs/prewarp.md).
@@ -34,6 +39,7 @@ impl Default for WarpOptions {
     fn default() -> WarpOptions {
         WarpOptions {
             tear_slope: 4.0,
+            join_sine: 0.2,
             lut: false,
             track_source: false,
         }
@@ -348,6 +354,21 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
         }
     };
     let (tear_u, tear_v) = (tear(frame.a.length()), tear(frame.b.length()));
+    let depth_texels = |step: f64| {
+        let r = extent / step;
+        if r.is_finite() {
+            r.min(1e6) as f32
+        } else {
+            0.0
+        }
+    };
+    let joins = Joins {
+        tear_u,
+        tear_v,
+        depth_u: depth_texels(frame.a.length()),
+        depth_v: depth_texels(frame.b.length()),
+        sine2: (opt.join_sine * opt.join_sine).min(1.0) as f32,
+    };
     let (mu, mv) = (split(&c, true, frame.width as usize), split(&c, false, frame.height as usize));
     let pu = AxisMap::new(&c, true, &place.u);
     let pv = AxisMap::new(&c, false, &place.v);
@@ -424,8 +445,7 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
                     dst,
                     tw,
                     th,
-                    tear_u,
-                    tear_v,
+                    joins,
                 }
                 .run((mu, mv), (xe, ye));
             } else {
@@ -437,8 +457,7 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
                     dst,
                     tw,
                     th,
-                    tear_u,
-                    tear_v,
+                    joins,
                 }
                 .run((mu, mv), (xe, ye));
             }
@@ -451,8 +470,7 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
                 tex,
                 c: &c,
                 place,
-                tear_u,
-                tear_v,
+                joins,
                 track,
             }
             .run(&mut out.plane, &mut slot.zbuf);

@@ -15,6 +15,20 @@ fn tracked() -> Warper {
     })
 }
 
+/// The references for [`check`]: with the default join rule (that of one-pass), and with
+/// depth-only tears (`join_sine` 0: the rule of the two-pass variants, which do not read
+/// normals to join steep steps).
+fn references() -> [Warper; 2] {
+    [
+        tracked(),
+        Warper::with_options(WarpOptions {
+            track_source: true,
+            join_sine: 0.0,
+            ..WarpOptions::default()
+        }),
+    ]
+}
+
 /// Bounds: (min IoU, max fraction > 1 texel off, max crack fraction, max mean colour
 /// difference, max mean depth difference in texels).
 fn bound(v: Variant, view: View) -> (f64, f64, f64, f64, f64) {
@@ -37,12 +51,19 @@ fn check(
     tex: &ReliefTexture,
     view: View,
     e: DVec3,
-    rw: &mut Warper,
+    rw: &mut [Warper; 2],
     vw: &mut Warper,
     fails: &mut Vec<String>,
 ) {
-    let r = rw.warp(frame, tex, e, Variant::Reference).unwrap();
+    let [joined, depth_only] = rw;
+    let joined = joined.warp(frame, tex, e, Variant::Reference).unwrap();
+    let depth_only = depth_only.warp(frame, tex, e, Variant::Reference).unwrap();
     for v in Variant::ALL {
+        let r = if matches!(v, Variant::OnePass | Variant::Reference) {
+            joined
+        } else {
+            depth_only
+        };
         let w = vw.warp(frame, tex, e, v).unwrap();
         let d = diff(r, w, frame.depth_extent() / frame.a.length());
         println!(
@@ -61,7 +82,7 @@ fn check(
 fn variants_match_reference_on_analytic_shapes() {
     let bbox = test_box(128, 0.3);
     let frame = bbox.frame(Face::PosZ);
-    let (mut rw, mut vw) = (tracked(), tracked());
+    let (mut rw, mut vw) = (references(), tracked());
     let mut fails = Vec::new();
     for shape_kind in SHAPES {
         let tex = shape(&frame, shape_kind);
@@ -84,7 +105,7 @@ fn variants_match_reference_on_analytic_shapes() {
 #[test]
 fn variants_match_reference_on_a_ray_cast_scene() {
     let bbox = test_box(128, 1.0);
-    let (mut rw, mut vw) = (tracked(), tracked());
+    let (mut rw, mut vw) = (references(), tracked());
     let mut fails = Vec::new();
     for face in [Face::PosZ, Face::PosX, Face::NegY] {
         let (frame, tex) = scene_face(&bbox, face);

@@ -14,7 +14,7 @@ struct Face {
     tangent: vec4<f32>,
     bitangent: vec4<f32>,
     normal: vec4<f32>,
-    // k3, target width, target height (texels), unused.
+    // k3, target width, target height (texels), oblique depth bias (world units per 1 − n_z).
     params: vec4<f32>,
 };
 
@@ -51,6 +51,12 @@ fn vs(@builtin(vertex_index) index: u32) -> VOut {
     let world = (face.model * vec4<f32>(p_obj, 1.0)).xyz;
     var o: VOut;
     o.clip = globals.view_proj * vec4<f32>(world, 1.0);
+    // The fragment writes the depth of the relief point it shows, so the quad's own depth
+    // only decides clipping. Keep it between the planes: the quad reaches beyond the box
+    // where deep samples slid toward the epipole, possibly nearer than the near plane (eye
+    // close to a face at an oblique angle) or beyond the far plane, and must not be cut
+    // there. Points behind the eye (w < 0) are still clipped.
+    o.clip.z = 0.5 * o.clip.w;
     o.texel = st * face.params.yz;
     o.view_pos = (globals.view * vec4<f32>(world, 1.0)).xyz;
     o.v_ts = to_tangent(globals.eye.xyz - world);
@@ -115,7 +121,11 @@ fn fs(in: VOut) -> FOut {
     var o: FOut;
     o.color = vec4<f32>(shade(albedo, n, v, l), 1.0);
     let x_view = in.view_pos * (1.0 + k3 * s);
-    let clip = globals.proj * vec4<f32>(x_view, 1.0);
+    // Depth-test depth pushed back along the ray where this face sees the surface edge-on
+    // (OBLIQUE_DEPTH_BIAS in relief_gpu.rs): a face that sees it squarely wins.
+    let bias = face.params.w * (1.0 - clamp(n.z, 0.0, 1.0));
+    let x_test = x_view * (1.0 + bias / max(length(x_view), 1e-20));
+    let clip = globals.proj * vec4<f32>(x_test, 1.0);
     o.depth = clamp(clip.z / clip.w, 0.0, 1.0);
     let n_world = n.x * face.tangent.xyz + n.y * face.bitangent.xyz + n.z * face.normal.xyz;
     o.gbuffer = vec4<f32>(n_world, -x_view.z);
