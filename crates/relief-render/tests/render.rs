@@ -117,6 +117,43 @@ fn relief_of_a_torus_matches_the_mesh_render_up_to_disocclusion() {
     relief_against_mesh("torus", &mesh, 128, 27.0, 0.85);
 }
 
+/// A box fills its faces to their edges, so its silhouette and the seams between its faces
+/// are where the warped targets end: the fragment's bilinear taps beyond a target must count
+/// as empty. Clamped to the border texel they stretched it up to a texel outward, over the
+/// silhouette and over the neighbouring face at the seams (PSNR 31-36 dB at two of these
+/// views; 47-56 dB with empty taps).
+#[test]
+fn silhouettes_at_the_targets_edges_are_not_stretched() {
+    let gpu = gpu();
+    let mesh = cuboid(
+        DVec3::new(-0.5, -0.4, -0.6),
+        DVec3::new(0.5, 0.4, 0.6),
+        Vec4::new(0.8, 0.5, 0.3, 1.0),
+    );
+    let object = bake_mesh(&mesh, 96);
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(object, Mat4::IDENTITY).unwrap();
+    r.add_mesh(&mesh, Mat4::IDENTITY);
+    let target = Target::new(&gpu, 192, 192, false).unwrap();
+    for (az, el) in [(40.0, 30.0), (180.0, -45.0), (250.0, 10.0)] {
+        for variant in [Variant::TwoPass, Variant::OnePass] {
+            let mut spec = FrameSpec::new(orbit(&r, az, el));
+            spec.variant = variant;
+            let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
+            let c = compare(&relief, &mesh_img);
+            keep_diff(&format!("box_edges_{az}_{el}_{variant}"), &relief, &mesh_img);
+            eprintln!(
+                "box edges ({az}, {el}) {variant}: PSNR {:.1} dB, IoU {:.4}",
+                c.psnr_db, c.coverage_iou
+            );
+            // Measured IoU 0.985-0.991: the edge lands on a target texel centre, up to half a
+            // texel from the true edge either way.
+            assert!(c.psnr_db >= 42.0, "({az}, {el}) {variant}: PSNR {:.2} dB < 42", c.psnr_db);
+            assert!(c.coverage_iou >= 0.98, "({az}, {el}) {variant}: IoU {:.4} < 0.98", c.coverage_iou);
+        }
+    }
+}
+
 /// Seen obliquely from near, deep samples of a face slide far toward the epipole, and the
 /// face's quad reaches nearer to the eye than the bounding sphere (the near plane). The quad
 /// must not be clipped there: the fragments carry the depth of the relief points they show.

@@ -88,10 +88,14 @@ fn fs(in: VOut) -> FOut {
     var cov = 0.0;
     for (var k = 0; k < 4; k = k + 1) {
         let o = vec2<i32>(k & 1, k >> 1u);
-        q[k] = clamp(i0 + o, vec2<i32>(0), size - vec2<i32>(1));
+        let t = i0 + o;
+        q[k] = clamp(t, vec2<i32>(0), size - vec2<i32>(1));
+        // A tap beyond the target is empty (not the border texel again: clamping would
+        // stretch a relief that touches the target's edge half a texel outward).
+        let outside = any(t != q[k]);
         let w = select(1.0 - fr.x, fr.x, o.x == 1) * select(1.0 - fr.y, fr.y, o.y == 1);
         let c = textureLoad(color_tex, q[k], 0);
-        wa[k] = w * c.a;
+        wa[k] = select(w * c.a, 0.0, outside);
         acc_c = acc_c + wa[k] * c.rgb;
         cov = cov + wa[k];
     }
