@@ -100,6 +100,17 @@ unsafe impl Send for SharedPlane<'_> {}
 unsafe impl Sync for SharedPlane<'_> {}
 
 impl SharedPlane<'_> {
+    /// Coverage (colour alpha) of one texel.
+    ///
+    /// # Safety
+    /// As [`SharedPlane::put`]: no other thread writes texel `idx` concurrently.
+    #[inline(always)]
+    pub unsafe fn alpha(&self, idx: usize) -> u8 {
+        assert!(idx < self.len, "target index out of bounds");
+        // SAFETY: in bounds (checked above); not written concurrently by the contract.
+        unsafe { (*self.color.add(idx))[3] }
+    }
+
     /// Write one texel. The index is bounds-checked (a panic, never a stray write).
     ///
     /// # Safety

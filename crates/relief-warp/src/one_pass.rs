@@ -18,7 +18,7 @@ use rayon::prelude::*;
 
 use crate::buffers::{Plane, SharedPlane, EMPTY_COLOR, EMPTY_ND};
 use crate::joins::Joins;
-use crate::line::{blend3, covered, load_attrs, Attrs};
+use crate::line::{blend3, clean_depth, covered, load_attrs, Attrs};
 #[cfg(not(target_arch = "x86_64"))]
 use crate::line::{ceil_small, floor_small};
 use crate::map::{AxisMap, PosFn};
@@ -79,39 +79,145 @@ pub(crate) struct OnePass<'a, const TRACK: bool> {
 
 /// A texel prepared once per frame for the four cells that share it: coverage, and the
 /// cleaned attributes (`load_attrs`: non-finite normal → flat; depth cleaned, in `nd[3]`).
+/// `ok`: a corner cells may use, covered or a *ghost* (see [`ghost_depth`]).
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct Prep {
     pub nd: [f32; 4],
     pub col: u32,
     pub ok: bool,
+    pub ghost: bool,
+}
+
+/// Feathered silhouettes: an empty texel next to covered ones (its 8 neighbours, the texels
+/// just outside the texture included) is a *ghost* corner at the nearest of those
+/// neighbours' depths, with its dilated colour at coverage 0 and its normal. Cells between
+/// covered texels and ghosts are drawn, so coverage falls linearly from the edge texel's to 0
+/// across them, and the renderer's half-coverage threshold cuts the silhouette within the
+/// cell, near where the edge texel's coverage puts it, instead of at whichever target
+/// texel centre an edge sample happened to land in (up to half a texel either way). Where a
+/// ghost cell's coverage is below half it only writes over emptier texels, so it never eats
+/// into a surface painted before it. Returns the ghost's depth, or `None` (covered, or no
+/// covered neighbour).
+pub(crate) fn ghost_depth(tex: &ReliefTexture, i: i64, j: i64) -> Option<f32> {
+    let (w, h) = (tex.width as i64, tex.height as i64);
+    if (0..w).contains(&i) && (0..h).contains(&j) {
+        let k = (j * w + i) as usize;
+        if covered(tex.color[k], tex.normal_depth[k]) {
+            return None;
+        }
+    }
+    let mut best: Option<f32> = None;
+    for dj in -1..=1 {
+        for di in -1..=1 {
+            let (x, y) = (i + di, j + dj);
+            if (di, dj) == (0, 0) || !(0..w).contains(&x) || !(0..h).contains(&y) {
+                continue;
+            }
+            let k = (y * w + x) as usize;
+            if covered(tex.color[k], tex.normal_depth[k]) {
+                let s = clean_depth(tex.normal_depth[k][3]);
+                best = Some(best.map_or(s, |b| b.min(s)));
+            }
+        }
+    }
+    best
+}
+
+/// The texels one step outside a `w × h` texture, stored after its `w·h` texels: the row
+/// above (`i` from −1 to `w`), the row below, then the columns left and right.
+fn frame_len(w: usize, h: usize) -> usize {
+    2 * (w + 2) + 2 * h
+}
+
+fn frame_index(i: i64, j: i64, w: i64, h: i64) -> Option<usize> {
+    let n = (w * h) as usize;
+    let k = if j == -1 && (-1..=w).contains(&i) {
+        i + 1
+    } else if j == h && (-1..=w).contains(&i) {
+        (w + 2) + i + 1
+    } else if i == -1 && (0..h).contains(&j) {
+        2 * (w + 2) + j
+    } else if i == w && (0..h).contains(&j) {
+        2 * (w + 2) + h + j
+    } else {
+        return None;
+    };
+    Some(n + k as usize)
+}
+
+fn frame_coords(k: usize, w: i64, h: i64) -> (i64, i64) {
+    let k = k as i64;
+    if k < w + 2 {
+        (k - 1, -1)
+    } else if k < 2 * (w + 2) {
+        (k - (w + 2) - 1, h)
+    } else if k < 2 * (w + 2) + h {
+        (-1, k - 2 * (w + 2))
+    } else {
+        (w, k - 2 * (w + 2) - h)
+    }
+}
+
+/// The ghost (if any) at texel coordinates `(i, j)`, which may be just outside the texture:
+/// its depth, and the attributes of the nearest texel inside with coverage 0.
+fn ghost_prep(tex: &ReliefTexture, i: i64, j: i64) -> Option<Prep> {
+    let s = ghost_depth(tex, i, j)?;
+    let (w, h) = (tex.width as i64, tex.height as i64);
+    let k = (j.clamp(0, h - 1) * w + i.clamp(0, w - 1)) as usize;
+    let a = load_attrs(tex.color[k], tex.normal_depth[k], [0.0; 2]);
+    Some(Prep {
+        nd: [a.nd[0], a.nd[1], a.nd[2], s],
+        col: a.col & 0x00ff_ffff,
+        ok: true,
+        ghost: true,
+    })
 }
 
 /// Per-texel target positions and prepared texels, computed once per frame in parallel by
-/// rows.
-pub(crate) fn positions(tex: &ReliefTexture, pu: &AxisMap, pv: &AxisMap, out: &mut Vec<[f32; 2]>, prep: &mut Vec<Prep>) {
-    let w = tex.width as usize;
-    out.resize(tex.len(), [0.0; 2]);
-    prep.resize(tex.len(), Prep::default());
-    if w == 0 {
+/// rows; with `feather`, also the ghosts ([`ghost_depth`]), those just outside the texture
+/// stored after it ([`frame_index`]).
+pub(crate) fn positions(tex: &ReliefTexture, pu: &AxisMap, pv: &AxisMap, feather: bool, out: &mut Vec<[f32; 2]>, prep: &mut Vec<Prep>) {
+    let (w, h) = (tex.width as usize, tex.height as usize);
+    let n = tex.len();
+    let frame = if feather && w > 0 && h > 0 { frame_len(w, h) } else { 0 };
+    out.resize(n + frame, [0.0; 2]);
+    prep.resize(n + frame, Prep::default());
+    if w == 0 || h == 0 {
         return;
     }
-    out.par_chunks_mut(w)
-        .zip(prep.par_chunks_mut(w))
+    let (inner_pos, frame_pos) = out.split_at_mut(n);
+    let (inner_prep, frame_prep) = prep.split_at_mut(n);
+    inner_pos
+        .par_chunks_mut(w)
+        .zip(inner_prep.par_chunks_mut(w))
         .zip(tex.normal_depth.par_chunks(w).zip(tex.color.par_chunks(w)))
         .enumerate()
         .for_each(|(r, ((row, prow), (nd, col)))| {
             let v = r as f32 + 0.5;
             for (i, ((p, q), (nd, c))) in row.iter_mut().zip(prow.iter_mut()).zip(nd.iter().zip(col)).enumerate() {
-                let s = crate::line::clean_depth(nd[3]);
-                *p = [pu.pos(i as f32 + 0.5, s), pv.pos(v, s)];
+                let ok = covered(*c, *nd);
+                let ghost = if feather && !ok {
+                    ghost_prep(tex, i as i64, r as i64)
+                } else {
+                    None
+                };
                 let a = load_attrs(*c, *nd, [0.0; 2]);
-                *q = Prep {
+                *q = ghost.unwrap_or(Prep {
                     nd: a.nd,
                     col: a.col,
-                    ok: covered(*c, *nd),
-                };
+                    ok,
+                    ghost: false,
+                });
+                let s = q.nd[3];
+                *p = [pu.pos(i as f32 + 0.5, s), pv.pos(v, s)];
             }
         });
+    for (k, (p, q)) in frame_pos.iter_mut().zip(frame_prep.iter_mut()).enumerate() {
+        let (i, j) = frame_coords(k, w as i64, h as i64);
+        *q = ghost_prep(tex, i, j).unwrap_or_default();
+        let s = q.nd[3];
+        *p = [pu.pos(i as f32 + 0.5, s), pv.pos(j as f32 + 0.5, s)];
+    }
 }
 
 /// Target stripes per quadrant at most (one per thread).
@@ -308,18 +414,32 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
     #[inline(always)]
     fn texel(&self, i: i64, j: i64) -> Option<usize> {
         let (w, h) = (self.tex.width as i64, self.tex.height as i64);
-        if i < 0 || j < 0 || i >= w || j >= h {
-            return None;
-        }
-        let idx = (j * w + i) as usize;
+        let idx = if i < 0 || j < 0 || i >= w || j >= h {
+            // Just outside: a ghost when feathering (the frame after the texels).
+            frame_index(i, j, w, h).filter(|&k| k < self.prep.len())?
+        } else {
+            (j * w + i) as usize
+        };
         self.prep[idx].ok.then_some(idx)
+    }
+
+    /// Whether the covered texel `(i, j)` has no covered 4-neighbour.
+    #[cold]
+    fn isolated(&self, i: i64, j: i64) -> bool {
+        let real = |i: i64, j: i64| self.texel(i, j).is_some_and(|k| !self.prep[k].ghost);
+        !(real(i - 1, j) || real(i + 1, j) || real(i, j - 1) || real(i, j + 1))
     }
 
     #[inline(always)]
     fn attrs(&self, idx: usize) -> Attrs {
-        let w = self.tex.width as usize;
+        let (w, h) = (self.tex.width as usize, self.tex.height as usize);
         let uv = if TRACK {
-            [(idx % w) as f32 + 0.5, (idx / w) as f32 + 0.5]
+            let (i, j) = if idx < w * h {
+                ((idx % w) as i64, (idx / w) as i64)
+            } else {
+                frame_coords(idx - w * h, w as i64, h as i64)
+            };
+            [i as f32 + 0.5, j as f32 + 0.5]
         } else {
             [0.0; 2]
         };
@@ -359,18 +479,32 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
                 self.texel(i + 1, j + 1),
             ]
         };
+        let g = |k: usize| self.prep[k].ghost;
         let valid = match c {
             [Some(a), Some(b), Some(cc), Some(d)] => {
                 let nd = |k: usize| &self.prep[k].nd;
-                self.joins.cell([nd(a), nd(b), nd(cc), nd(d)])
+                !(g(a) && g(b) && g(cc) && g(d)) && self.joins.cell([nd(a), nd(b), nd(cc), nd(d)])
             }
             _ => false,
         };
         if !valid {
             for idx in c.into_iter().flatten() {
-                self.splat(idx, clip);
+                if !g(idx) {
+                    self.splat(idx, clip);
+                }
             }
             return;
+        }
+        let soft = c.into_iter().flatten().any(g);
+        if soft {
+            // A texel with no covered 4-neighbour (a lone point, a diagonal chain) would keep
+            // under half coverage at every target texel centre: splat it as before.
+            for (n, k) in c.iter().enumerate() {
+                let k = k.unwrap_or(0);
+                if !g(k) && self.isolated(i + (n & 1) as i64, j + (n >> 1) as i64) {
+                    self.splat(k, clip);
+                }
+            }
         }
         let [a, b, cc, d] = c.map(|k| k.unwrap_or(0));
         let p = [self.pos[a], self.pos[b], self.pos[cc], self.pos[d]];
@@ -380,12 +514,14 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
             return;
         }
         let at = [self.attrs(a), self.attrs(b), self.attrs(cc), self.attrs(d)];
-        self.triangle([p[0], p[1], p[3]], [&at[0], &at[1], &at[3]], clip);
-        self.triangle([p[0], p[3], p[2]], [&at[0], &at[3], &at[2]], clip);
+        self.triangle([p[0], p[1], p[3]], [&at[0], &at[1], &at[3]], clip, soft);
+        self.triangle([p[0], p[3], p[2]], [&at[0], &at[3], &at[2]], clip, soft);
     }
 
+    /// `soft`: a cell with a ghost corner, whose texels below half coverage only replace
+    /// emptier ones ([`ghost_depth`]).
     #[inline(always)]
-    fn triangle(&self, p: [[f32; 2]; 3], a: [&Attrs; 3], clip: Clip) {
+    fn triangle(&self, p: [[f32; 2]; 3], a: [&Attrs; 3], clip: Clip, soft: bool) {
         let area = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[1][1] - p[0][1]) * (p[2][0] - p[0][0]);
         // Negative: the cell folded over (a back face, hidden). Tiny: covers nothing.
         if !(area > 1e-12) {
@@ -415,6 +551,13 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
                     r.nd[3] = r.nd[3].clamp(0.0, 1.0);
                     for k in 0..2 {
                         r.uv[k] = a[0].uv[k] * w0 + a[1].uv[k] * w1 + a[2].uv[k] * w2;
+                    }
+                    if soft {
+                        let alpha = (r.col >> 24) as u8;
+                        // SAFETY: as `write`: (x, y) is in this task's clip rectangle.
+                        if alpha < 128 && unsafe { self.dst.alpha(y as usize * self.tw + x as usize) } >= alpha {
+                            continue;
+                        }
                     }
                     self.write(x, y, &r);
                 }

@@ -15,6 +15,7 @@ use crate::buffers::{Plane, SharedPlane};
 use crate::coefficients::Coefficients;
 use crate::joins::Joins;
 use crate::line::{blend3, clean_depth, covered, load_attrs, Attrs};
+use crate::one_pass::ghost_depth;
 use crate::target::Placement;
 
 pub(crate) struct Reference<'a> {
@@ -23,6 +24,7 @@ pub(crate) struct Reference<'a> {
     pub c: &'a Coefficients,
     pub place: Placement,
     pub joins: Joins,
+    pub feather: bool,
     pub track: bool,
 }
 
@@ -31,35 +33,54 @@ struct Vertex {
     y: f64,
     inv_d: f64,
     a: Attrs,
+    ghost: bool,
 }
 
 impl Reference<'_> {
-    /// Target coordinates of texel (i, j) by 3-D projection.
-    fn vertex(&self, idx: usize) -> Vertex {
-        let w = self.tex.width as usize;
-        let (i, j) = (idx % w, idx / w);
+    /// The cell corner at texel `(i, j)`: a covered texel, or (feathering) a ghost, which may
+    /// lie just outside the texture ([`ghost_depth`]).
+    fn corner(&self, i: i64, j: i64) -> Option<Vertex> {
+        let (w, h) = (self.tex.width as i64, self.tex.height as i64);
+        let inside = i >= 0 && j >= 0 && i < w && j < h;
+        let k = (j.clamp(0, h - 1) * w + i.clamp(0, w - 1)) as usize;
+        let (color, nd) = (self.tex.color[k], self.tex.normal_depth[k]);
         let (u, v) = (i as f64 + 0.5, j as f64 + 0.5);
-        let nd = self.tex.normal_depth[idx];
-        let s = clean_depth(nd[3]) as f64;
+        let uv = if self.track { [u as f32, v as f32] } else { [0.0; 2] };
+        let (mut a, ghost) = if inside && covered(color, nd) {
+            (load_attrs(color, nd, uv), false)
+        } else if self.feather {
+            let s = ghost_depth(self.tex, i, j)?;
+            let mut a = load_attrs(color, nd, uv);
+            a.nd[3] = s;
+            a.col &= 0x00ff_ffff;
+            (a, true)
+        } else {
+            return None;
+        };
+        a.nd[3] = clean_depth(a.nd[3]);
+        let s = a.nd[3] as f64;
         let p = self.c.project(self.frame.point(u, v, s));
         let x = (p.x - self.place.u.origin) / self.place.u.scale - 0.5;
         let y = (p.y - self.place.v.origin) / self.place.v.scale - 0.5;
-        let uv = if self.track { [u as f32, v as f32] } else { [0.0; 2] };
-        Vertex {
+        Some(Vertex {
             x,
             y,
             inv_d: 1.0 / self.c.depth_factor(s),
-            a: load_attrs(self.tex.color[idx], nd, uv),
-        }
+            a,
+            ghost,
+        })
     }
 
-    fn texel(&self, i: i64, j: i64) -> Option<usize> {
+    /// Whether the covered texel `(i, j)` has no covered 4-neighbour.
+    fn isolated(&self, i: i64, j: i64) -> bool {
         let (w, h) = (self.tex.width as i64, self.tex.height as i64);
-        if i < 0 || j < 0 || i >= w || j >= h {
-            return None;
-        }
-        let idx = (j * w + i) as usize;
-        covered(self.tex.color[idx], self.tex.normal_depth[idx]).then_some(idx)
+        let real = |i: i64, j: i64| {
+            (0..w).contains(&i) && (0..h).contains(&j) && {
+                let k = (j * w + i) as usize;
+                covered(self.tex.color[k], self.tex.normal_depth[k])
+            }
+        };
+        !(real(i - 1, j) || real(i + 1, j) || real(i, j - 1) || real(i, j + 1))
     }
 
     /// Render into `dst` (already sized and cleared) using `zbuf` as scratch.
@@ -69,24 +90,25 @@ impl Reference<'_> {
         zbuf.resize(tw * th, f32::MAX);
         let out = dst.shared();
         let (w, h) = (self.tex.width as i64, self.tex.height as i64);
+        if w == 0 || h == 0 {
+            return;
+        }
         for j in -1..h {
             for i in -1..w {
                 let c = [
-                    self.texel(i, j),
-                    self.texel(i + 1, j),
-                    self.texel(i, j + 1),
-                    self.texel(i + 1, j + 1),
+                    self.corner(i, j),
+                    self.corner(i + 1, j),
+                    self.corner(i, j + 1),
+                    self.corner(i + 1, j + 1),
                 ];
-                let valid = match c {
+                let valid = match &c {
                     [Some(a), Some(b), Some(cc), Some(d)] => {
-                        let nd = |k: usize| load_attrs(self.tex.color[k], self.tex.normal_depth[k], [0.0; 2]).nd;
-                        self.joins.cell([&nd(a), &nd(b), &nd(cc), &nd(d)])
+                        !(a.ghost && b.ghost && cc.ghost && d.ghost) && self.joins.cell([&a.a.nd, &b.a.nd, &cc.a.nd, &d.a.nd])
                     }
                     _ => false,
                 };
                 if !valid {
-                    for idx in c.into_iter().flatten() {
-                        let v = self.vertex(idx);
+                    for v in c.iter().flatten().filter(|v| !v.ghost) {
                         let (x, y) = ((v.x + 0.5).floor(), (v.y + 0.5).floor());
                         if x >= 0.0 && y >= 0.0 && x < tw as f64 && y < th as f64 {
                             depth_write(&out, zbuf, y as usize * tw + x as usize, &v.a);
@@ -94,14 +116,28 @@ impl Reference<'_> {
                     }
                     continue;
                 }
-                let v = c.map(|k| self.vertex(k.unwrap_or(0)));
-                self.triangle([&v[0], &v[1], &v[3]], &out, zbuf, tw, th);
-                self.triangle([&v[0], &v[3], &v[2]], &out, zbuf, tw, th);
+                let soft = c.iter().flatten().any(|v| v.ghost);
+                let v = c.map(Option::unwrap);
+                if soft {
+                    // As one-pass: a texel with no covered 4-neighbour is also splatted.
+                    for (n, v) in v.iter().enumerate() {
+                        if !v.ghost && self.isolated(i + (n & 1) as i64, j + (n >> 1) as i64) {
+                            let (x, y) = ((v.x + 0.5).floor(), (v.y + 0.5).floor());
+                            if x >= 0.0 && y >= 0.0 && x < tw as f64 && y < th as f64 {
+                                depth_write(&out, zbuf, y as usize * tw + x as usize, &v.a);
+                            }
+                        }
+                    }
+                }
+                self.triangle([&v[0], &v[1], &v[3]], &out, zbuf, (tw, th), soft);
+                self.triangle([&v[0], &v[3], &v[2]], &out, zbuf, (tw, th), soft);
             }
         }
     }
 
-    fn triangle(&self, v: [&Vertex; 3], out: &SharedPlane<'_>, zbuf: &mut [f32], tw: usize, th: usize) {
+    /// `soft`: a cell with a ghost corner; its texels below half coverage only replace
+    /// emptier ones and leave the depth buffer alone.
+    fn triangle(&self, v: [&Vertex; 3], out: &SharedPlane<'_>, zbuf: &mut [f32], (tw, th): (usize, usize), soft: bool) {
         let area = (v[1].x - v[0].x) * (v[2].y - v[0].y) - (v[1].y - v[0].y) * (v[2].x - v[0].x);
         if !(area.abs() > 1e-15) {
             return;
@@ -141,7 +177,16 @@ impl Reference<'_> {
                 for k in 0..2 {
                     r.uv[k] = v[0].a.uv[k] * w0 + v[1].a.uv[k] * w1 + v[2].a.uv[k] * w2;
                 }
-                depth_write(out, zbuf, y * tw + x, &r);
+                let idx = y * tw + x;
+                let alpha = (r.col >> 24) as u8;
+                if soft && alpha < 128 {
+                    // SAFETY: the reference runs on one thread.
+                    if unsafe { out.alpha(idx) } < alpha {
+                        unsafe { out.put(idx, r.col, r.nd, r.uv) }
+                    }
+                } else {
+                    depth_write(out, zbuf, idx, &r);
+                }
             }
         }
     }

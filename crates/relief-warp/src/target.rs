@@ -103,9 +103,11 @@ impl Placement {
         v: AxisPlacement::EMPTY,
     };
 
-    /// The target for a source of `width × height` texels whose covered texels are `cov`.
-    pub fn new(c: &Coefficients, width: u32, height: u32, cov: Option<Coverage>) -> Placement {
+    /// The target for a source of `width × height` texels whose covered texels are `cov`,
+    /// and the `margin` texels around them (feathering's ghosts, at covered depths).
+    pub fn new(c: &Coefficients, width: u32, height: u32, cov: Option<Coverage>, margin: u32) -> Placement {
         let Some(cov) = cov else { return Placement::EMPTY };
+        let m = margin as f64;
         let (s0, s1) = (cov.s_lo as f64, cov.s_hi as f64);
         let extremes = |vals: [f64; 4]| {
             (
@@ -113,8 +115,8 @@ impl Placement {
                 vals.iter().copied().fold(f64::NEG_INFINITY, f64::max),
             )
         };
-        let (u0, u1) = (cov.c0 as f64 + 0.5, cov.c1 as f64 + 0.5);
-        let (v0, v1) = (cov.r0 as f64 + 0.5, cov.r1 as f64 + 0.5);
+        let (u0, u1) = (cov.c0 as f64 + 0.5 - m, cov.c1 as f64 + 0.5 + m);
+        let (v0, v1) = (cov.r0 as f64 + 0.5 - m, cov.r1 as f64 + 0.5 + m);
         let (ul, uh) = extremes([c.warp_u(u0, s0), c.warp_u(u0, s1), c.warp_u(u1, s0), c.warp_u(u1, s1)]);
         let (vl, vh) = extremes([c.warp_v(v0, s0), c.warp_v(v0, s1), c.warp_v(v1, s0), c.warp_v(v1, s1)]);
         let p = Placement {

@@ -26,6 +26,11 @@ pub struct WarpOptions {
     /// within `asin(join_sine)` of the chord between them: a continuous flank the face sees
     /// nearly edge-on (one-pass and reference; see docs/prewarp.md). 0 turns this off.
     pub join_sine: f64,
+    /// Feathered silhouettes (one-pass and reference): empty texels next to covered ones
+    /// become zero-coverage corners of drawn cells, so the silhouette falls within a texel
+    /// where the edge texels' coverage puts it (see docs/prewarp.md §5). The target grows
+    /// by a texel on each side for them.
+    pub feather_edges: bool,
     /// Evaluate positions through per-frame lookup tables over quantised depth instead of
     /// directly (two-pass variants only). Off by default: measured slower on the benchmark
     /// machine, and lossy (see docs/prewarp.md).
@@ -40,6 +45,7 @@ impl Default for WarpOptions {
         WarpOptions {
             tear_slope: 4.0,
             join_sine: 0.2,
+            feather_edges: true,
             lut: false,
             track_source: false,
         }
@@ -327,7 +333,8 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
     }
     let c = Coefficients::from_homogeneous(frame, eye)?;
     let cov = coverage(tex);
-    let place = Placement::new(&c, frame.width, frame.height, cov);
+    let feather = opt.feather_edges && matches!(variant, Variant::OnePass | Variant::Reference);
+    let place = Placement::new(&c, frame.width, frame.height, cov, if feather { 1 } else { 0 });
     let track = opt.track_source;
     let out = &mut slot.out;
     out.face = frame.face;
@@ -427,7 +434,7 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
             }
         }
         Variant::OnePass => {
-            one_pass::positions(tex, &pu, &pv, &mut slot.pos, &mut slot.prep);
+            one_pass::positions(tex, &pu, &pv, feather, &mut slot.pos, &mut slot.prep);
             let depths = cov.map_or((0.0, 1.0), |k| (k.s_lo, k.s_hi));
             one_pass::column_reach(&pu, frame.width as usize, depths, &mut slot.reach);
             out.plane.resize(tw, th, track);
@@ -471,6 +478,7 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
                 c: &c,
                 place,
                 joins,
+                feather,
                 track,
             }
             .run(&mut out.plane, &mut slot.zbuf);

@@ -15,15 +15,16 @@ fn tracked() -> Warper {
     })
 }
 
-/// The references for [`check`]: with the default join rule (that of one-pass), and with
-/// depth-only tears (`join_sine` 0: the rule of the two-pass variants, which do not read
-/// normals to join steep steps).
+/// The references for [`check`]: with the default rules (those of one-pass), and with the
+/// two-pass variants' rules: depth-only tears (`join_sine` 0: they do not read normals to
+/// join steep steps) and no feathered silhouettes.
 fn references() -> [Warper; 2] {
     [
         tracked(),
         Warper::with_options(WarpOptions {
             track_source: true,
             join_sine: 0.0,
+            feather_edges: false,
             ..WarpOptions::default()
         }),
     ]

@@ -195,7 +195,17 @@ fn one_by_one_and_empty_textures() {
     tex.normal_depth[0] = [0.0, 0.0, 1.0, 0.5];
     for v in Variant::ALL {
         let out = w.warp(&frame, &tex, eye, v).unwrap();
-        assert_eq!(out.color().iter().filter(|c| c[3] > 0).count(), 1, "{v}: the lone texel survives");
+        // At least one texel at full coverage, where the renderer draws it; feathered
+        // variants surround it with lower coverage.
+        assert_eq!(
+            out.color().iter().filter(|c| c[3] == 255).count(),
+            1,
+            "{v}: the lone texel survives"
+        );
+        assert!(
+            out.color().iter().all(|c| c[3] == 0 || c[0] == 255),
+            "{v}: only the lone texel's colour"
+        );
     }
     // Mismatched sizes are refused, not indexed out of bounds.
     let wrong = ReliefTexture::empty(2, 1);

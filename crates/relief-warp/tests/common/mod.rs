@@ -220,7 +220,10 @@ pub fn diff(r: &WarpedFace, w: &WarpedFace, depth_texels: f64) -> Diff {
     let (mut inter, mut union, mut off, mut cracks, mut rc) = (0usize, 0usize, 0usize, 0usize, 0usize);
     let (mut col, mut dep) = (0.0, 0.0);
     for k in 0..r.color().len() {
-        let (a, b) = (r.color()[k][3] > 0, w.color()[k][3] > 0);
+        // Covered: at least half coverage, what the renderer's threshold draws (feathered
+        // silhouettes leave lower coverage around the edges, whose extent depends on the
+        // order of writes).
+        let (a, b) = (r.color()[k][3] >= 128, w.color()[k][3] >= 128);
         rc += a as usize;
         if a || b {
             union += 1;
