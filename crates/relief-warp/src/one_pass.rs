@@ -7,6 +7,9 @@
 //! drawn; its covered corners are splatted to the target texel containing them instead
 //! (border cells, with corners outside the texture, count as such cells, so lone texels and
 //! edges survive). A triangle whose orientation flips is a fold (a back face) and is culled.
+//! Steep steps whose normals agree with them are joined ([`crate::joins`]); with feathering,
+//! empty texels beside covered ones are zero-coverage *ghost* corners ([`ghost_depth`]), so
+//! silhouette cells are drawn with coverage falling to 0 instead of splatted.
 //!
 //! Order: the epipole's row and column split the cells into four quadrants; within each,
 //! rows are stepped toward the epipole and, within a row, cells toward it. Samples never
@@ -160,7 +163,7 @@ fn frame_coords(k: usize, w: i64, h: i64) -> (i64, i64) {
 
 /// The ghost (if any) at texel coordinates `(i, j)`, which may be just outside the texture:
 /// its depth, and the attributes of the nearest texel inside with coverage 0.
-fn ghost_prep(tex: &ReliefTexture, i: i64, j: i64) -> Option<Prep> {
+pub(crate) fn ghost_prep(tex: &ReliefTexture, i: i64, j: i64) -> Option<Prep> {
     let s = ghost_depth(tex, i, j)?;
     let (w, h) = (tex.width as i64, tex.height as i64);
     let k = (j.clamp(0, h - 1) * w + i.clamp(0, w - 1)) as usize;
@@ -570,6 +573,29 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
 mod tests {
     use super::*;
     use crate::line::{ceil_small, floor_small};
+
+    #[test]
+    fn frame_index_and_coords_are_inverse() {
+        let (w, h) = (5i64, 3i64);
+        let mut seen = vec![false; frame_len(5, 3)];
+        for j in -1..=h {
+            for i in -1..=w {
+                let inside = (0..w).contains(&i) && (0..h).contains(&j);
+                match frame_index(i, j, w, h) {
+                    Some(k) => {
+                        assert!(!inside);
+                        let k = k - (w * h) as usize;
+                        assert!(!seen[k]);
+                        seen[k] = true;
+                        assert_eq!(frame_coords(k, w, h), (i, j));
+                    }
+                    None => assert!(inside, "({i}, {j})"),
+                }
+            }
+        }
+        assert!(seen.iter().all(|&s| s));
+        assert_eq!(frame_index(-2, 0, w, h), None);
+    }
 
     /// `texel_box` against its scalar definition, NaN, signed zeros and far values included.
     #[test]

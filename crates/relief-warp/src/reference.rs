@@ -7,7 +7,8 @@
 //! `D = 1 + k3·s`, the ratio of eye distances, are affine in the plane) and a depth test on
 //! the interpolated depth `s` (along one ray through the plane, `s` grows with distance from
 //! the eye). No triangle is culled and no order is assumed. Invalid cells splat their
-//! covered corners with the same depth test.
+//! covered corners with the same depth test. Joins and feathered silhouettes follow the
+//! one-pass rules (`joins.rs`, `one_pass::ghost_prep`).
 
 use relief_core::{FaceFrame, ReliefTexture};
 
@@ -15,7 +16,7 @@ use crate::buffers::{Plane, SharedPlane};
 use crate::coefficients::Coefficients;
 use crate::joins::Joins;
 use crate::line::{blend3, clean_depth, covered, load_attrs, Attrs};
-use crate::one_pass::ghost_depth;
+use crate::one_pass::ghost_prep;
 use crate::target::Placement;
 
 pub(crate) struct Reference<'a> {
@@ -38,7 +39,7 @@ struct Vertex {
 
 impl Reference<'_> {
     /// The cell corner at texel `(i, j)`: a covered texel, or (feathering) a ghost, which may
-    /// lie just outside the texture ([`ghost_depth`]).
+    /// lie just outside the texture ([`ghost_prep`]).
     fn corner(&self, i: i64, j: i64) -> Option<Vertex> {
         let (w, h) = (self.tex.width as i64, self.tex.height as i64);
         let inside = i >= 0 && j >= 0 && i < w && j < h;
@@ -49,11 +50,8 @@ impl Reference<'_> {
         let (mut a, ghost) = if inside && covered(color, nd) {
             (load_attrs(color, nd, uv), false)
         } else if self.feather {
-            let s = ghost_depth(self.tex, i, j)?;
-            let mut a = load_attrs(color, nd, uv);
-            a.nd[3] = s;
-            a.col &= 0x00ff_ffff;
-            (a, true)
+            let g = ghost_prep(self.tex, i, j)?;
+            (Attrs { nd: g.nd, col: g.col, uv }, true)
         } else {
             return None;
         };
