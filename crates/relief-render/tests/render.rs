@@ -55,19 +55,17 @@ fn flat_face_under_a_known_light_renders_the_expected_colour() {
     assert!(p[0] > expected[0], "specular adds light: {p:?} vs {expected:?}");
 }
 
-/// Render `mesh` and its bake from several views with two variants and check PSNR and
-/// coverage IoU against the mesh render (bounds quoted in docs/render.md).
-fn relief_against_mesh(name: &str, mesh: &relief_mesh::Mesh, resolution: u32, min_psnr_db: f64, min_iou: f64) {
+/// Render `mesh` and its bake at `resolution` from `views` (orbit azimuth, elevation) with
+/// two variants and check PSNR and coverage IoU against the mesh render: `bounds(variant)`
+/// gives the least (PSNR dB, IoU) (bounds quoted in docs/render.md).
+fn views_against_mesh(name: &str, mesh: &relief_mesh::Mesh, resolution: u32, views: &[(f32, f32)], bounds: impl Fn(Variant) -> (f64, f64)) {
     let gpu = gpu();
     let object = bake_mesh(mesh, resolution);
     let mut r = Renderer::new(&gpu);
     r.add_relief(object, Mat4::IDENTITY).unwrap();
     r.add_mesh(mesh, Mat4::IDENTITY);
     let target = Target::new(&gpu, 192, 192, false).unwrap();
-    for (i, (az, el)) in [(0.0, 0.0), (35.0, 25.0), (120.0, -30.0), (210.0, 60.0), (300.0, 10.0)]
-        .into_iter()
-        .enumerate()
-    {
+    for (i, &(az, el)) in views.iter().enumerate() {
         for variant in [Variant::TwoPass, Variant::OnePass] {
             let mut spec = FrameSpec::new(orbit(&r, az, el));
             spec.variant = variant;
@@ -78,6 +76,7 @@ fn relief_against_mesh(name: &str, mesh: &relief_mesh::Mesh, resolution: u32, mi
                 "{name} view {i} ({az}, {el}) {variant}: PSNR {:.1} dB, IoU {:.4}",
                 c.psnr_db, c.coverage_iou
             );
+            let (min_psnr_db, min_iou) = bounds(variant);
             assert!(
                 c.psnr_db >= min_psnr_db,
                 "{name} view {i} {variant}: PSNR {:.2} dB < {min_psnr_db}",
@@ -90,6 +89,13 @@ fn relief_against_mesh(name: &str, mesh: &relief_mesh::Mesh, resolution: u32, mi
             );
         }
     }
+}
+
+/// [`views_against_mesh`] from five views spread around the object, one bound for both
+/// variants.
+fn relief_against_mesh(name: &str, mesh: &relief_mesh::Mesh, resolution: u32, min_psnr_db: f64, min_iou: f64) {
+    let views = [(0.0, 0.0), (35.0, 25.0), (120.0, -30.0), (210.0, 60.0), (300.0, 10.0)];
+    views_against_mesh(name, mesh, resolution, &views, |_| (min_psnr_db, min_iou));
 }
 
 const MIN_IOU: f64 = 0.95;
@@ -124,34 +130,13 @@ fn relief_of_a_torus_matches_the_mesh_render_up_to_disocclusion() {
 /// views; 47-56 dB with empty taps).
 #[test]
 fn silhouettes_at_the_targets_edges_are_not_stretched() {
-    let gpu = gpu();
-    let mesh = cuboid(
-        DVec3::new(-0.5, -0.4, -0.6),
-        DVec3::new(0.5, 0.4, 0.6),
-        Vec4::new(0.8, 0.5, 0.3, 1.0),
-    );
-    let object = bake_mesh(&mesh, 96);
-    let mut r = Renderer::new(&gpu);
-    r.add_relief(object, Mat4::IDENTITY).unwrap();
-    r.add_mesh(&mesh, Mat4::IDENTITY);
-    let target = Target::new(&gpu, 192, 192, false).unwrap();
-    for (az, el) in [(40.0, 30.0), (180.0, -45.0), (250.0, 10.0)] {
-        for variant in [Variant::TwoPass, Variant::OnePass] {
-            let mut spec = FrameSpec::new(orbit(&r, az, el));
-            spec.variant = variant;
-            let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
-            let c = compare(&relief, &mesh_img);
-            keep_diff(&format!("box_edges_{az}_{el}_{variant}"), &relief, &mesh_img);
-            eprintln!(
-                "box edges ({az}, {el}) {variant}: PSNR {:.1} dB, IoU {:.4}",
-                c.psnr_db, c.coverage_iou
-            );
-            // Measured IoU 0.985-0.991: the edge lands on a target texel centre, up to half a
-            // texel from the true edge either way.
-            assert!(c.psnr_db >= 42.0, "({az}, {el}) {variant}: PSNR {:.2} dB < 42", c.psnr_db);
-            assert!(c.coverage_iou >= 0.98, "({az}, {el}) {variant}: IoU {:.4} < 0.98", c.coverage_iou);
-        }
-    }
+    let color = Vec4::new(0.8, 0.5, 0.3, 1.0);
+    let mesh = cuboid(DVec3::new(-0.5, -0.4, -0.6), DVec3::new(0.5, 0.4, 0.6), color);
+    // Measured IoU 0.985-0.991: the edge lands on a target texel centre, up to half a texel
+    // from the true edge either way.
+    views_against_mesh("box_edges", &mesh, 96, &[(40.0, 30.0), (180.0, -45.0), (250.0, 10.0)], |_| {
+        (42.0, 0.98)
+    });
 }
 
 /// Seen obliquely from near, deep samples of a face slide far toward the epipole, and the
@@ -159,7 +144,6 @@ fn silhouettes_at_the_targets_edges_are_not_stretched() {
 /// must not be clipped there: the fragments carry the depth of the relief points they show.
 #[test]
 fn oblique_near_views_are_not_cut_by_the_near_plane() {
-    let gpu = gpu();
     // A body, a neck and a head in front of the body (+z): seen from below at 45 degrees,
     // the bottom face shows the head's underside, deep in it, and warps it far toward the
     // eye.
@@ -167,32 +151,11 @@ fn oblique_near_views_are_not_cut_by_the_near_plane() {
     let mut mesh = cuboid(DVec3::new(-0.4, -0.5, -1.0), DVec3::new(0.4, 0.1, 0.3), color);
     mesh.append(cuboid(DVec3::new(-0.15, 0.1, 0.15), DVec3::new(0.15, 0.6, 0.45), color));
     mesh.append(cuboid(DVec3::new(-0.35, 0.5, 0.3), DVec3::new(0.35, 1.0, 1.0), color));
-    let object = bake_mesh(&mesh, 128);
-    let mut r = Renderer::new(&gpu);
-    r.add_relief(object, Mat4::IDENTITY).unwrap();
-    r.add_mesh(&mesh, Mat4::IDENTITY);
-    let target = Target::new(&gpu, 192, 192, false).unwrap();
-    for (az, el) in [(0.0, -45.0), (30.0, -40.0), (-30.0, -50.0)] {
-        for variant in [Variant::TwoPass, Variant::OnePass] {
-            let mut spec = FrameSpec::new(orbit(&r, az, el));
-            spec.variant = variant;
-            let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
-            let c = compare(&relief, &mesh_img);
-            keep_diff(&format!("near_plane_{az}_{el}_{variant}"), &relief, &mesh_img);
-            eprintln!(
-                "near plane ({az}, {el}) {variant}: PSNR {:.1} dB, IoU {:.4}",
-                c.psnr_db, c.coverage_iou
-            );
-            // Measured 0.93-0.98 (two-pass: rubber sheets under the head); with the quad cut
-            // at the near plane, 0.66 from (0, -45).
-            let min_iou = 0.9;
-            assert!(
-                c.coverage_iou >= min_iou,
-                "({az}, {el}) {variant}: IoU {:.4} < {min_iou}",
-                c.coverage_iou
-            );
-        }
-    }
+    // Measured IoU 0.93-0.98 (two-pass: rubber sheets under the head); with the quad cut at
+    // the near plane, 0.66 from (0, -45). PSNR is over the common pixels: not the point here.
+    views_against_mesh("near_plane", &mesh, 128, &[(0.0, -45.0), (30.0, -40.0), (-30.0, -50.0)], |_| {
+        (20.0, 0.9)
+    });
 }
 
 #[test]
