@@ -27,6 +27,8 @@ pub(crate) struct FaceRaw {
     pub bitangent: [f32; 4],
     pub normal: [f32; 4],
     pub params: [f32; 4],
+    /// The drawn part of the target, in target texels: x0, y0, x1, y1 (exclusive).
+    pub texel_rect: [f32; 4],
 }
 
 pub(crate) struct FaceSet {
@@ -194,11 +196,14 @@ impl ReliefGpu {
         (eye - b.min).min_element() >= 0.0 && (b.max() - eye).min_element() >= 0.0
     }
 
-    fn face_raw(&self, fg: &FaceGpu, w: &WarpedFace) -> FaceRaw {
+    /// `rect`: the target texels to draw, [`covered_rect`].
+    fn face_raw(&self, fg: &FaceGpu, w: &WarpedFace, rect: [u32; 4]) -> FaceRaw {
         let fr = &fg.frame;
-        let corner = fr.origin + w.origin_u * fr.a + w.origin_v * fr.b;
-        let edge_u = w.width * fr.a;
-        let edge_v = w.height * fr.b;
+        let (tw, th) = (w.target_width.max(1) as f64, w.target_height.max(1) as f64);
+        let (su, sv) = (w.width / tw, w.height / th);
+        let corner = fr.origin + (w.origin_u + rect[0] as f64 * su) * fr.a + (w.origin_v + rect[1] as f64 * sv) * fr.b;
+        let edge_u = (rect[2] - rect[0]) as f64 * su * fr.a;
+        let edge_v = (rect[3] - rect[1]) as f64 * sv * fr.b;
         // World-space tangent frame (rigid or uniformly scaled model matrices).
         let lin = Mat3::from_mat4(self.model);
         let (t, b, n) = fr.tangent_frame();
@@ -217,8 +222,35 @@ impl ReliefGpu {
                 w.target_height as f32,
                 OBLIQUE_DEPTH_BIAS * (lin * fr.a.as_vec3()).length(),
             ],
+            texel_rect: rect.map(|c| c as f32),
         }
     }
+}
+
+/// The target texels holding any coverage, widened by one texel each side for the bilinear
+/// footprint and clamped to the target: `[x0, y0, x1, y1)`, or `None` if nothing is covered.
+/// The quad is drawn over this rectangle only. The placement bounds every warped sample
+/// conservatively (extreme depths at extreme texels), so the full target can reach far
+/// beyond the samples, and toward the eye such empty parts cover much of the screen.
+fn covered_rect(w: &WarpedFace) -> Option<[u32; 4]> {
+    let (tw, th) = (w.target_width as usize, w.target_height as usize);
+    let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0usize, 0usize);
+    for (y, row) in w.color().chunks_exact(tw.max(1)).enumerate().take(th) {
+        let Some(first) = row.iter().position(|c| c[3] > 0) else { continue };
+        let last = row.iter().rposition(|c| c[3] > 0).unwrap_or(first);
+        x0 = x0.min(first);
+        x1 = x1.max(last + 1);
+        y0 = y0.min(y);
+        y1 = y1.max(y + 1);
+    }
+    (x0 < x1).then(|| {
+        [
+            x0.saturating_sub(1) as u32,
+            y0.saturating_sub(1) as u32,
+            (x1 + 1).min(tw) as u32,
+            (y1 + 1).min(th) as u32,
+        ]
+    })
 }
 
 /// How far (in bake texels, along the view ray) a relief fragment's depth-test depth is
@@ -292,7 +324,8 @@ pub(crate) fn warp_and_upload(
                 },
                 size,
             );
-            queue.write_buffer(&fs.uniform, 0, bytemuck::bytes_of(&relief.face_raw(fg, w)));
+            let Some(rect) = covered_rect(w) else { continue };
+            queue.write_buffer(&fs.uniform, 0, bytemuck::bytes_of(&relief.face_raw(fg, w, rect)));
             out.faces.push((ri, fi));
         }
         out.warp_s += (t1 - t0).as_secs_f64();

@@ -1,7 +1,7 @@
 // A relief face: the quad of one pre-warped face, lit per pixel in the face's tangent space.
 //
-// The quad spans corner + [0,1]·edge_u + [0,1]·edge_v in object space (the placement the
-// warp returned). Each fragment samples the warped colour and normal-depth (bilinear,
+// The quad spans corner + [0,1]·edge_u + [0,1]·edge_v in object space: the part of the
+// placement the warp returned that holds coverage (texel_rect). Each fragment samples the warped colour and normal-depth (bilinear,
 // weighted by coverage; empty texels carry none), and writes the depth of the relief
 // point it shows: X = Ct + (1 + k3·s)(P − Ct), i.e. X_view = (1 + k3·s)·P_view (THEORY.md §4).
 
@@ -16,6 +16,8 @@ struct Face {
     normal: vec4<f32>,
     // k3, target width, target height (texels), oblique depth bias (world units per 1 − n_z).
     params: vec4<f32>,
+    // The part of the target the quad covers, in target texels: x0, y0, x1, y1.
+    texel_rect: vec4<f32>,
 };
 
 @group(1) @binding(0) var<uniform> face: Face;
@@ -52,12 +54,19 @@ fn vs(@builtin(vertex_index) index: u32) -> VOut {
     var o: VOut;
     o.clip = globals.view_proj * vec4<f32>(world, 1.0);
     // The fragment writes the depth of the relief point it shows, so the quad's own depth
-    // only decides clipping. Keep it between the planes: the quad reaches beyond the box
-    // where deep samples slid toward the epipole, possibly nearer than the near plane (eye
-    // close to a face at an oblique angle) or beyond the far plane, and must not be cut
-    // there. Points behind the eye (w < 0) are still clipped.
-    o.clip.z = 0.5 * o.clip.w;
-    o.texel = st * face.params.yz;
+    // only decides clipping. A quad point P showing relief point X at depth s has view depth
+    // depth(X) / (1 + k3·s) (k3 ≥ 0 for an eye outside the box), so where X is beyond the
+    // near plane, P is beyond near / (1 + k3), and never beyond X. Deep samples slide toward
+    // the epipole and put P nearer than the near plane (eye close to a face at an oblique
+    // angle): clip the quad at near / (1 + k3) and far instead, which keeps every such P and
+    // still cuts the empty parts of the quad that reach toward the eye.
+    let r = globals.proj[2][2];
+    let rn = globals.proj[3][2];
+    let near = rn / r;
+    let far = rn / (1.0 + r);
+    let near_quad = near / (1.0 + max(face.params.x, 0.0));
+    o.clip.z = (o.clip.w - near_quad) * far / (far - near_quad);
+    o.texel = mix(face.texel_rect.xy, face.texel_rect.zw, st);
     o.view_pos = (globals.view * vec4<f32>(world, 1.0)).xyz;
     o.v_ts = to_tangent(globals.eye.xyz - world);
     o.l0 = light_ts(0u, world);
