@@ -150,6 +150,9 @@ fn run(cmd: &mut Command) -> Result<std::process::Output> {
     Ok(out)
 }
 
+/// The pre-warp variant the demo draws: the most accurate CPU variant (docs/results).
+const DEMO_VARIANT: &str = "one-pass";
+
 /// Composite an RGBA render (alpha = coverage) over a flat grey.
 fn over_grey(img: &image::RgbaImage) -> image::RgbaImage {
     let mut out = img.clone();
@@ -181,6 +184,7 @@ pub fn render_demo(relief: &Path, asset: &Path, model: &Path, texture: &Path, ou
             .arg("render")
             .arg(asset)
             .arg(format!("--orbit={az},{el}"))
+            .args(["--variant", DEMO_VARIANT])
             .args(["--size", &format!("{size}x{size}"), "--json", "--mesh"])
             .arg(model)
             .arg("--mesh-texture")
@@ -223,6 +227,7 @@ pub fn render_demo(relief: &Path, asset: &Path, model: &Path, texture: &Path, ou
             .arg("render")
             .arg(asset)
             .arg(format!("--orbit={az},20"))
+            .args(["--variant", DEMO_VARIANT])
             .args(["--size", &format!("{gif_size}x{gif_size}"), "-o"])
             .arg(&png))?;
         let img = over_grey(&image::open(&png)?.to_rgba8());
