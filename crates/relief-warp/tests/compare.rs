@@ -8,26 +8,21 @@ use relief_core::glam::DVec3;
 use relief_core::{Face, FaceFrame, ReliefTexture};
 use relief_warp::{Variant, WarpOptions, Warper};
 
-fn tracked() -> Warper {
-    Warper::with_options(WarpOptions {
+fn tracked_options() -> WarpOptions {
+    WarpOptions {
         track_source: true,
         ..WarpOptions::default()
-    })
+    }
 }
 
-/// The references for [`check`]: with the default rules (those of one-pass), and with the
-/// two-pass variants' rules: depth-only tears (`join_sine` 0: they do not read normals to
-/// join steep steps) and no feathered silhouettes.
+fn tracked() -> Warper {
+    Warper::with_options(tracked_options())
+}
+
+/// The references for [`check`]: with one-pass's rules, and with the two-pass variants'
+/// ([`rules_of`]).
 fn references() -> [Warper; 2] {
-    [
-        tracked(),
-        Warper::with_options(WarpOptions {
-            track_source: true,
-            join_sine: 0.0,
-            feather_edges: false,
-            ..WarpOptions::default()
-        }),
-    ]
+    [Variant::OnePass, Variant::TwoPass].map(|v| Warper::with_options(rules_of(v, tracked_options())))
 }
 
 /// Bounds: (min IoU, max fraction > 1 texel off, max crack fraction, max mean colour
@@ -57,14 +52,12 @@ fn check(
     fails: &mut Vec<String>,
 ) {
     let [joined, depth_only] = rw;
-    let joined = joined.warp(frame, tex, e, Variant::Reference).unwrap();
-    let depth_only = depth_only.warp(frame, tex, e, Variant::Reference).unwrap();
+    let refs = [
+        joined.warp(frame, tex, e, Variant::Reference).unwrap(),
+        depth_only.warp(frame, tex, e, Variant::Reference).unwrap(),
+    ];
     for v in Variant::ALL {
-        let r = if matches!(v, Variant::OnePass | Variant::Reference) {
-            joined
-        } else {
-            depth_only
-        };
+        let r = refs[two_pass_rules(v) as usize];
         let w = vw.warp(frame, tex, e, v).unwrap();
         let d = diff(r, w, frame.depth_extent() / frame.a.length());
         println!(

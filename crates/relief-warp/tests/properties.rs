@@ -2,6 +2,9 @@
 //! infinity, no panic, no out-of-bounds write, and no crack beyond a stated bound where the
 //! exact reference has coverage.
 
+mod common;
+
+use common::{rules_of, two_pass_rules};
 use proptest::prelude::*;
 use relief_core::glam::DVec3;
 use relief_core::{Face, FaceFrame, ReliefBox, ReliefTexture};
@@ -147,10 +150,14 @@ proptest! {
         let centre = frame.point(frame.width as f64 / 2.0, frame.height as f64 / 2.0, 0.0);
         let sin_el = (eye - centre).dot(frame.normal) / (eye - centre).length().max(1e-300);
         let opts = WarpOptions { track_source: true, ..WarpOptions::default() };
-        let mut reference = Warper::with_options(opts);
-        let r = reference.warp(&frame, &tex, eye, Variant::Reference).ok().map(|r| r.color().iter().map(|c| c[3] > 0).collect::<Vec<_>>());
+        // One reference per set of rules (common::rules_of): one-pass's, the two-pass variants'.
+        let refs = [Variant::OnePass, Variant::TwoPass].map(|rules| {
+            let mut reference = Warper::with_options(rules_of(rules, opts));
+            reference.warp(&frame, &tex, eye, Variant::Reference).ok().map(|r| r.color().iter().map(|c| c[3] > 0).collect::<Vec<_>>())
+        });
         let mut w = Warper::with_options(opts);
         for v in Variant::ALL {
+            let r = &refs[two_pass_rules(v) as usize];
             match w.warp(&frame, &tex, eye, v) {
                 Err(_) => prop_assert!(r.is_none(), "{v} skipped where the reference did not"),
                 Ok(out) => {

@@ -3,7 +3,7 @@
 
 use relief_core::glam::DVec3;
 use relief_core::{Face, FaceFrame, ReliefBox, ReliefTexture};
-use relief_warp::WarpedFace;
+use relief_warp::{Variant, WarpOptions, WarpedFace};
 
 /// A depth field on a face: depth `s` and its derivatives per texel `(ds/du, ds/dv)`,
 /// or `None` for an empty texel.
@@ -251,5 +251,26 @@ pub fn diff(r: &WarpedFace, w: &WarpedFace, depth_texels: f64) -> Diff {
         color: col / n,
         depth: dep / n,
         covered: rc,
+    }
+}
+
+/// Whether `v` draws by the two-pass variants' rules: depth-only tears (no normal joins of
+/// steep steps) and no feathered silhouettes. One-pass shares the reference's rules.
+pub fn two_pass_rules(v: Variant) -> bool {
+    !matches!(v, Variant::OnePass | Variant::Reference)
+}
+
+/// `base` with the rules `v` draws by, for the reference `v` is checked against: a
+/// reference with other rules differs by design, and feathering also grows its target by a
+/// texel per side, so texel `k` of one would not be texel `k` of the other.
+pub fn rules_of(v: Variant, base: WarpOptions) -> WarpOptions {
+    if two_pass_rules(v) {
+        WarpOptions {
+            join_sine: 0.0,
+            feather_edges: false,
+            ..base
+        }
+    } else {
+        base
     }
 }
