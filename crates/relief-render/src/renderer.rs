@@ -553,81 +553,59 @@ impl Core {
             ],
             immediate_size: 0,
         });
-        let mesh = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("mesh"),
-            layout: Some(&mesh_layout),
-            vertex: wgpu::VertexState {
-                module: &self.mesh_module,
-                entry_point: Some("vs"),
-                compilation_options: Default::default(),
-                buffers: &[Some(Vertex::layout())],
-            },
-            fragment: Some(wgpu::FragmentState {
-                module: &self.mesh_module,
-                entry_point: Some("fs"),
-                compilation_options: Default::default(),
-                targets: &targets,
-            }),
-            primitive: wgpu::PrimitiveState {
-                topology: wgpu::PrimitiveTopology::TriangleList,
-                cull_mode: None,
-                ..Default::default()
-            },
-            depth_stencil: depth.clone(),
-            multisample: Default::default(),
-            multiview_mask: None,
-            cache: None,
-        });
-        let relief = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("relief"),
-            layout: Some(&relief_layout),
-            vertex: wgpu::VertexState {
-                module: &self.relief_module,
-                entry_point: Some("vs"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            fragment: Some(wgpu::FragmentState {
-                module: &self.relief_module,
-                entry_point: Some("fs"),
-                compilation_options: Default::default(),
-                targets: &targets,
-            }),
-            primitive: wgpu::PrimitiveState {
-                topology: wgpu::PrimitiveTopology::TriangleStrip,
-                cull_mode: None,
-                ..Default::default()
-            },
-            depth_stencil: depth.clone(),
-            multisample: Default::default(),
-            multiview_mask: None,
-            cache: None,
-        });
-        let raymarch = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("raymarch"),
-            layout: Some(&raymarch_layout),
-            vertex: wgpu::VertexState {
-                module: &self.raymarch_module,
-                entry_point: Some("vs"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            fragment: Some(wgpu::FragmentState {
-                module: &self.raymarch_module,
-                entry_point: Some("fs"),
-                compilation_options: Default::default(),
-                targets: &targets,
-            }),
-            primitive: wgpu::PrimitiveState {
-                topology: wgpu::PrimitiveTopology::TriangleList,
-                cull_mode: None,
-                ..Default::default()
-            },
-            depth_stencil: depth,
-            multisample: Default::default(),
-            multiview_mask: None,
-            cache: None,
-        });
+        // The three pipelines differ only in these; same targets, depth test, no culling.
+        let pipeline = |label: &str,
+                        layout: &wgpu::PipelineLayout,
+                        module: &wgpu::ShaderModule,
+                        buffers: &[Option<wgpu::VertexBufferLayout<'_>>],
+                        topology: wgpu::PrimitiveTopology| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(layout),
+                vertex: wgpu::VertexState {
+                    module,
+                    entry_point: Some("vs"),
+                    compilation_options: Default::default(),
+                    buffers,
+                },
+                fragment: Some(wgpu::FragmentState {
+                    module,
+                    entry_point: Some("fs"),
+                    compilation_options: Default::default(),
+                    targets: &targets,
+                }),
+                primitive: wgpu::PrimitiveState {
+                    topology,
+                    cull_mode: None,
+                    ..Default::default()
+                },
+                depth_stencil: depth.clone(),
+                multisample: Default::default(),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let mesh = pipeline(
+            "mesh",
+            &mesh_layout,
+            &self.mesh_module,
+            &[Some(Vertex::layout())],
+            wgpu::PrimitiveTopology::TriangleList,
+        );
+        let relief = pipeline(
+            "relief",
+            &relief_layout,
+            &self.relief_module,
+            &[],
+            wgpu::PrimitiveTopology::TriangleStrip,
+        );
+        let raymarch = pipeline(
+            "raymarch",
+            &raymarch_layout,
+            &self.raymarch_module,
+            &[],
+            wgpu::PrimitiveTopology::TriangleList,
+        );
         self.pipelines.push(Pipelines {
             key: (format, gbuffer),
             mesh,

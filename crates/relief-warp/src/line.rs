@@ -1132,6 +1132,22 @@ mod tests {
     use super::*;
     use crate::buffers::Plane;
 
+    /// Every field of a staged sample, bit for bit (NaN-safe equality).
+    #[allow(clippy::type_complexity)]
+    fn sample_bits(s: &Sample) -> (u32, u32, u32, u32, i32, bool, [u32; 4], u32, [u32; 2]) {
+        (
+            s.pos.to_bits(),
+            s.s.to_bits(),
+            s.d.to_bits(),
+            s.a.to_bits(),
+            s.e,
+            s.ok,
+            s.nd.map(f32::to_bits),
+            s.col,
+            s.uv.map(f32::to_bits),
+        )
+    }
+
     /// `blend3` and `floor_small` against their plain definitions, on edge cases too.
     #[test]
     fn helpers_match_definitions() {
@@ -1307,38 +1323,22 @@ mod tests {
                         }
                     }
                     for k in 0..n {
-                        let bits = |s: &Sample| {
-                            (
-                                s.pos.to_bits(),
-                                s.s.to_bits(),
-                                s.d.to_bits(),
-                                s.a.to_bits(),
-                                s.e,
-                                s.ok,
-                                s.nd.map(f32::to_bits),
-                                s.col,
-                                s.uv.map(f32::to_bits),
-                            )
-                        };
-                        assert_eq!(bits(&s8.get(k, 5)), bits(&c8.get(k, 5)), "stage8 texel {k}, forward {forward}");
+                        assert_eq!(
+                            sample_bits(&s8.get(k, 5)),
+                            sample_bits(&c8.get(k, 5)),
+                            "stage8 texel {k}, forward {forward}"
+                        );
                     }
                 }
                 for k in 0..n {
                     let (p, q) = (a.get(k, k as u32), b.get(k, k as u32));
-                    let bits = |s: &Sample| {
-                        (
-                            s.pos.to_bits(),
-                            s.s.to_bits(),
-                            s.d.to_bits(),
-                            s.a.to_bits(),
-                            s.e,
-                            s.ok,
-                            s.nd.map(f32::to_bits),
-                            s.col,
-                            s.uv.map(f32::to_bits),
-                        )
-                    };
-                    assert_eq!(bits(&p), bits(&q), "texel {k}, {:?}, {:?}, forward {forward}", nd[k], color[k]);
+                    assert_eq!(
+                        sample_bits(&p),
+                        sample_bits(&q),
+                        "texel {k}, {:?}, {:?}, forward {forward}",
+                        nd[k],
+                        color[k]
+                    );
                 }
             }
         }

@@ -38,28 +38,7 @@ unsafe fn load(st: &Stage, k: usize, exact: bool, aux: bool) -> Lanes {
             _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(ok8 as i64)),
             _mm256_setzero_si256(),
         ));
-        let ndp = st.nd.as_ptr().add(k) as *const f32;
-        let r = [
-            _mm256_loadu_ps(ndp),
-            _mm256_loadu_ps(ndp.add(8)),
-            _mm256_loadu_ps(ndp.add(16)),
-            _mm256_loadu_ps(ndp.add(24)),
-        ];
-        // [nd0, nd4], [nd1, nd5], [nd2, nd6], [nd3, nd7], then a 4 × 4 transpose per half.
-        let a0 = _mm256_permute2f128_ps::<0x20>(r[0], r[2]);
-        let a1 = _mm256_permute2f128_ps::<0x31>(r[0], r[2]);
-        let a2 = _mm256_permute2f128_ps::<0x20>(r[1], r[3]);
-        let a3 = _mm256_permute2f128_ps::<0x31>(r[1], r[3]);
-        let t0 = _mm256_unpacklo_ps(a0, a1);
-        let t1 = _mm256_unpacklo_ps(a2, a3);
-        let t2 = _mm256_unpackhi_ps(a0, a1);
-        let t3 = _mm256_unpackhi_ps(a2, a3);
-        let n = [
-            _mm256_shuffle_ps::<0x44>(t0, t1),
-            _mm256_shuffle_ps::<0xEE>(t0, t1),
-            _mm256_shuffle_ps::<0x44>(t2, t3),
-            _mm256_shuffle_ps::<0xEE>(t2, t3),
-        ];
+        let n = soa(st.nd.as_ptr().add(k));
         Lanes {
             pos: f(&st.pos),
             s: f(&st.s),
@@ -100,6 +79,40 @@ unsafe fn store(st: &mut Stage, k: usize, p: &Lanes, exact: bool, aux: bool) {
             st.nd[k + j] = *v;
         }
     }
+}
+
+/// Eight texels of four channels at `p` to four lanes-of-eight channels (the inverse of
+/// [`aos`]).
+///
+/// # Safety
+/// `p..p + 8` is readable.
+#[target_feature(enable = "avx2")]
+unsafe fn soa(p: *const [f32; 4]) -> [__m256; 4] {
+    let p = p as *const f32;
+    // SAFETY: 32 floats from `p`, readable by the contract.
+    let r = unsafe {
+        [
+            _mm256_loadu_ps(p),
+            _mm256_loadu_ps(p.add(8)),
+            _mm256_loadu_ps(p.add(16)),
+            _mm256_loadu_ps(p.add(24)),
+        ]
+    };
+    // [t0, t4], [t1, t5], [t2, t6], [t3, t7], then a 4 × 4 transpose per half.
+    let a0 = _mm256_permute2f128_ps::<0x20>(r[0], r[2]);
+    let a1 = _mm256_permute2f128_ps::<0x31>(r[0], r[2]);
+    let a2 = _mm256_permute2f128_ps::<0x20>(r[1], r[3]);
+    let a3 = _mm256_permute2f128_ps::<0x31>(r[1], r[3]);
+    let t0 = _mm256_unpacklo_ps(a0, a1);
+    let t1 = _mm256_unpacklo_ps(a2, a3);
+    let t2 = _mm256_unpackhi_ps(a0, a1);
+    let t3 = _mm256_unpackhi_ps(a2, a3);
+    [
+        _mm256_shuffle_ps::<0x44>(t0, t1),
+        _mm256_shuffle_ps::<0xEE>(t0, t1),
+        _mm256_shuffle_ps::<0x44>(t2, t3),
+        _mm256_shuffle_ps::<0xEE>(t2, t3),
+    ]
 }
 
 /// Four lanes-of-eight channels back to eight texels of four channels.
@@ -416,27 +429,7 @@ impl<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const A
         // SAFETY: loads of texels idx..idx + 8 and stores to slots k..k + 8, in bounds by the
         // contract.
         unsafe {
-            let ndp = self.src.nd.as_ptr().add(idx) as *const f32;
-            let r = [
-                _mm256_loadu_ps(ndp),
-                _mm256_loadu_ps(ndp.add(8)),
-                _mm256_loadu_ps(ndp.add(16)),
-                _mm256_loadu_ps(ndp.add(24)),
-            ];
-            let a0 = _mm256_permute2f128_ps::<0x20>(r[0], r[2]);
-            let a1 = _mm256_permute2f128_ps::<0x31>(r[0], r[2]);
-            let a2 = _mm256_permute2f128_ps::<0x20>(r[1], r[3]);
-            let a3 = _mm256_permute2f128_ps::<0x31>(r[1], r[3]);
-            let t0 = _mm256_unpacklo_ps(a0, a1);
-            let t1 = _mm256_unpacklo_ps(a2, a3);
-            let t2 = _mm256_unpackhi_ps(a0, a1);
-            let t3 = _mm256_unpackhi_ps(a2, a3);
-            let (x, y, z, w) = (
-                _mm256_shuffle_ps::<0x44>(t0, t1),
-                _mm256_shuffle_ps::<0xEE>(t0, t1),
-                _mm256_shuffle_ps::<0x44>(t2, t3),
-                _mm256_shuffle_ps::<0xEE>(t2, t3),
-            );
+            let [x, y, z, w] = soa(self.src.nd.as_ptr().add(idx));
             let (zero, one) = (_mm256_setzero_ps(), _mm256_set1_ps(1.0));
             let fin_w = finite(w);
             let s = select(fin_w, clamp(w, zero, one), one);

@@ -126,6 +126,20 @@ pub(crate) fn ghost_depth(tex: &ReliefTexture, i: i64, j: i64) -> Option<f32> {
     best
 }
 
+/// Whether the texel `(i, j)` has no covered 4-neighbour: a covered one is then splatted as
+/// well as drawn in its ghost cells, or it would stay under half coverage everywhere.
+#[cold]
+pub(crate) fn isolated(tex: &ReliefTexture, i: i64, j: i64) -> bool {
+    let (w, h) = (tex.width as i64, tex.height as i64);
+    let real = |i: i64, j: i64| {
+        (0..w).contains(&i) && (0..h).contains(&j) && {
+            let k = (j * w + i) as usize;
+            covered(tex.color[k], tex.normal_depth[k])
+        }
+    };
+    !(real(i - 1, j) || real(i + 1, j) || real(i, j - 1) || real(i, j + 1))
+}
+
 /// The texels one step outside a `w × h` texture, stored after its `w·h` texels: the row
 /// above (`i` from −1 to `w`), the row below, then the columns left and right.
 fn frame_len(w: usize, h: usize) -> usize {
@@ -426,13 +440,6 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
         self.prep[idx].ok.then_some(idx)
     }
 
-    /// Whether the covered texel `(i, j)` has no covered 4-neighbour.
-    #[cold]
-    fn isolated(&self, i: i64, j: i64) -> bool {
-        let real = |i: i64, j: i64| self.texel(i, j).is_some_and(|k| !self.prep[k].ghost);
-        !(real(i - 1, j) || real(i + 1, j) || real(i, j - 1) || real(i, j + 1))
-    }
-
     #[inline(always)]
     fn attrs(&self, idx: usize) -> Attrs {
         let (w, h) = (self.tex.width as usize, self.tex.height as usize);
@@ -504,7 +511,7 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
             // under half coverage at every target texel centre: splat it as before.
             for (n, k) in c.iter().enumerate() {
                 let k = k.unwrap_or(0);
-                if !g(k) && self.isolated(i + (n & 1) as i64, j + (n >> 1) as i64) {
+                if !g(k) && isolated(self.tex, i + (n & 1) as i64, j + (n >> 1) as i64) {
                     self.splat(k, clip);
                 }
             }

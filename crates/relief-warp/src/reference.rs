@@ -16,7 +16,7 @@ use crate::buffers::{Plane, SharedPlane};
 use crate::coefficients::Coefficients;
 use crate::joins::Joins;
 use crate::line::{blend3, clean_depth, covered, load_attrs, Attrs};
-use crate::one_pass::ghost_prep;
+use crate::one_pass::{ghost_prep, isolated};
 use crate::target::Placement;
 
 pub(crate) struct Reference<'a> {
@@ -69,18 +69,6 @@ impl Reference<'_> {
         })
     }
 
-    /// Whether the covered texel `(i, j)` has no covered 4-neighbour.
-    fn isolated(&self, i: i64, j: i64) -> bool {
-        let (w, h) = (self.tex.width as i64, self.tex.height as i64);
-        let real = |i: i64, j: i64| {
-            (0..w).contains(&i) && (0..h).contains(&j) && {
-                let k = (j * w + i) as usize;
-                covered(self.tex.color[k], self.tex.normal_depth[k])
-            }
-        };
-        !(real(i - 1, j) || real(i + 1, j) || real(i, j - 1) || real(i, j + 1))
-    }
-
     /// Render into `dst` (already sized and cleared) using `zbuf` as scratch.
     pub fn run(&self, dst: &mut Plane, zbuf: &mut Vec<f32>) {
         let (tw, th) = (dst.w, dst.h);
@@ -107,10 +95,7 @@ impl Reference<'_> {
                 };
                 if !valid {
                     for v in c.iter().flatten().filter(|v| !v.ghost) {
-                        let (x, y) = ((v.x + 0.5).floor(), (v.y + 0.5).floor());
-                        if x >= 0.0 && y >= 0.0 && x < tw as f64 && y < th as f64 {
-                            depth_write(&out, zbuf, y as usize * tw + x as usize, &v.a);
-                        }
+                        splat(v, &out, zbuf, (tw, th));
                     }
                     continue;
                 }
@@ -119,11 +104,8 @@ impl Reference<'_> {
                 if soft {
                     // As one-pass: a texel with no covered 4-neighbour is also splatted.
                     for (n, v) in v.iter().enumerate() {
-                        if !v.ghost && self.isolated(i + (n & 1) as i64, j + (n >> 1) as i64) {
-                            let (x, y) = ((v.x + 0.5).floor(), (v.y + 0.5).floor());
-                            if x >= 0.0 && y >= 0.0 && x < tw as f64 && y < th as f64 {
-                                depth_write(&out, zbuf, y as usize * tw + x as usize, &v.a);
-                            }
+                        if !v.ghost && isolated(self.tex, i + (n & 1) as i64, j + (n >> 1) as i64) {
+                            splat(v, &out, zbuf, (tw, th));
                         }
                     }
                 }
@@ -187,6 +169,14 @@ impl Reference<'_> {
                 }
             }
         }
+    }
+}
+
+/// A covered corner into the target texel containing it, depth-tested.
+fn splat(v: &Vertex, out: &SharedPlane<'_>, zbuf: &mut [f32], (tw, th): (usize, usize)) {
+    let (x, y) = ((v.x + 0.5).floor(), (v.y + 0.5).floor());
+    if x >= 0.0 && y >= 0.0 && x < tw as f64 && y < th as f64 {
+        depth_write(out, zbuf, y as usize * tw + x as usize, &v.a);
     }
 }
 
