@@ -45,10 +45,17 @@ pub(crate) struct FaceGpu {
 }
 
 impl FaceGpu {
-    /// A face is visible iff the (object-space) eye is on its outward side: n·(Ct − p) > 0
-    /// (at most three faces).
+    /// The face plane is visible iff the (object-space) eye is on its outward side:
+    /// n·(Ct − p) > 0 (at most three faces).
     pub fn visible_from(&self, eye: DVec3) -> bool {
         self.frame.normal.dot(eye - self.frame.origin) > 0.0
+    }
+
+    /// Some of the face's relief may be seen: the eye is on the outward side of the box's
+    /// opposite side, the face's deepest plane. Behind the face plane itself, the warp moves
+    /// to an inner plane and draws the relief beyond the eye (`WarpOptions::inner_planes`).
+    pub fn relief_may_show(&self, eye: DVec3) -> bool {
+        self.frame.normal.dot(eye - self.frame.origin) > -self.frame.depth_extent()
     }
 }
 
@@ -175,7 +182,7 @@ impl ReliefGpu {
     }
 
     /// The eye in object space, or `None` (with a warning) when it is not finite; warns when
-    /// it is inside the box (then no face is visible).
+    /// it is inside the box.
     pub fn object_eye(&self, ri: usize, eye_world: Vec3, warnings: &mut Vec<String>) -> Option<DVec3> {
         let eye = self.inverse.transform_point3(eye_world).as_dvec3();
         if !eye.is_finite() {
@@ -184,7 +191,7 @@ impl ReliefGpu {
         }
         if self.eye_inside(eye) {
             warnings.push(format!(
-                "relief object {ri}: the eye is inside its box; relief faces are only seen from outside, so none of its faces is drawn"
+                "relief object {ri}: the eye is inside its box; each face shows only the relief beyond the eye, so surfaces near the eye may be missing"
             ));
         }
         Some(eye)
@@ -197,8 +204,9 @@ impl ReliefGpu {
     }
 
     /// `rect`: the target texels to draw, [`covered_rect`].
-    fn face_raw(&self, fg: &FaceGpu, w: &WarpedFace, rect: [u32; 4]) -> FaceRaw {
-        let fr = &fg.frame;
+    fn face_raw(&self, w: &WarpedFace, rect: [u32; 4]) -> FaceRaw {
+        // The plane the warp wrote into: the face's, or an inner one.
+        let fr = &w.frame;
         let (tw, th) = (w.target_width.max(1) as f64, w.target_height.max(1) as f64);
         let (su, sv) = (w.width / tw, w.height / th);
         let corner = fr.origin + (w.origin_u + rect[0] as f64 * su) * fr.a + (w.origin_v + rect[1] as f64 * sv) * fr.b;
@@ -275,8 +283,8 @@ pub(crate) fn warp_and_upload(
     out.warnings.clear();
     out.warp_s = 0.0;
     out.upload_s = 0.0;
-    let mut inputs = Vec::with_capacity(3);
-    let mut visible = Vec::with_capacity(3);
+    let mut inputs = Vec::with_capacity(6);
+    let mut visible = Vec::with_capacity(6);
     for (ri, (relief, warper)) in reliefs.iter().zip(warpers.iter_mut()).enumerate() {
         let Some(eye) = relief.object_eye(ri, eye_world, &mut out.warnings) else {
             continue;
@@ -284,14 +292,14 @@ pub(crate) fn warp_and_upload(
         visible.clear();
         inputs.clear();
         for (fi, fg) in relief.faces.iter().enumerate() {
-            if fg.visible_from(eye) {
+            inputs.push((&fg.frame, &relief.object.faces[&fg.face]));
+            if fg.relief_may_show(eye) {
                 visible.push(fi);
-                inputs.push((&fg.frame, &relief.object.faces[&fg.face]));
             }
         }
         let t0 = Instant::now();
         let results: Vec<Option<&WarpedFace>> = warper
-            .warp_faces(&inputs, eye, variant)
+            .warp_object(&inputs, &visible, eye, variant)
             .map(|r| r.ok().filter(|w| !w.is_empty()))
             .collect();
         let t1 = Instant::now();
@@ -325,7 +333,7 @@ pub(crate) fn warp_and_upload(
                 size,
             );
             let Some(rect) = covered_rect(w) else { continue };
-            queue.write_buffer(&fs.uniform, 0, bytemuck::bytes_of(&relief.face_raw(fg, w, rect)));
+            queue.write_buffer(&fs.uniform, 0, bytemuck::bytes_of(&relief.face_raw(w, rect)));
             out.faces.push((ri, fi));
         }
         out.warp_s += (t1 - t0).as_secs_f64();

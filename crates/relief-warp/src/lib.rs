@@ -22,7 +22,7 @@
 //! let eye = DVec3::new(0.3, 0.2, 4.0);
 //! let warped = warper.warp(&frame, &tex, eye, Variant::TwoPass).unwrap();
 //! // Upload warped.color() and warped.normal_depth() (target_width × target_height, row
-//! // major) and draw the quad warped.quad(&frame).
+//! // major) and draw the quad warped.quad() (in the plane warped.frame).
 //! assert!(!warped.is_empty());
 //! ```
 //!
@@ -42,12 +42,14 @@
 
 mod buffers;
 mod coefficients;
+mod inner;
 mod joins;
 mod line;
 mod map;
 mod one_pass;
 mod order;
 mod reference;
+mod skins;
 mod sse;
 mod target;
 mod two_pass;
@@ -58,6 +60,7 @@ pub use coefficients::{Coefficients, Skip, EDGE_ON_MARGIN};
 #[doc(hidden)]
 pub use line::set_scalar_only;
 pub use map::LUT_LEVELS;
+pub use skins::CARVE_TOLERANCE;
 pub use target::{GUARD, MAX_SCALE};
 pub use variant::{UnknownVariant, Variant};
 pub use warper::{WarpOptions, WarpedFace, Warper};

@@ -25,6 +25,7 @@ use crate::line::{blend3, clean_depth, covered, load_attrs, Attrs};
 #[cfg(not(target_arch = "x86_64"))]
 use crate::line::{ceil_small, floor_small};
 use crate::map::{AxisMap, PosFn};
+use crate::skins::Skins;
 use relief_core::ReliefTexture;
 
 /// `min`/`max` as one `minss`/`maxss`: equal to `f32::min`/`max` unless the receiver is NaN,
@@ -78,6 +79,8 @@ pub(crate) struct OnePass<'a, const TRACK: bool> {
     pub tw: usize,
     pub th: usize,
     pub joins: Joins,
+    /// Draw torn cells as carved skins ([`crate::skins`]).
+    pub skins: Option<&'a Skins<'a>>,
 }
 
 /// A texel prepared once per frame for the four cells that share it: coverage, and the
@@ -503,6 +506,11 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
                     self.splat(idx, clip);
                 }
             }
+            if let (Some(sk), [Some(a), Some(b), Some(cc), Some(d)]) = (self.skins, c) {
+                if !(g(a) || g(b) || g(cc) || g(d)) {
+                    self.skin_cell(sk, i, j, [a, b, cc, d], clip);
+                }
+            }
             return;
         }
         let soft = c.into_iter().flatten().any(g);
@@ -526,6 +534,70 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
         let at = [self.attrs(a), self.attrs(b), self.attrs(cc), self.attrs(d)];
         self.triangle([p[0], p[1], p[3]], [&at[0], &at[1], &at[3]], clip, soft);
         self.triangle([p[0], p[3], p[2]], [&at[0], &at[3], &at[2]], clip, soft);
+    }
+
+    /// A torn cell with four covered corners drawn as a skin ([`crate::skins`]): its two
+    /// triangles, each flat-shaded with its own normal, into texels still empty, except
+    /// where another face sees past the wall.
+    #[cold]
+    fn skin_cell(&self, sk: &Skins<'_>, i: i64, j: i64, c: [usize; 4], clip: Clip) {
+        let p = c.map(|k| self.pos[k]);
+        let [bx0, by0, bx1, by1] = texel_box(&p, clip);
+        if !(bx0 <= bx1 && by0 <= by1) {
+            return;
+        }
+        let (u0, v0) = (i as f32 + 0.5, j as f32 + 0.5);
+        let src = [[u0, v0], [u0 + 1.0, v0], [u0, v0 + 1.0], [u0 + 1.0, v0 + 1.0]];
+        let at = c.map(|k| self.attrs(k));
+        for t in [[0, 1, 3], [0, 3, 2]] {
+            let q = t.map(|n| [src[n][0], src[n][1], at[n].nd[3]]);
+            let normal = sk.normal(q);
+            self.skin_triangle(sk, t.map(|n| p[n]), t.map(|n| &at[n]), q, normal, clip);
+        }
+    }
+
+    #[cold]
+    fn skin_triangle(&self, sk: &Skins<'_>, p: [[f32; 2]; 3], a: [&Attrs; 3], q: [[f32; 3]; 3], normal: [f32; 3], clip: Clip) {
+        let area = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[1][1] - p[0][1]) * (p[2][0] - p[0][0]);
+        if !(area > 1e-12) {
+            return;
+        }
+        let inv = 1.0 / area;
+        let [x0, y0, x1, y1] = texel_box(&p, clip);
+        if !(x0 <= x1 && y0 <= y1) {
+            return;
+        }
+        for y in y0 as i64..=y1 as i64 {
+            let py = y as f32;
+            for x in x0 as i64..=x1 as i64 {
+                let px = x as f32;
+                let w0 = ((p[2][0] - p[1][0]) * (py - p[1][1]) - (p[2][1] - p[1][1]) * (px - p[1][0])) * inv;
+                let w1 = ((p[0][0] - p[2][0]) * (py - p[2][1]) - (p[0][1] - p[2][1]) * (px - p[2][0])) * inv;
+                let w2 = 1.0 - w0 - w1;
+                if !(w0 >= -BARY_EPS && w1 >= -BARY_EPS && w2 >= -BARY_EPS) {
+                    continue;
+                }
+                let idx = y as usize * self.tw + x as usize;
+                // SAFETY: as `write`: (x, y) is in this task's clip rectangle.
+                if unsafe { self.dst.alpha(idx) } != 0 {
+                    continue;
+                }
+                let (w0, w1) = (w0.clamp(0.0, 1.0), w1.clamp(0.0, 1.0));
+                let w2 = (1.0 - w0 - w1).fmax(0.0);
+                let at = |k: usize| q[0][k] * w0 + q[1][k] * w1 + q[2][k] * w2;
+                let s = at(2).clamp(0.0, 1.0);
+                if sk.carved(at(0), at(1), s) {
+                    continue;
+                }
+                let mut r = *a[0];
+                r.nd = [normal[0], normal[1], normal[2], s];
+                r.col = blend3([a[0].col, a[1].col, a[2].col], [w0, w1, w2]);
+                if TRACK {
+                    r.uv = [at(0), at(1)];
+                }
+                self.write(x, y, &r);
+            }
+        }
     }
 
     /// `soft`: a cell with a ghost corner, whose texels below half coverage only replace

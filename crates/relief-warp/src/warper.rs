@@ -6,12 +6,14 @@ use relief_core::{Face, FaceFrame, ReliefTexture};
 
 use crate::buffers::{Plane, SrcPlane};
 use crate::coefficients::{Coefficients, Skip};
+use crate::inner;
 use crate::joins::Joins;
 use crate::line::{clean_depth, covered};
 use crate::map::{AxisMap, Lut, PosFn};
 use crate::one_pass::{self, OnePass};
 use crate::order::split;
 use crate::reference::Reference;
+use crate::skins::Skins;
 use crate::target::{Coverage, Placement};
 use crate::two_pass::{two_pass, Pass, Scratch};
 use crate::variant::Variant;
@@ -38,6 +40,15 @@ pub struct WarpOptions {
     /// Also produce, per target texel, the source texel coordinates it came from
     /// ([`WarpedFace::source_uv`]); costs time, meant for evaluation.
     pub track_source: bool,
+    /// Warp a face whose plane the eye is behind (or on) onto an inner plane parallel to
+    /// it, when some of its relief lies a texel or more beyond the eye: the texels beyond
+    /// the eye are drawn, the rest dropped ([`WarpedFace::plane_depth`], docs/prewarp.md §2).
+    /// Off, such a face is skipped with [`Skip::Behind`] or [`Skip::EdgeOn`].
+    pub inner_planes: bool,
+    /// One-pass, through [`Warper::warp_object`]: draw torn cells with four covered corners
+    /// as skins, except where another face of the object sees past them (`crate::skins`,
+    /// docs/prewarp.md §4).
+    pub skins: bool,
 }
 
 impl Default for WarpOptions {
@@ -48,6 +59,8 @@ impl Default for WarpOptions {
             feather_edges: true,
             lut: false,
             track_source: false,
+            inner_planes: true,
+            skins: true,
         }
     }
 }
@@ -72,6 +85,14 @@ pub struct WarpedFace {
     /// one source texel unless the size cap (twice the source per axis) forced it larger.
     pub target_width: u32,
     pub target_height: u32,
+    /// The plane the target lies in, whose texel coordinates the placement uses: the face's
+    /// own frame, or, when the eye is behind the face plane, the frame moved in to
+    /// [`plane_depth`](Self::plane_depth) (its depths then run from that plane).
+    pub frame: FaceFrame,
+    /// Depth `s_p` (of the face's own frame) of the plane warped into: 0 for the face plane;
+    /// above 0 for an inner plane ([`WarpOptions::inner_planes`]), when only the texels at
+    /// `s_p` and deeper were warped.
+    pub plane_depth: f64,
     plane: Plane,
 }
 
@@ -87,6 +108,17 @@ impl WarpedFace {
             height: 0.0,
             target_width: 0,
             target_height: 0,
+            frame: FaceFrame {
+                face: Face::PosZ,
+                width: 0,
+                height: 0,
+                origin: DVec3::ZERO,
+                a: DVec3::X,
+                b: DVec3::NEG_Y,
+                f: DVec3::NEG_Z,
+                normal: DVec3::Z,
+            },
+            plane_depth: 0.0,
             plane: Plane::default(),
         }
     }
@@ -120,8 +152,10 @@ impl WarpedFace {
         (self.origin_u + (x as f64 + 0.5) * su, self.origin_v + (y as f64 + 0.5) * sv)
     }
 
-    /// Object-space corners of the quad to draw: top-left, top-right, bottom-left, bottom-right.
-    pub fn quad(&self, frame: &FaceFrame) -> [DVec3; 4] {
+    /// Object-space corners of the quad to draw, in [`frame`](Self::frame)'s plane: top-left,
+    /// top-right, bottom-left, bottom-right.
+    pub fn quad(&self) -> [DVec3; 4] {
+        let frame = &self.frame;
         let p = |u: f64, v: f64| frame.origin + u * frame.a + v * frame.b;
         let (u0, v0, u1, v1) = (
             self.origin_u,
@@ -144,6 +178,8 @@ struct Slot {
     zbuf: Vec<f32>,
     lut_u: Lut,
     lut_v: Lut,
+    /// The face's texture seen from an inner plane (`inner::inset_texture`).
+    inner: ReliefTexture,
     out: WarpedFace,
     result: Result<(), Skip>,
 }
@@ -159,6 +195,7 @@ impl Slot {
             zbuf: Vec::new(),
             lut_u: Lut::default(),
             lut_v: Lut::default(),
+            inner: ReliefTexture::empty(0, 0),
             out: WarpedFace::new(),
             result: Err(Skip::EdgeOn),
         }
@@ -209,7 +246,7 @@ impl Warper {
     pub fn warp_homogeneous(&mut self, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, variant: Variant) -> Result<&WarpedFace, Skip> {
         let options = self.options;
         let slot = &mut self.slots[0];
-        slot.result = run(slot, frame, tex, eye, variant, &options);
+        slot.result = run(slot, frame, tex, eye, variant, &options, Context::NONE);
         slot.result.map(|_| &slot.out)
     }
 
@@ -230,9 +267,36 @@ impl Warper {
             .par_iter_mut()
             .zip(faces.par_iter())
             .for_each(|(slot, (frame, tex))| {
-                slot.result = run(slot, frame, tex, eye, variant, &options);
+                slot.result = run(slot, frame, tex, eye, variant, &options, Context::NONE);
             });
         self.slots[..faces.len()].iter().map(|s| s.result.map(|_| &s.out))
+    }
+
+    /// Pre-warp the faces `which` (indices into `faces`) of one object for one eye, in
+    /// parallel; the results come in the order of `which`. `faces` are all the object's
+    /// faces: one-pass uses the others to carve its skins ([`WarpOptions::skins`]).
+    pub fn warp_object(
+        &mut self,
+        faces: &[(&FaceFrame, &ReliefTexture)],
+        which: &[usize],
+        eye: DVec3,
+        variant: Variant,
+    ) -> impl ExactSizeIterator<Item = Result<&WarpedFace, Skip>> + '_ {
+        while self.slots.len() < which.len() {
+            self.slots.push(Slot::new());
+        }
+        let options = self.options;
+        let eye = eye.extend(1.0);
+        self.slots[..which.len()]
+            .par_iter_mut()
+            .zip(which.par_iter())
+            .for_each(|(slot, &own)| {
+                slot.result = match faces.get(own) {
+                    Some(&(frame, tex)) => run(slot, frame, tex, eye, variant, &options, Context { faces, own }),
+                    None => Err(Skip::SizeMismatch),
+                };
+            });
+        self.slots[..which.len()].iter().map(|s| s.result.map(|_| &s.out))
     }
 }
 
@@ -326,12 +390,48 @@ fn row_coverage(c: &[[u8; 4]], nd: &[[f32; 4]]) -> Option<(u32, u32, f32, f32)> 
     (first != usize::MAX).then_some((first as u32, last as u32, lo, hi))
 }
 
-fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, variant: Variant, opt: &WarpOptions) -> Result<(), Skip> {
+/// The faces of the object a face belongs to, and which of them it is: the carving
+/// context of skins (empty: no skins).
+#[derive(Clone, Copy)]
+struct Context<'a> {
+    faces: &'a [(&'a FaceFrame, &'a ReliefTexture)],
+    own: usize,
+}
+
+impl Context<'_> {
+    const NONE: Context<'static> = Context { faces: &[], own: 0 };
+}
+
+fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, variant: Variant, opt: &WarpOptions, cx: Context<'_>) -> Result<(), Skip> {
     let n = frame.width as usize * frame.height as usize;
     if tex.width != frame.width || tex.height != frame.height || tex.color.len() != n || tex.normal_depth.len() != n {
         return Err(Skip::SizeMismatch);
     }
-    let c = Coefficients::from_homogeneous(frame, eye)?;
+    match Coefficients::from_homogeneous(frame, eye) {
+        Ok(c) => {
+            slot.out.plane_depth = 0.0;
+            slot.out.frame = *frame;
+            warp(slot, frame, tex, c, variant, opt, cx)
+        }
+        Err(skip) => {
+            let Some(s_p) = opt.inner_planes.then(|| inner::plane_depth(frame, tex, eye)).flatten() else {
+                return Err(skip);
+            };
+            let inset = inner::inset_frame(frame, s_p);
+            let c = Coefficients::from_homogeneous(&inset, eye).map_err(|_| skip)?;
+            let mut inner = std::mem::replace(&mut slot.inner, ReliefTexture::empty(0, 0));
+            inner::inset_texture(tex, s_p, &mut inner);
+            slot.out.plane_depth = s_p as f64;
+            slot.out.frame = inset;
+            let r = warp(slot, &inset, &inner, c, variant, opt, cx);
+            slot.inner = inner;
+            r
+        }
+    }
+}
+
+/// Warp `tex` on `frame` (the face's, or an inset one) with coefficients `c` into `slot.out`.
+fn warp(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, c: Coefficients, variant: Variant, opt: &WarpOptions, cx: Context<'_>) -> Result<(), Skip> {
     let cov = coverage(tex);
     let feather = opt.feather_edges && matches!(variant, Variant::OnePass | Variant::Reference);
     let place = Placement::new(&c, frame.width, frame.height, cov, if feather { 1 } else { 0 });
@@ -434,6 +534,11 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
             }
         }
         Variant::OnePass => {
+            let skins = (opt.skins && !cx.faces.is_empty()).then(|| {
+                let others = cx.faces.iter().enumerate().filter(|&(k, _)| k != cx.own).map(|(_, &(g, t))| (g, t));
+                Skins::new(frame, others)
+            });
+            let skins = skins.as_ref();
             one_pass::positions(tex, &pu, &pv, feather, &mut slot.pos, &mut slot.prep);
             let depths = cov.map_or((0.0, 1.0), |k| (k.s_lo, k.s_hi));
             one_pass::column_reach(&pu, frame.width as usize, depths, &mut slot.reach);
@@ -453,6 +558,7 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
                     tw,
                     th,
                     joins,
+                    skins,
                 }
                 .run((mu, mv), (xe, ye));
             } else {
@@ -465,6 +571,7 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
                     tw,
                     th,
                     joins,
+                    skins,
                 }
                 .run((mu, mv), (xe, ye));
             }

@@ -1,0 +1,96 @@
+//! Inner planes: warping a face whose plane the eye is behind, but whose relief still lies
+//! partly beyond the eye.
+//!
+//! The box's face plane passes through the model's outermost point along the normal (an
+//! antenna's tip, the top of a head of hair). An eye lower than that, beside the model, is
+//! behind the face plane, so the face is not warped, and yet the eye sees the surfaces the
+//! face saw below its own height: the top of a head under the antennae, shoulders, the top
+//! of a foot. No other face sees those squarely, so they were holes.
+//!
+//! Such a face is warped onto a plane parallel to it at depth `s_p`, the shallowest covered
+//! depth at least one texel beyond the eye (so the nearest surface the face still shows is
+//! sampled one to one). The texels shallower than `s_p` lie above the eye: it sees their
+//! other side, which other faces hold, so they are dropped. The rest is an ordinary face: the
+//! frame moved in by `s_p` (origin `Cs + s_p·f`, depth vector `(1 − s_p)·f`) and depths
+//! remapped to `(s − s_p)/(1 − s_p)` ∈ [0, 1], with the eye on its outward side, so every
+//! variant, the placement and the renderer's fragment depth apply unchanged.
+
+use glam::DVec4;
+use rayon::prelude::*;
+use relief_core::{FaceFrame, ReliefTexture};
+
+use crate::line::{clean_depth, covered};
+
+/// The depth `s_p` of the inner plane for an eye behind `frame`'s plane, or `None` when the
+/// eye is at infinity, not beyond the face's back plane by a texel, or no covered texel lies
+/// a texel or more beyond it.
+pub(crate) fn plane_depth(frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4) -> Option<f32> {
+    if !(eye.w > 0.0) {
+        return None;
+    }
+    let p = eye.truncate() / eye.w;
+    let extent = frame.depth_extent();
+    let s_eye = -(p - frame.origin).dot(frame.normal) / extent;
+    // One texel of depth: nearer the eye's height than this, a surface is seen edge-on.
+    let texel = frame.a.length().max(frame.b.length()) / extent;
+    let lo = s_eye + texel;
+    if !(lo.is_finite() && texel.is_finite()) || lo > 1.0 - texel {
+        return None;
+    }
+    let lo = lo as f32;
+    let w = tex.width.max(1) as usize;
+    let found = tex
+        .color
+        .par_chunks(w)
+        .zip(tex.normal_depth.par_chunks(w))
+        .with_min_len(8)
+        .map(|(c, nd)| {
+            c.iter().zip(nd).fold(f32::INFINITY, |m, (&c, &nd)| {
+                let s = clean_depth(nd[3]);
+                if covered(c, nd) && s >= lo && s < m {
+                    s
+                } else {
+                    m
+                }
+            })
+        })
+        .reduce(|| f32::INFINITY, f32::min);
+    // Keep a texel of depth for the slab so the frame never degenerates.
+    found.is_finite().then(|| found.min((1.0 - texel) as f32))
+}
+
+/// The frame moved in to depth `s_p`.
+pub(crate) fn inset_frame(frame: &FaceFrame, s_p: f32) -> FaceFrame {
+    let s = s_p as f64;
+    FaceFrame {
+        origin: frame.origin + s * frame.f,
+        f: (1.0 - s) * frame.f,
+        ..*frame
+    }
+}
+
+/// `tex` as seen from the inner plane at `s_p`, written into `out` (reused frame to frame):
+/// texels shallower than `s_p` lose their coverage (their colour and normal stay, as the
+/// bake's dilation left them for empty texels), the others' depths are remapped to the
+/// inset frame.
+pub(crate) fn inset_texture(tex: &ReliefTexture, s_p: f32, out: &mut ReliefTexture) {
+    out.width = tex.width;
+    out.height = tex.height;
+    out.color.resize(tex.color.len(), [0; 4]);
+    out.normal_depth.resize(tex.normal_depth.len(), [0.0; 4]);
+    let scale = 1.0 / (1.0 - s_p);
+    let w = tex.width.max(1) as usize;
+    out.color
+        .par_chunks_mut(w)
+        .zip(out.normal_depth.par_chunks_mut(w))
+        .zip(tex.color.par_chunks(w).zip(tex.normal_depth.par_chunks(w)))
+        .with_min_len(8)
+        .for_each(|((oc, ond), (c, nd))| {
+            for (((oc, ond), &c), &nd) in oc.iter_mut().zip(ond).zip(c).zip(nd) {
+                let s = clean_depth(nd[3]);
+                let keep = covered(c, nd) && s >= s_p;
+                *oc = [c[0], c[1], c[2], if keep { c[3] } else { 0 }];
+                *ond = [nd[0], nd[1], nd[2], if keep { ((s - s_p) * scale).clamp(0.0, 1.0) } else { 0.0 }];
+            }
+        });
+}
