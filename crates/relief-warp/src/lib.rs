@@ -60,7 +60,7 @@ pub use coefficients::{Coefficients, Skip, EDGE_ON_MARGIN};
 #[doc(hidden)]
 pub use line::set_scalar_only;
 pub use map::LUT_LEVELS;
-pub use skins::CARVE_TOLERANCE;
+pub use skins::{CARVE_TOLERANCE, SKIN_NORMAL_LENGTH};
 pub use target::{GUARD, MAX_SCALE};
 pub use variant::{UnknownVariant, Variant};
 pub use warper::{WarpOptions, WarpedFace, Warper};

@@ -25,7 +25,7 @@ use crate::line::{blend3, clean_depth, covered, load_attrs, Attrs};
 #[cfg(not(target_arch = "x86_64"))]
 use crate::line::{ceil_small, floor_small};
 use crate::map::{AxisMap, PosFn};
-use crate::skins::Skins;
+use crate::skins::{Skins, SKIN_NORMAL_LENGTH};
 use relief_core::ReliefTexture;
 
 /// `min`/`max` as one `minss`/`maxss`: equal to `f32::min`/`max` unless the receiver is NaN,
@@ -567,6 +567,7 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
         if !(x0 <= x1 && y0 <= y1) {
             return;
         }
+        let rw = q.map(|c| 1.0 / (1.0 + sk.k3 * c[2]));
         for y in y0 as i64..=y1 as i64 {
             let py = y as f32;
             for x in x0 as i64..=x1 as i64 {
@@ -584,13 +585,20 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
                 }
                 let (w0, w1) = (w0.clamp(0.0, 1.0), w1.clamp(0.0, 1.0));
                 let w2 = (1.0 - w0 - w1).fmax(0.0);
+                // Perspective-correct: the target is the projection of the 3-D triangle.
+                let (w0, w1, w2) = (w0 * rw[0], w1 * rw[1], w2 * rw[2]);
+                let sum = w0 + w1 + w2;
+                if !(sum > 0.0) {
+                    continue;
+                }
+                let (w0, w1, w2) = (w0 / sum, w1 / sum, w2 / sum);
                 let at = |k: usize| q[0][k] * w0 + q[1][k] * w1 + q[2][k] * w2;
                 let s = at(2).clamp(0.0, 1.0);
                 if sk.carved(at(0), at(1), s) {
                     continue;
                 }
                 let mut r = *a[0];
-                r.nd = [normal[0], normal[1], normal[2], s];
+                r.nd = [normal[0] * SKIN_NORMAL_LENGTH, normal[1] * SKIN_NORMAL_LENGTH, normal[2] * SKIN_NORMAL_LENGTH, s];
                 r.col = blend3([a[0].col, a[1].col, a[2].col], [w0, w1, w2]);
                 if TRACK {
                     r.uv = [at(0), at(1)];

@@ -7,7 +7,8 @@
 //! the wall a hole opens (about 1–5 % of the pixels of the bundled models' views).
 //!
 //! A *skin* draws a torn cell anyway, as the straight wall between its corners: depth and
-//! colour interpolated, the normal that of the cell's own triangle in the face's tangent
+//! colour interpolated (perspective-correctly: the cell spans a large depth range, across
+//! which the warp is far from affine), the normal that of the cell's own triangle in the face's tangent
 //! space (a wall's, nearly perpendicular to the face, so the renderer's oblique depth bias
 //! lets any face that sees real surface there win). A skin only fills target texels that
 //! are still empty: it never covers what the face itself saw.
@@ -28,6 +29,11 @@ use crate::line::{clean_depth, covered};
 /// depth) before the point counts as free space: the point lies within half a texel of the
 /// wall it stands for, and the faces' depths are quantised to their texels.
 pub const CARVE_TOLERANCE: f32 = 1.5;
+
+/// Skin texels store their normal scaled to this length (every other texel's is at most 1),
+/// so the renderer can tell them apart after bilinear filtering and let real surface from
+/// any face win over them (`SKIN_DEPTH_BIAS` in the relief shader).
+pub const SKIN_NORMAL_LENGTH: f32 = 2.0;
 
 /// Another face of the object, as a carving test: texel coordinates and depth of a point
 /// given relative to the warped face's origin.
@@ -52,6 +58,9 @@ pub(crate) struct Skins<'a> {
     ta: f32,
     tb: f32,
     te: f32,
+    /// The warp's `k3`: a skin spans a large depth range within one cell, so its attributes
+    /// are interpolated perspective-correctly, weighting corner `k` by `1/(1 + k3·s_k)`.
+    pub k3: f32,
     carvers: [Option<Carver<'a>>; 6],
 }
 
@@ -66,7 +75,7 @@ fn dot(p: [f32; 3], q: [f32; 3]) -> f32 {
 impl<'a> Skins<'a> {
     /// Skins for `frame` (the plane warped into, perhaps an inner one) carved by `others`
     /// (the object's other faces; more than six are ignored).
-    pub fn new(frame: &FaceFrame, others: impl Iterator<Item = (&'a FaceFrame, &'a ReliefTexture)>) -> Skins<'a> {
+    pub fn new(frame: &FaceFrame, k3: f64, others: impl Iterator<Item = (&'a FaceFrame, &'a ReliefTexture)>) -> Skins<'a> {
         let mut carvers = [None; 6];
         for (slot, (g, tex)) in carvers.iter_mut().zip(others) {
             let dual = |d: DVec3| {
@@ -98,6 +107,7 @@ impl<'a> Skins<'a> {
             ta: frame.a.length() as f32,
             tb: frame.b.length() as f32,
             te: frame.depth_extent() as f32,
+            k3: if k3.is_finite() { k3.max(0.0) as f32 } else { 0.0 },
             carvers,
         }
     }

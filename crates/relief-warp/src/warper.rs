@@ -49,6 +49,9 @@ pub struct WarpOptions {
     /// as skins, except where another face of the object sees past them (`crate::skins`,
     /// docs/prewarp.md §4).
     pub skins: bool,
+    /// Carve skins where another face sees past them. Off, every skin is drawn (a rubber
+    /// sheet over every tear); for tests and comparisons.
+    pub carve_skins: bool,
 }
 
 impl Default for WarpOptions {
@@ -61,6 +64,7 @@ impl Default for WarpOptions {
             track_source: false,
             inner_planes: true,
             skins: true,
+            carve_skins: true,
         }
     }
 }
@@ -535,8 +539,9 @@ fn warp(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, c: Coefficients
         }
         Variant::OnePass => {
             let skins = (opt.skins && !cx.faces.is_empty()).then(|| {
-                let others = cx.faces.iter().enumerate().filter(|&(k, _)| k != cx.own).map(|(_, &(g, t))| (g, t));
-                Skins::new(frame, others)
+                let carve = opt.carve_skins;
+                let others = cx.faces.iter().enumerate().filter(move |&(k, _)| carve && k != cx.own).map(|(_, &(g, t))| (g, t));
+                Skins::new(frame, c.k3, others)
             });
             let skins = skins.as_ref();
             one_pass::positions(tex, &pu, &pv, feather, &mut slot.pos, &mut slot.prep);

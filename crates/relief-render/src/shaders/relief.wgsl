@@ -5,6 +5,9 @@
 // weighted by coverage; empty texels carry none), and writes the depth of the relief
 // point it shows: X = Ct + (1 + k3·s)(P − Ct), i.e. X_view = (1 + k3·s)·P_view (THEORY.md §4).
 
+// Extra depth-test push of skin fragments, in units of the oblique bias (face.params.w).
+const SKIN_DEPTH_BIAS: f32 = 8.0;
+
 struct Face {
     model: mat4x4<f32>,
     corner: vec4<f32>,
@@ -136,7 +139,11 @@ fn fs(in: VOut) -> FOut {
     let x_view = in.view_pos * (1.0 + k3 * s);
     // Depth-test depth pushed back along the ray where this face sees the surface edge-on
     // (OBLIQUE_DEPTH_BIAS in relief_gpu.rs): a face that sees it squarely wins.
-    let bias = face.params.w * (1.0 - clamp(n.z, 0.0, 1.0));
+    // Skin texels (relief_warp::skins) carry normals of length SKIN_NORMAL_LENGTH = 2: their
+    // share of this fragment, 0 to 1, pushes it back SKIN_DEPTH_BIAS times further, so real
+    // surface any face saw wins over a skin within that distance behind it.
+    let skin = clamp(length(acc_nd.xyz) / cov - 1.0, 0.0, 1.0);
+    let bias = face.params.w * (1.0 - clamp(n.z, 0.0, 1.0) + SKIN_DEPTH_BIAS * skin);
     let x_test = x_view * (1.0 + bias / max(length(x_view), 1e-20));
     let clip = globals.proj * vec4<f32>(x_test, 1.0);
     o.depth = clamp(clip.z / clip.w, 0.0, 1.0);
