@@ -139,6 +139,23 @@ fn silhouettes_at_the_targets_edges_are_not_stretched() {
     });
 }
 
+/// Two legs under a body: no face sees the legs' inner sides (the side faces look at the
+/// outer ones, the front and back faces through the gap, the bottom face at the feet). From
+/// below, one-pass fills them with skins (relief_warp::skins); two-pass leaves them open.
+#[test]
+fn walls_no_face_sees_are_filled_by_skins() {
+    let color = Vec4::new(0.8, 0.5, 0.3, 1.0);
+    let mut mesh = cuboid(DVec3::new(-1.0, 0.5, -0.5), DVec3::new(1.0, 1.0, 0.5), color);
+    mesh.append(cuboid(DVec3::new(-1.0, -1.0, -0.5), DVec3::new(-0.4, 0.5, 0.5), color));
+    mesh.append(cuboid(DVec3::new(0.4, -1.0, -0.5), DVec3::new(1.0, 0.5, 0.5), color));
+    // Measured: one-pass IoU 0.989-0.994, PSNR 29-34 dB; two-pass IoU 0.81-0.87 (the walls
+    // are holes there).
+    views_against_mesh("skins", &mesh, 96, &[(60.0, -35.0), (120.0, -40.0), (250.0, -30.0)], |v| match v {
+        Variant::OnePass => (26.0, 0.97),
+        _ => (20.0, 0.5),
+    });
+}
+
 /// Seen obliquely from near, deep samples of a face slide far toward the epipole, and the
 /// face's quad reaches nearer to the eye than the bounding sphere (the near plane). The quad
 /// must not be clipped there: the fragments carry the depth of the relief points they show.
