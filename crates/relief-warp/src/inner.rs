@@ -8,8 +8,8 @@
 //! of a foot. No other face sees those squarely, so they were holes.
 //!
 //! Such a face is warped onto a plane parallel to it at depth `s_p`, the shallowest covered
-//! depth at least one texel beyond the eye (so the nearest surface the face still shows is
-//! sampled one to one). The texels shallower than `s_p` lie above the eye: it sees their
+//! depth at least one texel, and at least [`INNER_MIN_ELEVATION`] seen from the eye, beyond
+//! the eye (so the nearest surface the face still shows is sampled one to one). The texels shallower than `s_p` lie above the eye: it sees their
 //! other side, which other faces hold, so they are dropped. The rest is an ordinary face: the
 //! frame moved in by `s_p` (origin `Cs + s_p·f`, depth vector `(1 − s_p)·f`) and depths
 //! remapped to `(s − s_p)/(1 − s_p)` ∈ [0, 1], with the eye on its outward side, so every
@@ -20,6 +20,10 @@ use rayon::prelude::*;
 use relief_core::{FaceFrame, ReliefTexture};
 
 use crate::line::{clean_depth, covered};
+
+/// Degrees: an inner plane leaves out the surfaces the eye sees at a lower elevation than
+/// this over the face rectangle's nearest point.
+pub const INNER_MIN_ELEVATION: f64 = 10.0;
 
 /// The depth `s_p` of the inner plane for an eye behind `frame`'s plane, or `None` when the
 /// eye is at infinity, not beyond the face's back plane by a texel, or no covered texel lies
@@ -33,7 +37,17 @@ pub(crate) fn plane_depth(frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4) ->
     let s_eye = -(p - frame.origin).dot(frame.normal) / extent;
     // One texel of depth: nearer the eye's height than this, a surface is seen edge-on.
     let texel = frame.a.length().max(frame.b.length()) / extent;
-    let lo = s_eye + texel;
+    // From beside the face, surfaces within `INNER_MIN_ELEVATION` of the eye's height are
+    // seen so obliquely that they cover almost no pixels, while the plane just below the eye
+    // would squeeze everything deeper toward the epipole (k3 in the hundreds, slow and of no
+    // use): start below that.
+    let (ta, tb) = (frame.a.length(), frame.b.length());
+    let d = p - frame.origin;
+    let (eu, ev) = (d.dot(frame.a) / (ta * ta), d.dot(frame.b) / (tb * tb));
+    let du = (-eu).max(eu - frame.width as f64).max(0.0) * ta;
+    let dv = (-ev).max(ev - frame.height as f64).max(0.0) * tb;
+    let grazing = INNER_MIN_ELEVATION.to_radians().tan() * du.hypot(dv) / extent;
+    let lo = s_eye + texel.max(grazing);
     if !(lo.is_finite() && texel.is_finite()) || lo > 1.0 - texel {
         return None;
     }

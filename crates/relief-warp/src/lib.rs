@@ -31,7 +31,11 @@
 //! * [`Coefficients::new`]`(frame, eye)`: `k1, k2, k3`, the homogeneous epipole and the
 //!   eye height; `Err(`[`Skip`]`)` when the face is not visible (behind, edge-on).
 //! * [`Warper`]: owns all scratch; [`Warper::warp`] for one face,
-//!   [`Warper::warp_faces`] for several in parallel. No allocation per frame once warm.
+//!   [`Warper::warp_faces`] for several in parallel, [`Warper::warp_object`] for faces of one
+//!   object given all of them (one-pass then fills walls no face sees with skins, carved by
+//!   the other faces). No allocation per frame once warm. A face whose plane the eye is
+//!   behind is warped from an inner plane beyond the eye when some relief lies there
+//!   ([`WarpOptions::inner_planes`]; [`WarpedFace::frame`] is the plane used).
 //! * [`WarpedFace`]: the placement of the target in the face plane (`origin_u, origin_v,
 //!   width, height` in source texels: the quad spans `Cs + [origin_u, origin_u + width]·a +
 //!   [origin_v, origin_v + height]·b`), its size in texels, `color()` (sRGB, alpha =
@@ -59,6 +63,7 @@ mod warper;
 pub use coefficients::{Coefficients, Skip, EDGE_ON_MARGIN};
 #[doc(hidden)]
 pub use line::set_scalar_only;
+pub use inner::INNER_MIN_ELEVATION;
 pub use map::LUT_LEVELS;
 pub use skins::{CARVE_TOLERANCE, SKIN_NORMAL_LENGTH};
 pub use target::{GUARD, MAX_SCALE};

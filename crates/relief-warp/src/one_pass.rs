@@ -568,9 +568,34 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
             return;
         }
         let rw = q.map(|c| 1.0 / (1.0 + sk.k3 * c[2]));
+        // A skin triangle is long and thin (one texel across, a wall's height along), so its
+        // bounding box can hold hundreds of times its texels: per row, visit only the span
+        // where the three edge functions can be non-negative (widened by a texel; the exact
+        // test below still decides).
+        let edges = [
+            (-(p[2][1] - p[1][1]) * inv, p[1], p[2][0] - p[1][0]),
+            (-(p[0][1] - p[2][1]) * inv, p[2], p[0][0] - p[2][0]),
+            (-(p[1][1] - p[0][1]) * inv, p[0], p[1][0] - p[0][0]),
+        ];
         for y in y0 as i64..=y1 as i64 {
             let py = y as f32;
-            for x in x0 as i64..=x1 as i64 {
+            let (mut lo, mut hi) = (x0, x1);
+            for &(a, o, dx) in &edges {
+                // Edge function at (px, py): a·(px − o.x) + dx·(py − o.y)·inv.
+                let b = dx * (py - o[1]) * inv;
+                if a > 0.0 {
+                    lo = lo.max(o[0] - b / a - 1.0);
+                } else if a < 0.0 {
+                    hi = hi.min(o[0] - b / a + 1.0);
+                } else if b < -BARY_EPS {
+                    hi = lo - 1.0;
+                }
+            }
+            if !(lo <= hi) {
+                continue;
+            }
+            let (lo, hi) = (lo.max(x0).ceil() as i64, hi.min(x1).floor() as i64);
+            for x in lo..=hi {
                 let px = x as f32;
                 let w0 = ((p[2][0] - p[1][0]) * (py - p[1][1]) - (p[2][1] - p[1][1]) * (px - p[1][0])) * inv;
                 let w1 = ((p[0][0] - p[2][0]) * (py - p[2][1]) - (p[0][1] - p[2][1]) * (px - p[2][0])) * inv;

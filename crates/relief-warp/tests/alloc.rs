@@ -41,6 +41,14 @@ fn no_allocation_per_frame_after_warm_up() {
     let eyes: Vec<DVec3> = (0..8)
         .map(|k| bbox.centre() + DVec3::new(1.5 + 0.1 * k as f64, 1.1, 1.9 - 0.05 * k as f64))
         .collect();
+    // All six faces for `warp_object` (skins carve with the others), and eyes beside the box
+    // at mid-height, where faces the eye is behind are warped from inner planes.
+    let all: Vec<_> = Face::ALL.into_iter().map(|f| scene_face(&bbox, f)).collect();
+    let all_inputs: Vec<_> = all.iter().map(|(f, t)| (f, t)).collect();
+    let which: Vec<usize> = (0..all_inputs.len()).collect();
+    let side_eyes: Vec<DVec3> = (0..4)
+        .map(|k| bbox.centre() + DVec3::new(0.1 * k as f64, 0.05 * k as f64 - 0.1, 2.5))
+        .collect();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
     pool.install(|| {
         let mut w = Warper::new();
@@ -51,6 +59,9 @@ fn no_allocation_per_frame_after_warm_up() {
                     let _ = w.warp_faces(&inputs, e, v).filter(|r| r.is_ok()).count();
                 }
             }
+            for &e in eyes.iter().chain(&side_eyes) {
+                let _ = w.warp_object(&all_inputs, &which, e, Variant::OnePass).filter(|r| r.is_ok()).count();
+            }
         };
         frame(&mut w);
         frame(&mut w);
@@ -59,5 +70,11 @@ fn no_allocation_per_frame_after_warm_up() {
         frame(&mut w);
         let after = ALLOCS.load(Ordering::Relaxed);
         assert_eq!(after - before, 0, "allocations per frame after warm-up");
+        // The side eyes did exercise the inner planes.
+        let inner = side_eyes
+            .iter()
+            .map(|&e| w.warp_object(&all_inputs, &which, e, Variant::OnePass).filter(|r| r.is_ok_and(|f| f.plane_depth > 0.0)).count())
+            .sum::<usize>();
+        assert!(inner > 0, "no face was warped from an inner plane");
     });
 }
