@@ -321,6 +321,19 @@ fn texel_box<const N: usize>(p: &[[f32; 2]; N], clip: Clip) -> [f32; 4] {
     }
 }
 
+/// A triangle's reciprocal signed area and the texel centres its box spans ([`texel_box`]),
+/// or `None` when it folded over (negative area: a back face, hidden), covers no area, or
+/// spans no texel centre in `clip`.
+#[inline(always)]
+fn setup(p: &[[f32; 2]; 3], clip: Clip) -> Option<(f32, [f32; 4])> {
+    let area = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[1][1] - p[0][1]) * (p[2][0] - p[0][0]);
+    if !(area > 1e-12) {
+        return None;
+    }
+    let b = texel_box(p, clip);
+    (b[0] <= b[2] && b[1] <= b[3]).then_some((1.0 / area, b))
+}
+
 impl<const TRACK: bool> OnePass<'_, TRACK> {
     pub fn run(&self, (mu, mv): (usize, usize), (xe, ye): (Option<f32>, Option<f32>)) {
         let (w, h) = (self.tex.width as usize, self.tex.height as usize);
@@ -558,15 +571,7 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
 
     #[cold]
     fn skin_triangle(&self, sk: &Skins<'_>, p: [[f32; 2]; 3], a: [&Attrs; 3], q: [[f32; 3]; 3], normal: [f32; 3], clip: Clip) {
-        let area = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[1][1] - p[0][1]) * (p[2][0] - p[0][0]);
-        if !(area > 1e-12) {
-            return;
-        }
-        let inv = 1.0 / area;
-        let [x0, y0, x1, y1] = texel_box(&p, clip);
-        if !(x0 <= x1 && y0 <= y1) {
-            return;
-        }
+        let Some((inv, [x0, y0, x1, y1])) = setup(&p, clip) else { return };
         let rw = q.map(|c| 1.0 / (1.0 + sk.k3 * c[2]));
         // A skin triangle is long and thin (one texel across, a wall's height along), so its
         // bounding box can hold hundreds of times its texels: per row, visit only the span
@@ -637,16 +642,7 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
     /// emptier ones ([`ghost_depth`]).
     #[inline(always)]
     fn triangle(&self, p: [[f32; 2]; 3], a: [&Attrs; 3], clip: Clip, soft: bool) {
-        let area = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[1][1] - p[0][1]) * (p[2][0] - p[0][0]);
-        // Negative: the cell folded over (a back face, hidden). Tiny: covers nothing.
-        if !(area > 1e-12) {
-            return;
-        }
-        let inv = 1.0 / area;
-        let [x0, y0, x1, y1] = texel_box(&p, clip);
-        if !(x0 <= x1 && y0 <= y1) {
-            return;
-        }
+        let Some((inv, [x0, y0, x1, y1])) = setup(&p, clip) else { return };
         for y in y0 as i64..=y1 as i64 {
             let py = y as f32;
             for x in x0 as i64..=x1 as i64 {

@@ -3,6 +3,8 @@
 //! with the boxes themselves (an independent computation: ray–box intersection and distance
 //! to the boxes' surfaces, no relief code).
 
+mod common;
+use common::ray_box;
 use relief_bake::{bake, BakeOptions};
 use relief_core::glam::DVec3;
 use relief_core::{FaceFrame, ReliefObject, ReliefTexture, SourceRecord};
@@ -46,31 +48,10 @@ fn surface_distance(boxes: &[Aabb], p: DVec3) -> f64 {
 
 /// First hit of the ray `o + t·d` (t > 0) with the boxes: (t, outward normal).
 fn ray_hit(boxes: &[Aabb], o: DVec3, d: DVec3) -> Option<(f64, DVec3)> {
-    let mut best: Option<(f64, DVec3)> = None;
-    for &(lo, hi) in boxes {
-        let (mut t0, mut t1, mut n0) = (0.0f64, f64::INFINITY, DVec3::ZERO);
-        let mut miss = false;
-        for k in 0..3 {
-            if d[k].abs() < 1e-300 {
-                if o[k] < lo[k] || o[k] > hi[k] {
-                    miss = true;
-                }
-                continue;
-            }
-            let (a, b) = ((lo[k] - o[k]) / d[k], (hi[k] - o[k]) / d[k]);
-            let (near, far) = if a < b { (a, b) } else { (b, a) };
-            if near > t0 {
-                t0 = near;
-                n0 = DVec3::ZERO;
-                n0[k] = -d[k].signum();
-            }
-            t1 = t1.min(far);
-        }
-        if !miss && t0 <= t1 && t0 > 0.0 && best.is_none_or(|(t, _)| t0 < t) {
-            best = Some((t0, n0));
-        }
-    }
-    best
+    boxes
+        .iter()
+        .filter_map(|&(lo, hi)| ray_box(o, d, lo, hi).filter(|&(t, _)| t > 0.0))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
 }
 
 struct Warped {

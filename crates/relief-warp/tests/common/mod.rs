@@ -112,6 +112,29 @@ pub fn shape(frame: &FaceFrame, shape: Shape) -> ReliefTexture {
 
 /// Bake one face of a small analytic scene (spheres and an axis-aligned box inside the
 /// unit cube) by orthographic ray casting along −n: the "real model" of the tests.
+/// Slab test: where the ray `o + t·dir` (t ≥ 0) enters the box `[lo, hi]`, and the outward
+/// normal there (zero when `o` is inside).
+pub fn ray_box(o: DVec3, dir: DVec3, lo: DVec3, hi: DVec3) -> Option<(f64, DVec3)> {
+    let (mut t0, mut t1, mut nrm) = (0.0f64, f64::INFINITY, DVec3::ZERO);
+    for k in 0..3 {
+        if dir[k].abs() < 1e-12 {
+            if o[k] < lo[k] || o[k] > hi[k] {
+                return None;
+            }
+            continue;
+        }
+        let (a, b) = ((lo[k] - o[k]) / dir[k], (hi[k] - o[k]) / dir[k]);
+        let (near, far) = if a < b { (a, b) } else { (b, a) };
+        if near > t0 {
+            t0 = near;
+            nrm = DVec3::ZERO;
+            nrm[k] = -dir[k].signum();
+        }
+        t1 = t1.min(far);
+    }
+    (t0 <= t1).then_some((t0, nrm))
+}
+
 pub fn scene_face(bbox: &ReliefBox, face: Face) -> (FaceFrame, ReliefTexture) {
     let frame = bbox.frame(face);
     let mut tex = ReliefTexture::empty(frame.width, frame.height);
@@ -137,27 +160,10 @@ pub fn scene_face(bbox: &ReliefBox, face: Face) -> (FaceFrame, ReliefTexture) {
                     }
                 }
             }
-            // Slab test for the box.
-            let (mut t0, mut t1, mut nrm) = (0.0f64, f64::INFINITY, DVec3::ZERO);
-            let mut hit = true;
-            for k in 0..3 {
-                if dir[k].abs() < 1e-12 {
-                    if o[k] < blo[k] || o[k] > bhi[k] {
-                        hit = false;
-                    }
-                    continue;
+            if let Some((t0, nrm)) = ray_box(o, dir, blo, bhi) {
+                if best.is_none_or(|(bt, _, _)| t0 < bt) {
+                    best = Some((t0, nrm, bcol));
                 }
-                let (a, b) = ((blo[k] - o[k]) / dir[k], (bhi[k] - o[k]) / dir[k]);
-                let (near, far) = if a < b { (a, b) } else { (b, a) };
-                if near > t0 {
-                    t0 = near;
-                    nrm = DVec3::ZERO;
-                    nrm[k] = -dir[k].signum();
-                }
-                t1 = t1.min(far);
-            }
-            if hit && t0 <= t1 && best.is_none_or(|(bt, _, _)| t0 < bt) {
-                best = Some((t0, nrm, bcol));
             }
             if let Some((t, n, col)) = best {
                 let s = t / ext;
