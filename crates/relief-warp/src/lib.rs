@@ -61,9 +61,9 @@ mod variant;
 mod warper;
 
 pub use coefficients::{Coefficients, Skip, EDGE_ON_MARGIN};
+pub use inner::INNER_MIN_ELEVATION;
 #[doc(hidden)]
 pub use line::set_scalar_only;
-pub use inner::INNER_MIN_ELEVATION;
 pub use map::LUT_LEVELS;
 pub use skins::{CARVE_TOLERANCE, SKIN_NORMAL_LENGTH};
 pub use target::{GUARD, MAX_SCALE};

@@ -628,7 +628,12 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
                     continue;
                 }
                 let mut r = *a[0];
-                r.nd = [normal[0] * SKIN_NORMAL_LENGTH, normal[1] * SKIN_NORMAL_LENGTH, normal[2] * SKIN_NORMAL_LENGTH, s];
+                r.nd = [
+                    normal[0] * SKIN_NORMAL_LENGTH,
+                    normal[1] * SKIN_NORMAL_LENGTH,
+                    normal[2] * SKIN_NORMAL_LENGTH,
+                    s,
+                ];
                 r.col = blend3([a[0].col, a[1].col, a[2].col], [w0, w1, w2]);
                 if TRACK {
                     r.uv = [at(0), at(1)];

@@ -406,7 +406,15 @@ impl Context<'_> {
     const NONE: Context<'static> = Context { faces: &[], own: 0 };
 }
 
-fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, variant: Variant, opt: &WarpOptions, cx: Context<'_>) -> Result<(), Skip> {
+fn run(
+    slot: &mut Slot,
+    frame: &FaceFrame,
+    tex: &ReliefTexture,
+    eye: DVec4,
+    variant: Variant,
+    opt: &WarpOptions,
+    cx: Context<'_>,
+) -> Result<(), Skip> {
     let n = frame.width as usize * frame.height as usize;
     if tex.width != frame.width || tex.height != frame.height || tex.color.len() != n || tex.normal_depth.len() != n {
         return Err(Skip::SizeMismatch);
@@ -435,7 +443,15 @@ fn run(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, vari
 }
 
 /// Warp `tex` on `frame` (the face's, or an inset one) with coefficients `c` into `slot.out`.
-fn warp(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, c: Coefficients, variant: Variant, opt: &WarpOptions, cx: Context<'_>) -> Result<(), Skip> {
+fn warp(
+    slot: &mut Slot,
+    frame: &FaceFrame,
+    tex: &ReliefTexture,
+    c: Coefficients,
+    variant: Variant,
+    opt: &WarpOptions,
+    cx: Context<'_>,
+) -> Result<(), Skip> {
     let cov = coverage(tex);
     let feather = opt.feather_edges && matches!(variant, Variant::OnePass | Variant::Reference);
     let place = Placement::new(&c, frame.width, frame.height, cov, if feather { 1 } else { 0 });
@@ -540,7 +556,12 @@ fn warp(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, c: Coefficients
         Variant::OnePass => {
             let skins = (opt.skins && !cx.faces.is_empty()).then(|| {
                 let carve = opt.carve_skins;
-                let others = cx.faces.iter().enumerate().filter(move |&(k, _)| carve && k != cx.own).map(|(_, &(g, t))| (g, t));
+                let others = cx
+                    .faces
+                    .iter()
+                    .enumerate()
+                    .filter(move |&(k, _)| carve && k != cx.own)
+                    .map(|(_, &(g, t))| (g, t));
                 Skins::new(frame, c.k3, others)
             });
             let skins = skins.as_ref();

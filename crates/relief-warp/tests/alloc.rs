@@ -60,7 +60,10 @@ fn no_allocation_per_frame_after_warm_up() {
                 }
             }
             for &e in eyes.iter().chain(&side_eyes) {
-                let _ = w.warp_object(&all_inputs, &which, e, Variant::OnePass).filter(|r| r.is_ok()).count();
+                let _ = w
+                    .warp_object(&all_inputs, &which, e, Variant::OnePass)
+                    .filter(|r| r.is_ok())
+                    .count();
             }
         };
         frame(&mut w);
@@ -73,7 +76,11 @@ fn no_allocation_per_frame_after_warm_up() {
         // The side eyes did exercise the inner planes.
         let inner = side_eyes
             .iter()
-            .map(|&e| w.warp_object(&all_inputs, &which, e, Variant::OnePass).filter(|r| r.is_ok_and(|f| f.plane_depth > 0.0)).count())
+            .map(|&e| {
+                w.warp_object(&all_inputs, &which, e, Variant::OnePass)
+                    .filter(|r| r.is_ok_and(|f| f.plane_depth > 0.0))
+                    .count()
+            })
             .sum::<usize>();
         assert!(inner > 0, "no face was warped from an inner plane");
     });

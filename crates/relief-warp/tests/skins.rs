@@ -161,9 +161,18 @@ fn skins_show_the_walls_no_face_sees() {
         carve_skins: false,
         ..WarpOptions::default()
     });
-    eprintln!("inner side shown: {:.1}% with skins, {:.1}% uncarved, {:.1}% without", 100.0 * with, 100.0 * uncarved, 100.0 * without);
+    eprintln!(
+        "inner side shown: {:.1}% with skins, {:.1}% uncarved, {:.1}% without",
+        100.0 * with,
+        100.0 * uncarved,
+        100.0 * without
+    );
     assert!(with >= 0.9, "skins show only {:.1}% of the wall", 100.0 * with);
-    assert!(without <= 0.1, "without skins {:.1}% of the wall shows: the test sees no hidden wall", 100.0 * without);
+    assert!(
+        without <= 0.1,
+        "without skins {:.1}% of the wall shows: the test sees no hidden wall",
+        100.0 * without
+    );
 }
 
 #[test]
@@ -193,8 +202,14 @@ fn skins_over_free_space_are_carved() {
             eye,
         );
         eprintln!("eye {eye:?}: {off} of {n} relief points off the surface carved, {off_uncarved} uncarved");
-        assert!(off_uncarved > 200, "eye {eye:?}: uncarved skins should hang over free space ({off_uncarved})");
-        assert!((off as f64) < 0.002 * n as f64, "eye {eye:?}: {off} of {n} relief points lie off the surface");
+        assert!(
+            off_uncarved > 200,
+            "eye {eye:?}: uncarved skins should hang over free space ({off_uncarved})"
+        );
+        assert!(
+            (off as f64) < 0.002 * n as f64,
+            "eye {eye:?}: {off} of {n} relief points lie off the surface"
+        );
     }
 }
 
@@ -225,7 +240,11 @@ fn a_face_the_eye_is_behind_is_warped_from_an_inner_plane() {
         inner_planes: false,
         ..WarpOptions::default()
     });
-    eprintln!("block top shown: {:.1}% from inner planes ({inner} faces), {:.1}% without", 100.0 * with, 100.0 * without);
+    eprintln!(
+        "block top shown: {:.1}% from inner planes ({inner} faces), {:.1}% without",
+        100.0 * with,
+        100.0 * without
+    );
     assert!(inner >= 1 && none == 0);
     assert!(with >= 0.95, "{:.1}%", 100.0 * with);
     assert!(without <= 0.05, "{:.1}%", 100.0 * without);
@@ -233,6 +252,9 @@ fn a_face_the_eye_is_behind_is_warped_from_an_inner_plane() {
     let w = warp_object(&obj, eye, WarpOptions::default());
     let pts = relief_points(&w, eye);
     let off = pts.iter().filter(|(_, p)| surface_distance(&boxes, *p) > 3.0 * texel).count();
-    assert!((off as f64) < 0.002 * pts.len() as f64, "{off} of {} relief points off the surface", pts.len());
+    assert!(
+        (off as f64) < 0.002 * pts.len() as f64,
+        "{off} of {} relief points off the surface",
+        pts.len()
+    );
 }
-
