@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{rules_of, two_pass_rules};
+use common::{rules_of, scene_face, test_box, two_pass_rules};
 use proptest::prelude::*;
 use relief_core::glam::DVec3;
 use relief_core::{Face, FaceFrame, ReliefBox, ReliefTexture};
@@ -217,4 +217,48 @@ fn one_by_one_and_empty_textures() {
     // Mismatched sizes are refused, not indexed out of bounds.
     let wrong = ReliefTexture::empty(2, 1);
     assert!(w.warp(&frame, &wrong, eye, Variant::TwoPass).is_err());
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 150, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// Whole objects through `warp_object`: one-pass draws skins carved by the other faces,
+    /// and faces the eye is behind go through inner planes. Same hard eyes and textures.
+    #[test]
+    fn object_warps_with_skins_and_inner_planes_are_finite(
+        size in prop::array::uniform3(0.0f64..3.0), res in 1u32..24, face in 0usize..6,
+        kind in eye_kind(), p in prop::array::uniform3(0.0f64..1.0), fills in prop::array::uniform6(fill()), seed in any::<u64>(),
+        scene in any::<bool>(),
+    ) {
+        // `scene`: the six faces of one ray-cast scene (spheres and a box), so skins have real
+        // walls to fill and consistent faces to carve them; otherwise random textures per face.
+        let bbox = if scene { test_box(8 + res, 1.0) } else { ReliefBox::fit(DVec3::ZERO, DVec3::from(size), res) };
+        let frames = bbox.frames();
+        let texes: Vec<ReliefTexture> = frames
+            .iter()
+            .zip(fills)
+            .enumerate()
+            .map(|(k, (f, fill))| if scene { scene_face(&bbox, f.face).1 } else { texture(f, fill, seed ^ k as u64) })
+            .collect();
+        let faces: Vec<(&FaceFrame, &ReliefTexture)> = frames.iter().zip(&texes).collect();
+        let which: Vec<usize> = (0..6).collect();
+        let eye = eye_of(&frames[face], &bbox, kind, p);
+        let mut w = Warper::new();
+        for v in Variant::ALL {
+            for (k, r) in w.warp_object(&faces, &which, eye, v).enumerate() {
+                let Ok(out) = r else { continue };
+                let n = out.target_width as usize * out.target_height as usize;
+                prop_assert_eq!(out.color().len(), n);
+                prop_assert_eq!(out.normal_depth().len(), n);
+                prop_assert!(out.target_width as f64 <= 2.0 * frames[k].width as f64 + 1.0);
+                prop_assert!(out.target_height as f64 <= 2.0 * frames[k].height as f64 + 1.0);
+                prop_assert!(out.normal_depth().iter().all(|x| x.iter().all(|c| c.is_finite())), "{v}: non-finite output");
+                prop_assert!(out.normal_depth().iter().all(|x| (0.0..=1.0).contains(&x[3])));
+                prop_assert!((0.0..1.0).contains(&out.plane_depth), "plane depth {}", out.plane_depth);
+                let c = out.coefficients;
+                prop_assert!([c.k1, c.k2, c.k3, out.origin_u, out.origin_v, out.width, out.height].iter().all(|x| x.is_finite()));
+                prop_assert!(c.k3 >= 0.0);
+            }
+        }
+    }
 }
