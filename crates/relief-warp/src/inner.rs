@@ -9,8 +9,9 @@
 //!
 //! Such a face is warped onto a plane parallel to it at depth `s_p`, the shallowest covered
 //! depth at least one texel, and at least [`INNER_MIN_ELEVATION`] seen from the eye, beyond
-//! the eye (so the nearest surface the face still shows is sampled one to one). The texels shallower than `s_p` lie above the eye: it sees their
-//! other side, which other faces hold, so they are dropped. The rest is an ordinary face: the
+//! the eye (so the nearest surface the face still shows is sampled one to one). The texels
+//! shallower than `s_p` lie above the eye: it sees their other side, which other faces hold,
+//! so they are dropped. The rest is an ordinary face: the
 //! frame moved in by `s_p` (origin `Cs + s_p·f`, depth vector `(1 − s_p)·f`) and depths
 //! remapped to `(s − s_p)/(1 − s_p)` ∈ [0, 1], with the eye on its outward side, so every
 //! variant, the placement and the renderer's fragment depth apply unchanged.
@@ -35,13 +36,13 @@ pub(crate) fn plane_depth(frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4) ->
     let p = eye.truncate() / eye.w;
     let extent = frame.depth_extent();
     let s_eye = -(p - frame.origin).dot(frame.normal) / extent;
+    let (ta, tb) = (frame.a.length(), frame.b.length());
     // One texel of depth: nearer the eye's height than this, a surface is seen edge-on.
-    let texel = frame.a.length().max(frame.b.length()) / extent;
+    let texel = ta.max(tb) / extent;
     // From beside the face, surfaces within `INNER_MIN_ELEVATION` of the eye's height are
     // seen so obliquely that they cover almost no pixels, while the plane just below the eye
     // would squeeze everything deeper toward the epipole (k3 in the hundreds, slow and of no
     // use): start below that.
-    let (ta, tb) = (frame.a.length(), frame.b.length());
     let d = p - frame.origin;
     let (eu, ev) = (d.dot(frame.a) / (ta * ta), d.dot(frame.b) / (tb * tb));
     let du = (-eu).max(eu - frame.width as f64).max(0.0) * ta;

@@ -334,6 +334,54 @@ fn setup(p: &[[f32; 2]; 3], clip: Clip) -> Option<(f32, [f32; 4])> {
     (b[0] <= b[2] && b[1] <= b[3]).then_some((1.0 / area, b))
 }
 
+/// Calls `f(x, y, [w0, w1, w2])` for every texel centre of `clip` inside the triangle `p`
+/// (within [`BARY_EPS`]), with the barycentric weights clamped to [0, 1]. `SPANS`: each row
+/// visits only the span where the three edge functions can be non-negative (widened by a
+/// texel; the exact test still decides), instead of the whole bounding box: for long thin
+/// triangles, whose box holds hundreds of times their texels.
+#[inline(always)]
+fn raster<const SPANS: bool>(p: &[[f32; 2]; 3], clip: Clip, mut f: impl FnMut(i64, i64, [f32; 3])) {
+    let Some((inv, [x0, y0, x1, y1])) = setup(p, clip) else { return };
+    // (a, o, dx): the edge function at (px, py) is a·(px − o.x) + dx·(py − o.y)·inv.
+    let edges = [
+        (-(p[2][1] - p[1][1]) * inv, p[1], p[2][0] - p[1][0]),
+        (-(p[0][1] - p[2][1]) * inv, p[2], p[0][0] - p[2][0]),
+        (-(p[1][1] - p[0][1]) * inv, p[0], p[1][0] - p[0][0]),
+    ];
+    for y in y0 as i64..=y1 as i64 {
+        let py = y as f32;
+        let (xa, xb) = if SPANS {
+            let (mut lo, mut hi) = (x0, x1);
+            for &(a, o, dx) in &edges {
+                let b = dx * (py - o[1]) * inv;
+                if a > 0.0 {
+                    lo = lo.max(o[0] - b / a - 1.0);
+                } else if a < 0.0 {
+                    hi = hi.min(o[0] - b / a + 1.0);
+                } else if b < -BARY_EPS {
+                    hi = lo - 1.0;
+                }
+            }
+            if !(lo <= hi) {
+                continue;
+            }
+            (lo.max(x0).ceil() as i64, hi.min(x1).floor() as i64)
+        } else {
+            (x0 as i64, x1 as i64)
+        };
+        for x in xa..=xb {
+            let px = x as f32;
+            let w0 = ((p[2][0] - p[1][0]) * (py - p[1][1]) - (p[2][1] - p[1][1]) * (px - p[1][0])) * inv;
+            let w1 = ((p[0][0] - p[2][0]) * (py - p[2][1]) - (p[0][1] - p[2][1]) * (px - p[2][0])) * inv;
+            let w2 = 1.0 - w0 - w1;
+            if w0 >= -BARY_EPS && w1 >= -BARY_EPS && w2 >= -BARY_EPS {
+                let (w0, w1) = (w0.clamp(0.0, 1.0), w1.clamp(0.0, 1.0));
+                f(x, y, [w0, w1, (1.0 - w0 - w1).fmax(0.0)]);
+            }
+        }
+    }
+}
+
 impl<const TRACK: bool> OnePass<'_, TRACK> {
     pub fn run(&self, (mu, mv): (usize, usize), (xe, ye): (Option<f32>, Option<f32>)) {
         let (w, h) = (self.tex.width as usize, self.tex.height as usize);
@@ -571,114 +619,66 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
 
     #[cold]
     fn skin_triangle(&self, sk: &Skins<'_>, p: [[f32; 2]; 3], a: [&Attrs; 3], q: [[f32; 3]; 3], normal: [f32; 3], clip: Clip) {
-        let Some((inv, [x0, y0, x1, y1])) = setup(&p, clip) else { return };
         let rw = q.map(|c| 1.0 / (1.0 + sk.k3 * c[2]));
-        // A skin triangle is long and thin (one texel across, a wall's height along), so its
-        // bounding box can hold hundreds of times its texels: per row, visit only the span
-        // where the three edge functions can be non-negative (widened by a texel; the exact
-        // test below still decides).
-        let edges = [
-            (-(p[2][1] - p[1][1]) * inv, p[1], p[2][0] - p[1][0]),
-            (-(p[0][1] - p[2][1]) * inv, p[2], p[0][0] - p[2][0]),
-            (-(p[1][1] - p[0][1]) * inv, p[0], p[1][0] - p[0][0]),
-        ];
-        for y in y0 as i64..=y1 as i64 {
-            let py = y as f32;
-            let (mut lo, mut hi) = (x0, x1);
-            for &(a, o, dx) in &edges {
-                // Edge function at (px, py): a·(px − o.x) + dx·(py − o.y)·inv.
-                let b = dx * (py - o[1]) * inv;
-                if a > 0.0 {
-                    lo = lo.max(o[0] - b / a - 1.0);
-                } else if a < 0.0 {
-                    hi = hi.min(o[0] - b / a + 1.0);
-                } else if b < -BARY_EPS {
-                    hi = lo - 1.0;
-                }
+        // A skin triangle is long and thin (one texel across, a wall's height along): rows
+        // visit only their spans.
+        raster::<true>(&p, clip, |x, y, [w0, w1, w2]| {
+            let idx = y as usize * self.tw + x as usize;
+            // SAFETY: as `write`: (x, y) is in this task's clip rectangle.
+            if unsafe { self.dst.alpha(idx) } != 0 {
+                return;
             }
-            if !(lo <= hi) {
-                continue;
+            // Perspective-correct: the target is the projection of the 3-D triangle.
+            let (w0, w1, w2) = (w0 * rw[0], w1 * rw[1], w2 * rw[2]);
+            let sum = w0 + w1 + w2;
+            if !(sum > 0.0) {
+                return;
             }
-            let (lo, hi) = (lo.max(x0).ceil() as i64, hi.min(x1).floor() as i64);
-            for x in lo..=hi {
-                let px = x as f32;
-                let w0 = ((p[2][0] - p[1][0]) * (py - p[1][1]) - (p[2][1] - p[1][1]) * (px - p[1][0])) * inv;
-                let w1 = ((p[0][0] - p[2][0]) * (py - p[2][1]) - (p[0][1] - p[2][1]) * (px - p[2][0])) * inv;
-                let w2 = 1.0 - w0 - w1;
-                if !(w0 >= -BARY_EPS && w1 >= -BARY_EPS && w2 >= -BARY_EPS) {
-                    continue;
-                }
-                let idx = y as usize * self.tw + x as usize;
-                // SAFETY: as `write`: (x, y) is in this task's clip rectangle.
-                if unsafe { self.dst.alpha(idx) } != 0 {
-                    continue;
-                }
-                let (w0, w1) = (w0.clamp(0.0, 1.0), w1.clamp(0.0, 1.0));
-                let w2 = (1.0 - w0 - w1).fmax(0.0);
-                // Perspective-correct: the target is the projection of the 3-D triangle.
-                let (w0, w1, w2) = (w0 * rw[0], w1 * rw[1], w2 * rw[2]);
-                let sum = w0 + w1 + w2;
-                if !(sum > 0.0) {
-                    continue;
-                }
-                let (w0, w1, w2) = (w0 / sum, w1 / sum, w2 / sum);
-                let at = |k: usize| q[0][k] * w0 + q[1][k] * w1 + q[2][k] * w2;
-                let s = at(2).clamp(0.0, 1.0);
-                if sk.carved(at(0), at(1), s) {
-                    continue;
-                }
-                let mut r = *a[0];
-                r.nd = [
-                    normal[0] * SKIN_NORMAL_LENGTH,
-                    normal[1] * SKIN_NORMAL_LENGTH,
-                    normal[2] * SKIN_NORMAL_LENGTH,
-                    s,
-                ];
-                r.col = blend3([a[0].col, a[1].col, a[2].col], [w0, w1, w2]);
-                if TRACK {
-                    r.uv = [at(0), at(1)];
-                }
-                self.write(x, y, &r);
+            let (w0, w1, w2) = (w0 / sum, w1 / sum, w2 / sum);
+            let at = |k: usize| q[0][k] * w0 + q[1][k] * w1 + q[2][k] * w2;
+            let s = at(2).clamp(0.0, 1.0);
+            if sk.carved(at(0), at(1), s) {
+                return;
             }
-        }
+            let mut r = *a[0];
+            r.nd = [
+                normal[0] * SKIN_NORMAL_LENGTH,
+                normal[1] * SKIN_NORMAL_LENGTH,
+                normal[2] * SKIN_NORMAL_LENGTH,
+                s,
+            ];
+            r.col = blend3([a[0].col, a[1].col, a[2].col], [w0, w1, w2]);
+            if TRACK {
+                r.uv = [at(0), at(1)];
+            }
+            self.write(x, y, &r);
+        });
     }
 
     /// `soft`: a cell with a ghost corner, whose texels below half coverage only replace
     /// emptier ones ([`ghost_depth`]).
     #[inline(always)]
     fn triangle(&self, p: [[f32; 2]; 3], a: [&Attrs; 3], clip: Clip, soft: bool) {
-        let Some((inv, [x0, y0, x1, y1])) = setup(&p, clip) else { return };
-        for y in y0 as i64..=y1 as i64 {
-            let py = y as f32;
-            for x in x0 as i64..=x1 as i64 {
-                let px = x as f32;
-                let w0 = ((p[2][0] - p[1][0]) * (py - p[1][1]) - (p[2][1] - p[1][1]) * (px - p[1][0])) * inv;
-                let w1 = ((p[0][0] - p[2][0]) * (py - p[2][1]) - (p[0][1] - p[2][1]) * (px - p[2][0])) * inv;
-                let w2 = 1.0 - w0 - w1;
-                if w0 >= -BARY_EPS && w1 >= -BARY_EPS && w2 >= -BARY_EPS {
-                    let (w0, w1) = (w0.clamp(0.0, 1.0), w1.clamp(0.0, 1.0));
-                    let w2 = (1.0 - w0 - w1).fmax(0.0);
-                    let mut r = *a[0];
-                    for k in 0..4 {
-                        r.nd[k] = a[0].nd[k] * w0 + a[1].nd[k] * w1 + a[2].nd[k] * w2;
-                    }
-                    r.col = blend3([a[0].col, a[1].col, a[2].col], [w0, w1, w2]);
-                    // The weights sum to 1 only up to rounding; depth stays in [0, 1].
-                    r.nd[3] = r.nd[3].clamp(0.0, 1.0);
-                    for k in 0..2 {
-                        r.uv[k] = a[0].uv[k] * w0 + a[1].uv[k] * w1 + a[2].uv[k] * w2;
-                    }
-                    if soft {
-                        let alpha = (r.col >> 24) as u8;
-                        // SAFETY: as `write`: (x, y) is in this task's clip rectangle.
-                        if alpha < 128 && unsafe { self.dst.alpha(y as usize * self.tw + x as usize) } >= alpha {
-                            continue;
-                        }
-                    }
-                    self.write(x, y, &r);
+        raster::<false>(&p, clip, |x, y, [w0, w1, w2]| {
+            let mut r = *a[0];
+            for k in 0..4 {
+                r.nd[k] = a[0].nd[k] * w0 + a[1].nd[k] * w1 + a[2].nd[k] * w2;
+            }
+            r.col = blend3([a[0].col, a[1].col, a[2].col], [w0, w1, w2]);
+            // The weights sum to 1 only up to rounding; depth stays in [0, 1].
+            r.nd[3] = r.nd[3].clamp(0.0, 1.0);
+            for k in 0..2 {
+                r.uv[k] = a[0].uv[k] * w0 + a[1].uv[k] * w1 + a[2].uv[k] * w2;
+            }
+            if soft {
+                let alpha = (r.col >> 24) as u8;
+                // SAFETY: as `write`: (x, y) is in this task's clip rectangle.
+                if alpha < 128 && unsafe { self.dst.alpha(y as usize * self.tw + x as usize) } >= alpha {
+                    return;
                 }
             }
-        }
+            self.write(x, y, &r);
+        });
     }
 }
 

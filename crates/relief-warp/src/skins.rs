@@ -8,9 +8,9 @@
 //!
 //! A *skin* draws a torn cell anyway, as the straight wall between its corners: depth and
 //! colour interpolated (perspective-correctly: the cell spans a large depth range, across
-//! which the warp is far from affine), the normal that of the cell's own triangle in the face's tangent
-//! space (a wall's, nearly perpendicular to the face, so the renderer's oblique depth bias
-//! lets any face that sees real surface there win). A skin only fills target texels that
+//! which the warp is far from affine), the normal that of the cell's own triangle in the
+//! face's tangent space (a wall's, nearly perpendicular to the face), stored at length
+//! [`SKIN_NORMAL_LENGTH`] so the renderer lets any face that sees real surface there win. A skin only fills target texels that
 //! are still empty: it never covers what the face itself saw.
 //!
 //! Across a tear between separate parts (an arm held away from the body, an overhang) the

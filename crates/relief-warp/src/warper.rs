@@ -262,18 +262,8 @@ impl Warper {
         eye: DVec3,
         variant: Variant,
     ) -> impl ExactSizeIterator<Item = Result<&WarpedFace, Skip>> + '_ {
-        while self.slots.len() < faces.len() {
-            self.slots.push(Slot::new());
-        }
-        let options = self.options;
-        let eye = eye.extend(1.0);
-        self.slots[..faces.len()]
-            .par_iter_mut()
-            .zip(faces.par_iter())
-            .for_each(|(slot, (frame, tex))| {
-                slot.result = run(slot, frame, tex, eye, variant, &options, Context::NONE);
-            });
-        self.slots[..faces.len()].iter().map(|s| s.result.map(|_| &s.out))
+        self.run_slots(faces.len(), eye, variant, |k| Some((faces[k].0, faces[k].1, Context::NONE)));
+        self.results(faces.len())
     }
 
     /// Pre-warp the faces `which` (indices into `faces`) of one object for one eye, in
@@ -286,21 +276,38 @@ impl Warper {
         eye: DVec3,
         variant: Variant,
     ) -> impl ExactSizeIterator<Item = Result<&WarpedFace, Skip>> + '_ {
-        while self.slots.len() < which.len() {
+        self.run_slots(which.len(), eye, variant, |k| {
+            let own = which[k];
+            faces.get(own).map(|&(frame, tex)| (frame, tex, Context { faces, own }))
+        });
+        self.results(which.len())
+    }
+
+    /// Run `n` warps in parallel, warp `k` into slot `k` with the face, texture and context
+    /// `job(k)` gives (`None`: no such face, [`Skip::SizeMismatch`]).
+    fn run_slots<'a>(
+        &mut self,
+        n: usize,
+        eye: DVec3,
+        variant: Variant,
+        job: impl Fn(usize) -> Option<(&'a FaceFrame, &'a ReliefTexture, Context<'a>)> + Sync,
+    ) {
+        while self.slots.len() < n {
             self.slots.push(Slot::new());
         }
         let options = self.options;
         let eye = eye.extend(1.0);
-        self.slots[..which.len()]
-            .par_iter_mut()
-            .zip(which.par_iter())
-            .for_each(|(slot, &own)| {
-                slot.result = match faces.get(own) {
-                    Some(&(frame, tex)) => run(slot, frame, tex, eye, variant, &options, Context { faces, own }),
-                    None => Err(Skip::SizeMismatch),
-                };
-            });
-        self.slots[..which.len()].iter().map(|s| s.result.map(|_| &s.out))
+        self.slots[..n].par_iter_mut().enumerate().for_each(|(k, slot)| {
+            slot.result = match job(k) {
+                Some((frame, tex, cx)) => run(slot, frame, tex, eye, variant, &options, cx),
+                None => Err(Skip::SizeMismatch),
+            };
+        });
+    }
+
+    /// The results of the first `n` slots.
+    fn results(&self, n: usize) -> impl ExactSizeIterator<Item = Result<&WarpedFace, Skip>> + '_ {
+        self.slots[..n].iter().map(|s| s.result.map(|_| &s.out))
     }
 }
 

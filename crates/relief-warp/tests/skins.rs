@@ -54,27 +54,22 @@ fn ray_hit(boxes: &[Aabb], o: DVec3, d: DVec3) -> Option<(f64, DVec3)> {
         .min_by(|a, b| a.0.total_cmp(&b.0))
 }
 
-struct Warped {
-    faces: Vec<WarpedFace>,
-}
-
-fn warp_object(obj: &ReliefObject, eye: DVec3, options: WarpOptions) -> Warped {
+/// Every face of `obj` warped one-pass through `Warper::warp_object`; skipped and empty
+/// faces left out.
+fn warp_object(obj: &ReliefObject, eye: DVec3, options: WarpOptions) -> Vec<WarpedFace> {
     let frames: Vec<(FaceFrame, &ReliefTexture)> = obj.faces.iter().map(|(&f, t)| (obj.frame(f), t)).collect();
     let refs: Vec<(&FaceFrame, &ReliefTexture)> = frames.iter().map(|(f, t)| (f, *t)).collect();
     let which: Vec<usize> = (0..refs.len()).collect();
     let mut w = Warper::with_options(options);
-    let faces = w
-        .warp_object(&refs, &which, eye, Variant::OnePass)
+    w.warp_object(&refs, &which, eye, Variant::OnePass)
         .filter_map(|r| r.ok().filter(|w| !w.is_empty()).cloned())
-        .collect();
-    Warped { faces }
+        .collect()
 }
 
 /// The relief point of every target texel at half coverage or more, with its face.
-fn relief_points(w: &Warped, eye: DVec3) -> Vec<(usize, DVec3)> {
+fn relief_points(w: &[WarpedFace]) -> Vec<(usize, DVec3)> {
     let mut out = Vec::new();
-    for (k, f) in w.faces.iter().enumerate() {
-        let _ = eye;
+    for (k, f) in w.iter().enumerate() {
         for y in 0..f.target_height {
             for x in 0..f.target_width {
                 let i = (y * f.target_width + x) as usize;
@@ -93,8 +88,8 @@ fn relief_points(w: &Warped, eye: DVec3) -> Vec<(usize, DVec3)> {
 /// Whether some warped face shows the surface point `x` (seen from `eye`): the target texel
 /// where the eye's ray to `x` crosses that face's plane is covered, with a relief point
 /// within `tol` of `x`.
-fn shown(w: &Warped, x: DVec3, tol: f64) -> bool {
-    w.faces.iter().any(|f| {
+fn shown(w: &[WarpedFace], x: DVec3, tol: f64) -> bool {
+    w.iter().any(|f| {
         let p = f.coefficients.project(x);
         let tx = ((p.x - f.origin_u) * f.target_width as f64 / f.width).floor();
         let ty = ((p.y - f.origin_v) * f.target_height as f64 / f.height).floor();
@@ -188,7 +183,7 @@ fn skins_over_free_space_are_carved() {
     let texel = obj.relief_box.texel_size;
     let off_surface = |options: WarpOptions, eye: DVec3| {
         let w = warp_object(&obj, eye, options);
-        let pts = relief_points(&w, eye);
+        let pts = relief_points(&w);
         let off = pts.iter().filter(|(_, p)| surface_distance(&boxes, *p) > 3.0 * texel).count();
         (off, pts.len())
     };
@@ -231,7 +226,7 @@ fn a_face_the_eye_is_behind_is_warped_from_an_inner_plane() {
     assert!(top.len() > 300, "{}", top.len());
     let fraction = |options: WarpOptions| {
         let w = warp_object(&obj, eye, options);
-        let on_inner = w.faces.iter().filter(|f| f.plane_depth > 0.0).count();
+        let on_inner = w.iter().filter(|f| f.plane_depth > 0.0).count();
         let shown = top.iter().filter(|&&x| shown(&w, x, 3.0 * texel)).count() as f64 / top.len() as f64;
         (shown, on_inner)
     };
@@ -250,7 +245,7 @@ fn a_face_the_eye_is_behind_is_warped_from_an_inner_plane() {
     assert!(without <= 0.05, "{:.1}%", 100.0 * without);
     // Every relief point drawn lies on the boxes.
     let w = warp_object(&obj, eye, WarpOptions::default());
-    let pts = relief_points(&w, eye);
+    let pts = relief_points(&w);
     let off = pts.iter().filter(|(_, p)| surface_distance(&boxes, *p) > 3.0 * texel).count();
     assert!(
         (off as f64) < 0.002 * pts.len() as f64,
