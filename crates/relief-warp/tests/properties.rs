@@ -171,6 +171,13 @@ proptest! {
                     prop_assert!(out.source_uv().unwrap_or(&[]).iter().all(|x| x.iter().all(|c| c.is_finite())));
                     let c = out.coefficients;
                     prop_assert!([c.k1, c.k2, c.k3, out.origin_u, out.origin_v, out.width, out.height].iter().all(|x| x.is_finite()));
+                    // An inner plane (eye behind the face plane, WarpOptions::inner_planes)
+                    // cuts the texture at its depth: the cut is a silhouette through the
+                    // relief, where the reference draws the back faces the cut exposes and
+                    // one-pass culls them as folds (25 % of the reference's coverage at 144²
+                    // with the eye a texel above the plane). The texture warped is then not
+                    // continuous, whatever the input.
+                    let continuous = continuous && out.plane_depth == 0.0;
                     if let Some(rc) = &r {
                         let covered = rc.iter().filter(|&&x| x).count();
                         if covered >= 16 {
