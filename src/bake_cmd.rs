@@ -33,6 +33,10 @@ pub struct BakeArgs {
     /// Faces to bake, comma-separated: +x,-x,+y,-y,+z,-z (default all six).
     #[arg(long, value_delimiter = ',', value_parser = parse_face)]
     faces: Option<Vec<Face>>,
+    /// Depth layers per face: 2 also bakes, under each face, the next surface its rays enter
+    /// behind the first (kept only for faces where there is one); 1 bakes the first only.
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=2))]
+    layers: u32,
     /// Base-colour texture for a model whose files name none (such as an OBJ without .mtl).
     #[arg(long)]
     texture: Option<PathBuf>,
@@ -166,6 +170,7 @@ fn bake_one(args: &BakeArgs, model: &Path, output: &Path, result: &mut ModelResu
         samples: args.samples,
         faces: args.faces.clone().unwrap_or_else(|| Face::ALL.to_vec()),
         memory_cap: args.max_memory_mib.saturating_mul(1 << 20),
+        layers: args.layers,
         ..BakeOptions::default()
     };
     let import_started = Instant::now();
@@ -231,6 +236,7 @@ fn up_to_date(output: &Path, hash: &str, options: &BakeOptions, texture: Option<
         && existing.bake.resolution == options.resolution
         && existing.bake.samples == options.samples
         && existing.bake.faces == faces
+        && existing.bake.layers == options.layers
         && existing.bake.texture.as_deref() == texture
         && existing.bake.tool == format!("relief {}", env!("CARGO_PKG_VERSION"))
 }
@@ -258,8 +264,9 @@ fn print_summary(model: &Path, output: &Path, import: &ImportReport, r: &BakeRep
         result.write_seconds.unwrap_or_default() * 1e3
     );
     for f in &r.faces {
+        let layer = f.layer_coverage.map(|c| format!(", layer 1 {:5.1}%", c * 100.0)).unwrap_or_default();
         println!(
-            "  face {:>2}: {:>4}x{:<4} coverage {:5.1}%",
+            "  face {:>2}: {:>4}x{:<4} coverage {:5.1}%{layer}",
             f.face.name(),
             f.width,
             f.height,

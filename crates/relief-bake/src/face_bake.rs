@@ -113,3 +113,85 @@ fn resolve(hits: &mut [Hit], k: usize, gap: f32, extent: f64, (tx, ty, tz): (Vec
         [nt.x, nt.y, nt.z, depth],
     ))
 }
+
+/// A seam texel of the second layer (empty there, covered in the first) copies the first
+/// layer when its depth lies within this many texels of a 4-neighbour's second-layer depth:
+/// the surface seen directly beside an occluder and the same surface seen behind it then
+/// join into one continuous sheet in the second layer, with no crack along the occluder's
+/// outline.
+const SEAM_TEXELS: f32 = 4.0;
+
+/// The second layer of a face ([`Scene::trace_behind`]) under the texels `first` covers, on
+/// the same K×K sub-samples, resolved like the first; `None` where no ray finds one.
+pub fn bake_layer(scene: &Scene, frame: &FaceFrame, samples: u32, first: &ReliefTexture) -> Option<ReliefTexture> {
+    let (w, h) = (frame.width as usize, frame.height as usize);
+    let mut tex = ReliefTexture::empty(frame.width, frame.height);
+    let k = samples as usize;
+    let dir = (-frame.normal).as_vec3();
+    let extent = frame.depth_extent();
+    let texel = frame.a.length() as f32;
+    let gap = CLUSTER_GAP_TEXELS * texel;
+    let tmax = extent as f32 * (1.0 + 1e-4);
+    let basis = frame.tangent_frame();
+    let basis = (basis.0.as_vec3(), basis.1.as_vec3(), basis.2.as_vec3());
+    let found: usize = tex
+        .color
+        .par_chunks_mut(w)
+        .zip(tex.normal_depth.par_chunks_mut(w))
+        .enumerate()
+        .map_init(
+            || Vec::with_capacity(k * k),
+            |hits, (y, (crow, ndrow))| {
+                let mut n = 0;
+                for x in 0..w {
+                    if first.color[y * w + x][3] == 0 {
+                        continue;
+                    }
+                    hits.clear();
+                    for j in 0..k {
+                        for i in 0..k {
+                            let (u, v) = (x as f64 + (i as f64 + 0.5) / k as f64, y as f64 + (j as f64 + 0.5) / k as f64);
+                            let origin = frame.point(u, v, 0.0).as_vec3();
+                            if let Some(hit) = scene.trace_behind(origin, dir, tmax, gap) {
+                                hits.push(hit);
+                            }
+                        }
+                    }
+                    if let Some((color, nd)) = resolve(hits, k, gap, extent, basis) {
+                        crow[x] = color;
+                        ndrow[x] = nd;
+                        n += 1;
+                    }
+                }
+                n
+            },
+        )
+        .sum();
+    if found == 0 {
+        return None;
+    }
+    let layer = tex.clone();
+    let close = SEAM_TEXELS * texel / extent as f32;
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            if layer.color[i][3] != 0 || first.color[i][3] == 0 {
+                continue;
+            }
+            let s = first.normal_depth[i][3];
+            let near = [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)].iter().any(|&(dx, dy)| {
+                let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+                if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
+                    return false;
+                }
+                let j = ny as usize * w + nx as usize;
+                layer.color[j][3] != 0 && (layer.normal_depth[j][3] - s).abs() <= close
+            });
+            if near {
+                tex.color[i] = first.color[i];
+                tex.normal_depth[i] = first.normal_depth[i];
+            }
+        }
+    }
+    Some(tex)
+}

@@ -40,6 +40,9 @@ pub struct BakeOptions {
     pub dilation: u32,
     /// Refuse bakes whose estimated memory exceeds this many bytes.
     pub memory_cap: u64,
+    /// Depth layers per face: 1, or 2 to also bake each face's second layer (the surface
+    /// behind the first, [`Scene::trace_behind`]), kept for the faces where any is found.
+    pub layers: u32,
 }
 
 impl Default for BakeOptions {
@@ -50,6 +53,7 @@ impl Default for BakeOptions {
             faces: Face::ALL.to_vec(),
             dilation: 4,
             memory_cap: DEFAULT_MEMORY_CAP,
+            layers: 2,
         }
     }
 }
@@ -72,6 +76,9 @@ pub struct FaceReport {
     pub height: u32,
     /// Mean coverage in [0, 1].
     pub coverage: f64,
+    /// Mean coverage of the second layer, when one was baked and found.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub layer_coverage: Option<f64>,
 }
 
 /// Figures of one bake, for the command's summary and `--json` report.
@@ -104,6 +111,9 @@ pub fn check_options(mesh: &Mesh, options: &BakeOptions) -> Result<ReliefBox, Ba
     if options.samples == 0 {
         return Err(BakeError::Option("--samples must be at least 1".into()));
     }
+    if !(1..=2).contains(&options.layers) {
+        return Err(BakeError::Option(format!("--layers must be 1 or 2, not {}", options.layers)));
+    }
     if options.faces.is_empty() {
         return Err(BakeError::Option("no faces to bake".into()));
     }
@@ -116,7 +126,7 @@ pub fn check_options(mesh: &Mesh, options: &BakeOptions) -> Result<ReliefBox, Ba
     // sample record per sub-sample of a row in flight (negligible); the BVH and triangle
     // copies take about 400 B per triangle.
     let faces = options.faces.len() as u64;
-    let texels = faces.saturating_mul(r.saturating_mul(r));
+    let texels = faces.saturating_mul(r.saturating_mul(r)).saturating_mul(options.layers as u64);
     let needed = texels
         .saturating_mul(40)
         .saturating_add((mesh.triangles.len() as u64).saturating_mul(400));
@@ -163,23 +173,36 @@ pub fn bake(
             .map(|&face| {
                 let frame = relief_box.frame(face);
                 let mut tex = face_bake::bake_face(&scene, &frame, options.samples, progress);
+                let mut layer = (options.layers > 1).then(|| face_bake::bake_layer(&scene, &frame, options.samples, &tex)).flatten();
                 dilate::dilate(&mut tex, options.dilation);
-                (face, tex)
+                if let Some(l) = layer.as_mut() {
+                    dilate::dilate(l, options.dilation);
+                }
+                (face, tex, layer)
             })
             .collect()
     };
     let trace_seconds = trace_start.elapsed().as_secs_f64();
 
-    let rays: u64 = baked.iter().map(|(_, t)| t.len() as u64).sum::<u64>() * (options.samples as u64).pow(2);
+    let rays: u64 = baked.iter().map(|(_, t, _)| t.len() as u64).sum::<u64>() * (options.samples as u64).pow(2);
     let face_reports = baked
         .iter()
-        .map(|(f, t)| FaceReport {
+        .map(|(f, t, l)| FaceReport {
             face: *f,
             width: t.width,
             height: t.height,
             coverage: t.coverage(),
+            layer_coverage: l.as_ref().map(|l| l.coverage()),
         })
         .collect();
+    let mut layers = BTreeMap::new();
+    let mut first = BTreeMap::new();
+    for (f, t, l) in baked {
+        first.insert(f, t);
+        if let Some(l) = l {
+            layers.insert(f, l);
+        }
+    }
     let object = ReliefObject {
         relief_box,
         source: SourceRecord {
@@ -190,10 +213,12 @@ pub fn bake(
             resolution: options.resolution,
             samples: options.samples,
             faces: faces.clone(),
+            layers: options.layers,
             texture: None,
             tool: format!("relief {}", env!("CARGO_PKG_VERSION")),
         },
-        faces: baked.into_iter().collect::<BTreeMap<_, _>>(),
+        faces: first,
+        layers,
     };
     let report = BakeReport {
         triangles: scene.triangle_count() as u64,

@@ -301,10 +301,49 @@ impl<'m> Scene<'m> {
     /// First hit along `dir` (unit) from `origin` within [0, tmax], with obvhs' single-ray
     /// traversal and Möller–Trumbore test: the independent reference for [`trace_tile`].
     pub fn trace(&self, origin: Vec3, dir: Vec3, tmax: f32) -> Option<Hit> {
+        let (t, index, bary) = self.first_hit(origin, dir, 0.0, tmax)?;
+        Some(self.shade(index, bary.as_dvec2(), dir, t))
+    }
+
+    /// The *second layer* along a ray: the first hit that enters the mesh (its triangle's
+    /// winding faces the ray) after the ray has left the surface it hit first, and lies
+    /// more than `gap` beyond that first hit. Leaving is a hit on a triangle facing away;
+    /// a first hit facing away counts as having left already. Open meshes that never face
+    /// away have no second layer. At most `MAX_CROSSINGS` hits are walked.
+    pub fn trace_behind(&self, origin: Vec3, dir: Vec3, tmax: f32, gap: f32) -> Option<Hit> {
+        const MAX_CROSSINGS: usize = 16;
+        let mut tmin = 0.0f32;
+        let mut first: Option<f32> = None;
+        let mut left = false;
+        for _ in 0..MAX_CROSSINGS {
+            let (t, index, bary) = self.first_hit(origin, dir, tmin, tmax)?;
+            let [p0, p1, p2] = self.mesh.triangles[index].map(|i| self.mesh.positions[i as usize]);
+            let entering = (p1 - p0).cross(p2 - p0).dot(dir) < 0.0;
+            match first {
+                None => {
+                    first = Some(t);
+                    left = !entering;
+                }
+                Some(t0) => {
+                    if !entering {
+                        left = true;
+                    } else if left && t > t0 + gap {
+                        return Some(self.shade(index, bary.as_dvec2(), dir, t));
+                    }
+                }
+            }
+            // Past this hit (and a neighbour sharing its edge at the same distance).
+            tmin = t + (t.abs() * 4.0 * f32::EPSILON).max(gap * 1e-3);
+        }
+        None
+    }
+
+    /// Nearest hit within [tmin, tmax]: distance, original triangle, barycentrics of v1, v2.
+    fn first_hit(&self, origin: Vec3, dir: Vec3, tmin: f32, tmax: f32) -> Option<(f32, usize, Vec2)> {
         // `+ 0.0` turns −0.0 components into +0.0: obvhs orders children by the sign bits of
         // the direction but tests slabs with its reciprocal, and the two disagree for −0.0.
         let dir = dir + Vec3::ZERO;
-        let ray = Ray::new(origin.into(), dir.into(), 0.0, tmax);
+        let ray = Ray::new(origin.into(), dir.into(), tmin, tmax);
         let mut hit = RayHit::none();
         let tri = |p: usize| {
             let [a, b, c] = self.bvh_tris[p].map(|v| Vec3A::from(v.as_vec3()));
@@ -327,7 +366,7 @@ impl<'m> Scene<'m> {
         } else {
             Vec2::ZERO
         };
-        Some(self.shade(index, bary.as_dvec2(), dir, hit.t))
+        Some((hit.t, index, bary))
     }
 
     /// Shade a hit on original triangle `tri` at barycentrics (of v1, v2) `bary`.

@@ -65,16 +65,31 @@ struct BoxRecord {
 struct ManifestFace {
     #[serde(flatten)]
     record: FaceRecord,
+    /// 0: the face's first surface; 1: its second layer. Omitted for 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    layer: u32,
     color: String,
     normal_depth: String,
 }
 
-fn color_file(face: Face) -> String {
-    format!("{}.color.png", face.file_stem())
+fn is_zero(v: &u32) -> bool {
+    *v == 0
 }
 
-fn normal_depth_file(face: Face) -> String {
-    format!("{}.normal_depth.exr", face.file_stem())
+/// `px`, or `px.layer1` for the second layer.
+fn file_stem(face: Face, layer: u32) -> String {
+    match layer {
+        0 => face.file_stem().to_string(),
+        n => format!("{}.layer{n}", face.file_stem()),
+    }
+}
+
+fn color_file(face: Face, layer: u32) -> String {
+    format!("{}.color.png", file_stem(face, layer))
+}
+
+fn normal_depth_file(face: Face, layer: u32) -> String {
+    format!("{}.normal_depth.exr", file_stem(face, layer))
 }
 
 /// Write `object` to the directory `path` (conventionally `NAME.relief`), replacing any
@@ -131,7 +146,8 @@ fn replace_dir(tmp: &Path, path: &Path) -> Result<()> {
 fn write_contents(dir: &Path, object: &ReliefObject, options: WriteOptions) -> Result<()> {
     let b = &object.relief_box;
     let mut faces = Vec::new();
-    for (&face, tex) in &object.faces {
+    let layered = object.faces.iter().map(|(f, t)| (0, f, t)).chain(object.layers.iter().map(|(f, t)| (1, f, t)));
+    for (layer, &face, tex) in layered {
         let frame = b.frame(face);
         if tex.width != frame.width || tex.height != frame.height || tex.color.len() != tex.len() || tex.normal_depth.len() != tex.len() {
             return Err(AssetError::invalid(
@@ -142,7 +158,7 @@ fn write_contents(dir: &Path, object: &ReliefObject, options: WriteOptions) -> R
                 ),
             ));
         }
-        let cpath = dir.join(color_file(face));
+        let cpath = dir.join(color_file(face, layer));
         let img =
             image::RgbaImage::from_raw(tex.width, tex.height, tex.color.iter().flatten().copied().collect()).expect("size checked above");
         img.save_with_format(&cpath, image::ImageFormat::Png)
@@ -150,7 +166,7 @@ fn write_contents(dir: &Path, object: &ReliefObject, options: WriteOptions) -> R
                 path: cpath.clone(),
                 message: e.to_string(),
             })?;
-        let npath = dir.join(normal_depth_file(face));
+        let npath = dir.join(normal_depth_file(face, layer));
         let w = tex.width as usize;
         let px = |x: usize, y: usize| tex.normal_depth[y * w + x];
         let written = match options.precision {
@@ -172,8 +188,9 @@ fn write_contents(dir: &Path, object: &ReliefObject, options: WriteOptions) -> R
                 frame,
                 coverage: tex.coverage(),
             },
-            color: color_file(face),
-            normal_depth: normal_depth_file(face),
+            layer,
+            color: color_file(face, layer),
+            normal_depth: normal_depth_file(face, layer),
         });
     }
     let manifest = Manifest {
@@ -254,10 +271,16 @@ pub fn read_asset(path: &Path) -> Result<ReliefObject> {
         )));
     }
     let mut faces = BTreeMap::new();
+    let mut layers = BTreeMap::new();
     for mf in &manifest.faces {
         let face = mf.record.frame.face;
-        if faces.contains_key(&face) {
-            return Err(bad(format!("face {face} is listed twice")));
+        let into = match mf.layer {
+            0 => &mut faces,
+            1 => &mut layers,
+            n => return Err(bad(format!("face {face}: layer {n}; this version reads layers 0 and 1"))),
+        };
+        if into.contains_key(&face) {
+            return Err(bad(format!("face {face} layer {} is listed twice", mf.layer)));
         }
         let expected = relief_box.frame(face);
         let fr = &mf.record.frame;
@@ -281,13 +304,17 @@ pub fn read_asset(path: &Path) -> Result<ReliefObject> {
             }
         }
         let tex = read_face(path, &mf.color, &mf.normal_depth, expected.width, expected.height)?;
-        faces.insert(face, tex);
+        into.insert(face, tex);
+    }
+    if let Some(face) = layers.keys().find(|f| !faces.contains_key(f)) {
+        return Err(bad(format!("face {face} has a layer 1 but no layer 0")));
     }
     Ok(ReliefObject {
         relief_box,
         source: manifest.source,
         bake: manifest.bake,
         faces,
+        layers,
     })
 }
 
@@ -372,6 +399,13 @@ mod tests {
             }
             faces.insert(face, t);
         }
+        // A second layer on one face: half its texels, others' colours, deeper.
+        let mut layer = faces[&Face::PosX].clone();
+        for (i, (c, nd)) in layer.color.iter_mut().zip(layer.normal_depth.iter_mut()).enumerate() {
+            c[0] = c[0].wrapping_add(91);
+            c[3] = if i % 2 == 0 { 255 } else { 0 };
+            nd[3] = (nd[3] + 0.25).min(1.0);
+        }
         ReliefObject {
             relief_box,
             source: SourceRecord {
@@ -383,10 +417,12 @@ mod tests {
                 resolution: 16,
                 samples: 2,
                 faces: vec![Face::PosX, Face::NegY, Face::PosZ],
+                layers: 2,
                 texture: None,
                 tool: "test".into(),
             },
             faces,
+            layers: BTreeMap::from([(Face::PosX, layer)]),
         }
     }
 
@@ -404,6 +440,8 @@ mod tests {
             assert_eq!(back.faces[face].color, t.color, "{face}");
             assert_eq!(back.faces[face].normal_depth, t.normal_depth, "{face}");
         }
+        assert_eq!(back.layers, obj.layers);
+        assert!(path.join("px.layer1.color.png").is_file() && path.join("px.layer1.normal_depth.exr").is_file());
         assert_eq!(back, obj);
         // Nothing temporary is left beside it.
         assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
@@ -491,6 +529,41 @@ mod tests {
         assert!(read_asset(&path).unwrap_err().to_string().contains("frame does not match"));
         fs::write(path.join(MANIFEST_FILE), "{ \"format\": ").unwrap();
         assert!(matches!(read_asset(&path).unwrap_err(), AssetError::Manifest { .. }));
+    }
+
+    #[test]
+    fn layers_are_checked_and_old_manifests_read_as_one_layer() {
+        let find = |v: &serde_json::Value, layer: u64| {
+            v["faces"].as_array().unwrap().iter().position(|f| f["layer"].as_u64().unwrap_or(0) == layer).unwrap()
+        };
+        let (_d, path) = written();
+        edit_manifest(&path, |v| {
+            let k = find(v, 1);
+            v["faces"][k]["layer"] = 2.into();
+        });
+        assert!(read_asset(&path).unwrap_err().to_string().contains("layer 2"));
+        let (_d, path) = written();
+        edit_manifest(&path, |v| {
+            let k = find(v, 1);
+            v["faces"][k]["layer"] = 0.into();
+        });
+        assert!(read_asset(&path).unwrap_err().to_string().contains("listed twice"));
+        let (_d, path) = written();
+        edit_manifest(&path, |v| {
+            let k = find(v, 0);
+            v["faces"].as_array_mut().unwrap().remove(k);
+        });
+        assert!(read_asset(&path).unwrap_err().to_string().contains("no layer 0"));
+        // A manifest from before layers: no layer entries, no "layers" in the bake record.
+        let (_d, path) = written();
+        edit_manifest(&path, |v| {
+            let k = find(v, 1);
+            v["faces"].as_array_mut().unwrap().remove(k);
+            v["bake"].as_object_mut().unwrap().remove("layers");
+        });
+        let back = read_asset(&path).unwrap();
+        assert!(back.layers.is_empty());
+        assert_eq!(back.bake.layers, 1);
     }
 
     #[test]

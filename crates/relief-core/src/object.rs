@@ -26,11 +26,19 @@ pub struct BakeRecord {
     pub samples: u32,
     /// The faces that were baked.
     pub faces: Vec<Face>,
+    /// Depth layers cast per face: 1, or 2 to also record the surface behind the first
+    /// (`ReliefObject::layers`). Absent in manifests written before layers existed.
+    #[serde(default = "one_layer")]
+    pub layers: u32,
     /// Extra base-colour texture given on the command line, if any.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub texture: Option<String>,
     /// Version of the tool that baked it.
     pub tool: String,
+}
+
+fn one_layer() -> u32 {
+    1
 }
 
 /// Per-face entry of the manifest.
@@ -49,6 +57,10 @@ pub struct ReliefObject {
     pub source: SourceRecord,
     pub bake: BakeRecord,
     pub faces: BTreeMap<Face, ReliefTexture>,
+    /// Second layers: per face (only those with any coverage), the next surface each texel's
+    /// ray enters after leaving the first one, in the face's own frame and texel grid
+    /// (docs/format.md, "Layers"). Empty for a one-layer bake.
+    pub layers: BTreeMap<Face, ReliefTexture>,
 }
 
 impl ReliefObject {
@@ -56,8 +68,17 @@ impl ReliefObject {
         self.relief_box.frame(face)
     }
 
-    /// Texture bytes resident in memory for all faces.
+    /// Texture bytes resident in memory for all faces and layers.
     pub fn byte_size(&self) -> usize {
-        self.faces.values().map(ReliefTexture::byte_size).sum()
+        self.faces.values().chain(self.layers.values()).map(ReliefTexture::byte_size).sum()
+    }
+
+    /// Face `face`'s texture of layer `layer` (0: the first surface, 1: the one behind it).
+    pub fn texture(&self, face: Face, layer: u32) -> Option<&ReliefTexture> {
+        match layer {
+            0 => self.faces.get(&face),
+            1 => self.layers.get(&face),
+            _ => None,
+        }
     }
 }

@@ -158,9 +158,11 @@ impl MarchObject {
         for (k, frame) in b.frames().iter().enumerate() {
             raw.faces[k] = face_raw(relief, frame, -1.0);
         }
-        let layers = relief.faces.len().max(1) as u32;
-        let width = relief.faces.iter().map(|f| f.frame.width).max().unwrap_or(1);
-        let height = relief.faces.iter().map(|f| f.frame.height).max().unwrap_or(1);
+        // The ray-march reads the first layers only.
+        let firsts = || relief.faces.iter().filter(|f| f.layer == 0);
+        let layers = firsts().count().max(1) as u32;
+        let width = firsts().map(|f| f.frame.width).max().unwrap_or(1);
+        let height = firsts().map(|f| f.frame.height).max().unwrap_or(1);
         let make = |label: &str, format, width, height| {
             device.create_texture(&wgpu::TextureDescriptor {
                 label: Some(label),
@@ -180,7 +182,7 @@ impl MarchObject {
         let color = make("march colour", wgpu::TextureFormat::Rgba8UnormSrgb, width, height);
         let normal = make("march normal-depth", wgpu::TextureFormat::Rgba32Float, width, height);
         let height_tex = make("march height", wgpu::TextureFormat::Rg32Float, width, height);
-        for (layer, fg) in relief.faces.iter().enumerate() {
+        for (layer, fg) in firsts().enumerate() {
             let tex = &object.faces[&fg.face];
             let k = b.frames().iter().position(|f| f.face == fg.face).expect("a face of the box");
             raw.faces[k] = face_raw(relief, &fg.frame, layer as f32);

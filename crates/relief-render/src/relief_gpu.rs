@@ -40,6 +40,10 @@ pub(crate) struct FaceSet {
 
 pub(crate) struct FaceGpu {
     pub face: Face,
+    /// 0: the face's first layer; 1: its second layer (`ReliefObject::layers`).
+    pub layer: u32,
+    /// Index in `ReliefGpu::faces` of this face's first layer (itself for layer 0).
+    pub base: usize,
     pub frame: FaceFrame,
     pub sets: [FaceSet; 2],
 }
@@ -86,7 +90,11 @@ impl ReliefGpu {
     pub fn new(gpu: &Gpu, object: Arc<ReliefObject>, model: Mat4, layout: &wgpu::BindGroupLayout) -> Result<ReliefGpu, String> {
         let max_side = gpu.max_texture_side();
         let mut faces = Vec::new();
-        for (&face, tex) in &object.faces {
+        // First layers, then second layers (so a first layer's index is its input index
+        // for `Warper::warp_layers`).
+        let first = object.faces.iter().map(|(&f, t)| (f, 0u32, t));
+        let second = object.layers.iter().filter(|(f, _)| object.faces.contains_key(f)).map(|(&f, t)| (f, 1u32, t));
+        for (face, layer, tex) in first.chain(second) {
             let frame = object.frame(face);
             if tex.width != frame.width || tex.height != frame.height {
                 return Err(format!(
@@ -103,7 +111,7 @@ impl ReliefGpu {
             let set = |k: usize| {
                 let make = |label: &str, format| {
                     gpu.device.create_texture(&wgpu::TextureDescriptor {
-                        label: Some(&format!("{face} {label} {k}")),
+                        label: Some(&format!("{face} layer {layer} {label} {k}")),
                         size: wgpu::Extent3d {
                             width: w,
                             height: h,
@@ -152,8 +160,15 @@ impl ReliefGpu {
                     bind_group,
                 }
             };
+            let base = if layer == 0 {
+                faces.len()
+            } else {
+                faces.iter().position(|f: &FaceGpu| f.face == face && f.layer == 0).expect("first layers come first")
+            };
             faces.push(FaceGpu {
                 face,
+                layer,
+                base,
                 frame,
                 sets: [set(0), set(1)],
             });
@@ -284,26 +299,42 @@ pub(crate) fn warp_and_upload(
     out.warp_s = 0.0;
     out.upload_s = 0.0;
     let mut inputs = Vec::with_capacity(6);
+    let mut layers = Vec::with_capacity(6);
     let mut visible = Vec::with_capacity(6);
+    let mut visible_layers = Vec::with_capacity(6);
+    let mut drawn = Vec::with_capacity(12);
     for (ri, (relief, warper)) in reliefs.iter().zip(warpers.iter_mut()).enumerate() {
         let Some(eye) = relief.object_eye(ri, eye_world, &mut out.warnings) else {
             continue;
         };
-        visible.clear();
         inputs.clear();
-        for (fi, fg) in relief.faces.iter().enumerate() {
+        layers.clear();
+        for fg in relief.faces.iter().filter(|f| f.layer == 0) {
             inputs.push((&fg.frame, &relief.object.faces[&fg.face]));
-            if fg.relief_may_show(eye) {
+            layers.push(relief.object.layers.get(&fg.face));
+        }
+        visible.clear();
+        visible_layers.clear();
+        drawn.clear();
+        for (fi, fg) in relief.faces.iter().enumerate() {
+            if fg.layer == 0 && fg.relief_may_show(eye) {
                 visible.push(fi);
+                drawn.push(fi);
+            }
+        }
+        for (fi, fg) in relief.faces.iter().enumerate() {
+            if fg.layer > 0 && fg.relief_may_show(eye) {
+                visible_layers.push(fg.base);
+                drawn.push(fi);
             }
         }
         let t0 = Instant::now();
         let results: Vec<Option<&WarpedFace>> = warper
-            .warp_object(&inputs, &visible, eye, variant)
+            .warp_layers(&inputs, &layers, &visible, &visible_layers, eye, variant)
             .map(|r| r.ok().filter(|w| !w.is_empty()))
             .collect();
         let t1 = Instant::now();
-        for (&fi, w) in visible.iter().zip(results) {
+        for (&fi, w) in drawn.iter().zip(results) {
             let Some(w) = w else { continue };
             let fg = &relief.faces[fi];
             let fs = &fg.sets[set];
@@ -353,7 +384,8 @@ pub(crate) fn visible_faces(reliefs: &[ReliefGpu], eye_world: Vec3, out: &mut Pr
             continue;
         };
         for (fi, fg) in relief.faces.iter().enumerate() {
-            if fg.visible_from(eye) {
+            // The ray-march reads first layers only.
+            if fg.layer == 0 && fg.visible_from(eye) {
                 out.faces.push((ri, fi));
             }
         }

@@ -100,6 +100,7 @@ pub struct FrameTimings {
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct FrameReport {
     pub timings: FrameTimings,
+    /// Relief face quads drawn: first layers (at most three per object) and second layers.
     pub faces_drawn: usize,
     pub mesh_triangles: usize,
     pub warnings: Vec<String>,

@@ -281,7 +281,8 @@ fn overlapped_schedule_draws_the_same_frames_as_sequential() {
     let specs: Vec<FrameSpec> = (0..5).map(|i| FrameSpec::new(orbit(&r, 40.0 * i as f32, 20.0))).collect();
     for reports in frames_under_both_schedules(&gpu, &mut r, &target, &specs) {
         assert_eq!(reports.len(), specs.len());
-        assert!(reports.iter().all(|rep| rep.faces_drawn >= 1 && rep.faces_drawn <= 3));
+        // At most three faces, each with its first and (the torus has them) second layer.
+        assert!(reports.iter().all(|rep| rep.faces_drawn >= 1 && rep.faces_drawn <= 6));
     }
 }
 

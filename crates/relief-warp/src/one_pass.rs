@@ -602,6 +602,9 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
     /// where another face sees past the wall.
     #[cold]
     fn skin_cell(&self, sk: &Skins<'_>, i: i64, j: i64, c: [usize; 4], clip: Clip) {
+        if sk.behind_covers(i, j) {
+            return;
+        }
         let p = c.map(|k| self.pos[k]);
         let [bx0, by0, bx1, by1] = texel_box(&p, clip);
         if !(bx0 <= bx1 && by0 <= by1) {

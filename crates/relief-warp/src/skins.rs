@@ -62,6 +62,9 @@ pub(crate) struct Skins<'a> {
     /// are interpolated perspective-correctly, weighting corner `k` by `1/(1 + k3·s_k)`.
     pub k3: f32,
     carvers: [Option<Carver<'a>>; 6],
+    /// The face's second layer, if it has one: where it covers a corner of a torn cell,
+    /// it holds the surface behind the tear, and the cell gets no skin.
+    behind: Option<&'a ReliefTexture>,
 }
 
 fn v3(d: DVec3) -> [f32; 3] {
@@ -74,8 +77,14 @@ fn dot(p: [f32; 3], q: [f32; 3]) -> f32 {
 
 impl<'a> Skins<'a> {
     /// Skins for `frame` (the plane warped into, perhaps an inner one) carved by `others`
-    /// (the object's other faces; more than six are ignored).
-    pub fn new(frame: &FaceFrame, k3: f64, others: impl Iterator<Item = (&'a FaceFrame, &'a ReliefTexture)>) -> Skins<'a> {
+    /// (the object's other faces; more than six are ignored), none where the face's second
+    /// layer `behind` covers a corner.
+    pub fn new(
+        frame: &FaceFrame,
+        k3: f64,
+        others: impl Iterator<Item = (&'a FaceFrame, &'a ReliefTexture)>,
+        behind: Option<&'a ReliefTexture>,
+    ) -> Skins<'a> {
         let mut carvers = [None; 6];
         for (slot, (g, tex)) in carvers.iter_mut().zip(others) {
             let dual = |d: DVec3| {
@@ -109,7 +118,22 @@ impl<'a> Skins<'a> {
             te: frame.depth_extent() as f32,
             k3: if k3.is_finite() { k3.max(0.0) as f32 } else { 0.0 },
             carvers,
+            behind: behind.filter(|t| t.width == frame.width && t.height == frame.height),
         }
+    }
+
+    /// Whether the second layer covers a corner of the cell whose first corner is source
+    /// texel `(i, j)`.
+    pub fn behind_covers(&self, i: i64, j: i64) -> bool {
+        let Some(t) = self.behind else { return false };
+        let (w, h) = (t.width as i64, t.height as i64);
+        [(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)].into_iter().any(|(x, y)| {
+            if x < 0 || y < 0 || x >= w || y >= h {
+                return false;
+            }
+            let k = (y * w + x) as usize;
+            covered(t.color[k], t.normal_depth[k])
+        })
     }
 
     /// Whether some other face sees past the point at source coordinates `(u, v)`, depth `s`.

@@ -276,11 +276,51 @@ impl Warper {
         eye: DVec3,
         variant: Variant,
     ) -> impl ExactSizeIterator<Item = Result<&WarpedFace, Skip>> + '_ {
-        self.run_slots(which.len(), eye, variant, |k| {
-            let own = which[k];
-            faces.get(own).map(|&(frame, tex)| (frame, tex, Context { faces, own }))
+        self.warp_layers(faces, &[], which, &[], eye, variant)
+    }
+
+    /// [`warp_object`](Self::warp_object) for an object whose faces may have second layers
+    /// (`layers[k]`: face `k`'s, if any; shorter than `faces` means none beyond): warps the
+    /// first layers of the faces `which`, then the second layers of the faces
+    /// `which_layers`, in parallel; the results come in that order. A second layer is
+    /// warped on its face's frame, without skins; a first layer draws no skin where its
+    /// second layer covers a corner of the torn cell (the surface behind the tear is there).
+    pub fn warp_layers(
+        &mut self,
+        faces: &[(&FaceFrame, &ReliefTexture)],
+        layers: &[Option<&ReliefTexture>],
+        which: &[usize],
+        which_layers: &[usize],
+        eye: DVec3,
+        variant: Variant,
+    ) -> impl ExactSizeIterator<Item = Result<&WarpedFace, Skip>> + '_ {
+        let n = which.len() + which_layers.len();
+        let layer = |k: usize| layers.get(k).copied().flatten();
+        self.run_slots(n, eye, variant, |k| {
+            if k < which.len() {
+                let own = which[k];
+                faces.get(own).map(|&(frame, tex)| {
+                    let cx = Context {
+                        faces,
+                        own,
+                        behind: layer(own),
+                        skins: true,
+                    };
+                    (frame, tex, cx)
+                })
+            } else {
+                let own = which_layers[k - which.len()];
+                let frame = faces.get(own)?.0;
+                let cx = Context {
+                    faces,
+                    own,
+                    behind: None,
+                    skins: false,
+                };
+                layer(own).map(|tex| (frame, tex, cx))
+            }
         });
-        self.results(which.len())
+        self.results(n)
     }
 
     /// Run `n` warps in parallel, warp `k` into slot `k` with the face, texture and context
@@ -402,15 +442,23 @@ fn row_coverage(c: &[[u8; 4]], nd: &[[f32; 4]]) -> Option<(u32, u32, f32, f32)> 
 }
 
 /// The faces of the object a face belongs to, and which of them it is: the carving
-/// context of skins (empty: no skins).
+/// context of skins (empty: no skins); the face's second layer, which suppresses skins
+/// where it covers; whether this warp may draw skins at all (not for a second layer).
 #[derive(Clone, Copy)]
 struct Context<'a> {
     faces: &'a [(&'a FaceFrame, &'a ReliefTexture)],
     own: usize,
+    behind: Option<&'a ReliefTexture>,
+    skins: bool,
 }
 
 impl Context<'_> {
-    const NONE: Context<'static> = Context { faces: &[], own: 0 };
+    const NONE: Context<'static> = Context {
+        faces: &[],
+        own: 0,
+        behind: None,
+        skins: false,
+    };
 }
 
 fn run(
@@ -561,7 +609,7 @@ fn warp(
             }
         }
         Variant::OnePass => {
-            let skins = (opt.skins && !cx.faces.is_empty()).then(|| {
+            let skins = (opt.skins && cx.skins && !cx.faces.is_empty()).then(|| {
                 let carve = opt.carve_skins;
                 let others = cx
                     .faces
@@ -569,7 +617,7 @@ fn warp(
                     .enumerate()
                     .filter(move |&(k, _)| carve && k != cx.own)
                     .map(|(_, &(g, t))| (g, t));
-                Skins::new(frame, c.k3, others)
+                Skins::new(frame, c.k3, others, cx.behind)
             });
             let skins = skins.as_ref();
             one_pass::positions(tex, &pu, &pv, feather, &mut slot.pos, &mut slot.prep);
