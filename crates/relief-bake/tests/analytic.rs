@@ -422,3 +422,75 @@ fn only_requested_faces_are_baked() {
     assert_eq!(obj.faces.keys().copied().collect::<Vec<_>>(), vec![Face::PosX, Face::NegY]);
     assert_eq!(report.rays, obj.faces.values().map(|t| t.len() as u64 * 4).sum::<u64>());
 }
+
+/// Second layers: a small cube behind a large one along x, hidden from +x by it. Under the
+/// large cube, the +x face's second layer holds the small cube's +x side; under the small
+/// cube, the −x face's holds the large cube's −x side (and, around it, seam texels that copy
+/// the same side from the first layer). The faces along y and z see through one cube only:
+/// no second layer. A single cube, or a one-layer bake, has none at all.
+#[test]
+fn second_layers_hold_the_surface_behind_the_first() {
+    let mut mesh = cuboid(DVec3::new(0.4, -0.5, -0.5), DVec3::new(1.0, 0.5, 0.5));
+    mesh.append(cuboid(DVec3::new(-1.0, -0.3, -0.3), DVec3::new(-0.4, 0.3, 0.3)));
+    let res = 64;
+    let obj = run(&mesh, res, 2);
+    assert_eq!(obj.bake.layers, 2);
+    let keys: Vec<Face> = obj.layers.keys().copied().collect();
+    assert_eq!(keys, vec![Face::PosX, Face::NegX], "second layers only along x");
+    let texel = obj.relief_box.texel_size;
+    for (face, x_behind) in [(Face::PosX, -0.4), (Face::NegX, 0.4)] {
+        let frame = obj.frame(face);
+        let tex = &obj.layers[&face];
+        let (mut inside, mut found) = (0, 0);
+        for y in 0..tex.height {
+            for x in 0..tex.width {
+                let i = (y * tex.width + x) as usize;
+                let centre = frame.point(x as f64 + 0.5, y as f64 + 0.5, 0.0);
+                let r = centre.y.abs().max(centre.z.abs());
+                let covered = tex.color[i][3] > 0;
+                if r < 0.3 - texel {
+                    inside += 1;
+                    found += covered as u32;
+                }
+                if face == Face::PosX && r > 0.3 + texel {
+                    assert!(!covered, "{face} texel ({x}, {y}) covered beside the hidden cube");
+                }
+                if covered {
+                    let nd = tex.normal_depth[i];
+                    let p = frame.point(x as f64 + 0.5, y as f64 + 0.5, nd[3] as f64);
+                    assert!(
+                        (p.x - x_behind).abs() <= 0.5 * texel + 1e-6,
+                        "{face} texel ({x}, {y}): second layer at x = {}, expected {x_behind}",
+                        p.x
+                    );
+                    assert!(nd[2] > 0.999, "{face} texel ({x}, {y}): normal {nd:?} does not face the face");
+                }
+            }
+        }
+        assert!(inside > 200 && found == inside, "{face}: {found} of {inside} texels behind the first cube");
+    }
+    // One cube: its far sides face away, and nothing lies beyond them.
+    let single = run(&cuboid(DVec3::splat(-0.5), DVec3::splat(0.5)), 32, 2);
+    assert!(single.layers.is_empty());
+    let options = BakeOptions {
+        resolution: 32,
+        samples: 2,
+        layers: 1,
+        ..BakeOptions::default()
+    };
+    let one = bake(&mesh, source(), &options, &|_| {}).unwrap().0;
+    assert!(one.layers.is_empty() && one.bake.layers == 1);
+    assert_eq!(one.faces, run_with_layers_1_reference(&mesh));
+    let bad = BakeOptions { layers: 3, ..options };
+    assert!(bake(&mesh, source(), &bad, &|_| {}).unwrap_err().to_string().contains("--layers"));
+}
+
+/// The first layers do not depend on whether second layers are baked.
+fn run_with_layers_1_reference(mesh: &Mesh) -> std::collections::BTreeMap<Face, ReliefTexture> {
+    let options = BakeOptions {
+        resolution: 32,
+        samples: 2,
+        ..BakeOptions::default()
+    };
+    bake(mesh, source(), &options, &|_| {}).unwrap().0.faces
+}

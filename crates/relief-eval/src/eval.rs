@@ -277,6 +277,7 @@ fn relief_gpu_bytes(object: &ReliefObject) -> u64 {
     object
         .faces
         .values()
+        .chain(object.layers.values())
         .map(|t| 2 * (2 * t.width as u64) * (2 * t.height as u64) * 20)
         .sum()
 }

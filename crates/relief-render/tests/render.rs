@@ -156,6 +156,45 @@ fn walls_no_face_sees_are_filled_by_skins() {
     });
 }
 
+/// A small cube behind a large one along x: the small cube's +x side faces the large cube,
+/// and no face's first layer sees it (the +x face sees the large cube in front of it, the
+/// others see it edge-on). Looking into the gap between them, it is a hole unless the
+/// second layers are baked and drawn.
+#[test]
+fn surface_no_first_layer_sees_is_drawn_from_second_layers() {
+    let gpu = gpu();
+    let color = Vec4::new(0.8, 0.5, 0.3, 1.0);
+    let mut mesh = cuboid(DVec3::new(0.4, -0.5, -0.5), DVec3::new(1.0, 0.5, 0.5), color);
+    mesh.append(cuboid(DVec3::new(-1.0, -0.3, -0.3), DVec3::new(-0.4, 0.3, 0.3), Vec4::new(0.2, 0.6, 0.9, 1.0)));
+    let target = Target::new(&gpu, 192, 192, false).unwrap();
+    // Measured (one-pass): two layers IoU 0.984-0.991, PSNR 33-45 dB (cracks along the large
+    // cube's edges, holes with one layer, now show the small cube behind); one layer IoU
+    // 0.925-0.949.
+    let mut iou = [[0.0f64; 3]; 2];
+    for (k, layers) in [2u32, 1].into_iter().enumerate() {
+        let mut r = Renderer::new(&gpu);
+        r.add_relief(bake_mesh_layers(&mesh, 96, layers), Mat4::IDENTITY).unwrap();
+        r.add_mesh(&mesh, Mat4::IDENTITY);
+        for (i, &(az, el)) in [(60.0f32, 10.0f32), (120.0, -15.0), (90.0, 35.0)].iter().enumerate() {
+            let mut spec = FrameSpec::new(orbit(&r, az, el));
+            spec.variant = Variant::OnePass;
+            let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
+            keep_diff(&format!("layers{layers}_{i}"), &relief, &mesh_img);
+            let c = compare(&relief, &mesh_img);
+            eprintln!("{layers} layer(s), view {i} ({az}, {el}): PSNR {:.1} dB, IoU {:.4}", c.psnr_db, c.coverage_iou);
+            iou[k][i] = c.coverage_iou;
+            if layers == 2 {
+                assert!(c.coverage_iou >= 0.97, "view {i}: IoU {:.4} with second layers", c.coverage_iou);
+                assert!(c.psnr_db >= 28.0, "view {i}: PSNR {:.1} dB with second layers", c.psnr_db);
+            }
+        }
+    }
+    // The views do look into the gap: with first layers only, part of the hidden side is a hole.
+    for i in 0..3 {
+        assert!(iou[1][i] < iou[0][i] - 0.01, "view {i}: IoU {:.4} with one layer, {:.4} with two", iou[1][i], iou[0][i]);
+    }
+}
+
 /// Seen obliquely from near, deep samples of a face slide far toward the epipole, and the
 /// face's quad reaches nearer to the eye than the bounding sphere (the near plane). The quad
 /// must not be clipped there: the fragments carry the depth of the relief points they show.

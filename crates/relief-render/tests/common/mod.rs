@@ -64,6 +64,11 @@ pub fn quad(centre: Vec3, u: Vec3, v: Vec3, color: Vec4) -> Mesh {
 }
 
 pub fn bake_mesh(mesh: &Mesh, resolution: u32) -> Arc<ReliefObject> {
+    bake_mesh_layers(mesh, resolution, BakeOptions::default().layers)
+}
+
+/// [`bake_mesh`] with `layers` depth layers per face.
+pub fn bake_mesh_layers(mesh: &Mesh, resolution: u32, layers: u32) -> Arc<ReliefObject> {
     let source = SourceRecord {
         file: "generated".into(),
         hash: "blake3:0".into(),
@@ -72,6 +77,7 @@ pub fn bake_mesh(mesh: &Mesh, resolution: u32) -> Arc<ReliefObject> {
     let options = BakeOptions {
         resolution,
         samples: 2,
+        layers,
         ..BakeOptions::default()
     };
     Arc::new(bake(mesh, source, &options, &|_| {}).expect("bake").0)
