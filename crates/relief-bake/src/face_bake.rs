@@ -121,49 +121,132 @@ fn resolve(hits: &mut [Hit], k: usize, gap: f32, extent: f64, (tx, ty, tz): (Vec
 /// outline.
 const SEAM_TEXELS: f32 = 4.0;
 
-/// The second layer of a face ([`Scene::trace_behind`]) under the texels `first` covers, on
-/// the same K×K sub-samples, resolved like the first; `None` where no ray finds one.
+/// Hits walked per ray looking for its second layer (enter, leave, enter: three for most).
+const MAX_CROSSINGS: usize = 8;
+
+/// Per-ray state of the second-layer walk.
+#[derive(Clone, Copy)]
+struct Walk {
+    first: f64,
+    left: bool,
+    found: TileHit,
+}
+
+/// The second layer of a face under the texels `first` covers, on the same K×K
+/// sub-samples, resolved like the first; `None` where no ray finds one. A ray's second
+/// layer is the first hit that enters the mesh (its triangle's winding faces the ray)
+/// after the ray has left the surface it hit first, more than `CLUSTER_GAP_TEXELS` beyond
+/// that first hit; leaving is a hit on a triangle facing away, and a first hit facing away
+/// counts as having left. The tiles are traced again from each ray's last hit until every
+/// ray has its layer or no hit is left ([`Scene::trace_tile_beyond`];
+/// [`Scene::trace_behind`] is the single-ray reference).
 pub fn bake_layer(scene: &Scene, frame: &FaceFrame, samples: u32, first: &ReliefTexture) -> Option<ReliefTexture> {
     let (w, h) = (frame.width as usize, frame.height as usize);
     let mut tex = ReliefTexture::empty(frame.width, frame.height);
     let k = samples as usize;
+    let grid = RayGrid::new(frame, samples);
     let dir = (-frame.normal).as_vec3();
     let extent = frame.depth_extent();
     let texel = frame.a.length() as f32;
     let gap = CLUSTER_GAP_TEXELS * texel;
-    let tmax = extent as f32 * (1.0 + 1e-4);
+    // Past a hit (and a neighbour sharing its edge at the same distance).
+    let step = texel as f64 * 1e-4;
     let basis = frame.tangent_frame();
     let basis = (basis.0.as_vec3(), basis.1.as_vec3(), basis.2.as_vec3());
+    let n = TILE * TILE * k * k;
     let found: usize = tex
         .color
-        .par_chunks_mut(w)
-        .zip(tex.normal_depth.par_chunks_mut(w))
+        .par_chunks_mut(w * TILE)
+        .zip(tex.normal_depth.par_chunks_mut(w * TILE))
         .enumerate()
         .map_init(
-            || Vec::with_capacity(k * k),
-            |hits, (y, (crow, ndrow))| {
-                let mut n = 0;
-                for x in 0..w {
-                    if first.color[y * w + x][3] == 0 {
+            || {
+                (
+                    TileScratch::default(),
+                    vec![TileHit::NONE; n],
+                    vec![0.0f64; n],
+                    vec![
+                        Walk {
+                            first: 0.0,
+                            left: false,
+                            found: TileHit::NONE,
+                        };
+                        n
+                    ],
+                    Vec::with_capacity(k * k),
+                )
+            },
+            |(scratch, hits, tmin, walks, texel_hits), (band, (cband, ndband))| {
+                let y0 = band * TILE;
+                let th = TILE.min(h - y0);
+                let mut count = 0;
+                for x0 in (0..w).step_by(TILE) {
+                    let tw = TILE.min(w - x0);
+                    if !(0..th).any(|ty| (0..tw).any(|tx| first.color[(y0 + ty) * w + x0 + tx][3] > 0)) {
                         continue;
                     }
-                    hits.clear();
-                    for j in 0..k {
-                        for i in 0..k {
-                            let (u, v) = (x as f64 + (i as f64 + 0.5) / k as f64, y as f64 + (j as f64 + 0.5) / k as f64);
-                            let origin = frame.point(u, v, 0.0).as_vec3();
-                            if let Some(hit) = scene.trace_behind(origin, dir, tmax, gap) {
-                                hits.push(hit);
+                    let (ni, nj) = (tw * k, th * k);
+                    let tile = (x0 * k, y0 * k, ni, nj);
+                    scene.trace_tile(&grid, tile, hits, scratch);
+                    let mut active = 0;
+                    for r in 0..ni * nj {
+                        let hit = hits[r];
+                        walks[r] = Walk {
+                            first: hit.t,
+                            left: hit.is_hit() && !scene.faces_ray(hit.triangle as usize, dir),
+                            found: TileHit::NONE,
+                        };
+                        tmin[r] = if hit.is_hit() { hit.t + step } else { f64::INFINITY };
+                        active += hit.is_hit() as usize;
+                    }
+                    for _ in 1..MAX_CROSSINGS {
+                        if active == 0 {
+                            break;
+                        }
+                        scene.trace_tile_beyond(&grid, tile, Some(&tmin[..ni * nj]), hits, scratch);
+                        active = 0;
+                        for r in 0..ni * nj {
+                            if !tmin[r].is_finite() {
+                                continue;
+                            }
+                            let hit = hits[r];
+                            if !hit.is_hit() {
+                                tmin[r] = f64::INFINITY;
+                                continue;
+                            }
+                            let walk = &mut walks[r];
+                            if !scene.faces_ray(hit.triangle as usize, dir) {
+                                walk.left = true;
+                            } else if walk.left && hit.t > walk.first + gap as f64 {
+                                walk.found = hit;
+                                tmin[r] = f64::INFINITY;
+                                continue;
+                            }
+                            tmin[r] = hit.t + step;
+                            active += 1;
+                        }
+                    }
+                    for ty_ in 0..th {
+                        for tx_ in 0..tw {
+                            texel_hits.clear();
+                            for j in 0..k {
+                                for i in 0..k {
+                                    let f = walks[(ty_ * k + j) * ni + tx_ * k + i].found;
+                                    if f.is_hit() {
+                                        texel_hits.push(scene.shade(f.triangle as usize, f.bary, dir, f.t as f32));
+                                    }
+                                }
+                            }
+                            if let Some((color, nd)) = resolve(texel_hits, k, gap, extent, basis) {
+                                let idx = ty_ * w + x0 + tx_;
+                                cband[idx] = color;
+                                ndband[idx] = nd;
+                                count += 1;
                             }
                         }
                     }
-                    if let Some((color, nd)) = resolve(hits, k, gap, extent, basis) {
-                        crow[x] = color;
-                        ndrow[x] = nd;
-                        n += 1;
-                    }
                 }
-                n
+                count
             },
         )
         .sum();
@@ -194,4 +277,59 @@ pub fn bake_layer(scene: &Scene, frame: &FaceFrame, samples: u32, first: &Relief
         }
     }
     Some(tex)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec3;
+    use relief_core::{Face, ReliefBox};
+    use relief_mesh::{shapes, Material};
+
+    /// The tiled second-layer walk against the single-ray reference [`Scene::trace_behind`],
+    /// one ray per texel, on a torus seen along its axis and across it (two and four
+    /// crossings) and a box inside a box (nested shells).
+    #[test]
+    fn tiled_second_layers_match_single_rays() {
+        let mut mesh = shapes::torus(1.0, 0.35, 48, 24, Material::default());
+        mesh.append(shapes::cuboid(DVec3::new(1.6, -0.4, -0.4), DVec3::new(2.4, 0.4, 0.4), Material::default()));
+        mesh.append(shapes::cuboid(DVec3::new(1.8, -0.2, -0.2), DVec3::new(2.2, 0.2, 0.2), Material::default()));
+        // Off the symmetric placement, so that no texel's ray runs exactly through a
+        // triangle edge, where the single-ray f32 test can slip between two triangles (the
+        // tiled test has an edge slack).
+        for p in &mut mesh.positions {
+            *p += glam::Vec3::new(0.01234, 0.00711, 0.00493);
+        }
+        let scene = Scene::build(&mesh);
+        let (lo, hi) = mesh.bounds();
+        let rb = ReliefBox::fit(lo.as_dvec3(), hi.as_dvec3(), 48);
+        let mut compared = 0;
+        for face in Face::ALL {
+            let frame = rb.frame(face);
+            let first = bake_face(&scene, &frame, 1, &|_| {});
+            let layer = bake_layer(&scene, &frame, 1, &first);
+            let dir = (-frame.normal).as_vec3();
+            let texel = frame.a.length() as f32;
+            let extent = frame.depth_extent() as f32;
+            for y in 0..frame.height {
+                for x in 0..frame.width {
+                    let i = (y * frame.width + x) as usize;
+                    let origin = frame.point(x as f64 + 0.5, y as f64 + 0.5, 0.0).as_vec3();
+                    let reference = (first.color[i][3] > 0)
+                        .then(|| scene.trace_behind(origin, dir, extent * 1.0001, CLUSTER_GAP_TEXELS * texel))
+                        .flatten();
+                    let got = layer.as_ref().filter(|l| l.color[i][3] > 0).map(|l| l.normal_depth[i][3] * extent);
+                    match (reference, got) {
+                        (None, None) => {}
+                        (Some(r), Some(t)) => {
+                            assert!((r.t - t).abs() <= 1e-3 * texel.max(1e-3), "{face} ({x}, {y}): {t} against {}", r.t);
+                            compared += 1;
+                        }
+                        (r, g) => panic!("{face} ({x}, {y}): tiled {g:?}, single ray {:?}", r.map(|h| h.t)),
+                    }
+                }
+            }
+        }
+        assert!(compared > 400, "only {compared} second-layer texels compared");
+    }
 }

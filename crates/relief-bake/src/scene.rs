@@ -184,16 +184,29 @@ impl<'m> Scene<'m> {
 
     /// Nearest hits of every sub-sample ray of the tile with sub-sample indices
     /// `i ∈ [i0, i0 + ni)`, `j ∈ [j0, j0 + nj)`, written to `hits[(j − j0)·ni + (i − i0)]`.
-    pub fn trace_tile(
+    pub fn trace_tile(&self, grid: &RayGrid, tile: (usize, usize, usize, usize), hits: &mut [TileHit], scratch: &mut TileScratch) {
+        self.trace_tile_beyond(grid, tile, None, hits, scratch);
+    }
+
+    /// [`trace_tile`](Self::trace_tile) counting only hits beyond `tmin[k]` (strictly) for
+    /// the ray of `hits[k]`; `f64::INFINITY` leaves a ray out.
+    pub fn trace_tile_beyond(
         &self,
         grid: &RayGrid,
         (i0, j0, ni, nj): (usize, usize, usize, usize),
+        tmin: Option<&[f64]>,
         hits: &mut [TileHit],
         scratch: &mut TileScratch,
     ) {
         let hits = &mut hits[..ni * nj];
         hits.fill(TileHit::NONE);
         if self.bvh.nodes.is_empty() {
+            return;
+        }
+        let tmin = tmin.map(|t| &t[..ni * nj]);
+        // Nodes wholly nearer than every ray's tmin cannot hold a hit.
+        let tile_near = tmin.map_or(f64::NEG_INFINITY, |t| t.iter().fold(f64::INFINITY, |m, &x| m.min(x)));
+        if tile_near == f64::INFINITY {
             return;
         }
         let (ti0, ti1) = (i0 as i64, (i0 + ni) as i64 - 1);
@@ -213,6 +226,16 @@ impl<'m> Scene<'m> {
             }) - NODE_SLACK;
             if near > tile_far {
                 continue;
+            }
+            if tmin.is_some() {
+                let far = grid.depth_of(if grid.positive {
+                    lo[grid.axis] as f64
+                } else {
+                    hi[grid.axis] as f64
+                }) + NODE_SLACK;
+                if far <= tile_near {
+                    continue;
+                }
             }
             let (a0, a1) = grid.right_range(lo[grid.right] as f64 - NODE_SLACK, hi[grid.right] as f64 + NODE_SLACK);
             let (b0, b1) = grid.up_range(lo[grid.up] as f64 - NODE_SLACK, hi[grid.up] as f64 + NODE_SLACK);
@@ -241,17 +264,30 @@ impl<'m> Scene<'m> {
             }
             let mut updated = false;
             for p in node.first_index..node.first_index + node.prim_count {
-                updated |= self.intersect_tile(grid, p as usize, (ti0, ti1, tj0, tj1), ni, hits);
+                updated |= self.intersect_tile(grid, p as usize, (ti0, ti1, tj0, tj1), ni, tmin, hits);
             }
             if updated {
-                tile_far = hits.iter().fold(0.0f64, |m, h| m.max(h.t.min(grid.tmax)));
+                // Rays left out (tmin infinite) never get a hit: they bound nothing.
+                tile_far = hits
+                    .iter()
+                    .enumerate()
+                    .filter(|&(k, _)| tmin.is_none_or(|m| m[k].is_finite()))
+                    .fold(0.0f64, |m, (_, h)| m.max(h.t.min(grid.tmax)));
             }
         }
     }
 
     /// Test BVH-ordered triangle `p` against the tile's rays inside its projected bounds.
     #[inline]
-    fn intersect_tile(&self, g: &RayGrid, p: usize, (ti0, ti1, tj0, tj1): (i64, i64, i64, i64), ni: usize, hits: &mut [TileHit]) -> bool {
+    fn intersect_tile(
+        &self,
+        g: &RayGrid,
+        p: usize,
+        (ti0, ti1, tj0, tj1): (i64, i64, i64, i64),
+        ni: usize,
+        tmin: Option<&[f64]>,
+        hits: &mut [TileHit],
+    ) -> bool {
         let [v0, v1, v2] = self.bvh_tris[p];
         let (p0, p1, p2) = (
             DVec2::new(v0[g.right], v0[g.up]),
@@ -284,7 +320,11 @@ impl<'m> Scene<'m> {
                     continue;
                 }
                 let t = g.depth_of(l0 * v0[g.axis] + l1 * v1[g.axis] + l2 * v2[g.axis]);
-                let slot = &mut hits[(j - tj0) as usize * ni + (i - ti0) as usize];
+                let k = (j - tj0) as usize * ni + (i - ti0) as usize;
+                if tmin.is_some_and(|m| !(t > m[k])) {
+                    continue;
+                }
+                let slot = &mut hits[k];
                 if t >= -NODE_SLACK && t <= g.tmax + NODE_SLACK && t < slot.t {
                     *slot = TileHit {
                         t: t.clamp(0.0, g.tmax),
@@ -305,6 +345,13 @@ impl<'m> Scene<'m> {
         Some(self.shade(index, bary.as_dvec2(), dir, t))
     }
 
+    /// Whether original triangle `tri`'s winding faces a ray along `dir` (the ray enters the
+    /// mesh through it, for outward-wound meshes).
+    pub fn faces_ray(&self, tri: usize, dir: Vec3) -> bool {
+        let [p0, p1, p2] = self.mesh.triangles[tri].map(|i| self.mesh.positions[i as usize]);
+        (p1 - p0).cross(p2 - p0).dot(dir) < 0.0
+    }
+
     /// The *second layer* along a ray: the first hit that enters the mesh (its triangle's
     /// winding faces the ray) after the ray has left the surface it hit first, and lies
     /// more than `gap` beyond that first hit. Leaving is a hit on a triangle facing away;
@@ -317,8 +364,7 @@ impl<'m> Scene<'m> {
         let mut left = false;
         for _ in 0..MAX_CROSSINGS {
             let (t, index, bary) = self.first_hit(origin, dir, tmin, tmax)?;
-            let [p0, p1, p2] = self.mesh.triangles[index].map(|i| self.mesh.positions[i as usize]);
-            let entering = (p1 - p0).cross(p2 - p0).dot(dir) < 0.0;
+            let entering = self.faces_ray(index, dir);
             match first {
                 None => {
                     first = Some(t);

@@ -130,6 +130,8 @@ pub struct Config {
     pub methods: Vec<Method>,
     /// Bake sub-samples per texel (K for K×K).
     pub samples: u32,
+    /// Depth layers baked per face (1 or 2).
+    pub layers: u32,
     pub fov_y_deg: f32,
     /// Views (by name) whose images go to the contact sheet, at the highest resolution.
     pub contact_views: Vec<String>,
@@ -145,6 +147,7 @@ impl Config {
             repeats: 1,
             methods: Method::all(),
             samples: 2,
+            layers: BakeOptions::default().layers,
             fov_y_deg: 40.0,
             contact_views: Vec::new(),
         }
@@ -282,10 +285,11 @@ fn relief_gpu_bytes(object: &ReliefObject) -> u64 {
         .sum()
 }
 
-pub fn bake_model(input: &ModelInput, resolution: u32, samples: u32) -> Result<(Arc<ReliefObject>, f64)> {
+pub fn bake_model(input: &ModelInput, resolution: u32, samples: u32, layers: u32) -> Result<(Arc<ReliefObject>, f64)> {
     let options = BakeOptions {
         resolution,
         samples,
+        layers,
         ..BakeOptions::default()
     };
     let (object, report) =
@@ -358,7 +362,7 @@ pub fn run_model(
             model: &input.name,
             resolution: res,
         });
-        let (object, secs) = bake_model(input, res, cfg.samples)?;
+        let (object, secs) = bake_model(input, res, cfg.samples, cfg.layers)?;
         result.bake_seconds.push((res, secs));
         let mut renderer = Renderer::new(gpu);
         renderer.add_mesh(&input.mesh, Mat4::IDENTITY);
