@@ -51,6 +51,10 @@ pub struct RenderArgs {
     /// Output size WxH in pixels.
     #[arg(long, value_parser = parse_size, default_value = "512x512")]
     size: (u32, u32),
+    /// Samples per pixel along each axis: 2 draws 2×2 samples per pixel and averages them
+    /// (anti-aliased edges, 4× the fill cost). The mesh render gets the same.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=4))]
+    supersample: u32,
     /// Also render this model (OBJ/glTF) directly with the same camera into OUT.mesh.png.
     #[arg(long)]
     mesh: Option<PathBuf>,
@@ -187,7 +191,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
         None => None,
     };
     let gpu = Gpu::headless()?;
-    let target = Target::new(&gpu, width, height, args.gbuffer.is_some())?;
+    let target = Target::supersampled(&gpu, width, height, args.gbuffer.is_some(), args.supersample)?;
     let mut renderer = Renderer::new(&gpu);
     renderer.add_relief(object.clone(), Mat4::IDENTITY)?;
     if let Some(m) = &mesh {

@@ -132,6 +132,9 @@ pub struct Config {
     pub samples: u32,
     /// Depth layers baked per face (1 or 2).
     pub layers: u32,
+    /// Samples per output pixel along each axis, for every method and the mesh alike
+    /// (`Target::supersampled`; 1: none).
+    pub supersample: u32,
     pub fov_y_deg: f32,
     /// Views (by name) whose images go to the contact sheet, at the highest resolution.
     pub contact_views: Vec<String>,
@@ -148,6 +151,7 @@ impl Config {
             methods: Method::all(),
             samples: 2,
             layers: BakeOptions::default().layers,
+            supersample: 1,
             fov_y_deg: 40.0,
             contact_views: Vec::new(),
         }
@@ -353,7 +357,7 @@ pub fn run_model(
     perturb: Option<&CameraChange>,
 ) -> Result<ModelResult> {
     let mut result = ModelResult::default();
-    let target = Target::new(gpu, cfg.width, cfg.height, true)?;
+    let target = Target::supersampled(gpu, cfg.width, cfg.height, true, cfg.supersample)?;
     let aspect = cfg.width as f32 / cfg.height as f32;
     let (frame_b, clip_b) = mesh_bounds(&input.mesh);
     let mut objects = Vec::new();

@@ -10,7 +10,9 @@
 //!   stride 4, the mean over the windows that touch `M ∪ R`, with the usual constants
 //!   `C1 = (0.01·255)²`, `C2 = (0.03·255)²`.
 //! * **IoU** `|M ∩ R| / |M ∪ R|`, **holes** `|M \ R| / |M ∪ R|`, **spill** `|R \ M| / |M ∪ R|`
-//!   (so IoU + holes + spill = 1).
+//!   (so IoU + holes + spill = 1). With supersampling, pixels are partly covered and the
+//!   sets are fuzzy: `|M ∩ R|` sums `min(a_M, a_R)`, `|M ∪ R|` sums `max`, holes `(a_M − a_R)⁺`.
+//!   A partly covered pixel's colour counts composited over black, in linear light.
 //! * **Normal error**: the angle between the two world-space normals over `M ∩ R`, mean and
 //!   95th percentile (from a 0.05° histogram), degrees.
 //! * **Depth error**: |eye depth of the method − eye depth of the mesh| over `M ∩ R`, divided
@@ -56,6 +58,12 @@ pub struct Accum {
     pub depth_max: f64,
     /// Non-finite values in the method's G-buffer where it covers a pixel.
     pub nonfinite: u64,
+    /// Coverage sums over the union (alpha / 255 per pixel; 0 or 1 unless supersampled):
+    /// Σ max, Σ min, Σ (mesh − method)⁺, Σ (method − mesh)⁺.
+    pub cov_max: f64,
+    pub cov_min: f64,
+    pub cov_holes: f64,
+    pub cov_spill: f64,
 }
 
 impl Default for Accum {
@@ -79,6 +87,10 @@ impl Default for Accum {
             depth_n: 0,
             depth_max: 0.0,
             nonfinite: 0,
+            cov_max: 0.0,
+            cov_min: 0.0,
+            cov_holes: 0.0,
+            cov_spill: 0.0,
         }
     }
 }
@@ -102,12 +114,24 @@ pub struct Metrics {
     pub nonfinite: u64,
 }
 
-fn luma(p: &image::Rgba<u8>) -> f64 {
-    if p[3] == 0 {
-        0.0
-    } else {
-        0.299 * p[0] as f64 + 0.587 * p[1] as f64 + 0.114 * p[2] as f64
+/// Channel `c` (sRGB8 levels) of pixel `p` composited over black: the pixel itself where
+/// fully covered, 0 where uncovered, and for the partly covered pixels of a supersampled
+/// render the colour scaled by coverage in linear light.
+fn over_black(p: &image::Rgba<u8>, c: usize) -> f64 {
+    match p[3] {
+        255 => p[c] as f64,
+        0 => 0.0,
+        a => {
+            let v = p[c] as f64 / 255.0;
+            let lin = if v <= 0.04045 { v / 12.92 } else { ((v + 0.055) / 1.055).powf(2.4) };
+            let l = lin * a as f64 / 255.0;
+            255.0 * if l <= 0.003_130_8 { l * 12.92 } else { 1.055 * l.powf(1.0 / 2.4) - 0.055 }
+        }
     }
+}
+
+fn luma(p: &image::Rgba<u8>) -> f64 {
+    0.299 * over_black(p, 0) + 0.587 * over_black(p, 1) + 0.114 * over_black(p, 2)
 }
 
 /// SSIM of luma over `WIN`×`WIN` windows at stride `WIN/2` touching the union; (sum, windows).
@@ -188,9 +212,13 @@ pub fn compare(reference: &Frame, method: &Frame, texel_size: f64) -> Accum {
             continue;
         }
         a.union += 1;
+        let (am, ar) = (p[3] as f64 / 255.0, q[3] as f64 / 255.0);
+        a.cov_max += am.max(ar);
+        a.cov_min += am.min(ar);
+        a.cov_holes += (am - ar).max(0.0);
+        a.cov_spill += (ar - am).max(0.0);
         for c in 0..3 {
-            let x = if cm { p[c] as f64 } else { 0.0 };
-            let y = if cr { q[c] as f64 } else { 0.0 };
+            let (x, y) = (over_black(p, c), over_black(q, c));
             a.sse += (x - y) * (x - y);
             if cm && cr {
                 a.sse_both += (x - y) * (x - y);
@@ -251,6 +279,10 @@ impl Accum {
         self.depth_n += o.depth_n;
         self.depth_max = self.depth_max.max(o.depth_max);
         self.nonfinite += o.nonfinite;
+        self.cov_max += o.cov_max;
+        self.cov_min += o.cov_min;
+        self.cov_holes += o.cov_holes;
+        self.cov_spill += o.cov_spill;
     }
 
     fn percentile(&self, q: f64) -> f64 {
@@ -270,7 +302,7 @@ impl Accum {
 
     pub fn finish(&self) -> Metrics {
         let mse = if self.samples > 0 { self.sse / self.samples as f64 } else { 0.0 };
-        let u = self.union.max(1) as f64;
+        let u = if self.cov_max > 0.0 { self.cov_max } else { 1.0 };
         let mse_both = if self.both > 0 {
             self.sse_both / (3 * self.both) as f64
         } else {
@@ -294,9 +326,9 @@ impl Accum {
             } else {
                 1.0
             },
-            iou: if empty { 1.0 } else { self.both as f64 / u },
-            holes: self.holes as f64 / u,
-            spill: self.spill as f64 / u,
+            iou: if empty { 1.0 } else { self.cov_min / u },
+            holes: self.cov_holes / u,
+            spill: self.cov_spill / u,
             normal_mean_deg: if self.normal_n > 0 {
                 self.normal_sum / self.normal_n as f64
             } else {
@@ -409,6 +441,25 @@ mod tests {
         assert!((m.psnr_db - want).abs() < 1e-9, "{}", m.psnr_db);
         // The two pixels both cover agree exactly.
         assert_eq!(m.psnr_both_db, f64::INFINITY);
+    }
+
+    /// Supersampled renders cover pixels partly: coverage counts by its fraction, and colour
+    /// composited over black in linear light.
+    #[test]
+    fn partly_covered_pixels_count_by_their_coverage() {
+        // One pixel, white: the mesh covers it fully, the method half (alpha 128).
+        let full = frame(1, 1, |_, _| Some(([255, 255, 255], [0.0, 0.0, 1.0, 1.0])));
+        let mut half = full.clone();
+        half.color.get_pixel_mut(0, 0)[3] = 128;
+        let m = compare(&full, &half, 1.0).finish();
+        let a = 128.0 / 255.0;
+        assert!((m.iou - a).abs() < 1e-12 && (m.holes - (1.0 - a)).abs() < 1e-12 && m.spill == 0.0, "{m:?}");
+        // White at coverage a over black, in linear light, is sRGB-encoded a: 1.055·a^(1/2.4) − 0.055.
+        let shown = 255.0 * (1.055 * f64::powf(a, 1.0 / 2.4) - 0.055);
+        let want = 10.0 * (65025.0 / (255.0 - shown).powi(2)).log10();
+        assert!((m.psnr_db - want).abs() < 1e-9, "{} vs {want}", m.psnr_db);
+        // Fully covered or empty pixels are unchanged by the rule (the other tests).
+        assert_eq!(compare(&half, &half, 1.0).finish().psnr_db, f64::INFINITY);
     }
 
     #[test]

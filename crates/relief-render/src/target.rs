@@ -49,10 +49,17 @@ impl DepthBuffer {
 }
 
 /// An offscreen colour target (plus optional G-buffer) with its depth buffer.
+///
+/// A *supersampled* target ([`Target::supersampled`]) draws at `factor` × the output size
+/// and reads back a `width` × `height` image whose pixels average their `factor`²
+/// samples: anti-aliased edges for both the mesh and the relief, at `factor`² the fill cost.
 #[derive(Debug)]
 pub struct Target {
+    /// Output size in pixels (what the read-back images have).
     pub width: u32,
     pub height: u32,
+    /// Samples per pixel along each axis (1: no supersampling).
+    pub factor: u32,
     color: wgpu::Texture,
     color_view: wgpu::TextureView,
     gbuffer: Option<(wgpu::Texture, wgpu::TextureView)>,
@@ -81,6 +88,21 @@ pub fn check_size(gpu: &Gpu, width: u32, height: u32) -> Result<()> {
 
 impl Target {
     pub fn new(gpu: &Gpu, width: u32, height: u32, gbuffer: bool) -> Result<Target> {
+        Target::supersampled(gpu, width, height, gbuffer, 1)
+    }
+
+    /// A target drawing `factor` × `factor` samples per output pixel.
+    pub fn supersampled(gpu: &Gpu, width: u32, height: u32, gbuffer: bool, factor: u32) -> Result<Target> {
+        if factor == 0 || factor > 8 {
+            return Err(RenderError::BadSize {
+                width,
+                height,
+                why: format!("supersampling factor {factor} is not in 1..=8"),
+            });
+        }
+        let (out_w, out_h) = (width, height);
+        check_size(gpu, out_w, out_h)?;
+        let (width, height) = (width.saturating_mul(factor), height.saturating_mul(factor));
         check_size(gpu, width, height)?;
         let make = |label, format| {
             let t = gpu.device.create_texture(&wgpu::TextureDescriptor {
@@ -103,8 +125,9 @@ impl Target {
         let (color, color_view) = make("color", COLOR_FORMAT);
         let gbuffer = gbuffer.then(|| make("gbuffer", GBUFFER_FORMAT));
         Ok(Target {
-            width,
-            height,
+            width: out_w,
+            height: out_h,
+            factor,
             color,
             color_view,
             gbuffer,
@@ -112,14 +135,15 @@ impl Target {
         })
     }
 
+    /// The attachments, at the drawing size (`factor` × the output size).
     pub fn views(&self) -> Views<'_> {
         Views {
             color: &self.color_view,
             color_format: COLOR_FORMAT,
             gbuffer: self.gbuffer.as_ref().map(|g| &g.1),
             depth: &self.depth.view,
-            width: self.width,
-            height: self.height,
+            width: self.width * self.factor,
+            height: self.height * self.factor,
         }
     }
 
@@ -127,18 +151,101 @@ impl Target {
         self.gbuffer.is_some()
     }
 
-    /// The colour image: sRGB RGBA8, alpha = coverage (0 where nothing was drawn).
+    /// The colour image: sRGB RGBA8, alpha = coverage (0 where nothing was drawn). When
+    /// supersampled, a pixel is the mean of its samples in linear light, alpha the mean
+    /// coverage, and the colour that of the covered samples alone (straight alpha).
     pub fn read_color(&self, gpu: &Gpu) -> Result<image::RgbaImage> {
-        let bytes = read_texture(gpu, &self.color, self.width, self.height, 4)?;
-        image::RgbaImage::from_raw(self.width, self.height, bytes).ok_or_else(|| RenderError::Readback("size mismatch".into()))
+        let f = self.factor;
+        let bytes = read_texture(gpu, &self.color, self.width * f, self.height * f, 4)?;
+        let full =
+            image::RgbaImage::from_raw(self.width * f, self.height * f, bytes).ok_or_else(|| RenderError::Readback("size mismatch".into()))?;
+        if f == 1 {
+            return Ok(full);
+        }
+        let lin = srgb_to_linear_table();
+        let mut out = image::RgbaImage::new(self.width, self.height);
+        for (x, y, px) in out.enumerate_pixels_mut() {
+            let (mut acc, mut alpha) = ([0.0f32; 3], 0.0f32);
+            for j in 0..f {
+                for i in 0..f {
+                    let p = full.get_pixel(x * f + i, y * f + j);
+                    let a = p[3] as f32 / 255.0;
+                    for c in 0..3 {
+                        acc[c] += lin[p[c] as usize] * a;
+                    }
+                    alpha += a;
+                }
+            }
+            let n = (f * f) as f32;
+            *px = if alpha > 0.0 {
+                image::Rgba([
+                    linear_to_srgb8(acc[0] / alpha),
+                    linear_to_srgb8(acc[1] / alpha),
+                    linear_to_srgb8(acc[2] / alpha),
+                    (alpha / n * 255.0).round().clamp(1.0, 255.0) as u8,
+                ])
+            } else {
+                image::Rgba([0, 0, 0, 0])
+            };
+        }
+        Ok(out)
     }
 
-    /// World-space normal and eye depth per pixel (zeros where nothing was drawn).
+    /// World-space normal and eye depth per pixel (zeros where nothing was drawn). When
+    /// supersampled: the normal (renormalised) and depth averaged over the pixel's samples
+    /// that hold anything.
     pub fn read_gbuffer(&self, gpu: &Gpu) -> Result<Option<Vec<[f32; 4]>>> {
         let Some((tex, _)) = &self.gbuffer else { return Ok(None) };
-        let bytes = read_texture(gpu, tex, self.width, self.height, 16)?;
-        Ok(Some(bytemuck::cast_slice::<u8, [f32; 4]>(&bytes).to_vec()))
+        let f = self.factor as usize;
+        let (fw, fh) = (self.width as usize * f, self.height as usize * f);
+        let bytes = read_texture(gpu, tex, fw as u32, fh as u32, 16)?;
+        let full = bytemuck::cast_slice::<u8, [f32; 4]>(&bytes);
+        if f == 1 {
+            return Ok(Some(full.to_vec()));
+        }
+        let (w, h) = (self.width as usize, self.height as usize);
+        let mut out = vec![[0.0f32; 4]; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                let (mut acc, mut n) = ([0.0f32; 4], 0u32);
+                for j in 0..f {
+                    for i in 0..f {
+                        let g = full[(y * f + j) * fw + x * f + i];
+                        if g != [0.0; 4] {
+                            for c in 0..4 {
+                                acc[c] += g[c];
+                            }
+                            n += 1;
+                        }
+                    }
+                }
+                if n > 0 {
+                    let l = (acc[0] * acc[0] + acc[1] * acc[1] + acc[2] * acc[2]).sqrt();
+                    let s = if l > 0.0 { 1.0 / l } else { 0.0 };
+                    out[y * w + x] = [acc[0] * s, acc[1] * s, acc[2] * s, acc[3] / n as f32];
+                }
+            }
+        }
+        Ok(Some(out))
     }
+}
+
+/// sRGB8 to linear, per byte value.
+fn srgb_to_linear_table() -> [f32; 256] {
+    std::array::from_fn(|i| {
+        let c = i as f32 / 255.0;
+        if c <= 0.04045 {
+            c / 12.92
+        } else {
+            ((c + 0.055) / 1.055).powf(2.4)
+        }
+    })
+}
+
+fn linear_to_srgb8(l: f32) -> u8 {
+    let l = l.clamp(0.0, 1.0);
+    let c = if l <= 0.003_130_8 { l * 12.92 } else { 1.055 * l.powf(1.0 / 2.4) - 0.055 };
+    (c * 255.0).round() as u8
 }
 
 /// Copy a texture into a buffer, wait, and strip the row padding.

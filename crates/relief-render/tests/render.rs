@@ -401,3 +401,66 @@ fn headless_rendering_needs_no_display() {
     let text = String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success() && text.contains("1 passed"), "{text}");
 }
+
+/// A supersampled target reads back what a plain target of `factor` × the size draws,
+/// averaged per pixel in linear light (computed here independently), with partial coverage
+/// along the silhouette; the G-buffer averages the covered samples.
+#[test]
+fn supersampled_targets_average_their_samples() {
+    let gpu = gpu();
+    let mesh = sphere(DVec3::ZERO, 1.0, 48, 24, Vec4::new(0.8, 0.4, 0.2, 1.0));
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(bake_mesh(&mesh, 48), Mat4::IDENTITY).unwrap();
+    r.add_mesh(&mesh, Mat4::IDENTITY);
+    let small = Target::supersampled(&gpu, 40, 32, true, 2).unwrap();
+    let big = Target::new(&gpu, 80, 64, true).unwrap();
+    assert_eq!(small.views().width, 80);
+    let lin = |v: u8| {
+        let c = v as f64 / 255.0;
+        if c <= 0.04045 {
+            c / 12.92
+        } else {
+            ((c + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    let enc = |l: f64| 255.0 * if l <= 0.0031308 { l * 12.92 } else { 1.055 * l.powf(1.0 / 2.4) - 0.055 };
+    for draw_meshes in [true, false] {
+        let mut spec = FrameSpec::new(orbit(&r, 30.0, 20.0));
+        spec.draw_meshes = draw_meshes;
+        spec.draw_reliefs = !draw_meshes;
+        r.render(&small, &spec).unwrap();
+        r.render(&big, &spec).unwrap();
+        let (a, b) = (small.read_color(&gpu).unwrap(), big.read_color(&gpu).unwrap());
+        assert_eq!(a.dimensions(), (40, 32));
+        let mut partial = 0;
+        for (x, y, p) in a.enumerate_pixels() {
+            let s: Vec<_> = (0..4).map(|k| *b.get_pixel(2 * x + (k & 1), 2 * y + (k >> 1))).collect();
+            let alpha: f64 = s.iter().map(|q| q[3] as f64 / 255.0).sum();
+            assert!((p[3] as f64 - (alpha / 4.0 * 255.0).round().max(if alpha > 0.0 { 1.0 } else { 0.0 })).abs() <= 0.5);
+            if alpha > 0.0 {
+                for c in 0..3 {
+                    let want = enc(s.iter().map(|q| lin(q[c]) * q[3] as f64 / 255.0).sum::<f64>() / alpha);
+                    assert!((p[c] as f64 - want).abs() <= 1.0, "({x}, {y}) channel {c}: {} against {want:.1}", p[c]);
+                }
+            }
+            partial += (p[3] > 0 && p[3] < 255) as u32;
+        }
+        assert!(partial > 20, "only {partial} partly covered pixels along the silhouette");
+        let (ga, gb) = (small.read_gbuffer(&gpu).unwrap().unwrap(), big.read_gbuffer(&gpu).unwrap().unwrap());
+        for y in 0..32usize {
+            for x in 0..40usize {
+                let s: Vec<[f32; 4]> = (0..4).map(|k| gb[(2 * y + (k >> 1)) * 80 + 2 * x + (k & 1)]).filter(|g| *g != [0.0; 4]).collect();
+                let g = ga[y * 40 + x];
+                if s.is_empty() {
+                    assert_eq!(g, [0.0; 4]);
+                } else {
+                    let d = s.iter().map(|g| g[3]).sum::<f32>() / s.len() as f32;
+                    assert!((g[3] - d).abs() <= 1e-4 * d.abs().max(1.0), "({x}, {y}): depth {} against {d}", g[3]);
+                    let n = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+                    assert!((n - 1.0).abs() < 1e-4, "({x}, {y}): normal length {n}");
+                }
+            }
+        }
+    }
+    assert!(Target::supersampled(&gpu, 8, 8, false, 0).is_err());
+}

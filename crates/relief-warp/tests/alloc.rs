@@ -46,6 +46,9 @@ fn no_allocation_per_frame_after_warm_up() {
     let all: Vec<_> = Face::ALL.into_iter().map(|f| scene_face(&bbox, f)).collect();
     let all_inputs: Vec<_> = all.iter().map(|(f, t)| (f, t)).collect();
     let which: Vec<usize> = (0..all_inputs.len()).collect();
+    // Second layers for three of them (here the first layers again: any texture will do).
+    let layers: Vec<Option<&relief_core::ReliefTexture>> = all.iter().enumerate().map(|(k, (_, t))| (k % 2 == 0).then_some(t)).collect();
+    let which_layers = [0usize, 2, 4];
     let side_eyes: Vec<DVec3> = (0..4)
         .map(|k| bbox.centre() + DVec3::new(0.1 * k as f64, 0.05 * k as f64 - 0.1, 2.5))
         .collect();
@@ -62,6 +65,10 @@ fn no_allocation_per_frame_after_warm_up() {
             for &e in eyes.iter().chain(&side_eyes) {
                 let _ = w
                     .warp_object(&all_inputs, &which, e, Variant::OnePass)
+                    .filter(|r| r.is_ok())
+                    .count();
+                let _ = w
+                    .warp_layers(&all_inputs, &layers, &which, &which_layers, e, Variant::OnePass)
                     .filter(|r| r.is_ok())
                     .count();
             }

@@ -229,8 +229,10 @@ fn one_by_one_and_empty_textures() {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 150, failure_persistence: None, ..ProptestConfig::default() })]
 
-    /// Whole objects through `warp_object`: one-pass draws skins carved by the other faces,
-    /// and faces the eye is behind go through inner planes. Same hard eyes and textures.
+    /// Whole objects through `warp_layers`: one-pass draws skins carved by the other faces,
+    /// and faces the eye is behind go through inner planes; some faces have second layers
+    /// (random textures), which suppress skins and are warped too. Same hard eyes and
+    /// textures.
     #[test]
     fn object_warps_with_skins_and_inner_planes_are_finite(
         size in prop::array::uniform3(0.0f64..3.0), res in 1u32..24, face in 0usize..6,
@@ -249,10 +251,16 @@ proptest! {
             .collect();
         let faces: Vec<(&FaceFrame, &ReliefTexture)> = frames.iter().zip(&texes).collect();
         let which: Vec<usize> = (0..6).collect();
+        let second: Vec<ReliefTexture> = frames.iter().zip(fills).enumerate().map(|(k, (f, fill))| texture(f, fill, !seed ^ k as u64)).collect();
+        let layers: Vec<Option<&ReliefTexture>> = second.iter().enumerate().map(|(k, t)| (seed >> k & 1 == 1).then_some(t)).collect();
+        let which_layers: Vec<usize> = (0..6).filter(|&k| layers[k].is_some()).collect();
         let eye = eye_of(&frames[face], &bbox, kind, p);
         let mut w = Warper::new();
         for v in Variant::ALL {
-            for (k, r) in w.warp_object(&faces, &which, eye, v).enumerate() {
+            let results = w.warp_layers(&faces, &layers, &which, &which_layers, eye, v);
+            prop_assert_eq!(results.len(), which.len() + which_layers.len());
+            for (k, r) in results.enumerate() {
+                let k = if k < 6 { k } else { which_layers[k - 6] };
                 let Ok(out) = r else { continue };
                 let n = out.target_width as usize * out.target_height as usize;
                 prop_assert_eq!(out.color().len(), n);
