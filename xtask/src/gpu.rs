@@ -185,7 +185,7 @@ pub fn render_demo(relief: &Path, asset: &Path, model: &Path, texture: &Path, ou
             .arg(asset)
             .arg(format!("--orbit={az},{el}"))
             .args(["--variant", DEMO_VARIANT])
-            .args(["--size", &format!("{size}x{size}"), "--json", "--mesh"])
+            .args(["--size", &format!("{size}x{size}"), "--supersample", "2", "--json", "--mesh"])
             .arg(model)
             .arg("--mesh-texture")
             .arg(texture)
@@ -228,7 +228,7 @@ pub fn render_demo(relief: &Path, asset: &Path, model: &Path, texture: &Path, ou
             .arg(asset)
             .arg(format!("--orbit={az},20"))
             .args(["--variant", DEMO_VARIANT])
-            .args(["--size", &format!("{gif_size}x{gif_size}"), "-o"])
+            .args(["--size", &format!("{gif_size}x{gif_size}"), "--supersample", "2", "-o"])
             .arg(&png))?;
         let img = over_grey(&image::open(&png)?.to_rgba8());
         encoder.encode_frame(image::Frame::from_parts(img, 0, 0, image::Delay::from_numer_denom_ms(80, 1)))?;

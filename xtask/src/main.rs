@@ -131,17 +131,19 @@ fn demo(root: &Path) -> Result<()> {
 }
 
 /// Six rows, one per face: colour over a checkerboard (so coverage shows) and the normal
-/// map (tangent normal mapped from [−1, 1] to [0, 255]) shaded by depth.
+/// map (tangent normal mapped from [−1, 1] to [0, 255]) shaded by depth; then the same two
+/// for the face's second layer, where it has one.
 fn contact_sheet(asset: &Path, out: &Path) -> Result<()> {
     let object = relief_core::read_asset(asset)?;
     let pad = 8u32;
     let cell_w = object.faces.values().map(|t| t.width).max().unwrap_or(1);
     let cell_h = object.faces.values().map(|t| t.height).max().unwrap_or(1);
     let rows = object.faces.len() as u32;
-    let (w, h) = (2 * cell_w + 3 * pad, rows * (cell_h + pad) + pad);
+    let cols = if object.layers.is_empty() { 2 } else { 4 };
+    let (w, h) = (cols * cell_w + (cols + 1) * pad, rows * (cell_h + pad) + pad);
     let mut img = image::RgbaImage::from_pixel(w, h, image::Rgba([40, 40, 40, 255]));
-    for (row, tex) in object.faces.values().enumerate() {
-        let y0 = pad + row as u32 * (cell_h + pad);
+    let mut cell = |col: u32, y0: u32, tex: &relief_core::ReliefTexture| {
+        let x0 = pad + col * (cell_w + pad);
         for y in 0..tex.height {
             for x in 0..tex.width {
                 let i = tex.index(x, y);
@@ -149,7 +151,7 @@ fn contact_sheet(asset: &Path, out: &Path) -> Result<()> {
                 let checker = if ((x / 8) + (y / 8)) % 2 == 0 { 90.0 } else { 130.0 };
                 let a = c[3] as f32 / 255.0;
                 let mix = |v: u8| (v as f32 * a + checker * (1.0 - a)) as u8;
-                img.put_pixel(pad + x, y0 + y, image::Rgba([mix(c[0]), mix(c[1]), mix(c[2]), 255]));
+                img.put_pixel(x0 + x, y0 + y, image::Rgba([mix(c[0]), mix(c[1]), mix(c[2]), 255]));
                 let nd = tex.normal_depth[i];
                 let px = if c[3] == 0 {
                     image::Rgba([checker as u8, checker as u8, checker as u8, 255])
@@ -158,8 +160,15 @@ fn contact_sheet(asset: &Path, out: &Path) -> Result<()> {
                     let m = |v: f32| ((v * 0.5 + 0.5) * 255.0 * shade) as u8;
                     image::Rgba([m(nd[0]), m(nd[1]), m(nd[2]), 255])
                 };
-                img.put_pixel(2 * pad + cell_w + x, y0 + y, px);
+                img.put_pixel(x0 + cell_w + pad + x, y0 + y, px);
             }
+        }
+    };
+    for (row, (face, tex)) in object.faces.iter().enumerate() {
+        let y0 = pad + row as u32 * (cell_h + pad);
+        cell(0, y0, tex);
+        if let Some(layer) = object.layers.get(face) {
+            cell(2, y0, layer);
         }
     }
     img.save(out).with_context(|| format!("writing {}", out.display()))?;

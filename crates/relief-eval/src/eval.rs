@@ -280,15 +280,6 @@ fn mesh_bytes(mesh: &Mesh) -> u64 {
     mesh.positions.len() as u64 * 48 + mesh.triangles.len() as u64 * 12 + tex
 }
 
-fn relief_gpu_bytes(object: &ReliefObject) -> u64 {
-    object
-        .faces
-        .values()
-        .chain(object.layers.values())
-        .map(|t| 2 * (2 * t.width as u64) * (2 * t.height as u64) * 20)
-        .sum()
-}
-
 pub fn bake_model(input: &ModelInput, resolution: u32, samples: u32, layers: u32) -> Result<(Arc<ReliefObject>, f64)> {
     let options = BakeOptions {
         resolution,
@@ -483,11 +474,12 @@ pub fn run_model(
             acc.merge(&v.accum);
             times.extend_from_slice(&v.timings);
         }
-        let object = &objects.iter().find(|o| o.0 == res).expect("resolution").1;
+        let (_, object, renderer) = objects.iter().find(|o| o.0 == res).expect("resolution");
         let (texture_bytes, gpu_bytes) = match Method::parse(method) {
             Some(Method::Mesh) => (mesh_texture_bytes, mesh_texture_bytes),
             Some(Method::RayMarch(_)) => (object.byte_size() as u64, relief_render::raymarch_texture_bytes(object)),
-            _ => (object.byte_size() as u64, relief_gpu_bytes(object)),
+            // The warped-face textures as grown over every view and pre-warp method (a peak).
+            _ => (object.byte_size() as u64, renderer.relief_texture_bytes()),
         };
         result.rows.push(Row {
             model: input.name.clone(),

@@ -6,7 +6,7 @@
 //! `k` is written while the GPU may still be drawing with set `1 − k`: that is the double
 //! buffering the overlapped schedule needs.
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use glam::{DVec3, Mat3, Mat4, Vec3};
@@ -31,11 +31,100 @@ pub(crate) struct FaceRaw {
     pub texel_rect: [f32; 4],
 }
 
+/// One of a face's two texture sets: its uniform, and textures that start at the face's size
+/// and grow (never shrink) to the largest target the warp has returned for this set, up to
+/// `MAX_SCALE` × the face. The textures sit behind a lock because the overlapped schedule
+/// grows set `k` on the warp worker while the main thread draws with set `1 − k`.
 pub(crate) struct FaceSet {
-    pub color: wgpu::Texture,
-    pub normal_depth: wgpu::Texture,
     pub uniform: wgpu::Buffer,
-    pub bind_group: wgpu::BindGroup,
+    label: String,
+    textures: Mutex<SetTextures>,
+}
+
+struct SetTextures {
+    color: wgpu::Texture,
+    normal_depth: wgpu::Texture,
+    bind_group: wgpu::BindGroup,
+}
+
+impl FaceSet {
+    fn new(device: &wgpu::Device, layout: &wgpu::BindGroupLayout, label: &str, width: u32, height: u32) -> FaceSet {
+        let uniform = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("face"),
+            size: std::mem::size_of::<FaceRaw>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let textures = SetTextures::new(device, layout, label, &uniform, width, height);
+        FaceSet {
+            uniform,
+            label: label.to_string(),
+            textures: Mutex::new(textures),
+        }
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, SetTextures> {
+        self.textures.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// The bind group of the current textures.
+    pub fn bind_group(&self) -> wgpu::BindGroup {
+        self.lock().bind_group.clone()
+    }
+
+    /// Bytes of the two textures as now allocated.
+    pub fn texture_bytes(&self) -> u64 {
+        let t = self.lock();
+        t.color.width() as u64 * t.color.height() as u64 * (4 + 16)
+    }
+}
+
+impl SetTextures {
+    fn new(device: &wgpu::Device, layout: &wgpu::BindGroupLayout, label: &str, uniform: &wgpu::Buffer, w: u32, h: u32) -> SetTextures {
+        let make = |what: &str, format| {
+            device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(&format!("{label} {what}")),
+                size: wgpu::Extent3d {
+                    width: w.max(1),
+                    height: h.max(1),
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+                view_formats: &[],
+            })
+        };
+        let color = make("colour", wgpu::TextureFormat::Rgba8UnormSrgb);
+        let normal_depth = make("normal-depth", wgpu::TextureFormat::Rgba32Float);
+        let cv = color.create_view(&Default::default());
+        let nv = normal_depth.create_view(&Default::default());
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("face"),
+            layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniform.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&cv),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&nv),
+                },
+            ],
+        });
+        SetTextures {
+            color,
+            normal_depth,
+            bind_group,
+        }
+    }
 }
 
 pub(crate) struct FaceGpu {
@@ -64,6 +153,8 @@ impl FaceGpu {
 }
 
 pub(crate) struct ReliefGpu {
+    device: wgpu::Device,
+    layout: wgpu::BindGroupLayout,
     pub object: Arc<ReliefObject>,
     pub model: Mat4,
     pub inverse: Mat4,
@@ -108,58 +199,7 @@ impl ReliefGpu {
                     "face {face}: a warped target of {w}x{h} exceeds the device's {max_side} texels per side"
                 ));
             }
-            let set = |k: usize| {
-                let make = |label: &str, format| {
-                    gpu.device.create_texture(&wgpu::TextureDescriptor {
-                        label: Some(&format!("{face} layer {layer} {label} {k}")),
-                        size: wgpu::Extent3d {
-                            width: w,
-                            height: h,
-                            depth_or_array_layers: 1,
-                        },
-                        mip_level_count: 1,
-                        sample_count: 1,
-                        dimension: wgpu::TextureDimension::D2,
-                        format,
-                        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-                        view_formats: &[],
-                    })
-                };
-                let color = make("colour", wgpu::TextureFormat::Rgba8UnormSrgb);
-                let normal_depth = make("normal-depth", wgpu::TextureFormat::Rgba32Float);
-                let uniform = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-                    label: Some("face"),
-                    size: std::mem::size_of::<FaceRaw>() as u64,
-                    usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-                    mapped_at_creation: false,
-                });
-                let cv = color.create_view(&Default::default());
-                let nv = normal_depth.create_view(&Default::default());
-                let bind_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some("face"),
-                    layout,
-                    entries: &[
-                        wgpu::BindGroupEntry {
-                            binding: 0,
-                            resource: uniform.as_entire_binding(),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: 1,
-                            resource: wgpu::BindingResource::TextureView(&cv),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: 2,
-                            resource: wgpu::BindingResource::TextureView(&nv),
-                        },
-                    ],
-                });
-                FaceSet {
-                    color,
-                    normal_depth,
-                    uniform,
-                    bind_group,
-                }
-            };
+            let set = |k: usize| FaceSet::new(&gpu.device, layout, &format!("{face} layer {layer} set {k}"), frame.width, frame.height);
             let base = if layer == 0 {
                 faces.len()
             } else {
@@ -188,6 +228,8 @@ impl ReliefGpu {
             whi = whi.max(p);
         }
         Ok(ReliefGpu {
+            device: gpu.device.clone(),
+            layout: layout.clone(),
             object,
             model,
             inverse: model.inverse(),
@@ -343,8 +385,18 @@ pub(crate) fn warp_and_upload(
                 height: w.target_height,
                 depth_or_array_layers: 1,
             };
+            let mut tex = fs.lock();
+            let (cw, ch) = (tex.color.width(), tex.color.height());
+            if w.target_width > cw || w.target_height > ch {
+                // Grow by at least a quarter per axis (fewer regrowths), in steps of 16
+                // texels, within the largest target the warp can return.
+                let grow = |need: u32, have: u32, cap: u32| need.max(have + have / 4).next_multiple_of(16).min(cap).max(need);
+                let nw = grow(w.target_width, cw, max_target(fg.frame.width));
+                let nh = grow(w.target_height, ch, max_target(fg.frame.height));
+                *tex = SetTextures::new(&relief.device, &relief.layout, &fs.label, &fs.uniform, nw, nh);
+            }
             queue.write_texture(
-                fs.color.as_image_copy(),
+                tex.color.as_image_copy(),
                 bytemuck::cast_slice(w.color()),
                 wgpu::TexelCopyBufferLayout {
                     offset: 0,
@@ -354,7 +406,7 @@ pub(crate) fn warp_and_upload(
                 size,
             );
             queue.write_texture(
-                fs.normal_depth.as_image_copy(),
+                tex.normal_depth.as_image_copy(),
                 bytemuck::cast_slice(w.normal_depth()),
                 wgpu::TexelCopyBufferLayout {
                     offset: 0,

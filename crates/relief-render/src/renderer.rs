@@ -324,6 +324,12 @@ impl Renderer {
         self.core.reliefs.len()
     }
 
+    /// GPU bytes of the warped-face textures now allocated for all relief objects: two sets
+    /// per face and layer, each grown to the largest target the warp returned for it.
+    pub fn relief_texture_bytes(&self) -> u64 {
+        self.core.reliefs.iter().flat_map(|r| &r.faces).flat_map(|f| &f.sets).map(|s| s.texture_bytes()).sum()
+    }
+
     pub fn mesh_triangles(&self) -> usize {
         self.core.meshes.iter().map(|m| m.triangles).sum()
     }
@@ -720,7 +726,7 @@ impl Core {
             } else if spec.draw_reliefs && !prepared.faces.is_empty() {
                 pass.set_pipeline(&pipes.relief);
                 for &(ri, fi) in &prepared.faces {
-                    pass.set_bind_group(1, &self.reliefs[ri].faces[fi].sets[set].bind_group, &[]);
+                    pass.set_bind_group(1, &self.reliefs[ri].faces[fi].sets[set].bind_group(), &[]);
                     pass.draw(0..4, 0..1);
                 }
             }
