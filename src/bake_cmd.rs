@@ -264,7 +264,10 @@ fn print_summary(model: &Path, output: &Path, import: &ImportReport, r: &BakeRep
         result.write_seconds.unwrap_or_default() * 1e3
     );
     for f in &r.faces {
-        let layer = f.layer_coverage.map(|c| format!(", layer 1 {:5.1}%", c * 100.0)).unwrap_or_default();
+        let layer = f
+            .layer_coverage
+            .map(|c| format!(", layer 1 {:5.1}%", c * 100.0))
+            .unwrap_or_default();
         println!(
             "  face {:>2}: {:>4}x{:<4} coverage {:5.1}%{layer}",
             f.face.name(),

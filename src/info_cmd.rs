@@ -18,27 +18,25 @@ pub struct InfoArgs {
 pub fn run(args: InfoArgs) -> Result<ExitCode> {
     let object = relief_core::read_asset(&args.asset)?;
     let b = &object.relief_box;
-    let faces: Vec<_> = object
-        .faces
-        .iter()
-        .map(|(face, tex)| {
-            let depths: Vec<f32> = tex
-                .normal_depth
-                .iter()
-                .zip(&tex.color)
-                .filter(|(_, c)| c[3] > 0)
-                .map(|(n, _)| n[3])
-                .collect();
-            let (lo, hi) = depths
-                .iter()
-                .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &d| (lo.min(d), hi.max(d)));
-            serde_json::json!({
-                "face": face.name(), "width": tex.width, "height": tex.height, "coverage": tex.coverage(),
-                "depth_min": if depths.is_empty() { None } else { Some(lo) },
-                "depth_max": if depths.is_empty() { None } else { Some(hi) },
-            })
+    let summarise = |layer: u32, face: &relief_core::Face, tex: &relief_core::ReliefTexture| {
+        let depths: Vec<f32> = tex
+            .normal_depth
+            .iter()
+            .zip(&tex.color)
+            .filter(|(_, c)| c[3] > 0)
+            .map(|(n, _)| n[3])
+            .collect();
+        let (lo, hi) = depths
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &d| (lo.min(d), hi.max(d)));
+        serde_json::json!({
+            "face": face.name(), "layer": layer, "width": tex.width, "height": tex.height, "coverage": tex.coverage(),
+            "depth_min": if depths.is_empty() { None } else { Some(lo) },
+            "depth_max": if depths.is_empty() { None } else { Some(hi) },
         })
-        .collect();
+    };
+    let faces: Vec<_> = object.faces.iter().map(|(f, t)| summarise(0, f, t)).collect();
+    let layers: Vec<_> = object.layers.iter().map(|(f, t)| summarise(1, f, t)).collect();
     let summary = serde_json::json!({
         "asset": args.asset,
         "source": object.source,
@@ -46,6 +44,7 @@ pub fn run(args: InfoArgs) -> Result<ExitCode> {
         "box": { "min": b.min, "max": b.max(), "texel_size": b.texel_size, "texels": b.texels },
         "texture_bytes": object.byte_size(),
         "faces": faces,
+        "layers": layers,
     });
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
@@ -57,8 +56,8 @@ pub fn run(args: InfoArgs) -> Result<ExitCode> {
         object.source.file, object.source.triangles, object.source.hash
     );
     println!(
-        "  bake     resolution {}, {}×{} samples, {}",
-        object.bake.resolution, object.bake.samples, object.bake.samples, object.bake.tool
+        "  bake     resolution {}, {}×{} samples, {} layer(s), {}",
+        object.bake.resolution, object.bake.samples, object.bake.samples, object.bake.layers, object.bake.tool
     );
     println!(
         "  box      {:?} – {:?}, texel {:.6}, {:?} texels",
@@ -67,9 +66,10 @@ pub fn run(args: InfoArgs) -> Result<ExitCode> {
         b.texel_size,
         b.texels
     );
-    for f in &faces {
+    for f in faces.iter().chain(&layers) {
         println!(
-            "  face {:>2}  {:>4}x{:<4} coverage {:5.1}%  depth {}",
+            "  {} {:>2}  {:>4}x{:<4} coverage {:5.1}%  depth {}",
+            if f["layer"].as_u64() == Some(1) { "layer 1" } else { "face" },
             f["face"].as_str().unwrap_or(""),
             f["width"],
             f["height"],

@@ -59,6 +59,12 @@ fn bakes_a_textured_obj_then_info_reads_it() {
     let info = json(&info);
     assert_eq!(info["source"]["triangles"], 5856);
     assert_eq!(info["faces"].as_array().unwrap().len(), 6);
+    // Spot's legs and ears hide surface from every face: each face has a second layer.
+    assert_eq!(info["bake"]["layers"], 2);
+    let layers = info["layers"].as_array().unwrap();
+    assert_eq!(layers.len(), 6);
+    assert!(layers.iter().all(|l| l["layer"] == 1 && l["coverage"].as_f64().unwrap() > 0.0));
+    assert!(Path::new(&out).join("px.layer1.color.png").is_file());
     assert!(info["source"]["hash"].as_str().unwrap().starts_with("blake3:"));
     let text = relief(&["info", &out]);
     assert!(String::from_utf8_lossy(&text.stdout).contains("coverage"));
@@ -83,6 +89,11 @@ fn rebakes_only_when_something_changed() {
     assert_eq!(status(&["--faces", "+x,-y"]), "baked");
     let info = json(&relief(&["info", &out, "--json"]));
     assert_eq!(info["faces"].as_array().unwrap().len(), 2);
+    assert_eq!(status(&["--faces", "+x,-y"]), "up-to-date");
+    assert_eq!(status(&["--faces", "+x,-y", "--layers", "1"]), "baked");
+    let info = json(&relief(&["info", &out, "--json"]));
+    assert_eq!(info["layers"].as_array().unwrap().len(), 0);
+    assert_eq!(info["bake"]["layers"], 1);
 }
 
 #[test]

@@ -292,8 +292,16 @@ mod tests {
     #[test]
     fn tiled_second_layers_match_single_rays() {
         let mut mesh = shapes::torus(1.0, 0.35, 48, 24, Material::default());
-        mesh.append(shapes::cuboid(DVec3::new(1.6, -0.4, -0.4), DVec3::new(2.4, 0.4, 0.4), Material::default()));
-        mesh.append(shapes::cuboid(DVec3::new(1.8, -0.2, -0.2), DVec3::new(2.2, 0.2, 0.2), Material::default()));
+        mesh.append(shapes::cuboid(
+            DVec3::new(1.6, -0.4, -0.4),
+            DVec3::new(2.4, 0.4, 0.4),
+            Material::default(),
+        ));
+        mesh.append(shapes::cuboid(
+            DVec3::new(1.8, -0.2, -0.2),
+            DVec3::new(2.2, 0.2, 0.2),
+            Material::default(),
+        ));
         // Off the symmetric placement, so that no texel's ray runs exactly through a
         // triangle edge, where the single-ray f32 test can slip between two triangles (the
         // tiled test has an edge slack).

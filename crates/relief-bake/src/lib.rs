@@ -173,7 +173,9 @@ pub fn bake(
             .map(|&face| {
                 let frame = relief_box.frame(face);
                 let mut tex = face_bake::bake_face(&scene, &frame, options.samples, progress);
-                let mut layer = (options.layers > 1).then(|| face_bake::bake_layer(&scene, &frame, options.samples, &tex)).flatten();
+                let mut layer = (options.layers > 1)
+                    .then(|| face_bake::bake_layer(&scene, &frame, options.samples, &tex))
+                    .flatten();
                 dilate::dilate(&mut tex, options.dilation);
                 if let Some(l) = layer.as_mut() {
                     dilate::dilate(l, options.dilation);

@@ -467,7 +467,10 @@ fn second_layers_hold_the_surface_behind_the_first() {
                 }
             }
         }
-        assert!(inside > 200 && found == inside, "{face}: {found} of {inside} texels behind the first cube");
+        assert!(
+            inside > 200 && found == inside,
+            "{face}: {found} of {inside} texels behind the first cube"
+        );
     }
     // One cube: its far sides face away, and nothing lies beyond them.
     let single = run(&cuboid(DVec3::splat(-0.5), DVec3::splat(0.5)), 32, 2);

@@ -146,7 +146,11 @@ fn replace_dir(tmp: &Path, path: &Path) -> Result<()> {
 fn write_contents(dir: &Path, object: &ReliefObject, options: WriteOptions) -> Result<()> {
     let b = &object.relief_box;
     let mut faces = Vec::new();
-    let layered = object.faces.iter().map(|(f, t)| (0, f, t)).chain(object.layers.iter().map(|(f, t)| (1, f, t)));
+    let layered = object
+        .faces
+        .iter()
+        .map(|(f, t)| (0, f, t))
+        .chain(object.layers.iter().map(|(f, t)| (1, f, t)));
     for (layer, &face, tex) in layered {
         let frame = b.frame(face);
         if tex.width != frame.width || tex.height != frame.height || tex.color.len() != tex.len() || tex.normal_depth.len() != tex.len() {
@@ -534,7 +538,12 @@ mod tests {
     #[test]
     fn layers_are_checked_and_old_manifests_read_as_one_layer() {
         let find = |v: &serde_json::Value, layer: u64| {
-            v["faces"].as_array().unwrap().iter().position(|f| f["layer"].as_u64().unwrap_or(0) == layer).unwrap()
+            v["faces"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .position(|f| f["layer"].as_u64().unwrap_or(0) == layer)
+                .unwrap()
         };
         let (_d, path) = written();
         edit_manifest(&path, |v| {

@@ -125,7 +125,12 @@ fn over_black(p: &image::Rgba<u8>, c: usize) -> f64 {
             let v = p[c] as f64 / 255.0;
             let lin = if v <= 0.04045 { v / 12.92 } else { ((v + 0.055) / 1.055).powf(2.4) };
             let l = lin * a as f64 / 255.0;
-            255.0 * if l <= 0.003_130_8 { l * 12.92 } else { 1.055 * l.powf(1.0 / 2.4) - 0.055 }
+            255.0
+                * if l <= 0.003_130_8 {
+                    l * 12.92
+                } else {
+                    1.055 * l.powf(1.0 / 2.4) - 0.055
+                }
         }
     }
 }
@@ -453,7 +458,10 @@ mod tests {
         half.color.get_pixel_mut(0, 0)[3] = 128;
         let m = compare(&full, &half, 1.0).finish();
         let a = 128.0 / 255.0;
-        assert!((m.iou - a).abs() < 1e-12 && (m.holes - (1.0 - a)).abs() < 1e-12 && m.spill == 0.0, "{m:?}");
+        assert!(
+            (m.iou - a).abs() < 1e-12 && (m.holes - (1.0 - a)).abs() < 1e-12 && m.spill == 0.0,
+            "{m:?}"
+        );
         // White at coverage a over black, in linear light, is sRGB-encoded a: 1.055·a^(1/2.4) − 0.055.
         let shown = 255.0 * (1.055 * f64::powf(a, 1.0 / 2.4) - 0.055);
         let want = 10.0 * (65025.0 / (255.0 - shown).powi(2)).log10();

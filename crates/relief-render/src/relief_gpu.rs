@@ -184,7 +184,11 @@ impl ReliefGpu {
         // First layers, then second layers (so a first layer's index is its input index
         // for `Warper::warp_layers`).
         let first = object.faces.iter().map(|(&f, t)| (f, 0u32, t));
-        let second = object.layers.iter().filter(|(f, _)| object.faces.contains_key(f)).map(|(&f, t)| (f, 1u32, t));
+        let second = object
+            .layers
+            .iter()
+            .filter(|(f, _)| object.faces.contains_key(f))
+            .map(|(&f, t)| (f, 1u32, t));
         for (face, layer, tex) in first.chain(second) {
             let frame = object.frame(face);
             if tex.width != frame.width || tex.height != frame.height {
@@ -199,11 +203,22 @@ impl ReliefGpu {
                     "face {face}: a warped target of {w}x{h} exceeds the device's {max_side} texels per side"
                 ));
             }
-            let set = |k: usize| FaceSet::new(&gpu.device, layout, &format!("{face} layer {layer} set {k}"), frame.width, frame.height);
+            let set = |k: usize| {
+                FaceSet::new(
+                    &gpu.device,
+                    layout,
+                    &format!("{face} layer {layer} set {k}"),
+                    frame.width,
+                    frame.height,
+                )
+            };
             let base = if layer == 0 {
                 faces.len()
             } else {
-                faces.iter().position(|f: &FaceGpu| f.face == face && f.layer == 0).expect("first layers come first")
+                faces
+                    .iter()
+                    .position(|f: &FaceGpu| f.face == face && f.layer == 0)
+                    .expect("first layers come first")
             };
             faces.push(FaceGpu {
                 face,

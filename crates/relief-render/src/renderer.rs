@@ -327,7 +327,13 @@ impl Renderer {
     /// GPU bytes of the warped-face textures now allocated for all relief objects: two sets
     /// per face and layer, each grown to the largest target the warp returned for it.
     pub fn relief_texture_bytes(&self) -> u64 {
-        self.core.reliefs.iter().flat_map(|r| &r.faces).flat_map(|f| &f.sets).map(|s| s.texture_bytes()).sum()
+        self.core
+            .reliefs
+            .iter()
+            .flat_map(|r| &r.faces)
+            .flat_map(|f| &f.sets)
+            .map(|s| s.texture_bytes())
+            .sum()
     }
 
     pub fn mesh_triangles(&self) -> usize {

@@ -157,8 +157,8 @@ impl Target {
     pub fn read_color(&self, gpu: &Gpu) -> Result<image::RgbaImage> {
         let f = self.factor;
         let bytes = read_texture(gpu, &self.color, self.width * f, self.height * f, 4)?;
-        let full =
-            image::RgbaImage::from_raw(self.width * f, self.height * f, bytes).ok_or_else(|| RenderError::Readback("size mismatch".into()))?;
+        let full = image::RgbaImage::from_raw(self.width * f, self.height * f, bytes)
+            .ok_or_else(|| RenderError::Readback("size mismatch".into()))?;
         if f == 1 {
             return Ok(full);
         }
@@ -244,7 +244,11 @@ fn srgb_to_linear_table() -> [f32; 256] {
 
 fn linear_to_srgb8(l: f32) -> u8 {
     let l = l.clamp(0.0, 1.0);
-    let c = if l <= 0.003_130_8 { l * 12.92 } else { 1.055 * l.powf(1.0 / 2.4) - 0.055 };
+    let c = if l <= 0.003_130_8 {
+        l * 12.92
+    } else {
+        1.055 * l.powf(1.0 / 2.4) - 0.055
+    };
     (c * 255.0).round() as u8
 }
 

@@ -165,7 +165,11 @@ fn surface_no_first_layer_sees_is_drawn_from_second_layers() {
     let gpu = gpu();
     let color = Vec4::new(0.8, 0.5, 0.3, 1.0);
     let mut mesh = cuboid(DVec3::new(0.4, -0.5, -0.5), DVec3::new(1.0, 0.5, 0.5), color);
-    mesh.append(cuboid(DVec3::new(-1.0, -0.3, -0.3), DVec3::new(-0.4, 0.3, 0.3), Vec4::new(0.2, 0.6, 0.9, 1.0)));
+    mesh.append(cuboid(
+        DVec3::new(-1.0, -0.3, -0.3),
+        DVec3::new(-0.4, 0.3, 0.3),
+        Vec4::new(0.2, 0.6, 0.9, 1.0),
+    ));
     let target = Target::new(&gpu, 192, 192, false).unwrap();
     // Measured (one-pass): two layers IoU 0.984-0.991, PSNR 33-45 dB (cracks along the large
     // cube's edges, holes with one layer, now show the small cube behind); one layer IoU
@@ -181,7 +185,10 @@ fn surface_no_first_layer_sees_is_drawn_from_second_layers() {
             let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
             keep_diff(&format!("layers{layers}_{i}"), &relief, &mesh_img);
             let c = compare(&relief, &mesh_img);
-            eprintln!("{layers} layer(s), view {i} ({az}, {el}): PSNR {:.1} dB, IoU {:.4}", c.psnr_db, c.coverage_iou);
+            eprintln!(
+                "{layers} layer(s), view {i} ({az}, {el}): PSNR {:.1} dB, IoU {:.4}",
+                c.psnr_db, c.coverage_iou
+            );
             iou[k][i] = c.coverage_iou;
             if layers == 2 {
                 assert!(c.coverage_iou >= 0.97, "view {i}: IoU {:.4} with second layers", c.coverage_iou);
@@ -191,7 +198,12 @@ fn surface_no_first_layer_sees_is_drawn_from_second_layers() {
     }
     // The views do look into the gap: with first layers only, part of the hidden side is a hole.
     for i in 0..3 {
-        assert!(iou[1][i] < iou[0][i] - 0.01, "view {i}: IoU {:.4} with one layer, {:.4} with two", iou[1][i], iou[0][i]);
+        assert!(
+            iou[1][i] < iou[0][i] - 0.01,
+            "view {i}: IoU {:.4} with one layer, {:.4} with two",
+            iou[1][i],
+            iou[0][i]
+        );
     }
 }
 
@@ -423,7 +435,14 @@ fn supersampled_targets_average_their_samples() {
             ((c + 0.055) / 1.055).powf(2.4)
         }
     };
-    let enc = |l: f64| 255.0 * if l <= 0.0031308 { l * 12.92 } else { 1.055 * l.powf(1.0 / 2.4) - 0.055 };
+    let enc = |l: f64| {
+        255.0
+            * if l <= 0.0031308 {
+                l * 12.92
+            } else {
+                1.055 * l.powf(1.0 / 2.4) - 0.055
+            }
+    };
     for draw_meshes in [true, false] {
         let mut spec = FrameSpec::new(orbit(&r, 30.0, 20.0));
         spec.draw_meshes = draw_meshes;
@@ -440,7 +459,11 @@ fn supersampled_targets_average_their_samples() {
             if alpha > 0.0 {
                 for c in 0..3 {
                     let want = enc(s.iter().map(|q| lin(q[c]) * q[3] as f64 / 255.0).sum::<f64>() / alpha);
-                    assert!((p[c] as f64 - want).abs() <= 1.0, "({x}, {y}) channel {c}: {} against {want:.1}", p[c]);
+                    assert!(
+                        (p[c] as f64 - want).abs() <= 1.0,
+                        "({x}, {y}) channel {c}: {} against {want:.1}",
+                        p[c]
+                    );
                 }
             }
             partial += (p[3] > 0 && p[3] < 255) as u32;
@@ -449,13 +472,20 @@ fn supersampled_targets_average_their_samples() {
         let (ga, gb) = (small.read_gbuffer(&gpu).unwrap().unwrap(), big.read_gbuffer(&gpu).unwrap().unwrap());
         for y in 0..32usize {
             for x in 0..40usize {
-                let s: Vec<[f32; 4]> = (0..4).map(|k| gb[(2 * y + (k >> 1)) * 80 + 2 * x + (k & 1)]).filter(|g| *g != [0.0; 4]).collect();
+                let s: Vec<[f32; 4]> = (0..4)
+                    .map(|k| gb[(2 * y + (k >> 1)) * 80 + 2 * x + (k & 1)])
+                    .filter(|g| *g != [0.0; 4])
+                    .collect();
                 let g = ga[y * 40 + x];
                 if s.is_empty() {
                     assert_eq!(g, [0.0; 4]);
                 } else {
                     let d = s.iter().map(|g| g[3]).sum::<f32>() / s.len() as f32;
-                    assert!((g[3] - d).abs() <= 1e-4 * d.abs().max(1.0), "({x}, {y}): depth {} against {d}", g[3]);
+                    assert!(
+                        (g[3] - d).abs() <= 1e-4 * d.abs().max(1.0),
+                        "({x}, {y}): depth {} against {d}",
+                        g[3]
+                    );
                     let n = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
                     assert!((n - 1.0).abs() < 1e-4, "({x}, {y}): normal length {n}");
                 }
