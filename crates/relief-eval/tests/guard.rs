@@ -6,7 +6,8 @@
 //! proves the check can fail. A missing adapter fails the test (it never skips).
 //!
 //! Bounds: measured on lavapipe (figures printed by this test), with margin: PSNR 2.5 dB
-//! below, IoU 0.02 below, mean normal error 2° above the measured values (docs/results/README.md).
+//! below, IoU 0.02 below (0.01 for one-pass and asymmetric), mean normal error 2° above the
+//! measured values (docs/results/README.md).
 
 use std::path::Path;
 
@@ -21,33 +22,37 @@ struct Bound {
     max_normal_mean_deg: f64,
 }
 
-// Measured (lavapipe, this test's printout): two-pass 15.15 dB / 0.9335 / 1.69°, asymmetric
-// 16.32 / 0.9442 / 2.19°, compensated 15.15 / 0.9335 / 1.69°, one-pass 15.04 / 0.9269 / 1.35°,
-// GPU ray-march with 32 linear + 6 binary steps 18.49 / 0.9705 / 0.90°.
+// Measured (lavapipe, this test's printout), with second layers: two-pass 19.80 dB / 0.9760 /
+// 1.52°, asymmetric 18.08 / 0.9661 / 2.52°, compensated 19.65 / 0.9760 / 1.55°, one-pass
+// 20.74 / 0.9812 / 1.22°, GPU ray-march with 32 linear + 6 binary steps 18.49 / 0.9705 / 0.90°.
+// With first layers only (`cfg.layers = 1`, measured the same way) two-pass 16.08 / 0.9418,
+// asymmetric 16.12 / 0.9504, compensated 15.90 / 0.9418, one-pass 20.21 / 0.9629: the IoU
+// margin of one-pass and asymmetric is 0.01 instead of 0.02 so that losing the second layers
+// breaks every CPU variant's bounds (checked by hand with `cfg.layers = 1`).
 const BOUNDS: [Bound; 5] = [
     Bound {
         method: "two-pass",
-        min_psnr_db: 12.6,
-        min_iou: 0.913,
-        max_normal_mean_deg: 3.7,
+        min_psnr_db: 17.3,
+        min_iou: 0.956,
+        max_normal_mean_deg: 3.5,
     },
     Bound {
         method: "asymmetric",
-        min_psnr_db: 13.8,
-        min_iou: 0.924,
-        max_normal_mean_deg: 4.2,
+        min_psnr_db: 15.6,
+        min_iou: 0.956,
+        max_normal_mean_deg: 4.5,
     },
     Bound {
         method: "compensated",
-        min_psnr_db: 12.6,
-        min_iou: 0.913,
-        max_normal_mean_deg: 3.7,
+        min_psnr_db: 17.1,
+        min_iou: 0.956,
+        max_normal_mean_deg: 3.55,
     },
     Bound {
         method: "one-pass",
-        min_psnr_db: 12.5,
-        min_iou: 0.906,
-        max_normal_mean_deg: 3.35,
+        min_psnr_db: 18.2,
+        min_iou: 0.971,
+        max_normal_mean_deg: 3.2,
     },
     Bound {
         method: "raymarch-32",

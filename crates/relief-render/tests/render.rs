@@ -197,13 +197,8 @@ fn surface_no_first_layer_sees_is_drawn_from_second_layers() {
         }
     }
     // The views do look into the gap: with first layers only, part of the hidden side is a hole.
-    for i in 0..3 {
-        assert!(
-            iou[1][i] < iou[0][i] - 0.01,
-            "view {i}: IoU {:.4} with one layer, {:.4} with two",
-            iou[1][i],
-            iou[0][i]
-        );
+    for (i, (one, two)) in iou[1].iter().zip(&iou[0]).enumerate() {
+        assert!(*one < two - 0.01, "view {i}: IoU {one:.4} with one layer, {two:.4} with two");
     }
 }
 
