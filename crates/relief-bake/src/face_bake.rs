@@ -23,17 +23,54 @@ struct Scratch {
     texel_hits: Vec<Hit>,
 }
 
+/// What casting a face's rays needs, from its frame and K.
+#[derive(Clone, Copy)]
+struct Cast {
+    w: usize,
+    h: usize,
+    k: usize,
+    grid: RayGrid,
+    /// The rays' direction, −n.
+    dir: Vec3,
+    extent: f64,
+    texel: f32,
+    /// Depth gap between two clusters of a texel's hits ([`CLUSTER_GAP_TEXELS`]).
+    gap: f32,
+    /// The face's tangent frame (x̂, ŷ, ẑ).
+    basis: (Vec3, Vec3, Vec3),
+}
+
+impl Cast {
+    fn new(frame: &FaceFrame, samples: u32) -> Cast {
+        let texel = frame.a.length() as f32;
+        let (tx, ty, tz) = frame.tangent_frame();
+        Cast {
+            w: frame.width as usize,
+            h: frame.height as usize,
+            k: samples as usize,
+            grid: RayGrid::new(frame, samples),
+            dir: (-frame.normal).as_vec3(),
+            extent: frame.depth_extent(),
+            texel,
+            gap: CLUSTER_GAP_TEXELS * texel,
+            basis: (tx.as_vec3(), ty.as_vec3(), tz.as_vec3()),
+        }
+    }
+}
+
 pub fn bake_face(scene: &Scene, frame: &FaceFrame, samples: u32, progress: &(dyn Fn(u64) + Sync)) -> ReliefTexture {
-    let (w, h) = (frame.width as usize, frame.height as usize);
+    let Cast {
+        w,
+        h,
+        k,
+        grid,
+        dir,
+        extent,
+        gap,
+        basis,
+        ..
+    } = Cast::new(frame, samples);
     let mut tex = ReliefTexture::empty(frame.width, frame.height);
-    let k = samples as usize;
-    let grid = RayGrid::new(frame, samples);
-    let dir = (-frame.normal).as_vec3();
-    let extent = frame.depth_extent();
-    let texel = frame.a.length() as f32;
-    let gap = CLUSTER_GAP_TEXELS * texel;
-    let (tx, ty, tz) = frame.tangent_frame();
-    let (tx, ty, tz) = (tx.as_vec3(), ty.as_vec3(), tz.as_vec3());
 
     tex.color
         .par_chunks_mut(w * TILE)
@@ -63,7 +100,7 @@ pub fn bake_face(scene: &Scene, frame: &FaceFrame, samples: u32, progress: &(dyn
                                     }
                                 }
                             }
-                            if let Some((color, nd)) = resolve(&mut s.texel_hits, k, gap, extent, (tx, ty, tz)) {
+                            if let Some((color, nd)) = resolve(&mut s.texel_hits, k, gap, extent, basis) {
                                 let idx = ty_ * w + x0 + tx_;
                                 cband[idx] = color;
                                 ndband[idx] = nd;
@@ -141,18 +178,20 @@ struct Walk {
 /// ray has its layer or no hit is left ([`Scene::trace_tile_beyond`];
 /// [`Scene::trace_behind`] is the single-ray reference).
 pub fn bake_layer(scene: &Scene, frame: &FaceFrame, samples: u32, first: &ReliefTexture) -> Option<ReliefTexture> {
-    let (w, h) = (frame.width as usize, frame.height as usize);
+    let Cast {
+        w,
+        h,
+        k,
+        grid,
+        dir,
+        extent,
+        texel,
+        gap,
+        basis,
+    } = Cast::new(frame, samples);
     let mut tex = ReliefTexture::empty(frame.width, frame.height);
-    let k = samples as usize;
-    let grid = RayGrid::new(frame, samples);
-    let dir = (-frame.normal).as_vec3();
-    let extent = frame.depth_extent();
-    let texel = frame.a.length() as f32;
-    let gap = CLUSTER_GAP_TEXELS * texel;
     // Past a hit (and a neighbour sharing its edge at the same distance).
     let step = texel as f64 * 1e-4;
-    let basis = frame.tangent_frame();
-    let basis = (basis.0.as_vec3(), basis.1.as_vec3(), basis.2.as_vec3());
     let n = TILE * TILE * k * k;
     let found: usize = tex
         .color

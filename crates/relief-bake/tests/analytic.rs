@@ -327,7 +327,9 @@ fn output_is_identical_for_one_and_two_threads() {
     let mesh = torus(1.0, 0.4, 64, 32);
     let bake_with = |threads| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| run(&mesh, 48, 3))
+        // Several 64×64 EXR tiles per face, so that the order the compression threads
+        // finish in could show in the file if the writer let it.
+        pool.install(|| run(&mesh, 160, 2))
     };
     let one = bake_with(1);
     let two = bake_with(2);
@@ -336,9 +338,13 @@ fn output_is_identical_for_one_and_two_threads() {
     for (name, obj) in [("one.relief", &one), ("two.relief", &two)] {
         relief_core::write_asset(&dir.path().join(name), obj, Default::default()).unwrap();
     }
+    assert!(!one.layers.is_empty(), "the torus has second layers");
     for face in Face::ALL {
-        for suffix in ["color.png", "normal_depth.exr"] {
+        for suffix in ["color.png", "normal_depth.exr", "layer1.color.png", "layer1.normal_depth.exr"] {
             let f = format!("{}.{suffix}", face.file_stem());
+            if suffix.starts_with("layer1") && !one.layers.contains_key(&face) {
+                continue;
+            }
             let a = std::fs::read(dir.path().join("one.relief").join(&f)).unwrap();
             let b = std::fs::read(dir.path().join("two.relief").join(&f)).unwrap();
             assert!(a == b, "{f} differs between thread counts");

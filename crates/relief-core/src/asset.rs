@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use exr::prelude::{f16, read_first_rgba_layer_from_file, write_rgba_file};
+use exr::prelude::{f16, read_first_rgba_layer_from_file, Encoding, Image, LineOrder, SpecificChannels, Vec2, WritableImage};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -173,15 +173,33 @@ fn write_contents(dir: &Path, object: &ReliefObject, options: WriteOptions) -> R
         let npath = dir.join(normal_depth_file(face, layer));
         let w = tex.width as usize;
         let px = |x: usize, y: usize| tex.normal_depth[y * w + x];
+        // Blocks in increasing order: the default order ("unspecified") writes them as the
+        // compression threads finish, so the same texels would give different file bytes.
+        let encoding = Encoding {
+            line_order: LineOrder::Increasing,
+            ..Encoding::FAST_LOSSLESS
+        };
         let written = match options.precision {
-            DepthPrecision::F32 => write_rgba_file(&npath, w, tex.height as usize, |x, y| {
-                let p = px(x, y);
-                (p[0], p[1], p[2], p[3])
-            }),
-            DepthPrecision::F16 => write_rgba_file(&npath, w, tex.height as usize, |x, y| {
-                let p = px(x, y);
-                (f16::from_f32(p[0]), f16::from_f32(p[1]), f16::from_f32(p[2]), f16::from_f32(p[3]))
-            }),
+            DepthPrecision::F32 => Image::from_encoded_channels(
+                (w, tex.height as usize),
+                encoding,
+                SpecificChannels::rgba(|Vec2(x, y)| {
+                    let p = px(x, y);
+                    (p[0], p[1], p[2], p[3])
+                }),
+            )
+            .write()
+            .to_file(&npath),
+            DepthPrecision::F16 => Image::from_encoded_channels(
+                (w, tex.height as usize),
+                encoding,
+                SpecificChannels::rgba(|Vec2(x, y)| {
+                    let p = px(x, y);
+                    (f16::from_f32(p[0]), f16::from_f32(p[1]), f16::from_f32(p[2]), f16::from_f32(p[3]))
+                }),
+            )
+            .write()
+            .to_file(&npath),
         };
         written.map_err(|e| AssetError::Image {
             path: npath.clone(),
@@ -388,6 +406,7 @@ fn read_face(dir: &Path, color: &str, normal_depth: &str, width: u32, height: u3
 #[cfg(test)]
 mod tests {
     use super::*;
+    use exr::prelude::write_rgba_file;
 
     fn sample_object() -> ReliefObject {
         let relief_box = ReliefBox::fit(DVec3::new(-1.0, 0.0, -0.5), DVec3::new(1.0, 0.5, 0.5), 16);
