@@ -148,6 +148,10 @@ pub struct Scene<'m> {
     bvh: Bvh2,
     /// Triangle vertices in BVH order (f64 so far-from-origin models keep precision).
     bvh_tris: Vec<[DVec3; 3]>,
+    /// Whether the mesh's winding is outward (counter-clockwise seen from outside): its
+    /// signed volume is not negative. A mesh wound the other way throughout (as some
+    /// exporters write) has its facing flipped in [`Scene::faces_ray`].
+    outward: bool,
 }
 
 /// Slack on node boxes (f32) and on barycentrics, so rays exactly on a shared edge or a
@@ -175,7 +179,23 @@ impl<'m> Scene<'m> {
             .par_iter()
             .map(|&i| mesh.triangles[i as usize].map(|v| mesh.positions[v as usize].as_dvec3()))
             .collect();
-        Scene { mesh, bvh, bvh_tris }
+        // Signed volume (×6) about the bounds' centre, for the winding's orientation.
+        let (lo, hi) = mesh.bounds();
+        let c = ((lo + hi) * 0.5).as_dvec3();
+        let volume: f64 = mesh
+            .triangles
+            .par_iter()
+            .map(|t| {
+                let [a, b, d] = t.map(|i| mesh.positions[i as usize].as_dvec3() - c);
+                a.dot(b.cross(d))
+            })
+            .sum();
+        Scene {
+            mesh,
+            bvh,
+            bvh_tris,
+            outward: !(volume < 0.0),
+        }
     }
 
     pub fn triangle_count(&self) -> usize {
@@ -345,11 +365,11 @@ impl<'m> Scene<'m> {
         Some(self.shade(index, bary.as_dvec2(), dir, t))
     }
 
-    /// Whether original triangle `tri`'s winding faces a ray along `dir` (the ray enters the
-    /// mesh through it, for outward-wound meshes).
+    /// Whether a ray along `dir` enters the mesh through original triangle `tri`: the
+    /// triangle's winding faces the ray (the other way for a mesh wound inward throughout).
     pub fn faces_ray(&self, tri: usize, dir: Vec3) -> bool {
         let [p0, p1, p2] = self.mesh.triangles[tri].map(|i| self.mesh.positions[i as usize]);
-        (p1 - p0).cross(p2 - p0).dot(dir) < 0.0
+        ((p1 - p0).cross(p2 - p0).dot(dir) < 0.0) == self.outward
     }
 
     /// The *second layer* along a ray: the first hit that enters the mesh (its triangle's

@@ -481,6 +481,22 @@ fn second_layers_hold_the_surface_behind_the_first() {
     // One cube: its far sides face away, and nothing lies beyond them.
     let single = run(&cuboid(DVec3::splat(-0.5), DVec3::splat(0.5)), 32, 2);
     assert!(single.layers.is_empty());
+    // Wound the other way throughout (as some exporters write): the same layers, not the
+    // far sides of every part.
+    let flip = |m: &Mesh| {
+        let mut m = m.clone();
+        for t in &mut m.triangles {
+            t.swap(1, 2);
+        }
+        m
+    };
+    let inverted = run(&flip(&mesh), res, 2);
+    assert_eq!(inverted.layers.keys().collect::<Vec<_>>(), obj.layers.keys().collect::<Vec<_>>());
+    for (face, tex) in &obj.layers {
+        let (a, b) = (tex.coverage(), inverted.layers[face].coverage());
+        assert!((a - b).abs() < 1e-9, "{face}: second-layer coverage {a} outward, {b} inverted");
+    }
+    assert!(run(&flip(&cuboid(DVec3::splat(-0.5), DVec3::splat(0.5))), 32, 2).layers.is_empty());
     let options = BakeOptions {
         resolution: 32,
         samples: 2,
