@@ -6,7 +6,7 @@ use rayon::prelude::*;
 use relief_core::{FaceFrame, ReliefTexture};
 use relief_mesh::linear_to_srgb;
 
-use crate::scene::{Hit, RayGrid, Scene, TileHit, TileScratch};
+use crate::scene::{Hit, LayerWalk, RayGrid, Scene, TileHit, TileScratch, LAYER_CROSSINGS};
 
 /// Two hit sub-samples of one texel belong to different surfaces when their depths differ
 /// by more than this many texels with no sample in between (gaps on a steep but
@@ -158,23 +158,17 @@ fn resolve(hits: &mut [Hit], k: usize, gap: f32, extent: f64, (tx, ty, tz): (Vec
 /// outline.
 const SEAM_TEXELS: f32 = 4.0;
 
-/// Hits walked per ray looking for its second layer (enter, leave, enter: three for most).
-const MAX_CROSSINGS: usize = 8;
-
-/// Per-ray state of the second-layer walk.
+/// Per-ray state of the second-layer walk: the rule's, and the hit it found.
 #[derive(Clone, Copy)]
 struct Walk {
-    first: f64,
-    left: bool,
+    rule: LayerWalk,
     found: TileHit,
 }
 
 /// The second layer of a face under the texels `first` covers, on the same K×K
 /// sub-samples, resolved like the first; `None` where no ray finds one. A ray's second
-/// layer is the first hit that enters the mesh (its triangle's winding faces the ray)
-/// after the ray has left the surface it hit first, more than `CLUSTER_GAP_TEXELS` beyond
-/// that first hit; leaving is a hit on a triangle facing away, and a first hit facing away
-/// counts as having left. The tiles are traced again from each ray's last hit until every
+/// layer is the hit [`LayerWalk`] picks, with a gap of `CLUSTER_GAP_TEXELS`, within
+/// [`LAYER_CROSSINGS`] hits. The tiles are traced again from each ray's last hit until every
 /// ray has its layer or no hit is left ([`Scene::trace_tile_beyond`];
 /// [`Scene::trace_behind`] is the single-ray reference).
 pub fn bake_layer(scene: &Scene, frame: &FaceFrame, samples: u32, first: &ReliefTexture) -> Option<ReliefTexture> {
@@ -206,8 +200,7 @@ pub fn bake_layer(scene: &Scene, frame: &FaceFrame, samples: u32, first: &Relief
                     vec![0.0f64; n],
                     vec![
                         Walk {
-                            first: 0.0,
-                            left: false,
+                            rule: LayerWalk::default(),
                             found: TileHit::NONE,
                         };
                         n
@@ -231,14 +224,20 @@ pub fn bake_layer(scene: &Scene, frame: &FaceFrame, samples: u32, first: &Relief
                     for r in 0..ni * nj {
                         let hit = hits[r];
                         walks[r] = Walk {
-                            first: hit.t,
-                            left: hit.is_hit() && !scene.faces_ray(hit.triangle as usize, dir),
+                            rule: LayerWalk::default(),
                             found: TileHit::NONE,
                         };
-                        tmin[r] = if hit.is_hit() { hit.t + step } else { f64::INFINITY };
-                        active += hit.is_hit() as usize;
+                        tmin[r] = f64::INFINITY;
+                        if hit.is_hit() {
+                            // A first hit is never the layer.
+                            walks[r]
+                                .rule
+                                .is_layer(hit.t, scene.faces_ray(hit.triangle as usize, dir), gap as f64);
+                            tmin[r] = hit.t + step;
+                            active += 1;
+                        }
                     }
-                    for _ in 1..MAX_CROSSINGS {
+                    for _ in 1..LAYER_CROSSINGS {
                         if active == 0 {
                             break;
                         }
@@ -254,9 +253,7 @@ pub fn bake_layer(scene: &Scene, frame: &FaceFrame, samples: u32, first: &Relief
                                 continue;
                             }
                             let walk = &mut walks[r];
-                            if !scene.faces_ray(hit.triangle as usize, dir) {
-                                walk.left = true;
-                            } else if walk.left && hit.t > walk.first + gap as f64 {
+                            if walk.rule.is_layer(hit.t, scene.faces_ray(hit.triangle as usize, dir), gap as f64) {
                                 walk.found = hit;
                                 tmin[r] = f64::INFINITY;
                                 continue;

@@ -49,6 +49,39 @@ impl TileHit {
     }
 }
 
+/// Hits walked per ray looking for its second layer (enter, leave, enter: three for most).
+pub const LAYER_CROSSINGS: usize = 8;
+
+/// The second-layer rule, fed a ray's hits in order: the layer is the first hit that enters
+/// the mesh (its triangle's winding faces the ray, [`Scene::faces_ray`]) after the ray has
+/// left the surface it hit first, and lies more than `gap` beyond that first hit. Leaving
+/// is a hit on a triangle facing away; a first hit facing away counts as having left
+/// already. Open meshes that never face away have no second layer.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct LayerWalk {
+    first: Option<f64>,
+    left: bool,
+}
+
+impl LayerWalk {
+    /// Take the next hit along the ray, at distance `t`; whether it is the second layer.
+    pub fn is_layer(&mut self, t: f64, entering: bool, gap: f64) -> bool {
+        match self.first {
+            None => {
+                self.first = Some(t);
+                self.left = !entering;
+                false
+            }
+            Some(t0) => {
+                if !entering {
+                    self.left = true;
+                }
+                entering && self.left && t > t0 + gap
+            }
+        }
+    }
+}
+
 /// The grid of rays of one face: axis `axis` with rays toward −n, sub-sample (i, j) at
 /// in-plane coordinates `(r0 + dr·(i + ½)/k, q0 + dq·(j + ½)/k)` along the axes (`right`, `up`).
 #[derive(Clone, Copy, Debug)]
@@ -372,31 +405,15 @@ impl<'m> Scene<'m> {
         ((p1 - p0).cross(p2 - p0).dot(dir) < 0.0) == self.outward
     }
 
-    /// The *second layer* along a ray: the first hit that enters the mesh (its triangle's
-    /// winding faces the ray) after the ray has left the surface it hit first, and lies
-    /// more than `gap` beyond that first hit. Leaving is a hit on a triangle facing away;
-    /// a first hit facing away counts as having left already. Open meshes that never face
-    /// away have no second layer. At most `MAX_CROSSINGS` hits are walked.
+    /// The *second layer* along a ray ([`LayerWalk`]), walking obvhs single rays: the
+    /// reference of the tiled walk in `face_bake::bake_layer`.
     pub fn trace_behind(&self, origin: Vec3, dir: Vec3, tmax: f32, gap: f32) -> Option<Hit> {
-        const MAX_CROSSINGS: usize = 16;
         let mut tmin = 0.0f32;
-        let mut first: Option<f32> = None;
-        let mut left = false;
-        for _ in 0..MAX_CROSSINGS {
+        let mut walk = LayerWalk::default();
+        for _ in 0..LAYER_CROSSINGS {
             let (t, index, bary) = self.first_hit(origin, dir, tmin, tmax)?;
-            let entering = self.faces_ray(index, dir);
-            match first {
-                None => {
-                    first = Some(t);
-                    left = !entering;
-                }
-                Some(t0) => {
-                    if !entering {
-                        left = true;
-                    } else if left && t > t0 + gap {
-                        return Some(self.shade(index, bary.as_dvec2(), dir, t));
-                    }
-                }
+            if walk.is_layer(t as f64, self.faces_ray(index, dir), gap as f64) {
+                return Some(self.shade(index, bary.as_dvec2(), dir, t));
             }
             // Past this hit (and a neighbour sharing its edge at the same distance).
             tmin = t + (t.abs() * 4.0 * f32::EPSILON).max(gap * 1e-3);
