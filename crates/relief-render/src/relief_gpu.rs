@@ -373,17 +373,15 @@ pub(crate) fn warp_and_upload(
         visible.clear();
         visible_layers.clear();
         drawn.clear();
-        for (fi, fg) in relief.faces.iter().enumerate() {
-            if fg.layer == 0 && fg.relief_may_show(eye) {
+        // First layers come before second layers in `faces`, so `drawn` lists the first
+        // layers' results before the second layers', as `warp_layers` returns them.
+        for (fi, fg) in relief.faces.iter().enumerate().filter(|(_, f)| f.relief_may_show(eye)) {
+            if fg.layer == 0 {
                 visible.push(fi);
-                drawn.push(fi);
-            }
-        }
-        for (fi, fg) in relief.faces.iter().enumerate() {
-            if fg.layer > 0 && fg.relief_may_show(eye) {
+            } else {
                 visible_layers.push(fg.base);
-                drawn.push(fi);
             }
+            drawn.push(fi);
         }
         let t0 = Instant::now();
         let results: Vec<Option<&WarpedFace>> = warper

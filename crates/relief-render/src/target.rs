@@ -1,5 +1,7 @@
 //! Offscreen render targets and reading them back to images.
 
+use relief_mesh::{linear_to_srgb, srgb_to_linear};
+
 use crate::device::Gpu;
 use crate::error::{RenderError, Result};
 
@@ -162,7 +164,7 @@ impl Target {
         if f == 1 {
             return Ok(full);
         }
-        let lin = srgb_to_linear_table();
+        let lin: [f32; 256] = std::array::from_fn(|v| srgb_to_linear(v as u8));
         let mut out = image::RgbaImage::new(self.width, self.height);
         for (x, y, px) in out.enumerate_pixels_mut() {
             let (mut acc, mut alpha) = ([0.0f32; 3], 0.0f32);
@@ -179,9 +181,9 @@ impl Target {
             let n = (f * f) as f32;
             *px = if alpha > 0.0 {
                 image::Rgba([
-                    linear_to_srgb8(acc[0] / alpha),
-                    linear_to_srgb8(acc[1] / alpha),
-                    linear_to_srgb8(acc[2] / alpha),
+                    linear_to_srgb(acc[0] / alpha),
+                    linear_to_srgb(acc[1] / alpha),
+                    linear_to_srgb(acc[2] / alpha),
                     (alpha / n * 255.0).round().clamp(1.0, 255.0) as u8,
                 ])
             } else {
@@ -228,28 +230,6 @@ impl Target {
         }
         Ok(Some(out))
     }
-}
-
-/// sRGB8 to linear, per byte value.
-fn srgb_to_linear_table() -> [f32; 256] {
-    std::array::from_fn(|i| {
-        let c = i as f32 / 255.0;
-        if c <= 0.04045 {
-            c / 12.92
-        } else {
-            ((c + 0.055) / 1.055).powf(2.4)
-        }
-    })
-}
-
-fn linear_to_srgb8(l: f32) -> u8 {
-    let l = l.clamp(0.0, 1.0);
-    let c = if l <= 0.003_130_8 {
-        l * 12.92
-    } else {
-        1.055 * l.powf(1.0 / 2.4) - 0.055
-    };
-    (c * 255.0).round() as u8
 }
 
 /// Copy a texture into a buffer, wait, and strip the row padding.
