@@ -72,13 +72,4 @@ impl ReliefObject {
     pub fn byte_size(&self) -> usize {
         self.faces.values().chain(self.layers.values()).map(ReliefTexture::byte_size).sum()
     }
-
-    /// Face `face`'s texture of layer `layer` (0: the first surface, 1: the one behind it).
-    pub fn texture(&self, face: Face, layer: u32) -> Option<&ReliefTexture> {
-        match layer {
-            0 => self.faces.get(&face),
-            1 => self.layers.get(&face),
-            _ => None,
-        }
-    }
 }
