@@ -304,20 +304,14 @@ impl Warper {
                         faces,
                         own,
                         behind: layer(own),
-                        skins: true,
                     };
                     (frame, tex, cx)
                 })
             } else {
+                // A second layer draws no skins: no carving context.
                 let own = which_layers[k - which.len()];
                 let frame = faces.get(own)?.0;
-                let cx = Context {
-                    faces,
-                    own,
-                    behind: None,
-                    skins: false,
-                };
-                layer(own).map(|tex| (frame, tex, cx))
+                layer(own).map(|tex| (frame, tex, Context::NONE))
             }
         });
         self.results(n)
@@ -442,14 +436,13 @@ fn row_coverage(c: &[[u8; 4]], nd: &[[f32; 4]]) -> Option<(u32, u32, f32, f32)> 
 }
 
 /// The faces of the object a face belongs to, and which of them it is: the carving
-/// context of skins (empty: no skins); the face's second layer, which suppresses skins
-/// where it covers; whether this warp may draw skins at all (not for a second layer).
+/// context of skins (empty: no skins, as for a second layer); the face's second layer, which
+/// suppresses skins where it covers.
 #[derive(Clone, Copy)]
 struct Context<'a> {
     faces: &'a [(&'a FaceFrame, &'a ReliefTexture)],
     own: usize,
     behind: Option<&'a ReliefTexture>,
-    skins: bool,
 }
 
 impl Context<'_> {
@@ -457,7 +450,6 @@ impl Context<'_> {
         faces: &[],
         own: 0,
         behind: None,
-        skins: false,
     };
 }
 
@@ -609,7 +601,7 @@ fn warp(
             }
         }
         Variant::OnePass => {
-            let skins = (opt.skins && cx.skins && !cx.faces.is_empty()).then(|| {
+            let skins = (opt.skins && !cx.faces.is_empty()).then(|| {
                 let carve = opt.carve_skins;
                 let others = cx
                     .faces
