@@ -9,7 +9,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use relief_render::glam::{Mat4, Vec3};
 use relief_render::{
-    metrics, output, parse_vec3, Bounds, Camera, FrameReport, FrameSpec, Gpu, Light, Material, RayMarch, Renderer, Schedule, Target,
+    metrics, output, parse_vec3, Bounds, Camera, FrameReport, FrameSpec, Gpu, Light, Lod, Material, RayMarch, Renderer, Schedule, Target,
     Variant,
 };
 use serde_json::json;
@@ -48,6 +48,15 @@ pub struct RenderArgs {
     /// With --variant raymarch: binary refinement steps after the linear search.
     #[arg(long, value_name = "M")]
     binary_steps: Option<u32>,
+    /// Level of detail of the relief faces: auto (per face and frame, the coarsest level
+    /// whose texels span at most one pixel) or a level number (0: the bake's own texels;
+    /// each level halves them per axis).
+    #[arg(long, default_value = "auto")]
+    lod: String,
+    /// With --lod auto: levels added to the automatic choice (negative: finer, positive:
+    /// coarser).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    lod_bias: f64,
     /// Output size WxH in pixels.
     #[arg(long, value_parser = parse_size, default_value = "512x512")]
     size: (u32, u32),
@@ -185,7 +194,24 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
             None
         }
     };
+    let lod = match Lod::parse(&args.lod, args.lod_bias) {
+        Ok(l) => l,
+        Err(e) => return Ok(usage_error(&format!("--lod/--lod-bias: {e}"))),
+    };
+    if args.lod != "auto" && args.lod_bias != 0.0 {
+        return Ok(usage_error("--lod-bias applies to --lod auto only"));
+    }
     let object = Arc::new(relief_core::read_asset(&args.asset)?);
+    if let Lod::Level(k) = lod {
+        let most = object.bases().map(|(f, l, _)| object.level_count(f, l)).max().unwrap_or(1);
+        if k >= most {
+            bail!(
+                "{}: --lod {k}: the asset's faces have levels 0 to {}",
+                args.asset.display(),
+                most - 1
+            );
+        }
+    }
     let mesh = match &args.mesh {
         Some(path) => Some(crate::mesh_arg::load(path, args.mesh_texture.as_deref(), &args.asset, &object)?),
         None => None,
@@ -231,6 +257,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
         spec.variant = v;
     }
     spec.raymarch = raymarch;
+    spec.lod = lod;
     spec.background = match args.background {
         Some(c) => [c.x as f64, c.y as f64, c.z as f64, 1.0],
         None => [0.0; 4],
@@ -295,6 +322,8 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
         "lights": spec.lights,
         "material": spec.material,
         "faces_drawn": relief_report.faces_drawn,
+        "lod": spec.lod,
+        "lod_range": relief_report.lod_range,
         "timings": timings_json(&relief_report),
         "mesh": mesh_json,
         "bench": bench,
@@ -306,9 +335,11 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
     } else {
         let t = relief_report.timings;
         println!(
-            "{}: {} faces, {}x{}, variant {}, {:.2} ms (warp {:.2}, upload {:.2}, draw {:.2}) on {}",
+            "{}: {} faces (levels {}-{}), {}x{}, variant {}, {:.2} ms (warp {:.2}, upload {:.2}, draw {:.2}) on {}",
             args.output.display(),
             relief_report.faces_drawn,
+            relief_report.lod_range[0],
+            relief_report.lod_range[1],
             width,
             height,
             match raymarch {

@@ -3,15 +3,10 @@
 
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
-use relief_core::{FaceFrame, ReliefTexture};
+use relief_core::{FaceFrame, ReliefTexture, CLUSTER_GAP_TEXELS};
 use relief_mesh::linear_to_srgb;
 
 use crate::scene::{Hit, LayerWalk, RayGrid, Scene, TileHit, TileScratch, LAYER_CROSSINGS};
-
-/// Two hit sub-samples of one texel belong to different surfaces when their depths differ
-/// by more than this many texels with no sample in between (gaps on a steep but
-/// continuous slope stay below it; a silhouette over a far background does not).
-const CLUSTER_GAP_TEXELS: f32 = 2.0;
 
 /// Texels per side of a traversal tile. 8×8 texels of 2×2 samples is 256 rays sharing one
 /// BVH walk; larger tiles visit more nodes that only some rays need.

@@ -122,13 +122,14 @@ pub fn check_options(mesh: &Mesh, options: &BakeOptions) -> Result<ReliefBox, Ba
     }
     let r = options.resolution as u64;
     let k = options.samples as u64;
-    // Per face at most r² texels: 20 B of output, 20 B of dilation scratch and one 32-byte
+    // Per face at most r² texels: 20 B of output (and a third of that for the levels of
+    // detail), 20 B of dilation scratch and one 32-byte
     // sample record per sub-sample of a row in flight (negligible); the BVH and triangle
     // copies take about 400 B per triangle.
     let faces = options.faces.len() as u64;
     let texels = faces.saturating_mul(r.saturating_mul(r)).saturating_mul(options.layers as u64);
     let needed = texels
-        .saturating_mul(40)
+        .saturating_mul(47)
         .saturating_add((mesh.triangles.len() as u64).saturating_mul(400));
     // The sub-sample count per texel bounds the per-texel work and the scratch for one row.
     let per_texel_samples = k.saturating_mul(k);
@@ -180,29 +181,38 @@ pub fn bake(
                 if let Some(l) = layer.as_mut() {
                     dilate::dilate(l, options.dilation);
                 }
-                (face, tex, layer)
+                // Levels of detail, made from the dilated base.
+                let levels = relief_core::pyramid(&frame, &tex);
+                let layer = layer.map(|l| {
+                    let levels = relief_core::pyramid(&frame, &l);
+                    (l, levels)
+                });
+                (face, (tex, levels), layer)
             })
             .collect()
     };
     let trace_seconds = trace_start.elapsed().as_secs_f64();
 
-    let rays: u64 = baked.iter().map(|(_, t, _)| t.len() as u64).sum::<u64>() * (options.samples as u64).pow(2);
+    let rays: u64 = baked.iter().map(|(_, (t, _), _)| t.len() as u64).sum::<u64>() * (options.samples as u64).pow(2);
     let face_reports = baked
         .iter()
-        .map(|(f, t, l)| FaceReport {
+        .map(|(f, (t, _), l)| FaceReport {
             face: *f,
             width: t.width,
             height: t.height,
             coverage: t.coverage(),
-            layer_coverage: l.as_ref().map(|l| l.coverage()),
+            layer_coverage: l.as_ref().map(|(l, _)| l.coverage()),
         })
         .collect();
     let mut layers = BTreeMap::new();
     let mut first = BTreeMap::new();
-    for (f, t, l) in baked {
+    let mut levels = BTreeMap::new();
+    for (f, (t, t_levels), l) in baked {
         first.insert(f, t);
-        if let Some(l) = l {
+        levels.insert((f, 0), t_levels);
+        if let Some((l, l_levels)) = l {
             layers.insert(f, l);
+            levels.insert((f, 1), l_levels);
         }
     }
     let object = ReliefObject {
@@ -221,6 +231,7 @@ pub fn bake(
         },
         faces: first,
         layers,
+        levels,
     };
     let report = BakeReport {
         triangles: scene.triangle_count() as u64,

@@ -16,7 +16,10 @@ use crate::error::{AssetError, Result};
 use crate::{BakeRecord, Face, FaceRecord, ReliefBox, ReliefObject, ReliefTexture, SourceRecord};
 
 pub const FORMAT_NAME: &str = "relief-texture";
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
+/// Versions the reader accepts: 1 (no stored levels of detail; they are made on reading)
+/// and [`FORMAT_VERSION`].
+const OLDEST_VERSION: u32 = 1;
 pub const MANIFEST_FILE: &str = "relief.json";
 
 /// Tolerance on |normal| − 1 when reading (f16 storage rounds components to ~1e-3).
@@ -68,6 +71,9 @@ struct ManifestFace {
     /// 0: the face's first surface; 1: its second layer. Omitted for 0.
     #[serde(default, skip_serializing_if = "is_zero")]
     layer: u32,
+    /// Level of detail: 0 for the base, k for the level on `FaceFrame::level(k)`. Omitted for 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    level: u32,
     color: String,
     normal_depth: String,
 }
@@ -76,20 +82,24 @@ fn is_zero(v: &u32) -> bool {
     *v == 0
 }
 
-/// `px`, or `px.layer1` for the second layer.
-fn file_stem(face: Face, layer: u32) -> String {
-    match layer {
-        0 => face.file_stem().to_string(),
-        n => format!("{}.layer{n}", face.file_stem()),
+/// `px`; `px.layer1` for the second layer; `.lodK` after either for level K.
+fn file_stem(face: Face, layer: u32, level: u32) -> String {
+    let mut stem = face.file_stem().to_string();
+    if layer > 0 {
+        stem += &format!(".layer{layer}");
     }
+    if level > 0 {
+        stem += &format!(".lod{level}");
+    }
+    stem
 }
 
-fn color_file(face: Face, layer: u32) -> String {
-    format!("{}.color.png", file_stem(face, layer))
+fn color_file(face: Face, layer: u32, level: u32) -> String {
+    format!("{}.color.png", file_stem(face, layer, level))
 }
 
-fn normal_depth_file(face: Face, layer: u32) -> String {
-    format!("{}.normal_depth.exr", file_stem(face, layer))
+fn normal_depth_file(face: Face, layer: u32, level: u32) -> String {
+    format!("{}.normal_depth.exr", file_stem(face, layer, level))
 }
 
 /// Write `object` to the directory `path` (conventionally `NAME.relief`), replacing any
@@ -146,74 +156,44 @@ fn replace_dir(tmp: &Path, path: &Path) -> Result<()> {
 fn write_contents(dir: &Path, object: &ReliefObject, options: WriteOptions) -> Result<()> {
     let b = &object.relief_box;
     let mut faces = Vec::new();
-    let layered = object
-        .faces
-        .iter()
-        .map(|(f, t)| (0, f, t))
-        .chain(object.layers.iter().map(|(f, t)| (1, f, t)));
-    for (layer, &face, tex) in layered {
+    for (face, layer, base) in object.bases() {
         let frame = b.frame(face);
-        if tex.width != frame.width || tex.height != frame.height || tex.color.len() != tex.len() || tex.normal_depth.len() != tex.len() {
+        check_size(dir, face, base, &frame)?;
+        // The stored levels, or made now if the object has none for this face.
+        let made;
+        let levels = match object.levels.get(&(face, layer)) {
+            Some(l) => l,
+            None => {
+                made = crate::mip::pyramid(&frame, base);
+                &made
+            }
+        };
+        let expected = crate::mip::level_count(frame.width, frame.height) as usize - 1;
+        if levels.len() != expected {
             return Err(AssetError::invalid(
                 dir,
                 format!(
-                    "face {face}: texture is {}x{} but the box gives {}x{}",
-                    tex.width, tex.height, frame.width, frame.height
+                    "face {face} layer {layer}: {} levels of detail, the box gives {expected}",
+                    levels.len()
                 ),
             ));
         }
-        let cpath = dir.join(color_file(face, layer));
-        let img =
-            image::RgbaImage::from_raw(tex.width, tex.height, tex.color.iter().flatten().copied().collect()).expect("size checked above");
-        img.save_with_format(&cpath, image::ImageFormat::Png)
-            .map_err(|e| AssetError::Image {
-                path: cpath.clone(),
-                message: e.to_string(),
-            })?;
-        let npath = dir.join(normal_depth_file(face, layer));
-        let w = tex.width as usize;
-        let px = |x: usize, y: usize| tex.normal_depth[y * w + x];
-        // Blocks in increasing order: the default order ("unspecified") writes them as the
-        // compression threads finish, so the same texels would give different file bytes.
-        let encoding = Encoding {
-            line_order: LineOrder::Increasing,
-            ..Encoding::FAST_LOSSLESS
-        };
-        let written = match options.precision {
-            DepthPrecision::F32 => Image::from_encoded_channels(
-                (w, tex.height as usize),
-                encoding,
-                SpecificChannels::rgba(|Vec2(x, y)| {
-                    let p = px(x, y);
-                    (p[0], p[1], p[2], p[3])
-                }),
-            )
-            .write()
-            .to_file(&npath),
-            DepthPrecision::F16 => Image::from_encoded_channels(
-                (w, tex.height as usize),
-                encoding,
-                SpecificChannels::rgba(|Vec2(x, y)| {
-                    let p = px(x, y);
-                    (f16::from_f32(p[0]), f16::from_f32(p[1]), f16::from_f32(p[2]), f16::from_f32(p[3]))
-                }),
-            )
-            .write()
-            .to_file(&npath),
-        };
-        written.map_err(|e| AssetError::Image {
-            path: npath.clone(),
-            message: e.to_string(),
-        })?;
-        faces.push(ManifestFace {
-            record: FaceRecord {
-                frame,
-                coverage: tex.coverage(),
-            },
-            layer,
-            color: color_file(face, layer),
-            normal_depth: normal_depth_file(face, layer),
-        });
+        for (level, tex) in std::iter::once(base).chain(levels).enumerate() {
+            let level = level as u32;
+            let frame = frame.level(level);
+            check_size(dir, face, tex, &frame)?;
+            write_face(dir, face, layer, level, tex, options)?;
+            faces.push(ManifestFace {
+                record: FaceRecord {
+                    frame,
+                    coverage: tex.coverage(),
+                },
+                layer,
+                level,
+                color: color_file(face, layer, level),
+                normal_depth: normal_depth_file(face, layer, level),
+            });
+        }
     }
     let manifest = Manifest {
         format: FORMAT_NAME.into(),
@@ -232,6 +212,65 @@ fn write_contents(dir: &Path, object: &ReliefObject, options: WriteOptions) -> R
     let mpath = dir.join(MANIFEST_FILE);
     let text = serde_json::to_string_pretty(&manifest).expect("manifest serialises");
     fs::write(&mpath, text + "\n").map_err(|e| AssetError::io(&mpath, e))
+}
+
+fn check_size(dir: &Path, face: Face, tex: &ReliefTexture, frame: &crate::FaceFrame) -> Result<()> {
+    if tex.width != frame.width || tex.height != frame.height || tex.color.len() != tex.len() || tex.normal_depth.len() != tex.len() {
+        return Err(AssetError::invalid(
+            dir,
+            format!(
+                "face {face}: texture is {}x{} but the box gives {}x{}",
+                tex.width, tex.height, frame.width, frame.height
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The two image files of one face, layer and level.
+fn write_face(dir: &Path, face: Face, layer: u32, level: u32, tex: &ReliefTexture, options: WriteOptions) -> Result<()> {
+    let cpath = dir.join(color_file(face, layer, level));
+    let img = image::RgbaImage::from_raw(tex.width, tex.height, tex.color.iter().flatten().copied().collect()).expect("size checked");
+    img.save_with_format(&cpath, image::ImageFormat::Png)
+        .map_err(|e| AssetError::Image {
+            path: cpath.clone(),
+            message: e.to_string(),
+        })?;
+    let npath = dir.join(normal_depth_file(face, layer, level));
+    let w = tex.width as usize;
+    let px = |x: usize, y: usize| tex.normal_depth[y * w + x];
+    // Blocks in increasing order: the default order ("unspecified") writes them as the
+    // compression threads finish, so the same texels would give different file bytes.
+    let encoding = Encoding {
+        line_order: LineOrder::Increasing,
+        ..Encoding::FAST_LOSSLESS
+    };
+    let written = match options.precision {
+        DepthPrecision::F32 => Image::from_encoded_channels(
+            (w, tex.height as usize),
+            encoding,
+            SpecificChannels::rgba(|Vec2(x, y)| {
+                let p = px(x, y);
+                (p[0], p[1], p[2], p[3])
+            }),
+        )
+        .write()
+        .to_file(&npath),
+        DepthPrecision::F16 => Image::from_encoded_channels(
+            (w, tex.height as usize),
+            encoding,
+            SpecificChannels::rgba(|Vec2(x, y)| {
+                let p = px(x, y);
+                (f16::from_f32(p[0]), f16::from_f32(p[1]), f16::from_f32(p[2]), f16::from_f32(p[3]))
+            }),
+        )
+        .write()
+        .to_file(&npath),
+    };
+    written.map_err(|e| AssetError::Image {
+        path: npath.clone(),
+        message: e.to_string(),
+    })
 }
 
 /// Read and validate the asset directory at `path`.
@@ -258,7 +297,7 @@ pub fn read_asset(path: &Path) -> Result<ReliefObject> {
         }
     }
     let version = value.get("version").and_then(|v| v.as_u64()).unwrap_or(0) as u32;
-    if version != FORMAT_VERSION {
+    if !(OLDEST_VERSION..=FORMAT_VERSION).contains(&version) {
         return Err(AssetError::Version {
             path: mpath,
             found: version,
@@ -294,19 +333,32 @@ pub fn read_asset(path: &Path) -> Result<ReliefObject> {
     }
     let mut faces = BTreeMap::new();
     let mut layers = BTreeMap::new();
+    let mut levels: BTreeMap<(Face, u32), BTreeMap<u32, ReliefTexture>> = BTreeMap::new();
     for mf in &manifest.faces {
         let face = mf.record.frame.face;
-        let into = match mf.layer {
-            0 => &mut faces,
-            1 => &mut layers,
-            n => return Err(bad(format!("face {face}: layer {n}; this version reads layers 0 and 1"))),
-        };
-        if into.contains_key(&face) {
-            return Err(bad(format!("face {face} layer {} is listed twice", mf.layer)));
+        let (layer, level) = (mf.layer, mf.level);
+        if layer > 1 {
+            return Err(bad(format!("face {face}: layer {layer}; this version reads layers 0 and 1")));
         }
-        let expected = relief_box.frame(face);
+        let base = relief_box.frame(face);
+        let count = crate::mip::level_count(base.width, base.height);
+        if level > 0 && (version < 2 || level >= count) {
+            return Err(bad(format!(
+                "face {face} layer {layer}: level {level}; a version-{version} asset of this box has levels 0 to {}",
+                if version < 2 { 0 } else { count - 1 }
+            )));
+        }
+        let listed = match (level, layer) {
+            (0, 0) => faces.contains_key(&face),
+            (0, _) => layers.contains_key(&face),
+            (k, _) => levels.get(&(face, layer)).is_some_and(|l| l.contains_key(&k)),
+        };
+        if listed {
+            return Err(bad(format!("face {face} layer {layer} level {level} is listed twice")));
+        }
+        let expected = base.level(level);
         let fr = &mf.record.frame;
-        let tol = FRAME_TOLERANCE * rb.texel_size * 1e3;
+        let tol = FRAME_TOLERANCE * rb.texel_size * 1e3 * (1u64 << level) as f64;
         let close = |a: DVec3, b: DVec3| (a - b).abs().max_element() <= tol;
         if fr.width != expected.width
             || fr.height != expected.height
@@ -316,7 +368,9 @@ pub fn read_asset(path: &Path) -> Result<ReliefObject> {
             || !close(fr.f, expected.f)
             || !close(fr.normal, expected.normal)
         {
-            return Err(bad(format!("face {face}: frame does not match the box (see docs/format.md)")));
+            return Err(bad(format!(
+                "face {face} level {level}: frame does not match the box (see docs/format.md)"
+            )));
         }
         for name in [&mf.color, &mf.normal_depth] {
             if name.contains('/') || name.contains('\\') || name.starts_with('.') {
@@ -326,18 +380,47 @@ pub fn read_asset(path: &Path) -> Result<ReliefObject> {
             }
         }
         let tex = read_face(path, &mf.color, &mf.normal_depth, expected.width, expected.height)?;
-        into.insert(face, tex);
+        match (level, layer) {
+            (0, 0) => faces.insert(face, tex),
+            (0, _) => layers.insert(face, tex),
+            (k, _) => levels.entry((face, layer)).or_default().insert(k, tex),
+        };
     }
     if let Some(face) = layers.keys().find(|f| !faces.contains_key(f)) {
         return Err(bad(format!("face {face} has a layer 1 but no layer 0")));
     }
-    Ok(ReliefObject {
+    let mut object = ReliefObject {
         relief_box,
         source: manifest.source,
         bake: manifest.bake,
         faces,
         layers,
-    })
+        levels: BTreeMap::new(),
+    };
+    if version < 2 {
+        // Version 1 stored no levels of detail: make them as the bake would.
+        object.build_levels();
+        return Ok(object);
+    }
+    let bases: Vec<(Face, u32, u32)> = object
+        .bases()
+        .map(|(f, l, t)| (f, l, crate::mip::level_count(t.width, t.height)))
+        .collect();
+    for (face, layer, count) in bases {
+        let have = levels.remove(&(face, layer)).unwrap_or_default();
+        if have.len() as u32 != count - 1 {
+            return Err(bad(format!(
+                "face {face} layer {layer}: {} of its {} levels of detail are listed",
+                have.len(),
+                count - 1
+            )));
+        }
+        object.levels.insert((face, layer), have.into_values().collect());
+    }
+    if let Some(&(face, layer)) = levels.keys().next() {
+        return Err(bad(format!("face {face} layer {layer} has levels of detail but no level 0")));
+    }
+    Ok(object)
 }
 
 fn read_face(dir: &Path, color: &str, normal_depth: &str, width: u32, height: u32) -> Result<ReliefTexture> {
@@ -429,7 +512,7 @@ mod tests {
             c[3] = if i % 2 == 0 { 255 } else { 0 };
             nd[3] = (nd[3] + 0.25).min(1.0);
         }
-        ReliefObject {
+        let mut object = ReliefObject {
             relief_box,
             source: SourceRecord {
                 file: "test.obj".into(),
@@ -446,7 +529,10 @@ mod tests {
             },
             faces,
             layers: BTreeMap::from([(Face::PosX, layer)]),
-        }
+            levels: BTreeMap::new(),
+        };
+        object.build_levels();
+        object
     }
 
     #[test]
@@ -465,6 +551,9 @@ mod tests {
         }
         assert_eq!(back.layers, obj.layers);
         assert!(path.join("px.layer1.color.png").is_file() && path.join("px.layer1.normal_depth.exr").is_file());
+        assert!(path.join("px.layer1.lod1.color.png").is_file() && path.join("pz.lod1.normal_depth.exr").is_file());
+        assert_eq!(back.levels.len(), 4);
+        assert_eq!(back.level_count(Face::PosX, 1), 2);
         assert_eq!(back, obj);
         // Nothing temporary is left beside it.
         assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
@@ -585,13 +674,52 @@ mod tests {
         // A manifest from before layers: no layer entries, no "layers" in the bake record.
         let (_d, path) = written();
         edit_manifest(&path, |v| {
-            let k = find(v, 1);
-            v["faces"].as_array_mut().unwrap().remove(k);
+            v["version"] = 1.into();
+            v["faces"]
+                .as_array_mut()
+                .unwrap()
+                .retain(|f| f.get("layer").is_none() && f.get("level").is_none());
             v["bake"].as_object_mut().unwrap().remove("layers");
         });
         let back = read_asset(&path).unwrap();
         assert!(back.layers.is_empty());
         assert_eq!(back.bake.layers, 1);
+    }
+
+    #[test]
+    fn levels_are_checked_and_version_1_assets_get_them_on_reading() {
+        let is_level = |f: &serde_json::Value| f["level"].as_u64().unwrap_or(0) > 0;
+        // A missing level.
+        let (_d, path) = written();
+        edit_manifest(&path, |v| {
+            let k = v["faces"].as_array().unwrap().iter().position(is_level).unwrap();
+            v["faces"].as_array_mut().unwrap().remove(k);
+        });
+        let err = read_asset(&path).unwrap_err().to_string();
+        assert!(err.contains("relief.json") && err.contains("0 of its 1 levels"), "{err}");
+        // A level the box does not have.
+        let (_d, path) = written();
+        edit_manifest(&path, |v| {
+            let k = v["faces"].as_array().unwrap().iter().position(is_level).unwrap();
+            v["faces"][k]["level"] = 5.into();
+        });
+        assert!(read_asset(&path).unwrap_err().to_string().contains("level 5"));
+        // A level image of the wrong size.
+        let (_d, path) = written();
+        image::RgbaImage::new(16, 16).save(path.join("pz.lod1.color.png")).unwrap();
+        let err = read_asset(&path).unwrap_err().to_string();
+        assert!(err.contains("pz.lod1.color.png") && err.contains("manifest says"), "{err}");
+        // Version 1: no level entries; the reader makes them by the same rule.
+        let (_d, path) = written();
+        edit_manifest(&path, |v| {
+            v["version"] = 1.into();
+            v["faces"].as_array_mut().unwrap().retain(|f| !is_level(f));
+        });
+        assert_eq!(read_asset(&path).unwrap(), sample_object());
+        // ... and a version-1 manifest that lists levels is refused.
+        let (_d, path) = written();
+        edit_manifest(&path, |v| v["version"] = 1.into());
+        assert!(read_asset(&path).unwrap_err().to_string().contains("version-1"));
     }
 
     #[test]

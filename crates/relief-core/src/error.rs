@@ -8,7 +8,7 @@ pub enum AssetError {
     Io { path: PathBuf, error: std::io::Error },
     #[error("{path}: malformed manifest: {message}")]
     Manifest { path: PathBuf, message: String },
-    #[error("{path}: unsupported format version {found} (this build reads version {supported})")]
+    #[error("{path}: unsupported format version {found} (this build reads versions 1 to {supported}; re-bake the model with this build)")]
     Version { path: PathBuf, found: u32, supported: u32 },
     #[error("{path}: {message}")]
     Image { path: PathBuf, message: String },

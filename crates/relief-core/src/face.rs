@@ -234,6 +234,23 @@ impl FaceFrame {
         self.origin + u * self.a + v * self.b + s * self.f
     }
 
+    /// The frame of level of detail `level` (docs/format.md, "Levels"): texels `2^level`
+    /// times as large along `a` and `b`, on the same plane origin and depth axis, and
+    /// `ceil(width / 2^level)` × `ceil(height / 2^level)` of them, so texel `(i, j)` of the
+    /// level covers the base texels `[2^level·i, 2^level·(i + 1))` × the same along `v` (the
+    /// last row and column may overhang the base rectangle; there the level is empty).
+    pub fn level(&self, level: u32) -> FaceFrame {
+        let scale = (1u64 << level.min(31)) as f64;
+        let side = |n: u32| (n as u64).div_ceil(1u64 << level.min(31)) as u32;
+        FaceFrame {
+            width: side(self.width),
+            height: side(self.height),
+            a: self.a * scale,
+            b: self.b * scale,
+            ..*self
+        }
+    }
+
     /// The box extent along the normal: the object-space length of depth 1.
     pub fn depth_extent(&self) -> f64 {
         self.f.length()

@@ -12,13 +12,17 @@
 mod asset;
 mod error;
 mod face;
+mod mip;
 mod object;
+mod srgb;
 mod texture;
 
 pub use asset::{read_asset, write_asset, DepthPrecision, WriteOptions, FORMAT_NAME, FORMAT_VERSION, MANIFEST_FILE};
 pub use error::{AssetError, Result};
 pub use face::{Face, FaceFrame, ReliefBox};
+pub use mip::{level_count, pyramid, CLUSTER_GAP_TEXELS, MIN_LEVEL_TEXELS};
 pub use object::{BakeRecord, FaceRecord, ReliefObject, SourceRecord};
+pub use srgb::{linear_to_srgb, srgb_to_linear};
 pub use texture::ReliefTexture;
 
 pub use glam;

@@ -61,6 +61,11 @@ pub struct ReliefObject {
     /// ray enters after leaving the first one, in the face's own frame and texel grid
     /// (docs/format.md, "Layers"). Empty for a one-layer bake.
     pub layers: BTreeMap<Face, ReliefTexture>,
+    /// Coarser levels of detail of every face and layer, keyed by (face, layer 0 or 1):
+    /// levels 1, 2, … (index 0 holds level 1), each on [`FaceFrame::level`] and made from
+    /// the one before by the rule of `mip.rs` (docs/format.md, "Levels"). Empty until
+    /// [`build_levels`](Self::build_levels) runs; the bake and the asset reader fill it.
+    pub levels: BTreeMap<(Face, u32), Vec<ReliefTexture>>,
 }
 
 impl ReliefObject {
@@ -68,8 +73,56 @@ impl ReliefObject {
         self.relief_box.frame(face)
     }
 
-    /// Texture bytes resident in memory for all faces and layers.
+    /// Texture bytes resident in memory for all faces, layers and levels.
     pub fn byte_size(&self) -> usize {
-        self.faces.values().chain(self.layers.values()).map(ReliefTexture::byte_size).sum()
+        let levels = self.levels.values().flatten();
+        self.faces
+            .values()
+            .chain(self.layers.values())
+            .chain(levels)
+            .map(ReliefTexture::byte_size)
+            .sum()
+    }
+
+    /// The base texture of a face's layer (0: first, 1: second), if baked.
+    pub fn base(&self, face: Face, layer: u32) -> Option<&ReliefTexture> {
+        match layer {
+            0 => self.faces.get(&face),
+            1 => self.layers.get(&face),
+            _ => None,
+        }
+    }
+
+    /// Every baked (face, layer) with its base texture: first layers, then second layers.
+    pub fn bases(&self) -> impl Iterator<Item = (Face, u32, &ReliefTexture)> + '_ {
+        let first = self.faces.iter().map(|(&f, t)| (f, 0, t));
+        first.chain(self.layers.iter().map(|(&f, t)| (f, 1, t)))
+    }
+
+    /// The levels a face's layer has, the base included (0 if the layer is not baked).
+    pub fn level_count(&self, face: Face, layer: u32) -> u32 {
+        match self.base(face, layer) {
+            Some(_) => 1 + self.levels.get(&(face, layer)).map_or(0, |l| l.len() as u32),
+            None => 0,
+        }
+    }
+
+    /// Level `level` of a face's layer: its frame and texture, if there is one.
+    pub fn level(&self, face: Face, layer: u32, level: u32) -> Option<(FaceFrame, &ReliefTexture)> {
+        let tex = match level {
+            0 => self.base(face, layer)?,
+            k => self.levels.get(&(face, layer))?.get(k as usize - 1)?,
+        };
+        Some((self.frame(face).level(level), tex))
+    }
+
+    /// Make the levels of detail of every face and layer from its base (replacing any).
+    /// Faces are independent; the result does not depend on the order or thread count.
+    pub fn build_levels(&mut self) {
+        let levels = self
+            .bases()
+            .map(|(face, layer, tex)| ((face, layer), crate::mip::pyramid(&self.frame(face), tex)))
+            .collect();
+        self.levels = levels;
     }
 }

@@ -9,7 +9,9 @@ use image::RgbaImage;
 use relief_bake::{bake, BakeOptions};
 use relief_core::{ReliefObject, SourceRecord};
 use relief_mesh::Mesh;
-use relief_render::{framing_distance, Bounds, Camera, FrameSpec, FrameTimings, Gpu, RayMarch, Renderer, Target, Variant};
+use relief_render::{
+    framing_distance, Bounds, Camera, FrameReport, FrameSpec, FrameTimings, Gpu, Lod, RayMarch, Renderer, Target, Variant,
+};
 use serde::Serialize;
 
 use crate::metrics::{compare, Accum, Frame, Metrics};
@@ -135,6 +137,13 @@ pub struct Config {
     /// Samples per output pixel along each axis, for every method and the mesh alike
     /// (`Target::supersampled`; 1: none).
     pub supersample: u32,
+    /// Samples per pixel along each axis of the ground truth, the mesh (`None`: as
+    /// `supersample`). Above `supersample`, the reference is anti-aliased beyond the
+    /// methods, the mesh's own row measures the mesh at `supersample` against it, and a
+    /// method that filters (a coarse level of detail) is not scored against aliasing.
+    pub reference_supersample: Option<u32>,
+    /// Level of detail of the relief faces, for every pre-warp method.
+    pub lod: Lod,
     pub fov_y_deg: f32,
     /// Views (by name) whose images go to the contact sheet, at the highest resolution.
     pub contact_views: Vec<String>,
@@ -152,6 +161,8 @@ impl Config {
             samples: 2,
             layers: BakeOptions::default().layers,
             supersample: 1,
+            reference_supersample: None,
+            lod: Lod::default(),
             fov_y_deg: 40.0,
             contact_views: Vec::new(),
         }
@@ -210,6 +221,11 @@ pub struct ViewRecord {
     pub angle_deg: f32,
     pub metrics: Metrics,
     pub timing_ms: TimingMs,
+    /// Coarsest level of detail drawn (0 for the mesh and the ray-march).
+    pub lod: u32,
+    /// GPU bytes the view's frame needs for this object: the warped-face textures of the
+    /// faces drawn, both sets (pre-warp), the baked faces (ray-march), or the mesh's buffers.
+    pub gpu_bytes: u64,
     #[serde(skip)]
     pub accum: Accum,
     #[serde(skip)]
@@ -229,10 +245,14 @@ pub struct Row {
     /// Texture bytes resident per object: the relief asset's face textures in memory (or the
     /// mesh's vertex, index and texture bytes for the mesh).
     pub texture_bytes: u64,
-    /// GPU bytes the renderer allocates for it (pre-warp: two texture sets at up to 2× the face
-    /// per axis, colour RGBA8 + normal-depth RGBA32F; ray-march: the baked faces once, colour
-    /// RGBA8 + normal-depth RGBA32F + height RG32F; or the mesh's buffers and textures).
+    /// GPU bytes the class's views need for the object, the largest over them (pre-warp: the
+    /// warped-face textures of the faces drawn, both texture sets, colour RGBA8 +
+    /// normal-depth RGBA32F, at the level of detail drawn; ray-march: the baked faces once,
+    /// colour RGBA8 + normal-depth RGBA32F + height RG32F; or the mesh's buffers and textures).
     pub gpu_bytes: u64,
+    /// GPU bytes the renderer holds after every view and method ran (pre-warp: the texture
+    /// sets as grown, a peak over the classes; otherwise as `gpu_bytes`).
+    pub gpu_bytes_held: u64,
 }
 
 /// Images of one contact-sheet view: the mesh, then each method.
@@ -318,21 +338,20 @@ fn read(target: &Target, gpu: &Gpu) -> Result<Frame> {
     Ok(Frame { color, gbuffer })
 }
 
-/// Render `spec` once untimed-or-timed `repeats` times; returns the last frame and the timings.
+/// Render `spec` `repeats` times; returns the last frame, the timings and the last report.
 fn render_timed(
     renderer: &mut Renderer,
     target: &Target,
     spec: &FrameSpec,
     repeats: usize,
-) -> Result<(Frame, Vec<FrameTimings>, Vec<String>)> {
+) -> Result<(Frame, Vec<FrameTimings>, FrameReport)> {
     let mut t = Vec::with_capacity(repeats);
-    let mut warnings = Vec::new();
+    let mut last = FrameReport::default();
     for _ in 0..repeats.max(1) {
-        let r = renderer.render(target, spec)?;
-        t.push(r.timings);
-        warnings = r.warnings;
+        last = renderer.render(target, spec)?;
+        t.push(last.timings);
     }
-    Ok((read(target, renderer.gpu())?, t, warnings))
+    Ok((read(target, renderer.gpu())?, t, last))
 }
 
 /// A change of a view's camera (see [`run_model`]).
@@ -349,6 +368,11 @@ pub fn run_model(
 ) -> Result<ModelResult> {
     let mut result = ModelResult::default();
     let target = Target::supersampled(gpu, cfg.width, cfg.height, true, cfg.supersample)?;
+    // The ground truth's own target when it is sampled more finely than the methods.
+    let reference_target = match cfg.reference_supersample {
+        Some(n) if n != cfg.supersample => Some(Target::supersampled(gpu, cfg.width, cfg.height, true, n)?),
+        _ => None,
+    };
     let aspect = cfg.width as f32 / cfg.height as f32;
     let (frame_b, clip_b) = mesh_bounds(&input.mesh);
     let mut objects = Vec::new();
@@ -372,6 +396,7 @@ pub fn run_model(
     // The methods' camera: the view's, unless perturbed (the mesh always gets the view's).
     let method_spec = |view: &View, base: &FrameSpec| {
         let mut s = base.clone();
+        s.lod = cfg.lod;
         if let Some(p) = perturb {
             s.camera = p(view, s.camera);
         }
@@ -401,6 +426,13 @@ pub fn run_model(
         let mut ms = base.clone();
         ms.draw_reliefs = false;
         let (mesh_frame, mesh_t, _) = render_timed(&mut objects[0].2, &target, &ms, cfg.repeats)?;
+        let reference = match &reference_target {
+            Some(t) => {
+                objects[0].2.render(t, &ms)?;
+                read(t, gpu)?
+            }
+            None => mesh_frame.clone(),
+        };
         progress(Progress::Rendered {
             model: &input.name,
             view: &view.name,
@@ -413,7 +445,7 @@ pub fn run_model(
         for (res, object, renderer) in objects.iter_mut() {
             let texel = object.relief_box.texel_size;
             if with_mesh_rows {
-                let acc = compare(&mesh_frame, &mesh_frame, texel);
+                let acc = compare(&reference, &mesh_frame, texel);
                 result.views.push(ViewRecord {
                     model: input.name.clone(),
                     resolution: *res,
@@ -423,6 +455,8 @@ pub fn run_model(
                     angle_deg: view.angle_deg,
                     metrics: acc.finish(),
                     timing_ms: TimingMs::median_of(&mesh_t),
+                    lod: 0,
+                    gpu_bytes: mesh_texture_bytes,
                     accum: acc,
                     timings: mesh_t.clone(),
                 });
@@ -431,12 +465,16 @@ pub fn run_model(
                 let mut s = method_spec(view, &base);
                 s.draw_meshes = false;
                 k.apply(&mut s);
-                let (f, t, _warnings) = render_timed(renderer, &target, &s, cfg.repeats)?;
+                let (f, t, report) = render_timed(renderer, &target, &s, cfg.repeats)?;
                 progress(Progress::Rendered {
                     model: &input.name,
                     view: &view.name,
                 });
-                let acc = compare(&mesh_frame, &f, texel);
+                let acc = compare(&reference, &f, texel);
+                let gpu_bytes = match k {
+                    Method::RayMarch(_) => relief_render::raymarch_texture_bytes(object),
+                    _ => 2 * report.warped_bytes,
+                };
                 if contact && *res == top_res {
                     sheet.images.push((k.name(), f.color));
                 }
@@ -449,6 +487,8 @@ pub fn run_model(
                     angle_deg: view.angle_deg,
                     metrics: acc.finish(),
                     timing_ms: TimingMs::median_of(&t),
+                    lod: report.lod_range[1],
+                    gpu_bytes,
                     accum: acc,
                     timings: t,
                 });
@@ -466,6 +506,7 @@ pub fn run_model(
     for (res, method, class) in keys {
         let mut acc = Accum::default();
         let mut times = Vec::new();
+        let mut gpu_bytes = 0;
         for v in result
             .views
             .iter()
@@ -473,9 +514,10 @@ pub fn run_model(
         {
             acc.merge(&v.accum);
             times.extend_from_slice(&v.timings);
+            gpu_bytes = gpu_bytes.max(v.gpu_bytes);
         }
         let (_, object, renderer) = objects.iter().find(|o| o.0 == res).expect("resolution");
-        let (texture_bytes, gpu_bytes) = match Method::parse(method) {
+        let (texture_bytes, gpu_bytes_held) = match Method::parse(method) {
             Some(Method::Mesh) => (mesh_texture_bytes, mesh_texture_bytes),
             Some(Method::RayMarch(_)) => (object.byte_size() as u64, relief_render::raymarch_texture_bytes(object)),
             // The warped-face textures as grown over every view and pre-warp method (a peak).
@@ -491,6 +533,7 @@ pub fn run_model(
             timing_ms: TimingMs::median_of(&times),
             texture_bytes,
             gpu_bytes,
+            gpu_bytes_held,
         });
     }
     Ok(result)

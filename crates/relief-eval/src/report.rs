@@ -53,7 +53,7 @@ fn f(v: f64, digits: usize) -> String {
     }
 }
 
-pub const CSV_HEADER: &str = "model,resolution,method,view_class,views,psnr_db,psnr_both_db,ssim,rmse,iou,holes,spill,normal_mean_deg,normal_p95_deg,depth_mean_texels,depth_max_texels,nonfinite,warp_ms,upload_ms,draw_ms,frame_ms,texture_bytes,gpu_bytes";
+pub const CSV_HEADER: &str = "model,resolution,method,view_class,views,psnr_db,psnr_both_db,ssim,rmse,iou,holes,spill,normal_mean_deg,normal_p95_deg,depth_mean_texels,depth_max_texels,nonfinite,warp_ms,upload_ms,draw_ms,frame_ms,texture_bytes,gpu_bytes,gpu_bytes_held";
 
 pub fn csv(rows: &[Row]) -> String {
     let mut s = String::from(CSV_HEADER);
@@ -63,7 +63,7 @@ pub fn csv(rows: &[Row]) -> String {
         let t = &r.timing_ms;
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.model,
             r.resolution,
             r.method,
@@ -86,7 +86,8 @@ pub fn csv(rows: &[Row]) -> String {
             f(t.draw, 2),
             f(t.total, 2),
             r.texture_bytes,
-            r.gpu_bytes
+            r.gpu_bytes,
+            r.gpu_bytes_held
         );
     }
     s

@@ -2,8 +2,9 @@
 //!
 //! * **Standard**: the 26 directions of a cube's 6 face centres, 12 edge midpoints and 8
 //!   corners (unit vectors from the model's centre toward the eye), each at two distances:
-//!   `near` = the framing distance (the model's bounding sphere fills the 40° field of view)
-//!   and `far` = 3 × the framing distance. 52 views.
+//!   `near` = the framing distance (the model's bounding sphere fills the 40° field of view),
+//!   `far` = 3 × and `distant` = [`DISTANT_FACTOR`] × the framing distance (the sphere spans
+//!   a third and a quarter of the output's height). 78 views.
 //! * **Grazing**: for each of the 6 box faces with outward normal `n`, the eye direction
 //!   `cos θ·n + sin θ·t` with θ = 80°, 83°, 86°, 89° from `n`, where `t` is the unit diagonal
 //!   of the two other axes (so the face is seen almost edge-on and its two neighbours at
@@ -20,6 +21,8 @@ use serde::Serialize;
 pub enum ViewClass {
     Near,
     Far,
+    /// The model small on screen (its bounding sphere a quarter of the output's height).
+    Distant,
     Grazing,
     /// Hard cases (eye inside the box, very distant eye, ...).
     Hard,
@@ -30,6 +33,7 @@ impl ViewClass {
         match self {
             ViewClass::Near => "near",
             ViewClass::Far => "far",
+            ViewClass::Distant => "distant",
             ViewClass::Grazing => "grazing",
             ViewClass::Hard => "hard",
         }
@@ -107,10 +111,13 @@ fn axis_angle_deg(d: Vec3) -> f32 {
     d.abs().max_element().clamp(-1.0, 1.0).acos().to_degrees()
 }
 
-/// The standard views: 26 directions × {near (1×), far (3×)}.
+/// Multiple of the framing distance of the distant views.
+pub const DISTANT_FACTOR: f32 = 4.0;
+
+/// The standard views: 26 directions × {near (1×), far (3×), distant (4×)}.
 pub fn standard() -> Vec<View> {
     let mut out = Vec::new();
-    for (class, factor) in [(ViewClass::Near, 1.0), (ViewClass::Far, 3.0)] {
+    for (class, factor) in [(ViewClass::Near, 1.0), (ViewClass::Far, 3.0), (ViewClass::Distant, DISTANT_FACTOR)] {
         for (name, dir) in directions() {
             out.push(View {
                 name: format!("{} {name}", class.name()),
@@ -177,10 +184,10 @@ mod tests {
         assert_eq!(d.len(), 26);
         assert!(d.iter().all(|(_, v)| (v.length() - 1.0).abs() < 1e-6));
         let s = standard();
-        assert_eq!(s.len(), 52);
-        assert_eq!(s.iter().filter(|v| v.angle_deg < 1e-3).count(), 12);
-        assert_eq!(s.iter().filter(|v| (v.angle_deg - 45.0).abs() < 1e-3).count(), 24);
-        assert_eq!(s.iter().filter(|v| (v.angle_deg - 54.7356).abs() < 1e-3).count(), 16);
+        assert_eq!(s.len(), 78);
+        assert_eq!(s.iter().filter(|v| v.angle_deg < 1e-3).count(), 18);
+        assert_eq!(s.iter().filter(|v| (v.angle_deg - 45.0).abs() < 1e-3).count(), 36);
+        assert_eq!(s.iter().filter(|v| (v.angle_deg - 54.7356).abs() < 1e-3).count(), 24);
         let g = grazing();
         assert_eq!(g.len(), 24);
         for v in &g {
@@ -193,6 +200,6 @@ mod tests {
                 .fold(f32::INFINITY, |a, b| if b > 1e-4 { a.min(b) } else { a });
             assert!((n_dot.acos().to_degrees() - v.angle_deg).abs() < 1e-2, "{v:?}");
         }
-        assert_eq!(select(ViewSet::All).len(), 76);
+        assert_eq!(select(ViewSet::All).len(), 102);
     }
 }

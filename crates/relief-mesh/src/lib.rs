@@ -32,8 +32,9 @@ pub mod shapes;
 mod textures;
 
 pub use error::{MeshError, Result};
-pub use material::{linear_to_srgb, srgb_to_linear, Material, Texture, Wrap};
+pub use material::{Material, Texture, Wrap};
 pub use mesh::{ImportReport, Mesh};
+pub use relief_core::{linear_to_srgb, srgb_to_linear};
 
 use std::path::Path;
 

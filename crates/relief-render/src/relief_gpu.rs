@@ -15,6 +15,7 @@ use relief_warp::{Variant, WarpedFace, Warper, MAX_SCALE};
 
 use crate::camera::Bounds;
 use crate::device::Gpu;
+use crate::lod::Lod;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
@@ -134,6 +135,8 @@ pub(crate) struct FaceGpu {
     /// Index in `ReliefGpu::faces` of this face's first layer (itself for layer 0).
     pub base: usize,
     pub frame: FaceFrame,
+    /// The frame of each level of detail the face's layer has (`levels[0]` is `frame`).
+    pub levels: Vec<FaceFrame>,
     pub sets: [FaceSet; 2],
 }
 
@@ -170,6 +173,11 @@ pub(crate) struct Prepared {
     pub warp_s: f64,
     pub upload_s: f64,
     pub warnings: Vec<String>,
+    /// The coarsest and finest levels of detail drawn, `[finest, coarsest]` (`[0, 0]` when
+    /// nothing was warped).
+    pub lod_range: [u32; 2],
+    /// Bytes of the warped images uploaded (colour + normal-depth per target texel).
+    pub warped_bytes: u64,
 }
 
 /// Largest warped target for a face of `n` texels along an axis.
@@ -203,15 +211,9 @@ impl ReliefGpu {
                     "face {face}: a warped target of {w}x{h} exceeds the device's {max_side} texels per side"
                 ));
             }
-            let set = |k: usize| {
-                FaceSet::new(
-                    &gpu.device,
-                    layout,
-                    &format!("{face} layer {layer} set {k}"),
-                    frame.width,
-                    frame.height,
-                )
-            };
+            // Sized for what the first frames need and grown from there: a distant object
+            // drawn from a coarse level never holds textures of the face's full size.
+            let set = |k: usize| FaceSet::new(&gpu.device, layout, &format!("{face} layer {layer} set {k}"), 16, 16);
             let base = if layer == 0 {
                 faces.len()
             } else {
@@ -220,11 +222,13 @@ impl ReliefGpu {
                     .position(|f: &FaceGpu| f.face == face && f.layer == 0)
                     .expect("first layers come first")
             };
+            let levels = (0..object.level_count(face, layer)).map(|k| frame.level(k)).collect();
             faces.push(FaceGpu {
                 face,
                 layer,
                 base,
                 frame,
+                levels,
                 sets: [set(0), set(1)],
             });
         }
@@ -340,21 +344,39 @@ fn covered_rect(w: &WarpedFace) -> Option<[u32; 4]> {
 /// stretched edge-on view. Fragment depth only; the G-buffer's eye depth is the true one.
 pub(crate) const OBLIQUE_DEPTH_BIAS: f32 = 2.0;
 
-/// Pre-warp the faces of every relief visible from `eye_world` with `warpers` (one per
-/// relief, holding this set's CPU staging) and upload them into texture set `set`.
+/// What decides the warp of a frame's faces.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct WarpSpec {
+    pub eye_world: Vec3,
+    pub variant: Variant,
+    pub lod: Lod,
+    /// Radians one pixel of the raster drawn into subtends ([`crate::lod::pixel_angle`]).
+    pub pixel_angle: f64,
+}
+
+/// Pre-warp the faces of every relief visible from `spec.eye_world`, each at the level of
+/// detail `spec.lod` picks, with `warpers` (one per relief, holding this set's CPU staging)
+/// and upload them into texture set `set`.
 pub(crate) fn warp_and_upload(
     queue: &wgpu::Queue,
     reliefs: &[ReliefGpu],
     warpers: &mut [&mut Warper],
     set: usize,
-    eye_world: Vec3,
-    variant: Variant,
+    spec: WarpSpec,
     out: &mut Prepared,
 ) {
+    let WarpSpec {
+        eye_world,
+        variant,
+        lod,
+        pixel_angle,
+    } = spec;
     out.faces.clear();
     out.warnings.clear();
     out.warp_s = 0.0;
     out.upload_s = 0.0;
+    out.lod_range = [u32::MAX, 0];
+    out.warped_bytes = 0;
     let mut inputs = Vec::with_capacity(6);
     let mut layers = Vec::with_capacity(6);
     let mut visible = Vec::with_capacity(6);
@@ -366,9 +388,16 @@ pub(crate) fn warp_and_upload(
         };
         inputs.clear();
         layers.clear();
+        let object = &relief.object;
+        let b = &object.relief_box;
         for fg in relief.faces.iter().filter(|f| f.layer == 0) {
-            inputs.push((&fg.frame, &relief.object.faces[&fg.face]));
-            layers.push(relief.object.layers.get(&fg.face));
+            // A face and its second layer share the level (the second layer is warped on
+            // the first layer's frame); both have the same number of levels.
+            let k = lod.pick(fg.levels.len() as u32, b.min, b.max(), b.texel_size, eye, pixel_angle);
+            let (_, tex) = object.level(fg.face, 0, k).expect("levels listed at upload");
+            inputs.push((&fg.levels[k as usize], tex));
+            layers.push(object.level(fg.face, 1, k).map(|(_, t)| t));
+            out.lod_range = [out.lod_range[0].min(k), out.lod_range[1].max(k)];
         }
         visible.clear();
         visible_layers.clear();
@@ -428,12 +457,16 @@ pub(crate) fn warp_and_upload(
                 },
                 size,
             );
+            out.warped_bytes += w.target_width as u64 * w.target_height as u64 * (4 + 16);
             let Some(rect) = covered_rect(w) else { continue };
             queue.write_buffer(&fs.uniform, 0, bytemuck::bytes_of(&relief.face_raw(w, rect)));
             out.faces.push((ri, fi));
         }
         out.warp_s += (t1 - t0).as_secs_f64();
         out.upload_s += t1.elapsed().as_secs_f64();
+    }
+    if out.lod_range[0] > out.lod_range[1] {
+        out.lod_range = [0, 0];
     }
 }
 
@@ -444,6 +477,8 @@ pub(crate) fn visible_faces(reliefs: &[ReliefGpu], eye_world: Vec3, out: &mut Pr
     out.warnings.clear();
     out.warp_s = 0.0;
     out.upload_s = 0.0;
+    out.lod_range = [0, 0];
+    out.warped_bytes = 0;
     for (ri, relief) in reliefs.iter().enumerate() {
         let Some(eye) = relief.object_eye(ri, eye_world, &mut out.warnings) else {
             continue;

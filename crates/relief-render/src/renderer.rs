@@ -25,9 +25,10 @@ use crate::camera::{Bounds, Camera};
 use crate::device::Gpu;
 use crate::error::{RenderError, Result};
 use crate::lighting::{Light, LightRaw, Material, MAX_LIGHTS};
+use crate::lod::{pixel_angle, Lod};
 use crate::mesh_gpu::{MeshGpu, Vertex};
 use crate::raymarch::{MarchObject, MarchParamsRaw, RayMarch};
-use crate::relief_gpu::{visible_faces, warp_and_upload, Prepared, ReliefGpu};
+use crate::relief_gpu::{visible_faces, warp_and_upload, Prepared, ReliefGpu, WarpSpec};
 use crate::target::{Target, Views, DEPTH_FORMAT, GBUFFER_FORMAT};
 
 const LIGHTING_WGSL: &str = include_str!("shaders/lighting.wgsl");
@@ -58,6 +59,8 @@ pub struct FrameSpec {
     /// Draw relief objects by GPU ray-marching of the baked faces with these step counts
     /// instead of the CPU pre-warp (`variant` is then unused).
     pub raymarch: Option<RayMarch>,
+    /// How each relief face's level of detail is chosen (default: auto, no bias).
+    pub lod: Lod,
     pub draw_reliefs: bool,
     pub draw_meshes: bool,
     /// Linear RGBA clear colour; alpha 0 gives a transparent background.
@@ -76,6 +79,7 @@ impl FrameSpec {
             material: Material::default(),
             variant: Variant::TwoPass,
             raymarch: None,
+            lod: Lod::default(),
             draw_reliefs: true,
             draw_meshes: true,
             background: [0.0; 4],
@@ -102,6 +106,11 @@ pub struct FrameReport {
     pub timings: FrameTimings,
     /// Relief face quads drawn: first layers (at most three per object) and second layers.
     pub faces_drawn: usize,
+    /// The finest and coarsest level of detail of the warped faces drawn.
+    pub lod_range: [u32; 2],
+    /// Bytes of the warped images drawn this frame (colour RGBA8 + normal-depth RGBA32F per
+    /// target texel): what one texture set must hold for it.
+    pub warped_bytes: u64,
     pub mesh_triangles: usize,
     pub warnings: Vec<String>,
 }
@@ -378,7 +387,7 @@ impl Renderer {
             visible_faces(&core.reliefs, spec.camera.eye, prep);
         } else if spec.draw_reliefs {
             let mut ws: Vec<&mut Warper> = warpers.iter_mut().map(|w| &mut w[0]).collect();
-            warp_and_upload(&core.gpu.queue, &core.reliefs, &mut ws, 0, spec.camera.eye, spec.variant, prep);
+            warp_and_upload(&core.gpu.queue, &core.reliefs, &mut ws, 0, warp_spec(spec, views.height), prep);
         } else {
             prep.faces.clear();
             prep.warnings.clear();
@@ -394,6 +403,8 @@ impl Renderer {
                 frame_s: start.elapsed().as_secs_f64(),
             },
             faces_drawn: if spec.draw_reliefs { prep.faces.len() } else { 0 },
+            lod_range: prep.lod_range,
+            warped_bytes: prep.warped_bytes,
             mesh_triangles: if spec.draw_meshes {
                 core.meshes.iter().map(|m| m.triangles).sum()
             } else {
@@ -437,7 +448,7 @@ impl Renderer {
                 visible_faces(&core.reliefs, spec.camera.eye, out);
             } else if spec.draw_reliefs {
                 let mut ws: Vec<&mut Warper> = ws.iter_mut().map(|w| &mut w[set]).collect();
-                warp_and_upload(&core.gpu.queue, &core.reliefs, &mut ws, set, spec.camera.eye, spec.variant, out);
+                warp_and_upload(&core.gpu.queue, &core.reliefs, &mut ws, set, warp_spec(spec, views.height), out);
             } else {
                 *out = Prepared::default();
             }
@@ -470,6 +481,8 @@ impl Renderer {
                     frame_s: start.elapsed().as_secs_f64(),
                 },
                 faces_drawn: this.faces.len(),
+                lod_range: this.lod_range,
+                warped_bytes: this.warped_bytes,
                 mesh_triangles: if spec.draw_meshes {
                     core.meshes.iter().map(|m| m.triangles).sum()
                 } else {
@@ -481,6 +494,16 @@ impl Renderer {
             reports.push(r);
         }
         Ok(reports)
+    }
+}
+
+/// The warp's part of a frame drawn into a raster `height` samples high.
+fn warp_spec(spec: &FrameSpec, height: u32) -> WarpSpec {
+    WarpSpec {
+        eye_world: spec.camera.eye,
+        variant: spec.variant,
+        lod: spec.lod,
+        pixel_angle: pixel_angle(spec.camera.fov_y_deg, height),
     }
 }
 
@@ -509,6 +532,11 @@ fn check_spec(spec: &FrameSpec) -> Result<()> {
     }
     if let Some(m) = &spec.raymarch {
         m.check().map_err(RenderError::Invalid)?;
+    }
+    if let Lod::Auto { bias } = spec.lod {
+        if !bias.is_finite() {
+            return Err(RenderError::Invalid(format!("the LOD bias {bias} is not finite")));
+        }
     }
     Ok(())
 }
