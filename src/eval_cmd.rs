@@ -8,6 +8,7 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
+use relief_eval::crossover::{self, Crossover, CrossoverConfig, FamilyPoint};
 use relief_eval::eval::{renders_per_model, Config, Method, ModelInput, Progress, Row, ViewRecord};
 use relief_eval::plots::{self, SpeedPoint};
 use relief_eval::report::{self, Summary};
@@ -48,12 +49,18 @@ pub struct EvalArgs {
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=8))]
     reference_supersample: Option<u32>,
     /// Level of detail of the relief faces for the pre-warp methods: auto (per face and
-    /// frame, the coarsest level whose texels span at most one pixel) or a level number.
+    /// frame, the coarsest level whose texels' diagonal spans at most one pixel) or a level number.
     #[arg(long, default_value = "auto")]
     lod: String,
     /// With --lod auto: levels added to the automatic choice (negative: finer).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     lod_bias: f64,
+    /// Also measure the crossover: per view class, the triangle count above which the
+    /// one-pass relief (auto level of detail, the cheapest bias meeting 30 dB over the common
+    /// pixels against the mesh at 4×4 samples) draws faster than the mesh, on the bumpy
+    /// sphere at 5k to 1M triangles (crossover.csv, crossover.png).
+    #[arg(long)]
+    crossover: bool,
     /// Also run the hard cases (generated shapes, extreme views) at the lowest resolution.
     #[arg(long)]
     hard: bool,
@@ -99,8 +106,8 @@ fn obj_texture(path: &Path) -> Option<PathBuf> {
 const CONTACT_VIEWS: [&str; 3] = ["near +00", "near +++", "grazing +y 86°"];
 
 pub fn run(args: EvalArgs) -> Result<ExitCode> {
-    if args.models.is_empty() && !args.hard {
-        anyhow::bail!("give at least one model (or --hard)");
+    if args.models.is_empty() && !args.hard && !args.crossover {
+        anyhow::bail!("give at least one model (or --hard, or --crossover)");
     }
     let start = Instant::now();
     let mut cfg = Config::new(args.resolutions.clone(), views::select(args.views), args.size.0, args.size.1);
@@ -144,7 +151,14 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     hard_cfg.reference_supersample = cfg.reference_supersample;
     hard_cfg.lod = cfg.lod;
 
-    let total: u64 = inputs.len() as u64 * renders_per_model(&cfg) + hard_models.len() as u64 * renders_per_model(&hard_cfg);
+    let cross_cfg = CrossoverConfig {
+        width: args.size.0,
+        height: args.size.1,
+        ..CrossoverConfig::default()
+    };
+    let total: u64 = inputs.len() as u64 * renders_per_model(&cfg)
+        + hard_models.len() as u64 * renders_per_model(&hard_cfg)
+        + if args.crossover { crossover::renders(&cross_cfg) } else { 0 };
     let bar = ProgressBar::new(total);
     bar.set_style(
         ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} renders, eta {eta}  {msg}")
@@ -175,6 +189,11 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         let r = relief_eval::run_model(&gpu, input, &hard_cfg, &mut on_progress, None)?;
         hard_rows.extend(r.rows);
     }
+    let cross = if args.crossover {
+        Some(crossover::run(&gpu, &cross_cfg, &mut on_progress)?)
+    } else {
+        None
+    };
     bar.finish_and_clear();
 
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
@@ -227,6 +246,19 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         ));
         md.push_str(&report::markdown_rows(&hard_rows));
         std::fs::write(args.out.join("hard_cases.csv"), report::csv(&hard_rows))?;
+    }
+    if let Some((points, crossings)) = &cross {
+        md.push_str(&crossover_markdown(&cross_cfg, points, crossings));
+        std::fs::write(args.out.join("crossover.csv"), crossover_csv(points))?;
+        plots::crossover(
+            points,
+            crossings,
+            &format!(
+                "Mesh against relief ({}² bake, one-pass, auto LOD), bumpy sphere",
+                cross_cfg.resolution
+            ),
+            &args.out.join("crossover.png"),
+        )?;
     }
     std::fs::write(args.out.join("results.md"), &md)?;
     write_view_csv(&args.out.join("views.csv"), &records)?;
@@ -322,7 +354,8 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     }
     eprintln!("wrote {} in {:.0} s", args.out.display(), start.elapsed().as_secs_f64());
     if args.json {
-        let v = json!({ "rows": rows, "standard": std_summary, "grazing": grazing_summary, "hard": hard_rows });
+        let v = json!({ "rows": rows, "standard": std_summary, "grazing": grazing_summary, "hard": hard_rows,
+            "crossover": cross.as_ref().map(|(p, c)| json!({ "points": p, "crossovers": c })) });
         println!("{}", serde_json::to_string_pretty(&v)?);
         std::fs::write(args.out.join("results.json"), serde_json::to_string_pretty(&v)?)?;
     }
@@ -368,4 +401,55 @@ fn write_view_csv(path: &Path, records: &[ViewRecord]) -> Result<()> {
     }
     std::fs::write(path, s)?;
     Ok(())
+}
+
+fn crossover_csv(points: &[FamilyPoint]) -> String {
+    let mut s = String::from("triangles,view_class,mesh_ms,relief_ms,lod_bias,relief_psnr_both_db,mesh_psnr_both_db\n");
+    for p in points {
+        let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.2}"));
+        s.push_str(&format!(
+            "{},{},{:.2},{},{},{:.2},{:.2}\n",
+            p.triangles,
+            p.class.name(),
+            p.mesh_ms,
+            opt(p.relief_ms),
+            opt(p.lod_bias),
+            p.relief_psnr_both_db,
+            p.mesh_psnr_both_db
+        ));
+    }
+    s
+}
+
+fn crossover_markdown(cfg: &CrossoverConfig, points: &[FamilyPoint], crossings: &[Crossover]) -> String {
+    let mut md = format!(
+        "\n## Crossover (bumpy sphere, {}² bake, one-pass at auto LOD with biases {:?}, {}×{} output, ground truth {}×{} samples; relief counted where PSNR over the common pixels ≥ {} dB)\n\n",
+        cfg.resolution,
+        cfg.lod_biases,
+        cfg.width,
+        cfg.height,
+        cfg.reference_supersample,
+        cfg.reference_supersample,
+        cfg.psnr_target_db
+    );
+    md.push_str("| view class | relief cheaper above (triangles) |\n|---|---:|\n");
+    for c in crossings {
+        let t = c.triangles.map_or("never in the family".to_string(), |t| format!("{t:.0}"));
+        md.push_str(&format!("| {} | {t} |\n", c.class.name()));
+    }
+    md.push_str("\n| triangles | view class | mesh ms | relief ms | LOD bias | relief PSNR ∩ dB | mesh PSNR ∩ dB |\n|---:|---|---:|---:|---:|---:|---:|\n");
+    for p in points {
+        let opt = |v: Option<f64>, d: usize| v.map_or("—".to_string(), |v| format!("{v:.d$}"));
+        md.push_str(&format!(
+            "| {} | {} | {:.1} | {} | {} | {:.2} | {:.2} |\n",
+            p.triangles,
+            p.class.name(),
+            p.mesh_ms,
+            opt(p.relief_ms, 1),
+            opt(p.lod_bias, 1),
+            p.relief_psnr_both_db,
+            p.mesh_psnr_both_db
+        ));
+    }
+    md
 }

@@ -49,7 +49,7 @@ pub struct RenderArgs {
     #[arg(long, value_name = "M")]
     binary_steps: Option<u32>,
     /// Level of detail of the relief faces: auto (per face and frame, the coarsest level
-    /// whose texels span at most one pixel) or a level number (0: the bake's own texels;
+    /// whose texels' diagonal spans at most one pixel) or a level number (0: the bake's own texels;
     /// each level halves them per axis).
     #[arg(long, default_value = "auto")]
     lod: String,

@@ -1,14 +1,17 @@
 //! Evaluation of relief rendering against the mesh (docs/results/README.md).
 //!
-//! * [`views`]: the fixed view set (26 directions at two distances, a grazing set).
+//! * [`views`]: the fixed view set (26 directions at three distances, a grazing set).
 //! * [`metrics`]: PSNR and SSIM of the lit colour over the union of coverages, coverage IoU,
 //!   holes and spill, normal angular error, eye-depth error in texels.
 //! * [`eval`]: bake at each resolution, render the mesh and each method with identical
 //!   camera, lights, material and size, compare, time (medians, warm-up excluded).
 //! * [`report`]: CSV, Markdown and JSON; [`plots`]: PNG plots and the contact sheet.
+//! * [`crossover`]: per screen size, the triangle count above which a relief is cheaper
+//!   than its mesh, over a family of one shape at rising triangle counts.
 //! * [`hard`]: the hard cases (grazing, eye inside, distant eye, thin, concave, flat, far
 //!   from the origin, tiny scale).
 
+pub mod crossover;
 pub mod eval;
 pub mod hard;
 pub mod metrics;

@@ -6,7 +6,9 @@ use anyhow::{anyhow, Result};
 use image::{Rgba, RgbaImage};
 use plotters::prelude::*;
 
+use crate::crossover::{Crossover, FamilyPoint};
 use crate::eval::ContactView;
+use crate::views::ViewClass;
 
 static FONT: &[u8] = include_bytes!("../fonts/Cantarell-Regular.ttf");
 
@@ -216,6 +218,101 @@ pub fn lines(series: &[(String, Vec<(f64, f64)>)], title: &str, x_desc: &str, y_
         root.present().map_err(|e| anyhow!("{e}"))?;
     }
     save_rgb(buf, w, h, path)
+}
+
+/// The crossover plot: frame time against triangle count (both logarithmic) for the mesh
+/// (dashed) and the cheapest relief meeting the error target (solid), one colour per view
+/// class, each class's crossover marked and labelled.
+pub fn crossover(points: &[FamilyPoint], crossovers: &[Crossover], title: &str, path: &Path) -> Result<()> {
+    register_font();
+    let (w, h) = (900u32, 600u32);
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        let tris = points.iter().map(|p| p.triangles as f64);
+        let (x0, x1) = tris.fold((f64::INFINITY, 0.0f64), |(lo, hi), t| (lo.min(t), hi.max(t)));
+        let ms = points
+            .iter()
+            .flat_map(|p| [Some(p.mesh_ms), p.relief_ms])
+            .flatten()
+            .filter(|m| m.is_finite() && *m > 0.0);
+        let (y0, y1) = ms.fold((f64::INFINITY, 0.0f64), |(lo, hi), m| (lo.min(m), hi.max(m)));
+        if !(x0.is_finite() && y0.is_finite()) {
+            return Err(anyhow!("{}: no finite points to plot", path.display()));
+        }
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(44)
+            .y_label_area_size(60)
+            .build_cartesian_2d((x0 * 0.8..x1 * 1.25).log_scale(), (y0 * 0.8..y1 * 1.25).log_scale())
+            .map_err(|e| anyhow!("{e}"))?;
+        chart
+            .configure_mesh()
+            .x_desc("triangles")
+            .y_desc("time per frame (ms, median)")
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+        let mut classes: Vec<ViewClass> = points.iter().map(|p| p.class).collect();
+        classes.sort();
+        classes.dedup();
+        for (i, &class) in classes.iter().enumerate() {
+            let c = PALETTE[i % PALETTE.len()];
+            let of = |p: &&FamilyPoint| p.class == class;
+            let mesh: Vec<(f64, f64)> = points.iter().filter(of).map(|p| (p.triangles as f64, p.mesh_ms)).collect();
+            let relief: Vec<(f64, f64)> = points
+                .iter()
+                .filter(of)
+                .filter_map(|p| p.relief_ms.map(|r| (p.triangles as f64, r)))
+                .collect();
+            chart
+                .draw_series(DashedLineSeries::new(mesh.iter().copied(), 8, 5, c.stroke_width(2)))
+                .map_err(|e| anyhow!("{e}"))?
+                .label(format!("mesh, {}", class.name()))
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 8, y)], c.stroke_width(2)));
+            chart
+                .draw_series(LineSeries::new(relief.iter().copied(), c.stroke_width(3)))
+                .map_err(|e| anyhow!("{e}"))?
+                .label(format!("relief, {}", class.name()))
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(3)));
+            chart
+                .draw_series(relief.iter().chain(&mesh).map(|&p| Circle::new(p, 4, c.filled())))
+                .map_err(|e| anyhow!("{e}"))?;
+            if let Some(x) = crossovers.iter().find(|x| x.class == class).and_then(|x| x.triangles) {
+                // The crossover sits on the relief line: its time there, interpolated.
+                let y = interpolate_log(&relief, x).unwrap_or(y0);
+                chart
+                    .draw_series([EmptyElement::at((x, y))
+                        + Circle::new((0, 0), 9, c.stroke_width(2))
+                        + Text::new(format!("{:.0}k", x / 1e3), (8, -18), ("sans-serif", 14).into_font())])
+                    .map_err(|e| anyhow!("{e}"))?;
+            }
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+        root.present().map_err(|e| anyhow!("{e}"))?;
+    }
+    save_rgb(buf, w, h, path)
+}
+
+/// y at `x` on the polyline `pts` (sorted by x), interpolated in log-log.
+fn interpolate_log(pts: &[(f64, f64)], x: f64) -> Option<f64> {
+    let k = pts.windows(2).position(|w| w[0].0 <= x && x <= w[1].0)?;
+    let (a, b) = (pts[k], pts[k + 1]);
+    let t = if b.0 > a.0 {
+        (x.ln() - a.0.ln()) / (b.0.ln() - a.0.ln())
+    } else {
+        0.0
+    };
+    Some((a.1.ln() + t * (b.1.ln() - a.1.ln())).exp())
 }
 
 /// |a − b| per channel × `gain` over the union of coverage (uncovered = black).
