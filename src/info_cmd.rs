@@ -31,6 +31,7 @@ pub fn run(args: InfoArgs) -> Result<ExitCode> {
             .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &d| (lo.min(d), hi.max(d)));
         serde_json::json!({
             "face": face.name(), "layer": layer, "width": tex.width, "height": tex.height, "coverage": tex.coverage(),
+            "levels": object.level_count(*face, layer),
             "depth_min": if depths.is_empty() { None } else { Some(lo) },
             "depth_max": if depths.is_empty() { None } else { Some(hi) },
         })
@@ -68,7 +69,7 @@ pub fn run(args: InfoArgs) -> Result<ExitCode> {
     );
     for f in faces.iter().chain(&layers) {
         println!(
-            "  {} {:>2}  {:>4}x{:<4} coverage {:5.1}%  depth {}",
+            "  {} {:>2}  {:>4}x{:<4} coverage {:5.1}%  depth {}  {} levels",
             if f["layer"].as_u64() == Some(1) { "layer 1" } else { "face" },
             f["face"].as_str().unwrap_or(""),
             f["width"],
@@ -77,7 +78,8 @@ pub fn run(args: InfoArgs) -> Result<ExitCode> {
             match (f["depth_min"].as_f64(), f["depth_max"].as_f64()) {
                 (Some(lo), Some(hi)) => format!("{lo:.3}–{hi:.3}"),
                 _ => "empty".into(),
-            }
+            },
+            f["levels"]
         );
     }
     println!("  memory   {:.1} MiB of textures", object.byte_size() as f64 / (1 << 20) as f64);

@@ -65,6 +65,14 @@ fn bakes_a_textured_obj_then_info_reads_it() {
     assert_eq!(layers.len(), 6);
     assert!(layers.iter().all(|l| l["layer"] == 1 && l["coverage"].as_f64().unwrap() > 0.0));
     assert!(Path::new(&out).join("px.layer1.color.png").is_file());
+    // Levels of detail for every face and layer, halving until the longer side is at most 8
+    // (the 64-texel sides: 64, 32, 16, 8).
+    for f in info["faces"].as_array().unwrap().iter().chain(layers) {
+        let side = f["width"].as_u64().unwrap().max(f["height"].as_u64().unwrap());
+        let levels = f["levels"].as_u64().unwrap();
+        assert!(side.div_ceil(1 << (levels - 1)) <= 8 && side.div_ceil(1 << (levels - 2)) > 8, "{f}");
+    }
+    assert!(Path::new(&out).join("px.layer1.lod1.normal_depth.exr").is_file() && Path::new(&out).join("nz.lod2.color.png").is_file());
     assert!(info["source"]["hash"].as_str().unwrap().starts_with("blake3:"));
     let text = relief(&["info", &out]);
     assert!(String::from_utf8_lossy(&text.stdout).contains("coverage"));

@@ -75,3 +75,38 @@ fn the_mesh_gets_the_texture_the_asset_was_baked_with() {
         "untextured {untextured} textured {default}"
     );
 }
+
+/// `--lod`: a pinned level the asset has is drawn (and reported); one it lacks fails naming
+/// the asset (exit 1); malformed values are usage errors (exit 2), never a panic.
+#[test]
+fn lod_levels_are_checked_and_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let spot = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/spot/spot_triangulated.obj");
+    relief_in(d, &["bake", spot.to_str().unwrap(), "-r", "64", "-o", "spot.relief"]);
+    let run = |extra: &[&str]| {
+        let mut args = vec!["render", "spot.relief", "--size", "96x96", "-o", "out.png", "--json"];
+        args.extend_from_slice(extra);
+        Command::new(env!("CARGO_BIN_EXE_relief"))
+            .current_dir(d)
+            .args(&args)
+            .output()
+            .unwrap()
+    };
+    let o = run(&["--lod", "2"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["lod_range"], serde_json::json!([2, 2]), "{v}");
+    // 64 texels: levels 0 to 3 (64, 32, 16, 8).
+    let o = run(&["--lod", "4"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("spot.relief") && err.contains("levels 0 to 3"), "{err}");
+    for bad in [&["--lod", "fine"][..], &["--lod-bias", "nan"], &["--lod", "1", "--lod-bias", "1"]] {
+        let o = run(bad);
+        assert_eq!(o.status.code(), Some(2), "{bad:?}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+    // A negative bias is a value, not a flag.
+    let o = run(&["--lod-bias", "-1.5"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}

@@ -62,8 +62,6 @@ fn bench(extra: &[String]) -> Result<()> {
     run(cargo().args(["bench", "--workspace"]).args(["--"]).args(extra))
 }
 
-/// `relief eval` on the bundled models (and the models in ../shared/assets when present);
-/// extra args go to `relief eval` (e.g. `--resolutions 128,256`).
 /// The release `relief` that `cargo build --release` just built, wherever the target
 /// directory is (`CARGO_TARGET_DIR`, relative to the workspace root, or `target/`).
 fn release_relief(root: &Path) -> PathBuf {
@@ -75,7 +73,13 @@ fn release_relief(root: &Path) -> PathBuf {
         .join(format!("relief{}", std::env::consts::EXE_SUFFIX))
 }
 
+/// `relief eval` on the bundled models (and the models in ../shared/assets when present);
+/// extra args go to `relief eval` (e.g. `--resolutions 128,256`). `--quick` (first): 512²
+/// bakes, standard views, the mesh, two-pass and one-pass only, no hard cases or crossover,
+/// into `out/eval-quick/` (a check that the eval runs, in about two minutes).
 fn eval(root: &Path, extra: &[String]) -> Result<()> {
+    let quick = extra.first().is_some_and(|a| a == "--quick");
+    let extra = if quick { &extra[1..] } else { extra };
     gpu::ensure_adapter()?;
     run(cargo().args(["build", "--release", "--bin", "relief"]))?;
     let relief = release_relief(root);
@@ -95,10 +99,22 @@ fn eval(root: &Path, extra: &[String]) -> Result<()> {
             models.push(shared.join(m));
         }
     }
+    if quick {
+        return run(Command::new(&relief)
+            .arg("eval")
+            .args(&models)
+            .args(["--resolutions", "512", "--views", "standard", "--methods", "mesh,two-pass,one-pass"])
+            .args(["--reference-supersample", "4", "--out"])
+            .arg(root.join("out/eval-quick"))
+            .args(extra));
+    }
     run(Command::new(&relief)
         .arg("eval")
         .args(&models)
-        .args(["--hard", "--out"])
+        // The ground truth anti-aliased (the mesh at 4×4 samples), so that neither the mesh
+        // at one sample nor a relief drawn from a coarse level is scored against aliasing;
+        // and the crossover of the bumpy-sphere family (docs/results/README.md).
+        .args(["--hard", "--crossover", "--reference-supersample", "4", "--out"])
         .arg(root.join("docs/results"))
         .args(extra))
 }

@@ -489,3 +489,67 @@ fn supersampled_targets_average_their_samples() {
     }
     assert!(Target::supersampled(&gpu, 8, 8, false, 0).is_err());
 }
+
+/// Levels of detail: far away, auto LOD draws from a coarse level (texels about a pixel),
+/// and that image agrees with the base level's; a pinned level beyond the face's levels is
+/// clamped to its coarsest. A level warped on the wrong frame (texels not 2^k bake texels)
+/// would shrink or shift the object and fail the coverage bound.
+#[test]
+fn distant_objects_are_drawn_from_coarse_levels_that_match_the_base() {
+    use relief_render::Lod;
+    let gpu = gpu();
+    let mesh = relief_mesh::shapes::bumpy_sphere(128, 64, material(Vec4::new(0.8, 0.5, 0.3, 1.0)));
+    let object = bake_mesh(&mesh, 256);
+    let top = object.level_count(relief_core::Face::PosX, 0) - 1;
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(object, Mat4::IDENTITY).unwrap();
+    r.add_mesh(&mesh, Mat4::IDENTITY);
+    let target = Target::new(&gpu, 256, 256, false).unwrap();
+    let b = r.bounds().unwrap();
+    for (i, (az, el)) in [(30.0, 20.0), (200.0, -35.0)].into_iter().enumerate() {
+        // Three framing distances: the bounding sphere spans a third of the output's height.
+        let mut camera = Camera::orbit(
+            b.centre,
+            az,
+            el,
+            Some(3.0 * relief_render::framing_distance(b.radius, 40.0, 1.0)),
+            40.0,
+            1.0,
+            b,
+        );
+        camera.fit_clip(b);
+        let render = |r: &mut Renderer, lod: Lod| {
+            let mut spec = FrameSpec::new(camera);
+            spec.variant = Variant::OnePass;
+            spec.lod = lod;
+            spec.draw_meshes = false;
+            let report = r.render(&target, &spec).unwrap();
+            (target.read_color(&gpu).unwrap(), report)
+        };
+        let (base, base_report) = render(&mut r, Lod::Level(0));
+        let (auto, auto_report) = render(&mut r, Lod::default());
+        let (clamped, clamped_report) = render(&mut r, Lod::Level(99));
+        assert_eq!(base_report.lod_range, [0, 0]);
+        // A 256-texel face seen a third of 256 pixels high: its texels are under 1/3 pixel,
+        // so auto picks level 1 or coarser, the same for every face.
+        let [lo, hi] = auto_report.lod_range;
+        assert!(lo >= 1 && lo == hi, "view {i}: levels {lo} to {hi}");
+        assert_eq!(clamped_report.lod_range, [top, top]);
+        assert!(
+            auto_report.warped_bytes * 3 < base_report.warped_bytes,
+            "{} vs {}",
+            auto_report.warped_bytes,
+            base_report.warped_bytes
+        );
+        keep_diff(&format!("lod_auto_vs_base_{i}"), &auto, &base);
+        let c = compare(&auto, &base);
+        eprintln!(
+            "view {i}: auto (level {lo}) against level 0: PSNR {:.1} dB, IoU {:.4}",
+            c.psnr_db, c.coverage_iou
+        );
+        assert!(c.coverage_iou >= 0.99 && c.psnr_db >= 33.0, "view {i}: {c:?}");
+        // The coarsest level (8 texels across) is a blob, but still in the right place.
+        let c = compare(&clamped, &base);
+        assert!(c.coverage_iou >= 0.6, "view {i}: {c:?}");
+    }
+}
