@@ -64,8 +64,8 @@ pub struct EvalArgs {
     /// Also run the hard cases (generated shapes, extreme views) at the lowest resolution.
     #[arg(long)]
     hard: bool,
-    /// Output directory.
-    #[arg(long, default_value = "docs/results")]
+    /// Output directory (created if missing).
+    #[arg(long, default_value = "relief-eval")]
     out: PathBuf,
     /// Print the rows as JSON on stdout.
     #[arg(long)]

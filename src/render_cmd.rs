@@ -19,7 +19,7 @@ pub struct RenderArgs {
     /// The relief asset directory (NAME.relief).
     asset: PathBuf,
     /// Eye position X,Y,Z in object space (exclusive with --orbit).
-    #[arg(long, value_parser = parse_vec, conflicts_with = "orbit")]
+    #[arg(long, value_parser = parse_vec, conflicts_with = "orbit", allow_hyphen_values = true)]
     eye: Option<Vec3>,
     /// Orbit camera AZIMUTH,ELEVATION[,DISTANCE] in degrees (azimuth from +z toward +x,
     /// elevation up from the xz-plane); the distance defaults to framing the box.
@@ -57,6 +57,10 @@ pub struct RenderArgs {
     /// coarser).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     lod_bias: f64,
+    /// Reuse a face's warped image in the next frames while the eye has moved so little that
+    /// no point of the relief moves more than PX pixels (0: warp every frame).
+    #[arg(long, value_name = "PX", default_value_t = 0.5)]
+    reuse_tolerance: f64,
     /// Output size WxH in pixels.
     #[arg(long, value_parser = parse_size, default_value = "512x512")]
     size: (u32, u32),
@@ -75,7 +79,7 @@ pub struct RenderArgs {
     #[arg(long)]
     gbuffer: Option<PathBuf>,
     /// Opaque background colour R,G,B (linear, 0 to 1) instead of transparency.
-    #[arg(long, value_parser = parse_vec)]
+    #[arg(long, value_parser = parse_vec, allow_hyphen_values = true)]
     background: Option<Vec3>,
     /// Output PNG (alpha = coverage).
     #[arg(short, long)]
@@ -201,6 +205,12 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
     if args.lod != "auto" && args.lod_bias != 0.0 {
         return Ok(usage_error("--lod-bias applies to --lod auto only"));
     }
+    if !(args.reuse_tolerance >= 0.0 && args.reuse_tolerance.is_finite()) {
+        return Ok(usage_error(&format!(
+            "--reuse-tolerance {}: expected a finite number of pixels, 0 or more",
+            args.reuse_tolerance
+        )));
+    }
     let object = Arc::new(relief_core::read_asset(&args.asset)?);
     if let Lod::Level(k) = lod {
         let most = object.bases().map(|(f, l, _)| object.level_count(f, l)).max().unwrap_or(1);
@@ -258,6 +268,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
     }
     spec.raymarch = raymarch;
     spec.lod = lod;
+    spec.reuse_tolerance_px = args.reuse_tolerance;
     spec.background = match args.background {
         Some(c) => [c.x as f64, c.y as f64, c.z as f64, 1.0],
         None => [0.0; 4],
@@ -382,11 +393,59 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn summary(reports: &[FrameReport]) -> serde_json::Value {
     let m = |f: &dyn Fn(&FrameReport) -> f64| ms(median(reports.iter().map(f).collect()));
+    let warped: usize = reports.iter().map(|r| r.faces_warped).sum();
     json!({
         "frames": reports.len(),
         "warp_ms": m(&|r| r.timings.warp_s), "upload_ms": m(&|r| r.timings.upload_s),
         "draw_ms": m(&|r| r.timings.draw_s), "frame_ms": m(&|r| r.timings.frame_s),
+        "faces_warped_per_frame": warped as f64 / reports.len().max(1) as f64,
     })
+}
+
+/// A slow drift: `n` frames along the turntable, 0.02° apart, rendered with the spec's reuse
+/// tolerance and without reuse; the warps per frame and how far the reused frames are from
+/// the fresh ones (PSNR over the common pixels and coverage IoU, worst frame).
+fn reuse_drift(renderer: &mut Renderer, target: &Target, spec: &FrameSpec, n: usize) -> Result<serde_json::Value> {
+    let cam = spec.camera;
+    let offset = cam.eye - cam.target;
+    let radius = Vec3::new(offset.x, 0.0, offset.z).length();
+    let start = offset.x.atan2(offset.z);
+    let path = |tolerance: f64| -> Vec<FrameSpec> {
+        (0..n)
+            .map(|i| {
+                let a = start + (0.02 * i as f32).to_radians();
+                let mut s = spec.clone();
+                s.camera.eye = cam.target + Vec3::new(radius * a.sin(), offset.y, radius * a.cos());
+                s.reuse_tolerance_px = tolerance;
+                s
+            })
+            .collect()
+    };
+    let mut images = [Vec::new(), Vec::new()];
+    let mut reports = [Vec::new(), Vec::new()];
+    for (k, tolerance) in [spec.reuse_tolerance_px, 0.0].into_iter().enumerate() {
+        let gpu = renderer.gpu().clone();
+        let imgs = &mut images[k];
+        reports[k] = renderer.render_path(target, &path(tolerance), Schedule::Sequential, |_, _| {
+            imgs.push(target.read_color(&gpu));
+        })?;
+    }
+    let (mut worst_psnr, mut worst_iou) = (f64::INFINITY, 1.0f64);
+    for (a, b) in images[0].iter().zip(&images[1]) {
+        let (a, b) = (
+            a.as_ref().map_err(|e| anyhow::anyhow!("{e}"))?,
+            b.as_ref().map_err(|e| anyhow::anyhow!("{e}"))?,
+        );
+        let c = metrics::compare(a, b);
+        worst_psnr = worst_psnr.min(c.psnr_db);
+        worst_iou = worst_iou.min(c.coverage_iou);
+    }
+    Ok(json!({
+        "step_deg": 0.02, "tolerance_px": spec.reuse_tolerance_px,
+        "with_reuse": summary(&reports[0]), "without": summary(&reports[1]),
+        "worst_psnr_db_vs_fresh": if worst_psnr.is_finite() { json!(worst_psnr) } else { json!("inf") },
+        "worst_coverage_iou_vs_fresh": worst_iou,
+    }))
 }
 
 /// Time `n` frames with a static eye and along a turntable, both schedules; plus the mesh.
@@ -427,6 +486,7 @@ fn bench(renderer: &mut Renderer, target: &Target, spec: &FrameSpec, n: usize, w
             }),
         );
     }
+    out.insert("reuse".into(), reuse_drift(renderer, target, spec, n)?);
     if with_mesh {
         let meshes: Vec<FrameSpec> = moving
             .iter()

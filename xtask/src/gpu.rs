@@ -195,7 +195,10 @@ pub fn render_demo(relief: &Path, asset: &Path, model: &Path, texture: &Path, ou
         let m = &report["mesh"];
         println!(
             "az {az:>5} el {el:>5}   {:>28}   {:>12.4}   {:>17}   {:>15}",
-            m["psnr_db"].to_string(),
+            // A number to two decimals, or "inf" (identical images) as the report writes it.
+            m["psnr_db"]
+                .as_f64()
+                .map_or_else(|| m["psnr_db"].to_string(), |p| format!("{p:.2}")),
             m["coverage_iou"].as_f64().unwrap_or(0.0),
             report["timings"]["frame_ms"],
             m["timings"]["frame_ms"]

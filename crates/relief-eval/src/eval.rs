@@ -397,6 +397,8 @@ pub fn run_model(
     let method_spec = |view: &View, base: &FrameSpec| {
         let mut s = base.clone();
         s.lod = cfg.lod;
+        // Every timed frame warps: a repeat from the same eye must not reuse the last image.
+        s.reuse_tolerance_px = 0.0;
         if let Some(p) = perturb {
             s.camera = p(view, s.camera);
         }

@@ -26,6 +26,7 @@ pub mod output;
 mod raymarch;
 mod relief_gpu;
 mod renderer;
+mod reuse;
 mod target;
 pub mod viewer;
 
@@ -38,4 +39,5 @@ pub use lod::{pixel_angle, Lod};
 pub use raymarch::{raymarch_texture_bytes, RayMarch};
 pub use relief_warp::Variant;
 pub use renderer::{FrameReport, FrameSpec, FrameTimings, Renderer, Schedule};
+pub use reuse::{corner_pixel_angle, max_eye_move};
 pub use target::{check_size, DepthBuffer, Target, Views, COLOR_FORMAT, DEPTH_FORMAT, GBUFFER_FORMAT};

@@ -16,6 +16,7 @@ use relief_warp::{Variant, WarpedFace, Warper, MAX_SCALE};
 use crate::camera::Bounds;
 use crate::device::Gpu;
 use crate::lod::Lod;
+use crate::reuse::max_eye_move;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
@@ -176,8 +177,12 @@ pub(crate) struct Prepared {
     /// The coarsest and finest levels of detail drawn, `[finest, coarsest]` (`[0, 0]` when
     /// nothing was warped).
     pub lod_range: [u32; 2],
-    /// Bytes of the warped images uploaded (colour + normal-depth per target texel).
+    /// Bytes of the warped images drawn (colour + normal-depth per target texel).
     pub warped_bytes: u64,
+    /// Faces warped this frame (the others drawn were reused).
+    pub faces_warped: usize,
+    /// Per relief, what this set holds since its last warp.
+    pub last: Vec<LastWarp>,
 }
 
 /// Largest warped target for a face of `n` texels along an axis.
@@ -352,11 +357,36 @@ pub(crate) struct WarpSpec {
     pub lod: Lod,
     /// Radians one pixel of the raster drawn into subtends ([`crate::lod::pixel_angle`]).
     pub pixel_angle: f64,
+    /// The same at the raster's corner, the smallest ([`crate::reuse::corner_pixel_angle`]).
+    pub pixel_angle_min: f64,
+    /// Reuse a warped image while no point moves more than this many pixels; 0: never.
+    pub reuse_tolerance_px: f64,
+}
+
+/// What a texture set holds of one relief since its last warp, so that a later frame whose
+/// eye is close enough can draw it again without warping ([`crate::reuse`]).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct LastWarp {
+    valid: bool,
+    /// Object-space eye of the warp.
+    eye: DVec3,
+    variant: Option<Variant>,
+    /// The level of each first-layer face (in `ReliefGpu::faces` order).
+    levels: [u32; 6],
+    /// How far the eye may move from `eye` with the images reused (0: never), for
+    /// `tolerance_px`.
+    radius: f64,
+    tolerance_px: f64,
+    /// Indices into `ReliefGpu::faces` of the faces drawn.
+    drawn: Vec<usize>,
+    lod_range: [u32; 2],
+    warped_bytes: u64,
 }
 
 /// Pre-warp the faces of every relief visible from `spec.eye_world`, each at the level of
 /// detail `spec.lod` picks, with `warpers` (one per relief, holding this set's CPU staging)
-/// and upload them into texture set `set`.
+/// and upload them into texture set `set`; a relief whose set holds images warped for an
+/// eye within the reuse radius (same variant and levels) is drawn from them unchanged.
 pub(crate) fn warp_and_upload(
     queue: &wgpu::Queue,
     reliefs: &[ReliefGpu],
@@ -370,6 +400,8 @@ pub(crate) fn warp_and_upload(
         variant,
         lod,
         pixel_angle,
+        pixel_angle_min,
+        reuse_tolerance_px,
     } = spec;
     out.faces.clear();
     out.warnings.clear();
@@ -377,6 +409,8 @@ pub(crate) fn warp_and_upload(
     out.upload_s = 0.0;
     out.lod_range = [u32::MAX, 0];
     out.warped_bytes = 0;
+    out.faces_warped = 0;
+    out.last.resize_with(reliefs.len(), LastWarp::default);
     let mut inputs = Vec::with_capacity(6);
     let mut layers = Vec::with_capacity(6);
     let mut visible = Vec::with_capacity(6);
@@ -384,20 +418,33 @@ pub(crate) fn warp_and_upload(
     let mut drawn = Vec::with_capacity(12);
     for (ri, (relief, warper)) in reliefs.iter().zip(warpers.iter_mut()).enumerate() {
         let Some(eye) = relief.object_eye(ri, eye_world, &mut out.warnings) else {
+            out.last[ri].valid = false;
             continue;
         };
-        inputs.clear();
-        layers.clear();
         let object = &relief.object;
         let b = &object.relief_box;
-        for fg in relief.faces.iter().filter(|f| f.layer == 0) {
-            // A face and its second layer share the level (the second layer is warped on
-            // the first layer's frame); both have the same number of levels.
-            let k = lod.pick(fg.levels.len() as u32, b.min, b.max(), b.texel_size, eye, pixel_angle);
+        // A face and its second layer share the level (the second layer is warped on the
+        // first layer's frame); both have the same number of levels.
+        let mut levels = [0u32; 6];
+        for (k, fg) in relief.faces.iter().filter(|f| f.layer == 0).enumerate().take(6) {
+            levels[k] = lod.pick(fg.levels.len() as u32, b.min, b.max(), b.texel_size, eye, pixel_angle);
+        }
+        let last = &mut out.last[ri];
+        let same = last.variant == Some(variant) && last.levels == levels && last.tolerance_px == reuse_tolerance_px;
+        if last.valid && reuse_tolerance_px > 0.0 && same && (eye - last.eye).length() <= last.radius {
+            out.faces.extend(last.drawn.iter().map(|&fi| (ri, fi)));
+            out.lod_range = [out.lod_range[0].min(last.lod_range[0]), out.lod_range[1].max(last.lod_range[1])];
+            out.warped_bytes += last.warped_bytes;
+            continue;
+        }
+        inputs.clear();
+        layers.clear();
+        let mut range = [u32::MAX, 0];
+        for (fg, &k) in relief.faces.iter().filter(|f| f.layer == 0).zip(&levels) {
             let (_, tex) = object.level(fg.face, 0, k).expect("levels listed at upload");
             inputs.push((&fg.levels[k as usize], tex));
             layers.push(object.level(fg.face, 1, k).map(|(_, t)| t));
-            out.lod_range = [out.lod_range[0].min(k), out.lod_range[1].max(k)];
+            range = [range[0].min(k), range[1].max(k)];
         }
         visible.clear();
         visible_layers.clear();
@@ -418,6 +465,12 @@ pub(crate) fn warp_and_upload(
             .map(|r| r.ok().filter(|w| !w.is_empty()))
             .collect();
         let t1 = Instant::now();
+        let last = &mut out.last[ri];
+        last.drawn.clear();
+        last.warped_bytes = 0;
+        // Every drawn face's plane bounds the move; a face drawn from an inner plane (the
+        // eye behind its plane) allows none.
+        last.radius = f64::INFINITY;
         for (&fi, w) in drawn.iter().zip(results) {
             let Some(w) = w else { continue };
             let fg = &relief.faces[fi];
@@ -457,11 +510,27 @@ pub(crate) fn warp_and_upload(
                 },
                 size,
             );
-            out.warped_bytes += w.target_width as u64 * w.target_height as u64 * (4 + 16);
+            last.warped_bytes += w.target_width as u64 * w.target_height as u64 * (4 + 16);
+            out.faces_warped += 1;
             let Some(rect) = covered_rect(w) else { continue };
             queue.write_buffer(&fs.uniform, 0, bytemuck::bytes_of(&relief.face_raw(w, rect)));
+            let radius = if w.plane_depth > 0.0 {
+                0.0
+            } else {
+                max_eye_move(&fg.frame, b.min, b.max(), eye, pixel_angle_min, reuse_tolerance_px)
+            };
+            last.radius = last.radius.min(radius);
+            last.drawn.push(fi);
             out.faces.push((ri, fi));
         }
+        last.valid = reuse_tolerance_px > 0.0 && last.radius.is_finite();
+        last.eye = eye;
+        last.tolerance_px = reuse_tolerance_px;
+        last.variant = Some(variant);
+        last.levels = levels;
+        last.lod_range = if range[0] > range[1] { [0, 0] } else { range };
+        out.lod_range = [out.lod_range[0].min(last.lod_range[0]), out.lod_range[1].max(last.lod_range[1])];
+        out.warped_bytes += last.warped_bytes;
         out.warp_s += (t1 - t0).as_secs_f64();
         out.upload_s += t1.elapsed().as_secs_f64();
     }
@@ -479,6 +548,8 @@ pub(crate) fn visible_faces(reliefs: &[ReliefGpu], eye_world: Vec3, out: &mut Pr
     out.upload_s = 0.0;
     out.lod_range = [0, 0];
     out.warped_bytes = 0;
+    out.faces_warped = 0;
+    // The ray-march draws nothing into the texture sets: what they hold stays valid.
     for (ri, relief) in reliefs.iter().enumerate() {
         let Some(eye) = relief.object_eye(ri, eye_world, &mut out.warnings) else {
             continue;

@@ -29,6 +29,7 @@ use crate::lod::{pixel_angle, Lod};
 use crate::mesh_gpu::{MeshGpu, Vertex};
 use crate::raymarch::{MarchObject, MarchParamsRaw, RayMarch};
 use crate::relief_gpu::{visible_faces, warp_and_upload, Prepared, ReliefGpu, WarpSpec};
+use crate::reuse::corner_pixel_angle;
 use crate::target::{Target, Views, DEPTH_FORMAT, GBUFFER_FORMAT};
 
 const LIGHTING_WGSL: &str = include_str!("shaders/lighting.wgsl");
@@ -61,6 +62,11 @@ pub struct FrameSpec {
     pub raymarch: Option<RayMarch>,
     /// How each relief face's level of detail is chosen (default: auto, no bias).
     pub lod: Lod,
+    /// Draw a face's warped image again, without warping, while the eye has moved so
+    /// little since it was warped that no point of the relief moves more than this many
+    /// pixels (the bound of `reuse.rs`, docs/render.md "Warp reuse"), with the same variant
+    /// and levels. 0 warps every frame. Default 0.5.
+    pub reuse_tolerance_px: f64,
     pub draw_reliefs: bool,
     pub draw_meshes: bool,
     /// Linear RGBA clear colour; alpha 0 gives a transparent background.
@@ -80,6 +86,7 @@ impl FrameSpec {
             variant: Variant::TwoPass,
             raymarch: None,
             lod: Lod::default(),
+            reuse_tolerance_px: 0.5,
             draw_reliefs: true,
             draw_meshes: true,
             background: [0.0; 4],
@@ -111,6 +118,8 @@ pub struct FrameReport {
     /// Bytes of the warped images drawn this frame (colour RGBA8 + normal-depth RGBA32F per
     /// target texel): what one texture set must hold for it.
     pub warped_bytes: u64,
+    /// Relief faces warped this frame; the other faces drawn reused their images.
+    pub faces_warped: usize,
     pub mesh_triangles: usize,
     pub warnings: Vec<String>,
 }
@@ -387,7 +396,14 @@ impl Renderer {
             visible_faces(&core.reliefs, spec.camera.eye, prep);
         } else if spec.draw_reliefs {
             let mut ws: Vec<&mut Warper> = warpers.iter_mut().map(|w| &mut w[0]).collect();
-            warp_and_upload(&core.gpu.queue, &core.reliefs, &mut ws, 0, warp_spec(spec, views.height), prep);
+            warp_and_upload(
+                &core.gpu.queue,
+                &core.reliefs,
+                &mut ws,
+                0,
+                warp_spec(spec, views.width, views.height),
+                prep,
+            );
         } else {
             prep.faces.clear();
             prep.warnings.clear();
@@ -405,6 +421,7 @@ impl Renderer {
             faces_drawn: if spec.draw_reliefs { prep.faces.len() } else { 0 },
             lod_range: prep.lod_range,
             warped_bytes: prep.warped_bytes,
+            faces_warped: prep.faces_warped,
             mesh_triangles: if spec.draw_meshes {
                 core.meshes.iter().map(|m| m.triangles).sum()
             } else {
@@ -448,7 +465,14 @@ impl Renderer {
                 visible_faces(&core.reliefs, spec.camera.eye, out);
             } else if spec.draw_reliefs {
                 let mut ws: Vec<&mut Warper> = ws.iter_mut().map(|w| &mut w[set]).collect();
-                warp_and_upload(&core.gpu.queue, &core.reliefs, &mut ws, set, warp_spec(spec, views.height), out);
+                warp_and_upload(
+                    &core.gpu.queue,
+                    &core.reliefs,
+                    &mut ws,
+                    set,
+                    warp_spec(spec, views.width, views.height),
+                    out,
+                );
             } else {
                 *out = Prepared::default();
             }
@@ -483,6 +507,7 @@ impl Renderer {
                 faces_drawn: this.faces.len(),
                 lod_range: this.lod_range,
                 warped_bytes: this.warped_bytes,
+                faces_warped: this.faces_warped,
                 mesh_triangles: if spec.draw_meshes {
                     core.meshes.iter().map(|m| m.triangles).sum()
                 } else {
@@ -497,13 +522,15 @@ impl Renderer {
     }
 }
 
-/// The warp's part of a frame drawn into a raster `height` samples high.
-fn warp_spec(spec: &FrameSpec, height: u32) -> WarpSpec {
+/// The warp's part of a frame drawn into a raster of `width` × `height` samples.
+fn warp_spec(spec: &FrameSpec, width: u32, height: u32) -> WarpSpec {
     WarpSpec {
         eye_world: spec.camera.eye,
         variant: spec.variant,
         lod: spec.lod,
         pixel_angle: pixel_angle(spec.camera.fov_y_deg, height),
+        pixel_angle_min: corner_pixel_angle(spec.camera.fov_y_deg, width, height),
+        reuse_tolerance_px: spec.reuse_tolerance_px,
     }
 }
 
@@ -532,6 +559,12 @@ fn check_spec(spec: &FrameSpec) -> Result<()> {
     }
     if let Some(m) = &spec.raymarch {
         m.check().map_err(RenderError::Invalid)?;
+    }
+    if !(spec.reuse_tolerance_px >= 0.0 && spec.reuse_tolerance_px.is_finite()) {
+        return Err(RenderError::Invalid(format!(
+            "the reuse tolerance {} px is not a finite number ≥ 0",
+            spec.reuse_tolerance_px
+        )));
     }
     if let Lod::Auto { bias } = spec.lod {
         if !bias.is_finite() {

@@ -208,7 +208,7 @@ impl App {
             };
             let t = report.timings;
             s.window.set_title(&format!(
-                "relief view: {what}, {} | {:.1} ms (warp {:.1}, upload {:.1}, draw {:.1}) | V/1-5 variant, R ray-march, M mesh, B both",
+                "relief view: {what}, {} | {:.1} ms (warp {:.1}, upload {:.1}, draw {:.1}) | level {}-{}, {} of {} faces warped | V/1-5 variant, R ray-march, M mesh, B both",
                 if self.raymarch {
                     "raymarch".to_string()
                 } else {
@@ -217,7 +217,11 @@ impl App {
                 self.frame_ms,
                 t.warp_s * 1e3,
                 t.upload_s * 1e3,
-                t.draw_s * 1e3
+                t.draw_s * 1e3,
+                report.lod_range[0],
+                report.lod_range[1],
+                report.faces_warped,
+                report.faces_drawn
             ));
         }
         Ok(())

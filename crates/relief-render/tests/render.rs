@@ -553,3 +553,68 @@ fn distant_objects_are_drawn_from_coarse_levels_that_match_the_base() {
         assert!(c.coverage_iou >= 0.6, "view {i}: {c:?}");
     }
 }
+
+/// Warp reuse: a static eye draws the faces again without warping and gives the same image;
+/// an eye moved within the reuse radius reuses too, and its image stays close to a fresh
+/// warp's; a larger move, another variant, or tolerance 0 warps again.
+#[test]
+fn warped_images_are_reused_while_the_eye_barely_moves() {
+    let gpu = gpu();
+    let mesh = relief_mesh::shapes::bumpy_sphere(96, 48, material(Vec4::new(0.8, 0.5, 0.3, 1.0)));
+    let object = bake_mesh(&mesh, 128);
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(object.clone(), Mat4::IDENTITY).unwrap();
+    let target = Target::new(&gpu, 160, 160, false).unwrap();
+    let mut spec = FrameSpec::new(orbit(&r, 30.0, 20.0));
+    spec.variant = Variant::OnePass;
+    spec.draw_meshes = false;
+    let frame = |r: &mut Renderer, s: &FrameSpec| {
+        let report = r.render(&target, s).unwrap();
+        (target.read_color(&gpu).unwrap(), report)
+    };
+    let (first, a) = frame(&mut r, &spec);
+    assert!(a.faces_warped >= 3 && a.faces_warped == a.faces_drawn, "{a:?}");
+    let (again, b) = frame(&mut r, &spec);
+    assert_eq!((b.faces_warped, b.faces_drawn), (0, a.faces_drawn));
+    assert!(again == first, "a reused frame differs from the one it reuses");
+    // The radius allowed from this eye: the smallest over the drawn faces.
+    let b_ = &object.relief_box;
+    let eye = spec.camera.eye.as_dvec3();
+    let p_min = relief_render::corner_pixel_angle(40.0, 160, 160);
+    let radius = relief_core::Face::ALL
+        .iter()
+        .map(|&f| object.frame(f))
+        .filter(|fr| fr.normal.dot(eye - fr.origin) > 0.0)
+        .map(|fr| relief_render::max_eye_move(&fr, b_.min, b_.max(), eye, p_min, 0.5))
+        .fold(f64::INFINITY, f64::min);
+    assert!(radius > 0.0 && radius.is_finite());
+    let side = spec.camera.eye.cross(Vec3::Y).normalize();
+    let mut near = spec.clone();
+    near.camera.eye += side * (0.9 * radius) as f32;
+    let (reused, c) = frame(&mut r, &near);
+    assert_eq!(c.faces_warped, 0, "a move within the radius warps again");
+    let mut fresh_spec = near.clone();
+    fresh_spec.reuse_tolerance_px = 0.0;
+    let (fresh, d) = frame(&mut r, &fresh_spec);
+    assert_eq!(d.faces_warped, a.faces_drawn, "tolerance 0 must warp");
+    let cmp = compare(&reused, &fresh);
+    eprintln!(
+        "reused against fresh after a move of {radius:.2e}: PSNR {:.1} dB, IoU {:.4}",
+        cmp.psnr_db, cmp.coverage_iou
+    );
+    assert!(cmp.psnr_db >= 48.0 && cmp.coverage_iou >= 0.999, "{cmp:?}");
+    // Warped again at `near` (tolerance 0 recorded nothing to reuse), a move of 2.5 radii
+    // from there warps again.
+    let (_, g) = frame(&mut r, &near);
+    assert_eq!(g.faces_warped, a.faces_drawn);
+    let (_, h) = frame(&mut r, &near);
+    assert_eq!(h.faces_warped, 0);
+    let mut far = near.clone();
+    far.camera.eye += side * (2.5 * radius) as f32;
+    let (_, e) = frame(&mut r, &far);
+    assert!(e.faces_warped > 0, "a move beyond the radius must warp");
+    let mut other = far.clone();
+    other.variant = Variant::TwoPass;
+    let (_, f) = frame(&mut r, &other);
+    assert!(f.faces_warped > 0, "another variant must warp");
+}
