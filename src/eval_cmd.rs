@@ -214,7 +214,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         cfg.reference_supersample.unwrap_or(cfg.supersample),
         cfg.reference_supersample.unwrap_or(cfg.supersample),
         match cfg.lod {
-            relief_render::Lod::Auto { bias } if bias == 0.0 => "auto".to_string(),
+            relief_render::Lod::Auto { bias: 0.0 } => "auto".to_string(),
             relief_render::Lod::Auto { bias } => format!("auto, bias {bias:+}"),
             relief_render::Lod::Level(k) => format!("level {k}"),
         },

@@ -35,12 +35,24 @@ enum Command {
     Render(render_cmd::RenderArgs),
     /// Open an interactive window on a relief asset.
     View(view_cmd::ViewArgs),
-    /// Evaluate accuracy and speed of every method against the mesh (docs/results/).
+    /// Evaluate accuracy and speed of every method against the mesh (into ./relief-eval/).
     Eval(eval_cmd::EvalArgs),
+}
+
+/// Headless commands render offscreen and need no display: keep Mesa's device-selection
+/// layer (an implicit Vulkan layer that connects to a Wayland display to rank GPUs, and
+/// prints "XDG_RUNTIME_DIR is invalid" twice where there is none) out of them, unless the
+/// user set its switch. Called while the process has a single thread.
+fn quiet_headless_vulkan(command: &Command) {
+    let headless = matches!(command, Command::Render(_) | Command::Eval(_));
+    if headless && std::env::var_os("NODEVICE_SELECT").is_none() {
+        std::env::set_var("NODEVICE_SELECT", "1");
+    }
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    quiet_headless_vulkan(&cli.command);
     let result = match cli.command {
         Command::Bake(args) => bake_cmd::run(args),
         Command::Info(args) => info_cmd::run(args),

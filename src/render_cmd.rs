@@ -275,9 +275,11 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
     };
     spec.draw_meshes = false;
     // The first frame compiles the pipelines (the software rasterizer JITs its shaders):
-    // report the second.
-    renderer.render(&target, &spec)?;
-    let relief_report = renderer.render(&target, &spec)?;
+    // report the second, warped afresh (from the same eye it would reuse the first's images).
+    let mut fresh = spec.clone();
+    fresh.reuse_tolerance_px = 0.0;
+    renderer.render(&target, &fresh)?;
+    let relief_report = renderer.render(&target, &fresh)?;
     for w in &relief_report.warnings {
         eprintln!("warning: {w}");
     }

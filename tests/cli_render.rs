@@ -110,3 +110,22 @@ fn lod_levels_are_checked_and_reported() {
     let o = run(&["--lod-bias", "-1.5"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+/// A headless render prints nothing on stderr on success, also where there is no display
+/// session (no XDG_RUNTIME_DIR: Mesa's device-selection layer used to complain twice).
+#[test]
+fn a_headless_render_is_quiet() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let spot = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/spot/spot_triangulated.obj");
+    relief_in(d, &["bake", spot.to_str().unwrap(), "-r", "32", "-o", "spot.relief"]);
+    let o = Command::new(env!("CARGO_BIN_EXE_relief"))
+        .current_dir(d)
+        .env_remove("XDG_RUNTIME_DIR")
+        .env_remove("NODEVICE_SELECT")
+        .args(["render", "spot.relief", "--size", "64x64", "--eye=-2,0.5,1.5", "-o", "out.png"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(String::from_utf8_lossy(&o.stderr), "", "stderr on success");
+}

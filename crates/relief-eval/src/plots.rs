@@ -158,16 +158,9 @@ pub fn speed_error(points: &[SpeedPoint], title: &str, path: &Path) -> Result<()
                     .map(|p| Text::new(p.label.clone(), (p.frame_ms, p.error), ("sans-serif", 12).into_font())),
             )
             .map_err(|e| anyhow!("{e}"))?;
-        chart
-            .configure_series_labels()
-            // The mesh (error 0) pins the y axis at 0 and every relief method lies well above
-            // it: the lower right is the emptiest corner.
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(|e| anyhow!("{e}"))?;
+        // The y axis starts at 0 and every method lies well above it: the lower right is the
+        // emptiest corner.
+        draw_legend(&mut chart, SeriesLabelPosition::LowerRight)?;
         root.present().map_err(|e| anyhow!("{e}"))?;
     }
     save_rgb(buf, w, h, path)
@@ -208,13 +201,7 @@ pub fn lines(series: &[(String, Vec<(f64, f64)>)], title: &str, x_desc: &str, y_
                 .draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))
                 .map_err(|e| anyhow!("{e}"))?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(|e| anyhow!("{e}"))?;
+        draw_legend(&mut chart, SeriesLabelPosition::MiddleRight)?;
         root.present().map_err(|e| anyhow!("{e}"))?;
     }
     save_rgb(buf, w, h, path)
@@ -290,17 +277,26 @@ pub fn crossover(points: &[FamilyPoint], crossovers: &[Crossover], title: &str, 
                     .map_err(|e| anyhow!("{e}"))?;
             }
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(|e| anyhow!("{e}"))?;
+        draw_legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
         root.present().map_err(|e| anyhow!("{e}"))?;
     }
     save_rgb(buf, w, h, path)
+}
+
+/// The legend of every plot: a translucent white box with a black border at `position`.
+fn draw_legend<'a, DB, CT>(chart: &mut ChartContext<'a, DB, CT>, position: SeriesLabelPosition) -> Result<()>
+where
+    DB: DrawingBackend + 'a,
+    CT: CoordTranslate,
+{
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(|e| anyhow!("{e}"))
 }
 
 /// y at `x` on the polyline `pts` (sorted by x), interpolated in log-log.
