@@ -94,6 +94,11 @@ pub fn relief_and_mesh(gpu: &Gpu, renderer: &mut Renderer, target: &Target, spec
     s.draw_reliefs = false;
     renderer.render(target, &s).expect("mesh render");
     let mesh = target.read_color(gpu).expect("readback");
+    // Every caller frames an object: a mesh render that covers (almost) nothing means a
+    // broken renderer or camera, which would otherwise pass every comparison (two empty
+    // images have IoU 1 and no colour error).
+    let covered = mesh.pixels().filter(|p| p[3] > 0).count() as f64 / (mesh.width() * mesh.height()) as f64;
+    assert!(covered > 0.02, "the mesh render covers {:.2} % of the target", covered * 100.0);
     (relief, mesh)
 }
 
