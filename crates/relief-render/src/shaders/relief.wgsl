@@ -3,7 +3,7 @@
 // The quad spans corner + [0,1]·edge_u + [0,1]·edge_v in object space: the part of the
 // placement the warp returned that holds coverage (texel_rect). Each fragment samples the warped colour and normal-depth (bilinear,
 // weighted by coverage; empty texels carry none), and writes the depth of the relief
-// point it shows: X = Ct + (1 + k3·s)(P − Ct), i.e. X_view = (1 + k3·s)·P_view (THEORY.md §4).
+// point it shows: X = Ct + (1 + k3·s)(P − Ct), i.e. X_view = (1 + k3·s)·P_view (docs/prewarp.md §1).
 
 // Extra depth-test push of skin fragments, in units of the oblique bias (face.params.w).
 const SKIN_DEPTH_BIAS: f32 = 8.0;
