@@ -3,11 +3,14 @@
 //! * [`Gpu`]: one device set-up path, headless (offscreen [`Target`] read back to images) or
 //!   for a window surface; on a machine without a GPU it runs on Mesa's lavapipe.
 //! * [`Renderer`]: relief objects (visible faces pre-warped on the CPU by relief-warp,
-//!   uploaded into textures created once, drawn as face quads with per-pixel tangent-space
+//!   uploaded into textures grown to need, drawn as face quads with per-pixel tangent-space
 //!   Blinn–Phong lighting and corrected fragment depth) and meshes (drawn from their
 //!   triangles with the same camera, lights, material and lighting WGSL), in one depth buffer.
 //! * [`RayMarch`]: GPU per-pixel relief mapping instead of the pre-warp (the fragment shader
 //!   ray-marches the baked faces' depth maps, linear then binary search), for comparison.
+//! * [`Lod`]: each face's level of detail per frame (auto: texels about a pixel on screen).
+//! * Warp reuse ([`max_eye_move`]): a face's warped image is drawn again, unwarped, while the
+//!   eye moves less than the bound that keeps every point within a tolerance in pixels.
 //! * [`Schedule`]: sequential, or CPU warp of frame n+1 overlapped with the GPU draw of frame n.
 //! * [`Camera`] (orbit convention in docs/render.md), [`Light`], [`Material`].
 //! * [`metrics`]: PSNR and coverage IoU between renders; [`output`]: PNG and EXR writers.
