@@ -237,10 +237,20 @@ fn missing_texture_is_a_warning_and_the_factor_is_used() {
 
 #[test]
 fn every_command_has_help_and_usage_errors_exit_2() {
-    for cmd in [vec!["--help"], vec!["bake", "--help"], vec!["info", "--help"]] {
+    // Every subcommand's help, with an option of its own in it (so a help that lost its
+    // options, or a subcommand that lost its help, fails).
+    for (cmd, option) in [
+        (vec!["--help"], "eval"),
+        (vec!["bake", "--help"], "--layers"),
+        (vec!["info", "--help"], "--json"),
+        (vec!["render", "--help"], "--lod"),
+        (vec!["view", "--help"], "--mesh"),
+        (vec!["eval", "--help"], "--reference-supersample"),
+    ] {
         let o = relief(&cmd);
         assert!(o.status.success(), "{cmd:?}");
-        assert!(String::from_utf8_lossy(&o.stdout).contains("Usage"), "{cmd:?}");
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(out.contains("Usage") && out.contains(option), "{cmd:?} lacks {option}: {out}");
     }
     let o = relief(&["bake"]);
     assert_eq!(o.status.code(), Some(2));
