@@ -369,7 +369,10 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
             println!(
                 "{}: mesh, PSNR {} dB, coverage IoU {:.4}",
                 mesh_json["output"].as_str().unwrap_or(""),
-                mesh_json["psnr_db"],
+                // Two decimals, or "inf" for identical images, as the JSON report writes it.
+                mesh_json["psnr_db"]
+                    .as_f64()
+                    .map_or_else(|| "inf".to_string(), |p| format!("{p:.2}")),
                 mesh_json["coverage_iou"].as_f64().unwrap_or(0.0)
             );
         }

@@ -129,3 +129,33 @@ fn a_headless_render_is_quiet() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(String::from_utf8_lossy(&o.stderr), "", "stderr on success");
 }
+
+/// The text summary prints figures with sensible precision (PSNR to two decimals).
+#[test]
+fn the_text_summary_rounds_its_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let spot = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/spot/spot_triangulated.obj");
+    relief_in(d, &["bake", spot.to_str().unwrap(), "-r", "32", "-o", "spot.relief"]);
+    let o = relief_in(
+        d,
+        &[
+            "render",
+            "spot.relief",
+            "--size",
+            "64x64",
+            "--mesh",
+            spot.to_str().unwrap(),
+            "-o",
+            "out.png",
+        ],
+    );
+    let text = String::from_utf8_lossy(&o.stdout);
+    let line = text
+        .lines()
+        .find(|l| l.contains("PSNR"))
+        .unwrap_or_else(|| panic!("no PSNR line: {text}"));
+    let psnr = line.split("PSNR ").nth(1).and_then(|r| r.split(' ').next()).unwrap();
+    let decimals = psnr.split('.').nth(1).map_or(0, str::len);
+    assert!(psnr == "inf" || decimals == 2, "{line}");
+}
