@@ -185,6 +185,17 @@ pub(crate) struct Prepared {
     pub last: Vec<LastWarp>,
 }
 
+impl Prepared {
+    /// Draw relief `ri` from what this set holds since its last warp (just made, or
+    /// reused): its faces, their levels and bytes count into the frame.
+    fn draw_last(&mut self, ri: usize) {
+        let last = &self.last[ri];
+        self.faces.extend(last.drawn.iter().map(|&fi| (ri, fi)));
+        self.lod_range = [self.lod_range[0].min(last.lod_range[0]), self.lod_range[1].max(last.lod_range[1])];
+        self.warped_bytes += last.warped_bytes;
+    }
+}
+
 /// Largest warped target for a face of `n` texels along an axis.
 fn max_target(n: u32) -> u32 {
     (MAX_SCALE * n as f64).ceil().max(1.0) as u32
@@ -432,9 +443,7 @@ pub(crate) fn warp_and_upload(
         let last = &mut out.last[ri];
         let same = last.variant == Some(variant) && last.levels == levels && last.tolerance_px == reuse_tolerance_px;
         if last.valid && reuse_tolerance_px > 0.0 && same && (eye - last.eye).length() <= last.radius {
-            out.faces.extend(last.drawn.iter().map(|&fi| (ri, fi)));
-            out.lod_range = [out.lod_range[0].min(last.lod_range[0]), out.lod_range[1].max(last.lod_range[1])];
-            out.warped_bytes += last.warped_bytes;
+            out.draw_last(ri);
             continue;
         }
         inputs.clear();
@@ -521,7 +530,6 @@ pub(crate) fn warp_and_upload(
             };
             last.radius = last.radius.min(radius);
             last.drawn.push(fi);
-            out.faces.push((ri, fi));
         }
         last.valid = reuse_tolerance_px > 0.0 && last.radius.is_finite();
         last.eye = eye;
@@ -529,8 +537,7 @@ pub(crate) fn warp_and_upload(
         last.variant = Some(variant);
         last.levels = levels;
         last.lod_range = if range[0] > range[1] { [0, 0] } else { range };
-        out.lod_range = [out.lod_range[0].min(last.lod_range[0]), out.lod_range[1].max(last.lod_range[1])];
-        out.warped_bytes += last.warped_bytes;
+        out.draw_last(ri);
         out.warp_s += (t1 - t0).as_secs_f64();
         out.upload_s += t1.elapsed().as_secs_f64();
     }
