@@ -181,7 +181,10 @@ fn write_contents(dir: &Path, object: &ReliefObject, options: WriteOptions) -> R
         for (level, tex) in std::iter::once(base).chain(levels).enumerate() {
             let level = level as u32;
             let frame = frame.level(level);
-            check_size(dir, face, tex, &frame)?;
+            if level > 0 {
+                // The base was checked above, before its levels were made from it.
+                check_size(dir, face, tex, &frame)?;
+            }
             write_face(dir, face, layer, level, tex, options)?;
             faces.push(ManifestFace {
                 record: FaceRecord {
