@@ -407,20 +407,26 @@ fn summary(reports: &[FrameReport]) -> serde_json::Value {
     })
 }
 
+/// `spec` with its eye turned by `angle` (radians) about the vertical through its target, at
+/// the same height and distance: one frame of a turntable.
+fn turned(spec: &FrameSpec, angle: f32) -> FrameSpec {
+    let cam = spec.camera;
+    let offset = cam.eye - cam.target;
+    let radius = Vec3::new(offset.x, 0.0, offset.z).length();
+    let a = offset.x.atan2(offset.z) + angle;
+    let mut s = spec.clone();
+    s.camera.eye = cam.target + Vec3::new(radius * a.sin(), offset.y, radius * a.cos());
+    s
+}
+
 /// A slow drift: `n` frames along the turntable, 0.02° apart, rendered with the spec's reuse
 /// tolerance and without reuse; the warps per frame and how far the reused frames are from
 /// the fresh ones (PSNR over the common pixels and coverage IoU, worst frame).
 fn reuse_drift(renderer: &mut Renderer, target: &Target, spec: &FrameSpec, n: usize) -> Result<serde_json::Value> {
-    let cam = spec.camera;
-    let offset = cam.eye - cam.target;
-    let radius = Vec3::new(offset.x, 0.0, offset.z).length();
-    let start = offset.x.atan2(offset.z);
     let path = |tolerance: f64| -> Vec<FrameSpec> {
         (0..n)
             .map(|i| {
-                let a = start + (0.02 * i as f32).to_radians();
-                let mut s = spec.clone();
-                s.camera.eye = cam.target + Vec3::new(radius * a.sin(), offset.y, radius * a.cos());
+                let mut s = turned(spec, (0.02 * i as f32).to_radians());
                 s.reuse_tolerance_px = tolerance;
                 s
             })
@@ -455,19 +461,7 @@ fn reuse_drift(renderer: &mut Renderer, target: &Target, spec: &FrameSpec, n: us
 
 /// Time `n` frames with a static eye and along a turntable, both schedules; plus the mesh.
 fn bench(renderer: &mut Renderer, target: &Target, spec: &FrameSpec, n: usize, with_mesh: bool) -> Result<serde_json::Value> {
-    let cam = spec.camera;
-    let offset = cam.eye - cam.target;
-    let radius = Vec3::new(offset.x, 0.0, offset.z).length();
-    let start = offset.x.atan2(offset.z);
-    let moving: Vec<FrameSpec> = (0..n)
-        .map(|i| {
-            let a = start + std::f32::consts::TAU * i as f32 / n as f32;
-            let mut s = spec.clone();
-            s.camera.eye = cam.target + Vec3::new(radius * a.sin(), offset.y, radius * a.cos());
-            s.lights = if spec.lights.is_empty() { vec![] } else { spec.lights.clone() };
-            s
-        })
-        .collect();
+    let moving: Vec<FrameSpec> = (0..n).map(|i| turned(spec, std::f32::consts::TAU * i as f32 / n as f32)).collect();
     let still: Vec<FrameSpec> = vec![spec.clone(); n];
     // Warm up (pipelines, first-use allocations).
     renderer.render_path(target, &moving[..n.min(3)], Schedule::Sequential, |_, _| {})?;
