@@ -202,9 +202,6 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
         Ok(l) => l,
         Err(e) => return Ok(usage_error(&format!("--lod/--lod-bias: {e}"))),
     };
-    if args.lod != "auto" && args.lod_bias != 0.0 {
-        return Ok(usage_error("--lod-bias applies to --lod auto only"));
-    }
     if !(args.reuse_tolerance >= 0.0 && args.reuse_tolerance.is_finite()) {
         return Ok(usage_error(&format!(
             "--reuse-tolerance {}: expected a finite number of pixels, 0 or more",

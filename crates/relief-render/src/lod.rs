@@ -59,7 +59,8 @@ impl Lod {
         }
     }
 
-    /// Parse `auto` or a level number (the `--lod` argument).
+    /// Parse `auto` or a level number (the `--lod` argument) with its bias (`--lod-bias`,
+    /// which only auto takes).
     pub fn parse(s: &str, bias: f64) -> Result<Lod, String> {
         if s == "auto" {
             if !bias.is_finite() {
@@ -67,9 +68,13 @@ impl Lod {
             }
             return Ok(Lod::Auto { bias });
         }
-        s.parse::<u32>()
-            .map(Lod::Level)
-            .map_err(|_| format!("`{s}` is not a level of detail (expected auto or a level number 0, 1, 2, …)"))
+        let level = s
+            .parse::<u32>()
+            .map_err(|_| format!("`{s}` is not a level of detail (expected auto or a level number 0, 1, 2, …)"))?;
+        if bias != 0.0 {
+            return Err(format!("a bias ({bias}) applies to auto only, not to level {level}"));
+        }
+        Ok(Lod::Level(level))
     }
 }
 
@@ -119,5 +124,6 @@ mod tests {
         assert_eq!(Lod::parse("2", 0.0).unwrap(), Lod::Level(2));
         assert!(Lod::parse("-1", 0.0).unwrap_err().contains("not a level"));
         assert!(Lod::parse("auto", f64::NAN).unwrap_err().contains("finite"));
+        assert!(Lod::parse("1", 1.0).unwrap_err().contains("auto only"));
     }
 }
