@@ -221,8 +221,6 @@ pub struct ViewRecord {
     pub angle_deg: f32,
     pub metrics: Metrics,
     pub timing_ms: TimingMs,
-    /// Coarsest level of detail drawn (0 for the mesh and the ray-march).
-    pub lod: u32,
     /// GPU bytes the view's frame needs for this object: the warped-face textures of the
     /// faces drawn, both sets (pre-warp), the baked faces (ray-march), or the mesh's buffers.
     pub gpu_bytes: u64,
@@ -457,7 +455,6 @@ pub fn run_model(
                     angle_deg: view.angle_deg,
                     metrics: acc.finish(),
                     timing_ms: TimingMs::median_of(&mesh_t),
-                    lod: 0,
                     gpu_bytes: mesh_texture_bytes,
                     accum: acc,
                     timings: mesh_t.clone(),
@@ -489,7 +486,6 @@ pub fn run_model(
                     angle_deg: view.angle_deg,
                     metrics: acc.finish(),
                     timing_ms: TimingMs::median_of(&t),
-                    lod: report.lod_range[1],
                     gpu_bytes,
                     accum: acc,
                     timings: t,
