@@ -76,14 +76,21 @@ fn the_mesh_gets_the_texture_the_asset_was_baked_with() {
     );
 }
 
+/// A temporary directory holding `spot.relief`, spot baked at `resolution` texels; and the
+/// path of spot's OBJ.
+fn baked_spot(resolution: &str) -> (tempfile::TempDir, std::path::PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let spot = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/spot/spot_triangulated.obj");
+    relief_in(dir.path(), &["bake", spot.to_str().unwrap(), "-r", resolution, "-o", "spot.relief"]);
+    (dir, spot)
+}
+
 /// `--lod`: a pinned level the asset has is drawn (and reported); one it lacks fails naming
 /// the asset (exit 1); malformed values are usage errors (exit 2), never a panic.
 #[test]
 fn lod_levels_are_checked_and_reported() {
-    let dir = tempfile::tempdir().unwrap();
+    let (dir, _) = baked_spot("64");
     let d = dir.path();
-    let spot = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/spot/spot_triangulated.obj");
-    relief_in(d, &["bake", spot.to_str().unwrap(), "-r", "64", "-o", "spot.relief"]);
     let run = |extra: &[&str]| {
         let mut args = vec!["render", "spot.relief", "--size", "96x96", "-o", "out.png", "--json"];
         args.extend_from_slice(extra);
@@ -115,10 +122,8 @@ fn lod_levels_are_checked_and_reported() {
 /// session (no XDG_RUNTIME_DIR: Mesa's device-selection layer used to complain twice).
 #[test]
 fn a_headless_render_is_quiet() {
-    let dir = tempfile::tempdir().unwrap();
+    let (dir, _) = baked_spot("32");
     let d = dir.path();
-    let spot = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/spot/spot_triangulated.obj");
-    relief_in(d, &["bake", spot.to_str().unwrap(), "-r", "32", "-o", "spot.relief"]);
     let o = Command::new(env!("CARGO_BIN_EXE_relief"))
         .current_dir(d)
         .env_remove("XDG_RUNTIME_DIR")
@@ -133,10 +138,8 @@ fn a_headless_render_is_quiet() {
 /// The text summary prints figures with sensible precision (PSNR to two decimals).
 #[test]
 fn the_text_summary_rounds_its_figures() {
-    let dir = tempfile::tempdir().unwrap();
+    let (dir, spot) = baked_spot("32");
     let d = dir.path();
-    let spot = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/spot/spot_triangulated.obj");
-    relief_in(d, &["bake", spot.to_str().unwrap(), "-r", "32", "-o", "spot.relief"]);
     let o = relief_in(
         d,
         &[
