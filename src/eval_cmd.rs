@@ -64,6 +64,11 @@ pub struct EvalArgs {
     /// Also run the hard cases (generated shapes, extreme views) at the lowest resolution.
     #[arg(long)]
     hard: bool,
+    /// Also run the development set (generated models with depth complexity: thin parts,
+    /// lattices, nested shells, open sheets, alpha; `relief_mesh::devset`) at the highest
+    /// resolution and the standard views, reported apart (dev_set.csv, contact_dev-*.png).
+    #[arg(long)]
+    dev: bool,
     /// Output directory (created if missing).
     #[arg(long, default_value = "relief-eval")]
     out: PathBuf,
@@ -106,8 +111,8 @@ fn obj_texture(path: &Path) -> Option<PathBuf> {
 const CONTACT_VIEWS: [&str; 3] = ["near +00", "near +++", "grazing +y 86°"];
 
 pub fn run(args: EvalArgs) -> Result<ExitCode> {
-    if args.models.is_empty() && !args.hard && !args.crossover {
-        anyhow::bail!("give at least one model (or --hard, or --crossover)");
+    if args.models.is_empty() && !args.hard && !args.crossover && !args.dev {
+        anyhow::bail!("give at least one model (or --hard, --dev or --crossover)");
     }
     let start = Instant::now();
     let mut cfg = Config::new(args.resolutions.clone(), views::select(args.views), args.size.0, args.size.1);
@@ -150,6 +155,17 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     hard_cfg.supersample = cfg.supersample;
     hard_cfg.reference_supersample = cfg.reference_supersample;
     hard_cfg.lod = cfg.lod;
+    let dev_models: Vec<ModelInput> = if args.dev {
+        relief_mesh::devset::models()
+            .into_iter()
+            .map(|d| ModelInput::generated(d.name, d.mesh))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let mut dev_cfg = cfg.clone();
+    dev_cfg.resolutions = vec![*cfg.resolutions.iter().max().unwrap()];
+    dev_cfg.views = views::select(ViewSet::Standard);
 
     let cross_cfg = CrossoverConfig {
         width: args.size.0,
@@ -158,6 +174,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     };
     let total: u64 = inputs.len() as u64 * renders_per_model(&cfg)
         + hard_models.len() as u64 * renders_per_model(&hard_cfg)
+        + dev_models.len() as u64 * renders_per_model(&dev_cfg)
         + if args.crossover { crossover::renders(&cross_cfg) } else { 0 };
     let bar = ProgressBar::new(total);
     bar.set_style(
@@ -183,6 +200,14 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         if !r.contact.is_empty() {
             contacts.push((input.name.clone(), r.contact));
         }
+    }
+    let mut dev_rows = Vec::new();
+    let mut dev_records = Vec::new();
+    for input in &dev_models {
+        let r = relief_eval::run_model(&gpu, input, &dev_cfg, &mut on_progress, None)?;
+        dev_rows.extend(r.rows);
+        dev_records.extend(r.views);
+        contacts.push((input.name.clone(), r.contact));
     }
     let mut hard_rows = Vec::new();
     for input in &hard_models {
@@ -238,6 +263,17 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     }
     md.push_str("\n## Per model, resolution, method and view class\n\n");
     md.push_str(&report::markdown_rows(&rows));
+    if !dev_rows.is_empty() {
+        md.push_str(&format!(
+            "\n## Development set ({}² faces, standard views), pooled over its {} models\n\n",
+            dev_cfg.resolutions[0],
+            dev_models.len()
+        ));
+        md.push_str(&report::markdown_summary(&report::summarize(&dev_records, |_| true)));
+        md.push_str("\n### Development set, per model and view class\n\n");
+        md.push_str(&report::markdown_rows(&dev_rows));
+        std::fs::write(args.out.join("dev_set.csv"), report::csv(&dev_rows))?;
+    }
     if !hard_rows.is_empty() {
         let sane = hard_rows.iter().all(|r| r.metrics.is_sane());
         md.push_str(&format!(
@@ -359,7 +395,12 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         println!("{}", serde_json::to_string_pretty(&v)?);
         std::fs::write(args.out.join("results.json"), serde_json::to_string_pretty(&v)?)?;
     }
-    let insane = rows.iter().chain(&hard_rows).filter(|r| !r.metrics.is_sane()).count();
+    let insane = rows
+        .iter()
+        .chain(&hard_rows)
+        .chain(&dev_rows)
+        .filter(|r| !r.metrics.is_sane())
+        .count();
     if insane > 0 {
         eprintln!("error: {insane} rows have non-finite figures");
         return Ok(ExitCode::FAILURE);

@@ -378,7 +378,11 @@ impl<'m> Scene<'m> {
                     continue;
                 }
                 let slot = &mut hits[k];
-                if t >= -NODE_SLACK && t <= g.tmax + NODE_SLACK && t < slot.t {
+                if t >= -NODE_SLACK
+                    && t <= g.tmax + NODE_SLACK
+                    && t < slot.t
+                    && self.is_solid(self.bvh.primitive_indices[p] as usize, l1, l2)
+                {
                     *slot = TileHit {
                         t: t.clamp(0.0, g.tmax),
                         triangle: self.bvh.primitive_indices[p],
@@ -432,24 +436,61 @@ impl<'m> Scene<'m> {
             let [a, b, c] = self.bvh_tris[p].map(|v| Vec3A::from(v.as_vec3()));
             RtTriangle::new(a, b, c)
         };
-        if !self.bvh.ray_traverse(ray, &mut hit, |r, id| tri(id).intersect(r)) || !hit.t.is_finite() {
+        // A cut-out point of an alpha-tested material is no hit: the ray goes on.
+        let test = |r: &Ray, id: usize| {
+            let t = tri(id).intersect(r);
+            let index = self.bvh.primitive_indices[id] as usize;
+            if t.is_finite() && self.has_alpha(index) {
+                let b = self.barycentrics(index, origin + dir * t);
+                if !self.is_solid(index, b.x as f64, b.y as f64) {
+                    return f32::INFINITY;
+                }
+            }
+            t
+        };
+        if !self.bvh.ray_traverse(ray, &mut hit, test) || !hit.t.is_finite() {
             return None;
         }
         let index = self.bvh.primitive_indices[hit.primitive_id as usize] as usize;
-        let p = origin + dir * hit.t;
+        Some((hit.t, index, self.barycentrics(index, origin + dir * hit.t)))
+    }
+
+    /// Barycentrics (of v1, v2) of point `p` on original triangle `index`, computed directly
+    /// (obvhs' triangle barycentrics are scaled by the triangle's area).
+    fn barycentrics(&self, index: usize, p: Vec3) -> Vec2 {
         let [p0, p1, p2] = self.mesh.triangles[index].map(|i| self.mesh.positions[i as usize]);
-        // Barycentrics of the hit point, computed directly (obvhs' Triangle barycentrics
-        // are scaled by the triangle area; see CRATES.md).
         let (e1, e2, ep) = (p1 - p0, p2 - p0, p - p0);
         let (d11, d12, d22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
         let (dp1, dp2) = (ep.dot(e1), ep.dot(e2));
         let den = d11 * d22 - d12 * d12;
-        let bary = if den > 0.0 {
+        if den > 0.0 {
             Vec2::new((d22 * dp1 - d12 * dp2) / den, (d11 * dp2 - d12 * dp1) / den)
         } else {
             Vec2::ZERO
-        };
-        Some((hit.t, index, bary))
+        }
+    }
+
+    /// Whether original triangle `tri`'s material tests alpha (mask or blend).
+    fn has_alpha(&self, tri: usize) -> bool {
+        let m = self.mesh;
+        m.materials[m.triangle_materials[tri] as usize].alpha_mode.cutoff().is_some()
+    }
+
+    /// Whether the surface of original triangle `tri` exists at barycentrics (of v1, v2)
+    /// `(l1, l2)`: always for an opaque material, else where its alpha reaches the cutoff
+    /// ([`relief_mesh::AlphaMode`], the rule the mesh renderer applies too).
+    fn is_solid(&self, tri: usize, l1: f64, l2: f64) -> bool {
+        if !self.has_alpha(tri) {
+            return true;
+        }
+        let m = self.mesh;
+        let [i0, i1, i2] = m.triangles[tri].map(|i| i as usize);
+        let (b1, b2) = (l1.clamp(0.0, 1.0) as f32, l2.clamp(0.0, 1.0) as f32);
+        let b0 = 1.0 - b1 - b2;
+        let uv = m.uvs[i0] * b0 + m.uvs[i1] * b1 + m.uvs[i2] * b2;
+        let alpha = m.colors[i0].w * b0 + m.colors[i1].w * b1 + m.colors[i2].w * b2;
+        let mat = &m.materials[m.triangle_materials[tri] as usize];
+        mat.is_solid(mat.base_color(uv), alpha)
     }
 
     /// Shade a hit on original triangle `tri` at barycentrics (of v1, v2) `bary`.

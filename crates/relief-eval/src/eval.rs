@@ -176,6 +176,22 @@ pub struct ModelInput {
     pub source: SourceRecord,
 }
 
+impl ModelInput {
+    /// A generated mesh (hard cases, the development set): source `generated:NAME`.
+    pub fn generated(name: &str, mesh: Mesh) -> ModelInput {
+        let source = SourceRecord {
+            file: format!("generated:{name}"),
+            hash: "blake3:0".into(),
+            triangles: mesh.triangles.len() as u64,
+        };
+        ModelInput {
+            name: name.into(),
+            mesh,
+            source,
+        }
+    }
+}
+
 /// Milliseconds per frame step, medians over the timed frames.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct TimingMs {

@@ -9,7 +9,6 @@
 //! corner view as the control.
 
 use glam::{DVec3, Vec2, Vec3, Vec4};
-use relief_core::SourceRecord;
 use relief_mesh::{shapes, Material, Mesh};
 
 use crate::eval::ModelInput;
@@ -35,16 +34,7 @@ fn cuboid(lo: DVec3, hi: DVec3, color: Vec4) -> Mesh {
 }
 
 fn input(name: &str, mesh: Mesh) -> ModelInput {
-    let source = SourceRecord {
-        file: format!("generated:{name}"),
-        hash: "blake3:0".into(),
-        triangles: mesh.triangles.len() as u64,
-    };
-    ModelInput {
-        name: name.into(),
-        mesh,
-        source,
-    }
+    ModelInput::generated(name, mesh)
 }
 
 /// The hard-case shapes.

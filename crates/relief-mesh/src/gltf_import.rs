@@ -28,7 +28,7 @@ use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::{Mode, Semantic};
 
 use crate::assemble::{MeshBuilder, Part};
-use crate::{ImportReport, Material, Mesh, MeshError, Result, Texture, Wrap};
+use crate::{AlphaMode, ImportReport, Material, Mesh, MeshError, Result, Texture, Wrap};
 
 pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> {
     let malformed = |message: String| MeshError::Malformed {
@@ -293,6 +293,13 @@ impl Importer<'_> {
         let mut converted = Material {
             name,
             base_color_factor: Vec4::from(pbr.base_color_factor()),
+            alpha_mode: match material.alpha_mode() {
+                gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
+                gltf::material::AlphaMode::Mask => AlphaMode::Mask {
+                    cutoff: material.alpha_cutoff().unwrap_or(0.5),
+                },
+                gltf::material::AlphaMode::Blend => AlphaMode::Blend,
+            },
             ..Material::default()
         };
         let mut uv_set = 0;

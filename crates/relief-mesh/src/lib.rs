@@ -18,8 +18,10 @@
 //!   degenerate triangles) and the concatenation into one [`Mesh`].
 //! * `normals`: exact f64 face normals, area-weighted smooth normals, repair.
 //! * `textures`: image files decoded once per path.
+//! * `shapes`, `devset`: generated meshes; the development set built from them.
 
 mod assemble;
+pub mod devset;
 mod error;
 mod gltf_import;
 mod material;
@@ -32,7 +34,7 @@ pub mod shapes;
 mod textures;
 
 pub use error::{MeshError, Result};
-pub use material::{Material, Texture, Wrap};
+pub use material::{AlphaMode, Material, Texture, Wrap};
 pub use mesh::{ImportReport, Mesh};
 pub use relief_core::{linear_to_srgb, srgb_to_linear};
 

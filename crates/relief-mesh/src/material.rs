@@ -25,6 +25,36 @@ pub struct Texture {
     pub source: String,
 }
 
+/// How a material's alpha (factor × texture × vertex colour) decides where its surface is.
+/// The baker and the mesh renderer apply the same rule (docs/format.md, "Alpha"): a surface
+/// point exists where its alpha reaches [`AlphaMode::cutoff`], and is opaque there; below it,
+/// rays and fragments pass through as if the triangle were not there.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum AlphaMode {
+    /// Alpha ignored: every point of the surface exists.
+    #[default]
+    Opaque,
+    /// glTF `MASK`: the surface exists where alpha ≥ the cutoff.
+    Mask { cutoff: f32 },
+    /// glTF `BLEND` (and OBJ `d` < 1): a relief holds one opaque surface per texel and layer,
+    /// so a blended surface is kept where it is at least half opaque, as a mask at 0.5.
+    Blend,
+}
+
+impl AlphaMode {
+    /// Cutoff used for blended materials.
+    pub const BLEND_CUTOFF: f32 = 0.5;
+
+    /// The alpha below which a surface point does not exist; `None` for opaque materials.
+    pub fn cutoff(self) -> Option<f32> {
+        match self {
+            AlphaMode::Opaque => None,
+            AlphaMode::Mask { cutoff } => Some(cutoff),
+            AlphaMode::Blend => Some(Self::BLEND_CUTOFF),
+        }
+    }
+}
+
 /// A material: base colour factor (linear) times an optional texture (sRGB-decoded).
 #[derive(Clone, Debug)]
 pub struct Material {
@@ -34,6 +64,7 @@ pub struct Material {
     pub base_color_texture: Option<Arc<Texture>>,
     pub wrap_s: Wrap,
     pub wrap_t: Wrap,
+    pub alpha_mode: AlphaMode,
 }
 
 impl Default for Material {
@@ -44,6 +75,7 @@ impl Default for Material {
             base_color_texture: None,
             wrap_s: Wrap::Repeat,
             wrap_t: Wrap::Repeat,
+            alpha_mode: AlphaMode::Opaque,
         }
     }
 }
@@ -56,6 +88,12 @@ impl Material {
             Some(t) => self.base_color_factor * t.sample_bilinear(uv, self.wrap_s, self.wrap_t),
             None => self.base_color_factor,
         }
+    }
+
+    /// Whether the surface exists at a point with base colour `base` (from
+    /// [`base_color`](Self::base_color)) and vertex-colour alpha `vertex_alpha`.
+    pub fn is_solid(&self, base: Vec4, vertex_alpha: f32) -> bool {
+        self.alpha_mode.cutoff().is_none_or(|c| base.w * vertex_alpha >= c)
     }
 }
 

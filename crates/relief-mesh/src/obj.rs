@@ -23,7 +23,7 @@ use glam::{Vec2, Vec3, Vec4};
 use crate::assemble::{MeshBuilder, Part};
 use crate::mtl::{self, Materials};
 use crate::textures::TextureCache;
-use crate::{obj_scan, ImportReport, Material, Mesh, MeshError, Result, Wrap};
+use crate::{obj_scan, AlphaMode, ImportReport, Material, Mesh, MeshError, Result, Wrap};
 
 /// A material library that tobj merged, in order: its materials follow the previous
 /// libraries' materials in tobj's list.
@@ -251,10 +251,14 @@ fn library_of(libraries: &[Library], index: usize) -> &Path {
 }
 
 fn convert_material(m: &tobj::Material, library: &Path, textures: &mut TextureCache, warnings: &mut Vec<String>) -> Material {
-    let base_color_factor = m.diffuse.map_or(Vec4::ONE, |[r, g, b]| Vec4::new(r, g, b, 1.0));
+    // `d` (dissolve) is the opacity; below 1 the material blends (the texture's alpha then
+    // multiplies it, as glTF's factor does).
+    let opacity = m.dissolve.filter(|d| d.is_finite()).map_or(1.0, |d| d.clamp(0.0, 1.0));
+    let base_color_factor = m.diffuse.map_or(Vec4::ONE, |[r, g, b]| Vec4::new(r, g, b, 1.0)).with_w(opacity);
     let mut material = Material {
         name: m.name.clone(),
         base_color_factor,
+        alpha_mode: if opacity < 1.0 { AlphaMode::Blend } else { AlphaMode::Opaque },
         ..Material::default()
     };
     let Some(statement) = &m.diffuse_texture else { return material };

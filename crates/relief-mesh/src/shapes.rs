@@ -1,5 +1,8 @@
-//! Analytic meshes for tests, benchmarks and the evaluation's hard cases: parametric
-//! surfaces (sphere, torus), flat-shaded boxes. Counter-clockwise seen from outside.
+//! Analytic meshes for tests, benchmarks and the evaluation's hard cases and development
+//! set: parametric surfaces (sphere, ellipsoid, torus, a tube along a curve, a disc, an open
+//! sheet), flat-shaded boxes, and [`unweld`] (one vertex per triangle corner, as a
+//! non-indexed file has). Closed shapes are counter-clockwise seen from outside. The
+//! development set's models, built from these, are in [`crate::devset`].
 
 use std::f64::consts::PI;
 
@@ -87,6 +90,97 @@ pub fn torus(big_r: f64, r: f64, nu: usize, nv: usize, material: Material) -> Me
         let n = ring * theta.cos() + DVec3::Y * theta.sin();
         (ring * big_r + n * r, n)
     })
+}
+
+/// An axis-aligned ellipsoid with semi-axes `radii`, normals from its implicit gradient.
+pub fn ellipsoid(centre: DVec3, radii: DVec3, nu: usize, nv: usize, material: Material) -> Mesh {
+    parametric(nu, nv, material, |s, t| {
+        let (phi, theta) = (2.0 * PI * s, PI * t);
+        let d = DVec3::new(theta.sin() * phi.cos(), theta.cos(), -theta.sin() * phi.sin());
+        ((centre + d * radii), (d / radii).normalize())
+    })
+}
+
+/// A unit vector perpendicular to `t` (unit): the reference frame of a tube's cross-section.
+fn perpendicular(t: DVec3) -> DVec3 {
+    let reference = if t.y.abs() < 0.9 { DVec3::Y } else { DVec3::X };
+    (reference - t * reference.dot(t)).normalize()
+}
+
+/// A flat disc of radius `r` facing `normal` (one-sided: counter-clockwise seen from `normal`).
+pub fn disc(centre: DVec3, normal: DVec3, r: f64, segments: usize, material: Material) -> Mesh {
+    let n = normal.normalize();
+    let u = perpendicular(n);
+    let v = n.cross(u);
+    parametric(segments, 1, material, |s, t| {
+        let phi = 2.0 * PI * s;
+        (centre + (u * phi.cos() + v * phi.sin()) * (r * t), n)
+    })
+}
+
+/// A closed tube of radius `r` along the curve `path(t)`, t ∈ [0, 1]: `nu` segments around,
+/// `nv` along, capped with discs at both ends. The cross-section's frame is carried along the
+/// curve by projection (no twist for curves that turn less than 90° per segment).
+pub fn tube(path: impl Fn(f64) -> DVec3, r: f64, nu: usize, nv: usize, material: Material) -> Mesh {
+    let h = 1e-4;
+    let tangent = |t: f64| (path((t + h).min(1.0)) - path((t - h).max(0.0))).normalize();
+    // Frames at the samples along the curve, each projected from the previous one.
+    let mut frames = Vec::with_capacity(nv + 1);
+    let mut normal = perpendicular(tangent(0.0));
+    for j in 0..=nv {
+        let t = tangent(j as f64 / nv as f64);
+        normal = (normal - t * normal.dot(t)).try_normalize().unwrap_or_else(|| perpendicular(t));
+        frames.push((normal, t.cross(normal)));
+    }
+    let mut mesh = parametric(nu, nv, material.clone(), |s, t| {
+        let j = ((t * nv as f64).round() as usize).min(nv);
+        let (n, b) = frames[j];
+        let phi = 2.0 * PI * s;
+        let radial = n * phi.cos() + b * phi.sin();
+        (path(t) + radial * r, radial)
+    });
+    mesh.append(disc(path(0.0), -tangent(0.0), r, nu, material.clone()));
+    mesh.append(disc(path(1.0), tangent(1.0), r, nu, material));
+    mesh
+}
+
+/// A capped cylinder of radius `r` from `a` to `b`.
+pub fn cylinder(a: DVec3, b: DVec3, r: f64, segments: usize, material: Material) -> Mesh {
+    tube(|t| a.lerp(b, t), r, segments, 1, material)
+}
+
+/// An open sheet (zero thickness, one normal per point, as an exported cloth or leaf has):
+/// `f` gives the position of (s, t) ∈ [0, 1]², normals from its partial derivatives.
+pub fn sheet(nu: usize, nv: usize, material: Material, f: impl Fn(f64, f64) -> DVec3) -> Mesh {
+    parametric(nu, nv, material, |s, t| {
+        let h = 1e-5;
+        let ds = f(s + h, t) - f(s - h, t);
+        let dt = f(s, t + h) - f(s, t - h);
+        (f(s, t), ds.cross(dt).try_normalize().unwrap_or(DVec3::Y))
+    })
+}
+
+/// The same triangles with one vertex per triangle corner and no normals of their own (each
+/// corner gets its triangle's face normal): what a non-indexed, flat-shaded file becomes.
+pub fn unweld(mesh: &Mesh) -> Mesh {
+    let mut out = Mesh {
+        materials: mesh.materials.clone(),
+        triangle_materials: mesh.triangle_materials.clone(),
+        ..Default::default()
+    };
+    for t in &mesh.triangles {
+        let [p0, p1, p2] = t.map(|i| mesh.positions[i as usize]);
+        let n = (p1 - p0).cross(p2 - p0).normalize_or_zero();
+        let base = out.positions.len() as u32;
+        for &i in t {
+            out.positions.push(mesh.positions[i as usize]);
+            out.normals.push(n);
+            out.uvs.push(mesh.uvs[i as usize]);
+            out.colors.push(mesh.colors[i as usize]);
+        }
+        out.triangles.push([base, base + 1, base + 2]);
+    }
+    out
 }
 
 /// An axis-aligned box as 12 flat-shaded triangles.

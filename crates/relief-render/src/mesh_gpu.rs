@@ -171,9 +171,11 @@ impl MeshGpu {
                     ..Default::default()
                 });
                 let factor: [f32; 4] = mat.base_color_factor.into();
+                let cutoff = mat.alpha_mode.cutoff().unwrap_or(-1.0);
+                let uniform: [f32; 8] = [factor[0], factor[1], factor[2], factor[3], cutoff, 0.0, 0.0, 0.0];
                 let mb = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                     label: Some("material"),
-                    contents: bytemuck::bytes_of(&factor),
+                    contents: bytemuck::bytes_of(&uniform),
                     usage: wgpu::BufferUsages::UNIFORM,
                 });
                 let view = texture.create_view(&Default::default());

@@ -8,6 +8,9 @@ struct Object {
 
 struct MaterialU {
     base_color: vec4<f32>,
+    // x: the alpha cutoff of a mask or blend material (AlphaMode::cutoff), negative when
+    // the material is opaque.
+    alpha: vec4<f32>,
 };
 
 @group(1) @binding(0) var<uniform> object: Object;
@@ -51,10 +54,22 @@ struct FOut {
 };
 
 @fragment
-fn fs(in: VOut) -> FOut {
-    let albedo = (material.base_color * textureSample(base_tex, base_sampler, in.uv) * in.color).rgb;
-    let n = safe_normalize(in.normal, vec3<f32>(0.0, 0.0, 1.0));
+fn fs(in: VOut, @builtin(front_facing) front: bool) -> FOut {
+    let base = material.base_color * textureSample(base_tex, base_sampler, in.uv) * in.color;
+    // The baker's alpha rule: below the cutoff the surface is not there.
+    if material.alpha.x >= 0.0 && base.a < material.alpha.x {
+        discard;
+    }
+    let albedo = base.rgb;
+    var n = safe_normalize(in.normal, vec3<f32>(0.0, 0.0, 1.0));
     let v = safe_normalize(globals.eye.xyz - in.world, n);
+    // Open meshes seen from behind: a back face whose normal faces away is lit from the
+    // side the eye sees, as the baker turns such a normal toward the ray that saw it. (A
+    // front face keeps its normal, even turned away at a silhouette; so does a mesh wound
+    // inward throughout, whose normals face the eye.)
+    if !front && dot(n, v) < 0.0 {
+        n = -n;
+    }
     var l: array<vec3<f32>, 4>;
     for (var i = 0u; i < 4u; i = i + 1u) {
         let p = globals.lights[i].position;
