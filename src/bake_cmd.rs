@@ -33,10 +33,12 @@ pub struct BakeArgs {
     /// Faces to bake, comma-separated: +x,-x,+y,-y,+z,-z (default all six).
     #[arg(long, value_delimiter = ',', value_parser = parse_face)]
     faces: Option<Vec<Face>>,
-    /// Depth layers per face: 2 also bakes, under each face, the next surface its rays enter
-    /// behind the first (kept only for faces where there is one); 1 bakes the first only.
-    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=2))]
-    layers: u32,
+    /// Depth layers per face: the first surface each texel's ray meets, and behind it the
+    /// next surfaces it enters (kept only for faces where there are any). auto: up to 4,
+    /// stopping at a layer that would cover under 0.1 % of its face; N (1 to 8): every
+    /// layer found, up to N; 1 bakes the first only.
+    #[arg(long, default_value = "auto", value_parser = relief_bake::parse_layers)]
+    layers: (u32, f64),
     /// Base-colour texture for a model whose files name none (such as an OBJ without .mtl).
     #[arg(long)]
     texture: Option<PathBuf>,
@@ -170,7 +172,8 @@ fn bake_one(args: &BakeArgs, model: &Path, output: &Path, result: &mut ModelResu
         samples: args.samples,
         faces: args.faces.clone().unwrap_or_else(|| Face::ALL.to_vec()),
         memory_cap: args.max_memory_mib.saturating_mul(1 << 20),
-        layers: args.layers,
+        layers: args.layers.0,
+        layer_min_fraction: args.layers.1,
         ..BakeOptions::default()
     };
     let import_started = Instant::now();
@@ -237,6 +240,7 @@ fn up_to_date(output: &Path, hash: &str, options: &BakeOptions, texture: Option<
         && existing.bake.samples == options.samples
         && existing.bake.faces == faces
         && existing.bake.layers == options.layers
+        && existing.bake.layer_min_fraction == options.layer_min_fraction
         && existing.bake.texture.as_deref() == texture
         && existing.bake.tool == format!("relief {}", env!("CARGO_PKG_VERSION"))
 }
@@ -264,10 +268,12 @@ fn print_summary(model: &Path, output: &Path, import: &ImportReport, r: &BakeRep
         result.write_seconds.unwrap_or_default() * 1e3
     );
     for f in &r.faces {
-        let layer = f
+        let layer: String = f
             .layer_coverage
-            .map(|c| format!(", layer 1 {:5.1}%", c * 100.0))
-            .unwrap_or_default();
+            .iter()
+            .enumerate()
+            .map(|(k, c)| format!(", layer {} {:5.1}%", k + 1, c * 100.0))
+            .collect();
         println!(
             "  face {:>2}: {:>4}x{:<4} coverage {:5.1}%{layer}",
             f.face.name(),

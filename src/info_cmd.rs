@@ -37,7 +37,11 @@ pub fn run(args: InfoArgs) -> Result<ExitCode> {
         })
     };
     let faces: Vec<_> = object.faces.iter().map(|(f, t)| summarise(0, f, t)).collect();
-    let layers: Vec<_> = object.layers.iter().map(|(f, t)| summarise(1, f, t)).collect();
+    let layers: Vec<_> = object
+        .bases()
+        .filter(|&(_, l, _)| l > 0)
+        .map(|(f, l, t)| summarise(l, &f, t))
+        .collect();
     let summary = serde_json::json!({
         "asset": args.asset,
         "source": object.source,
@@ -70,7 +74,10 @@ pub fn run(args: InfoArgs) -> Result<ExitCode> {
     for f in faces.iter().chain(&layers) {
         println!(
             "  {} {:>2}  {:>4}x{:<4} coverage {:5.1}%  depth {}  {} levels",
-            if f["layer"].as_u64() == Some(1) { "layer 1" } else { "face" },
+            match f["layer"].as_u64() {
+                Some(l) if l > 0 => format!("layer {l}"),
+                _ => "face".into(),
+            },
             f["face"].as_str().unwrap_or(""),
             f["width"],
             f["height"],

@@ -59,11 +59,16 @@ fn bakes_a_textured_obj_then_info_reads_it() {
     let info = json(&info);
     assert_eq!(info["source"]["triangles"], 5856);
     assert_eq!(info["faces"].as_array().unwrap().len(), 6);
-    // Spot's legs and ears hide surface from every face: each face has a second layer.
-    assert_eq!(info["bake"]["layers"], 2);
+    // Spot's legs and ears hide surface from every face: each face has a second layer (auto
+    // keeps up to 4, each over 0.1 % of its face, nearest first).
+    assert_eq!(info["bake"]["layers"], 4);
+    assert_eq!(info["bake"]["layer_min_fraction"], 0.001);
     let layers = info["layers"].as_array().unwrap();
-    assert_eq!(layers.len(), 6);
-    assert!(layers.iter().all(|l| l["layer"] == 1 && l["coverage"].as_f64().unwrap() > 0.0));
+    let second: Vec<_> = layers.iter().filter(|l| l["layer"] == 1).collect();
+    assert_eq!(second.len(), 6);
+    assert!(layers
+        .iter()
+        .all(|l| (1..=3).contains(&l["layer"].as_u64().unwrap()) && l["coverage"].as_f64().unwrap() > 0.0));
     assert!(Path::new(&out).join("px.layer1.color.png").is_file());
     // Levels of detail for every face and layer, halving until the longer side is at most 8
     // (the 64-texel sides: 64, 32, 16, 8).

@@ -148,14 +148,14 @@ fn demo(root: &Path) -> Result<()> {
 
 /// Six rows, one per face: colour over a checkerboard (so coverage shows) and the normal
 /// map (tangent normal mapped from [−1, 1] to [0, 255]) shaded by depth; then the same two
-/// for the face's second layer, where it has one.
+/// for each layer behind the first the face has.
 fn contact_sheet(asset: &Path, out: &Path) -> Result<()> {
     let object = relief_core::read_asset(asset)?;
     let pad = 8u32;
     let cell_w = object.faces.values().map(|t| t.width).max().unwrap_or(1);
     let cell_h = object.faces.values().map(|t| t.height).max().unwrap_or(1);
     let rows = object.faces.len() as u32;
-    let cols = if object.layers.is_empty() { 2 } else { 4 };
+    let cols = 2 * object.faces.keys().map(|&f| object.layer_count(f)).max().unwrap_or(1);
     let (w, h) = (cols * cell_w + (cols + 1) * pad, rows * (cell_h + pad) + pad);
     let mut img = image::RgbaImage::from_pixel(w, h, image::Rgba([40, 40, 40, 255]));
     let mut cell = |col: u32, y0: u32, tex: &relief_core::ReliefTexture| {
@@ -183,8 +183,8 @@ fn contact_sheet(asset: &Path, out: &Path) -> Result<()> {
     for (row, (face, tex)) in object.faces.iter().enumerate() {
         let y0 = pad + row as u32 * (cell_h + pad);
         cell(0, y0, tex);
-        if let Some(layer) = object.layers.get(face) {
-            cell(2, y0, layer);
+        for (k, layer) in object.layers.get(face).into_iter().flatten().enumerate() {
+            cell(2 * (k as u32 + 1), y0, layer);
         }
     }
     img.save(out).with_context(|| format!("writing {}", out.display()))?;

@@ -6,7 +6,7 @@ use rayon::prelude::*;
 use relief_core::{FaceFrame, ReliefTexture, CLUSTER_GAP_TEXELS};
 use relief_mesh::linear_to_srgb;
 
-use crate::scene::{Hit, LayerWalk, RayGrid, Scene, TileHit, TileScratch, LAYER_CROSSINGS};
+use crate::scene::{Hit, LayerWalk, RayGrid, Scene, TileHit, TileScratch, LAYER_CROSSINGS, MAX_LAYERS};
 
 /// Texels per side of a traversal tile. 8×8 texels of 2×2 samples is 256 rays sharing one
 /// BVH walk; larger tiles visit more nodes that only some rays need.
@@ -146,27 +146,57 @@ fn resolve(hits: &mut [Hit], k: usize, gap: f32, extent: f64, (tx, ty, tz): (Vec
     ))
 }
 
-/// A seam texel of the second layer (empty there, covered in the first) copies the first
-/// layer when its depth lies within this many texels of a 4-neighbour's second-layer depth:
-/// the surface seen directly beside an occluder and the same surface seen behind it then
-/// join into one continuous sheet in the second layer, with no crack along the occluder's
-/// outline.
+/// A seam texel of a layer behind (empty there, covered in the layer in front) copies the
+/// layer in front when its depth lies within this many texels of a 4-neighbour's depth in
+/// the layer behind: the surface seen directly beside an occluder and the same surface seen
+/// behind it then join into one continuous sheet in the layer behind, with no crack along
+/// the occluder's outline.
 const SEAM_TEXELS: f32 = 4.0;
 
-/// Per-ray state of the second-layer walk: the rule's, and the hit it found.
+/// One layer's colour and normal-depth rows of a band.
+type BandRows<'a> = (&'a mut [[u8; 4]], &'a mut [[f32; 4]]);
+
+/// Per-ray state of the layer walk: the rule's, the layers found and the hits left to walk.
 #[derive(Clone, Copy)]
 struct Walk {
     rule: LayerWalk,
-    found: TileHit,
+    found: [TileHit; MAX_LAYERS - 1],
+    count: usize,
+    budget: usize,
 }
 
-/// The second layer of a face under the texels `first` covers, on the same K×K
-/// sub-samples, resolved like the first; `None` where no ray finds one. A ray's second
-/// layer is the hit [`LayerWalk`] picks, with a gap of `CLUSTER_GAP_TEXELS`, within
-/// [`LAYER_CROSSINGS`] hits. The tiles are traced again from each ray's last hit until every
-/// ray has its layer or no hit is left ([`Scene::trace_tile_beyond`];
-/// [`Scene::trace_behind`] is the single-ray reference).
-pub fn bake_layer(scene: &Scene, frame: &FaceFrame, samples: u32, first: &ReliefTexture) -> Option<ReliefTexture> {
+impl Walk {
+    const IDLE: Walk = Walk {
+        rule: LayerWalk::NEW,
+        found: [TileHit::NONE; MAX_LAYERS - 1],
+        count: 0,
+        budget: 0,
+    };
+}
+
+/// The layers behind the first of a face (layer 1, 2, … up to `max_behind` of them) under the
+/// texels `first` covers, on the same K×K sub-samples, each resolved like the first; the list
+/// ends at the last layer any ray finds. A ray's layers are the hits [`LayerWalk`] picks, with
+/// a gap of `CLUSTER_GAP_TEXELS`, within [`LAYER_CROSSINGS`] hits per layer. Every layer
+/// comes from one walk: the tiles are traced again from each ray's last hit until every ray
+/// has its layers or no hit is left ([`Scene::trace_tile_beyond`]; [`Scene::trace_layers`] is
+/// the single-ray reference). The scene should know its open surfaces
+/// ([`Scene::with_open_surfaces`]), or a sheet seen through another sheet is lost. Seams
+/// along occluders are then filled from the layer in front ([`SEAM_TEXELS`]).
+pub fn bake_layers(scene: &Scene, frame: &FaceFrame, samples: u32, first: &ReliefTexture, max_behind: usize) -> Vec<ReliefTexture> {
+    let mut layers = walk_layers(scene, frame, samples, first, max_behind);
+    let Cast { w, h, texel, extent, .. } = Cast::new(frame, samples);
+    let close = SEAM_TEXELS * texel / extent as f32;
+    for l in 0..layers.len() {
+        let (front, rest) = layers.split_at_mut(l);
+        let front = front.last().unwrap_or(first);
+        fill_seams(&mut rest[0], front, w, h, close);
+    }
+    layers
+}
+
+/// The layers of [`bake_layers`] as the rays find them, before seams are filled.
+fn walk_layers(scene: &Scene, frame: &FaceFrame, samples: u32, first: &ReliefTexture, max_behind: usize) -> Vec<ReliefTexture> {
     let Cast {
         w,
         h,
@@ -178,14 +208,28 @@ pub fn bake_layer(scene: &Scene, frame: &FaceFrame, samples: u32, first: &Relief
         gap,
         basis,
     } = Cast::new(frame, samples);
-    let mut tex = ReliefTexture::empty(frame.width, frame.height);
+    let max_behind = max_behind.min(MAX_LAYERS - 1);
+    if max_behind == 0 {
+        return Vec::new();
+    }
+    let mut layers: Vec<ReliefTexture> = (0..max_behind).map(|_| ReliefTexture::empty(frame.width, frame.height)).collect();
     // Past a hit (and a neighbour sharing its edge at the same distance).
     let step = texel as f64 * 1e-4;
     let n = TILE * TILE * k * k;
-    let found: usize = tex
-        .color
-        .par_chunks_mut(w * TILE)
-        .zip(tex.normal_depth.par_chunks_mut(w * TILE))
+    // Bands of TILE rows, each written by one task: per layer, its colour and normal rows.
+    let mut bands: Vec<Vec<BandRows>> = (0..h.div_ceil(TILE)).map(|_| Vec::with_capacity(max_behind)).collect();
+    for layer in layers.iter_mut() {
+        for (band, (c, nd)) in layer
+            .color
+            .chunks_mut(w * TILE)
+            .zip(layer.normal_depth.chunks_mut(w * TILE))
+            .enumerate()
+        {
+            bands[band].push((c, nd));
+        }
+    }
+    let found: Vec<usize> = bands
+        .par_iter_mut()
         .enumerate()
         .map_init(
             || {
@@ -193,20 +237,14 @@ pub fn bake_layer(scene: &Scene, frame: &FaceFrame, samples: u32, first: &Relief
                     TileScratch::default(),
                     vec![TileHit::NONE; n],
                     vec![0.0f64; n],
-                    vec![
-                        Walk {
-                            rule: LayerWalk::default(),
-                            found: TileHit::NONE,
-                        };
-                        n
-                    ],
+                    vec![Walk::IDLE; n],
                     Vec::with_capacity(k * k),
                 )
             },
-            |(scratch, hits, tmin, walks, texel_hits), (band, (cband, ndband))| {
+            |(scratch, hits, tmin, walks, texel_hits), (band, out)| {
                 let y0 = band * TILE;
                 let th = TILE.min(h - y0);
-                let mut count = 0;
+                let mut count = vec![0usize; max_behind];
                 for x0 in (0..w).step_by(TILE) {
                     let tw = TILE.min(w - x0);
                     if !(0..th).any(|ty| (0..tw).any(|tx| first.color[(y0 + ty) * w + x0 + tx][3] > 0)) {
@@ -218,24 +256,19 @@ pub fn bake_layer(scene: &Scene, frame: &FaceFrame, samples: u32, first: &Relief
                     let mut active = 0;
                     for r in 0..ni * nj {
                         let hit = hits[r];
-                        walks[r] = Walk {
-                            rule: LayerWalk::default(),
-                            found: TileHit::NONE,
-                        };
+                        walks[r] = Walk::IDLE;
                         tmin[r] = f64::INFINITY;
                         if hit.is_hit() {
-                            // A first hit is never the layer.
+                            // A first hit is never a layer behind.
                             walks[r]
                                 .rule
-                                .is_layer(hit.t, scene.faces_ray(hit.triangle as usize, dir), gap as f64);
+                                .is_layer(hit.t, scene.crossing(hit.triangle as usize, dir), gap as f64);
+                            walks[r].budget = LAYER_CROSSINGS * max_behind - 1;
                             tmin[r] = hit.t + step;
                             active += 1;
                         }
                     }
-                    for _ in 1..LAYER_CROSSINGS {
-                        if active == 0 {
-                            break;
-                        }
+                    while active > 0 {
                         scene.trace_tile_beyond(&grid, tile, Some(&tmin[..ni * nj]), hits, scratch);
                         active = 0;
                         for r in 0..ni * nj {
@@ -243,36 +276,43 @@ pub fn bake_layer(scene: &Scene, frame: &FaceFrame, samples: u32, first: &Relief
                                 continue;
                             }
                             let hit = hits[r];
-                            if !hit.is_hit() {
+                            let walk = &mut walks[r];
+                            if !hit.is_hit() || walk.budget == 0 {
                                 tmin[r] = f64::INFINITY;
                                 continue;
                             }
-                            let walk = &mut walks[r];
-                            if walk.rule.is_layer(hit.t, scene.faces_ray(hit.triangle as usize, dir), gap as f64) {
-                                walk.found = hit;
-                                tmin[r] = f64::INFINITY;
-                                continue;
+                            walk.budget -= 1;
+                            if walk.rule.is_layer(hit.t, scene.crossing(hit.triangle as usize, dir), gap as f64) {
+                                walk.found[walk.count] = hit;
+                                walk.count += 1;
+                                if walk.count == max_behind {
+                                    tmin[r] = f64::INFINITY;
+                                    continue;
+                                }
                             }
                             tmin[r] = hit.t + step;
                             active += 1;
                         }
                     }
-                    for ty_ in 0..th {
-                        for tx_ in 0..tw {
-                            texel_hits.clear();
-                            for j in 0..k {
-                                for i in 0..k {
-                                    let f = walks[(ty_ * k + j) * ni + tx_ * k + i].found;
-                                    if f.is_hit() {
-                                        texel_hits.push(scene.shade(f.triangle as usize, f.bary, dir, f.t as f32));
+                    for (l, (cband, ndband)) in out.iter_mut().enumerate() {
+                        for ty_ in 0..th {
+                            for tx_ in 0..tw {
+                                texel_hits.clear();
+                                for j in 0..k {
+                                    for i in 0..k {
+                                        let walk = &walks[(ty_ * k + j) * ni + tx_ * k + i];
+                                        if l < walk.count {
+                                            let f = walk.found[l];
+                                            texel_hits.push(scene.shade(f.triangle as usize, f.bary, dir, f.t as f32));
+                                        }
                                     }
                                 }
-                            }
-                            if let Some((color, nd)) = resolve(texel_hits, k, gap, extent, basis) {
-                                let idx = ty_ * w + x0 + tx_;
-                                cband[idx] = color;
-                                ndband[idx] = nd;
-                                count += 1;
+                                if let Some((color, nd)) = resolve(texel_hits, k, gap, extent, basis) {
+                                    let idx = ty_ * w + x0 + tx_;
+                                    cband[idx] = color;
+                                    ndband[idx] = nd;
+                                    count[l] += 1;
+                                }
                             }
                         }
                     }
@@ -280,19 +320,24 @@ pub fn bake_layer(scene: &Scene, frame: &FaceFrame, samples: u32, first: &Relief
                 count
             },
         )
-        .sum();
-    if found == 0 {
-        return None;
-    }
+        .reduce(|| vec![0; max_behind], |a, b| a.iter().zip(&b).map(|(x, y)| x + y).collect());
+    drop(bands);
+    let kept = found.iter().rposition(|&c| c > 0).map_or(0, |l| l + 1);
+    layers.truncate(kept);
+    layers
+}
+
+/// A seam texel of a layer (empty there, covered in the layer in front) copies the layer in
+/// front when its depth lies within `close` of a 4-neighbour's depth in this layer.
+fn fill_seams(tex: &mut ReliefTexture, front: &ReliefTexture, w: usize, h: usize, close: f32) {
     let layer = tex.clone();
-    let close = SEAM_TEXELS * texel / extent as f32;
     for y in 0..h {
         for x in 0..w {
             let i = y * w + x;
-            if layer.color[i][3] != 0 || first.color[i][3] == 0 {
+            if layer.color[i][3] != 0 || front.color[i][3] == 0 {
                 continue;
             }
-            let s = first.normal_depth[i][3];
+            let s = front.normal_depth[i][3];
             let near = [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)].iter().any(|&(dx, dy)| {
                 let (nx, ny) = (x as i64 + dx, y as i64 + dy);
                 if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
@@ -302,12 +347,11 @@ pub fn bake_layer(scene: &Scene, frame: &FaceFrame, samples: u32, first: &Relief
                 layer.color[j][3] != 0 && (layer.normal_depth[j][3] - s).abs() <= close
             });
             if near {
-                tex.color[i] = first.color[i];
-                tex.normal_depth[i] = first.normal_depth[i];
+                tex.color[i] = front.color[i];
+                tex.normal_depth[i] = front.normal_depth[i];
             }
         }
     }
-    Some(tex)
 }
 
 #[cfg(test)]
@@ -317,7 +361,7 @@ mod tests {
     use relief_core::{Face, ReliefBox};
     use relief_mesh::{shapes, Material};
 
-    /// The tiled second-layer walk against the single-ray reference [`Scene::trace_behind`],
+    /// The tiled layer walk against the single-ray reference [`Scene::trace_layers`],
     /// one ray per texel, on a torus seen along its axis and across it (two and four
     /// crossings) and a box inside a box (nested shells).
     #[test]
@@ -339,14 +383,23 @@ mod tests {
         for p in &mut mesh.positions {
             *p += glam::Vec3::new(0.01234, 0.00711, 0.00493);
         }
-        let scene = Scene::build(&mesh);
+        // And an open sheet (two-sided) in front of it all: every ray through it has one
+        // more layer.
+        // Tilted the same way to every axis (54.7°), so no face's rays graze it, and clear
+        // of the other parts (x + y + z = −2.3), so no two hits coincide where it would
+        // cut through them.
+        let (u, v) = (DVec3::new(1.0, -1.0, 0.0) / 2f64.sqrt(), DVec3::new(1.0, 1.0, -2.0) / 6f64.sqrt());
+        mesh.append(shapes::sheet(8, 8, Material::default(), |s, t| {
+            DVec3::splat(-2.3 / 3.0) + u * (3.0 * s - 1.5) + v * (2.4 * t - 1.2)
+        }));
+        let scene = Scene::build(&mesh).with_open_surfaces();
         let (lo, hi) = mesh.bounds();
         let rb = ReliefBox::fit(lo.as_dvec3(), hi.as_dvec3(), 48);
-        let mut compared = 0;
+        let mut compared = [0; 4];
         for face in Face::ALL {
             let frame = rb.frame(face);
             let first = bake_face(&scene, &frame, 1, &|_| {});
-            let layer = bake_layer(&scene, &frame, 1, &first);
+            let layers = walk_layers(&scene, &frame, 1, &first, 4);
             let dir = (-frame.normal).as_vec3();
             let texel = frame.a.length() as f32;
             let extent = frame.depth_extent() as f32;
@@ -354,21 +407,33 @@ mod tests {
                 for x in 0..frame.width {
                     let i = (y * frame.width + x) as usize;
                     let origin = frame.point(x as f64 + 0.5, y as f64 + 0.5, 0.0).as_vec3();
-                    let reference = (first.color[i][3] > 0)
-                        .then(|| scene.trace_behind(origin, dir, extent * 1.0001, CLUSTER_GAP_TEXELS * texel))
-                        .flatten();
-                    let got = layer.as_ref().filter(|l| l.color[i][3] > 0).map(|l| l.normal_depth[i][3] * extent);
-                    match (reference, got) {
-                        (None, None) => {}
-                        (Some(r), Some(t)) => {
-                            assert!((r.t - t).abs() <= 1e-3 * texel.max(1e-3), "{face} ({x}, {y}): {t} against {}", r.t);
-                            compared += 1;
+                    let reference = if first.color[i][3] > 0 {
+                        scene.trace_layers(origin, dir, extent * 1.0001, CLUSTER_GAP_TEXELS * texel, 4)
+                    } else {
+                        Vec::new()
+                    };
+                    for l in 0..4 {
+                        let got = layers.get(l).filter(|t| t.color[i][3] > 0).map(|t| t.normal_depth[i][3] * extent);
+                        match (reference.get(l), got) {
+                            (None, None) => {}
+                            (Some(r), Some(t)) => {
+                                assert!(
+                                    (r.t - t).abs() <= 1e-3 * texel.max(1e-3),
+                                    "{face} ({x}, {y}) layer {}: {t} against {}",
+                                    l + 1,
+                                    r.t
+                                );
+                                compared[l] += 1;
+                            }
+                            (r, g) => panic!("{face} ({x}, {y}) layer {}: tiled {g:?}, single ray {:?}", l + 1, r.map(|h| h.t)),
                         }
-                        (r, g) => panic!("{face} ({x}, {y}): tiled {g:?}, single ray {:?}", r.map(|h| h.t)),
                     }
                 }
             }
         }
-        assert!(compared > 400, "only {compared} second-layer texels compared");
+        assert!(
+            compared[0] > 400 && compared[1] > 100 && compared[2] > 20,
+            "layer texels compared: {compared:?}"
+        );
     }
 }

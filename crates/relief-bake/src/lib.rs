@@ -22,7 +22,7 @@ use relief_core::{BakeRecord, Face, ReliefBox, ReliefObject, SourceRecord};
 use relief_mesh::Mesh;
 use serde::Serialize;
 
-pub use scene::Scene;
+pub use scene::{Scene, MAX_LAYERS};
 
 /// Default memory cap for one bake: textures, scratch and the BVH together.
 pub const DEFAULT_MEMORY_CAP: u64 = 4 << 30;
@@ -40,10 +40,33 @@ pub struct BakeOptions {
     pub dilation: u32,
     /// Refuse bakes whose estimated memory exceeds this many bytes.
     pub memory_cap: u64,
-    /// Depth layers per face: 1, or 2 to also bake each face's second layer (the surface
-    /// behind the first, [`Scene::trace_behind`]), kept for the faces where any is found.
+    /// The most depth layers per face (1 to [`MAX_LAYERS`]): the first surface and the
+    /// surfaces behind it ([`Scene::trace_layers`]), kept for the faces where any is found.
     pub layers: u32,
+    /// Layers behind the first stop at the first one covering less than this fraction of
+    /// its face's texels (`--layers auto`: [`AUTO_LAYER_MIN_FRACTION`]; 0: keep every layer
+    /// found, up to `layers`).
+    pub layer_min_fraction: f64,
 }
+
+/// The layers a bake keeps, as `--layers` gives them: `auto` (at most [`AUTO_LAYERS`], each
+/// behind the first over [`AUTO_LAYER_MIN_FRACTION`] of its face) or a count from 1 to
+/// [`MAX_LAYERS`] (every layer found, up to the count). Returns (`layers`,
+/// `layer_min_fraction`) for [`BakeOptions`].
+pub fn parse_layers(s: &str) -> Result<(u32, f64), String> {
+    if s.eq_ignore_ascii_case("auto") {
+        return Ok((AUTO_LAYERS, AUTO_LAYER_MIN_FRACTION));
+    }
+    match s.trim().parse::<u32>() {
+        Ok(n) if (1..=MAX_LAYERS as u32).contains(&n) => Ok((n, 0.0)),
+        _ => Err(format!("expected auto or a layer count from 1 to {MAX_LAYERS}, got `{s}`")),
+    }
+}
+
+/// `--layers auto`: at most this many layers per face…
+pub const AUTO_LAYERS: u32 = 4;
+/// …each behind the first covering at least this fraction of its face's texels (0.1 %).
+pub const AUTO_LAYER_MIN_FRACTION: f64 = 0.001;
 
 impl Default for BakeOptions {
     fn default() -> Self {
@@ -53,7 +76,8 @@ impl Default for BakeOptions {
             faces: Face::ALL.to_vec(),
             dilation: 4,
             memory_cap: DEFAULT_MEMORY_CAP,
-            layers: 2,
+            layers: AUTO_LAYERS,
+            layer_min_fraction: AUTO_LAYER_MIN_FRACTION,
         }
     }
 }
@@ -76,9 +100,9 @@ pub struct FaceReport {
     pub height: u32,
     /// Mean coverage in [0, 1].
     pub coverage: f64,
-    /// Mean coverage of the second layer, when one was baked and found.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub layer_coverage: Option<f64>,
+    /// Mean coverage of each layer behind the first that was kept (layer 1 first).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub layer_coverage: Vec<f64>,
 }
 
 /// Figures of one bake, for the command's summary and `--json` report.
@@ -111,8 +135,17 @@ pub fn check_options(mesh: &Mesh, options: &BakeOptions) -> Result<ReliefBox, Ba
     if options.samples == 0 {
         return Err(BakeError::Option("--samples must be at least 1".into()));
     }
-    if !(1..=2).contains(&options.layers) {
-        return Err(BakeError::Option(format!("--layers must be 1 or 2, not {}", options.layers)));
+    if !(1..=MAX_LAYERS as u32).contains(&options.layers) {
+        return Err(BakeError::Option(format!(
+            "--layers must be auto or 1 to {MAX_LAYERS}, not {}",
+            options.layers
+        )));
+    }
+    if !(0.0..1.0).contains(&options.layer_min_fraction) {
+        return Err(BakeError::Option(format!(
+            "the least coverage of a layer must be a fraction in [0, 1), not {}",
+            options.layer_min_fraction
+        )));
     }
     if options.faces.is_empty() {
         return Err(BakeError::Option("no faces to bake".into()));
@@ -164,6 +197,7 @@ pub fn bake(
 
     let bvh_start = Instant::now();
     let scene = Scene::build(mesh);
+    let scene = if options.layers > 1 { scene.with_open_surfaces() } else { scene };
     let bvh_build_seconds = bvh_start.elapsed().as_secs_f64();
 
     let trace_start = Instant::now();
@@ -174,20 +208,26 @@ pub fn bake(
             .map(|&face| {
                 let frame = relief_box.frame(face);
                 let mut tex = face_bake::bake_face(&scene, &frame, options.samples, progress);
-                let mut layer = (options.layers > 1)
-                    .then(|| face_bake::bake_layer(&scene, &frame, options.samples, &tex))
-                    .flatten();
+                let mut behind = face_bake::bake_layers(&scene, &frame, options.samples, &tex, options.layers as usize - 1);
+                // Auto: layers stop where one would add too little of the face.
+                let least = (options.layer_min_fraction * tex.len() as f64).ceil() as usize;
+                if let Some(k) = behind.iter().position(|l| l.covered_texels() < least.max(1)) {
+                    behind.truncate(k);
+                }
                 dilate::dilate(&mut tex, options.dilation);
-                if let Some(l) = layer.as_mut() {
+                for l in behind.iter_mut() {
                     dilate::dilate(l, options.dilation);
                 }
-                // Levels of detail, made from the dilated base.
+                // Levels of detail, made from the dilated textures.
                 let levels = relief_core::pyramid(&frame, &tex);
-                let layer = layer.map(|l| {
-                    let levels = relief_core::pyramid(&frame, &l);
-                    (l, levels)
-                });
-                (face, (tex, levels), layer)
+                let behind: Vec<_> = behind
+                    .into_iter()
+                    .map(|l| {
+                        let levels = relief_core::pyramid(&frame, &l);
+                        (l, levels)
+                    })
+                    .collect();
+                (face, (tex, levels), behind)
             })
             .collect()
     };
@@ -201,18 +241,22 @@ pub fn bake(
             width: t.width,
             height: t.height,
             coverage: t.coverage(),
-            layer_coverage: l.as_ref().map(|(l, _)| l.coverage()),
+            layer_coverage: l.iter().map(|(l, _)| l.coverage()).collect(),
         })
         .collect();
     let mut layers = BTreeMap::new();
     let mut first = BTreeMap::new();
     let mut levels = BTreeMap::new();
-    for (f, (t, t_levels), l) in baked {
+    for (f, (t, t_levels), behind) in baked {
         first.insert(f, t);
         levels.insert((f, 0), t_levels);
-        if let Some((l, l_levels)) = l {
-            layers.insert(f, l);
-            levels.insert((f, 1), l_levels);
+        if !behind.is_empty() {
+            let mut textures = Vec::with_capacity(behind.len());
+            for (k, (l, l_levels)) in behind.into_iter().enumerate() {
+                textures.push(l);
+                levels.insert((f, k as u32 + 1), l_levels);
+            }
+            layers.insert(f, textures);
         }
     }
     let object = ReliefObject {
@@ -226,6 +270,7 @@ pub fn bake(
             samples: options.samples,
             faces: faces.clone(),
             layers: options.layers,
+            layer_min_fraction: options.layer_min_fraction,
             texture: None,
             tool: format!("relief {}", env!("CARGO_PKG_VERSION")),
         },

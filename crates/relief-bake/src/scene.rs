@@ -49,37 +49,122 @@ impl TileHit {
     }
 }
 
-/// Hits walked per ray looking for its second layer (enter, leave, enter: three for most).
+/// Hits walked per ray and layer looking for the next layer (enter, leave, enter: three
+/// for most).
 pub const LAYER_CROSSINGS: usize = 8;
 
-/// The second-layer rule, fed a ray's hits in order: the layer is the first hit that enters
-/// the mesh (its triangle's winding faces the ray, [`Scene::faces_ray`]) after the ray has
-/// left the surface it hit first, and lies more than `gap` beyond that first hit. Leaving
-/// is a hit on a triangle facing away; a first hit facing away counts as having left
-/// already. Open meshes that never face away have no second layer.
+pub use relief_core::MAX_LAYERS;
+
+/// How a ray crosses the surface at a hit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Crossing {
+    /// Into the mesh: the triangle's winding faces the ray.
+    Enter,
+    /// Out of the mesh: the winding faces away.
+    Leave,
+    /// Through an open (two-sided) surface, a sheet with no inside: it both leaves whatever
+    /// the ray was in and enters what is behind.
+    Both,
+}
+
+/// The layer rule, fed a ray's hits in order: the next layer is the first hit that enters
+/// the mesh after the ray has left the surface of the previous layer (the first hit, for
+/// the second layer), and lies more than `gap` beyond it. Leaving is a hit on a triangle
+/// facing away; a layer's own hit that faces away, or is two-sided, counts as having left
+/// already. A hit on an open surface ([`Crossing::Both`]) enters and leaves at once, so
+/// every sheet a ray passes is a layer of its own.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct LayerWalk {
-    first: Option<f64>,
+    last: Option<f64>,
     left: bool,
 }
 
 impl LayerWalk {
-    /// Take the next hit along the ray, at distance `t`; whether it is the second layer.
-    pub fn is_layer(&mut self, t: f64, entering: bool, gap: f64) -> bool {
-        match self.first {
+    /// A walk that has seen no hit yet.
+    pub const NEW: LayerWalk = LayerWalk { last: None, left: false };
+
+    /// Take the next hit along the ray, at distance `t`; whether it is the next layer.
+    pub fn is_layer(&mut self, t: f64, crossing: Crossing, gap: f64) -> bool {
+        let enters = crossing != Crossing::Leave;
+        let leaves = crossing != Crossing::Enter;
+        match self.last {
             None => {
-                self.first = Some(t);
-                self.left = !entering;
+                self.last = Some(t);
+                self.left = leaves;
                 false
             }
             Some(t0) => {
-                if !entering {
-                    self.left = true;
+                if enters && self.left && t > t0 + gap {
+                    self.last = Some(t);
+                    self.left = crossing == Crossing::Both;
+                    return true;
                 }
-                entering && self.left && t > t0 + gap
+                self.left |= leaves;
+                false
             }
         }
     }
+}
+
+/// Whether each triangle lies on an open surface: its connected piece (triangles joined by
+/// edges between vertices at the same position) has an edge that only one triangle uses.
+/// Closed pieces have an inside; open ones (sheets, quads, leaves) are seen from both sides.
+pub fn open_triangles(mesh: &Mesh) -> Vec<bool> {
+    use std::collections::HashMap;
+    let n = mesh.triangles.len();
+    // Weld vertices by position, rounded to a millionth of the model's size, so that split
+    // normals or UVs, and seams whose copies differ in the last bits (cos 2π against cos 0),
+    // do not open a closed surface.
+    let (lo, hi) = mesh.bounds();
+    let cell = ((hi - lo).max_element() as f64 * 1e-6).max(f64::MIN_POSITIVE);
+    let mut ids: HashMap<[i64; 3], u32> = HashMap::with_capacity(mesh.positions.len());
+    let weld: Vec<u32> = mesh
+        .positions
+        .iter()
+        .map(|p| {
+            let next = ids.len() as u32;
+            let key = ((p - lo).as_dvec3() / cell).round().to_array().map(|c| c as i64);
+            *ids.entry(key).or_insert(next)
+        })
+        .collect();
+    let mut edges: Vec<(u64, u32)> = Vec::with_capacity(3 * n);
+    for (k, t) in mesh.triangles.iter().enumerate() {
+        let w = t.map(|i| weld[i as usize]);
+        for (a, b) in [(w[0], w[1]), (w[1], w[2]), (w[2], w[0])] {
+            let (lo, hi) = (a.min(b), a.max(b));
+            edges.push(((lo as u64) << 32 | hi as u64, k as u32));
+        }
+    }
+    edges.sort_unstable();
+    // Union-find over triangles sharing an edge.
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    fn find(parent: &mut [u32], mut x: u32) -> u32 {
+        while parent[x as usize] != x {
+            parent[x as usize] = parent[parent[x as usize] as usize];
+            x = parent[x as usize];
+        }
+        x
+    }
+    let mut boundary = Vec::new();
+    let mut i = 0;
+    while i < edges.len() {
+        let mut j = i + 1;
+        while j < edges.len() && edges[j].0 == edges[i].0 {
+            let (a, b) = (find(&mut parent, edges[i].1), find(&mut parent, edges[j].1));
+            parent[a as usize] = b;
+            j += 1;
+        }
+        if j - i == 1 {
+            boundary.push(edges[i].1);
+        }
+        i = j;
+    }
+    let mut open_root = vec![false; n];
+    for t in boundary {
+        let r = find(&mut parent, t);
+        open_root[r as usize] = true;
+    }
+    (0..n as u32).map(|t| open_root[find(&mut parent, t) as usize]).collect()
 }
 
 /// The grid of rays of one face: axis `axis` with rays toward −n, sub-sample (i, j) at
@@ -185,6 +270,9 @@ pub struct Scene<'m> {
     /// signed volume is not negative. A mesh wound the other way throughout (as some
     /// exporters write) has its facing flipped in [`Scene::faces_ray`].
     outward: bool,
+    /// Per original triangle, whether it lies on an open surface ([`open_triangles`]);
+    /// empty until [`Scene::with_open_surfaces`] (only the layer walk needs it).
+    open: Vec<bool>,
 }
 
 /// Slack on node boxes (f32) and on barycentrics, so rays exactly on a shared edge or a
@@ -228,7 +316,15 @@ impl<'m> Scene<'m> {
             bvh,
             bvh_tris,
             outward: !(volume < 0.0),
+            open: Vec::new(),
         }
+    }
+
+    /// Find the open surfaces, so that [`crossing`](Self::crossing) can tell them apart
+    /// (the layer walk's rule for sheets).
+    pub fn with_open_surfaces(mut self) -> Self {
+        self.open = open_triangles(self.mesh);
+        self
     }
 
     pub fn triangle_count(&self) -> usize {
@@ -402,27 +498,42 @@ impl<'m> Scene<'m> {
         Some(self.shade(index, bary.as_dvec2(), dir, t))
     }
 
-    /// Whether a ray along `dir` enters the mesh through original triangle `tri`: the
-    /// triangle's winding faces the ray (the other way for a mesh wound inward throughout).
-    pub fn faces_ray(&self, tri: usize, dir: Vec3) -> bool {
+    /// How a ray along `dir` crosses original triangle `tri`: it enters where the
+    /// triangle's winding faces the ray (the other way for a mesh wound inward throughout),
+    /// and passes through an open surface ([`Scene::with_open_surfaces`]).
+    pub fn crossing(&self, tri: usize, dir: Vec3) -> Crossing {
+        if self.open.get(tri).copied().unwrap_or(false) {
+            return Crossing::Both;
+        }
         let [p0, p1, p2] = self.mesh.triangles[tri].map(|i| self.mesh.positions[i as usize]);
-        ((p1 - p0).cross(p2 - p0).dot(dir) < 0.0) == self.outward
+        if ((p1 - p0).cross(p2 - p0).dot(dir) < 0.0) == self.outward {
+            Crossing::Enter
+        } else {
+            Crossing::Leave
+        }
     }
 
-    /// The *second layer* along a ray ([`LayerWalk`]), walking obvhs single rays: the
-    /// reference of the tiled walk in `face_bake::bake_layer`.
-    pub fn trace_behind(&self, origin: Vec3, dir: Vec3, tmax: f32, gap: f32) -> Option<Hit> {
+    /// The layers behind the first along a ray ([`LayerWalk`]), at most `max` of them,
+    /// walking obvhs single rays: the reference of the tiled walk in
+    /// `face_bake::bake_layers`.
+    pub fn trace_layers(&self, origin: Vec3, dir: Vec3, tmax: f32, gap: f32, max: usize) -> Vec<Hit> {
         let mut tmin = 0.0f32;
         let mut walk = LayerWalk::default();
-        for _ in 0..LAYER_CROSSINGS {
-            let (t, index, bary) = self.first_hit(origin, dir, tmin, tmax)?;
-            if walk.is_layer(t as f64, self.faces_ray(index, dir), gap as f64) {
-                return Some(self.shade(index, bary.as_dvec2(), dir, t));
+        let mut found = Vec::new();
+        for _ in 0..LAYER_CROSSINGS * max {
+            let Some((t, index, bary)) = self.first_hit(origin, dir, tmin, tmax) else {
+                break;
+            };
+            if walk.is_layer(t as f64, self.crossing(index, dir), gap as f64) {
+                found.push(self.shade(index, bary.as_dvec2(), dir, t));
+                if found.len() == max {
+                    break;
+                }
             }
             // Past this hit (and a neighbour sharing its edge at the same distance).
             tmin = t + (t.abs() * 4.0 * f32::EPSILON).max(gap * 1e-3);
         }
-        None
+        found
     }
 
     /// Nearest hit within [tmin, tmax]: distance, original triangle, barycentrics of v1, v2.
@@ -536,6 +647,28 @@ mod tests {
             triangle_materials: vec![0],
             materials: vec![Material::default()],
         }
+    }
+
+    #[test]
+    fn open_surfaces_are_told_from_closed_ones() {
+        use relief_mesh::shapes;
+        // A UV sphere (a seam whose copies differ in the last bits, poles of many vertices),
+        // a box of split flat-shaded vertices, an open sheet, and a sphere with one triangle
+        // taken out.
+        let mut mesh = shapes::sphere(DVec3::ZERO, 1.0, 32, 16, Material::default());
+        let sphere_tris = mesh.triangles.len();
+        mesh.append(shapes::cuboid(DVec3::splat(2.0), DVec3::splat(3.0), Material::default()));
+        mesh.append(shapes::sheet(4, 4, Material::default(), |s, t| DVec3::new(s, t, -3.0)));
+        let mut holed = shapes::sphere(DVec3::new(5.0, 0.0, 0.0), 1.0, 32, 16, Material::default());
+        holed.triangles.remove(100);
+        holed.triangle_materials.remove(100);
+        mesh.append(holed);
+        let open = open_triangles(&mesh);
+        let (sphere, rest) = open.split_at(sphere_tris);
+        assert!(sphere.iter().all(|&o| !o), "the sphere is closed");
+        assert!(rest[..12].iter().all(|&o| !o), "the box is closed");
+        assert!(rest[12..12 + 32].iter().all(|&o| o), "the sheet is open");
+        assert!(rest[12 + 32..].iter().all(|&o| o), "the holed sphere is open");
     }
 
     #[test]

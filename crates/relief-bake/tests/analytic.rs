@@ -342,7 +342,7 @@ fn output_is_identical_for_one_and_two_threads() {
     for face in Face::ALL {
         for suffix in ["color.png", "normal_depth.exr", "layer1.color.png", "layer1.normal_depth.exr"] {
             let f = format!("{}.{suffix}", face.file_stem());
-            if suffix.starts_with("layer1") && !one.layers.contains_key(&face) {
+            if suffix.starts_with("layer1") && one.layer_count(face) < 2 {
                 continue;
             }
             let a = std::fs::read(dir.path().join("one.relief").join(&f)).unwrap();
@@ -440,13 +440,14 @@ fn second_layers_hold_the_surface_behind_the_first() {
     mesh.append(cuboid(DVec3::new(-1.0, -0.3, -0.3), DVec3::new(-0.4, 0.3, 0.3)));
     let res = 64;
     let obj = run(&mesh, res, 2);
-    assert_eq!(obj.bake.layers, 2);
+    assert_eq!(obj.bake.layers, relief_bake::AUTO_LAYERS);
     let keys: Vec<Face> = obj.layers.keys().copied().collect();
     assert_eq!(keys, vec![Face::PosX, Face::NegX], "second layers only along x");
     let texel = obj.relief_box.texel_size;
     for (face, x_behind) in [(Face::PosX, -0.4), (Face::NegX, 0.4)] {
         let frame = obj.frame(face);
-        let tex = &obj.layers[&face];
+        assert_eq!(obj.layer_count(face), 2, "{face}: one layer behind the first, no more");
+        let tex = &obj.layers[&face][0];
         let (mut inside, mut found) = (0, 0);
         for y in 0..tex.height {
             for x in 0..tex.width {
@@ -493,7 +494,7 @@ fn second_layers_hold_the_surface_behind_the_first() {
     let inverted = run(&flip(&mesh), res, 2);
     assert_eq!(inverted.layers.keys().collect::<Vec<_>>(), obj.layers.keys().collect::<Vec<_>>());
     for (face, tex) in &obj.layers {
-        let (a, b) = (tex.coverage(), inverted.layers[face].coverage());
+        let (a, b) = (tex[0].coverage(), inverted.layers[face][0].coverage());
         assert!((a - b).abs() < 1e-9, "{face}: second-layer coverage {a} outward, {b} inverted");
     }
     assert!(run(&flip(&cuboid(DVec3::splat(-0.5), DVec3::splat(0.5))), 32, 2).layers.is_empty());
@@ -506,8 +507,54 @@ fn second_layers_hold_the_surface_behind_the_first() {
     let one = bake(&mesh, source(), &options, &|_| {}).unwrap().0;
     assert!(one.layers.is_empty() && one.bake.layers == 1);
     assert_eq!(one.faces, run_with_layers_1_reference(&mesh));
-    let bad = BakeOptions { layers: 3, ..options };
-    assert!(bake(&mesh, source(), &bad, &|_| {}).unwrap_err().to_string().contains("--layers"));
+    for layers in [0, 9] {
+        let bad = BakeOptions { layers, ..options.clone() };
+        assert!(bake(&mesh, source(), &bad, &|_| {}).unwrap_err().to_string().contains("--layers"));
+    }
+}
+
+/// Open sheets have no inside: every sheet a ray passes is a layer of its own. Four
+/// parallel quads along z (the farthest a small square), seen from +z: three layers behind
+/// the first, each at its quad's depth. Auto layers drop the last, which covers under 0.1 %
+/// of the face; a fixed count keeps it; a one-sided reading of the quads (entering, never
+/// leaving) would find none.
+#[test]
+fn every_open_sheet_a_ray_passes_is_a_layer() {
+    let mut mesh = quad(0.6, Material::default());
+    for z in [0.2, -0.2] {
+        mesh.append(quad(z, Material::default()));
+    }
+    let mut small = quad(-0.6, Material::default());
+    for p in &mut small.positions {
+        p.x *= 0.02;
+        p.y *= 0.02;
+    }
+    mesh.append(small);
+    let bake_layers = |layers: u32, layer_min_fraction: f64| {
+        let options = BakeOptions {
+            resolution: 128,
+            samples: 2,
+            layers,
+            layer_min_fraction,
+            ..BakeOptions::default()
+        };
+        bake(&mesh, source(), &options, &|_| {}).unwrap().0
+    };
+    let fixed = bake_layers(4, 0.0);
+    assert_eq!(fixed.layer_count(Face::PosZ), 4);
+    let frame = fixed.frame(Face::PosZ);
+    for (k, z) in [0.2, -0.2, -0.6].into_iter().enumerate() {
+        let tex = &fixed.layers[&Face::PosZ][k];
+        let (cx, cy) = (frame.width / 2, frame.height / 2);
+        let i = tex.index(cx, cy);
+        assert!(tex.color[i][3] == 255, "layer {} empty at the centre", k + 1);
+        let p = frame.point(cx as f64 + 0.5, cy as f64 + 0.5, tex.normal_depth[i][3] as f64);
+        assert!((p.z - z).abs() < 1e-3, "layer {} at z = {}, expected {z}", k + 1, p.z);
+    }
+    let auto = bake_layers(relief_bake::AUTO_LAYERS, relief_bake::AUTO_LAYER_MIN_FRACTION);
+    assert_eq!(auto.layer_count(Face::PosZ), 3, "auto keeps the layers over 0.1 % of the face");
+    assert_eq!(auto.layers[&Face::PosZ][..], fixed.layers[&Face::PosZ][..2]);
+    assert_eq!(bake_layers(2, 0.0).layer_count(Face::PosZ), 2);
 }
 
 /// The first layers do not depend on whether second layers are baked.

@@ -13,10 +13,10 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{AssetError, Result};
-use crate::{BakeRecord, Face, FaceRecord, ReliefBox, ReliefObject, ReliefTexture, SourceRecord};
+use crate::{BakeRecord, Face, FaceRecord, ReliefBox, ReliefObject, ReliefTexture, SourceRecord, MAX_LAYERS};
 
 pub const FORMAT_NAME: &str = "relief-texture";
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 /// Versions the reader accepts: 1 (no stored levels of detail; they are made on reading)
 /// and [`FORMAT_VERSION`].
 const OLDEST_VERSION: u32 = 1;
@@ -68,7 +68,7 @@ struct BoxRecord {
 struct ManifestFace {
     #[serde(flatten)]
     record: FaceRecord,
-    /// 0: the face's first surface; 1: its second layer. Omitted for 0.
+    /// 0: the face's first surface; k: the k-th layer behind it. Omitted for 0.
     #[serde(default, skip_serializing_if = "is_zero")]
     layer: u32,
     /// Level of detail: 0 for the base, k for the level on `FaceFrame::level(k)`. Omitted for 0.
@@ -82,7 +82,7 @@ fn is_zero(v: &u32) -> bool {
     *v == 0
 }
 
-/// `px`; `px.layer1` for the second layer; `.lodK` after either for level K.
+/// `px`; `px.layerK` for the K-th layer behind the first; `.lodK` after either for level K.
 fn file_stem(face: Face, layer: u32, level: u32) -> String {
     let mut stem = face.file_stem().to_string();
     if layer > 0 {
@@ -156,6 +156,17 @@ fn replace_dir(tmp: &Path, path: &Path) -> Result<()> {
 fn write_contents(dir: &Path, object: &ReliefObject, options: WriteOptions) -> Result<()> {
     let b = &object.relief_box;
     let mut faces = Vec::new();
+    let keep = object.bake.layers.clamp(1, MAX_LAYERS as u32);
+    if let Some((face, ls)) = object.layers.iter().find(|(_, ls)| ls.len() as u32 >= keep) {
+        return Err(AssetError::invalid(
+            dir,
+            format!(
+                "face {face}: {} layers, but the bake record keeps {} (at most {MAX_LAYERS})",
+                ls.len() + 1,
+                object.bake.layers
+            ),
+        ));
+    }
     for (face, layer, base) in object.bases() {
         let frame = b.frame(face);
         check_size(dir, face, base, &frame)?;
@@ -335,13 +346,17 @@ pub fn read_asset(path: &Path) -> Result<ReliefObject> {
         )));
     }
     let mut faces = BTreeMap::new();
-    let mut layers = BTreeMap::new();
+    let mut layers: BTreeMap<Face, BTreeMap<u32, ReliefTexture>> = BTreeMap::new();
     let mut levels: BTreeMap<(Face, u32), BTreeMap<u32, ReliefTexture>> = BTreeMap::new();
+    let max_layer = manifest.bake.layers.clamp(1, MAX_LAYERS as u32) - 1;
     for mf in &manifest.faces {
         let face = mf.record.frame.face;
         let (layer, level) = (mf.layer, mf.level);
-        if layer > 1 {
-            return Err(bad(format!("face {face}: layer {layer}; this version reads layers 0 and 1")));
+        if layer > max_layer {
+            return Err(bad(format!(
+                "face {face}: layer {layer}, but the bake record keeps {} layer(s) (0 to {max_layer})",
+                manifest.bake.layers
+            )));
         }
         let base = relief_box.frame(face);
         let count = crate::mip::level_count(base.width, base.height);
@@ -353,7 +368,7 @@ pub fn read_asset(path: &Path) -> Result<ReliefObject> {
         }
         let listed = match (level, layer) {
             (0, 0) => faces.contains_key(&face),
-            (0, _) => layers.contains_key(&face),
+            (0, l) => layers.get(&face).is_some_and(|ls| ls.contains_key(&l)),
             (k, _) => levels.get(&(face, layer)).is_some_and(|l| l.contains_key(&k)),
         };
         if listed {
@@ -385,13 +400,21 @@ pub fn read_asset(path: &Path) -> Result<ReliefObject> {
         let tex = read_face(path, &mf.color, &mf.normal_depth, expected.width, expected.height)?;
         match (level, layer) {
             (0, 0) => faces.insert(face, tex),
-            (0, _) => layers.insert(face, tex),
+            (0, l) => layers.entry(face).or_default().insert(l, tex),
             (k, _) => levels.entry((face, layer)).or_default().insert(k, tex),
         };
     }
-    if let Some(face) = layers.keys().find(|f| !faces.contains_key(f)) {
-        return Err(bad(format!("face {face} has a layer 1 but no layer 0")));
+    let mut behind = BTreeMap::new();
+    for (face, ls) in layers {
+        // Layers 1, 2, … with none missing, behind a first layer.
+        let missing = (0..=ls.len() as u32).find(|&l| if l == 0 { !faces.contains_key(&face) } else { !ls.contains_key(&l) });
+        if let Some(l) = missing {
+            let last = ls.keys().next_back().copied().unwrap_or(0);
+            return Err(bad(format!("face {face} has a layer {last} but no layer {l}")));
+        }
+        behind.insert(face, ls.into_values().collect::<Vec<_>>());
     }
+    let layers = behind;
     let mut object = ReliefObject {
         relief_box,
         source: manifest.source,
@@ -508,13 +531,18 @@ mod tests {
             }
             faces.insert(face, t);
         }
-        // A second layer on one face: half its texels, others' colours, deeper.
-        let mut layer = faces[&Face::PosX].clone();
-        for (i, (c, nd)) in layer.color.iter_mut().zip(layer.normal_depth.iter_mut()).enumerate() {
-            c[0] = c[0].wrapping_add(91);
-            c[3] = if i % 2 == 0 { 255 } else { 0 };
-            nd[3] = (nd[3] + 0.25).min(1.0);
-        }
+        // Two layers behind the first on one face: half its texels, then a quarter, others'
+        // colours, deeper.
+        let behind = |step: usize, shift: u8, deeper: f32| {
+            let mut layer = faces[&Face::PosX].clone();
+            for (i, (c, nd)) in layer.color.iter_mut().zip(layer.normal_depth.iter_mut()).enumerate() {
+                c[0] = c[0].wrapping_add(shift);
+                c[3] = if i % step == 0 { 255 } else { 0 };
+                nd[3] = (nd[3] + deeper).min(1.0);
+            }
+            layer
+        };
+        let layers = vec![behind(2, 91, 0.25), behind(4, 37, 0.5)];
         let mut object = ReliefObject {
             relief_box,
             source: SourceRecord {
@@ -526,12 +554,13 @@ mod tests {
                 resolution: 16,
                 samples: 2,
                 faces: vec![Face::PosX, Face::NegY, Face::PosZ],
-                layers: 2,
+                layers: 3,
+                layer_min_fraction: 0.001,
                 texture: None,
                 tool: "test".into(),
             },
             faces,
-            layers: BTreeMap::from([(Face::PosX, layer)]),
+            layers: BTreeMap::from([(Face::PosX, layers)]),
             levels: BTreeMap::new(),
         };
         object.build_levels();
@@ -554,9 +583,12 @@ mod tests {
         }
         assert_eq!(back.layers, obj.layers);
         assert!(path.join("px.layer1.color.png").is_file() && path.join("px.layer1.normal_depth.exr").is_file());
+        assert!(path.join("px.layer2.color.png").is_file() && path.join("px.layer2.lod1.normal_depth.exr").is_file());
         assert!(path.join("px.layer1.lod1.color.png").is_file() && path.join("pz.lod1.normal_depth.exr").is_file());
-        assert_eq!(back.levels.len(), 4);
+        assert_eq!(back.levels.len(), 5);
         assert_eq!(back.level_count(Face::PosX, 1), 2);
+        assert_eq!(back.layer_count(Face::PosX), 3);
+        assert_eq!(back.layer_count(Face::NegY), 1);
         assert_eq!(back, obj);
         // Nothing temporary is left beside it.
         assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
@@ -656,12 +688,22 @@ mod tests {
                 .position(|f| f["layer"].as_u64().unwrap_or(0) == layer)
                 .unwrap()
         };
+        // A layer beyond what the bake record keeps.
         let (_d, path) = written();
         edit_manifest(&path, |v| {
             let k = find(v, 1);
-            v["faces"][k]["layer"] = 2.into();
+            v["faces"][k]["layer"] = 5.into();
         });
-        assert!(read_asset(&path).unwrap_err().to_string().contains("layer 2"));
+        let err = read_asset(&path).unwrap_err().to_string();
+        assert!(err.contains("layer 5, but the bake record keeps 3"), "{err}");
+        // A gap in the layers: layer 2 without layer 1.
+        let (_d, path) = written();
+        edit_manifest(&path, |v| {
+            let k = find(v, 1);
+            v["faces"].as_array_mut().unwrap().remove(k);
+        });
+        let err = read_asset(&path).unwrap_err().to_string();
+        assert!(err.contains("has a layer 2 but no layer 1") && err.contains("relief.json"), "{err}");
         let (_d, path) = written();
         edit_manifest(&path, |v| {
             let k = find(v, 1);

@@ -21,7 +21,7 @@ pub use asset::{read_asset, write_asset, DepthPrecision, WriteOptions, FORMAT_NA
 pub use error::{AssetError, Result};
 pub use face::{Face, FaceFrame, ReliefBox};
 pub use mip::{level_count, pyramid, CLUSTER_GAP_TEXELS, MIN_LEVEL_TEXELS};
-pub use object::{BakeRecord, FaceRecord, ReliefObject, SourceRecord};
+pub use object::{BakeRecord, FaceRecord, ReliefObject, SourceRecord, MAX_LAYERS};
 pub use srgb::{linear_to_srgb, srgb_to_linear};
 pub use texture::ReliefTexture;
 

@@ -6,6 +6,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::{Face, FaceFrame, ReliefBox, ReliefTexture};
 
+/// The most depth layers a face keeps: its first surface and seven behind it.
+pub const MAX_LAYERS: usize = 8;
+
 /// The source model of a bake.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SourceRecord {
@@ -26,10 +29,15 @@ pub struct BakeRecord {
     pub samples: u32,
     /// The faces that were baked.
     pub faces: Vec<Face>,
-    /// Depth layers cast per face: 1, or 2 to also record the surface behind the first
+    /// The most depth layers kept per face (1 to 8): the first surface and those behind it
     /// (`ReliefObject::layers`). Absent in manifests written before layers existed.
     #[serde(default = "one_layer")]
     pub layers: u32,
+    /// With `relief bake --layers auto`: a layer behind was kept only if it covers at least
+    /// this fraction of its face's texels (and so are all in front of it); 0 keeps every
+    /// layer found, up to `layers`.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub layer_min_fraction: f64,
     /// Extra base-colour texture given on the command line, if any.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub texture: Option<String>,
@@ -39,6 +47,10 @@ pub struct BakeRecord {
 
 fn one_layer() -> u32 {
     1
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// Per-face entry of the manifest.
@@ -57,11 +69,12 @@ pub struct ReliefObject {
     pub source: SourceRecord,
     pub bake: BakeRecord,
     pub faces: BTreeMap<Face, ReliefTexture>,
-    /// Second layers: per face (only those with any coverage), the next surface each texel's
-    /// ray enters after leaving the first one, in the face's own frame and texel grid
-    /// (docs/format.md, "Layers"). Empty for a one-layer bake.
-    pub layers: BTreeMap<Face, ReliefTexture>,
-    /// Coarser levels of detail of every face and layer, keyed by (face, layer 0 or 1):
+    /// The layers behind the first: per face (only those with any), layer 1, 2, … in
+    /// order (index 0 holds layer 1), each the next surface a texel's ray enters after
+    /// leaving the one in front, in the face's own frame and texel grid (docs/format.md,
+    /// "Layers"). Empty for a one-layer bake.
+    pub layers: BTreeMap<Face, Vec<ReliefTexture>>,
+    /// Coarser levels of detail of every face and layer, keyed by (face, layer):
     /// levels 1, 2, … (index 0 holds level 1), each on [`FaceFrame::level`] and made from
     /// the one before by the rule of `mip.rs` (docs/format.md, "Levels"). Empty until
     /// [`build_levels`](Self::build_levels) runs; the bake and the asset reader fill it.
@@ -78,25 +91,37 @@ impl ReliefObject {
         let levels = self.levels.values().flatten();
         self.faces
             .values()
-            .chain(self.layers.values())
+            .chain(self.layers.values().flatten())
             .chain(levels)
             .map(ReliefTexture::byte_size)
             .sum()
     }
 
-    /// The base texture of a face's layer (0: first, 1: second), if baked.
+    /// The base texture of a face's layer (0: first, 1: second, …), if baked.
     pub fn base(&self, face: Face, layer: u32) -> Option<&ReliefTexture> {
         match layer {
             0 => self.faces.get(&face),
-            1 => self.layers.get(&face),
-            _ => None,
+            k => self.layers.get(&face)?.get(k as usize - 1),
         }
     }
 
-    /// Every baked (face, layer) with its base texture: first layers, then second layers.
+    /// The layers a face has, the first included (0 if the face is not baked).
+    pub fn layer_count(&self, face: Face) -> u32 {
+        match self.faces.get(&face) {
+            Some(_) => 1 + self.layers.get(&face).map_or(0, |l| l.len() as u32),
+            None => 0,
+        }
+    }
+
+    /// Every baked (face, layer) with its base texture: first layers, then layers behind
+    /// (per face, nearest first).
     pub fn bases(&self) -> impl Iterator<Item = (Face, u32, &ReliefTexture)> + '_ {
         let first = self.faces.iter().map(|(&f, t)| (f, 0, t));
-        first.chain(self.layers.iter().map(|(&f, t)| (f, 1, t)))
+        let behind = self
+            .layers
+            .iter()
+            .flat_map(|(&f, ls)| ls.iter().enumerate().map(move |(k, t)| (f, k as u32 + 1, t)));
+        first.chain(behind)
     }
 
     /// The levels a face's layer has, the base included (0 if the layer is not baked).

@@ -38,6 +38,11 @@ impl ReliefTexture {
         y as usize * self.width as usize + x as usize
     }
 
+    /// Texels with any coverage.
+    pub fn covered_texels(&self) -> usize {
+        self.color.iter().filter(|c| c[3] > 0).count()
+    }
+
     /// Fraction of the face's area covered: the mean of the coverage channel.
     pub fn coverage(&self) -> f64 {
         if self.is_empty() {

@@ -21,6 +21,7 @@ fn object(relief_box: ReliefBox, faces: BTreeMap<Face, ReliefTexture>) -> Relief
             samples: 1,
             faces: faces.keys().copied().collect(),
             layers: 1,
+            layer_min_fraction: 0.0,
             texture: None,
             tool: "test".into(),
         },

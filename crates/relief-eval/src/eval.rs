@@ -132,8 +132,9 @@ pub struct Config {
     pub methods: Vec<Method>,
     /// Bake sub-samples per texel (K for K×K).
     pub samples: u32,
-    /// Depth layers baked per face (1 or 2).
-    pub layers: u32,
+    /// Depth layers baked per face: the most (1 to 8) and the least coverage of a layer
+    /// behind the first (as `relief bake --layers`, [`relief_bake::parse_layers`]).
+    pub layers: (u32, f64),
     /// Samples per output pixel along each axis, for every method and the mesh alike
     /// (`Target::supersampled`; 1: none).
     pub supersample: u32,
@@ -159,7 +160,7 @@ impl Config {
             repeats: 1,
             methods: Method::all(),
             samples: 2,
-            layers: BakeOptions::default().layers,
+            layers: (BakeOptions::default().layers, BakeOptions::default().layer_min_fraction),
             supersample: 1,
             reference_supersample: None,
             lod: Lod::default(),
@@ -314,11 +315,17 @@ fn mesh_bytes(mesh: &Mesh) -> u64 {
     mesh.positions.len() as u64 * 48 + mesh.triangles.len() as u64 * 12 + tex
 }
 
-pub fn bake_model(input: &ModelInput, resolution: u32, samples: u32, layers: u32) -> Result<(Arc<ReliefObject>, f64)> {
+pub fn bake_model(
+    input: &ModelInput,
+    resolution: u32,
+    samples: u32,
+    (layers, layer_min_fraction): (u32, f64),
+) -> Result<(Arc<ReliefObject>, f64)> {
     let options = BakeOptions {
         resolution,
         samples,
         layers,
+        layer_min_fraction,
         ..BakeOptions::default()
     };
     let (object, report) =

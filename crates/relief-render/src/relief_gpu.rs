@@ -131,7 +131,7 @@ impl SetTextures {
 
 pub(crate) struct FaceGpu {
     pub face: Face,
-    /// 0: the face's first layer; 1: its second layer (`ReliefObject::layers`).
+    /// 0: the face's first layer; k: the k-th layer behind it (`ReliefObject::layers`).
     pub layer: u32,
     /// Index in `ReliefGpu::faces` of this face's first layer (itself for layer 0).
     pub base: usize,
@@ -205,15 +205,10 @@ impl ReliefGpu {
     pub fn new(gpu: &Gpu, object: Arc<ReliefObject>, model: Mat4, layout: &wgpu::BindGroupLayout) -> Result<ReliefGpu, String> {
         let max_side = gpu.max_texture_side();
         let mut faces = Vec::new();
-        // First layers, then second layers (so a first layer's index is its input index
-        // for `Warper::warp_layers`).
-        let first = object.faces.iter().map(|(&f, t)| (f, 0u32, t));
-        let second = object
-            .layers
-            .iter()
-            .filter(|(f, _)| object.faces.contains_key(f))
-            .map(|(&f, t)| (f, 1u32, t));
-        for (face, layer, tex) in first.chain(second) {
+        // First layers, then the layers behind (so a first layer's index is its input
+        // index for `Warper::warp_layers`).
+        let layers = object.bases().filter(|&(f, l, _)| l == 0 || object.faces.contains_key(&f));
+        for (face, layer, tex) in layers {
             let frame = object.frame(face);
             if tex.width != frame.width || tex.height != frame.height {
                 return Err(format!(
@@ -434,8 +429,8 @@ pub(crate) fn warp_and_upload(
         };
         let object = &relief.object;
         let b = &object.relief_box;
-        // A face and its second layer share the level (the second layer is warped on the
-        // first layer's frame); both have the same number of levels.
+        // A face and its layers behind share the level (they are warped on the first
+        // layer's frame); all have the same number of levels.
         let mut levels = [0u32; 6];
         for (k, fg) in relief.faces.iter().filter(|f| f.layer == 0).enumerate().take(6) {
             levels[k] = lod.pick(fg.levels.len() as u32, b.min, b.max(), b.texel_size, eye, pixel_angle);
@@ -458,13 +453,14 @@ pub(crate) fn warp_and_upload(
         visible.clear();
         visible_layers.clear();
         drawn.clear();
-        // First layers come before second layers in `faces`, so `drawn` lists the first
-        // layers' results before the second layers', as `warp_layers` returns them.
+        // First layers come before the layers behind in `faces`, so `drawn` lists the first
+        // layers' results before the others', as `warp_layers` returns them.
         for (fi, fg) in relief.faces.iter().enumerate().filter(|(_, f)| f.relief_may_show(eye)) {
             if fg.layer == 0 {
                 visible.push(fi);
             } else {
-                visible_layers.push(fg.base);
+                let (_, tex) = object.level(fg.face, fg.layer, levels[fg.base]).expect("levels listed at upload");
+                visible_layers.push((fg.base, tex));
             }
             drawn.push(fi);
         }

@@ -279,23 +279,23 @@ impl Warper {
         self.warp_layers(faces, &[], which, &[], eye, variant)
     }
 
-    /// [`warp_object`](Self::warp_object) for an object whose faces may have second layers
-    /// (`layers[k]`: face `k`'s, if any; shorter than `faces` means none beyond): warps the
-    /// first layers of the faces `which`, then the second layers of the faces
-    /// `which_layers`, in parallel; the results come in that order. A second layer is
-    /// warped on its face's frame, without skins; a first layer draws no skin where its
-    /// second layer covers a corner of the torn cell (the surface behind the tear is there).
+    /// [`warp_object`](Self::warp_object) for an object whose faces may have layers behind
+    /// the first: warps the first layers of the faces `which` (indices into `faces`), then
+    /// each `(face, texture)` of `behind` (a layer behind the first of face `faces[face]`),
+    /// in parallel; the results come in that order. `next[k]` is face `k`'s layer right
+    /// behind its first, if any (shorter than `faces` means none beyond): a first layer draws
+    /// no skin where it covers a corner of the torn cell (the surface behind the tear is
+    /// there). A layer behind is warped on its face's frame, without skins.
     pub fn warp_layers(
         &mut self,
         faces: &[(&FaceFrame, &ReliefTexture)],
-        layers: &[Option<&ReliefTexture>],
+        next: &[Option<&ReliefTexture>],
         which: &[usize],
-        which_layers: &[usize],
+        behind: &[(usize, &ReliefTexture)],
         eye: DVec3,
         variant: Variant,
     ) -> impl ExactSizeIterator<Item = Result<&WarpedFace, Skip>> + '_ {
-        let n = which.len() + which_layers.len();
-        let layer = |k: usize| layers.get(k).copied().flatten();
+        let n = which.len() + behind.len();
         self.run_slots(n, eye, variant, |k| {
             if k < which.len() {
                 let own = which[k];
@@ -303,15 +303,14 @@ impl Warper {
                     let cx = Context {
                         faces,
                         own,
-                        behind: layer(own),
+                        behind: next.get(own).copied().flatten(),
                     };
                     (frame, tex, cx)
                 })
             } else {
-                // A second layer draws no skins: no carving context.
-                let own = which_layers[k - which.len()];
-                let frame = faces.get(own)?.0;
-                layer(own).map(|tex| (frame, tex, Context::NONE))
+                // A layer behind draws no skins: no carving context.
+                let (own, tex) = behind[k - which.len()];
+                Some((faces.get(own)?.0, tex, Context::NONE))
             }
         });
         self.results(n)

@@ -48,7 +48,7 @@ fn no_allocation_per_frame_after_warm_up() {
     let which: Vec<usize> = (0..all_inputs.len()).collect();
     // Second layers for three of them (here the first layers again: any texture will do).
     let layers: Vec<Option<&relief_core::ReliefTexture>> = all.iter().enumerate().map(|(k, (_, t))| (k % 2 == 0).then_some(t)).collect();
-    let which_layers = [0usize, 2, 4];
+    let behind: Vec<(usize, &relief_core::ReliefTexture)> = [0usize, 2, 4].iter().map(|&k| (k, layers[k].unwrap())).collect();
     let side_eyes: Vec<DVec3> = (0..4)
         .map(|k| bbox.centre() + DVec3::new(0.1 * k as f64, 0.05 * k as f64 - 0.1, 2.5))
         .collect();
@@ -68,7 +68,7 @@ fn no_allocation_per_frame_after_warm_up() {
                     .filter(|r| r.is_ok())
                     .count();
                 let _ = w
-                    .warp_layers(&all_inputs, &layers, &which, &which_layers, e, Variant::OnePass)
+                    .warp_layers(&all_inputs, &layers, &which, &behind, e, Variant::OnePass)
                     .filter(|r| r.is_ok())
                     .count();
             }

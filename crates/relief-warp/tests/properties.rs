@@ -254,10 +254,11 @@ proptest! {
         let second: Vec<ReliefTexture> = frames.iter().zip(fills).enumerate().map(|(k, (f, fill))| texture(f, fill, !seed ^ k as u64)).collect();
         let layers: Vec<Option<&ReliefTexture>> = second.iter().enumerate().map(|(k, t)| (seed >> k & 1 == 1).then_some(t)).collect();
         let which_layers: Vec<usize> = (0..6).filter(|&k| layers[k].is_some()).collect();
+        let behind: Vec<(usize, &ReliefTexture)> = which_layers.iter().map(|&k| (k, layers[k].unwrap())).collect();
         let eye = eye_of(&frames[face], &bbox, kind, p);
         let mut w = Warper::new();
         for v in Variant::ALL {
-            let results = w.warp_layers(&faces, &layers, &which, &which_layers, eye, v);
+            let results = w.warp_layers(&faces, &layers, &which, &behind, eye, v);
             prop_assert_eq!(results.len(), which.len() + which_layers.len());
             for (k, r) in results.enumerate() {
                 let k = if k < 6 { k } else { which_layers[k - 6] };
