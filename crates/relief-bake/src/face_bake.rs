@@ -412,7 +412,7 @@ mod tests {
                     } else {
                         Vec::new()
                     };
-                    for l in 0..4 {
+                    for (l, count) in compared.iter_mut().enumerate() {
                         let got = layers.get(l).filter(|t| t.color[i][3] > 0).map(|t| t.normal_depth[i][3] * extent);
                         match (reference.get(l), got) {
                             (None, None) => {}
@@ -423,7 +423,7 @@ mod tests {
                                     l + 1,
                                     r.t
                                 );
-                                compared[l] += 1;
+                                *count += 1;
                             }
                             (r, g) => panic!("{face} ({x}, {y}) layer {}: tiled {g:?}, single ray {:?}", l + 1, r.map(|h| h.t)),
                         }
