@@ -663,7 +663,25 @@ mod tests {
         holed.triangles.remove(100);
         holed.triangle_materials.remove(100);
         mesh.append(holed);
+        // Tubes and cylinders are watertight: their caps meet the end rings.
+        let tube_start = mesh.triangles.len();
+        mesh.append(shapes::tube(
+            |t| DVec3::new(t.cos(), t, t.sin()) * 3.0,
+            0.1,
+            12,
+            30,
+            Material::default(),
+        ));
+        mesh.append(shapes::cylinder(
+            DVec3::ZERO,
+            DVec3::new(1.0, 2.0, 3.0),
+            0.1,
+            7,
+            Material::default(),
+        ));
         let open = open_triangles(&mesh);
+        assert!(open[tube_start..].iter().all(|&o| !o), "a tube is closed");
+        let open = &open[..tube_start];
         let (sphere, rest) = open.split_at(sphere_tris);
         assert!(sphere.iter().all(|&o| !o), "the sphere is closed");
         assert!(rest[..12].iter().all(|&o| !o), "the box is closed");

@@ -111,7 +111,13 @@ fn perpendicular(t: DVec3) -> DVec3 {
 pub fn disc(centre: DVec3, normal: DVec3, r: f64, segments: usize, material: Material) -> Mesh {
     let n = normal.normalize();
     let u = perpendicular(n);
-    let v = n.cross(u);
+    disc_on(centre, (u, n.cross(u)), r, segments, material)
+}
+
+/// A disc in the plane of the unit axes `(u, v)`, its rim vertex k at angle 2πk/segments
+/// from `u` toward `v` (so a tube's end ring on the same axes meets it vertex for vertex).
+fn disc_on(centre: DVec3, (u, v): (DVec3, DVec3), r: f64, segments: usize, material: Material) -> Mesh {
+    let n = u.cross(v).normalize();
     parametric(segments, 1, material, |s, t| {
         let phi = 2.0 * PI * s;
         (centre + (u * phi.cos() + v * phi.sin()) * (r * t), n)
@@ -119,8 +125,9 @@ pub fn disc(centre: DVec3, normal: DVec3, r: f64, segments: usize, material: Mat
 }
 
 /// A closed tube of radius `r` along the curve `path(t)`, t ∈ [0, 1]: `nu` segments around,
-/// `nv` along, capped with discs at both ends. The cross-section's frame is carried along the
-/// curve by projection (no twist for curves that turn less than 90° per segment).
+/// `nv` along, capped with discs at both ends that share the end rings' vertex positions (a
+/// watertight surface). The cross-section's frame is carried along the curve by projection
+/// (no twist for curves that turn less than 90° per segment).
 pub fn tube(path: impl Fn(f64) -> DVec3, r: f64, nu: usize, nv: usize, material: Material) -> Mesh {
     let h = 1e-4;
     let tangent = |t: f64| (path((t + h).min(1.0)) - path((t - h).max(0.0))).normalize();
@@ -139,8 +146,10 @@ pub fn tube(path: impl Fn(f64) -> DVec3, r: f64, nu: usize, nv: usize, material:
         let radial = n * phi.cos() + b * phi.sin();
         (path(t) + radial * r, radial)
     });
-    mesh.append(disc(path(0.0), -tangent(0.0), r, nu, material.clone()));
-    mesh.append(disc(path(1.0), tangent(1.0), r, nu, material));
+    // The start cap faces back along the curve (−b for b: its rim runs the other way).
+    let ((n0, b0), (n1, b1)) = (frames[0], frames[nv]);
+    mesh.append(disc_on(path(0.0), (n0, -b0), r, nu, material.clone()));
+    mesh.append(disc_on(path(1.0), (n1, b1), r, nu, material));
     mesh
 }
 
