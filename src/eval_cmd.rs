@@ -253,6 +253,8 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     if !std_summary.is_empty() {
         md.push_str("## Standard views, pooled over models\n\n");
         md.push_str(&report::markdown_summary(&std_summary));
+        md.push_str("\nWhere the holes come from (fractions of the union; `relief_eval::holes`):\n\n");
+        md.push_str(&report::markdown_hole_causes(&std_summary));
     }
     for class in [ViewClass::Near, ViewClass::Far, ViewClass::Distant] {
         let summary = report::summarize(&records, |v| v.class == class);
@@ -273,7 +275,10 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
             dev_cfg.resolutions[0],
             dev_models.len()
         ));
-        md.push_str(&report::markdown_summary(&report::summarize(&dev_records, |_| true)));
+        let dev_summary = report::summarize(&dev_records, |_| true);
+        md.push_str(&report::markdown_summary(&dev_summary));
+        md.push_str("\nWhere the holes come from (fractions of the union; `relief_eval::holes`):\n\n");
+        md.push_str(&report::markdown_hole_causes(&dev_summary));
         md.push_str("\n### Development set, per model and view class\n\n");
         md.push_str(&report::markdown_rows(&dev_rows));
         std::fs::write(args.out.join("dev_set.csv"), report::csv(&dev_rows))?;
@@ -420,11 +425,11 @@ fn methods_of(s: &[Summary]) -> Vec<&'static str> {
 }
 
 fn write_view_csv(path: &Path, records: &[ViewRecord]) -> Result<()> {
-    let mut s = String::from("model,resolution,method,view,view_class,angle_deg,psnr_db,ssim,rmse,iou,holes,spill,normal_mean_deg,normal_p95_deg,depth_mean_texels,depth_max_texels,frame_ms\n");
+    let mut s = String::from("model,resolution,method,view,view_class,angle_deg,psnr_db,ssim,rmse,iou,holes,holes_edge,holes_unsampled,holes_not_drawn,holes_torn,spill,normal_mean_deg,normal_p95_deg,depth_mean_texels,depth_max_texels,frame_ms\n");
     for v in records {
         let m = &v.metrics;
         s.push_str(&format!(
-            "{},{},{},{},{},{:.1},{:.2},{:.4},{:.3},{:.4},{:.4},{:.4},{:.2},{:.2},{:.3},{:.2},{:.2}\n",
+            "{},{},{},{},{},{:.1},{:.2},{:.4},{:.3},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.2},{:.2},{:.3},{:.2},{:.2}\n",
             v.model,
             v.resolution,
             v.method,
@@ -436,6 +441,10 @@ fn write_view_csv(path: &Path, records: &[ViewRecord]) -> Result<()> {
             m.rmse,
             m.iou,
             m.holes,
+            m.holes_edge,
+            m.holes_unsampled,
+            m.holes_not_drawn,
+            m.holes_torn,
             m.spill,
             m.normal_mean_deg,
             m.normal_p95_deg,

@@ -256,6 +256,14 @@ impl FaceFrame {
         self.f.length()
     }
 
+    /// Whether some of the face's relief may be seen from `eye` (object space): the eye is
+    /// on the outward side of the box's opposite side, the face's deepest plane. The
+    /// renderer draws exactly these faces (behind the face plane itself it warps from an
+    /// inner plane, beyond the eye).
+    pub fn relief_may_show(&self, eye: DVec3) -> bool {
+        self.normal.dot(eye - self.origin) > -self.depth_extent()
+    }
+
     /// Unit tangent frame (x, y, z) = (â, n × â, n) of the normal map.
     pub fn tangent_frame(&self) -> (DVec3, DVec3, DVec3) {
         let x = self.a.normalize();

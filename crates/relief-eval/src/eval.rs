@@ -270,11 +270,13 @@ pub struct Row {
     pub gpu_bytes_held: u64,
 }
 
-/// Images of one contact-sheet view: the mesh, then each method.
+/// Images of one contact-sheet view: the mesh, then each method; and for each method its
+/// holes coloured by cause ([`crate::holes::attribute`]), in the same order.
 #[derive(Clone, Debug)]
 pub struct ContactView {
     pub view: String,
     pub images: Vec<(&'static str, RgbaImage)>,
+    pub holes: Vec<RgbaImage>,
 }
 
 /// Everything a model's eval produced.
@@ -464,6 +466,7 @@ pub fn run_model(
         let mut sheet = ContactView {
             view: view.name.clone(),
             images: vec![("mesh", mesh_frame.color.clone())],
+            holes: Vec::new(),
         };
         for (res, object, renderer) in objects.iter_mut() {
             let texel = object.relief_box.texel_size;
@@ -492,13 +495,16 @@ pub fn run_model(
                     model: &input.name,
                     view: &view.name,
                 });
-                let acc = compare(&reference, &f, texel);
+                let mut acc = compare(&reference, &f, texel);
+                let (causes, holes) = crate::holes::attribute(&reference, &f, &s.camera, object);
+                acc.hole_causes = causes;
                 let gpu_bytes = match k {
                     Method::RayMarch(_) => relief_render::raymarch_texture_bytes(object),
                     _ => 2 * report.warped_bytes,
                 };
                 if contact && *res == top_res {
                     sheet.images.push((k.name(), f.color));
+                    sheet.holes.push(holes);
                 }
                 result.views.push(ViewRecord {
                     model: input.name.clone(),

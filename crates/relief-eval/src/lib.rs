@@ -8,12 +8,15 @@
 //! * [`report`]: CSV, Markdown and JSON; [`plots`]: PNG plots and the contact sheet.
 //! * [`crossover`]: per screen size, the triangle count above which a relief is cheaper
 //!   than its mesh, over a family of one shape at rising triangle counts.
+//! * [`holes`]: why a pixel the mesh covers is empty in a method's image (outline,
+//!   unsampled, not drawn, torn), per view and pooled.
 //! * [`hard`]: the hard cases (grazing, eye inside, distant eye, thin, concave, flat, far
 //!   from the origin, tiny scale).
 
 pub mod crossover;
 pub mod eval;
 pub mod hard;
+pub mod holes;
 pub mod metrics;
 pub mod plots;
 pub mod report;

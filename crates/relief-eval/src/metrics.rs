@@ -24,6 +24,8 @@
 use image::RgbaImage;
 use serde::Serialize;
 
+use crate::holes::Causes;
+
 /// A render read back: colour and G-buffer (normal xyz, eye depth) of the same size.
 #[derive(Clone, Debug)]
 pub struct Frame {
@@ -64,6 +66,8 @@ pub struct Accum {
     pub cov_min: f64,
     pub cov_holes: f64,
     pub cov_spill: f64,
+    /// `cov_holes` split by cause ([`crate::holes`]); zero where not attributed (the mesh).
+    pub hole_causes: Causes,
 }
 
 impl Default for Accum {
@@ -91,6 +95,7 @@ impl Default for Accum {
             cov_min: 0.0,
             cov_holes: 0.0,
             cov_spill: 0.0,
+            hole_causes: Causes::default(),
         }
     }
 }
@@ -106,6 +111,11 @@ pub struct Metrics {
     pub ssim: f64,
     pub iou: f64,
     pub holes: f64,
+    /// `holes` by cause ([`crate::holes::Cause`]): outline, unsampled, not drawn, torn.
+    pub holes_edge: f64,
+    pub holes_unsampled: f64,
+    pub holes_not_drawn: f64,
+    pub holes_torn: f64,
     pub spill: f64,
     pub normal_mean_deg: f64,
     pub normal_p95_deg: f64,
@@ -288,6 +298,7 @@ impl Accum {
         self.cov_min += o.cov_min;
         self.cov_holes += o.cov_holes;
         self.cov_spill += o.cov_spill;
+        self.hole_causes.add(&o.hole_causes);
     }
 
     fn percentile(&self, q: f64) -> f64 {
@@ -333,6 +344,10 @@ impl Accum {
             },
             iou: if empty { 1.0 } else { self.cov_min / u },
             holes: self.cov_holes / u,
+            holes_edge: self.hole_causes.mass[0] / u,
+            holes_unsampled: self.hole_causes.mass[1] / u,
+            holes_not_drawn: self.hole_causes.mass[2] / u,
+            holes_torn: self.hole_causes.mass[3] / u,
             spill: self.cov_spill / u,
             normal_mean_deg: if self.normal_n > 0 {
                 self.normal_sum / self.normal_n as f64

@@ -327,10 +327,17 @@ pub fn difference(a: &RgbaImage, b: &RgbaImage, gain: f32) -> RgbaImage {
 pub fn contact_sheet(views: &[ContactView], thumb: u32, gain: f32) -> RgbaImage {
     let cols = views.iter().map(|v| v.images.len()).max().unwrap_or(1) as u32;
     let gap = 4;
-    let (w, h) = (cols * (thumb + gap) + gap, views.len() as u32 * 2 * (thumb + gap) + gap);
+    // Per view: the images, their differences from the mesh, and (when attributed) their
+    // holes coloured by cause.
+    let rows = if views.iter().any(|v| !v.holes.is_empty()) { 3 } else { 2 };
+    let (w, h) = (cols * (thumb + gap) + gap, views.len() as u32 * rows * (thumb + gap) + gap);
     let mut sheet = RgbaImage::from_pixel(w, h, Rgba([48, 48, 48, 255]));
     let put = |sheet: &mut RgbaImage, img: &RgbaImage, col: u32, row: u32| {
-        let t = image::imageops::resize(img, thumb, thumb, image::imageops::FilterType::Triangle);
+        let t = if img.dimensions() == (thumb, thumb) {
+            img.clone()
+        } else {
+            image::imageops::resize(img, thumb, thumb, image::imageops::FilterType::Triangle)
+        };
         let (x0, y0) = (gap + col * (thumb + gap), gap + row * (thumb + gap));
         for (x, y, p) in t.enumerate_pixels() {
             let bg = [24u8, 24, 24];
@@ -349,10 +356,14 @@ pub fn contact_sheet(views: &[ContactView], thumb: u32, gain: f32) -> RgbaImage 
     };
     for (r, v) in views.iter().enumerate() {
         let mesh = &v.images[0].1;
+        let row = rows * r as u32;
         for (c, (_, img)) in v.images.iter().enumerate() {
-            put(&mut sheet, img, c as u32, 2 * r as u32);
+            put(&mut sheet, img, c as u32, row);
             if c > 0 {
-                put(&mut sheet, &difference(mesh, img, gain), c as u32, 2 * r as u32 + 1);
+                put(&mut sheet, &difference(mesh, img, gain), c as u32, row + 1);
+                if let Some(holes) = v.holes.get(c - 1) {
+                    put(&mut sheet, &crate::holes::thumbnail(holes, thumb), c as u32, row + 2);
+                }
             }
         }
     }

@@ -53,7 +53,7 @@ fn f(v: f64, digits: usize) -> String {
     }
 }
 
-pub const CSV_HEADER: &str = "model,resolution,method,view_class,views,psnr_db,psnr_both_db,ssim,rmse,iou,holes,spill,normal_mean_deg,normal_p95_deg,depth_mean_texels,depth_max_texels,nonfinite,warp_ms,upload_ms,draw_ms,frame_ms,texture_bytes,gpu_bytes,gpu_bytes_held";
+pub const CSV_HEADER: &str = "model,resolution,method,view_class,views,psnr_db,psnr_both_db,ssim,rmse,iou,holes,holes_edge,holes_unsampled,holes_not_drawn,holes_torn,spill,normal_mean_deg,normal_p95_deg,depth_mean_texels,depth_max_texels,nonfinite,warp_ms,upload_ms,draw_ms,frame_ms,texture_bytes,gpu_bytes,gpu_bytes_held";
 
 pub fn csv(rows: &[Row]) -> String {
     let mut s = String::from(CSV_HEADER);
@@ -63,7 +63,7 @@ pub fn csv(rows: &[Row]) -> String {
         let t = &r.timing_ms;
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.model,
             r.resolution,
             r.method,
@@ -75,6 +75,10 @@ pub fn csv(rows: &[Row]) -> String {
             f(m.rmse, 3),
             f(m.iou, 4),
             f(m.holes, 4),
+            f(m.holes_edge, 4),
+            f(m.holes_unsampled, 4),
+            f(m.holes_not_drawn, 4),
+            f(m.holes_torn, 4),
             f(m.spill, 4),
             f(m.normal_mean_deg, 2),
             f(m.normal_p95_deg, 2),
@@ -160,6 +164,27 @@ pub fn markdown_summary(rows: &[Summary]) -> String {
             f(t.upload, 1),
             f(t.draw, 1),
             f(t.total, 1)
+        );
+    }
+    s
+}
+
+/// A Markdown table of where the holes of pooled summaries come from (`crate::holes`), as
+/// fractions of the union like `holes`; the mesh's own row has no attribution.
+pub fn markdown_hole_causes(rows: &[Summary]) -> String {
+    let mut s = String::from("| res | method | holes | edge | unsampled | not drawn | torn |\n|---:|---|---:|---:|---:|---:|---:|\n");
+    for r in rows.iter().filter(|r| r.method != Method::Mesh.name()) {
+        let m = &r.metrics;
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {} |",
+            r.resolution,
+            r.method,
+            f(m.holes, 4),
+            f(m.holes_edge, 4),
+            f(m.holes_unsampled, 4),
+            f(m.holes_not_drawn, 4),
+            f(m.holes_torn, 4)
         );
     }
     s

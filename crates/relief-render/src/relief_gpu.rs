@@ -148,11 +148,9 @@ impl FaceGpu {
         self.frame.normal.dot(eye - self.frame.origin) > 0.0
     }
 
-    /// Some of the face's relief may be seen: the eye is on the outward side of the box's
-    /// opposite side, the face's deepest plane. Behind the face plane itself, the warp moves
-    /// to an inner plane and draws the relief beyond the eye (`WarpOptions::inner_planes`).
+    /// Some of the face's relief may be seen ([`FaceFrame::relief_may_show`]).
     pub fn relief_may_show(&self, eye: DVec3) -> bool {
-        self.frame.normal.dot(eye - self.frame.origin) > -self.frame.depth_extent()
+        self.frame.relief_may_show(eye)
     }
 }
 
