@@ -182,3 +182,71 @@ fn hard_cases_give_finite_figures_and_no_panic() {
         );
     }
 }
+
+/// The development set's guard: models with depth complexity (the hose coiled over a plinth,
+/// the cube inside an open box, the curled sheet, the fence of alpha-masked bars) baked at
+/// 128² with the default layers, one-pass, five views. Every model must keep its bounds
+/// (measured on lavapipe, this test's printout, with margin), and the same eval with the
+/// first layers only must break the hole bound of every model but the nested cube's (whose
+/// inner cube these views see directly through the opening), so that losing a layer cannot
+/// land. Through the box's opening, the nested cube and the box's inner walls are drawn with
+/// a mean depth error under half a texel.
+///
+/// Measured (lavapipe): hose IoU 0.9264, holes 6.68 % (first layers only 11.3 %); nested
+/// 0.9993, 0.01 %, depth 0.41 texel; curl 0.9822, 0.79 % (7.6 %); alpha 0.9736, 1.64 %
+/// (4.9 %). The hose's holes are tears (`relief_eval::holes`): issue 13 is open on them.
+#[test]
+fn development_set_keeps_its_bounds_and_needs_its_layers() {
+    let gpu = Gpu::headless().unwrap_or_else(|e| panic!("the eval guard needs a graphics adapter and does not skip without one: {e}"));
+    let view = |name: &str, dir: glam::Vec3| relief_eval::views::View {
+        name: name.into(),
+        class: relief_eval::ViewClass::Near,
+        dir: dir.normalize(),
+        distance_factor: 1.0,
+        angle_deg: 0.0,
+    };
+    let views = vec![
+        view("above", glam::Vec3::new(0.2, 1.0, 0.3)),
+        view("above, steep", glam::Vec3::new(-0.5, 1.0, 0.2)),
+        view("corner", glam::Vec3::new(1.0, 0.8, 1.0)),
+        view("side", glam::Vec3::new(1.0, 0.25, -0.4)),
+        view("below", glam::Vec3::new(0.3, -0.6, 1.0)),
+    ];
+    let mut cfg = Config::new(vec![128], views, 160, 160);
+    cfg.methods = vec![Method::Warp(VariantKey::OnePass)];
+    // (model, least IoU, most holes) with all layers; the holes with first layers only must
+    // exceed `most holes`, except for the nested cube.
+    let bounds = [("dev-hose", 0.916, 0.075), ("dev-nested", 0.995, 0.002), ("dev-curl", 0.975, 0.012), ("dev-alpha", 0.965, 0.022)];
+    let models: Vec<_> = relief_mesh::devset::models()
+        .into_iter()
+        .filter(|d| bounds.iter().any(|b| b.0 == d.name))
+        .map(|d| relief_eval::eval::ModelInput::generated(d.name, d.mesh))
+        .collect();
+    let run = |cfg: &Config, model| {
+        let rows = run_model(&gpu, model, cfg, &mut |_| {}, None).expect("eval").rows;
+        rows.into_iter().find(|r| r.method == "one-pass").expect("one-pass row")
+    };
+    for (model, &(name, min_iou, max_holes)) in models.iter().zip(&bounds) {
+        assert_eq!(model.name, name);
+        let all = run(&cfg, model);
+        let mut first_only = cfg.clone();
+        first_only.layers = (1, 0.0);
+        let first = run(&first_only, model);
+        let m = &all.metrics;
+        eprintln!(
+            "dev guard {name}: IoU {:.4}, holes {:.4} (torn {:.4}, unsampled {:.4}), depth mean {:.3} tx; first layers only: IoU {:.4}, holes {:.4}",
+            m.iou, m.holes, m.holes_torn, m.holes_unsampled, m.depth_mean_texels, first.metrics.iou, first.metrics.holes
+        );
+        assert!(m.is_sane(), "{name}: {m:?}");
+        assert!(m.iou >= min_iou && m.holes <= max_holes, "{name}: IoU {:.4} (≥ {min_iou}), holes {:.4} (≤ {max_holes})", m.iou, m.holes);
+        if name == "dev-nested" {
+            assert!(m.depth_mean_texels < 0.5, "nested: mean depth error {:.3} texels", m.depth_mean_texels);
+        } else {
+            assert!(
+                first.metrics.holes > max_holes,
+                "{name}: without its layers behind the first, holes {:.4} stay within {max_holes}: the bound cannot catch a lost layer",
+                first.metrics.holes
+            );
+        }
+    }
+}
