@@ -40,7 +40,8 @@ pub struct RenderArgs {
     material: Material,
     /// How the relief is drawn: a CPU pre-warp variant (two-pass, asymmetric, compensated,
     /// one-pass, reference), or raymarch (GPU per-pixel relief mapping of the baked faces).
-    #[arg(long, value_parser = parse_method, default_value = "two-pass")]
+    /// The default, one-pass, is the most accurate by the eval (docs/results).
+    #[arg(long, value_parser = parse_method, default_value = "one-pass")]
     variant: RenderMethod,
     /// With --variant raymarch: linear search steps through the box per ray.
     #[arg(long, value_name = "N")]

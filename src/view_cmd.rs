@@ -19,8 +19,8 @@ pub struct ViewArgs {
     /// Base-colour texture for the --mesh model when its files name none (default: the texture the asset was baked with).
     #[arg(long, requires = "mesh")]
     mesh_texture: Option<PathBuf>,
-    /// Initial pre-warp variant (switch with V or 1-5).
-    #[arg(long, value_parser = |s: &str| s.parse::<Variant>().map_err(|e| e.to_string()), default_value = "two-pass")]
+    /// Initial pre-warp variant (switch with V or 1-5); one-pass, the most accurate by the eval.
+    #[arg(long, value_parser = |s: &str| s.parse::<Variant>().map_err(|e| e.to_string()), default_value = "one-pass")]
     variant: Variant,
     /// Vertical field of view in degrees.
     #[arg(long, default_value_t = 40.0)]

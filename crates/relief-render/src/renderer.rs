@@ -83,7 +83,7 @@ impl FrameSpec {
             camera,
             lights: vec![Light::key_light(camera.eye, camera.target)],
             material: Material::default(),
-            variant: Variant::TwoPass,
+            variant: Variant::OnePass,
             raymarch: None,
             lod: Lod::default(),
             reuse_tolerance_px: 0.5,
