@@ -216,7 +216,12 @@ fn development_set_keeps_its_bounds_and_needs_its_layers() {
     cfg.methods = vec![Method::Warp(VariantKey::OnePass)];
     // (model, least IoU, most holes) with all layers; the holes with first layers only must
     // exceed `most holes`, except for the nested cube.
-    let bounds = [("dev-hose", 0.916, 0.075), ("dev-nested", 0.995, 0.002), ("dev-curl", 0.975, 0.012), ("dev-alpha", 0.965, 0.022)];
+    let bounds = [
+        ("dev-hose", 0.916, 0.075),
+        ("dev-nested", 0.995, 0.002),
+        ("dev-curl", 0.975, 0.012),
+        ("dev-alpha", 0.965, 0.022),
+    ];
     let models: Vec<_> = relief_mesh::devset::models()
         .into_iter()
         .filter(|d| bounds.iter().any(|b| b.0 == d.name))
@@ -238,9 +243,18 @@ fn development_set_keeps_its_bounds_and_needs_its_layers() {
             m.iou, m.holes, m.holes_torn, m.holes_unsampled, m.depth_mean_texels, first.metrics.iou, first.metrics.holes
         );
         assert!(m.is_sane(), "{name}: {m:?}");
-        assert!(m.iou >= min_iou && m.holes <= max_holes, "{name}: IoU {:.4} (≥ {min_iou}), holes {:.4} (≤ {max_holes})", m.iou, m.holes);
+        assert!(
+            m.iou >= min_iou && m.holes <= max_holes,
+            "{name}: IoU {:.4} (≥ {min_iou}), holes {:.4} (≤ {max_holes})",
+            m.iou,
+            m.holes
+        );
         if name == "dev-nested" {
-            assert!(m.depth_mean_texels < 0.5, "nested: mean depth error {:.3} texels", m.depth_mean_texels);
+            assert!(
+                m.depth_mean_texels < 0.5,
+                "nested: mean depth error {:.3} texels",
+                m.depth_mean_texels
+            );
         } else {
             assert!(
                 first.metrics.holes > max_holes,

@@ -24,7 +24,7 @@ use crate::line::{clean_depth, covered};
 
 /// Degrees: an inner plane leaves out the surfaces the eye sees at a lower elevation than
 /// this over the face rectangle's nearest point.
-pub const INNER_MIN_ELEVATION: f64 = 10.0;
+pub const INNER_MIN_ELEVATION: f64 = 5.0;
 
 /// The depth `s_p` of the inner plane for an eye behind `frame`'s plane, or `None` when the
 /// eye is at infinity, not beyond the face's back plane by a texel, or no covered texel lies
