@@ -5,9 +5,9 @@
 //! methods' eye shifted sideways by 0.5% of the eye distance, about one pixel) must break the bounds, which
 //! proves the check can fail. A missing adapter fails the test (it never skips).
 //!
-//! Bounds: measured on lavapipe (figures printed by this test), with margin: PSNR 2.5 dB
-//! below, IoU 0.02 below (0.01 for one-pass and asymmetric), mean normal error 2° above the
-//! measured values (docs/results/README.md).
+//! Bounds: measured on lavapipe (figures printed by this test, quoted beside `BOUNDS`), with
+//! a margin below each (down to 0.5 dB of PSNR, and 0.004 of IoU for one-pass, where a wider
+//! one would let a lost layer through), mean normal error 2° above (docs/results/README.md).
 
 use std::path::Path;
 
@@ -22,17 +22,19 @@ struct Bound {
     max_normal_mean_deg: f64,
 }
 
-// Measured (lavapipe, this test's printout), with second layers: two-pass 19.80 dB / 0.9760 /
-// 1.52°, asymmetric 18.08 / 0.9661 / 2.52°, compensated 19.65 / 0.9760 / 1.55°, one-pass
-// 20.74 / 0.9812 / 1.22°, GPU ray-march with 32 linear + 6 binary steps 18.49 / 0.9705 / 0.90°.
-// With first layers only (`cfg.layers = 1`, measured the same way) two-pass 16.08 / 0.9418,
-// asymmetric 16.12 / 0.9504, compensated 15.90 / 0.9418, one-pass 20.21 / 0.9629: the IoU
-// margin of one-pass and asymmetric is 0.01 instead of 0.02 so that losing the second layers
-// breaks every CPU variant's bounds (checked by hand with `cfg.layers = 1`).
+// Measured (lavapipe, this test's printout), with the default layers (auto, up to 4) and
+// auto level of detail: two-pass 17.36 dB / 0.9594 / 1.80°, asymmetric 17.36 / 0.9594 /
+// 2.52°, compensated 17.37 / 0.9594 / 1.81°, one-pass 19.18 / 0.9691 / 1.39°, GPU
+// ray-march with 32 linear + 6 binary steps 18.49 / 0.9705 / 0.91°. With first layers only
+// (`cfg.layers = (1, 0.0)`, measured the same way) two-pass 15.14 / 0.9226, asymmetric and
+// compensated the same, one-pass 18.44 / 0.9605: the IoU margin of one-pass is 0.004 so
+// that losing the layers behind breaks every CPU variant's bounds (checked by hand). The
+// two-pass variants lost 2.4 dB against the figures of one layer behind (19.80 dB): every
+// layer they draw adds its curtains across depth steps (issue 13, item 6).
 const BOUNDS: [Bound; 5] = [
     Bound {
         method: "two-pass",
-        min_psnr_db: 17.3,
+        min_psnr_db: 16.8,
         min_iou: 0.956,
         max_normal_mean_deg: 3.5,
     },
@@ -44,14 +46,14 @@ const BOUNDS: [Bound; 5] = [
     },
     Bound {
         method: "compensated",
-        min_psnr_db: 17.1,
+        min_psnr_db: 16.8,
         min_iou: 0.956,
         max_normal_mean_deg: 3.55,
     },
     Bound {
         method: "one-pass",
         min_psnr_db: 18.2,
-        min_iou: 0.971,
+        min_iou: 0.965,
         max_normal_mean_deg: 3.2,
     },
     Bound {
@@ -192,9 +194,9 @@ fn hard_cases_give_finite_figures_and_no_panic() {
 /// land. Through the box's opening, the nested cube and the box's inner walls are drawn with
 /// a mean depth error under half a texel.
 ///
-/// Measured (lavapipe): hose IoU 0.9264, holes 6.68 % (first layers only 11.3 %); nested
-/// 0.9993, 0.01 %, depth 0.41 texel; curl 0.9822, 0.79 % (7.6 %); alpha 0.9736, 1.64 %
-/// (4.9 %). The hose's holes are tears (`relief_eval::holes`): issue 13 is open on them.
+/// Measured (lavapipe): hose IoU 0.9836, holes 0.55 % (first layers only 5.0 %); nested
+/// 0.9990, 0.01 %, depth 0.31 texel; curl 0.9748, 0.11 % (7.0 %); alpha 0.9844, 0.44 %
+/// (3.6 %). What holes are left are tears (`relief_eval::holes`).
 #[test]
 fn development_set_keeps_its_bounds_and_needs_its_layers() {
     let gpu = Gpu::headless().unwrap_or_else(|e| panic!("the eval guard needs a graphics adapter and does not skip without one: {e}"));
@@ -217,10 +219,10 @@ fn development_set_keeps_its_bounds_and_needs_its_layers() {
     // (model, least IoU, most holes) with all layers; the holes with first layers only must
     // exceed `most holes`, except for the nested cube.
     let bounds = [
-        ("dev-hose", 0.916, 0.075),
-        ("dev-nested", 0.995, 0.002),
-        ("dev-curl", 0.975, 0.012),
-        ("dev-alpha", 0.965, 0.022),
+        ("dev-hose", 0.978, 0.009),
+        ("dev-nested", 0.996, 0.001),
+        ("dev-curl", 0.968, 0.003),
+        ("dev-alpha", 0.978, 0.008),
     ];
     let models: Vec<_> = relief_mesh::devset::models()
         .into_iter()

@@ -11,8 +11,12 @@
 use crate::coefficients::Coefficients;
 
 /// Samples may land up to this many face widths (heights) beyond the face's edges; beyond
-/// that they are clipped. Such samples are seen through the neighbouring faces anyway.
-pub const GUARD: f64 = 1.0;
+/// that they are clipped. An eye low over a face and far to its side moves the deep relief a
+/// long way toward the epipole, off the face: the top of a base seen across a face from
+/// beside the model lands up to two face widths out, and no other face holds that surface
+/// (at 1 face width the development set's creature lost 2.5 % and its low-poly animal 3 % of
+/// their near views; at 3, 0.5 % and 0.6 %).
+pub const GUARD: f64 = 2.0;
 
 /// The target has at most this many times the source's texels per axis.
 pub const MAX_SCALE: f64 = 2.0;

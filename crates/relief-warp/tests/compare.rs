@@ -37,7 +37,10 @@ fn bound(v: Variant, view: View) -> (f64, f64, f64, f64, f64) {
         (Variant::TwoPass | Variant::Compensated, Oblique) => (0.94, 0.08, 0.035, 6.5, 1.1),
         (Variant::TwoPass | Variant::Compensated, Grazing) => (0.88, 0.12, 0.04, 8.5, 0.6),
         (Variant::Asymmetric, Oblique) => (0.85, 0.125, 0.14, 6.5, 2.0),
-        (Variant::Asymmetric, Grazing) => (0.68, 0.15, 0.2, 12.0, 0.9),
+        // The guard band of three face widths keeps samples a grazing eye moves far off the
+        // face, where the asymmetric variant's misplaced samples show most (measured: off
+        // 0.204, colour 13.7, depth 1.19 on the scene's +z face; 0.15 / 12.0 / 0.9 with one).
+        (Variant::Asymmetric, Grazing) => (0.68, 0.22, 0.2, 14.5, 1.3),
     }
 }
 
