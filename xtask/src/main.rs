@@ -113,8 +113,9 @@ fn eval(root: &Path, extra: &[String]) -> Result<()> {
         .args(&models)
         // The ground truth anti-aliased (the mesh at 4×4 samples), so that neither the mesh
         // at one sample nor a relief drawn from a coarse level is scored against aliasing;
-        // and the crossover of the bumpy-sphere family (docs/results/README.md).
-        .args(["--hard", "--crossover", "--reference-supersample", "4", "--out"])
+        // the development set; and the crossover of the bumpy-sphere family
+        // (docs/results/README.md).
+        .args(["--hard", "--dev", "--crossover", "--reference-supersample", "4", "--out"])
         .arg(root.join("docs/results"))
         .args(extra))
 }

@@ -15,7 +15,8 @@ use crate::coefficients::Coefficients;
 /// long way toward the epipole, off the face: the top of a base seen across a face from
 /// beside the model lands up to two face widths out, and no other face holds that surface
 /// (at 1 face width the development set's creature lost 2.5 % and its low-poly animal 3 % of
-/// their near views; at 3, 0.5 % and 0.6 %).
+/// their near views at 256²; at 2, 0.56 % and 1.0 %). Wider bands cost resolution: a target
+/// wider than [`MAX_SCALE`] face widths is drawn with fewer texels than the source.
 pub const GUARD: f64 = 2.0;
 
 /// The target has at most this many times the source's texels per axis.
