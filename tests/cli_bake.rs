@@ -262,6 +262,16 @@ fn every_command_has_help_and_usage_errors_exit_2() {
     let o = relief(&["bake", "x.obj", "--faces", "+w"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("+w"));
+    // Layer counts: auto or 1 to 8, for bake and eval alike.
+    for (cmd, bad) in [("bake", "0"), ("bake", "9"), ("bake", "two"), ("eval", "0")] {
+        let o = relief(&[cmd, "x.obj", "--layers", bad]);
+        assert_eq!(o.status.code(), Some(2), "{cmd} --layers {bad}");
+        assert!(
+            stderr(&o).contains("expected auto or a layer count from 1 to 8"),
+            "{cmd} --layers {bad}: {}",
+            stderr(&o)
+        );
+    }
 }
 
 #[test]

@@ -1,5 +1,6 @@
 //! Bake throughput: BVH build and rays per second for a generated ~1M-triangle mesh and
-//! for the largest model in ../shared/assets (if present), 6 faces × 512² × 2×2 samples.
+//! for the largest model in ../shared/assets (if present), 6 faces × 512² × 2×2 samples,
+//! with the default layers (auto) and with the first layer only.
 //!
 //! `cargo bench -p relief-bake` (or `cargo xtask bench`). Figures are in docs/bake.md.
 
@@ -27,7 +28,17 @@ fn bench_mesh(c: &mut Criterion, name: &str, mesh: &Mesh) {
         samples: 2,
         ..BakeOptions::default()
     };
+    // The default (auto layers: up to 4) and the first layer alone: the cost of the layers
+    // behind is the ratio of the two.
+    let first_only = BakeOptions {
+        layers: 1,
+        layer_min_fraction: 0.0,
+        ..options.clone()
+    };
     group.bench_function("6x512²x2x2", |b| b.iter(|| bake(mesh, source(), &options, &|_| {}).unwrap()));
+    group.bench_function("6x512²x2x2 layers 1", |b| {
+        b.iter(|| bake(mesh, source(), &first_only, &|_| {}).unwrap())
+    });
     group.finish();
     let (_, report) = bake(mesh, source(), &options, &|_| {}).unwrap();
     eprintln!(
