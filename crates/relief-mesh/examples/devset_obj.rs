@@ -11,18 +11,7 @@ use std::path::PathBuf;
 use relief_mesh::{devset, AlphaMode, Texture};
 
 fn save_png(texture: &Texture, path: &std::path::Path) {
-    let bytes: Vec<u8> = texture
-        .texels
-        .iter()
-        .flat_map(|c| {
-            [
-                relief_mesh::linear_to_srgb(c.x),
-                relief_mesh::linear_to_srgb(c.y),
-                relief_mesh::linear_to_srgb(c.z),
-                (c.w.clamp(0.0, 1.0) * 255.0).round() as u8,
-            ]
-        })
-        .collect();
+    let bytes: Vec<u8> = texture.to_srgb8().into_iter().flatten().collect();
     image::RgbaImage::from_raw(texture.width, texture.height, bytes)
         .expect("texture size")
         .save(path)

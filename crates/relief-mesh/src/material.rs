@@ -3,7 +3,7 @@
 use std::sync::Arc;
 
 use glam::{Vec2, Vec4};
-use relief_core::srgb_to_linear;
+use relief_core::{linear_to_srgb, srgb_to_linear};
 
 /// Texture wrap mode (glTF sampler wrapS / wrapT).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -126,6 +126,22 @@ impl Texture {
         }
     }
 
+    /// The texels back as 8-bit sRGB RGBA (alpha linear), the inverse of
+    /// [`from_srgb8`](Self::from_srgb8) up to rounding: for a GPU upload or a PNG.
+    pub fn to_srgb8(&self) -> Vec<[u8; 4]> {
+        self.texels
+            .iter()
+            .map(|c| {
+                [
+                    linear_to_srgb(c.x),
+                    linear_to_srgb(c.y),
+                    linear_to_srgb(c.z),
+                    (c.w.clamp(0.0, 1.0) * 255.0).round() as u8,
+                ]
+            })
+            .collect()
+    }
+
     pub fn texel(&self, x: u32, y: u32) -> Vec4 {
         self.texels[y as usize * self.width as usize + x as usize]
     }
@@ -169,6 +185,13 @@ impl Texture {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn srgb8_round_trips_every_byte() {
+        let rgba: Vec<u8> = (0..=255u8).flat_map(|b| [b, 255 - b, b / 2, b]).collect();
+        let t = Texture::from_srgb8(256, 1, &rgba, "test");
+        assert_eq!(t.to_srgb8().into_iter().flatten().collect::<Vec<u8>>(), rgba);
+    }
 
     #[test]
     fn wrap_modes() {

@@ -132,18 +132,7 @@ impl MeshGpu {
                 let default_material = relief_mesh::Material::default();
                 let mat = mesh.materials.get(m as usize).unwrap_or(&default_material);
                 let tex = mat.base_color_texture.as_deref().unwrap_or(&white);
-                let texels: Vec<[u8; 4]> = tex
-                    .texels
-                    .iter()
-                    .map(|c| {
-                        [
-                            relief_mesh::linear_to_srgb(c.x),
-                            relief_mesh::linear_to_srgb(c.y),
-                            relief_mesh::linear_to_srgb(c.z),
-                            (c.w.clamp(0.0, 1.0) * 255.0).round() as u8,
-                        ]
-                    })
-                    .collect();
+                let texels = tex.to_srgb8();
                 let texture = device.create_texture_with_data(
                     &gpu.queue,
                     &wgpu::TextureDescriptor {
