@@ -69,9 +69,9 @@ pub enum Crossing {
 
 /// The layer rule, fed a ray's hits in order: the next layer is the first hit that enters
 /// the mesh after the ray has left the surface of the previous layer (the first hit, for
-/// the second layer), and lies more than `gap` beyond it. Leaving is a hit on a triangle
-/// facing away; a layer's own hit that faces away, or is two-sided, counts as having left
-/// already. A hit on an open surface ([`Crossing::Both`]) enters and leaves at once, so
+/// layer 1), and lies more than `gap` beyond it. Leaving is a hit on a triangle
+/// facing away; a first hit that faces away, or a layer's hit on a two-sided surface, counts
+/// as having left already. A hit on an open surface ([`Crossing::Both`]) enters and leaves at once, so
 /// every sheet a ray passes is a layer of its own.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct LayerWalk {

@@ -111,7 +111,7 @@ pub struct FrameTimings {
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct FrameReport {
     pub timings: FrameTimings,
-    /// Relief face quads drawn: first layers (at most three per object) and second layers.
+    /// Relief face quads drawn: first layers and the layers behind them.
     pub faces_drawn: usize,
     /// The finest and coarsest level of detail of the warped faces drawn.
     pub lod_range: [u32; 2],

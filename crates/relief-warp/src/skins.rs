@@ -62,7 +62,7 @@ pub(crate) struct Skins<'a> {
     /// are interpolated perspective-correctly, weighting corner `k` by `1/(1 + k3·s_k)`.
     pub k3: f32,
     carvers: [Option<Carver<'a>>; 6],
-    /// The face's second layer, if it has one: where it covers a corner of a torn cell,
+    /// The face's layer 1 (right behind the first), if it has one: where it covers a corner of a torn cell,
     /// it holds the surface behind the tear, and the cell gets no skin.
     behind: Option<&'a ReliefTexture>,
 }
@@ -122,7 +122,7 @@ impl<'a> Skins<'a> {
         }
     }
 
-    /// Whether the second layer covers a corner of the cell whose first corner is source
+    /// Whether layer 1 covers a corner of the cell whose first corner is source
     /// texel `(i, j)`.
     pub fn behind_covers(&self, i: i64, j: i64) -> bool {
         let Some(t) = self.behind else { return false };

@@ -435,8 +435,8 @@ fn row_coverage(c: &[[u8; 4]], nd: &[[f32; 4]]) -> Option<(u32, u32, f32, f32)> 
 }
 
 /// The faces of the object a face belongs to, and which of them it is: the carving
-/// context of skins (empty: no skins, as for a second layer); the face's second layer, which
-/// suppresses skins where it covers.
+/// context of skins (empty: no skins, as for a layer behind); the face's layer 1 (the one
+/// right behind the first), which suppresses skins where it covers.
 #[derive(Clone, Copy)]
 struct Context<'a> {
     faces: &'a [(&'a FaceFrame, &'a ReliefTexture)],
