@@ -594,23 +594,35 @@ impl<'m> Scene<'m> {
         if !self.has_alpha(tri) {
             return true;
         }
+        let (uv, vc) = self.uv_and_color(tri, self.corner_weights(DVec2::new(l1, l2)));
+        let mat = &self.mesh.materials[self.mesh.triangle_materials[tri] as usize];
+        mat.is_solid(mat.base_color(uv), vc.w)
+    }
+
+    /// The weights of a triangle's corners v0, v1, v2 at barycentrics (of v1, v2) `bary`,
+    /// clamped into the triangle: where a hit is shaded and its alpha tested.
+    fn corner_weights(&self, bary: DVec2) -> [f32; 3] {
+        let b1 = bary.x.clamp(0.0, 1.0) as f32;
+        let b2 = (bary.y as f32).clamp(0.0, 1.0 - b1);
+        [1.0 - b1 - b2, b1, b2]
+    }
+
+    /// UV and linear vertex colour of original triangle `tri` at corner weights `w`.
+    fn uv_and_color(&self, tri: usize, [b0, b1, b2]: [f32; 3]) -> (Vec2, Vec4) {
         let m = self.mesh;
         let [i0, i1, i2] = m.triangles[tri].map(|i| i as usize);
-        let (b1, b2) = (l1.clamp(0.0, 1.0) as f32, l2.clamp(0.0, 1.0) as f32);
-        let b0 = 1.0 - b1 - b2;
-        let uv = m.uvs[i0] * b0 + m.uvs[i1] * b1 + m.uvs[i2] * b2;
-        let alpha = m.colors[i0].w * b0 + m.colors[i1].w * b1 + m.colors[i2].w * b2;
-        let mat = &m.materials[m.triangle_materials[tri] as usize];
-        mat.is_solid(mat.base_color(uv), alpha)
+        (
+            m.uvs[i0] * b0 + m.uvs[i1] * b1 + m.uvs[i2] * b2,
+            m.colors[i0] * b0 + m.colors[i1] * b1 + m.colors[i2] * b2,
+        )
     }
 
     /// Shade a hit on original triangle `tri` at barycentrics (of v1, v2) `bary`.
     pub fn shade(&self, tri: usize, bary: DVec2, dir: Vec3, t: f32) -> Hit {
         let m = self.mesh;
         let [i0, i1, i2] = m.triangles[tri].map(|i| i as usize);
-        let b1 = bary.x.clamp(0.0, 1.0) as f32;
-        let b2 = (bary.y as f32).clamp(0.0, 1.0 - b1);
-        let b0 = 1.0 - b1 - b2;
+        let w = self.corner_weights(bary);
+        let [b0, b1, b2] = w;
         let mut normal = (m.normals[i0] * b0 + m.normals[i1] * b1 + m.normals[i2] * b2).normalize_or_zero();
         if normal == Vec3::ZERO {
             let [p0, p1, p2] = [i0, i1, i2].map(|i| m.positions[i]);
@@ -620,8 +632,7 @@ impl<'m> Scene<'m> {
         if normal.dot(dir) > 0.0 {
             normal = -normal;
         }
-        let uv: Vec2 = m.uvs[i0] * b0 + m.uvs[i1] * b1 + m.uvs[i2] * b2;
-        let vc: Vec4 = m.colors[i0] * b0 + m.colors[i1] * b1 + m.colors[i2] * b2;
+        let (uv, vc) = self.uv_and_color(tri, w);
         let mat = &m.materials[m.triangle_materials[tri] as usize];
         Hit {
             t,
