@@ -119,6 +119,14 @@ pub fn attribute(reference: &Frame, method: &Frame, camera: &Camera, object: &Re
     let eye = camera.eye.as_dvec3();
     let pixel_angle = 2.0 * (0.5 * camera.fov_y_deg as f64).to_radians().tan() / h as f64;
     let texel = object.relief_box.texel_size;
+    // Each face's frame and whether the frame draws it, once per image.
+    let faces: Vec<(relief_core::Face, FaceFrame, bool)> = relief_core::Face::ALL
+        .iter()
+        .map(|&f| {
+            let frame = object.frame(f);
+            (f, frame, frame.relief_may_show(eye))
+        })
+        .collect();
     for (k, (p, q)) in reference.color.pixels().zip(method.color.pixels()).enumerate() {
         let (x, y) = (k as u32 % w, k as u32 / w);
         let (am, ar) = (p[3] as f64 / 255.0, q[3] as f64 / 255.0);
@@ -137,10 +145,10 @@ pub fn attribute(reference: &Frame, method: &Frame, camera: &Camera, object: &Re
             let tol = (2.0 * texel).max(2.0 * pixel_angle * depth);
             let (mut held, mut held_drawn) = (false, false);
             for (face, _, tex) in object.bases() {
-                let frame = object.frame(face);
-                if holds(&frame, tex, point, tol) {
+                let (_, frame, drawn) = faces.iter().find(|f| f.0 == face).expect("every face");
+                if holds(frame, tex, point, tol) {
                     held = true;
-                    held_drawn |= frame.relief_may_show(eye);
+                    held_drawn |= *drawn;
                     if held_drawn {
                         break;
                     }
