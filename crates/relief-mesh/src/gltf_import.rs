@@ -48,6 +48,7 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
         materials: Vec::new(),
         material_index: HashMap::new(),
         images: HashMap::new(),
+        image_files: (Vec::new(), Vec::new()),
         warnings: Vec::new(),
         non_triangle_primitives: 0,
     };
@@ -90,10 +91,16 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
         materials,
         warnings,
         non_triangle_primitives,
+        image_files: (mut images, mut failed),
         ..
     } = importer;
     let (mesh, mut report) = builder.finish(materials, warnings)?;
     report.non_triangle_primitives_ignored = non_triangle_primitives;
+    images.sort();
+    failed.sort();
+    report.inputs.extend(document.buffers().filter_map(|b| external_buffer(dir, &b)));
+    report.inputs.extend(images);
+    report.missing = failed;
     Ok((mesh, report))
 }
 
@@ -108,6 +115,8 @@ struct Importer<'a> {
     material_index: HashMap<Option<usize>, (u32, u32)>,
     /// Decoded base-colour images by glTF image index; `None` where loading failed.
     images: HashMap<usize, Option<Arc<Texture>>>,
+    /// Image files named by URI: those read and those that could not be.
+    image_files: (Vec<PathBuf>, Vec<PathBuf>),
     warnings: Vec<String>,
     non_triangle_primitives: u64,
 }
@@ -336,6 +345,13 @@ impl Importer<'_> {
                     Ok(Texture::from_srgb8(data.width, data.height, &rgba, source.clone()))
                 })
         };
+        if uri.is_some() {
+            let file = PathBuf::from(&source);
+            match decoded {
+                Ok(_) => self.image_files.0.push(file),
+                Err(_) => self.image_files.1.push(file),
+            }
+        }
         let texture = match decoded {
             Ok(texture) => Some(Arc::new(texture)),
             Err(e) => {
@@ -379,6 +395,14 @@ pub(crate) fn assemble_triangles(mode: Mode, indices: &[u32]) -> Vec<[u32; 3]> {
     }
 }
 
+/// The file of a buffer stored outside the glTF (`None` for the GLB blob and data URIs).
+fn external_buffer(dir: &Path, buffer: &gltf::Buffer) -> Option<PathBuf> {
+    match buffer.source() {
+        gltf::buffer::Source::Uri(uri) if !uri.starts_with("data:") => percent_decode(uri).map(|d| dir.join(d)),
+        _ => None,
+    }
+}
+
 /// Load every buffer. A missing external file is an `Io` error naming that file.
 fn load_buffers(path: &Path, document: &gltf::Document, dir: &Path, mut blob: Option<Vec<u8>>) -> Result<Vec<gltf::buffer::Data>> {
     let malformed = |message: String| MeshError::Malformed {
@@ -387,14 +411,15 @@ fn load_buffers(path: &Path, document: &gltf::Document, dir: &Path, mut blob: Op
     };
     let mut buffers = Vec::with_capacity(document.buffers().len());
     for buffer in document.buffers() {
-        let external = match buffer.source() {
-            gltf::buffer::Source::Uri(uri) if !uri.starts_with("data:") => {
-                let decoded = percent_decode(uri)
-                    .ok_or_else(|| malformed(format!("buffer {}: URI {uri:?} is not valid percent-encoded UTF-8", buffer.index())))?;
-                Some(dir.join(decoded))
+        if let gltf::buffer::Source::Uri(uri) = buffer.source() {
+            if !uri.starts_with("data:") && percent_decode(uri).is_none() {
+                return Err(malformed(format!(
+                    "buffer {}: URI {uri:?} is not valid percent-encoded UTF-8",
+                    buffer.index()
+                )));
             }
-            _ => None,
-        };
+        }
+        let external = external_buffer(dir, &buffer);
         let data = gltf::buffer::Data::from_source_and_blob(buffer.source(), Some(dir), &mut blob).map_err(|e| match (e, &external) {
             (gltf::Error::Io(source), Some(file)) => MeshError::Io {
                 path: file.clone(),

@@ -91,11 +91,15 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<(Mesh, ImportReport)> 
         Format::Gltf => gltf_import::import(path, &bytes)?,
     };
     report.source_hash = format!("blake3:{}", blake3::hash(&bytes).to_hex());
+    report.inputs.insert(0, path.to_path_buf());
     if let Some(texture) = &options.texture {
+        report.inputs.push(texture.clone());
         let texture = std::sync::Arc::new(textures::read_texture(texture)?);
         for material in mesh.materials.iter_mut().filter(|m| m.base_color_texture.is_none()) {
             material.base_color_texture = Some(texture.clone());
         }
     }
+    let mut seen = std::collections::HashSet::new();
+    report.inputs.retain(|p| seen.insert(p.clone()));
     Ok((mesh, report))
 }

@@ -72,4 +72,12 @@ pub struct ImportReport {
     pub warnings: Vec<String>,
     /// `blake3:` + hex hash of the model file's bytes.
     pub source_hash: String,
+    /// Every file the import read, each once: the model first, then the material
+    /// libraries, external buffers and images it names (in the order first read, images
+    /// sorted), and the texture of `LoadOptions` last. A build keyed on the model must
+    /// hash all of them.
+    pub inputs: Vec<std::path::PathBuf>,
+    /// Files the model names that could not be read (each is also a warning): a build
+    /// should look again, since the model changes when one appears.
+    pub missing: Vec<std::path::PathBuf>,
 }

@@ -16,7 +16,7 @@
 use std::cell::{Cell, RefCell};
 use std::collections::HashMap;
 use std::io::Cursor;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use glam::{Vec2, Vec3, Vec4};
 
@@ -37,6 +37,7 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
     let dir = path.parent().unwrap_or(Path::new("."));
     let libraries = RefCell::new(Vec::<Library>::new());
     let warnings = RefCell::new(Vec::<String>::new());
+    let missing_libraries = RefCell::new(Vec::<PathBuf>::new());
     let load_library = |written: &Path| -> tobj::MTLLoadResult {
         let written = written.to_string_lossy();
         // `mtllib` may list several files, but one name may also contain spaces.
@@ -48,7 +49,11 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
         let mut all: Materials = Default::default();
         for name in names {
             let read = mtl::resolve(dir, name)
-                .map_err(|looked| format!("{}: material library not found; using base colours", looked.display()))
+                .map_err(|looked| {
+                    let message = format!("{}: material library not found; using base colours", looked.display());
+                    missing_libraries.borrow_mut().push(looked);
+                    message
+                })
                 .and_then(|p| mtl::read_library(&p).map(|m| (p, m)));
             match read {
                 Ok((path, (materials, names))) => {
@@ -152,6 +157,7 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
     // Materials in first-use order; only used ones are converted, so an unused
     // material's missing texture is neither loaded nor reported.
     let mut textures = TextureCache::default();
+    let mut missing = missing_libraries.into_inner();
     let mut materials: Vec<Material> = Vec::new();
     let mut material_index: HashMap<Option<usize>, u32> = HashMap::new();
     let mut builder = MeshBuilder::new(path);
@@ -161,7 +167,13 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
             .entry(m.material_id.filter(|&i| i < mtl_materials.len()))
             .or_insert_with_key(|id| {
                 materials.push(match id {
-                    Some(i) => convert_material(&mtl_materials[*i], library_of(&libraries, *i), &mut textures, &mut warnings),
+                    Some(i) => convert_material(
+                        &mtl_materials[*i],
+                        library_of(&libraries, *i),
+                        &mut textures,
+                        &mut warnings,
+                        &mut missing,
+                    ),
                     None => Material::default(),
                 });
                 materials.len() as u32 - 1
@@ -194,7 +206,13 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
             material,
         })?;
     }
-    builder.finish(materials, warnings)
+    let (mut mesh_and_report, (images, failed)) = (builder.finish(materials, warnings)?, textures.files());
+    let report = &mut mesh_and_report.1;
+    report.inputs.extend(libraries.iter().map(|l| l.path.clone()));
+    report.inputs.extend(images);
+    report.missing.extend(missing);
+    report.missing.extend(failed);
+    Ok(mesh_and_report)
 }
 
 /// Whether any line of `text` is an `l` (polyline) element.
@@ -250,7 +268,15 @@ fn library_of(libraries: &[Library], index: usize) -> &Path {
     Path::new(".")
 }
 
-fn convert_material(m: &tobj::Material, library: &Path, textures: &mut TextureCache, warnings: &mut Vec<String>) -> Material {
+/// One MTL material; a texture that cannot be found is a warning, and its path goes to
+/// `missing`.
+fn convert_material(
+    m: &tobj::Material,
+    library: &Path,
+    textures: &mut TextureCache,
+    warnings: &mut Vec<String>,
+    missing: &mut Vec<PathBuf>,
+) -> Material {
     // `d` (dissolve) is the opacity; below 1 the material blends (the texture's alpha then
     // multiplies it, as glTF's factor does).
     let opacity = m.dissolve.filter(|d| d.is_finite()).map_or(1.0, |d| d.clamp(0.0, 1.0));
@@ -279,10 +305,13 @@ fn convert_material(m: &tobj::Material, library: &Path, textures: &mut TextureCa
             Ok(t) => material.base_color_texture = Some(t),
             Err(message) => warnings.push(format!("{context}: {message}; using the base colour factor")),
         },
-        Err(looked) => warnings.push(format!(
-            "{context}: texture {} not found; using the base colour factor",
-            looked.display()
-        )),
+        Err(looked) => {
+            warnings.push(format!(
+                "{context}: texture {} not found; using the base colour factor",
+                looked.display()
+            ));
+            missing.push(looked);
+        }
     }
     material
 }

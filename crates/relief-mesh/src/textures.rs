@@ -43,4 +43,13 @@ impl TextureCache {
             .or_insert_with(|| read_texture(path).map(Arc::new).map_err(|e| e.to_string()))
             .clone()
     }
+
+    /// The files asked for, sorted: those that decoded and those that did not.
+    pub fn files(&self) -> (Vec<PathBuf>, Vec<PathBuf>) {
+        let mut read: Vec<PathBuf> = self.by_path.iter().filter(|(_, r)| r.is_ok()).map(|(p, _)| p.clone()).collect();
+        let mut failed: Vec<PathBuf> = self.by_path.iter().filter(|(_, r)| r.is_err()).map(|(p, _)| p.clone()).collect();
+        read.sort();
+        failed.sort();
+        (read, failed)
+    }
 }

@@ -202,6 +202,9 @@ fn data_uri_images_decode_and_missing_images_are_warnings() {
     assert_eq!(mesh.materials[1].base_color_factor, Vec4::new(0.2, 0.3, 0.4, 1.0));
     assert_eq!(report.warnings.len(), 1, "{:?}", report.warnings);
     assert!(report.warnings[0].contains("missing file.png"), "{}", report.warnings[0]);
+    // A data URI is inside the model; the missing file is named for a build to look again.
+    assert_eq!(report.inputs, vec![dir.path().join("images.gltf")]);
+    assert_eq!(report.missing, vec![dir.path().join("missing file.png")]);
 }
 
 #[test]
@@ -217,6 +220,8 @@ fn external_buffers_and_u32_indices() {
     assert_eq!(mesh.triangle_count(), 2);
     assert!(report.normals_generated);
     assert_eq!(mesh.bounds(), (Vec3::ZERO, Vec3::new(1.0, 1.0, 0.0)));
+    assert_eq!(report.inputs, vec![path.clone(), dir.path().join("quad data.bin")]);
+    assert!(report.missing.is_empty());
 }
 
 #[test]

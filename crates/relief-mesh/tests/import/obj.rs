@@ -155,3 +155,23 @@ fn degenerate_triangles_are_dropped_and_counted() {
     assert_eq!(mesh.triangle_count(), 1);
     assert_eq!(mesh.triangle_materials.len(), 1);
 }
+
+#[test]
+fn every_file_read_is_an_input_and_every_file_named_but_absent_is_missing() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "wood.png", png(1, 1, [200, 100, 50, 255]));
+    write(dir.path(), "extra.png", png(1, 1, [9, 9, 9, 255]));
+    write(dir.path(), "a.mtl", "newmtl wood\nmap_Kd wood.png\nnewmtl gone\nmap_Kd gone.png\n");
+    let text = format!("mtllib a.mtl nowhere.mtl\n{QUAD}usemtl wood\nf 1 2 3\nusemtl gone\nf 1 3 4\n");
+    let path = write(dir.path(), "m.obj", &text);
+    let options = LoadOptions {
+        texture: Some(dir.path().join("extra.png")),
+    };
+    let (_, report) = load(&path, &options).unwrap();
+    let d = dir.path();
+    assert_eq!(
+        report.inputs,
+        vec![path.clone(), d.join("a.mtl"), d.join("wood.png"), d.join("extra.png")]
+    );
+    assert_eq!(report.missing, vec![d.join("nowhere.mtl"), d.join("gone.png")]);
+}
