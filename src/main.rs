@@ -4,6 +4,7 @@
 //! command-line usage.
 
 mod bake_cmd;
+mod build_cmd;
 mod eval_cmd;
 mod info_cmd;
 mod mesh_arg;
@@ -29,6 +30,8 @@ struct Cli {
 enum Command {
     /// Bake OBJ or glTF/GLB models into relief assets (NAME.relief/ directories).
     Bake(bake_cmd::BakeArgs),
+    /// Build the relief assets a scene file's views need (faces, resolution), incrementally.
+    Build(build_cmd::BuildArgs),
     /// Summarise a relief asset.
     Info(info_cmd::InfoArgs),
     /// Render a still of a relief asset (and of its mesh with the same camera).
@@ -44,7 +47,7 @@ enum Command {
 /// prints "XDG_RUNTIME_DIR is invalid" twice where there is none) out of them, unless the
 /// user set its switch. Called while the process has a single thread.
 fn quiet_headless_vulkan(command: &Command) {
-    let headless = matches!(command, Command::Render(_) | Command::Eval(_));
+    let headless = matches!(command, Command::Render(_) | Command::Eval(_) | Command::Build(_));
     if headless && std::env::var_os("NODEVICE_SELECT").is_none() {
         std::env::set_var("NODEVICE_SELECT", "1");
     }
@@ -55,6 +58,7 @@ fn main() -> ExitCode {
     quiet_headless_vulkan(&cli.command);
     let result = match cli.command {
         Command::Bake(args) => bake_cmd::run(args),
+        Command::Build(args) => build_cmd::run(args),
         Command::Info(args) => info_cmd::run(args),
         Command::Render(args) => render_cmd::run(args),
         Command::View(args) => view_cmd::run(args),

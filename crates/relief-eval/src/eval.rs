@@ -355,7 +355,8 @@ pub fn mesh_bounds(mesh: &Mesh) -> (Bounds, Bounds) {
     (frame, clip)
 }
 
-fn read(target: &Target, gpu: &Gpu) -> Result<Frame> {
+/// Read a target's colour and G-buffer back.
+pub(crate) fn read(target: &Target, gpu: &Gpu) -> Result<Frame> {
     let color = target.read_color(gpu)?;
     let gbuffer = target.read_gbuffer(gpu)?.context("the target has no G-buffer")?;
     Ok(Frame { color, gbuffer })

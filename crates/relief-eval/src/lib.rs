@@ -10,6 +10,8 @@
 //!   than its mesh, over a family of one shape at rising triangle counts.
 //! * [`holes`]: why a pixel the mesh covers is empty in a method's image (outline,
 //!   unsampled, not drawn, torn), per view and pooled.
+//! * [`shots`]: one object against its mesh from given cameras (`relief build`, `relief
+//!   eval --scene`).
 //! * [`hard`]: the hard cases (grazing, eye inside, distant eye, thin, concave, flat, far
 //!   from the origin, tiny scale).
 
@@ -20,6 +22,7 @@ pub mod holes;
 pub mod metrics;
 pub mod plots;
 pub mod report;
+pub mod shots;
 pub mod views;
 
 pub use eval::{load_model, run_model, Config, Method, ModelInput, ModelResult, Progress, Row, ViewRecord};
