@@ -159,7 +159,8 @@ pub fn run(args: BuildArgs) -> Result<ExitCode> {
                 (r.asset.join(MANIFEST_FILE), prerequisites)
             })
             .collect();
-        record::write_atomic(depfile, record::depfile(&rules).as_bytes()).with_context(|| format!("{}: cannot write the depfile", depfile.display()))?;
+        record::write_atomic(depfile, record::depfile(&rules).as_bytes())
+            .with_context(|| format!("{}: cannot write the depfile", depfile.display()))?;
     }
     let failed = reports.iter().any(|r| r.status == "failed");
     if args.json {
@@ -207,9 +208,7 @@ fn build_object(shared: &Shared, object: &Object) -> ObjectReport {
         Ok(status) => report.status = status,
         Err(e) => {
             let msg = format!("{e:#}");
-            if !shared.args.json {
-                eprintln!("error: {msg}");
-            }
+            eprintln!("error: {msg}");
             report.error = Some(msg);
         }
     }
@@ -284,7 +283,11 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
     let bound_text = if capped {
         format!(
             "the bound {} from the nearest view exceeds max_resolution {}",
-            if first.resolution_bound == u64::MAX { "∞ (an eye touches the box)".to_owned() } else { first.resolution_bound.to_string() },
+            if first.resolution_bound == u64::MAX {
+                "∞ (an eye touches the box)".to_owned()
+            } else {
+                first.resolution_bound.to_string()
+            },
             scene.max_resolution
         )
     } else {
@@ -335,44 +338,76 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
         let gpu = {
             let mut g = shared.gpu.lock().unwrap();
             if g.is_none() {
-                *g = Some(Arc::new(Gpu::headless().context("relief build measures its bakes on a GPU adapter (or run with --no-measure)")?));
+                *g = Some(Arc::new(
+                    Gpu::headless().context("relief build measures its bakes on a GPU adapter (or run with --no-measure)")?,
+                ));
             }
             g.clone().unwrap()
         };
-        for &r in &ladder {
+        // From the rung at the bound: down while the target is met, or, where it is not,
+        // up (a finer bake's coarser levels are filtered from more rays) until it is.
+        let finer: Vec<u32> = relief_scene::LADDER
+            .iter()
+            .copied()
+            .filter(|&r| r > ladder[0] && r <= scene.max_resolution)
+            .collect();
+        let mut measure_at = |r: u32| -> Result<Option<(Needs, ReliefObject)>> {
             let (_, n) = needs_at(r);
-            let baked = bake_at(r, &n.faces)?;
+            let baked = Arc::new(bake_at(r, &n.faces)?);
             report.bakes += 1;
-            let baked = Arc::new(baked);
             let m = {
                 // One measurement at a time on the shared device.
                 let _one = shared.gpu.lock().unwrap();
                 measure(&gpu, &mesh, baked.clone(), model_f32, &shots)?
             };
-            let meets = m.psnr_both_db >= scene.psnr_db;
+            let meets = m.relief.psnr_both_db >= scene.psnr_db;
             report.measured.push(Measured {
                 resolution: r,
-                psnr_common_db: m.psnr_both_db.min(200.0),
-                iou: m.iou,
+                psnr_common_db: m.relief.psnr_both_db.min(200.0),
+                iou: m.relief.iou,
                 meets,
+                mesh_psnr_common_db: m.mesh.psnr_both_db.min(200.0),
             });
-            if !meets {
-                break;
-            }
+            drop(m);
             let baked = Arc::try_unwrap(baked).map_err(|_| anyhow!("internal: the measured bake is still shared"))?;
-            chosen = Some((r, n, baked));
+            Ok(meets.then_some((n, baked)))
+        };
+        match measure_at(ladder[0])? {
+            Some((n, baked)) => {
+                chosen = Some((ladder[0], n, baked));
+                for &r in &ladder[1..] {
+                    match measure_at(r)? {
+                        Some((n, baked)) => chosen = Some((r, n, baked)),
+                        None => break,
+                    }
+                }
+            }
+            None => {
+                for &r in &finer {
+                    if let Some((n, baked)) = measure_at(r)? {
+                        chosen = Some((r, n, baked));
+                        break;
+                    }
+                }
+            }
         }
         let Some((r, _, _)) = &chosen else {
-            let m = &report.measured[0];
+            let m = report.measured.last().expect("measured at least once");
             bail!(
-                "object {:?}: the target {} dB is out of reach: at {}² ({bound_text}) the relief measures {:.1} dB over the pixels both cover; lower psnr_db",
+                "object {:?}: the target {} dB is out of reach: up to {}² ({bound_text}) the relief measures at best {:.1} dB over the pixels both cover (the mesh itself at one sample per pixel {:.1} dB); lower psnr_db",
                 object.name,
                 scene.psnr_db,
                 m.resolution,
-                m.psnr_common_db
+                report.measured.iter().map(|m| m.psnr_common_db).fold(f64::MIN, f64::max),
+                m.mesh_psnr_common_db
             );
         };
-        let smaller = report.measured.last().filter(|m| !m.meets);
+        // The next smaller rung measured, which missed.
+        let smaller = report
+            .measured
+            .iter()
+            .filter(|m| !m.meets && m.resolution < *r)
+            .max_by_key(|m| m.resolution);
         report.why = match smaller {
             Some(s) => format!(
                 "smallest rung meeting {} dB at the {} nearest views ({bound_text}; {}² measures {:.1} dB)",
@@ -394,14 +429,22 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
             baked: seen_by > 0,
             seen_by,
             why: if seen_by > 0 {
-                format!("{:.0} % of the eyes that see the object may see it", 100.0 * seen_by as f64 / n.eyes_seeing.max(1) as f64)
+                format!(
+                    "{:.0} % of the eyes that see the object may see it",
+                    100.0 * seen_by as f64 / n.eyes_seeing.max(1) as f64
+                )
             } else {
                 "no eye of the scene can see it".into()
             },
         })
         .collect();
-    let precision = if object.bake.half { DepthPrecision::F16 } else { DepthPrecision::F32 };
-    std::fs::create_dir_all(&shared.args.out).with_context(|| format!("{}: cannot create the output directory", shared.args.out.display()))?;
+    let precision = if object.bake.half {
+        DepthPrecision::F16
+    } else {
+        DepthPrecision::F32
+    };
+    std::fs::create_dir_all(&shared.args.out)
+        .with_context(|| format!("{}: cannot create the output directory", shared.args.out.display()))?;
     relief_core::write_asset(asset, &baked, WriteOptions { precision })?;
     let rec = BuildRecord {
         tool: shared.tool.clone(),
@@ -413,7 +456,8 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
         measured: report.measured.clone(),
     };
     let text = serde_json::to_string_pretty(&rec)? + "\n";
-    record::write_atomic(&record_path, text.as_bytes()).with_context(|| format!("{}: cannot write the build record", record_path.display()))?;
+    record::write_atomic(&record_path, text.as_bytes())
+        .with_context(|| format!("{}: cannot write the build record", record_path.display()))?;
     Ok("baked")
 }
 
@@ -467,9 +511,19 @@ fn print_report(r: &ObjectReport, target: f64) {
                 let m: Vec<String> = r
                     .measured
                     .iter()
-                    .map(|m| format!("{}² {:.1} dB{}", m.resolution, m.psnr_common_db, if m.meets { "" } else { " (misses)" }))
+                    .map(|m| {
+                        format!(
+                            "{}² {:.1} dB{}",
+                            m.resolution,
+                            m.psnr_common_db,
+                            if m.meets { "" } else { " (misses)" }
+                        )
+                    })
                     .collect();
                 println!("  measured against {target} dB: {}", m.join(", "));
+                if let Some(first) = r.measured.first() {
+                    println!("  the mesh itself at one sample per pixel: {:.1} dB", first.mesh_psnr_common_db);
+                }
             }
         }
     }

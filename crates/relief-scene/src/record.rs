@@ -31,6 +31,9 @@ pub struct Measured {
     pub psnr_common_db: f64,
     pub iou: f64,
     pub meets: bool,
+    /// The mesh drawn at one sample per pixel, against the same reference: what a
+    /// one-sample render of these views can reach at all.
+    pub mesh_psnr_common_db: f64,
 }
 
 /// What a build leaves beside an asset.
