@@ -368,7 +368,6 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
                 meets,
                 mesh_psnr_common_db: m.mesh.psnr_both_db.min(200.0),
             });
-            drop(m);
             let baked = Arc::try_unwrap(baked).map_err(|_| anyhow!("internal: the measured bake is still shared"))?;
             Ok(meets.then_some((n, baked)))
         };

@@ -190,7 +190,7 @@ fn the_chosen_resolution_meets_the_target_and_the_next_smaller_rung_does_not() {
     let at = |r: u32| measured.iter().find(|m| m["resolution"] == r);
     assert_eq!(at(chosen).unwrap()["meets"], true, "{o}");
     // The next smaller rung of the ladder was measured and missed.
-    let smaller = *relief_scene::LADDER.iter().filter(|&&r| r < chosen).last().unwrap();
+    let smaller = *relief_scene::LADDER.iter().rfind(|&&r| r < chosen).unwrap();
     assert_eq!(at(smaller).expect("the next smaller rung is measured")["meets"], false, "{o}");
 
     // Measured again here, from the scene's nearest eyes: the asset on disk meets the target

@@ -62,10 +62,10 @@ pub fn measure(gpu: &Gpu, mesh: &Mesh, object: Arc<ReliefObject>, model: Mat4, s
     let mut mesh_pooled = Accum::default();
     for shot in shots {
         let key = (shot.width, shot.height);
-        if !targets.contains_key(&key) {
+        if let std::collections::hash_map::Entry::Vacant(slot) = targets.entry(key) {
             let plain = Target::new(gpu, shot.width, shot.height, true)?;
             let fine = Target::supersampled(gpu, shot.width, shot.height, true, REFERENCE_SUPERSAMPLE)?;
-            targets.insert(key, (plain, fine));
+            slot.insert((plain, fine));
         }
         let (target, reference) = &targets[&key];
         let mut spec = FrameSpec::new(shot.camera);
