@@ -296,11 +296,7 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
 
     let model_f32 = model.as_mat4();
     let world = bounds_world(lo, hi, model_f32);
-    let shots: Vec<Shot> = first
-        .critical
-        .iter()
-        .map(|e| Shot::look_at(e.eye.as_vec3(), e.target.as_vec3(), e.fov_y_deg as f32, (e.width, e.height), world))
-        .collect();
+    let shots = shots_for(&first.critical, world);
 
     let bake_at = |resolution: u32, faces: &[Face]| -> Result<ReliefObject> {
         let (layers, layer_min_fraction) = match object.bake.layers {
@@ -460,8 +456,15 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
     Ok("baked")
 }
 
+/// The measuring shots of sampled eyes, clip planes around `world`.
+pub(crate) fn shots_for(eyes: &[Eye], world: Bounds) -> Vec<Shot> {
+    eyes.iter()
+        .map(|e| Shot::look_at(e.eye.as_vec3(), e.target.as_vec3(), e.fov_y_deg as f32, (e.width, e.height), world))
+        .collect()
+}
+
 /// A bounding sphere of the object's box in the scene.
-fn bounds_world(lo: DVec3, hi: DVec3, model: Mat4) -> Bounds {
+pub(crate) fn bounds_world(lo: DVec3, hi: DVec3, model: Mat4) -> Bounds {
     let corners: Vec<Vec3> = (0..8)
         .map(|k| {
             let p = DVec3::new(

@@ -70,6 +70,16 @@ pub struct EvalArgs {
     /// resolution and the standard views, reported apart (dev_set.csv, contact_dev-*.png).
     #[arg(long)]
     dev: bool,
+    /// Measure the assets `relief build` made for this scene file from the scene's own
+    /// views, and say whether each object meets its target (scene.csv); no models needed.
+    #[arg(long)]
+    scene: Option<PathBuf>,
+    /// With --scene: where the built assets are (relief build's --out).
+    #[arg(long, default_value = "relief-build")]
+    build_dir: PathBuf,
+    /// With --scene: degrees between the sampled eyes of a view region.
+    #[arg(long, default_value_t = 45.0)]
+    scene_step: f64,
     /// Output directory (created if missing).
     #[arg(long, default_value = "relief-eval")]
     out: PathBuf,
@@ -112,6 +122,13 @@ fn obj_texture(path: &Path) -> Option<PathBuf> {
 const CONTACT_VIEWS: [&str; 3] = ["near +00", "near +++", "grazing +y 86°"];
 
 pub fn run(args: EvalArgs) -> Result<ExitCode> {
+    if let Some(scene) = &args.scene {
+        if !(args.scene_step.is_finite() && args.scene_step >= 1.0) {
+            eprintln!("error: --scene-step must be at least 1 degree, not {}", args.scene_step);
+            return Ok(ExitCode::from(2));
+        }
+        return crate::eval_scene::run(scene, &args.build_dir, args.scene_step, &args.out, args.json);
+    }
     if args.models.is_empty() && !args.hard && !args.crossover && !args.dev {
         anyhow::bail!("give at least one model (or --hard, --dev or --crossover)");
     }

@@ -6,6 +6,7 @@
 mod bake_cmd;
 mod build_cmd;
 mod eval_cmd;
+mod eval_scene;
 mod info_cmd;
 mod mesh_arg;
 mod render_cmd;

@@ -49,6 +49,8 @@ pub struct Measurement {
     /// The mesh itself drawn at one sample per pixel against the same reference: the error
     /// floor of a one-sample render of these shots.
     pub mesh: Metrics,
+    /// The relief against the reference, shot by shot.
+    pub per_shot: Vec<Metrics>,
 }
 
 /// Render `mesh` and `object` (both placed by `model`) from every shot and compare.
@@ -60,6 +62,7 @@ pub fn measure(gpu: &Gpu, mesh: &Mesh, object: Arc<ReliefObject>, model: Mat4, s
     let mut targets: HashMap<(u32, u32), (Target, Target)> = HashMap::new();
     let mut pooled = Accum::default();
     let mut mesh_pooled = Accum::default();
+    let mut per_shot = Vec::with_capacity(shots.len());
     for shot in shots {
         let key = (shot.width, shot.height);
         if let std::collections::hash_map::Entry::Vacant(slot) = targets.entry(key) {
@@ -79,10 +82,13 @@ pub fn measure(gpu: &Gpu, mesh: &Mesh, object: Arc<ReliefObject>, model: Mat4, s
         spec.draw_meshes = false;
         renderer.render(target, &spec)?;
         let relief_frame = read(target, gpu)?;
-        pooled.merge(&compare(&mesh_frame, &relief_frame, texel));
+        let one = compare(&mesh_frame, &relief_frame, texel);
+        per_shot.push(one.finish());
+        pooled.merge(&one);
     }
     Ok(Measurement {
         relief: pooled.finish(),
         mesh: mesh_pooled.finish(),
+        per_shot,
     })
 }

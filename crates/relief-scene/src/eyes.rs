@@ -51,11 +51,17 @@ pub fn view_names(scene: &Scene) -> Vec<String> {
     names
 }
 
-/// Every sampled eye of the scene.
+/// Every sampled eye of the scene, regions at [`REGION_STEP_DEG`].
 pub fn sample(scene: &Scene) -> Vec<Eye> {
+    sample_every(scene, REGION_STEP_DEG)
+}
+
+/// The scene's eyes with regions sampled at most `step_deg` apart (a coarse set for
+/// measuring, as `relief eval --scene` does).
+pub fn sample_every(scene: &Scene, step_deg: f64) -> Vec<Eye> {
     let mut eyes = Vec::new();
     for (vi, r) in scene.regions.iter().enumerate() {
-        let steps = |range: [f64; 2]| ((range[1] - range[0]) / REGION_STEP_DEG).ceil().max(0.0) as usize;
+        let steps = |range: [f64; 2]| ((range[1] - range[0]) / step_deg).ceil().max(0.0) as usize;
         let (na, ne) = (steps(r.azimuth_deg), steps(r.elevation_deg));
         let at = |range: [f64; 2], n: usize, k: usize| {
             if n == 0 {

@@ -14,7 +14,7 @@ pub mod file;
 pub mod needs;
 pub mod record;
 
-pub use eyes::{sample, view_names, Eye};
+pub use eyes::{sample, sample_every, view_names, Eye};
 pub use file::{load, parse, BakeSettings, Keyframe, Layers, Object, Region, Scene, SceneError, Transform};
-pub use needs::{candidates, needs, resolution_bound, Needs, LADDER};
+pub use needs::{candidates, needs, resolution_bound, seeing, Needs, LADDER};
 pub use record::{BuildRecord, InputRecord, Measured};

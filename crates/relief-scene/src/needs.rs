@@ -92,6 +92,17 @@ fn in_view(eye: &Eye, centre: DVec3, radius: f64) -> bool {
     angle <= half_diag + ((radius + eye.slack) / dist).clamp(-1.0, 1.0).asin()
 }
 
+/// The eyes whose view holds an object with mesh bounds `[lo, hi]` placed by `model`.
+pub fn seeing(lo: DVec3, hi: DVec3, model: DMat4, eyes: &[Eye]) -> Vec<Eye> {
+    let centre = model.transform_point3(0.5 * (lo + hi));
+    let max_scale = [model.x_axis, model.y_axis, model.z_axis]
+        .iter()
+        .map(|a| a.truncate().length())
+        .fold(0.0, f64::max);
+    let radius = 0.5 * (hi - lo).length() * max_scale;
+    eyes.iter().filter(|e| in_view(e, centre, radius)).copied().collect()
+}
+
 /// What an object with mesh bounds `[lo, hi]` (object space), placed by `model`, needs
 /// from `eyes` when baked into `relief_box`.
 pub fn needs(lo: DVec3, hi: DVec3, relief_box: &ReliefBox, model: DMat4, eyes: &[Eye]) -> Needs {
