@@ -26,6 +26,9 @@ use relief_scene::record::{self, BuildRecord, InputRecord, Measured};
 use relief_scene::{Eye, Layers, Needs, Object, Scene};
 use serde::Serialize;
 
+/// Going up the ladder stops when a finer rung gains less than this over the best so far.
+const MIN_GAIN_DB: f64 = 0.25;
+
 #[derive(Args)]
 pub struct BuildArgs {
     /// The scene file (TOML; docs/pipeline.md).
@@ -347,7 +350,7 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
             .copied()
             .filter(|&r| r > ladder[0] && r <= scene.max_resolution)
             .collect();
-        let mut measure_at = |r: u32| -> Result<Option<(Needs, ReliefObject)>> {
+        let mut measure_at = |r: u32| -> Result<(f64, Option<(Needs, ReliefObject)>)> {
             let (_, n) = needs_at(r);
             let baked = Arc::new(bake_at(r, &n.faces)?);
             report.bakes += 1;
@@ -365,23 +368,28 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
                 mesh_psnr_common_db: m.mesh.psnr_both_db.min(200.0),
             });
             let baked = Arc::try_unwrap(baked).map_err(|_| anyhow!("internal: the measured bake is still shared"))?;
-            Ok(meets.then_some((n, baked)))
+            Ok((m.relief.psnr_both_db, meets.then_some((n, baked))))
         };
         match measure_at(ladder[0])? {
-            Some((n, baked)) => {
+            (_, Some((n, baked))) => {
                 chosen = Some((ladder[0], n, baked));
                 for &r in &ladder[1..] {
                     match measure_at(r)? {
-                        Some((n, baked)) => chosen = Some((r, n, baked)),
-                        None => break,
+                        (_, Some((n, baked))) => chosen = Some((r, n, baked)),
+                        (_, None) => break,
                     }
                 }
             }
-            None => {
+            (mut best, None) => {
                 for &r in &finer {
-                    if let Some((n, baked)) = measure_at(r)? {
-                        chosen = Some((r, n, baked));
-                        break;
+                    match measure_at(r)? {
+                        (_, Some((n, baked))) => {
+                            chosen = Some((r, n, baked));
+                            break;
+                        }
+                        // Finer bakes that no longer help: the target is out of reach.
+                        (psnr, None) if !(psnr >= best + MIN_GAIN_DB) => break,
+                        (psnr, None) => best = psnr,
                     }
                 }
             }
@@ -389,7 +397,7 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
         let Some((r, _, _)) = &chosen else {
             let m = report.measured.last().expect("measured at least once");
             bail!(
-                "object {:?}: the target {} dB is out of reach: up to {}² ({bound_text}) the relief measures at best {:.1} dB over the pixels both cover (the mesh itself at one sample per pixel {:.1} dB); lower psnr_db",
+                "object {:?}: the target {} dB is out of reach: up to {}² ({bound_text}; finer rungs stopped helping or max_resolution) the relief measures at best {:.1} dB over the pixels both cover (the mesh itself at one sample per pixel {:.1} dB); lower psnr_db",
                 object.name,
                 scene.psnr_db,
                 m.resolution,

@@ -43,8 +43,15 @@ pub fn run(scene_path: &Path, build_dir: &Path, step_deg: f64, out: &Path, json:
     let mut rows = Vec::new();
     for object in &scene.objects {
         let asset_path = build_dir.join(format!("{}.relief", object.name));
-        let asset = relief_core::read_asset(&asset_path)
-            .with_context(|| format!("object {:?}: no built asset (run relief build {} --out {})", object.name, scene_path.display(), build_dir.display()))?;
+        if !asset_path.exists() {
+            eprintln!(
+                "warning: object {:?}: no built asset in {} (not seen, failed, or not built yet)",
+                object.name,
+                build_dir.display()
+            );
+            continue;
+        }
+        let asset = relief_core::read_asset(&asset_path).with_context(|| format!("object {:?}", object.name))?;
         let (mesh, _) = relief_mesh::load(
             &object.model,
             &LoadOptions {
@@ -108,7 +115,10 @@ pub fn run(scene_path: &Path, build_dir: &Path, step_deg: f64, out: &Path, json:
     let csv_path = out.join("scene.csv");
     relief_scene::record::write_atomic(&csv_path, csv.as_bytes()).with_context(|| format!("{}: cannot write", csv_path.display()))?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "scene": scene_path, "target_psnr_db": scene.psnr_db, "objects": rows }))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({ "scene": scene_path, "target_psnr_db": scene.psnr_db, "objects": rows }))?
+        );
     } else {
         println!("target {} dB over the pixels both cover (eyes every {step_deg}°)", scene.psnr_db);
         for r in &rows {

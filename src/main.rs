@@ -10,6 +10,7 @@ mod eval_scene;
 mod info_cmd;
 mod mesh_arg;
 mod render_cmd;
+mod scene_arg;
 mod view_cmd;
 
 use std::process::ExitCode;

@@ -17,7 +17,23 @@ use serde_json::json;
 #[derive(Args)]
 pub struct RenderArgs {
     /// The relief asset directory (NAME.relief).
-    asset: PathBuf,
+    #[arg(required_unless_present = "scene", conflicts_with = "scene")]
+    asset: Option<PathBuf>,
+    /// Render every object of a scene file as `relief build` left it in --build-dir,
+    /// each placed by its transform, instead of one asset.
+    #[arg(long, conflicts_with_all = ["mesh"])]
+    scene: Option<PathBuf>,
+    /// With --scene: where the built assets are (relief build's --out).
+    #[arg(long, default_value = "relief-build", requires = "scene")]
+    build_dir: PathBuf,
+    /// With --scene: look from a view region (the middle of its angles, its nearest
+    /// distance) or camera keyframe of the scene, by name; its size and field of view
+    /// replace --size and --fov.
+    #[arg(long, requires = "scene", conflicts_with_all = ["eye", "orbit"])]
+    view: Option<String>,
+    /// With --scene: also render every object's model directly into OUT.mesh.png.
+    #[arg(long, requires = "scene")]
+    meshes: bool,
     /// Eye position X,Y,Z in object space (exclusive with --orbit).
     #[arg(long, value_parser = parse_vec, conflicts_with = "orbit", allow_hyphen_values = true)]
     eye: Option<Vec3>,
@@ -180,7 +196,16 @@ fn timings_json(r: &FrameReport) -> serde_json::Value {
 }
 
 pub fn run(args: RenderArgs) -> Result<ExitCode> {
-    let (width, height) = args.size;
+    let scene = match &args.scene {
+        Some(path) => Some(relief_scene::load(path)?),
+        None => None,
+    };
+    let named_view = match (&scene, &args.view) {
+        (Some(s), Some(name)) => Some(crate::scene_arg::view(s, name)?),
+        _ => None,
+    };
+    let (width, height) = named_view.map_or(args.size, |v| v.3);
+    let fov = named_view.map_or(args.fov, |v| v.2);
     let raymarch = match args.variant {
         RenderMethod::RayMarch => {
             let m = RayMarch {
@@ -209,49 +234,68 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
             args.reuse_tolerance
         )));
     }
-    let object = Arc::new(relief_core::read_asset(&args.asset)?);
+    // The objects: one asset (and its --mesh) or a built scene's.
+    let source = args
+        .scene
+        .clone()
+        .or(args.asset.clone())
+        .expect("clap requires an asset or --scene");
+    let placed = match &scene {
+        Some(s) => crate::scene_arg::load(s, &args.build_dir, args.meshes)?,
+        None => {
+            let asset = args.asset.clone().expect("clap requires an asset or --scene");
+            let relief = Arc::new(relief_core::read_asset(&asset)?);
+            let mesh = match &args.mesh {
+                Some(path) => Some(crate::mesh_arg::load(path, args.mesh_texture.as_deref(), &asset, &relief)?),
+                None => None,
+            };
+            vec![crate::scene_arg::Placed {
+                name: asset.display().to_string(),
+                relief,
+                mesh,
+                model: Mat4::IDENTITY,
+            }]
+        }
+    };
     if let Lod::Level(k) = lod {
-        let most = object.bases().map(|(f, l, _)| object.level_count(f, l)).max().unwrap_or(1);
-        if k >= most {
-            bail!(
-                "{}: --lod {k}: the asset's faces have levels 0 to {}",
-                args.asset.display(),
-                most - 1
-            );
+        for p in &placed {
+            let most = p.relief.bases().map(|(f, l, _)| p.relief.level_count(f, l)).max().unwrap_or(1);
+            if k >= most {
+                bail!("{}: --lod {k}: the asset's faces have levels 0 to {}", p.name, most - 1);
+            }
         }
     }
-    let mesh = match &args.mesh {
-        Some(path) => Some(crate::mesh_arg::load(path, args.mesh_texture.as_deref(), &args.asset, &object)?),
-        None => None,
-    };
+    let with_mesh = placed.iter().any(|p| p.mesh.is_some());
     let gpu = Gpu::headless()?;
     let target = Target::supersampled(&gpu, width, height, args.gbuffer.is_some(), args.supersample)?;
     let mut renderer = Renderer::new(&gpu);
-    renderer.add_relief(object.clone(), Mat4::IDENTITY)?;
-    if let Some(m) = &mesh {
-        renderer.add_mesh(m, Mat4::IDENTITY);
+    for p in &placed {
+        renderer.add_relief(p.relief.clone(), p.model)?;
+        if let Some(m) = &p.mesh {
+            renderer.add_mesh(m, p.model);
+        }
     }
     let relief_bounds = renderer.relief_bounds().context("empty scene")?;
     let scene_bounds = renderer.bounds().unwrap_or(relief_bounds);
-    let look_at = args.target.unwrap_or(relief_bounds.centre);
+    let look_at = named_view.map(|v| v.1).or(args.target).unwrap_or(relief_bounds.centre);
     let aspect = width as f32 / height as f32;
-    if !(args.fov > 0.0 && args.fov < 180.0) {
-        bail!("--fov {}: the field of view must be between 0 and 180 degrees", args.fov);
+    if !(fov > 0.0 && fov < 180.0) {
+        bail!("--fov {fov}: the field of view must be between 0 and 180 degrees");
     }
     let (az, el, dist) = args.orbit.unwrap_or((30.0, 20.0, None));
     let frame_radius = Bounds {
         centre: relief_bounds.centre,
         radius: relief_bounds.radius,
     };
-    let camera = match args.eye {
+    let camera = match named_view.map(|v| v.0).or(args.eye) {
         Some(eye) => {
             if eye == look_at {
                 bail!("--eye equals the target {look_at:?}; the camera needs a direction");
             }
-            Camera::look_at(eye, look_at, args.fov, scene_bounds)
+            Camera::look_at(eye, look_at, fov, scene_bounds)
         }
         None => {
-            let mut c = Camera::orbit(look_at, az, el, dist, args.fov, aspect, frame_radius);
+            let mut c = Camera::orbit(look_at, az, el, dist, fov, aspect, frame_radius);
             c.fit_clip(scene_bounds);
             c
         }
@@ -290,7 +334,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
         outputs.push(g.clone());
     }
     let mut mesh_json = serde_json::Value::Null;
-    if mesh.is_some() {
+    if with_mesh {
         let mut ms_spec = spec.clone();
         ms_spec.draw_meshes = true;
         ms_spec.draw_reliefs = false;
@@ -314,12 +358,12 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
         });
     }
     let bench = match args.bench {
-        Some(n) if n > 0 => Some(bench(&mut renderer, &target, &spec, n, mesh.is_some())?),
+        Some(n) if n > 0 => Some(bench(&mut renderer, &target, &spec, n, with_mesh)?),
         Some(_) => bail!("--bench needs at least one frame"),
         None => None,
     };
     let report = json!({
-        "asset": args.asset,
+        "asset": source,
         "adapter": gpu.summary,
         "size": [width, height],
         "variant": args.variant.name(),

@@ -166,47 +166,49 @@ fn over_grey(img: &image::RgbaImage) -> image::RgbaImage {
     out
 }
 
-/// Render the baked asset and its mesh side by side from a few views into a contact sheet,
-/// and a turntable GIF of the relief; returns (sheet, gif).
-pub fn render_demo(relief: &Path, asset: &Path, model: &Path, texture: &Path, out: &Path) -> Result<(PathBuf, PathBuf)> {
-    let views = [(30.0, 20.0), (120.0, 10.0), (210.0, 35.0), (300.0, -15.0)];
-    let size = 320u32;
+/// Render the built scene and its meshes side by side from each of the scene's views into a
+/// contact sheet, and a turntable GIF of the relief scene; returns (sheet, gif).
+pub fn render_demo(relief: &Path, scene: &Path, build_dir: &Path, out: &Path) -> Result<(PathBuf, PathBuf)> {
+    let views = ["orbit", "hero start", "hero end"];
+    let (w, h) = (640u32, 360u32);
     let pad = 8u32;
     let mut sheet = image::RgbaImage::from_pixel(
-        2 * size + 3 * pad,
-        views.len() as u32 * (size + pad) + pad,
+        2 * w + 3 * pad,
+        views.len() as u32 * (h + pad) + pad,
         image::Rgba([24, 24, 24, 255]),
     );
-    println!("view              relief vs mesh: PSNR (dB)   coverage IoU   relief frame (ms)   mesh frame (ms)");
-    for (i, (az, el)) in views.iter().enumerate() {
+    let scene_args = |cmd: &mut Command| {
+        cmd.arg("render")
+            .arg("--scene")
+            .arg(scene)
+            .arg("--build-dir")
+            .arg(build_dir)
+            .args(["--variant", DEMO_VARIANT]);
+    };
+    println!("view          relief vs mesh: PSNR (dB)   coverage IoU   relief frame (ms)   mesh frame (ms)");
+    for (i, name) in views.iter().enumerate() {
         let png = out.join(format!("view{i}.png"));
-        let o = run(Command::new(relief)
-            .arg("render")
-            .arg(asset)
-            .arg(format!("--orbit={az},{el}"))
-            .args(["--variant", DEMO_VARIANT])
-            .args(["--size", &format!("{size}x{size}"), "--supersample", "2", "--json", "--mesh"])
-            .arg(model)
-            .arg("--mesh-texture")
-            .arg(texture)
-            .arg("-o")
-            .arg(&png))?;
+        let mut cmd = Command::new(relief);
+        scene_args(&mut cmd);
+        cmd.args(["--view", name, "--meshes", "--supersample", "2", "--json", "-o"])
+            .arg(&png);
+        let o = run(&mut cmd)?;
         let report: serde_json::Value = serde_json::from_slice(&o.stdout).context("reading the render report")?;
         let m = &report["mesh"];
         println!(
-            "az {az:>5} el {el:>5}   {:>28}   {:>12.4}   {:>17}   {:>15}",
+            "{name:<12}  {:>26}   {:>12.4}   {:>17.1}   {:>15.1}",
             // A number to two decimals, or "inf" (identical images) as the report writes it.
             m["psnr_db"]
                 .as_f64()
                 .map_or_else(|| m["psnr_db"].to_string(), |p| format!("{p:.2}")),
             m["coverage_iou"].as_f64().unwrap_or(0.0),
-            report["timings"]["frame_ms"],
-            m["timings"]["frame_ms"]
+            report["timings"]["frame_ms"].as_f64().unwrap_or(0.0),
+            m["timings"]["frame_ms"].as_f64().unwrap_or(0.0)
         );
-        let y = pad + i as u32 * (size + pad);
+        let y = pad + i as u32 * (h + pad);
         for (k, path) in [png.clone(), png.with_file_name(format!("view{i}.mesh.png"))].iter().enumerate() {
             let img = image::open(path).with_context(|| format!("reading {}", path.display()))?.to_rgba8();
-            image::imageops::overlay(&mut sheet, &over_grey(&img), (pad + k as u32 * (size + pad)) as i64, y as i64);
+            image::imageops::overlay(&mut sheet, &over_grey(&img), (pad + k as u32 * (w + pad)) as i64, y as i64);
         }
     }
     let sheet_path = out.join("contact_sheet.png");
@@ -214,9 +216,8 @@ pub fn render_demo(relief: &Path, asset: &Path, model: &Path, texture: &Path, ou
         .save(&sheet_path)
         .with_context(|| format!("writing {}", sheet_path.display()))?;
 
-    // Turntable: relief only.
+    // Turntable of the relief scene, around its centre.
     let frames = 24;
-    let gif_size = 256u32;
     let gif_path = out.join("turntable.gif");
     let file = std::fs::File::create(&gif_path).with_context(|| format!("writing {}", gif_path.display()))?;
     let mut encoder = image::codecs::gif::GifEncoder::new_with_speed(file, 10);
@@ -226,13 +227,12 @@ pub fn render_demo(relief: &Path, asset: &Path, model: &Path, texture: &Path, ou
     for i in 0..frames {
         let az = 360.0 * i as f32 / frames as f32;
         let png = frame_dir.join(format!("{i:03}.png"));
-        run(Command::new(relief)
-            .arg("render")
-            .arg(asset)
-            .arg(format!("--orbit={az},20"))
-            .args(["--variant", DEMO_VARIANT])
-            .args(["--size", &format!("{gif_size}x{gif_size}"), "--supersample", "2", "-o"])
-            .arg(&png))?;
+        let mut cmd = Command::new(relief);
+        scene_args(&mut cmd);
+        cmd.arg(format!("--orbit={az},25,5.5"))
+            .args(["--target", "0,0,0", "--size", "320x180", "--supersample", "2", "-o"])
+            .arg(&png);
+        run(&mut cmd)?;
         let img = over_grey(&image::open(&png)?.to_rgba8());
         encoder.encode_frame(image::Frame::from_parts(img, 0, 0, image::Delay::from_numer_denom_ms(80, 1)))?;
     }

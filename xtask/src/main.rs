@@ -1,8 +1,9 @@
 //! Project chores: `cargo xtask demo | test | bench`.
 //!
-//! * `demo`: build the `relief` command, bake the bundled default model, write a contact
-//!   sheet of the six faces (colour and normal side by side), render relief and mesh side
-//!   by side from a few views (`contact_sheet.png`) and a turntable GIF, all to `out/demo/`.
+//! * `demo`: build the `relief` command, run the pipeline step on the bundled scene
+//!   (`relief build assets/scene.toml`: what each object's views need, and why), write a
+//!   contact sheet of spot's faces (colour and normal side by side), render the scene's views
+//!   as relief beside mesh (`contact_sheet.png`) and a turntable GIF, all to `out/demo/`.
 //! * `test`: run the whole test suite (the README's test command; `.ci/run` calls it).
 //!
 //! Both first make sure a graphics adapter exists (`gpu::ensure_adapter`), installing
@@ -27,7 +28,7 @@ fn main() -> Result<()> {
         Some("eval") => eval(&root, &args[1..]),
         _ => {
             eprintln!("usage: cargo xtask <demo|test|bench> [args]");
-            eprintln!("  demo   bake the bundled model and write a contact sheet under out/demo/");
+            eprintln!("  demo   build the bundled scene (assets/scene.toml) and render its views under out/demo/");
             eprintln!("  test   run the whole test suite");
             eprintln!("  bench  run the benchmarks (extra args go to criterion)");
             eprintln!("  eval   run `relief eval` on the bundled (and ../shared/assets) models into docs/results/");
@@ -126,20 +127,15 @@ fn demo(root: &Path) -> Result<()> {
     let relief = release_relief(root);
     let out = root.join("out/demo");
     std::fs::create_dir_all(&out)?;
-    let model = root.join("assets/spot/spot_triangulated.obj");
-    let texture = root.join("assets/spot/spot_texture.png");
-    let asset = out.join("spot.relief");
-    run(Command::new(&relief)
-        .arg("bake")
-        .arg(&model)
-        .arg("--texture")
-        .arg(&texture)
-        .args(["--resolution", "256", "--force", "-o"])
-        .arg(&asset))?;
+    // The pipeline step: build the bundled scene (what each object's views need, and why).
+    let scene = root.join("assets/scene.toml");
+    let build_dir = out.join("scene");
+    run(Command::new(&relief).arg("build").arg(&scene).arg("--out").arg(&build_dir))?;
+    let asset = build_dir.join("spot.relief");
     run(Command::new(&relief).arg("info").arg(&asset))?;
     let sheet = out.join("faces.png");
     contact_sheet(&asset, &sheet)?;
-    let (renders, gif) = gpu::render_demo(&relief, &asset, &model, &texture, &out)?;
+    let (renders, gif) = gpu::render_demo(&relief, &scene, &build_dir, &out)?;
     println!("asset:         {}", asset.display());
     println!("contact sheet: {}", sheet.display());
     println!("relief | mesh: {}", renders.display());

@@ -46,8 +46,8 @@ pub struct Needs {
     pub farthest: f64,
     /// `resolution_bound` at `nearest`, before `max_resolution`.
     pub resolution_bound: u64,
-    /// The eyes to measure the error at: the object at (nearly) its largest, from
-    /// directions [`CRITICAL_SEPARATION_DEG`] apart.
+    /// The eyes to measure the error at: the object at (nearly) its largest among the eyes
+    /// that frame its centre, from directions [`CRITICAL_SEPARATION_DEG`] apart.
     #[serde(skip)]
     pub critical: Vec<Eye>,
 }
@@ -74,6 +74,26 @@ pub fn candidates(bound: u64, max: u32) -> Vec<u32> {
     out.push(top);
     out.reverse();
     out
+}
+
+/// Whether a point projects inside the image of `eye`.
+fn in_frame(eye: &Eye, p: DVec3) -> bool {
+    let forward = (eye.target - eye.eye).normalize_or_zero();
+    let up0 = if forward.y.abs() > 0.999 {
+        DVec3::new(0.0, 0.0, -forward.y.signum())
+    } else {
+        DVec3::Y
+    };
+    let right = forward.cross(up0).normalize_or_zero();
+    let up = right.cross(forward);
+    let d = p - eye.eye;
+    let z = d.dot(forward);
+    if z <= 0.0 {
+        return false;
+    }
+    let tan_y = (0.5 * eye.fov_y_deg).to_radians().tan();
+    let tan_x = tan_y * eye.width as f64 / eye.height.max(1) as f64;
+    (d.dot(right) / z).abs() <= tan_x && (d.dot(up) / z).abs() <= tan_y
 }
 
 /// Whether a sphere is inside the view cone of `eye` (the cone around the view direction
@@ -122,7 +142,7 @@ pub fn needs(lo: DVec3, hi: DVec3, relief_box: &ReliefBox, model: DMat4, eyes: &
     let radius = radius_obj * max_scale;
     let frames = relief_box.frames();
     let mut seen_by = [0usize; 6];
-    let mut seeing: Vec<(f64, DVec3, Eye)> = Vec::new();
+    let mut seeing: Vec<(f64, DVec3, Eye, bool)> = Vec::new();
     for e in eyes {
         if !in_view(e, centre, radius) {
             continue;
@@ -136,17 +156,29 @@ pub fn needs(lo: DVec3, hi: DVec3, relief_box: &ReliefBox, model: DMat4, eyes: &
             }
         }
         let d = ((local - local.clamp(lo, hi)).length() - slack).max(0.0);
-        seeing.push((d * e.pixel_angle(), (local - centre_obj).normalize_or_zero(), *e));
+        seeing.push((
+            d * e.pixel_angle(),
+            (local - centre_obj).normalize_or_zero(),
+            *e,
+            in_frame(e, centre),
+        ));
     }
     let faces = Face::ALL.iter().zip(&seen_by).filter(|(_, &n)| n > 0).map(|(&f, _)| f).collect();
     seeing.sort_by(|a, b| a.0.total_cmp(&b.0));
     let nearest = seeing.first().map_or(f64::INFINITY, |s| s.0);
     let farthest = seeing.last().map_or(f64::INFINITY, |s| s.0);
     let longest = (hi - lo).max_element();
+    // Measured where the object is largest among the eyes that frame its centre (an eye
+    // that sees only an edge of it measures a few pixels); the bound above takes every eye.
+    let framed: Vec<&(f64, DVec3, Eye, bool)> = match seeing.iter().filter(|s| s.3).count() {
+        0 => seeing.iter().collect(),
+        _ => seeing.iter().filter(|s| s.3).collect(),
+    };
+    let nearest_framed = framed.first().map_or(f64::INFINITY, |s| s.0);
     let mut critical: Vec<(DVec3, Eye)> = Vec::new();
     let cos_sep = CRITICAL_SEPARATION_DEG.to_radians().cos();
-    for (dp, dir, e) in &seeing {
-        if critical.len() >= CRITICAL_EYES || *dp > 1.25 * nearest {
+    for (dp, dir, e, _) in framed {
+        if critical.len() >= CRITICAL_EYES || *dp > 1.25 * nearest_framed {
             break;
         }
         if critical.iter().all(|(d, _)| d.dot(*dir) < cos_sep) {
@@ -243,6 +275,22 @@ mod tests {
         assert!(n.faces.is_empty());
         e.target = DVec3::ZERO;
         assert_eq!(needs(lo, hi, &b, DMat4::IDENTITY, &[e]).eyes_seeing, 1);
+    }
+
+    #[test]
+    fn the_measured_eyes_frame_the_object() {
+        let (lo, hi) = (DVec3::splat(-1.0), DVec3::splat(1.0));
+        let b = ReliefBox::fit(lo, hi, 64);
+        // Near, but looking past the object so that only its edge is in the image; farther,
+        // looking at it.
+        let mut edge = eye(DVec3::new(0.0, 0.0, 3.0));
+        edge.target = DVec3::new(2.0, 0.0, 0.0);
+        let framed = eye(DVec3::new(0.0, 0.0, 6.0));
+        let n = needs(lo, hi, &b, DMat4::IDENTITY, &[edge, framed]);
+        assert_eq!(n.eyes_seeing, 2);
+        assert_eq!(n.critical, vec![framed]);
+        // The bound still comes from the nearest eye.
+        assert_eq!(n.resolution_bound, resolution_bound(2.0, 2.0 * edge.pixel_angle()));
     }
 
     #[test]
