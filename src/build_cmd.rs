@@ -388,7 +388,7 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
                             break;
                         }
                         // Finer bakes that no longer help: the target is out of reach.
-                        (psnr, None) if !(psnr >= best + MIN_GAIN_DB) => break,
+                        (psnr, None) if psnr.is_nan() || psnr < best + MIN_GAIN_DB => break,
                         (psnr, None) => best = psnr,
                     }
                 }
