@@ -301,12 +301,12 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
     let world = bounds_world(lo, hi, model_f32);
     let shots = shots_for(&first.critical, world);
 
-    let bake_at = |resolution: u32, faces: &[Face]| -> Result<ReliefObject> {
+    let options_at = |resolution: u32, faces: &[Face]| -> BakeOptions {
         let (layers, layer_min_fraction) = match object.bake.layers {
             Layers::Auto => (AUTO_LAYERS, AUTO_LAYER_MIN_FRACTION),
             Layers::Count(n) => (n, 0.0),
         };
-        let options = BakeOptions {
+        BakeOptions {
             resolution,
             samples: object.bake.samples,
             faces: faces.to_vec(),
@@ -314,15 +314,31 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
             layers,
             layer_min_fraction,
             ..BakeOptions::default()
-        };
+        }
+    };
+    let bake_at = |resolution: u32, faces: &[Face]| -> Result<ReliefObject> {
         let source = SourceRecord {
             file: object.model.file_name().unwrap_or_default().to_string_lossy().into_owned(),
             hash: import.source_hash.clone(),
             triangles: 0,
         };
-        let (mut baked, _) = relief_bake::bake(&mesh, source, &options, &|_| {}).map_err(|e| anyhow!("{}: {e}", object.model.display()))?;
+        let (mut baked, _) = relief_bake::bake(&mesh, source, &options_at(resolution, faces), &|_| {})
+            .map_err(|e| anyhow!("{}: {e}", object.model.display()))?;
         baked.bake.texture = object.bake.texture_written.clone();
         Ok(baked)
+    };
+    // Rungs whose bake would exceed the memory cap are out of the ladder.
+    let fits = |r: u32| relief_bake::check_options(&mesh, &options_at(r, &needs_at(r).1.faces)).is_ok();
+    let all_rungs = ladder.len();
+    let ladder: Vec<u32> = ladder.into_iter().filter(|&r| fits(r)).collect();
+    if ladder.is_empty() {
+        let r = relief_scene::LADDER[0];
+        relief_bake::check_options(&mesh, &options_at(r, &needs_at(r).1.faces)).map_err(|e| anyhow!("{}: {e}", object.model.display()))?;
+    }
+    let bound_text = if ladder.len() < all_rungs {
+        format!("{bound_text}; rungs over {}² exceed the memory cap (--max-memory-mib)", ladder[0])
+    } else {
+        bound_text
     };
 
     let mut chosen: Option<(u32, Needs, ReliefObject)> = None;
@@ -348,7 +364,7 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
         let finer: Vec<u32> = relief_scene::LADDER
             .iter()
             .copied()
-            .filter(|&r| r > ladder[0] && r <= scene.max_resolution)
+            .filter(|&r| r > ladder[0] && r <= scene.max_resolution && fits(r))
             .collect();
         let mut measure_at = |r: u32| -> Result<(f64, Option<(Needs, ReliefObject)>)> {
             let (_, n) = needs_at(r);

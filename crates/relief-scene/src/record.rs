@@ -56,13 +56,16 @@ pub fn hash_file(path: &Path) -> Option<String> {
     std::fs::read(path).ok().map(|b| format!("blake3:{}", blake3::hash(&b).to_hex()))
 }
 
-/// `path` relative to `dir` when it lies below it, with `/` separators.
+/// `path` relative to `dir` with `/` separators when it lies below it, else as given.
 pub fn relative(dir: &Path, path: &Path) -> String {
-    let rel = path.strip_prefix(dir).unwrap_or(path);
-    rel.components()
-        .map(|c| c.as_os_str().to_string_lossy().into_owned())
-        .collect::<Vec<_>>()
-        .join("/")
+    match path.strip_prefix(dir) {
+        Ok(rel) => rel
+            .components()
+            .map(|c| c.as_os_str().to_string_lossy().into_owned())
+            .collect::<Vec<_>>()
+            .join("/"),
+        Err(_) => path.to_string_lossy().into_owned(),
+    }
 }
 
 /// Input records for files, hashed now.
@@ -178,6 +181,8 @@ mod tests {
             measured: vec![],
         };
         assert_eq!(record.inputs[1].path, "tex.png");
+        assert_eq!(relative(Path::new("/a/b"), Path::new("/a/b/c/d.png")), "c/d.png");
+        assert_eq!(relative(Path::new("/a/b"), Path::new("/x/y.png")), "/x/y.png");
         assert!(still_valid(&record, dir.path(), "t", &desc));
         assert!(!still_valid(&record, dir.path(), "u", &desc));
         assert!(!still_valid(&record, dir.path(), "t", &serde_json::json!({"resolution": 2})));
