@@ -92,6 +92,8 @@ struct ObjectReport {
     warnings: Vec<String>,
     /// Sampled eyes whose view holds the object.
     eyes_seeing: usize,
+    /// The eyes the resolution was measured at: eye, target, vertical field of view, size.
+    critical_eyes: Vec<([f64; 3], [f64; 3], f64, [u32; 2])>,
     bakes: u32,
     seconds: f64,
     #[serde(skip)]
@@ -300,6 +302,11 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
     let model_f32 = model.as_mat4();
     let world = bounds_world(lo, hi, model_f32);
     let shots = shots_for(&first.critical, world);
+    report.critical_eyes = first
+        .critical
+        .iter()
+        .map(|e| (e.eye.to_array(), e.target.to_array(), e.fov_y_deg, [e.width, e.height]))
+        .collect();
 
     let options_at = |resolution: u32, faces: &[Face]| -> BakeOptions {
         let (layers, layer_min_fraction) = match object.bake.layers {

@@ -7,6 +7,7 @@ mod bake_cmd;
 mod build_cmd;
 mod eval_cmd;
 mod eval_scene;
+mod export_cmd;
 mod info_cmd;
 mod mesh_arg;
 mod render_cmd;
@@ -34,6 +35,9 @@ enum Command {
     Bake(bake_cmd::BakeArgs),
     /// Build the relief assets a scene file's views need (faces, resolution), incrementally.
     Build(build_cmd::BuildArgs),
+    /// Write a relief asset as one glTF 2.0 binary (GLB) for an engine: face quads with
+    /// their textures, and the relief in a vendor extension.
+    Export(export_cmd::ExportArgs),
     /// Summarise a relief asset.
     Info(info_cmd::InfoArgs),
     /// Render a still of a relief asset (and of its mesh with the same camera).
@@ -61,6 +65,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Bake(args) => bake_cmd::run(args),
         Command::Build(args) => build_cmd::run(args),
+        Command::Export(args) => export_cmd::run(args),
         Command::Info(args) => info_cmd::run(args),
         Command::Render(args) => render_cmd::run(args),
         Command::View(args) => view_cmd::run(args),

@@ -312,3 +312,60 @@ fn bad_scenes_fail_in_one_line_and_write_nothing() {
     assert!(err.contains("broken.obj"), "{err}");
     assert!(out.join("box.relief/relief.json").is_file() && !out.join("broken.relief").exists());
 }
+
+#[test]
+fn an_exported_glb_loads_back_with_every_texture_and_the_extension() {
+    let dir = scene_dir();
+    let scene = write_scene(dir.path(), &format!("[target]\npsnr_db = 30\n{SPOT}{ABOVE}"));
+    let out = dir.path().join("out");
+    build(&scene, &out, &["--no-measure"]);
+    let asset = out.join("spot.relief");
+    let glb = dir.path().join("spot.glb");
+    let o = relief(&["export", asset.to_str().unwrap(), "-o", glb.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let object = relief_core::read_asset(&asset).unwrap();
+    let layers: usize = object.bases().count();
+    assert!(layers > object.faces.len(), "spot has layers behind its first");
+
+    let bytes = std::fs::read(&glb).unwrap();
+    let (doc, _buffers, images) = gltf::import_slice(&bytes).expect("the gltf crate loads the export");
+    // Three images per face and layer: colour, normal, 16-bit depth.
+    assert_eq!(images.len(), 3 * layers);
+    let mesh = doc.meshes().next().unwrap();
+    assert_eq!(mesh.primitives().count(), object.faces.len(), "one quad per baked face");
+    assert!(doc.extensions_used().any(|e| e == relief_core::export::EXTENSION));
+
+    // The extension, read from the JSON chunk: every face and layer, with images that decode
+    // to the asset's texels.
+    let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let root: serde_json::Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
+    let ext = &root["extensions"][relief_core::export::EXTENSION];
+    assert_eq!(ext["box"]["texel_size"].as_f64().unwrap(), object.relief_box.texel_size);
+    let faces = ext["faces"].as_array().unwrap();
+    assert_eq!(faces.len(), layers);
+    for (rec, (face, layer, tex)) in faces.iter().zip(object.bases()) {
+        assert_eq!(rec["face"], face.name());
+        assert_eq!(rec["layer"], layer);
+        let frame = object.relief_box.frame(face);
+        assert_eq!(rec["origin"][0].as_f64().unwrap(), frame.origin.x);
+        let color = &images[rec["color"].as_u64().unwrap() as usize];
+        assert_eq!((color.width, color.height), (tex.width, tex.height));
+        assert_eq!(color.pixels, tex.color.as_flattened(), "colour and coverage exact");
+        let depth = &images[rec["depth"].as_u64().unwrap() as usize];
+        assert_eq!(depth.format, gltf::image::Format::R16);
+        for (k, t) in tex.normal_depth.iter().enumerate() {
+            let d = u16::from_le_bytes([depth.pixels[2 * k], depth.pixels[2 * k + 1]]) as f32 / 65535.0;
+            assert!((d - t[3]).abs() <= 1.0 / 65535.0, "depth {d} vs {}", t[3]);
+        }
+        let normal = &images[rec["normal_map"].as_u64().unwrap() as usize];
+        assert_eq!(normal.format, gltf::image::Format::R8G8B8);
+        let n0 = &normal.pixels[0..3];
+        let t0 = tex.normal_depth[0];
+        for c in 0..3 {
+            assert!((n0[c] as f32 / 255.0 * 2.0 - 1.0 - t0[c]).abs() <= 1.0 / 255.0 + 1e-6);
+        }
+    }
+    // Our own importer reads it as a model too: the face quads, on the box's planes.
+    let (quads, _) = relief_mesh::load(&glb, &relief_mesh::LoadOptions::default()).unwrap();
+    assert_eq!(quads.triangle_count(), 2 * object.faces.len());
+}

@@ -4,13 +4,14 @@
 //! the bake box, its six [`Face`]s and their [`FaceFrame`]s (plane origin `Cs`, per-texel
 //! steps `a` and `b`, inward displacement `f`), the per-face [`ReliefTexture`] (sRGB colour
 //! with coverage in alpha; tangent-space normal and normalised depth as f32), the
-//! [`ReliefObject`] that groups them with metadata, and reading and writing the
-//! `NAME.relief/` directory.
+//! [`ReliefObject`] that groups them with metadata, reading and writing the
+//! `NAME.relief/` directory, and its export as one glTF binary for engines ([`export`]).
 //!
 //! It does not load meshes, cast rays, warp or touch the GPU.
 
 mod asset;
 mod error;
+pub mod export;
 mod face;
 mod mip;
 mod object;
