@@ -92,12 +92,21 @@ struct ObjectReport {
     warnings: Vec<String>,
     /// Sampled eyes whose view holds the object.
     eyes_seeing: usize,
-    /// The eyes the resolution was measured at: eye, target, vertical field of view, size.
-    critical_eyes: Vec<([f64; 3], [f64; 3], f64, [u32; 2])>,
+    /// The eyes the resolution was measured at.
+    critical_eyes: Vec<CriticalEye>,
     bakes: u32,
     seconds: f64,
     #[serde(skip)]
     inputs: Vec<PathBuf>,
+}
+
+/// A camera the resolution was measured from.
+#[derive(Serialize)]
+struct CriticalEye {
+    eye: [f64; 3],
+    target: [f64; 3],
+    fov_y_deg: f64,
+    size: [u32; 2],
 }
 
 /// Everything the workers share.

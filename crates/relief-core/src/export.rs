@@ -25,7 +25,7 @@ struct Bin {
 impl Bin {
     /// Append `data` 4-byte aligned as a new buffer view; returns its index.
     fn view(&mut self, data: &[u8], target: Option<u32>) -> usize {
-        while self.bytes.len() % 4 != 0 {
+        while !self.bytes.len().is_multiple_of(4) {
             self.bytes.push(0);
         }
         let mut v = json!({ "buffer": 0, "byteOffset": self.bytes.len(), "byteLength": data.len() });
@@ -232,10 +232,10 @@ fn quad(bin: &mut Bin, accessors: &mut Vec<Value>, face: Face, frame: &crate::Fa
 /// The GLB container: header, JSON chunk (space-padded), binary chunk (zero-padded).
 fn glb(doc: &Value, mut bin: Vec<u8>) -> Vec<u8> {
     let mut json = serde_json::to_vec(doc).expect("JSON serialises");
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let total = 12 + 8 + json.len() + 8 + bin.len();
