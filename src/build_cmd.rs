@@ -314,7 +314,12 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
     report.critical_eyes = first
         .critical
         .iter()
-        .map(|e| (e.eye.to_array(), e.target.to_array(), e.fov_y_deg, [e.width, e.height]))
+        .map(|e| CriticalEye {
+            eye: e.eye.to_array(),
+            target: e.target.to_array(),
+            fov_y_deg: e.fov_y_deg,
+            size: [e.width, e.height],
+        })
         .collect();
 
     let options_at = |resolution: u32, faces: &[Face]| -> BakeOptions {
