@@ -247,10 +247,14 @@ fn every_command_has_help_and_usage_errors_exit_2() {
     for (cmd, option) in [
         (vec!["--help"], "eval"),
         (vec!["bake", "--help"], "--layers"),
+        (vec!["build", "--help"], "--depfile"),
+        (vec!["export", "--help"], "--output"),
         (vec!["info", "--help"], "--json"),
         (vec!["render", "--help"], "--lod"),
+        (vec!["render", "--help"], "--scene"),
         (vec!["view", "--help"], "--mesh"),
         (vec!["eval", "--help"], "--reference-supersample"),
+        (vec!["eval", "--help"], "--build-dir"),
     ] {
         let o = relief(&cmd);
         assert!(o.status.success(), "{cmd:?}");
