@@ -109,6 +109,18 @@ impl Gpu {
         Err(RenderError::NoAdapter(errors.join("; ")))
     }
 
+    /// Wrap a device another application made, to draw relief objects with it. The device
+    /// needs no features beyond wgpu's defaults and the downlevel default limits.
+    pub fn from_device(instance: wgpu::Instance, adapter: wgpu::Adapter, device: wgpu::Device, queue: wgpu::Queue) -> Gpu {
+        Gpu {
+            summary: AdapterSummary::of(&adapter),
+            instance,
+            adapter,
+            device,
+            queue,
+        }
+    }
+
     fn open(instance: wgpu::Instance, adapter: wgpu::Adapter) -> Result<Gpu> {
         let summary = AdapterSummary::of(&adapter);
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {

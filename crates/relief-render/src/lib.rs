@@ -43,4 +43,4 @@ pub use raymarch::{raymarch_texture_bytes, RayMarch};
 pub use relief_warp::Variant;
 pub use renderer::{FrameReport, FrameSpec, FrameTimings, Renderer, Schedule};
 pub use reuse::{corner_pixel_angle, max_eye_move};
-pub use target::{check_size, DepthBuffer, Target, Views, COLOR_FORMAT, DEPTH_FORMAT, GBUFFER_FORMAT};
+pub use target::{check_size, read_rgba8, DepthBuffer, Target, Views, COLOR_FORMAT, DEPTH_FORMAT, GBUFFER_FORMAT};

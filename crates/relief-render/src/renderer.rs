@@ -71,6 +71,10 @@ pub struct FrameSpec {
     pub draw_meshes: bool,
     /// Linear RGBA clear colour; alpha 0 gives a transparent background.
     pub background: [f64; 4],
+    /// Clear the attachments first (default). `false` draws over what they hold, depth
+    /// tested against it: how another application composes relief objects into its own
+    /// frame (`examples/embed.rs`).
+    pub clear: bool,
 }
 
 fn ser_variant<S: serde::Serializer>(v: &Variant, s: S) -> std::result::Result<S::Ok, S::Error> {
@@ -90,6 +94,7 @@ impl FrameSpec {
             draw_reliefs: true,
             draw_meshes: true,
             background: [0.0; 4],
+            clear: true,
         }
     }
 }
@@ -730,12 +735,16 @@ impl Core {
                     depth_slice: None,
                     resolve_target: None,
                     ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color {
-                            r: bg[0],
-                            g: bg[1],
-                            b: bg[2],
-                            a: bg[3],
-                        }),
+                        load: if spec.clear {
+                            wgpu::LoadOp::Clear(wgpu::Color {
+                                r: bg[0],
+                                g: bg[1],
+                                b: bg[2],
+                                a: bg[3],
+                            })
+                        } else {
+                            wgpu::LoadOp::Load
+                        },
                         store: wgpu::StoreOp::Store,
                     },
                 }),
@@ -744,7 +753,11 @@ impl Core {
                     depth_slice: None,
                     resolve_target: None,
                     ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                        load: if spec.clear {
+                            wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT)
+                        } else {
+                            wgpu::LoadOp::Load
+                        },
                         store: wgpu::StoreOp::Store,
                     },
                 }),
@@ -755,7 +768,7 @@ impl Core {
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: views.depth,
                     depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(1.0),
+                        load: if spec.clear { wgpu::LoadOp::Clear(1.0) } else { wgpu::LoadOp::Load },
                         store: wgpu::StoreOp::Store,
                     }),
                     stencil_ops: None,

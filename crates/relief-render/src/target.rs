@@ -233,6 +233,13 @@ impl Target {
 }
 
 /// Copy a texture into a buffer, wait, and strip the row padding.
+/// Read back an RGBA8 texture (a colour attachment another application made, say) made
+/// with `COPY_SRC`.
+pub fn read_rgba8(gpu: &Gpu, texture: &wgpu::Texture, width: u32, height: u32) -> Result<image::RgbaImage> {
+    let bytes = read_texture(gpu, texture, width, height, 4)?;
+    image::RgbaImage::from_raw(width, height, bytes).ok_or_else(|| RenderError::Readback("size mismatch".into()))
+}
+
 fn read_texture(gpu: &Gpu, texture: &wgpu::Texture, width: u32, height: u32, bytes_per_texel: u32) -> Result<Vec<u8>> {
     let row = width * bytes_per_texel;
     let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;

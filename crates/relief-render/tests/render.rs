@@ -271,11 +271,15 @@ fn relief_object_crossing_an_ordinary_mesh_is_depth_correct() {
         Vec4::new(0.1, 0.9, 0.1, 1.0),
     );
     let mut with_relief = Renderer::new(&gpu);
-    with_relief.add_relief(object, Mat4::IDENTITY).unwrap();
+    with_relief.add_relief(object.clone(), Mat4::IDENTITY).unwrap();
     with_relief.add_mesh(&plane, Mat4::IDENTITY);
     let mut ground_truth = Renderer::new(&gpu);
     ground_truth.add_mesh(&red, Mat4::IDENTITY);
     ground_truth.add_mesh(&plane, Mat4::IDENTITY);
+    let mut plane_only = Renderer::new(&gpu);
+    plane_only.add_mesh(&plane, Mat4::IDENTITY);
+    let mut relief_only = Renderer::new(&gpu);
+    relief_only.add_relief(object, Mat4::IDENTITY).unwrap();
     let target = Target::new(&gpu, 160, 160, false).unwrap();
     for (az, el) in [(20.0, 15.0), (100.0, 40.0), (250.0, -25.0)] {
         let spec = FrameSpec::new(orbit(&ground_truth, az, el));
@@ -290,6 +294,20 @@ fn relief_object_crossing_an_ordinary_mesh_is_depth_correct() {
         assert!(
             agree > 0.99,
             "relief and mesh disagree on which is in front on {:.2}% of pixels",
+            100.0 * (1.0 - agree)
+        );
+        // Another application's frame: its own renderer draws the plane, then the relief is
+        // drawn into the same attachments without clearing them (FrameSpec::clear), depth
+        // tested against the plane.
+        plane_only.render(&target, &spec).unwrap();
+        let mut over = spec.clone();
+        over.clear = false;
+        relief_only.render(&target, &over).unwrap();
+        let c = target.read_color(&gpu).unwrap();
+        let agree = channel_agreement(&c, &b);
+        assert!(
+            agree > 0.99,
+            "composed without clearing: {:.2}% of pixels differ",
             100.0 * (1.0 - agree)
         );
     }
