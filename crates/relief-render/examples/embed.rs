@@ -8,12 +8,18 @@ use std::sync::Arc;
 
 use relief_render::glam::{Mat4, Vec3};
 use relief_render::{Bounds, Camera, FrameSpec, Gpu, Renderer, Views, DEPTH_FORMAT};
-use wgpu::util::DeviceExt;
 
-const GROUND: &str = "
-@group(0) @binding(0) var<uniform> view_proj: mat4x4<f32>;
-@vertex fn vs(@location(0) p: vec3<f32>) -> @builtin(position) vec4<f32> { return view_proj * vec4<f32>(p, 1.0); }
-@fragment fn fs() -> @location(0) vec4<f32> { return vec4<f32>(0.25, 0.22, 0.18, 1.0); }";
+/// The application's ground: a square under the object, its corners and camera written in.
+fn ground_shader(view_proj: Mat4, lo: Vec3, hi: Vec3) -> String {
+    let m = view_proj.to_cols_array().map(|v| format!("{v:?}")).join(", ");
+    let (x0, x1, z0, z1, y) = (lo.x - 2.0, hi.x + 2.0, lo.z - 2.0, hi.z + 2.0, lo.y);
+    format!(
+        "@vertex fn vs(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {{
+           let c = array(vec2({x0:?}, {z0:?}), vec2({x0:?}, {z1:?}), vec2({x1:?}, {z1:?}), vec2({x0:?}, {z0:?}), vec2({x1:?}, {z1:?}), vec2({x1:?}, {z0:?}));
+           return mat4x4<f32>({m}) * vec4<f32>(c[i].x, {y:?}, c[i].y, 1.0); }}
+         @fragment fn fs() -> @location(0) vec4<f32> {{ return vec4<f32>(0.25, 0.22, 0.18, 1.0); }}"
+    )
+}
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
@@ -28,13 +34,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
         ..Default::default()
     }))?;
+    let size = wgpu::Extent3d {
+        width: w,
+        height: h,
+        depth_or_array_layers: 1,
+    };
     let texture = |format, usage| {
-        let size = wgpu::Extent3d {
-            width: w,
-            height: h,
-            depth_or_array_layers: 1,
-        };
-        let desc = wgpu::TextureDescriptor {
+        device.create_texture(&wgpu::TextureDescriptor {
             label: None,
             size,
             mip_level_count: 1,
@@ -43,8 +49,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             format,
             usage,
             view_formats: &[],
-        };
-        device.create_texture(&desc)
+        })
     };
     let color = texture(format, wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC);
     let depth = texture(DEPTH_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT);
@@ -57,21 +62,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let centre = 0.5 * (lo + hi);
     let camera = Camera::look_at(centre + Vec3::new(1.2, 0.7, 1.6) * hi.distance(lo), centre, 40.0, bounds);
     let view_proj = camera.projection(w as f32 / h as f32) * camera.view();
-    let (x0, x1, z0, z1, y) = (lo.x - 2.0, hi.x + 2.0, lo.z - 2.0, hi.z + 2.0, lo.y);
-    let quad: [[f32; 3]; 6] = [[x0, y, z0], [x0, y, z1], [x1, y, z1], [x0, y, z0], [x1, y, z1], [x1, y, z0]];
-    let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: None,
-        contents: bytemuck::cast_slice(&quad),
-        usage: wgpu::BufferUsages::VERTEX,
-    });
-    let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: None,
-        contents: bytemuck::cast_slice(&view_proj.to_cols_array()),
-        usage: wgpu::BufferUsages::UNIFORM,
-    });
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: None,
-        source: wgpu::ShaderSource::Wgsl(GROUND.into()),
+        source: wgpu::ShaderSource::Wgsl(ground_shader(view_proj, lo, hi).into()),
     });
     let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: None,
@@ -80,11 +73,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             module: &module,
             entry_point: Some("vs"),
             compilation_options: Default::default(),
-            buffers: &[Some(wgpu::VertexBufferLayout {
-                array_stride: 12,
-                step_mode: wgpu::VertexStepMode::Vertex,
-                attributes: &wgpu::vertex_attr_array![0 => Float32x3],
-            })],
+            buffers: &[],
         },
         fragment: Some(wgpu::FragmentState {
             module: &module,
@@ -103,14 +92,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         multisample: Default::default(),
         multiview_mask: None,
         cache: None,
-    });
-    let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: None,
-        layout: &pipeline.get_bind_group_layout(0),
-        entries: &[wgpu::BindGroupEntry {
-            binding: 0,
-            resource: uniform.as_entire_binding(),
-        }],
     });
     let mut enc = device.create_command_encoder(&Default::default());
     {
@@ -141,8 +122,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ..Default::default()
         });
         pass.set_pipeline(&pipeline);
-        pass.set_bind_group(0, &bind, &[]);
-        pass.set_vertex_buffer(0, vertices.slice(..));
         pass.draw(0..6, 0..1);
     }
     queue.submit([enc.finish()]);
