@@ -166,7 +166,7 @@ pub fn to_glb(object: &ReliefObject) -> Vec<u8> {
         "bufferViews": bin.views,
         "buffers": [{ "byteLength": bin.bytes.len() }],
     });
-    glb(&doc, bin.bytes)
+    glb(&serde_json::to_vec(&doc).expect("JSON serialises"), bin.bytes)
 }
 
 /// One face's quad on its plane, wound counter-clockwise seen from outside.
@@ -229,9 +229,10 @@ fn quad(bin: &mut Bin, accessors: &mut Vec<Value>, face: Face, frame: &crate::Fa
     })
 }
 
-/// The GLB container: header, JSON chunk (space-padded), binary chunk (zero-padded).
-fn glb(doc: &Value, mut bin: Vec<u8>) -> Vec<u8> {
-    let mut json = serde_json::to_vec(doc).expect("JSON serialises");
+/// The GLB container (glTF 2.0 §4.4): header, JSON chunk (space-padded), binary chunk
+/// (zero-padded).
+pub fn glb(json: &[u8], mut bin: Vec<u8>) -> Vec<u8> {
+    let mut json = json.to_vec();
     while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
