@@ -271,12 +271,9 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
     let (lo, hi) = mesh.bounds();
     let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
     let model = object.transform.matrix();
-    let needs_at = |resolution: u32| -> (ReliefBox, Needs) {
-        let b = ReliefBox::fit(lo, hi, resolution);
-        let n = relief_scene::needs(lo, hi, &b, model, &shared.eyes);
-        (b, n)
-    };
-    let (_, first) = needs_at(256);
+    // The faces a bake at `resolution` needs (its box is padded by a texel or so).
+    let needs_at = |resolution: u32| relief_scene::needs(lo, hi, &ReliefBox::fit(lo, hi, resolution), model, &shared.eyes);
+    let first = needs_at(256);
     report.eyes_seeing = first.eyes_seeing;
     if first.eyes_seeing == 0 {
         report.why = "no view of the scene holds this object: nothing baked".into();
@@ -349,12 +346,12 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
         Ok(baked)
     };
     // Rungs whose bake would exceed the memory cap are out of the ladder.
-    let fits = |r: u32| relief_bake::check_options(&mesh, &options_at(r, &needs_at(r).1.faces)).is_ok();
+    let fits = |r: u32| relief_bake::check_options(&mesh, &options_at(r, &needs_at(r).faces)).is_ok();
     let all_rungs = ladder.len();
     let ladder: Vec<u32> = ladder.into_iter().filter(|&r| fits(r)).collect();
     if ladder.is_empty() {
         let r = relief_scene::LADDER[0];
-        relief_bake::check_options(&mesh, &options_at(r, &needs_at(r).1.faces)).map_err(|e| anyhow!("{}: {e}", object.model.display()))?;
+        relief_bake::check_options(&mesh, &options_at(r, &needs_at(r).faces)).map_err(|e| anyhow!("{}: {e}", object.model.display()))?;
     }
     let bound_text = if ladder.len() < all_rungs {
         format!("{bound_text}; rungs over {}² exceed the memory cap (--max-memory-mib)", ladder[0])
@@ -365,7 +362,7 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
     let mut chosen: Option<(u32, Needs, ReliefObject)> = None;
     if shared.args.no_measure {
         let r = ladder[0];
-        let (_, n) = needs_at(r);
+        let n = needs_at(r);
         let baked = bake_at(r, &n.faces)?;
         report.bakes = 1;
         report.why = format!("{bound_text}; not measured (--no-measure)");
@@ -388,7 +385,7 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
             .filter(|&r| r > ladder[0] && r <= scene.max_resolution && fits(r))
             .collect();
         let mut measure_at = |r: u32| -> Result<(f64, Option<(Needs, ReliefObject)>)> {
-            let (_, n) = needs_at(r);
+            let n = needs_at(r);
             let baked = Arc::new(bake_at(r, &n.faces)?);
             report.bakes += 1;
             let m = {
