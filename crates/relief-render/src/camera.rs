@@ -99,12 +99,14 @@ impl Camera {
     }
 
     /// Near and far planes that enclose `bounds` (with a margin), the near plane kept
-    /// positive when the eye is inside them.
+    /// positive when the eye is inside them. The planes cut view-space depth, not distance:
+    /// a sphere off the view axis lies nearer along the axis than its distance says.
     pub fn fit_clip(&mut self, bounds: Bounds) {
-        let d = (bounds.centre - self.eye).length();
+        let forward = (self.target - self.eye).normalize_or(Vec3::NEG_Z);
+        let z = (bounds.centre - self.eye).dot(forward);
         let r = bounds.radius * 1.05;
-        self.far = (d + r).max(1e-3);
-        self.near = (d - r).max(self.far * 1e-4).max(1e-6);
+        self.far = (z + r).max(1e-3);
+        self.near = (z - r).max(self.far * 1e-4).max(1e-6);
     }
 
     /// World to view: right-handed, looking down −Z.
@@ -163,6 +165,18 @@ mod tests {
         for p in [Vec3::X, Vec3::Y, Vec3::Z, -Vec3::X, -Vec3::Y, -Vec3::Z] {
             let q = vp.project_point3(b.centre + 2.0 * p);
             assert!(q.x.abs() <= 1.0 && q.y.abs() <= 1.0 && (0.0..=1.0).contains(&q.z), "{q:?}");
+        }
+        // A sphere off the view axis (near the image's edge) lies within the clip planes too:
+        // its nearest point along the axis is nearer than its distance minus its radius.
+        let mut off = Camera::look_at(Vec3::new(0.0, 0.0, 10.0), Vec3::new(4.0, 0.0, 0.0), 60.0, b);
+        off.fit_clip(Bounds {
+            centre: Vec3::ZERO,
+            radius: 1.0,
+        });
+        let vp = off.projection(1.0) * off.view();
+        for p in [Vec3::X, Vec3::Y, Vec3::Z, -Vec3::X, -Vec3::Y, -Vec3::Z] {
+            let q = vp.project_point3(p);
+            assert!((0.0..=1.0).contains(&q.z), "{p} at clip depth {}", q.z);
         }
         // Looking straight down does not degenerate.
         let c = Camera::orbit(b.centre, 0.0, 90.0, None, 45.0, 1.0, b);
