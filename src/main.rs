@@ -3,6 +3,10 @@
 //! Exit codes: 0 success, 1 a model or asset failed (the message names the file), 2 bad
 //! command-line usage.
 
+// The argument structs' doc comments are the `--help` texts, written for a terminal: their
+// `[,DISTANCE]` and `[:R,G,B]` are optional parts of a value, not links.
+#![allow(rustdoc::broken_intra_doc_links)]
+
 mod bake_cmd;
 mod build_cmd;
 mod eval_cmd;
@@ -59,7 +63,19 @@ fn quiet_headless_vulkan(command: &Command) {
     }
 }
 
+/// Output piped into a reader that stops early (`relief info A | head`) ends the process
+/// quietly, as for other command-line tools, instead of a panic on the failed write: Rust
+/// ignores SIGPIPE by default; this restores the usual action.
+fn default_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: called first in main, before any thread exists; SIG_DFL is a valid action.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    default_sigpipe();
     let cli = Cli::parse();
     quiet_headless_vulkan(&cli.command);
     let result = match cli.command {

@@ -300,3 +300,23 @@ fn errors_do_not_repeat_their_cause() {
     assert_eq!(o.status.code(), Some(1));
     assert_eq!(stderr(&o).matches("No such file").count(), 1, "{}", stderr(&o));
 }
+
+#[test]
+fn a_reader_that_stops_early_ends_the_command_quietly() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = tmp_path(&dir, "s.relief");
+    assert!(relief(&["bake", &asset("box_textured/BoxTextured.glb"), "-r", "16", "-o", &out])
+        .status
+        .success());
+    // `relief info A --json | head -c 1`, with the pipe closed before relief writes.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_relief"))
+        .args(["info", &out, "--json"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("panicked") && !err.contains("Broken pipe"), "{err}");
+}

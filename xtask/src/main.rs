@@ -4,7 +4,8 @@
 //!   (`relief build assets/scene.toml`: what each object's views need, and why), write a
 //!   contact sheet of spot's faces (colour and normal side by side), render the scene's views
 //!   as relief beside mesh (`contact_sheet.png`) and a turntable GIF, all to `out/demo/`.
-//! * `test`: run the whole test suite (the README's test command; `.ci/run` calls it).
+//! * `test`: check formatting, lints (warnings denied) and docs (warnings denied), then run
+//!   the whole test suite (the README's test command; `.ci/run` calls it).
 //!
 //! Both first make sure a graphics adapter exists (`gpu::ensure_adapter`), installing
 //! Mesa's software Vulkan driver when run as root with apt-get.
@@ -54,8 +55,30 @@ fn cargo() -> Command {
     Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
 }
 
+/// The habits CI checks before the tests: formatting, lints with warnings denied, and docs
+/// that build without warnings (broken links included). A component the toolchain lacks
+/// is said, not silently passed.
+fn habits() -> Result<()> {
+    let has = |tool: &str| cargo().args([tool, "--version"]).output().is_ok_and(|o| o.status.success());
+    for (tool, args) in [
+        ("fmt", vec!["fmt", "--all", "--check"]),
+        ("clippy", vec!["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"]),
+    ] {
+        if has(tool) {
+            run(cargo().args(args))?;
+        } else {
+            eprintln!(
+                "warning: cargo {tool} is not installed; its check is skipped (rustup component add {})",
+                if tool == "fmt" { "rustfmt" } else { "clippy" }
+            );
+        }
+    }
+    run(cargo().args(["doc", "--no-deps", "--workspace"]).env("RUSTDOCFLAGS", "-D warnings"))
+}
+
 fn test(extra: &[String]) -> Result<()> {
     gpu::ensure_adapter()?;
+    habits()?;
     run(cargo().args(["test", "--workspace"]).args(extra))
 }
 

@@ -11,6 +11,10 @@
 //! Faces and rows run in parallel with rayon; every texel is computed from its own rays
 //! only, so the output is byte-identical for any thread count.
 
+// Negated comparisons (`!(x > 0.0)`) are deliberate here: they are also true for NaN,
+// which the plain comparison the lint suggests would let through.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 mod dilate;
 mod face_bake;
 mod scene;

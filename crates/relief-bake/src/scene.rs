@@ -492,7 +492,7 @@ impl<'m> Scene<'m> {
     }
 
     /// First hit along `dir` (unit) from `origin` within [0, tmax], with obvhs' single-ray
-    /// traversal and Möller–Trumbore test: the independent reference for [`trace_tile`].
+    /// traversal and Möller–Trumbore test: the independent reference for [`Self::trace_tile`].
     pub fn trace(&self, origin: Vec3, dir: Vec3, tmax: f32) -> Option<Hit> {
         let (t, index, bary) = self.first_hit(origin, dir, 0.0, tmax)?;
         Some(self.shade(index, bary.as_dvec2(), dir, t))
@@ -513,7 +513,7 @@ impl<'m> Scene<'m> {
         }
     }
 
-    /// The layers behind the first along a ray ([`LayerWalk`]), at most `max` of them,
+    /// The layers behind the first along a ray (`LayerWalk`), at most `max` of them,
     /// walking obvhs single rays: the reference of the tiled walk in
     /// `face_bake::bake_layers`.
     pub fn trace_layers(&self, origin: Vec3, dir: Vec3, tmax: f32, gap: f32, max: usize) -> Vec<Hit> {

@@ -1,6 +1,6 @@
 //! What one object needs from the scene's eyes: which faces, and how fine a bake.
 //!
-//! * **Faces.** The renderer draws a face wherever [`FaceFrame::relief_may_show`] holds (the
+//! * **Faces.** The renderer draws a face wherever [`relief_core::FaceFrame::relief_may_show`] holds (the
 //!   eye is not behind the box's opposite side). A face is needed when that holds, with the
 //!   eye moved toward the face by its sampling slack, for some eye whose view cone holds the
 //!   object's bounding sphere. Faces no eye can use are not baked.

@@ -44,6 +44,10 @@
 //!
 //! Results are identical for any number of rayon threads.
 
+// Negated comparisons (`!(x > 0.0)`) are deliberate here: they are also true for NaN,
+// which the plain comparison the lint suggests would let through.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 mod buffers;
 mod coefficients;
 mod inner;

@@ -44,6 +44,7 @@ fn bound(v: Variant, view: View) -> (f64, f64, f64, f64, f64) {
     }
 }
 
+#[allow(clippy::too_many_arguments)] // the cases read as rows: name, face, texture, eye, variant and bounds
 fn check(
     name: &str,
     frame: &FaceFrame,
