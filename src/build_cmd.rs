@@ -78,6 +78,8 @@ struct ObjectReport {
     asset: PathBuf,
     /// "baked", "up-to-date", "not-seen" or "failed".
     status: &'static str,
+    /// The object's error target, dB over the pixels both cover.
+    target_psnr_db: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     error: Option<String>,
     /// Why this resolution.
@@ -188,8 +190,8 @@ pub fn run(args: BuildArgs) -> Result<ExitCode> {
         });
         println!("{}", serde_json::to_string_pretty(&doc)?);
     } else {
-        for r in &reports {
-            print_report(r, scene.psnr_db);
+        for (r, o) in reports.iter().zip(&scene.objects) {
+            print_report(r, o.psnr_db);
         }
     }
     Ok(if failed { ExitCode::FAILURE } else { ExitCode::SUCCESS })
@@ -200,7 +202,6 @@ fn description(shared: &Shared, object: &Object) -> serde_json::Value {
     let s = shared.scene;
     serde_json::json!({
         "object": object,
-        "psnr_db": s.psnr_db,
         "max_resolution": s.max_resolution,
         "regions": s.regions,
         "keyframes": s.keyframes,
@@ -216,6 +217,7 @@ fn build_object(shared: &Shared, object: &Object) -> ObjectReport {
         model: object.model.clone(),
         asset: asset.clone(),
         status: "failed",
+        target_psnr_db: object.psnr_db,
         ..ObjectReport::default()
     };
     match build_one(shared, object, &asset, &mut report) {
@@ -393,7 +395,7 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
                 let _one = shared.gpu.lock().unwrap();
                 measure(&gpu, &mesh, baked.clone(), model_f32, &shots)?
             };
-            let meets = m.relief.psnr_both_db >= scene.psnr_db;
+            let meets = m.relief.psnr_both_db >= object.psnr_db;
             report.measured.push(Measured {
                 resolution: r,
                 psnr_common_db: m.relief.psnr_both_db.min(200.0),
@@ -433,7 +435,7 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
             bail!(
                 "object {:?}: the target {} dB is out of reach: up to {}² ({bound_text}; finer rungs stopped helping or max_resolution) the relief measures at best {:.1} dB over the pixels both cover (the mesh itself at one sample per pixel {:.1} dB); lower psnr_db",
                 object.name,
-                scene.psnr_db,
+                object.psnr_db,
                 m.resolution,
                 report.measured.iter().map(|m| m.psnr_common_db).fold(f64::MIN, f64::max),
                 m.mesh_psnr_common_db
@@ -448,12 +450,12 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
         report.why = match smaller {
             Some(s) => format!(
                 "smallest rung meeting {} dB at the {} nearest views ({bound_text}; {}² measures {:.1} dB)",
-                scene.psnr_db,
+                object.psnr_db,
                 shots.len(),
                 s.resolution,
                 s.psnr_common_db
             ),
-            None => format!("{r}² is the ladder's smallest rung and meets {} dB ({bound_text})", scene.psnr_db),
+            None => format!("{r}² is the ladder's smallest rung and meets {} dB ({bound_text})", object.psnr_db),
         };
     }
     let (resolution, n, baked) = chosen.expect("chosen above");

@@ -30,6 +30,7 @@ struct ObjectEval {
     nearest_psnr_common_db: f64,
     iou: f64,
     mesh_psnr_common_db: f64,
+    target_psnr_db: f64,
     /// Pooled over every eye.
     meets: bool,
     /// At the nearest eyes, where the build chose the resolution.
@@ -90,8 +91,9 @@ pub fn run(scene_path: &Path, build_dir: &Path, step_deg: f64, out: &Path, json:
             nearest_psnr_common_db: near.relief.psnr_both_db,
             iou: all.relief.iou,
             mesh_psnr_common_db: all.mesh.psnr_both_db,
-            meets: all.relief.psnr_both_db >= scene.psnr_db,
-            meets_nearest: near.relief.psnr_both_db >= scene.psnr_db,
+            target_psnr_db: object.psnr_db,
+            meets: all.relief.psnr_both_db >= object.psnr_db,
+            meets_nearest: near.relief.psnr_both_db >= object.psnr_db,
         });
     }
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the output directory", out.display()))?;
@@ -107,7 +109,7 @@ pub fn run(scene_path: &Path, build_dir: &Path, step_deg: f64, out: &Path, json:
             r.nearest_psnr_common_db,
             r.iou,
             r.mesh_psnr_common_db,
-            scene.psnr_db,
+            r.target_psnr_db,
             r.meets,
             r.meets_nearest
         );
@@ -120,10 +122,13 @@ pub fn run(scene_path: &Path, build_dir: &Path, step_deg: f64, out: &Path, json:
             serde_json::to_string_pretty(&serde_json::json!({ "scene": scene_path, "target_psnr_db": scene.psnr_db, "objects": rows }))?
         );
     } else {
-        println!("target {} dB over the pixels both cover (eyes every {step_deg}°)", scene.psnr_db);
+        println!(
+            "scene target {} dB over the pixels both cover (eyes every {step_deg}°)",
+            scene.psnr_db
+        );
         for r in &rows {
             println!(
-                "{:<12} {:>5}²  {:>3} eyes  pooled {:5.1} dB  worst {:5.1} dB  nearest {:5.1} dB  IoU {:.4}  mesh at 1 spp {:5.1} dB  pooled {}, nearest {}",
+                "{:<12} {:>5}²  {:>3} eyes  pooled {:5.1} dB  worst {:5.1} dB  nearest {:5.1} dB  IoU {:.4}  mesh at 1 spp {:5.1} dB  target {} dB: pooled {}, nearest {}",
                 r.name,
                 r.resolution,
                 r.eyes,
@@ -132,6 +137,7 @@ pub fn run(scene_path: &Path, build_dir: &Path, step_deg: f64, out: &Path, json:
                 r.nearest_psnr_common_db,
                 r.iou,
                 r.mesh_psnr_common_db,
+                r.target_psnr_db,
                 if r.meets { "meets" } else { "MISSES" },
                 if r.meets_nearest { "meets" } else { "MISSES" }
             );

@@ -72,6 +72,7 @@ struct RawObject {
     rotation_deg: Option<Spanned<[f64; 3]>>,
     scale: Option<Spanned<RawScale>>,
     bake: Option<RawBake>,
+    target: Option<Spanned<RawTarget>>,
 }
 
 #[derive(Deserialize)]
@@ -157,6 +158,9 @@ pub struct Object {
     pub model: PathBuf,
     pub transform: Transform,
     pub bake: BakeSettings,
+    /// This object's error target (its own `target` table, else the scene's): PSNR over
+    /// the pixels both the mesh and the relief cover, dB.
+    pub psnr_db: f64,
 }
 
 /// A region the eye may be anywhere in: around `target`, at orbit angles (docs/render.md's
@@ -191,7 +195,8 @@ pub struct Scene {
     /// Its directory: model, texture and output paths are relative to it.
     #[serde(skip)]
     pub dir: PathBuf,
-    /// The error target: PSNR over the pixels both the mesh and the relief cover.
+    /// The scene's error target: PSNR over the pixels both the mesh and the relief cover
+    /// (each object's own is [`Object::psnr_db`]).
     pub psnr_db: f64,
     /// The finest resolution any object may get.
     pub max_resolution: u32,
@@ -219,29 +224,7 @@ pub fn parse(path: &Path, text: &str) -> Result<Scene, SceneError> {
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let dir = if dir.as_os_str().is_empty() { PathBuf::from(".") } else { dir };
 
-    let target_span = raw.target.span();
-    let target = raw.target.into_inner();
-    let psnr_db = match (target.psnr_db, target.rms_error) {
-        (Some(p), None) => {
-            let v = *p.get_ref();
-            if !(v.is_finite() && v > 0.0 && v <= 100.0) {
-                return Err(at(Some(p.span()), &format!("psnr_db must be between 0 and 100 dB, not {v}")));
-            }
-            v
-        }
-        (None, Some(r)) => {
-            let v = *r.get_ref();
-            if !(v.is_finite() && v > 0.0 && v < 1.0) {
-                return Err(at(
-                    Some(r.span()),
-                    &format!("rms_error must be between 0 and 1 (of full scale), not {v}"),
-                ));
-            }
-            -20.0 * v.log10()
-        }
-        (Some(_), Some(r)) => return Err(at(Some(r.span()), "give psnr_db or rms_error, not both")),
-        (None, None) => return Err(at(Some(target_span), "the target needs psnr_db or rms_error")),
-    };
+    let psnr_db = target_psnr(raw.target, &at)?;
     let max_resolution = match raw.max_resolution {
         Some(m) => {
             let v = *m.get_ref();
@@ -306,6 +289,10 @@ pub fn parse(path: &Path, text: &str) -> Result<Scene, SceneError> {
         };
         let _ = span;
         objects.push(Object {
+            psnr_db: match o.target {
+                Some(t) => target_psnr(t, &at)?,
+                None => psnr_db,
+            },
             bake: bake_settings(&defaults, o.bake.as_ref(), &dir, &at)?,
             name,
             model_written: o.model.into_inner(),
@@ -408,6 +395,33 @@ pub fn parse(path: &Path, text: &str) -> Result<Scene, SceneError> {
         regions,
         keyframes,
     })
+}
+
+/// A `target` table as PSNR in dB.
+fn target_psnr(raw: Spanned<RawTarget>, at: &dyn Fn(Option<Range<usize>>, &str) -> SceneError) -> Result<f64, SceneError> {
+    let span = raw.span();
+    let target = raw.into_inner();
+    match (target.psnr_db, target.rms_error) {
+        (Some(p), None) => {
+            let v = *p.get_ref();
+            if !(v.is_finite() && v > 0.0 && v <= 100.0) {
+                return Err(at(Some(p.span()), &format!("psnr_db must be between 0 and 100 dB, not {v}")));
+            }
+            Ok(v)
+        }
+        (None, Some(r)) => {
+            let v = *r.get_ref();
+            if !(v.is_finite() && v > 0.0 && v < 1.0) {
+                return Err(at(
+                    Some(r.span()),
+                    &format!("rms_error must be between 0 and 1 (of full scale), not {v}"),
+                ));
+            }
+            Ok(-20.0 * v.log10())
+        }
+        (Some(_), Some(r)) => Err(at(Some(r.span()), "give psnr_db or rms_error, not both")),
+        (None, None) => Err(at(Some(span), "the target needs psnr_db or rms_error")),
+    }
 }
 
 impl Default for BakeSettings {
@@ -526,5 +540,21 @@ mod tests {
         // About x first: +y to +z; then about y: +z to +x.
         let p = t.matrix().transform_point3(DVec3::Y);
         assert!((p - DVec3::X).length() < 1e-12, "{p}");
+    }
+
+    #[test]
+    fn an_object_may_set_its_own_target() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("m.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+        let view = "[[camera]]\neye = [0, 0, 5]\ntarget = [0, 0, 0]\nsize = [8, 8]\nfov_deg = 40\n";
+        let text = format!(
+            "[target]\npsnr_db = 30\n[[object]]\nname = \"a\"\nmodel = \"m.obj\"\n[[object]]\nname = \"b\"\nmodel = \"m.obj\"\ntarget = {{ rms_error = 0.1 }}\n{view}"
+        );
+        let s = parse(&dir.path().join("s.toml"), &text).unwrap();
+        assert_eq!(s.objects[0].psnr_db, 30.0);
+        assert!((s.objects[1].psnr_db - 20.0).abs() < 1e-12);
+        let bad = text.replace("rms_error = 0.1", "rms_error = 2");
+        let e = parse(&dir.path().join("s.toml"), &bad).unwrap_err().to_string();
+        assert!(e.contains("s.toml:9:") && e.contains("rms_error must be between 0 and 1"), "{e}");
     }
 }
