@@ -167,6 +167,8 @@ fn output_path(args: &BakeArgs, model: &Path) -> PathBuf {
 }
 
 fn bake_one(args: &BakeArgs, model: &Path, output: &Path, result: &mut ModelResult) -> Result<&'static str> {
+    // One writer per output: a second bake to the same path is refused at once.
+    let lock = relief_core::AssetLock::acquire(output)?;
     let options = BakeOptions {
         resolution: args.resolution,
         samples: args.samples,
@@ -218,7 +220,7 @@ fn bake_one(args: &BakeArgs, model: &Path, output: &Path, result: &mut ModelResu
     object.bake.texture = texture;
     let precision = if args.half { DepthPrecision::F16 } else { DepthPrecision::F32 };
     let write_started = Instant::now();
-    relief_core::write_asset(output, &object, WriteOptions { precision })?;
+    relief_core::write_asset_locked(&lock, &object, WriteOptions { precision })?;
     result.write_seconds = Some(write_started.elapsed().as_secs_f64());
     if !args.json {
         print_summary(model, output, &import, &report, result);

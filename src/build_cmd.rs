@@ -290,6 +290,8 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
             .collect();
         return Ok("not-seen");
     }
+    // One writer per asset: a second build writing the same asset is refused at once.
+    let lock = relief_core::AssetLock::acquire(asset)?;
     report.resolution_bound = Some(first.resolution_bound);
     let capped = first.resolution_bound > scene.max_resolution as u64;
     let ladder = relief_scene::candidates(first.resolution_bound, scene.max_resolution);
@@ -484,7 +486,7 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
     };
     std::fs::create_dir_all(&shared.args.out)
         .with_context(|| format!("{}: cannot create the output directory", shared.args.out.display()))?;
-    relief_core::write_asset(asset, &baked, WriteOptions { precision })?;
+    relief_core::write_asset_locked(&lock, &baked, WriteOptions { precision })?;
     let rec = BuildRecord {
         tool: shared.tool.clone(),
         key,

@@ -320,3 +320,100 @@ fn a_reader_that_stops_early_ends_the_command_quietly() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!err.contains("panicked") && !err.contains("Broken pipe"), "{err}");
 }
+
+/// The entries of a directory, names only, sorted.
+fn entries(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_bake_killed_at_any_moment_leaves_the_old_asset_or_the_new_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = tmp_path(&dir, "s.relief");
+    let model = asset("spot/spot_triangulated.obj");
+    assert!(relief(&["bake", &model, "-r", "24", "-o", &out]).status.success());
+    let bake = || {
+        Command::new(env!("CARGO_BIN_EXE_relief"))
+            .args(["bake", &model, "-r", "96", "--force", "-o", &out])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap()
+    };
+    // How long a whole bake takes here, to kill at fractions of it.
+    let t0 = std::time::Instant::now();
+    assert!(bake().wait().unwrap().success());
+    let whole = t0.elapsed();
+    assert!(relief(&["bake", &model, "-r", "24", "--force", "-o", &out]).status.success());
+    let mut seen = std::collections::BTreeSet::new();
+    for k in 0..16u32 {
+        let mut child = bake();
+        std::thread::sleep(whole.mul_f64(k as f64 / 13.0));
+        let _ = child.kill(); // SIGKILL
+        let _ = child.wait();
+        let object = relief_core::read_asset(Path::new(&out)).unwrap_or_else(|e| panic!("after a kill at {k}/13: {e}"));
+        assert!([24, 96].contains(&object.bake.resolution), "{}", object.bake.resolution);
+        seen.insert(object.bake.resolution);
+        // Only the asset, its lock file and temporaries of killed runs are there.
+        for name in entries(dir.path()) {
+            assert!(
+                name == "s.relief" || name == ".s.relief.lock" || name.starts_with(".s.relief.tmp-"),
+                "{name}"
+            );
+        }
+        if object.bake.resolution == 96 {
+            // Back to the old one for the next kill.
+            assert!(relief(&["bake", &model, "-r", "24", "--force", "-o", &out]).status.success());
+        }
+    }
+    // Killed early the old asset stays; killed late (or not at all) the new one is there.
+    eprintln!(
+        "whole bake {whole:?}; resolutions found after the kills: {seen:?}; leftovers: {:?}",
+        entries(dir.path())
+    );
+    assert!(seen.contains(&24), "{seen:?}");
+    // The next complete bake sweeps the temporaries killed runs left.
+    assert!(relief(&["bake", &model, "-r", "24", "--force", "-o", &out]).status.success());
+    assert_eq!(entries(dir.path()), ["s.relief"]);
+}
+
+#[test]
+fn two_bakes_to_one_output_end_with_one_asset_and_a_clear_refusal() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = tmp_path(&dir, "s.relief");
+    let model = asset("spot/spot_triangulated.obj");
+    let spawn = || {
+        Command::new(env!("CARGO_BIN_EXE_relief"))
+            .args(["bake", &model, "-r", "256", "-o", &out])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    // The second starts once the first holds the lock (and has its whole bake still to do).
+    let a = spawn();
+    let lock = dir.path().join(".s.relief.lock");
+    let t0 = std::time::Instant::now();
+    while !lock.exists() && t0.elapsed() < std::time::Duration::from_secs(20) {
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    let b = spawn();
+    let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
+    let ok = [&a, &b].iter().filter(|o| o.status.success()).count();
+    assert_eq!(ok, 1, "one bake completes, the other is refused");
+    let refused = if a.status.success() { &b } else { &a };
+    assert_eq!(refused.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        err.contains(&out) && err.contains("another relief process is writing this asset"),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert_eq!(relief_core::read_asset(Path::new(&out)).unwrap().bake.resolution, 256);
+    assert_eq!(entries(dir.path()), ["s.relief"], "no lock file or temporaries left");
+}

@@ -6,12 +6,13 @@
 
 use std::collections::BTreeMap;
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use exr::prelude::{f16, read_first_rgba_layer_from_file, Encoding, Image, LineOrder, SpecificChannels, Vec2, WritableImage};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
+use crate::asset_lock::{parent_and_name, AssetLock};
 use crate::error::{AssetError, Result};
 use crate::{BakeRecord, Face, FaceRecord, ReliefBox, ReliefObject, ReliefTexture, SourceRecord, MAX_LAYERS};
 
@@ -103,20 +104,26 @@ fn normal_depth_file(face: Face, layer: u32, level: u32) -> String {
 }
 
 /// Write `object` to the directory `path` (conventionally `NAME.relief`), replacing any
-/// existing asset there only once the new one is complete.
+/// existing asset there only once the new one is complete. Takes the path's
+/// [`AssetLock`] for the write; a caller that holds it for a whole bake uses
+/// [`write_asset_locked`].
 pub fn write_asset(path: &Path, object: &ReliefObject, options: WriteOptions) -> Result<()> {
-    let parent = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path
-        .file_name()
-        .ok_or_else(|| AssetError::invalid(path, "output path has no file name"))?
-        .to_string_lossy()
-        .into_owned();
+    write_asset_locked(&AssetLock::acquire(path)?, object, options)
+}
+
+/// [`write_asset`] to the path of a lock the caller holds.
+///
+/// The asset is written into a hidden sibling directory and then swapped with the old one
+/// in one atomic exchange (Linux `renameat2(RENAME_EXCHANGE)`; elsewhere two renames), so a
+/// writer killed at any moment leaves either the old asset or the new one at the path,
+/// never a part. Leftovers of killed writers are swept first.
+pub fn write_asset_locked(lock: &AssetLock, object: &ReliefObject, options: WriteOptions) -> Result<()> {
+    let path = lock.asset();
+    let (parent, name) = parent_and_name(path)?;
     if path.is_file() {
         return Err(AssetError::invalid(path, "exists and is a file, not a relief asset directory"));
     }
+    lock.sweep();
     let stamp = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_nanos())
@@ -131,6 +138,26 @@ pub fn write_asset(path: &Path, object: &ReliefObject, options: WriteOptions) ->
     result
 }
 
+/// Swap two paths atomically, where the system can.
+#[cfg(target_os = "linux")]
+fn exchange(a: &Path, b: &Path) -> std::io::Result<()> {
+    use std::os::unix::ffi::OsStrExt;
+    let a = std::ffi::CString::new(a.as_os_str().as_bytes())?;
+    let b = std::ffi::CString::new(b.as_os_str().as_bytes())?;
+    // SAFETY: two valid NUL-terminated paths, relative to the working directory.
+    let r = unsafe { libc::renameat2(libc::AT_FDCWD, a.as_ptr(), libc::AT_FDCWD, b.as_ptr(), libc::RENAME_EXCHANGE) };
+    if r == 0 {
+        Ok(())
+    } else {
+        Err(std::io::Error::last_os_error())
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+fn exchange(_: &Path, _: &Path) -> std::io::Result<()> {
+    Err(std::io::Error::from(std::io::ErrorKind::Unsupported))
+}
+
 fn replace_dir(tmp: &Path, path: &Path) -> Result<()> {
     if path.exists() {
         // Refuse to clobber a directory that is not a relief asset.
@@ -140,6 +167,12 @@ fn replace_dir(tmp: &Path, path: &Path) -> Result<()> {
                 "exists and is not a relief asset; refusing to replace it",
             ));
         }
+        if exchange(tmp, path).is_ok() {
+            // `tmp` now holds the old asset.
+            let _ = fs::remove_dir_all(tmp);
+            return Ok(());
+        }
+        // No atomic exchange here: move the old asset aside, the new one in, the old out.
         let old = tmp.with_extension("old");
         fs::rename(path, &old).map_err(|e| AssetError::io(path, e))?;
         if let Err(e) = fs::rename(tmp, path) {
@@ -646,7 +679,7 @@ mod tests {
         assert_eq!(fs::read_to_string(path.join("data.txt")).unwrap(), "keep me");
     }
 
-    fn written() -> (tempfile::TempDir, PathBuf) {
+    fn written() -> (tempfile::TempDir, std::path::PathBuf) {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("thing.relief");
         write_asset(&path, &sample_object(), WriteOptions::default()).unwrap();

@@ -10,6 +10,7 @@
 //! It does not load meshes, cast rays, warp or touch the GPU.
 
 mod asset;
+mod asset_lock;
 mod error;
 pub mod export;
 mod face;
@@ -18,7 +19,8 @@ mod object;
 mod srgb;
 mod texture;
 
-pub use asset::{read_asset, write_asset, DepthPrecision, WriteOptions, FORMAT_NAME, FORMAT_VERSION, MANIFEST_FILE};
+pub use asset::{read_asset, write_asset, write_asset_locked, DepthPrecision, WriteOptions, FORMAT_NAME, FORMAT_VERSION, MANIFEST_FILE};
+pub use asset_lock::AssetLock;
 pub use error::{AssetError, Result};
 pub use face::{Face, FaceFrame, ReliefBox};
 pub use mip::{level_count, pyramid, CLUSTER_GAP_TEXELS, MIN_LEVEL_TEXELS};
