@@ -6,7 +6,7 @@ mod common;
 use common::*;
 use glam::{DVec3, Mat4, Vec3, Vec4};
 use relief_render::metrics::compare;
-use relief_render::{Camera, FrameSpec, Light, Material, Renderer, Target, Variant};
+use relief_render::{Camera, FrameSpec, Light, Material, RayMarch, Renderer, Target, Variant};
 
 fn srgb(c: f32) -> u8 {
     relief_mesh::linear_to_srgb(c)
@@ -113,6 +113,42 @@ fn relief_of_a_bumpy_ellipsoid_matches_the_mesh_render_from_several_views() {
         (p, (p / (radii * radii)).normalize())
     });
     relief_against_mesh("ellipsoid", &mesh, 128, 27.0, MIN_IOU);
+}
+
+/// An object near the image's edge, as most objects of a scene are: with the camera turned
+/// away from it, the clip planes must still hold it (they once cut its front, measured
+/// along its distance instead of the view axis).
+#[test]
+fn an_object_near_the_edge_of_the_image_matches_the_mesh_render() {
+    let mesh = parametric(96, 48, Vec4::new(0.3, 0.6, 0.8, 1.0), |s, t| {
+        let (phi, theta) = (2.0 * std::f64::consts::PI * s, std::f64::consts::PI * t);
+        let p = DVec3::new(theta.sin() * phi.cos(), theta.cos(), -theta.sin() * phi.sin());
+        (p, p)
+    });
+    let gpu = gpu();
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(bake_mesh(&mesh, 96), Mat4::IDENTITY).unwrap();
+    r.add_mesh(&mesh, Mat4::IDENTITY);
+    let target = Target::new(&gpu, 192, 192, false).unwrap();
+    let bounds = r.bounds().unwrap();
+    let eye = Vec3::new(0.0, 1.5, 5.0);
+    // The view axis passes 4 units beside the sphere, 37° off it: it sits near the edge of
+    // an 80° image.
+    for (look_at, variant, raymarch) in [
+        (Vec3::new(4.0, 0.0, 0.0), Variant::OnePass, None),
+        (Vec3::new(-4.0, 0.5, 0.0), Variant::OnePass, None),
+        (Vec3::new(4.0, 0.0, 0.0), Variant::OnePass, Some(RayMarch::default())),
+    ] {
+        let mut spec = FrameSpec::new(Camera::look_at(eye, look_at, 80.0, bounds));
+        spec.variant = variant;
+        spec.raymarch = raymarch;
+        let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
+        let c = compare(&relief, &mesh_img);
+        keep_diff(&format!("edge_{}_{}", look_at.x, raymarch.is_some()), &relief, &mesh_img);
+        eprintln!("beside {look_at}: PSNR {:.1} dB, IoU {:.4}", c.psnr_db, c.coverage_iou);
+        assert!(c.coverage_iou >= MIN_IOU, "beside {look_at}: IoU {:.4}", c.coverage_iou);
+        assert!(c.psnr_db >= 27.0, "beside {look_at}: PSNR {:.2} dB", c.psnr_db);
+    }
 }
 
 #[test]
