@@ -69,7 +69,7 @@ pub fn view(scene: &Scene, name: &str) -> Result<(Vec3, Vec3, f32, (u32, u32))> 
         let az = 0.5 * (r.azimuth_deg[0] + r.azimuth_deg[1]);
         let el = 0.5 * (r.elevation_deg[0] + r.elevation_deg[1]);
         let target = glam_dvec(r.target);
-        let eye = target + r.distance[0] * relief_scene::eyes::orbit_direction(az, el);
+        let eye = target + r.distance[0] * relief_core::orbit_direction(az, el);
         return Ok((eye.as_vec3(), target.as_vec3(), r.fov_deg as f32, (r.size[0], r.size[1])));
     }
     if let Some(k) = scene.keyframes.iter().find(|k| k.name == name) {

@@ -18,6 +18,7 @@ mod mip;
 mod object;
 mod srgb;
 mod texture;
+mod view;
 
 pub use asset::{read_asset, write_asset, write_asset_locked, DepthPrecision, WriteOptions, FORMAT_NAME, FORMAT_VERSION, MANIFEST_FILE};
 pub use asset_lock::AssetLock;
@@ -27,5 +28,6 @@ pub use mip::{level_count, pyramid, CLUSTER_GAP_TEXELS, MIN_LEVEL_TEXELS};
 pub use object::{BakeRecord, FaceRecord, ReliefObject, SourceRecord, MAX_LAYERS};
 pub use srgb::{linear_to_srgb, srgb_to_linear};
 pub use texture::ReliefTexture;
+pub use view::{orbit_direction, pixel_angle};
 
 pub use glam;

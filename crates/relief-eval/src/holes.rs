@@ -117,7 +117,7 @@ pub fn attribute(reference: &Frame, method: &Frame, camera: &Camera, object: &Re
     let mut causes = Causes::default();
     let view_inv = camera.view().as_dmat4().inverse();
     let eye = camera.eye.as_dvec3();
-    let pixel_angle = 2.0 * (0.5 * camera.fov_y_deg as f64).to_radians().tan() / h as f64;
+    let pixel_angle = relief_render::pixel_angle(camera.fov_y_deg, h);
     let texel = object.relief_box.texel_size;
     // Each face's frame and whether the frame draws it, once per image.
     let faces: Vec<(relief_core::Face, FaceFrame, bool)> = relief_core::Face::ALL

@@ -52,8 +52,7 @@ impl Bounds {
 
 /// Unit direction from the target toward the eye for orbit angles in degrees.
 pub fn orbit_direction(azimuth_deg: f32, elevation_deg: f32) -> Vec3 {
-    let (az, el) = (azimuth_deg.to_radians(), elevation_deg.to_radians());
-    Vec3::new(el.cos() * az.sin(), el.sin(), el.cos() * az.cos())
+    relief_core::orbit_direction(azimuth_deg as f64, elevation_deg as f64).as_vec3()
 }
 
 impl Camera {

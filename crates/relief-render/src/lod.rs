@@ -81,7 +81,7 @@ impl Lod {
 /// The angle one pixel of an `height`-pixel raster subtends at the centre of a camera with
 /// vertical field of view `fov_y_deg`.
 pub fn pixel_angle(fov_y_deg: f32, height: u32) -> f64 {
-    2.0 * (0.5 * fov_y_deg as f64).to_radians().tan() / height.max(1) as f64
+    relief_core::pixel_angle(fov_y_deg as f64, height)
 }
 
 #[cfg(test)]

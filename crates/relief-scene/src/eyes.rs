@@ -7,6 +7,7 @@
 //! conservative (`needs`). What an eye needs of an object is `needs`' job.
 
 use glam::DVec3;
+use relief_core::{orbit_direction, pixel_angle};
 
 use crate::file::Scene;
 
@@ -30,16 +31,11 @@ pub struct Eye {
 }
 
 impl Eye {
-    /// The angle one output pixel spans at the centre of the view, radians.
+    /// The angle one output pixel spans at the centre of the view, radians (as the
+    /// renderer's level of detail measures it).
     pub fn pixel_angle(&self) -> f64 {
-        2.0 * (0.5 * self.fov_y_deg).to_radians().tan() / self.height.max(1) as f64
+        pixel_angle(self.fov_y_deg, self.height)
     }
-}
-
-/// The orbit direction of docs/render.md: azimuth from +z toward +x, elevation up.
-pub fn orbit_direction(azimuth_deg: f64, elevation_deg: f64) -> DVec3 {
-    let (az, el) = (azimuth_deg.to_radians(), elevation_deg.to_radians());
-    DVec3::new(el.cos() * az.sin(), el.sin(), el.cos() * az.cos())
 }
 
 /// Names of the scene's views in [`Eye::view`] order: the regions, then the camera path.
@@ -132,9 +128,11 @@ pub fn sample_every(scene: &Scene, step_deg: f64) -> Vec<Eye> {
                     // The finer of the two keyframes' pixels along the whole segment.
                     let (wa, ha) = (a.size[0], a.size[1]);
                     let (wb, hb) = (b.size[0], b.size[1]);
-                    let pa_a = 2.0 * (0.5 * a.fov_deg).to_radians().tan() / ha as f64;
-                    let pa_b = 2.0 * (0.5 * b.fov_deg).to_radians().tan() / hb as f64;
-                    let (fov, w, h) = if pa_a <= pa_b { (a.fov_deg, wa, ha) } else { (b.fov_deg, wb, hb) };
+                    let (fov, w, h) = if pixel_angle(a.fov_deg, ha) <= pixel_angle(b.fov_deg, hb) {
+                        (a.fov_deg, wa, ha)
+                    } else {
+                        (b.fov_deg, wb, hb)
+                    };
                     eyes.push(Eye {
                         eye: ea.lerp(eb, t),
                         target: ta.lerp(tb, t),
