@@ -76,6 +76,24 @@ pub fn candidates(bound: u64, max: u32) -> Vec<u32> {
     out
 }
 
+/// Tangents of the half angles of `eye`'s image: horizontal, vertical.
+fn half_tans(eye: &Eye) -> (f64, f64) {
+    let tan_y = (0.5 * eye.fov_y_deg).to_radians().tan();
+    (tan_y * eye.width as f64 / eye.height.max(1) as f64, tan_y)
+}
+
+/// The bounding sphere in the scene of mesh bounds `[lo, hi]` placed by `model`, and the
+/// model's smallest axis scale.
+fn placed(lo: DVec3, hi: DVec3, model: DMat4) -> (DVec3, f64, f64) {
+    let scales = [model.x_axis, model.y_axis, model.z_axis].map(|a| a.truncate().length());
+    let (min_scale, max_scale) = scales.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &s| (lo.min(s), hi.max(s)));
+    (
+        model.transform_point3(0.5 * (lo + hi)),
+        0.5 * (hi - lo).length() * max_scale,
+        min_scale,
+    )
+}
+
 /// Whether a point projects inside the image of `eye`.
 fn in_frame(eye: &Eye, p: DVec3) -> bool {
     let forward = (eye.target - eye.eye).normalize_or_zero();
@@ -91,8 +109,7 @@ fn in_frame(eye: &Eye, p: DVec3) -> bool {
     if z <= 0.0 {
         return false;
     }
-    let tan_y = (0.5 * eye.fov_y_deg).to_radians().tan();
-    let tan_x = tan_y * eye.width as f64 / eye.height.max(1) as f64;
+    let (tan_x, tan_y) = half_tans(eye);
     (d.dot(right) / z).abs() <= tan_x && (d.dot(up) / z).abs() <= tan_y
 }
 
@@ -105,8 +122,7 @@ fn in_view(eye: &Eye, centre: DVec3, radius: f64) -> bool {
         return true;
     }
     let forward = (eye.target - eye.eye).normalize_or_zero();
-    let tan_y = (0.5 * eye.fov_y_deg).to_radians().tan();
-    let tan_x = tan_y * eye.width as f64 / eye.height.max(1) as f64;
+    let (tan_x, tan_y) = half_tans(eye);
     let half_diag = (tan_x * tan_x + tan_y * tan_y).sqrt().atan();
     let angle = forward.dot(to / dist).clamp(-1.0, 1.0).acos();
     angle <= half_diag + ((radius + eye.slack) / dist).clamp(-1.0, 1.0).asin()
@@ -114,12 +130,7 @@ fn in_view(eye: &Eye, centre: DVec3, radius: f64) -> bool {
 
 /// The eyes whose view holds an object with mesh bounds `[lo, hi]` placed by `model`.
 pub fn seeing(lo: DVec3, hi: DVec3, model: DMat4, eyes: &[Eye]) -> Vec<Eye> {
-    let centre = model.transform_point3(0.5 * (lo + hi));
-    let max_scale = [model.x_axis, model.y_axis, model.z_axis]
-        .iter()
-        .map(|a| a.truncate().length())
-        .fold(0.0, f64::max);
-    let radius = 0.5 * (hi - lo).length() * max_scale;
+    let (centre, radius, _) = placed(lo, hi, model);
     eyes.iter().filter(|e| in_view(e, centre, radius)).copied().collect()
 }
 
@@ -127,19 +138,9 @@ pub fn seeing(lo: DVec3, hi: DVec3, model: DMat4, eyes: &[Eye]) -> Vec<Eye> {
 /// from `eyes` when baked into `relief_box`.
 pub fn needs(lo: DVec3, hi: DVec3, relief_box: &ReliefBox, model: DMat4, eyes: &[Eye]) -> Needs {
     let inverse = model.inverse();
-    // Object units per scene unit, at most (for slack) and on average (for nothing else).
-    let min_scale = [model.x_axis, model.y_axis, model.z_axis]
-        .iter()
-        .map(|a| a.truncate().length())
-        .fold(f64::INFINITY, f64::min);
+    // The smallest scale turns a scene-unit slack into the largest object-unit one.
+    let (centre, radius, min_scale) = placed(lo, hi, model);
     let centre_obj = 0.5 * (lo + hi);
-    let centre = model.transform_point3(centre_obj);
-    let radius_obj = 0.5 * (hi - lo).length();
-    let max_scale = [model.x_axis, model.y_axis, model.z_axis]
-        .iter()
-        .map(|a| a.truncate().length())
-        .fold(0.0, f64::max);
-    let radius = radius_obj * max_scale;
     let frames = relief_box.frames();
     let mut seen_by = [0usize; 6];
     let mut seeing: Vec<(f64, DVec3, Eye, bool)> = Vec::new();
