@@ -40,6 +40,8 @@ struct ObjectEval {
 pub fn run(scene_path: &Path, build_dir: &Path, step_deg: f64, out: &Path, json: bool) -> Result<ExitCode> {
     let scene = relief_scene::load(scene_path)?;
     let eyes = relief_scene::sample_every(&scene, step_deg);
+    // The build's own sampling, for the critical eyes it measured at.
+    let fine_eyes = relief_scene::sample(&scene);
     let gpu = Gpu::headless()?;
     let mut rows = Vec::new();
     for object in &scene.objects {
@@ -71,7 +73,7 @@ pub fn run(scene_path: &Path, build_dir: &Path, step_deg: f64, out: &Path, json:
         let asset = Arc::new(asset);
         let all = measure(&gpu, &mesh, asset.clone(), model.as_mat4(), &shots_for(&seeing, world))?;
         let b = relief_core::ReliefBox::fit(lo, hi, resolution);
-        let nearest = relief_scene::needs(lo, hi, &b, model, &relief_scene::sample(&scene)).critical;
+        let nearest = relief_scene::needs(lo, hi, &b, model, &fine_eyes).critical;
         let near = measure(&gpu, &mesh, asset, model.as_mat4(), &shots_for(&nearest, world))?;
         let (worst, worst_eye) = all
             .per_shot
