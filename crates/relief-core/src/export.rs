@@ -38,28 +38,11 @@ impl Bin {
     }
 }
 
-fn png_rgba8(width: u32, height: u32, rgba: &[u8]) -> Vec<u8> {
+/// An image as PNG bytes.
+fn png(image: impl Into<image::DynamicImage>) -> Vec<u8> {
     let mut out = Vec::new();
-    image::RgbaImage::from_raw(width, height, rgba.to_vec())
-        .expect("texture size")
-        .write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png)
-        .expect("PNG encoding to memory");
-    out
-}
-
-fn png_rgb8(width: u32, height: u32, rgb: &[u8]) -> Vec<u8> {
-    let mut out = Vec::new();
-    image::RgbImage::from_raw(width, height, rgb.to_vec())
-        .expect("texture size")
-        .write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png)
-        .expect("PNG encoding to memory");
-    out
-}
-
-fn png_gray16(width: u32, height: u32, values: &[u16]) -> Vec<u8> {
-    let mut out = Vec::new();
-    image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(width, height, values.to_vec())
-        .expect("texture size")
+    image
+        .into()
         .write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png)
         .expect("PNG encoding to memory");
     out
@@ -101,15 +84,21 @@ pub fn to_glb(object: &ReliefObject) -> Vec<u8> {
             face.file_stem(),
             if layer == 0 { String::new() } else { format!(".layer{layer}") }
         );
-        let color = image(&mut bin, png_rgba8(w, h, tex.color.as_flattened()), format!("{stem}.color"));
+        let rgba = image::RgbaImage::from_raw(w, h, tex.color.as_flattened().to_vec()).expect("texture size");
+        let color = image(&mut bin, png(rgba), format!("{stem}.color"));
         let rgb: Vec<u8> = tex
             .normal_depth
             .iter()
             .flat_map(|t| [encode_normal(t[0]), encode_normal(t[1]), encode_normal(t[2])])
             .collect();
-        let normal = image(&mut bin, png_rgb8(w, h, &rgb), format!("{stem}.normal"));
+        let normal = image(
+            &mut bin,
+            png(image::RgbImage::from_raw(w, h, rgb).expect("texture size")),
+            format!("{stem}.normal"),
+        );
         let depth_values: Vec<u16> = tex.normal_depth.iter().map(|t| encode_depth(t[3])).collect();
-        let depth = image(&mut bin, png_gray16(w, h, &depth_values), format!("{stem}.depth"));
+        let depth_image = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(w, h, depth_values).expect("texture size");
+        let depth = image(&mut bin, png(depth_image), format!("{stem}.depth"));
         let mut record = json!({
             "face": face.name(),
             "layer": layer,
