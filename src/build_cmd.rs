@@ -175,7 +175,7 @@ pub fn run(args: BuildArgs) -> Result<ExitCode> {
                 (r.asset.join(MANIFEST_FILE), prerequisites)
             })
             .collect();
-        record::write_atomic(depfile, record::depfile(&rules).as_bytes())
+        relief_core::write_file_atomic(depfile, record::depfile(&rules).as_bytes())
             .with_context(|| format!("{}: cannot write the depfile", depfile.display()))?;
     }
     let failed = reports.iter().any(|r| r.status == "failed");
@@ -497,7 +497,7 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
         measured: report.measured.clone(),
     };
     let text = serde_json::to_string_pretty(&rec)? + "\n";
-    record::write_atomic(&record_path, text.as_bytes())
+    relief_core::write_file_atomic(&record_path, text.as_bytes())
         .with_context(|| format!("{}: cannot write the build record", record_path.display()))?;
     Ok("baked")
 }

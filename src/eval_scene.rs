@@ -117,7 +117,7 @@ pub fn run(scene_path: &Path, build_dir: &Path, step_deg: f64, out: &Path, json:
         );
     }
     let csv_path = out.join("scene.csv");
-    relief_scene::record::write_atomic(&csv_path, csv.as_bytes()).with_context(|| format!("{}: cannot write", csv_path.display()))?;
+    relief_core::write_file_atomic(&csv_path, csv.as_bytes()).with_context(|| format!("{}: cannot write", csv_path.display()))?;
     if json {
         println!(
             "{}",

@@ -19,7 +19,7 @@ pub struct ExportArgs {
 pub fn run(args: ExportArgs) -> Result<ExitCode> {
     let object = relief_core::read_asset(&args.asset)?;
     let bytes = relief_core::export::to_glb(&object);
-    relief_scene::record::write_atomic(&args.output, &bytes).with_context(|| format!("{}: cannot write", args.output.display()))?;
+    relief_core::write_file_atomic(&args.output, &bytes).with_context(|| format!("{}: cannot write", args.output.display()))?;
     println!(
         "{} -> {} ({} faces and layers, {:.1} KiB)",
         args.asset.display(),

@@ -14,6 +14,7 @@ mod asset_lock;
 mod error;
 pub mod export;
 mod face;
+mod file_write;
 mod mip;
 mod object;
 mod srgb;
@@ -24,6 +25,7 @@ pub use asset::{read_asset, write_asset, write_asset_locked, DepthPrecision, Wri
 pub use asset_lock::AssetLock;
 pub use error::{AssetError, Result};
 pub use face::{Face, FaceFrame, ReliefBox};
+pub use file_write::write_file_atomic;
 pub use mip::{level_count, pyramid, CLUSTER_GAP_TEXELS, MIN_LEVEL_TEXELS};
 pub use object::{BakeRecord, FaceRecord, ReliefObject, SourceRecord, MAX_LAYERS};
 pub use srgb::{linear_to_srgb, srgb_to_linear};

@@ -6,10 +6,9 @@
 //! (and whether each file it named but could not read is still absent). The record
 //! `OUT/NAME.build.json` keeps the key and those files' hashes, so the next build can tell
 //! without importing whether anything changed. Paths in records are relative to the scene
-//! file's directory, so a build moved elsewhere keeps its keys. Files are replaced
-//! atomically (written beside, then renamed).
+//! file's directory, so a build moved elsewhere keeps its keys. The command writes records
+//! and depfiles with `relief_core::write_file_atomic`.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use relief_core::Face;
@@ -110,24 +109,6 @@ pub fn still_valid(record: &BuildRecord, dir: &Path, tool: &str, description: &s
     record.tool == tool && object_key(tool, description, &rehash(&record.inputs), &rehash(&record.missing)) == record.key
 }
 
-/// Write a file atomically: beside it under a temporary name, then renamed over it.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir)?;
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
-}
-
 /// A Make-format dependency file: one rule per target, prerequisites escaped for Make
 /// (spaces, `#`, `$`), one per continued line.
 pub fn depfile(rules: &[(PathBuf, Vec<PathBuf>)]) -> String {
@@ -202,15 +183,5 @@ mod tests {
             vec![PathBuf::from("m$1#.obj"), PathBuf::from("t.png")],
         )]);
         assert_eq!(text, "out/a\\ b.relief/manifest.json: \\\n  m$$1\\#.obj \\\n  t.png\n");
-    }
-
-    #[test]
-    fn atomic_writes_replace_whole_files_and_leave_no_temporaries() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("sub/r.json");
-        write_atomic(&p, b"one").unwrap();
-        write_atomic(&p, b"two").unwrap();
-        assert_eq!(std::fs::read(&p).unwrap(), b"two");
-        assert_eq!(std::fs::read_dir(dir.path().join("sub")).unwrap().count(), 1);
     }
 }
