@@ -20,7 +20,7 @@ use relief_bake::{BakeOptions, AUTO_LAYERS, AUTO_LAYER_MIN_FRACTION};
 use relief_core::{DepthPrecision, Face, ReliefBox, ReliefObject, SourceRecord, WriteOptions, MANIFEST_FILE};
 use relief_eval::shots::{measure, Shot};
 use relief_mesh::LoadOptions;
-use relief_render::glam::{DVec3, Mat4, Vec3};
+use relief_render::glam::{DMat4, DVec3};
 use relief_render::{Bounds, Gpu};
 use relief_scene::record::{self, BuildRecord, InputRecord, Measured};
 use relief_scene::{Eye, Layers, Needs, Object, Scene};
@@ -272,7 +272,10 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
 
     let (lo, hi) = mesh.bounds();
     let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
-    let model = object.transform.matrix();
+    // The scene places the model file's coordinates; the mesh's local frame sits at its
+    // origin in them (the renderer composes the same two for the measurement).
+    let model_file = object.transform.matrix();
+    let model = model_file * DMat4::from_translation(mesh.origin);
     // The faces a bake at `resolution` needs (its box is padded by a texel or so).
     let needs_at = |resolution: u32| relief_scene::needs(lo, hi, &ReliefBox::fit(lo, hi, resolution), model, &shared.eyes);
     let first = needs_at(256);
@@ -309,8 +312,7 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
         format!("bound {} from the nearest view", first.resolution_bound)
     };
 
-    let model_f32 = model.as_mat4();
-    let world = bounds_world(lo, hi, model_f32);
+    let world = bounds_world(lo, hi, model);
     let shots = shots_for(&first.critical, world);
     report.critical_eyes = first
         .critical
@@ -395,7 +397,7 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
             let m = {
                 // One measurement at a time on the shared device.
                 let _one = shared.gpu.lock().unwrap();
-                measure(&gpu, &mesh, baked.clone(), model_f32, &shots)?
+                measure(&gpu, &mesh, baked.clone(), model_file, &shots)?
             };
             let meets = m.relief.psnr_both_db >= object.psnr_db;
             report.measured.push(Measured {
@@ -505,28 +507,13 @@ fn build_one(shared: &Shared, object: &Object, asset: &Path, report: &mut Object
 /// The measuring shots of sampled eyes, clip planes around `world`.
 pub(crate) fn shots_for(eyes: &[Eye], world: Bounds) -> Vec<Shot> {
     eyes.iter()
-        .map(|e| Shot::look_at(e.eye.as_vec3(), e.target.as_vec3(), e.fov_y_deg as f32, (e.width, e.height), world))
+        .map(|e| Shot::look_at(e.eye, e.target, e.fov_y_deg, (e.width, e.height), world))
         .collect()
 }
 
-/// A bounding sphere of the object's box in the scene.
-pub(crate) fn bounds_world(lo: DVec3, hi: DVec3, model: Mat4) -> Bounds {
-    let corners: Vec<Vec3> = (0..8)
-        .map(|k| {
-            let p = DVec3::new(
-                if k & 1 == 0 { lo.x } else { hi.x },
-                if k & 2 == 0 { lo.y } else { hi.y },
-                if k & 4 == 0 { lo.z } else { hi.z },
-            );
-            model.transform_point3(p.as_vec3())
-        })
-        .collect();
-    let (mut a, mut b) = (corners[0], corners[0]);
-    for c in &corners {
-        a = a.min(*c);
-        b = b.max(*c);
-    }
-    let mut bounds = Bounds::from_box(a, b);
+/// A bounding sphere of the object's box `[lo, hi]` (local frame) placed by `model`.
+pub(crate) fn bounds_world(lo: DVec3, hi: DVec3, model: DMat4) -> Bounds {
+    let mut bounds = Bounds::of_box(&model, lo, hi);
     // The relief box is the mesh's box padded by a texel or so.
     bounds.radius *= 1.1;
     bounds

@@ -63,18 +63,19 @@ pub fn run(scene_path: &Path, build_dir: &Path, step_deg: f64, out: &Path, json:
         )?;
         let (lo, hi) = mesh.bounds();
         let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
-        let model = object.transform.matrix();
-        let world = bounds_world(lo, hi, model.as_mat4());
+        let model_file = object.transform.matrix();
+        let model = model_file * relief_render::glam::DMat4::from_translation(mesh.origin);
+        let world = bounds_world(lo, hi, model);
         let seeing = relief_scene::seeing(lo, hi, model, &eyes);
         if seeing.is_empty() {
             continue;
         }
         let resolution = asset.bake.resolution;
         let asset = Arc::new(asset);
-        let all = measure(&gpu, &mesh, asset.clone(), model.as_mat4(), &shots_for(&seeing, world))?;
+        let all = measure(&gpu, &mesh, asset.clone(), model_file, &shots_for(&seeing, world))?;
         let b = relief_core::ReliefBox::fit(lo, hi, resolution);
         let nearest = relief_scene::needs(lo, hi, &b, model, &fine_eyes).critical;
-        let near = measure(&gpu, &mesh, asset, model.as_mat4(), &shots_for(&nearest, world))?;
+        let near = measure(&gpu, &mesh, asset, model_file, &shots_for(&nearest, world))?;
         let (worst, worst_eye) = all
             .per_shot
             .iter()

@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use relief_render::glam::{Mat4, Vec3};
+use relief_render::glam::{DMat4, DVec3, Vec3};
 use relief_render::{
     metrics, output, parse_vec3, Bounds, Camera, FrameReport, FrameSpec, Gpu, Light, Lod, Material, RayMarch, Renderer, Schedule, Target,
     Variant,
@@ -36,17 +36,17 @@ pub struct RenderArgs {
     meshes: bool,
     /// Eye position X,Y,Z in object space (exclusive with --orbit).
     #[arg(long, value_parser = parse_vec, conflicts_with = "orbit", allow_hyphen_values = true)]
-    eye: Option<Vec3>,
+    eye: Option<DVec3>,
     /// Orbit camera AZIMUTH,ELEVATION[,DISTANCE] in degrees (azimuth from +z toward +x,
     /// elevation up from the xz-plane); the distance defaults to framing the box.
     #[arg(long, value_parser = parse_orbit, allow_hyphen_values = true)]
-    orbit: Option<(f32, f32, Option<f32>)>,
+    orbit: Option<(f64, f64, Option<f64>)>,
     /// Point looked at, X,Y,Z (default: the box centre).
     #[arg(long, value_parser = parse_vec, allow_hyphen_values = true)]
-    target: Option<Vec3>,
+    target: Option<DVec3>,
     /// Vertical field of view in degrees.
     #[arg(long, default_value_t = 40.0)]
-    fov: f32,
+    fov: f64,
     /// A light: dir:X,Y,Z[:R,G,B] (direction toward the light) or point:X,Y,Z[:R,G,B]
     /// (position); repeat for up to four. Default: a white key light above-left of the eye.
     #[arg(long, value_parser = parse_light, allow_hyphen_values = true)]
@@ -110,14 +110,14 @@ pub struct RenderArgs {
     json: bool,
 }
 
-fn parse_vec(s: &str) -> Result<Vec3, String> {
+fn parse_vec(s: &str) -> Result<DVec3, String> {
     parse_vec3(s).ok_or_else(|| format!("expected X,Y,Z (three finite numbers), got `{s}`"))
 }
 
-fn parse_orbit(s: &str) -> Result<(f32, f32, Option<f32>), String> {
-    let v: Vec<f32> = s
+fn parse_orbit(s: &str) -> Result<(f64, f64, Option<f64>), String> {
+    let v: Vec<f64> = s
         .split(',')
-        .map(|x| x.trim().parse::<f32>())
+        .map(|x| x.trim().parse::<f64>())
         .collect::<Result<_, _>>()
         .map_err(|_| format!("expected AZIMUTH,ELEVATION[,DISTANCE], got `{s}`"))?;
     match v[..] {
@@ -253,7 +253,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
                 name: asset.display().to_string(),
                 relief,
                 mesh,
-                model: Mat4::IDENTITY,
+                model: DMat4::IDENTITY,
             }]
         }
     };
@@ -278,7 +278,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
     let relief_bounds = renderer.relief_bounds().context("empty scene")?;
     let scene_bounds = renderer.bounds().unwrap_or(relief_bounds);
     let look_at = named_view.map(|v| v.1).or(args.target).unwrap_or(relief_bounds.centre);
-    let aspect = width as f32 / height as f32;
+    let aspect = width as f64 / height as f64;
     if !(fov > 0.0 && fov < 180.0) {
         bail!("--fov {fov}: the field of view must be between 0 and 180 degrees");
     }
@@ -451,13 +451,13 @@ fn summary(reports: &[FrameReport]) -> serde_json::Value {
 
 /// `spec` with its eye turned by `angle` (radians) about the vertical through its target, at
 /// the same height and distance: one frame of a turntable.
-fn turned(spec: &FrameSpec, angle: f32) -> FrameSpec {
+fn turned(spec: &FrameSpec, angle: f64) -> FrameSpec {
     let cam = spec.camera;
     let offset = cam.eye - cam.target;
-    let radius = Vec3::new(offset.x, 0.0, offset.z).length();
+    let radius = DVec3::new(offset.x, 0.0, offset.z).length();
     let a = offset.x.atan2(offset.z) + angle;
     let mut s = spec.clone();
-    s.camera.eye = cam.target + Vec3::new(radius * a.sin(), offset.y, radius * a.cos());
+    s.camera.eye = cam.target + DVec3::new(radius * a.sin(), offset.y, radius * a.cos());
     s
 }
 
@@ -468,7 +468,7 @@ fn reuse_drift(renderer: &mut Renderer, target: &Target, spec: &FrameSpec, n: us
     let path = |tolerance: f64| -> Vec<FrameSpec> {
         (0..n)
             .map(|i| {
-                let mut s = turned(spec, (0.02 * i as f32).to_radians());
+                let mut s = turned(spec, (0.02 * i as f64).to_radians());
                 s.reuse_tolerance_px = tolerance;
                 s
             })
@@ -503,7 +503,7 @@ fn reuse_drift(renderer: &mut Renderer, target: &Target, spec: &FrameSpec, n: us
 
 /// Time `n` frames with a static eye and along a turntable, both schedules; plus the mesh.
 fn bench(renderer: &mut Renderer, target: &Target, spec: &FrameSpec, n: usize, with_mesh: bool) -> Result<serde_json::Value> {
-    let moving: Vec<FrameSpec> = (0..n).map(|i| turned(spec, std::f32::consts::TAU * i as f32 / n as f32)).collect();
+    let moving: Vec<FrameSpec> = (0..n).map(|i| turned(spec, std::f64::consts::TAU * i as f64 / n as f64)).collect();
     let still: Vec<FrameSpec> = vec![spec.clone(); n];
     // Warm up (pipelines, first-use allocations).
     renderer.render_path(target, &moving[..n.min(3)], Schedule::Sequential, |_, _| {})?;

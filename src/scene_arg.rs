@@ -8,7 +8,7 @@ use std::sync::Arc;
 use anyhow::{bail, Context, Result};
 use relief_core::ReliefObject;
 use relief_mesh::{LoadOptions, Mesh};
-use relief_render::glam::{Mat4, Vec3};
+use relief_render::glam::{DMat4, DVec3};
 use relief_scene::Scene;
 
 /// One object to draw: its relief, its mesh (when asked for) and where it sits.
@@ -16,7 +16,7 @@ pub struct Placed {
     pub name: String,
     pub relief: Arc<ReliefObject>,
     pub mesh: Option<Mesh>,
-    pub model: Mat4,
+    pub model: DMat4,
 }
 
 /// The scene's objects as `relief build` left them in `build_dir`.
@@ -47,7 +47,7 @@ pub fn load(scene: &Scene, build_dir: &Path, meshes: bool) -> Result<Vec<Placed>
             name: o.name.clone(),
             relief,
             mesh,
-            model: o.transform.matrix().as_mat4(),
+            model: o.transform.matrix(),
         });
     }
     if out.is_empty() {
@@ -64,21 +64,16 @@ pub fn load(scene: &Scene, build_dir: &Path, meshes: bool) -> Result<Vec<Placed>
 
 /// A camera the scene names: a view region (from the middle of its angles, at its nearest
 /// distance) or a camera keyframe. Returns (eye, target, fov, size).
-pub fn view(scene: &Scene, name: &str) -> Result<(Vec3, Vec3, f32, (u32, u32))> {
+pub fn view(scene: &Scene, name: &str) -> Result<(DVec3, DVec3, f64, (u32, u32))> {
     if let Some(r) = scene.regions.iter().find(|r| r.name == name) {
         let az = 0.5 * (r.azimuth_deg[0] + r.azimuth_deg[1]);
         let el = 0.5 * (r.elevation_deg[0] + r.elevation_deg[1]);
         let target = glam_dvec(r.target);
         let eye = target + r.distance[0] * relief_core::orbit_direction(az, el);
-        return Ok((eye.as_vec3(), target.as_vec3(), r.fov_deg as f32, (r.size[0], r.size[1])));
+        return Ok((eye, target, r.fov_deg, (r.size[0], r.size[1])));
     }
     if let Some(k) = scene.keyframes.iter().find(|k| k.name == name) {
-        return Ok((
-            glam_dvec(k.eye).as_vec3(),
-            glam_dvec(k.target).as_vec3(),
-            k.fov_deg as f32,
-            (k.size[0], k.size[1]),
-        ));
+        return Ok((glam_dvec(k.eye), glam_dvec(k.target), k.fov_deg, (k.size[0], k.size[1])));
     }
     let names: Vec<&str> = scene
         .regions
@@ -93,6 +88,6 @@ pub fn view(scene: &Scene, name: &str) -> Result<(Vec3, Vec3, f32, (u32, u32))> 
     )
 }
 
-fn glam_dvec(v: [f64; 3]) -> relief_render::glam::DVec3 {
-    relief_render::glam::DVec3::from(v)
+fn glam_dvec(v: [f64; 3]) -> DVec3 {
+    DVec3::from(v)
 }

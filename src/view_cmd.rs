@@ -24,7 +24,7 @@ pub struct ViewArgs {
     variant: Variant,
     /// Vertical field of view in degrees.
     #[arg(long, default_value_t = 40.0)]
-    fov: f32,
+    fov: f64,
 }
 
 pub fn run(args: ViewArgs) -> Result<ExitCode> {

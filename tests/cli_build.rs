@@ -208,15 +208,15 @@ fn the_chosen_resolution_meets_the_target_and_the_next_smaller_rung_does_not() {
     let model = parsed.objects[0].transform.matrix();
     let b = relief_core::ReliefBox::fit(lo.as_dvec3(), hi.as_dvec3(), chosen);
     let needs = relief_scene::needs(lo.as_dvec3(), hi.as_dvec3(), &b, model, &eyes);
-    let bounds = Bounds::from_box(lo, hi);
+    let bounds = Bounds::from_box(lo.as_dvec3(), hi.as_dvec3());
     let shots: Vec<Shot> = needs
         .critical
         .iter()
         .map(|e| {
             Shot::look_at(
-                e.eye.as_vec3(),
-                e.target.as_vec3(),
-                e.fov_y_deg as f32,
+                e.eye,
+                e.target,
+                e.fov_y_deg,
                 (e.width, e.height),
                 Bounds {
                     radius: bounds.radius * 1.1,
@@ -228,7 +228,7 @@ fn the_chosen_resolution_meets_the_target_and_the_next_smaller_rung_does_not() {
     let gpu = Gpu::headless().expect("a Vulkan adapter (Mesa lavapipe in CI)");
     let built = Arc::new(relief_core::read_asset(&out.join("spot.relief")).unwrap());
     assert_eq!(built.bake.resolution, chosen);
-    let m = measure(&gpu, &mesh, built, model.as_mat4(), &shots).unwrap().relief;
+    let m = measure(&gpu, &mesh, built, model, &shots).unwrap().relief;
     assert!(m.psnr_both_db >= 30.0, "the built asset measures {} dB", m.psnr_both_db);
     assert!(m.iou > 0.95, "{}", m.iou);
     let options = relief_bake::BakeOptions {
@@ -247,7 +247,7 @@ fn the_chosen_resolution_meets_the_target_and_the_next_smaller_rung_does_not() {
         &|_| {},
     )
     .unwrap();
-    let m = measure(&gpu, &mesh, Arc::new(coarse), model.as_mat4(), &shots).unwrap().relief;
+    let m = measure(&gpu, &mesh, Arc::new(coarse), model, &shots).unwrap().relief;
     assert!(m.psnr_both_db < 30.0, "{smaller}² measures {} dB", m.psnr_both_db);
 }
 

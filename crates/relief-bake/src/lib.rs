@@ -264,6 +264,7 @@ pub fn bake(
         }
     }
     let object = ReliefObject {
+        origin: scene.origin(),
         relief_box,
         source: SourceRecord {
             triangles: scene.triangle_count() as u64,

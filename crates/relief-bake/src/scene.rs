@@ -327,6 +327,11 @@ impl<'m> Scene<'m> {
         self
     }
 
+    /// The mesh's local origin (file coordinates, f64): the bake works relative to it.
+    pub fn origin(&self) -> glam::DVec3 {
+        self.mesh.origin
+    }
+
     pub fn triangle_count(&self) -> usize {
         self.mesh.triangles.len()
     }
@@ -650,6 +655,7 @@ mod tests {
 
     fn one_triangle() -> Mesh {
         Mesh {
+            origin: glam::DVec3::ZERO,
             positions: vec![Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(0.0, 1.0, 0.0)],
             normals: vec![Vec3::Z; 3],
             uvs: vec![Vec2::ZERO; 3],

@@ -204,6 +204,7 @@ fn torus_points_lie_on_the_torus() {
 
 fn quad(z: f32, material: Material) -> Mesh {
     Mesh {
+        origin: glam::DVec3::ZERO,
         positions: vec![
             Vec3::new(-1.0, -1.0, z),
             Vec3::new(1.0, -1.0, z),

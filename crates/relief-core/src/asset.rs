@@ -17,9 +17,10 @@ use crate::error::{AssetError, Result};
 use crate::{BakeRecord, Face, FaceRecord, ReliefBox, ReliefObject, ReliefTexture, SourceRecord, MAX_LAYERS};
 
 pub const FORMAT_NAME: &str = "relief-texture";
-pub const FORMAT_VERSION: u32 = 3;
-/// Versions the reader accepts: 1 (no stored levels of detail; they are made on reading)
-/// and [`FORMAT_VERSION`].
+pub const FORMAT_VERSION: u32 = 4;
+/// Versions the reader accepts: 1 (no stored levels of detail; they are made on reading),
+/// 2 and 3 (no local origin: the box is in the model file's coordinates) and
+/// [`FORMAT_VERSION`].
 const OLDEST_VERSION: u32 = 1;
 pub const MANIFEST_FILE: &str = "relief.json";
 
@@ -58,6 +59,9 @@ struct Manifest {
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct BoxRecord {
+    /// The local frame's origin in the model file's coordinates (version 4; absent: zero).
+    #[serde(default, skip_serializing_if = "is_origin")]
+    origin: DVec3,
     min: DVec3,
     max: DVec3,
     texel_size: f64,
@@ -77,6 +81,10 @@ struct ManifestFace {
     level: u32,
     color: String,
     normal_depth: String,
+}
+
+fn is_origin(v: &DVec3) -> bool {
+    *v == DVec3::ZERO
 }
 
 fn is_zero(v: &u32) -> bool {
@@ -248,6 +256,7 @@ fn write_contents(dir: &Path, object: &ReliefObject, options: WriteOptions) -> R
         source: object.source.clone(),
         bake: object.bake.clone(),
         relief_box: BoxRecord {
+            origin: object.origin,
             min: b.min,
             max: b.max(),
             texel_size: b.texel_size,
@@ -360,6 +369,9 @@ pub fn read_asset(path: &Path) -> Result<ReliefObject> {
         message: m,
     };
     let rb = &manifest.relief_box;
+    if !rb.origin.is_finite() {
+        return Err(bad(format!("box origin {:?} is not finite", rb.origin)));
+    }
     if !(rb.texel_size.is_finite() && rb.texel_size > 0.0 && rb.min.is_finite() && rb.max.is_finite()) {
         return Err(bad(format!("box has a non-finite or non-positive texel size ({})", rb.texel_size)));
     }
@@ -449,6 +461,7 @@ pub fn read_asset(path: &Path) -> Result<ReliefObject> {
     }
     let layers = behind;
     let mut object = ReliefObject {
+        origin: rb.origin,
         relief_box,
         source: manifest.source,
         bake: manifest.bake,
@@ -577,6 +590,8 @@ mod tests {
         };
         let layers = vec![behind(2, 91, 0.25), behind(4, 37, 0.5)];
         let mut object = ReliefObject {
+            // Far out, so the round trip checks the origin keeps f64 precision.
+            origin: DVec3::new(1.0e7 + 0.125, -2.5e-3, 3.0e6 - 0.3),
             relief_box,
             source: SourceRecord {
                 file: "test.obj".into(),

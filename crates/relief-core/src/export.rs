@@ -132,7 +132,7 @@ pub fn to_glb(object: &ReliefObject) -> Vec<u8> {
     let b = &object.relief_box;
     let extension = json!({
         "asset_format_version": FORMAT_VERSION,
-        "box": { "min": v3(b.min), "texel_size": b.texel_size, "texels": b.texels },
+        "box": { "origin": v3(object.origin), "min": v3(b.min), "texel_size": b.texel_size, "texels": b.texels },
         "source": object.source,
         "bake": object.bake,
         "normal_encoding": "RGB8: tangent-space normal (x along a, y against b, z out of the face), each round((n + 1) / 2 * 255)",
@@ -145,7 +145,13 @@ pub fn to_glb(object: &ReliefObject) -> Vec<u8> {
         "extensions": { EXTENSION: extension },
         "scene": 0,
         "scenes": [{ "nodes": [0] }],
-        "nodes": [{ "mesh": 0, "name": object.source.file }],
+        // The quads are in the box's local frame; the node puts it at the origin (JSON
+        // doubles keep the f64, however far out).
+        "nodes": [if object.origin == glam::DVec3::ZERO {
+            json!({ "mesh": 0, "name": object.source.file })
+        } else {
+            json!({ "mesh": 0, "name": object.source.file, "translation": v3(object.origin) })
+        }],
         "meshes": [{ "primitives": primitives, "name": "relief faces" }],
         "materials": materials,
         "textures": textures,

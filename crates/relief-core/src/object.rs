@@ -2,6 +2,7 @@
 
 use std::collections::BTreeMap;
 
+use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use crate::{Face, FaceFrame, ReliefBox, ReliefTexture};
@@ -65,6 +66,11 @@ pub struct FaceRecord {
 /// The box, the baked faces (any subset of six) and the metadata.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReliefObject {
+    /// Where the box's local frame has its origin, in the model file's coordinates (f64):
+    /// the box, its faces and every depth are relative to it, as the mesh's positions
+    /// were when it was baked (`relief_mesh::Mesh::origin`). Zero for a model near its
+    /// file's origin.
+    pub origin: DVec3,
     pub relief_box: ReliefBox,
     pub source: SourceRecord,
     pub bake: BakeRecord,

@@ -10,6 +10,7 @@ use relief_core::{BakeRecord, Face, ReliefBox, ReliefObject, ReliefTexture, Sour
 
 fn object(relief_box: ReliefBox, faces: BTreeMap<Face, ReliefTexture>) -> ReliefObject {
     let mut o = ReliefObject {
+        origin: glam::DVec3::ZERO,
         relief_box,
         source: SourceRecord {
             file: "analytic".into(),

@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use anyhow::{Context, Result};
-use glam::{Mat4, Vec3};
+use glam::{DMat4, DVec3};
 use image::RgbaImage;
 use relief_bake::{bake, BakeOptions};
 use relief_core::{ReliefObject, SourceRecord};
@@ -145,7 +145,7 @@ pub struct Config {
     pub reference_supersample: Option<u32>,
     /// Level of detail of the relief faces, for every pre-warp method.
     pub lod: Lod,
-    pub fov_y_deg: f32,
+    pub fov_y_deg: f64,
     /// Views (by name) whose images go to the contact sheet, at the highest resolution.
     pub contact_views: Vec<String>,
 }
@@ -336,17 +336,18 @@ pub fn bake_model(
 }
 
 /// The camera of a view: looking at the model's box centre, from `dir · factor · framing`.
-pub fn camera_for(view: &View, frame: Bounds, clip: Bounds, fov_y_deg: f32, aspect: f32) -> Camera {
-    let d = framing_distance(frame.radius, fov_y_deg, aspect) * view.distance_factor;
-    let mut c = Camera::look_at(frame.centre + view.dir * d, frame.centre, fov_y_deg, clip);
+pub fn camera_for(view: &View, frame: Bounds, clip: Bounds, fov_y_deg: f64, aspect: f64) -> Camera {
+    let d = framing_distance(frame.radius, fov_y_deg, aspect) * view.distance_factor as f64;
+    let mut c = Camera::look_at(frame.centre + view.dir.as_dvec3() * d, frame.centre, fov_y_deg, clip);
     c.fit_clip(clip);
     c
 }
 
-/// Bounds used to frame the views of a mesh, and to place the clip planes.
+/// Bounds used to frame the views of a mesh, and to place the clip planes, in the model
+/// file's coordinates (the mesh's local bounds plus its origin, in f64).
 pub fn mesh_bounds(mesh: &Mesh) -> (Bounds, Bounds) {
     let (lo, hi) = mesh.bounds();
-    let frame = Bounds::from_box(lo, hi);
+    let frame = Bounds::from_box(mesh.origin + lo.as_dvec3(), mesh.origin + hi.as_dvec3());
     // The relief boxes are the mesh's box padded by at most a texel or so; 10% covers them.
     let clip = Bounds {
         centre: frame.centre,
@@ -397,7 +398,7 @@ pub fn run_model(
         Some(n) if n != cfg.supersample => Some(Target::supersampled(gpu, cfg.width, cfg.height, true, n)?),
         _ => None,
     };
-    let aspect = cfg.width as f32 / cfg.height as f32;
+    let aspect = cfg.width as f64 / cfg.height as f64;
     let (frame_b, clip_b) = mesh_bounds(&input.mesh);
     let mut objects = Vec::new();
     for &res in &cfg.resolutions {
@@ -408,8 +409,8 @@ pub fn run_model(
         let (object, secs) = bake_model(input, res, cfg.samples, cfg.layers)?;
         result.bake_seconds.push((res, secs));
         let mut renderer = Renderer::new(gpu);
-        renderer.add_mesh(&input.mesh, Mat4::IDENTITY);
-        renderer.add_relief(object.clone(), Mat4::IDENTITY)?;
+        renderer.add_mesh(&input.mesh, DMat4::IDENTITY);
+        renderer.add_relief(object.clone(), DMat4::IDENTITY)?;
         objects.push((res, object, renderer));
     }
     let relief_methods: Vec<Method> = cfg.methods.iter().copied().filter(|m| *m != Method::Mesh).collect();
@@ -587,10 +588,10 @@ pub fn load_model(path: &std::path::Path, texture: Option<&std::path::Path>) -> 
 
 /// Shift the eye sideways by `fraction` of the eye distance (a deliberately wrong camera,
 /// used to prove that the accuracy guard can fail).
-pub fn shifted_camera(fraction: f32) -> impl Fn(&View, Camera) -> Camera {
+pub fn shifted_camera(fraction: f64) -> impl Fn(&View, Camera) -> Camera {
     move |_, mut c| {
         let f = (c.target - c.eye).normalize();
-        let side = f.cross(if f.y.abs() > 0.9 { Vec3::Z } else { Vec3::Y }).normalize();
+        let side = f.cross(if f.y.abs() > 0.9 { DVec3::Z } else { DVec3::Y }).normalize();
         let d = (c.target - c.eye).length() * fraction;
         c.eye += side * d;
         c.target += side * d;
@@ -635,11 +636,11 @@ mod tests {
     #[test]
     fn apply_sets_the_relief_method() {
         let cam = Camera::look_at(
-            Vec3::Z,
-            Vec3::ZERO,
+            DVec3::Z,
+            DVec3::ZERO,
             40.0,
             Bounds {
-                centre: Vec3::ZERO,
+                centre: DVec3::ZERO,
                 radius: 1.0,
             },
         );

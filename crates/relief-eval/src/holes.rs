@@ -75,7 +75,7 @@ impl Causes {
 /// The world-space point the mesh shows at pixel (x, y) of a `w`×`h` image, from its eye
 /// depth (distance along the view axis).
 fn surface_point(camera: &Camera, view_inv: &glam::DMat4, (x, y): (u32, u32), (w, h): (u32, u32), eye_depth: f64) -> DVec3 {
-    let tan = (0.5 * camera.fov_y_deg as f64).to_radians().tan();
+    let tan = (0.5 * camera.fov_y_deg).to_radians().tan();
     let aspect = w as f64 / h as f64;
     let ndc_x = (x as f64 + 0.5) / w as f64 * 2.0 - 1.0;
     let ndc_y = 1.0 - (y as f64 + 0.5) / h as f64 * 2.0;
@@ -115,8 +115,9 @@ pub fn attribute(reference: &Frame, method: &Frame, camera: &Camera, object: &Re
     let (w, h) = reference.color.dimensions();
     let mut out = RgbaImage::new(w, h);
     let mut causes = Causes::default();
-    let view_inv = camera.view().as_dmat4().inverse();
-    let eye = camera.eye.as_dvec3();
+    // The object is drawn at its origin (identity model): world minus origin is its frame.
+    let view_inv = camera.view().inverse();
+    let eye = camera.eye - object.origin;
     let pixel_angle = relief_render::pixel_angle(camera.fov_y_deg, h);
     let texel = object.relief_box.texel_size;
     // Each face's frame and whether the frame draws it, once per image.
@@ -141,7 +142,7 @@ pub fn attribute(reference: &Frame, method: &Frame, camera: &Camera, object: &Re
         let cause = if p[3] < 255 || !(depth > 0.0 && depth.is_finite()) {
             Cause::Edge
         } else {
-            let point = surface_point(camera, &view_inv, (x, y), (w, h), depth);
+            let point = surface_point(camera, &view_inv, (x, y), (w, h), depth) - object.origin;
             let tol = (2.0 * texel).max(2.0 * pixel_angle * depth);
             let (mut held, mut held_drawn) = (false, false);
             for (face, _, tex) in object.bases() {
@@ -197,21 +198,21 @@ pub fn thumbnail(img: &RgbaImage, size: u32) -> RgbaImage {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glam::Vec3;
+    use glam::DVec3;
 
     #[test]
     fn surface_points_come_back_through_the_camera() {
         let camera = Camera {
-            eye: Vec3::new(1.0, 2.0, 5.0),
-            target: Vec3::new(0.1, -0.2, 0.3),
-            up: Vec3::Y,
+            eye: DVec3::new(1.0, 2.0, 5.0),
+            target: DVec3::new(0.1, -0.2, 0.3),
+            up: DVec3::Y,
             fov_y_deg: 40.0,
             near: 0.1,
             far: 20.0,
         };
         let (w, h) = (64u32, 48u32);
-        let vp = camera.projection(w as f32 / h as f32).as_dmat4() * camera.view().as_dmat4();
-        let view_inv = camera.view().as_dmat4().inverse();
+        let vp = camera.projection(w as f64 / h as f64) * camera.view();
+        let view_inv = camera.view().inverse();
         for (x, y, d) in [(0u32, 0u32, 3.0), (31, 20, 4.5), (63, 47, 6.0)] {
             let p = surface_point(&camera, &view_inv, (x, y), (w, h), d);
             // Project it back: the same pixel centre, at eye depth d.
@@ -219,13 +220,13 @@ mod tests {
             let (nx, ny) = (clip.x / clip.w, clip.y / clip.w);
             let px = (nx + 1.0) / 2.0 * w as f64;
             let py = (1.0 - ny) / 2.0 * h as f64;
-            // (The camera's matrices are f32.)
+            // (The camera's matrices are f64.)
             assert!(
-                (px - (x as f64 + 0.5)).abs() < 1e-4 && (py - (y as f64 + 0.5)).abs() < 1e-4,
+                (px - (x as f64 + 0.5)).abs() < 1e-9 && (py - (y as f64 + 0.5)).abs() < 1e-9,
                 "{px}, {py}"
             );
-            let eye_depth = -(camera.view().as_dmat4().transform_point3(p)).z;
-            assert!((eye_depth - d).abs() < 1e-5);
+            let eye_depth = -(camera.view().transform_point3(p)).z;
+            assert!((eye_depth - d).abs() < 1e-9);
         }
     }
 
@@ -236,9 +237,9 @@ mod tests {
     fn causes_follow_what_the_bake_holds() {
         let mesh = relief_mesh::shapes::cuboid(DVec3::splat(-0.5), DVec3::splat(0.5), relief_mesh::Material::default());
         let camera = Camera {
-            eye: Vec3::new(0.0, 0.0, 3.0),
-            target: Vec3::ZERO,
-            up: Vec3::Y,
+            eye: DVec3::new(0.0, 0.0, 3.0),
+            target: DVec3::ZERO,
+            up: DVec3::Y,
             fov_y_deg: 30.0,
             near: 0.1,
             far: 10.0,

@@ -11,7 +11,7 @@ use std::collections::HashMap;
 use std::sync::Arc;
 
 use anyhow::Result;
-use glam::Mat4;
+use glam::DMat4;
 use relief_core::ReliefObject;
 use relief_mesh::Mesh;
 use relief_render::{Bounds, Camera, FrameSpec, Gpu, Renderer, Target};
@@ -32,7 +32,7 @@ pub struct Shot {
 
 impl Shot {
     /// A shot from `eye` toward `target`, clip planes around `bounds`.
-    pub fn look_at(eye: glam::Vec3, target: glam::Vec3, fov_y_deg: f32, (width, height): (u32, u32), bounds: Bounds) -> Shot {
+    pub fn look_at(eye: glam::DVec3, target: glam::DVec3, fov_y_deg: f64, (width, height): (u32, u32), bounds: Bounds) -> Shot {
         Shot {
             camera: Camera::look_at(eye, target, fov_y_deg, bounds),
             width,
@@ -54,7 +54,7 @@ pub struct Measurement {
 }
 
 /// Render `mesh` and `object` (both placed by `model`) from every shot and compare.
-pub fn measure(gpu: &Gpu, mesh: &Mesh, object: Arc<ReliefObject>, model: Mat4, shots: &[Shot]) -> Result<Measurement> {
+pub fn measure(gpu: &Gpu, mesh: &Mesh, object: Arc<ReliefObject>, model: DMat4, shots: &[Shot]) -> Result<Measurement> {
     let texel = object.relief_box.texel_size;
     let mut renderer = Renderer::new(gpu);
     renderer.add_mesh(mesh, model);

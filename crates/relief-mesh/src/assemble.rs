@@ -4,14 +4,17 @@
 //! A part is one glTF primitive instance or one OBJ object/group/material run, in its
 //! own vertex numbering. Every part goes through the same steps:
 //! 1. Out-of-range indices and non-finite positions used by a triangle are errors.
-//! 2. Degenerate triangles are dropped and counted.
-//! 3. Missing normals are generated, and unusable ones are repaired.
+//! 2. Once every part is in, the mesh's local origin is chosen from the f64 bounds of all
+//!    of them ([`local_origin`](crate::local_origin)) and each position becomes f32
+//!    relative to it.
+//! 3. Degenerate triangles (in the local frame) are dropped and counted.
+//! 4. Missing normals are generated, and unusable ones are repaired.
 //!
 //! The checks run here, so both importers report the same problem in the same words.
 
 use std::path::Path;
 
-use glam::{Vec2, Vec3, Vec4};
+use glam::{DVec3, Vec2, Vec3, Vec4};
 
 use crate::{normals, ImportReport, Material, Mesh, MeshError, Result};
 
@@ -20,7 +23,8 @@ use crate::{normals, ImportReport, Material, Mesh, MeshError, Result};
 pub(crate) struct Part {
     /// Where the part came from, for messages ("mesh 0 primitive 1"), or empty.
     pub label: String,
-    pub positions: Vec<Vec3>,
+    /// In the file's coordinates, f64 (the importer's transforms applied).
+    pub positions: Vec<DVec3>,
     pub normals: Option<Vec<Vec3>>,
     pub uvs: Option<Vec<Vec2>>,
     pub colors: Option<Vec<Vec4>>,
@@ -32,7 +36,8 @@ pub(crate) struct Part {
 
 pub(crate) struct MeshBuilder<'a> {
     path: &'a Path,
-    mesh: Mesh,
+    /// Checked parts, appended to the mesh once the local origin is known.
+    parts: Vec<Part>,
     report: ImportReport,
 }
 
@@ -40,7 +45,7 @@ impl<'a> MeshBuilder<'a> {
     pub fn new(path: &'a Path) -> Self {
         MeshBuilder {
             path,
-            mesh: Mesh::default(),
+            parts: Vec::new(),
             report: ImportReport::default(),
         }
     }
@@ -56,7 +61,7 @@ impl<'a> MeshBuilder<'a> {
     /// Every index must be in range, and every vertex a triangle uses must be finite.
     /// [`add`](Self::add) checks this; an importer that transforms positions can check
     /// them first too, so that the message shows the values in the file.
-    pub fn check(&self, label: &str, positions: &[Vec3], triangles: &[[u32; 3]]) -> Result<()> {
+    pub fn check(&self, label: &str, positions: &[DVec3], triangles: &[[u32; 3]]) -> Result<()> {
         let n = positions.len();
         for (t, tri) in triangles.iter().enumerate() {
             for &i in tri {
@@ -77,21 +82,31 @@ impl<'a> MeshBuilder<'a> {
         Ok(())
     }
 
-    /// Check, clean and append one part.
+    /// Check one part and keep it for [`finish`](Self::finish).
     pub fn add(&mut self, part: Part) -> Result<()> {
+        self.check(&part.label, &part.positions, &part.triangles)?;
+        self.report.triangles_read += part.triangles.len() as u64;
+        let total = self.parts.iter().map(|p| p.positions.len()).sum::<usize>() + part.positions.len();
+        if total > u32::MAX as usize {
+            return Err(self.invalid(&part.label, format!("more than {} vertices in total", u32::MAX)));
+        }
+        self.parts.push(part);
+        Ok(())
+    }
+
+    /// Clean one part in the local frame of `origin` and append it to `mesh`.
+    fn append(&mut self, mesh: &mut Mesh, part: Part) {
         let Part {
-            label,
             positions,
             normals,
             uvs,
             colors,
             triangles,
             material,
+            ..
         } = part;
-        self.check(&label, &positions, &triangles)?;
+        let positions: Vec<Vec3> = positions.iter().map(|&p| (p - mesh.origin).as_vec3()).collect();
         let n = positions.len();
-        self.report.triangles_read += triangles.len() as u64;
-
         let mut kept = Vec::with_capacity(triangles.len());
         for tri in &triangles {
             let [p0, p1, p2] = tri.map(|i| positions[i as usize]);
@@ -114,25 +129,20 @@ impl<'a> MeshBuilder<'a> {
         };
         normals::repair(&mut normals, &positions, &kept);
 
-        // Triangles store u32 indices.
-        let base = self.mesh.positions.len();
-        if base + n > u32::MAX as usize {
-            return Err(self.invalid(&label, format!("more than {} vertices in total", u32::MAX)));
-        }
-        let base = base as u32;
-        self.mesh.positions.extend_from_slice(&positions);
-        self.mesh.normals.extend_from_slice(&normals);
+        // Checked in `add`: the total fits u32 indices.
+        let base = mesh.positions.len() as u32;
+        mesh.positions.extend_from_slice(&positions);
+        mesh.normals.extend_from_slice(&normals);
         match uvs.filter(|v| matching(v.len())) {
-            Some(v) => self.mesh.uvs.extend_from_slice(&v),
-            None => self.mesh.uvs.resize(self.mesh.positions.len(), Vec2::ZERO),
+            Some(v) => mesh.uvs.extend_from_slice(&v),
+            None => mesh.uvs.resize(mesh.positions.len(), Vec2::ZERO),
         }
         match colors.filter(|v| matching(v.len())) {
-            Some(v) => self.mesh.colors.extend_from_slice(&v),
-            None => self.mesh.colors.resize(self.mesh.positions.len(), Vec4::ONE),
+            Some(v) => mesh.colors.extend_from_slice(&v),
+            None => mesh.colors.resize(mesh.positions.len(), Vec4::ONE),
         }
-        self.mesh.triangles.extend(kept.iter().map(|t| t.map(|i| i + base)));
-        self.mesh.triangle_materials.resize(self.mesh.triangles.len(), material);
-        Ok(())
+        mesh.triangles.extend(kept.iter().map(|t| t.map(|i| i + base)));
+        mesh.triangle_materials.resize(mesh.triangles.len(), material);
     }
 
     /// Refuse a mesh with nothing left to bake, and attach the materials (the default one
@@ -141,15 +151,30 @@ impl<'a> MeshBuilder<'a> {
         if self.report.triangles_read == 0 {
             return Err(self.invalid("", "no triangles".into()));
         }
-        if self.mesh.triangles.is_empty() {
+        // The f64 bounds of every vertex a triangle uses (all finite: `check` saw them).
+        let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+        for part in &self.parts {
+            for &i in part.triangles.iter().flatten() {
+                lo = lo.min(part.positions[i as usize]);
+                hi = hi.max(part.positions[i as usize]);
+            }
+        }
+        let mut mesh = Mesh {
+            origin: crate::local_origin(lo, hi),
+            ..Mesh::default()
+        };
+        for part in std::mem::take(&mut self.parts) {
+            self.append(&mut mesh, part);
+        }
+        if mesh.triangles.is_empty() {
             return Err(self.invalid("", format!("all {} triangles are degenerate", self.report.triangles_read)));
         }
         if materials.is_empty() {
             materials.push(Material::default());
         }
-        debug_assert!(self.mesh.triangle_materials.iter().all(|&m| (m as usize) < materials.len()));
-        self.mesh.materials = materials;
+        debug_assert!(mesh.triangle_materials.iter().all(|&m| (m as usize) < materials.len()));
+        mesh.materials = materials;
         self.report.warnings = warnings;
-        Ok((self.mesh, self.report))
+        Ok((mesh, self.report))
     }
 }

@@ -7,8 +7,9 @@
 //! * only base-colour images are ever decoded (no normal or occlusion maps).
 //!
 //! Every node of the default scene (else the first scene) is placed with its world
-//! transform W:
-//! * positions become W·p;
+//! transform W, composed in f64 from the node transforms as the JSON writes them (gltf
+//! parses them into f32, which would move a node 10⁷ units out by up to half a unit):
+//! * positions become W·p, in f64 (then re-centred, crate::assemble);
 //! * normals are multiplied by the inverse transpose of W's upper 3×3;
 //! * a mirroring W (negative determinant) reverses the winding, so two indices of each
 //!   triangle are swapped to keep them counter-clockwise.
@@ -23,7 +24,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
+use glam::{DMat4, DQuat, DVec3, Mat3, Vec2, Vec3, Vec4};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::{Mode, Semantic};
 
@@ -70,7 +71,8 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
     // Depth-first, in file order. A path longer than the number of nodes must visit some
     // node twice: the hierarchy has a cycle (which gltf's validation does not catch).
     let node_count = document.nodes().len();
-    let mut stack: Vec<(gltf::Node, Mat4, usize)> = roots.into_iter().rev().map(|n| (n, Mat4::IDENTITY, 0)).collect();
+    let local = node_transforms(bytes, &document);
+    let mut stack: Vec<(gltf::Node, DMat4, usize)> = roots.into_iter().rev().map(|n| (n, DMat4::IDENTITY, 0)).collect();
     while let Some((node, parent, depth)) = stack.pop() {
         if depth >= node_count {
             return Err(malformed(format!(
@@ -78,7 +80,7 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
                 node.index()
             )));
         }
-        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        let world = parent * local[node.index()];
         if let Some(mesh) = node.mesh() {
             importer.add_mesh(&node, &mesh, &world)?;
         }
@@ -104,6 +106,52 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
     Ok((mesh, report))
 }
 
+/// Each node's local transform in f64, read from the JSON as written; where the JSON
+/// cannot be read again (it already parsed once), gltf's f32 transform.
+fn node_transforms(bytes: &[u8], document: &gltf::Document) -> Vec<DMat4> {
+    let f32_transform = |n: &gltf::Node| glam::Mat4::from_cols_array_2d(&n.transform().matrix()).as_dmat4();
+    let json: Option<serde_json::Value> = if bytes.starts_with(b"glTF") {
+        gltf::binary::Glb::from_slice(bytes)
+            .ok()
+            .and_then(|g| serde_json::from_slice(&g.json).ok())
+    } else {
+        serde_json::from_slice(bytes).ok()
+    };
+    let nodes = json.as_ref().and_then(|j| j.get("nodes")).and_then(|n| n.as_array());
+    document
+        .nodes()
+        .map(|n| {
+            nodes
+                .and_then(|all| all.get(n.index()))
+                .and_then(node_transform_f64)
+                .unwrap_or_else(|| f32_transform(&n))
+        })
+        .collect()
+}
+
+/// A node's `matrix`, or `translation`·`rotation`·`scale`, in f64 (None if malformed:
+/// gltf validated the document, so that does not happen for a file it accepted).
+fn node_transform_f64(node: &serde_json::Value) -> Option<DMat4> {
+    let numbers = |key: &str, n: usize| -> Option<Option<Vec<f64>>> {
+        match node.get(key) {
+            None => Some(None),
+            Some(v) => {
+                let a = v.as_array()?;
+                let out: Option<Vec<f64>> = a.iter().map(|x| x.as_f64()).collect();
+                out.filter(|o| o.len() == n).map(Some)
+            }
+        }
+    };
+    if let Some(m) = numbers("matrix", 16)? {
+        return Some(DMat4::from_cols_slice(&m));
+    }
+    let t = numbers("translation", 3)?.map_or(DVec3::ZERO, |v| DVec3::from_slice(&v));
+    let r = numbers("rotation", 4)?.map_or(DQuat::IDENTITY, |v| DQuat::from_xyzw(v[0], v[1], v[2], v[3]).normalize());
+    let s = numbers("scale", 3)?.map_or(DVec3::ONE, |v| DVec3::from_slice(&v));
+    let m = DMat4::from_scale_rotation_translation(s, r, t);
+    m.is_finite().then_some(m)
+}
+
 struct Importer<'a> {
     path: &'a Path,
     dir: &'a Path,
@@ -122,8 +170,8 @@ struct Importer<'a> {
 }
 
 impl Importer<'_> {
-    fn add_mesh(&mut self, node: &gltf::Node, mesh: &gltf::Mesh, world: &Mat4) -> Result<()> {
-        let linear = Mat3::from_mat4(*world);
+    fn add_mesh(&mut self, node: &gltf::Node, mesh: &gltf::Mesh, world: &DMat4) -> Result<()> {
+        let linear = Mat3::from_mat4(world.as_mat4());
         let det = linear.determinant();
         // A singular W flattens every triangle, so they are all dropped as degenerate;
         // its normal matrix does not matter.
@@ -152,7 +200,7 @@ impl Importer<'_> {
         &mut self,
         primitive: &gltf::Primitive,
         label: String,
-        world: &Mat4,
+        world: &DMat4,
         normal_matrix: &Mat3,
         mirrored: bool,
         material: u32,
@@ -174,10 +222,10 @@ impl Importer<'_> {
             return Err(malformed("no POSITION attribute".into()));
         };
         check("POSITION", &accessor, &[Dimensions::Vec3], &[DataType::F32])?;
-        let mut positions: Vec<Vec3> = reader
+        let mut positions: Vec<DVec3> = reader
             .read_positions()
             .ok_or_else(|| unreadable("POSITION"))?
-            .map(Vec3::from)
+            .map(|p| Vec3::from(p).as_dvec3())
             .collect();
         let n = positions.len();
 

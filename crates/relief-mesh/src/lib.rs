@@ -35,7 +35,7 @@ mod textures;
 
 pub use error::{MeshError, Result};
 pub use material::{AlphaMode, Material, Texture, Wrap};
-pub use mesh::{ImportReport, Mesh};
+pub use mesh::{local_origin, ImportReport, Mesh};
 pub use relief_core::{linear_to_srgb, srgb_to_linear};
 
 use std::path::Path;

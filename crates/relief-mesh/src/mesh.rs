@@ -1,12 +1,22 @@
-//! The imported triangle mesh.
+//! The imported triangle mesh, in a local frame whose origin is kept in f64.
+//!
+//! Positions are f32 relative to [`Mesh::origin`]: a model 10⁷ units from its file's
+//! origin keeps its sub-millimetre detail, because the importers compute every position
+//! in f64 and subtract the origin before anything becomes f32 ([`local_origin`] says
+//! which origin). The bake works in this frame; the renderer adds the origin back in f64,
+//! relative to the eye (docs/format.md, "Local origin").
 
-use glam::{Vec2, Vec3, Vec4};
+use glam::{DVec3, Vec2, Vec3, Vec4};
 
 use crate::Material;
 
 /// An indexed triangle mesh in object space. All per-vertex arrays have the same length.
 #[derive(Clone, Debug, Default)]
 pub struct Mesh {
+    /// Where the local frame's origin lies in the model file's coordinates (f64): the
+    /// point `origin + positions[i]` is vertex `i` as the file places it.
+    pub origin: DVec3,
+    /// Vertex positions relative to `origin`.
     pub positions: Vec<Vec3>,
     /// Unit shading normals (generated, area-weighted, where the file has none).
     pub normals: Vec<Vec3>,
@@ -24,7 +34,8 @@ pub struct Mesh {
 }
 
 impl Mesh {
-    /// Axis-aligned bounds (min, max) of the vertices used by triangles.
+    /// Axis-aligned bounds (min, max) of the vertices used by triangles, in the local
+    /// frame (relative to [`origin`](Self::origin)).
     pub fn bounds(&self) -> (Vec3, Vec3) {
         let mut lo = Vec3::splat(f32::INFINITY);
         let mut hi = Vec3::splat(f32::NEG_INFINITY);
@@ -42,11 +53,25 @@ impl Mesh {
         self.triangles.len()
     }
 
-    /// Append `other`'s vertices, triangles and materials (indices are offset).
+    /// The same mesh placed `offset` further along in the file's coordinates: only the
+    /// origin moves, so no position loses precision however large the offset.
+    pub fn translated(mut self, offset: DVec3) -> Mesh {
+        self.origin += offset;
+        self
+    }
+
+    /// Append `other`'s vertices, triangles and materials (indices are offset); its
+    /// positions are moved into this mesh's local frame (the origins' difference in f64).
     pub fn append(&mut self, other: Mesh) {
         let base = self.positions.len() as u32;
         let material_base = self.materials.len() as u32;
-        self.positions.extend(other.positions);
+        let shift = other.origin - self.origin;
+        if shift == DVec3::ZERO {
+            self.positions.extend(other.positions);
+        } else {
+            self.positions
+                .extend(other.positions.iter().map(|p| (p.as_dvec3() + shift).as_vec3()));
+        }
         self.normals.extend(other.normals);
         self.uvs.extend(other.uvs);
         self.colors.extend(other.colors);
@@ -54,6 +79,21 @@ impl Mesh {
         self.triangle_materials
             .extend(other.triangle_materials.into_iter().map(|m| m + material_base));
         self.materials.extend(other.materials);
+    }
+}
+
+/// The local origin for vertices spanning `[lo, hi]` (f64, file coordinates): none (zero)
+/// while the box's distance from the file's origin is at most 16 times its size, where f32
+/// positions lose at most about 2⁻¹⁹ of the size, and the box's centre otherwise. So
+/// ordinary models keep their coordinates as the file has them, and a model far from its
+/// origin is re-centred before its positions become f32.
+pub fn local_origin(lo: DVec3, hi: DVec3) -> DVec3 {
+    let extent = (hi - lo).max_element();
+    let reach = lo.abs().max(hi.abs()).max_element();
+    if !(lo.is_finite() && hi.is_finite()) || reach <= 16.0 * extent {
+        DVec3::ZERO
+    } else {
+        0.5 * (lo + hi)
     }
 }
 

@@ -7,6 +7,8 @@
 //!   repeats unless the statement says `-clamp on`.
 //! * A missing library or texture is a warning; the base colour factor is used instead.
 //! * OBJ vertex colours (`v x y z r g b`) are taken as linear, like `Kd`.
+//! * Numbers are read in f64 (tobj's `use_f64`), so positions far from the file's origin
+//!   keep their precision until the mesh is re-centred (crate::assemble).
 //!
 //! [`obj_scan`](crate::obj_scan) checks every face index, because tobj's errors carry no
 //! line number and a bad index can make it panic. The scan runs on a second thread while
@@ -18,7 +20,7 @@ use std::collections::HashMap;
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
-use glam::{Vec2, Vec3, Vec4};
+use glam::{DVec3, Vec2, Vec4};
 
 use crate::assemble::{MeshBuilder, Part};
 use crate::mtl::{self, Materials};
@@ -180,25 +182,39 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
             });
         let n = m.positions.len() / 3;
         let label = format!("object \"{}\"", model.name);
-        let normals = (!m.normals.is_empty()).then(|| m.normals.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect::<Vec<_>>());
+        let normals = (!m.normals.is_empty()).then(|| {
+            m.normals
+                .chunks_exact(3)
+                .map(|c| DVec3::new(c[0], c[1], c[2]).as_vec3())
+                .collect::<Vec<_>>()
+        });
         if normals.as_ref().is_some_and(|v| v.len() != n) {
             warnings.push(format!(
                 "{}: {label}: only some faces have normals; generating smooth normals",
                 path.display()
             ));
         }
-        let uvs = (!m.texcoords.is_empty()).then(|| m.texcoords.chunks_exact(2).map(|c| Vec2::new(c[0], 1.0 - c[1])).collect::<Vec<_>>());
+        let uvs = (!m.texcoords.is_empty()).then(|| {
+            m.texcoords
+                .chunks_exact(2)
+                .map(|c| Vec2::new(c[0] as f32, (1.0 - c[1]) as f32))
+                .collect::<Vec<_>>()
+        });
         if uvs.as_ref().is_some_and(|v| v.len() != n) {
             warnings.push(format!(
                 "{}: {label}: only some faces have texture coordinates; using (0, 0)",
                 path.display()
             ));
         }
-        let colors =
-            (m.vertex_color.len() == 3 * n).then(|| m.vertex_color.chunks_exact(3).map(|c| Vec4::new(c[0], c[1], c[2], 1.0)).collect());
+        let colors = (m.vertex_color.len() == 3 * n).then(|| {
+            m.vertex_color
+                .chunks_exact(3)
+                .map(|c| DVec3::new(c[0], c[1], c[2]).as_vec3().extend(1.0))
+                .collect()
+        });
         builder.add(Part {
             label,
-            positions: m.positions.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect(),
+            positions: m.positions.chunks_exact(3).map(|c| DVec3::new(c[0], c[1], c[2])).collect(),
             normals: normals.filter(|v| v.len() == n),
             uvs: uvs.filter(|v| v.len() == n),
             colors,
@@ -279,8 +295,11 @@ fn convert_material(
 ) -> Material {
     // `d` (dissolve) is the opacity; below 1 the material blends (the texture's alpha then
     // multiplies it, as glTF's factor does).
-    let opacity = m.dissolve.filter(|d| d.is_finite()).map_or(1.0, |d| d.clamp(0.0, 1.0));
-    let base_color_factor = m.diffuse.map_or(Vec4::ONE, |[r, g, b]| Vec4::new(r, g, b, 1.0)).with_w(opacity);
+    let opacity = m.dissolve.filter(|d| d.is_finite()).map_or(1.0, |d| d.clamp(0.0, 1.0)) as f32;
+    let base_color_factor = m
+        .diffuse
+        .map_or(Vec4::ONE, |[r, g, b]| DVec3::new(r, g, b).as_vec3().extend(1.0))
+        .with_w(opacity);
     let mut material = Material {
         name: m.name.clone(),
         base_color_factor,

@@ -8,7 +8,7 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use glam::{Mat4, Vec4};
+use glam::{DMat4, Vec4};
 use relief_bake::{bake, BakeOptions};
 use relief_core::{ReliefObject, SourceRecord};
 use relief_mesh::{Material, Mesh};
@@ -71,7 +71,7 @@ fn path(renderer: &Renderer, n: usize, moving: bool, reliefs: bool) -> Vec<Frame
     let b = renderer.bounds().unwrap();
     (0..n)
         .map(|i| {
-            let az = if moving { 30.0 + 360.0 * i as f32 / n as f32 } else { 30.0 };
+            let az = if moving { 30.0 + 360.0 * i as f64 / n as f64 } else { 30.0 };
             let mut s = FrameSpec::new(Camera::orbit(b.centre, az, 20.0, None, 40.0, 1.0, b));
             s.variant = Variant::TwoPass;
             s.draw_reliefs = reliefs;
@@ -115,8 +115,8 @@ fn main() {
         for out in [512u32, 1024] {
             let target = Target::new(&gpu, out, out, false).unwrap();
             let mut r = Renderer::new(&gpu);
-            r.add_relief(object.clone(), Mat4::IDENTITY).unwrap();
-            r.add_mesh(&big, Mat4::IDENTITY);
+            r.add_relief(object.clone(), DMat4::IDENTITY).unwrap();
+            r.add_mesh(&big, DMat4::IDENTITY);
             let warm = path(&r, 3, true, true);
             r.render_path(&target, &warm, Schedule::Sequential, |_, _| {}).unwrap();
             let moving = path(&r, frames, true, true);
@@ -173,8 +173,8 @@ fn main() {
         };
         let object = bake_at(&mesh, 256);
         let mut r = Renderer::new(&gpu);
-        r.add_relief(object, Mat4::IDENTITY).unwrap();
-        r.add_mesh(&mesh, Mat4::IDENTITY);
+        r.add_relief(object, DMat4::IDENTITY).unwrap();
+        r.add_mesh(&mesh, DMat4::IDENTITY);
         r.render_path(&target, &path(&r, 3, true, true), Schedule::Sequential, |_, _| {})
             .unwrap();
         let relief = stats(

@@ -6,7 +6,7 @@
 
 use std::sync::Arc;
 
-use relief_render::glam::{Mat4, Vec3};
+use relief_render::glam::{DMat4, DVec3, Mat4, Vec3};
 use relief_render::{Bounds, Camera, FrameSpec, Gpu, Renderer, Views, DEPTH_FORMAT};
 
 /// The application's ground: a square under the object, its corners and camera written in.
@@ -57,11 +57,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     // Its own camera and its own pass: a sky clear and a ground plane under the object.
     let object = Arc::new(relief_core::read_asset(std::path::Path::new(asset))?);
-    let (lo, hi) = (object.relief_box.min.as_vec3(), object.relief_box.max().as_vec3());
-    let bounds = Bounds::from_box(lo - Vec3::splat(hi.distance(lo)), hi + Vec3::splat(hi.distance(lo)));
+    let (lo, hi) = (object.origin + object.relief_box.min, object.origin + object.relief_box.max());
+    let bounds = Bounds::from_box(lo - DVec3::splat(hi.distance(lo)), hi + DVec3::splat(hi.distance(lo)));
     let centre = 0.5 * (lo + hi);
-    let camera = Camera::look_at(centre + Vec3::new(1.2, 0.7, 1.6) * hi.distance(lo), centre, 40.0, bounds);
-    let view_proj = camera.projection(w as f32 / h as f32) * camera.view();
+    let camera = Camera::look_at(centre + DVec3::new(1.2, 0.7, 1.6) * hi.distance(lo), centre, 40.0, bounds);
+    let view_proj = (camera.projection(w as f64 / h as f64) * camera.view()).as_mat4();
+    let (lo, hi) = (lo.as_vec3(), hi.as_vec3());
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: None,
         source: wgpu::ShaderSource::Wgsl(ground_shader(view_proj, lo, hi).into()),
@@ -129,7 +130,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // relief draws the object into the same attachments, with the same camera, not clearing.
     let gpu = Gpu::from_device(instance, adapter, device, queue);
     let mut renderer = Renderer::new(&gpu);
-    renderer.add_relief(object, Mat4::IDENTITY)?;
+    renderer.add_relief(object, DMat4::IDENTITY)?;
     let mut spec = FrameSpec::new(camera);
     spec.clear = false;
     let views = Views {

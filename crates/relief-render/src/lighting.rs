@@ -8,7 +8,7 @@
 
 use std::str::FromStr;
 
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 use serde::Serialize;
 
 /// Most lights one frame can use.
@@ -19,8 +19,8 @@ pub const MAX_LIGHTS: usize = 4;
 pub enum Light {
     /// Light arriving from direction `toward` (world space, pointing at the light).
     Directional { toward: Vec3, color: Vec3 },
-    /// A point light at `position` (world space).
-    Point { position: Vec3, color: Vec3 },
+    /// A point light at `position` (world space, f64 like the camera).
+    Point { position: DVec3, color: Vec3 },
 }
 
 impl Light {
@@ -32,20 +32,22 @@ impl Light {
     }
 
     /// The default light for a camera: white, from above-left behind the eye.
-    pub fn key_light(eye: Vec3, target: Vec3) -> Light {
-        let back = (eye - target).normalize_or(Vec3::Z);
+    pub fn key_light(eye: DVec3, target: DVec3) -> Light {
+        let back = (eye - target).normalize_or(DVec3::Z).as_vec3();
         let right = Vec3::Y.cross(back).normalize_or(Vec3::X);
         Light::directional(back + 0.6 * Vec3::Y - 0.4 * right, Vec3::ONE)
     }
 
-    pub(crate) fn raw(&self) -> LightRaw {
+    /// The light for the GPU, which draws relative to `eye` (a point light's position
+    /// has the eye subtracted in f64).
+    pub(crate) fn raw(&self, eye: DVec3) -> LightRaw {
         match *self {
             Light::Directional { toward, color } => LightRaw {
                 position: toward.normalize_or(Vec3::Y).extend(0.0).into(),
                 color: color.extend(1.0).into(),
             },
             Light::Point { position, color } => LightRaw {
-                position: position.extend(1.0).into(),
+                position: (position - eye).as_vec3().extend(1.0).into(),
                 color: color.extend(1.0).into(),
             },
         }
@@ -61,7 +63,7 @@ impl FromStr for Light {
         let kind = parts.next().ok_or_else(bad)?;
         let v = parse_vec3(parts.next().ok_or_else(bad)?).ok_or_else(bad)?;
         let color = match parts.next() {
-            Some(c) => parse_vec3(c).ok_or_else(bad)?,
+            Some(c) => parse_vec3(c).ok_or_else(bad)?.as_vec3(),
             None => Vec3::ONE,
         };
         if parts.next().is_some() {
@@ -72,7 +74,7 @@ impl FromStr for Light {
                 if v.length_squared() == 0.0 {
                     return Err(format!("bad light `{s}`: the direction is zero"));
                 }
-                Ok(Light::directional(v, color))
+                Ok(Light::directional(v.as_vec3(), color))
             }
             "point" => Ok(Light::Point { position: v, color }),
             _ => Err(bad()),
@@ -80,10 +82,10 @@ impl FromStr for Light {
     }
 }
 
-/// `X,Y,Z` of finite numbers.
-pub fn parse_vec3(s: &str) -> Option<Vec3> {
-    let v: Vec<f32> = s.split(',').map(|x| x.trim().parse::<f32>()).collect::<Result<_, _>>().ok()?;
-    (v.len() == 3 && v.iter().all(|x| x.is_finite())).then(|| Vec3::new(v[0], v[1], v[2]))
+/// `X,Y,Z` of finite numbers, read in f64.
+pub fn parse_vec3(s: &str) -> Option<DVec3> {
+    let v: Vec<f64> = s.split(',').map(|x| x.trim().parse::<f64>()).collect::<Result<_, _>>().ok()?;
+    (v.len() == 3 && v.iter().all(|x| x.is_finite())).then(|| DVec3::new(v[0], v[1], v[2]))
 }
 
 /// Blinn–Phong coefficients.

@@ -80,8 +80,8 @@ impl Lod {
 
 /// The angle one pixel of an `height`-pixel raster subtends at the centre of a camera with
 /// vertical field of view `fov_y_deg`.
-pub fn pixel_angle(fov_y_deg: f32, height: u32) -> f64 {
-    relief_core::pixel_angle(fov_y_deg as f64, height)
+pub fn pixel_angle(fov_y_deg: f64, height: u32) -> f64 {
+    relief_core::pixel_angle(fov_y_deg, height)
 }
 
 #[cfg(test)]

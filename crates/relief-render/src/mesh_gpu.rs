@@ -3,11 +3,11 @@
 
 use std::ops::Range;
 
-use glam::{Mat3, Mat4, Vec3, Vec4};
+use glam::{DMat4, DVec3, Mat3, Mat4, Vec3, Vec4};
 use relief_mesh::{Mesh, Wrap};
 use wgpu::util::DeviceExt;
 
-use crate::camera::Bounds;
+use crate::camera::{Bounds, Camera};
 use crate::device::Gpu;
 
 #[repr(C)]
@@ -54,6 +54,9 @@ pub(crate) struct MeshGpu {
     /// Index ranges per material with the material's bind group.
     pub groups: Vec<(Range<u32>, wgpu::BindGroup)>,
     pub object: wgpu::BindGroup,
+    object_buffer: wgpu::Buffer,
+    /// Local frame to world, f64: the caller's model matrix after the mesh's origin.
+    model: DMat4,
     pub bounds: Bounds,
     pub triangles: usize,
 }
@@ -70,11 +73,12 @@ impl MeshGpu {
     pub fn new(
         gpu: &Gpu,
         mesh: &Mesh,
-        model: Mat4,
+        model: DMat4,
         object_layout: &wgpu::BindGroupLayout,
         material_layout: &wgpu::BindGroupLayout,
     ) -> MeshGpu {
         let device = &gpu.device;
+        let model = model * DMat4::from_translation(mesh.origin);
         let vertices: Vec<Vertex> = (0..mesh.positions.len())
             .map(|i| Vertex {
                 position: mesh.positions[i].into(),
@@ -109,8 +113,8 @@ impl MeshGpu {
         });
         let ob = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("mesh object"),
-            contents: bytemuck::bytes_of(&ObjectRaw::new(model)),
-            usage: wgpu::BufferUsages::UNIFORM,
+            contents: bytemuck::bytes_of(&ObjectRaw::new(Mat4::IDENTITY)),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
         let object = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: None,
@@ -191,33 +195,25 @@ impl MeshGpu {
             .collect();
         let (lo, hi) = mesh.bounds();
         let (lo, hi) = if lo.is_finite() && hi.is_finite() {
-            (lo, hi)
+            (lo.as_dvec3(), hi.as_dvec3())
         } else {
-            (Vec3::ZERO, Vec3::ZERO)
+            (DVec3::ZERO, DVec3::ZERO)
         };
-        let corners = [
-            lo,
-            hi,
-            Vec3::new(lo.x, lo.y, hi.z),
-            Vec3::new(lo.x, hi.y, lo.z),
-            Vec3::new(hi.x, lo.y, lo.z),
-            Vec3::new(lo.x, hi.y, hi.z),
-            Vec3::new(hi.x, lo.y, hi.z),
-            Vec3::new(hi.x, hi.y, lo.z),
-        ];
-        let (mut wlo, mut whi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-        for c in corners {
-            let p = model.transform_point3(c);
-            wlo = wlo.min(p);
-            whi = whi.max(p);
-        }
         MeshGpu {
             vertices: vb,
             indices: ib,
             groups,
             object,
-            bounds: Bounds::from_box(wlo, whi),
+            object_buffer: ob,
+            bounds: Bounds::of_box(&model, lo, hi),
+            model,
             triangles: mesh.triangles.len(),
         }
+    }
+
+    /// Write this frame's eye-relative model matrix (the eye subtracted in f64).
+    pub fn update(&self, queue: &wgpu::Queue, camera: &Camera) {
+        let rel = camera.relative(&self.model).as_mat4();
+        queue.write_buffer(&self.object_buffer, 0, bytemuck::bytes_of(&ObjectRaw::new(rel)));
     }
 }

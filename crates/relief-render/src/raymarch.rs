@@ -9,7 +9,7 @@
 //! object's uniform holds only the face frames and the model matrix, so nothing is warped or
 //! uploaded per frame. See docs/render.md.
 
-use glam::{DVec3, Mat3, Vec3};
+use glam::{DVec3, Mat3, Mat4, Vec3};
 use relief_core::FaceFrame;
 use serde::Serialize;
 
@@ -109,7 +109,7 @@ impl MarchParamsRaw {
 pub(crate) struct MarchObject {
     pub bind_group: wgpu::BindGroup,
     _textures: [wgpu::Texture; 3],
-    _uniform: wgpu::Buffer,
+    uniform: wgpu::Buffer,
 }
 
 /// The affine map from object space to one face coordinate: `dot(axis, x) + w` with
@@ -120,7 +120,7 @@ fn row(e: DVec3, origin: DVec3) -> [f32; 4] {
 }
 
 fn face_raw(relief: &ReliefGpu, frame: &FaceFrame, layer: f32) -> FaceDataRaw {
-    let lin = Mat3::from_mat4(relief.model);
+    let lin = Mat3::from_mat4(relief.model.as_mat4());
     let (t, bt, n) = frame.tangent_frame();
     let world = |d: DVec3| (lin * d.as_vec3()).normalize_or(Vec3::Z).extend(0.0).to_array();
     let nrm = frame.normal;
@@ -142,6 +142,14 @@ fn face_raw(relief: &ReliefGpu, frame: &FaceFrame, layer: f32) -> FaceDataRaw {
 }
 
 impl MarchObject {
+    /// Write this frame's eye-relative model matrix and its inverse (the first two fields
+    /// of the uniform), from the f64 model with the eye subtracted.
+    pub fn update(&self, queue: &wgpu::Queue, relief: &ReliefGpu, camera: &crate::Camera) {
+        let rel = camera.relative(&relief.model);
+        let both = [rel.as_mat4().to_cols_array_2d(), rel.inverse().as_mat4().to_cols_array_2d()];
+        queue.write_buffer(&self.uniform, 0, bytemuck::cast_slice(&both));
+    }
+
     /// Upload every baked face of `relief` (once).
     pub fn new(gpu: &Gpu, relief: &ReliefGpu, layout: &wgpu::BindGroupLayout) -> MarchObject {
         use wgpu::util::DeviceExt;
@@ -149,8 +157,9 @@ impl MarchObject {
         let object = &relief.object;
         let b = &object.relief_box;
         let mut raw = MarchObjectRaw {
-            model: relief.model.to_cols_array_2d(),
-            inverse: relief.inverse.to_cols_array_2d(),
+            // Written per frame, eye-relative (`update`).
+            model: Mat4::IDENTITY.to_cols_array_2d(),
+            inverse: Mat4::IDENTITY.to_cols_array_2d(),
             box_min: [b.min.x as f32, b.min.y as f32, b.min.z as f32, b.texel_size as f32],
             box_max: b.max().as_vec3().extend(1.0).to_array(),
             faces: Default::default(),
@@ -227,7 +236,7 @@ impl MarchObject {
         let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("march object"),
             contents: bytemuck::bytes_of(&raw),
-            usage: wgpu::BufferUsages::UNIFORM,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
         let array = wgpu::TextureViewDescriptor {
             dimension: Some(wgpu::TextureViewDimension::D2Array),
@@ -259,7 +268,7 @@ impl MarchObject {
         MarchObject {
             bind_group,
             _textures: [color, normal, height_tex],
-            _uniform: uniform,
+            uniform,
         }
     }
 }

@@ -9,11 +9,11 @@
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-use glam::{DVec3, Mat3, Mat4, Vec3};
+use glam::{DMat4, DVec3, Mat3, Vec3};
 use relief_core::{Face, FaceFrame, ReliefObject};
 use relief_warp::{Variant, WarpedFace, Warper, MAX_SCALE};
 
-use crate::camera::Bounds;
+use crate::camera::{Bounds, Camera};
 use crate::device::Gpu;
 use crate::lod::Lod;
 use crate::reuse::max_eye_move;
@@ -21,6 +21,8 @@ use crate::reuse::max_eye_move;
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
 pub(crate) struct FaceRaw {
+    /// Local frame to world minus the eye (camera-relative); first, so that it can be
+    /// rewritten alone each frame ([`ReliefGpu::update_models`]).
     pub model: [[f32; 4]; 4],
     pub corner: [f32; 4],
     pub edge_u: [f32; 4],
@@ -158,8 +160,10 @@ pub(crate) struct ReliefGpu {
     device: wgpu::Device,
     layout: wgpu::BindGroupLayout,
     pub object: Arc<ReliefObject>,
-    pub model: Mat4,
-    pub inverse: Mat4,
+    /// The box's local frame to world, f64: the caller's model matrix after the object's
+    /// origin ([`ReliefObject::origin`]).
+    pub model: DMat4,
+    pub inverse: DMat4,
     pub faces: Vec<FaceGpu>,
     pub bounds: Bounds,
 }
@@ -200,7 +204,8 @@ fn max_target(n: u32) -> u32 {
 }
 
 impl ReliefGpu {
-    pub fn new(gpu: &Gpu, object: Arc<ReliefObject>, model: Mat4, layout: &wgpu::BindGroupLayout) -> Result<ReliefGpu, String> {
+    pub fn new(gpu: &Gpu, object: Arc<ReliefObject>, model: DMat4, layout: &wgpu::BindGroupLayout) -> Result<ReliefGpu, String> {
+        let model = model * DMat4::from_translation(object.origin);
         let max_side = gpu.max_texture_side();
         let mut faces = Vec::new();
         // First layers, then the layers behind (so a first layer's index is its input
@@ -242,19 +247,7 @@ impl ReliefGpu {
             });
         }
         let b = &object.relief_box;
-        let (lo, hi) = (b.min.as_vec3(), b.max().as_vec3());
-        let mut wlo = Vec3::splat(f32::INFINITY);
-        let mut whi = Vec3::splat(f32::NEG_INFINITY);
-        for i in 0..8 {
-            let c = Vec3::new(
-                if i & 1 == 0 { lo.x } else { hi.x },
-                if i & 2 == 0 { lo.y } else { hi.y },
-                if i & 4 == 0 { lo.z } else { hi.z },
-            );
-            let p = model.transform_point3(c);
-            wlo = wlo.min(p);
-            whi = whi.max(p);
-        }
+        let bounds = Bounds::of_box(&model, b.min, b.max());
         Ok(ReliefGpu {
             device: gpu.device.clone(),
             layout: layout.clone(),
@@ -262,14 +255,14 @@ impl ReliefGpu {
             model,
             inverse: model.inverse(),
             faces,
-            bounds: Bounds::from_box(wlo, whi),
+            bounds,
         })
     }
 
     /// The eye in object space, or `None` (with a warning) when it is not finite; warns when
     /// it is inside the box.
-    pub fn object_eye(&self, ri: usize, eye_world: Vec3, warnings: &mut Vec<String>) -> Option<DVec3> {
-        let eye = self.inverse.transform_point3(eye_world).as_dvec3();
+    pub fn object_eye(&self, ri: usize, eye_world: DVec3, warnings: &mut Vec<String>) -> Option<DVec3> {
+        let eye = self.inverse.transform_point3(eye_world);
         if !eye.is_finite() {
             warnings.push(format!("relief object {ri}: the eye is not finite in object space; nothing drawn"));
             return None;
@@ -288,6 +281,16 @@ impl ReliefGpu {
         (eye - b.min).min_element() >= 0.0 && (b.max() - eye).min_element() >= 0.0
     }
 
+    /// Write this frame's eye-relative model matrix (the eye subtracted in f64) into the
+    /// uniforms of the faces drawn from texture set `set`: a reused image was warped for
+    /// another eye, so its uniform's matrix is rewritten every frame, not at the warp.
+    pub fn update_models(&self, queue: &wgpu::Queue, camera: &Camera, set: usize, faces: impl Iterator<Item = usize>) {
+        let rel = camera.relative(&self.model).as_mat4().to_cols_array_2d();
+        for fi in faces {
+            queue.write_buffer(&self.faces[fi].sets[set].uniform, 0, bytemuck::bytes_of(&rel));
+        }
+    }
+
     /// `rect`: the target texels to draw, [`covered_rect`].
     fn face_raw(&self, w: &WarpedFace, rect: [u32; 4]) -> FaceRaw {
         // The plane the warp wrote into: the face's, or an inner one.
@@ -298,11 +301,12 @@ impl ReliefGpu {
         let edge_u = (rect[2] - rect[0]) as f64 * su * fr.a;
         let edge_v = (rect[3] - rect[1]) as f64 * sv * fr.b;
         // World-space tangent frame (rigid or uniformly scaled model matrices).
-        let lin = Mat3::from_mat4(self.model);
+        let lin = Mat3::from_mat4(self.model.as_mat4());
         let (t, b, n) = fr.tangent_frame();
         let world = |d: DVec3| (lin * d.as_vec3()).normalize_or(Vec3::Z).extend(0.0).to_array();
         FaceRaw {
-            model: self.model.to_cols_array_2d(),
+            // Written per frame, eye-relative ([`ReliefGpu::update_models`]).
+            model: glam::Mat4::IDENTITY.to_cols_array_2d(),
             corner: corner.as_vec3().extend(1.0).to_array(),
             edge_u: edge_u.as_vec3().extend(0.0).to_array(),
             edge_v: edge_v.as_vec3().extend(0.0).to_array(),
@@ -356,7 +360,7 @@ pub(crate) const OBLIQUE_DEPTH_BIAS: f32 = 2.0;
 /// What decides the warp of a frame's faces.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct WarpSpec {
-    pub eye_world: Vec3,
+    pub eye_world: DVec3,
     pub variant: Variant,
     pub lod: Lod,
     /// Radians one pixel of the raster drawn into subtends ([`crate::lod::pixel_angle`]).
@@ -542,7 +546,7 @@ pub(crate) fn warp_and_upload(
 
 /// The faces of every relief visible from `eye_world`, for the ray-march (nothing to warp or
 /// upload: the timings stay zero).
-pub(crate) fn visible_faces(reliefs: &[ReliefGpu], eye_world: Vec3, out: &mut Prepared) {
+pub(crate) fn visible_faces(reliefs: &[ReliefGpu], eye_world: DVec3, out: &mut Prepared) {
     out.faces.clear();
     out.warnings.clear();
     out.warp_s = 0.0;

@@ -15,7 +15,7 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use glam::{Mat4, Vec3};
+use glam::{DMat4, Vec3};
 use relief_core::ReliefObject;
 use relief_mesh::Mesh;
 use relief_warp::{Variant, Warper};
@@ -324,8 +324,9 @@ impl Renderer {
         &self.core.gpu
     }
 
-    /// Add a relief object drawn with `model` (object to world; rigid or uniformly scaled).
-    pub fn add_relief(&mut self, object: Arc<ReliefObject>, model: Mat4) -> Result<usize> {
+    /// Add a relief object drawn with `model` (object to world, f64; rigid or uniformly
+    /// scaled). The object's own origin ([`ReliefObject::origin`]) comes first.
+    pub fn add_relief(&mut self, object: Arc<ReliefObject>, model: DMat4) -> Result<usize> {
         if !model.is_finite() || model.determinant().abs() < 1e-30 {
             return Err(RenderError::Invalid("the relief object's model matrix is not invertible".into()));
         }
@@ -336,8 +337,9 @@ impl Renderer {
         Ok(self.core.reliefs.len() - 1)
     }
 
-    /// Add a mesh for the direct renderer.
-    pub fn add_mesh(&mut self, mesh: &Mesh, model: Mat4) -> usize {
+    /// Add a mesh for the direct renderer, drawn with `model` (object to world, f64) after
+    /// the mesh's own origin ([`Mesh::origin`]).
+    pub fn add_mesh(&mut self, mesh: &Mesh, model: DMat4) -> usize {
         let m = MeshGpu::new(&self.core.gpu, mesh, model, &self.core.object_layout, &self.core.material_layout);
         self.core.meshes.push(m);
         self.core.meshes.len() - 1
@@ -701,25 +703,42 @@ impl Core {
             .iter()
             .find(|p| p.key == (views.color_format, views.gbuffer.is_some()))
             .expect("pipelines are built before drawing");
-        let aspect = views.width as f32 / views.height as f32;
+        let aspect = views.width as f64 / views.height as f64;
         let cam = &spec.camera;
-        let (view, proj) = (cam.view(), cam.projection(aspect));
+        // Camera-relative: the GPU sees the world with the eye at its origin, so it gets the
+        // view's rotation alone, models with the eye subtracted in f64, and a zero eye.
+        let (view, proj) = (cam.rotation(), cam.projection(aspect));
         let mut lights = [LightRaw::default(); MAX_LIGHTS];
         for (raw, l) in lights.iter_mut().zip(&spec.lights) {
-            *raw = l.raw();
+            *raw = l.raw(cam.eye);
         }
         let m = spec.material;
         let globals = GlobalsRaw {
-            view: view.to_cols_array_2d(),
-            proj: proj.to_cols_array_2d(),
-            view_proj: (proj * view).to_cols_array_2d(),
-            eye: cam.eye.extend(1.0).to_array(),
+            view: view.as_mat4().to_cols_array_2d(),
+            proj: proj.as_mat4().to_cols_array_2d(),
+            view_proj: (proj * view).as_mat4().to_cols_array_2d(),
+            eye: [0.0, 0.0, 0.0, 1.0],
             ambient: (Vec3::splat(m.ambient)).extend(0.0).to_array(),
             material: [m.diffuse, m.specular, m.shininess.max(1e-3), spec.lights.len() as f32],
             lights,
         };
         let queue = &self.gpu.queue;
         queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&globals));
+        if spec.draw_meshes {
+            for mesh in &self.meshes {
+                mesh.update(queue, cam);
+            }
+        }
+        if spec.draw_reliefs {
+            for (ri, relief) in self.reliefs.iter().enumerate() {
+                let drawn = prepared.faces.iter().filter(|f| f.0 == ri).map(|f| f.1);
+                match (&spec.raymarch, &self.marches[ri]) {
+                    (Some(_), Some(march)) => march.update(queue, relief, cam),
+                    (Some(_), None) => {}
+                    (None, _) => relief.update_models(queue, cam, set, drawn),
+                }
+            }
+        }
         if let Some(m) = &spec.raymarch {
             queue.write_buffer(&self.march_params, 0, bytemuck::bytes_of(&MarchParamsRaw::new(m)));
         }

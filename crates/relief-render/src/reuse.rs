@@ -75,8 +75,8 @@ pub fn max_eye_move(frame: &FaceFrame, box_lo: DVec3, box_hi: DVec3, e0: DVec3, 
 /// The angle one pixel subtends at the corner of a `width` × `height` raster with vertical
 /// field of view `fov_y_deg` (the smallest over the raster: `p · cos²θ` at the corner's
 /// angle `θ` off the axis, with `p` the angle at the centre).
-pub fn corner_pixel_angle(fov_y_deg: f32, width: u32, height: u32) -> f64 {
-    let t = (0.5 * fov_y_deg as f64).to_radians().tan();
+pub fn corner_pixel_angle(fov_y_deg: f64, width: u32, height: u32) -> f64 {
+    let t = (0.5 * fov_y_deg).to_radians().tan();
     let aspect = width.max(1) as f64 / height.max(1) as f64;
     let corner = t * (1.0 + aspect * aspect).sqrt();
     let cos2 = 1.0 / (1.0 + corner * corner);

@@ -9,7 +9,7 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use glam::{Mat4, Vec3};
+use glam::{DMat4, DVec3, Vec3};
 use relief_core::ReliefObject;
 use relief_mesh::Mesh;
 use relief_warp::Variant;
@@ -33,7 +33,7 @@ pub struct ViewerOptions {
     pub mesh: Option<Mesh>,
     pub variant: Variant,
     pub material: Material,
-    pub fov_y_deg: f32,
+    pub fov_y_deg: f64,
     pub size: (u32, u32),
 }
 
@@ -58,11 +58,11 @@ struct App {
     instance: wgpu::Instance,
     state: Option<State>,
     error: Option<RenderError>,
-    azimuth: f32,
-    elevation: f32,
-    distance: f32,
-    light_azimuth: f32,
-    light_elevation: f32,
+    azimuth: f64,
+    elevation: f64,
+    distance: f64,
+    light_azimuth: f64,
+    light_elevation: f64,
     variant: Variant,
     raymarch: bool,
     show: Show,
@@ -132,15 +132,15 @@ impl App {
         config.present_mode = wgpu::PresentMode::AutoVsync;
         surface.configure(&gpu.device, &config);
         let mut renderer = Renderer::new(&gpu);
-        renderer.add_relief(self.options.object.clone(), Mat4::IDENTITY)?;
+        renderer.add_relief(self.options.object.clone(), DMat4::IDENTITY)?;
         if let Some(mesh) = &self.options.mesh {
-            renderer.add_mesh(mesh, Mat4::IDENTITY);
+            renderer.add_mesh(mesh, DMat4::IDENTITY);
         }
         let b = renderer.relief_bounds().unwrap_or(crate::camera::Bounds {
-            centre: Vec3::ZERO,
+            centre: DVec3::ZERO,
             radius: 1.0,
         });
-        self.distance = framing_distance(b.radius, self.options.fov_y_deg, config.width as f32 / config.height as f32);
+        self.distance = framing_distance(b.radius, self.options.fov_y_deg, config.width as f64 / config.height as f64);
         let depth = DepthBuffer::new(&gpu, config.width, config.height);
         self.state = Some(State {
             window,
@@ -155,15 +155,15 @@ impl App {
 
     fn spec(&self, s: &State) -> FrameSpec {
         let b = s.renderer.bounds().unwrap_or(crate::camera::Bounds {
-            centre: Vec3::ZERO,
+            centre: DVec3::ZERO,
             radius: 1.0,
         });
-        let target = s.renderer.relief_bounds().map_or(Vec3::ZERO, |r| r.centre);
+        let target = s.renderer.relief_bounds().map_or(DVec3::ZERO, |r| r.centre);
         let eye = target + self.distance * orbit_direction(self.azimuth, self.elevation);
         let camera = Camera::look_at(eye, target, self.options.fov_y_deg, b);
         let mut spec = FrameSpec::new(camera);
         spec.lights = vec![Light::directional(
-            orbit_direction(self.light_azimuth, self.light_elevation),
+            orbit_direction(self.light_azimuth, self.light_elevation).as_vec3(),
             Vec3::ONE,
         )];
         spec.material = self.options.material;
@@ -284,7 +284,7 @@ impl ApplicationHandler for App {
                 }
             }
             WindowEvent::CursorMoved { position, .. } => {
-                let (dx, dy) = ((position.x - self.cursor.0) as f32, (position.y - self.cursor.1) as f32);
+                let (dx, dy) = (position.x - self.cursor.0, position.y - self.cursor.1);
                 self.cursor = (position.x, position.y);
                 if self.orbiting {
                     self.azimuth -= 0.4 * dx;
@@ -296,10 +296,10 @@ impl ApplicationHandler for App {
             }
             WindowEvent::MouseWheel { delta, .. } => {
                 let steps = match delta {
-                    MouseScrollDelta::LineDelta(_, y) => y,
-                    MouseScrollDelta::PixelDelta(p) => p.y as f32 / 40.0,
+                    MouseScrollDelta::LineDelta(_, y) => y as f64,
+                    MouseScrollDelta::PixelDelta(p) => p.y / 40.0,
                 };
-                self.distance = (self.distance * 0.9f32.powf(steps)).max(1e-4);
+                self.distance = (self.distance * 0.9f64.powf(steps)).max(f64::MIN_POSITIVE);
             }
             WindowEvent::KeyboardInput { event, .. } if event.state == ElementState::Pressed => {
                 if event.logical_key == Key::Named(NamedKey::Escape) {

@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use glam::{DVec3, Mat4, Vec3, Vec4};
+use glam::{DMat4, DVec3, Vec3, Vec4};
 use relief_mesh::Mesh;
 use relief_render::metrics::compare;
 use relief_render::{Camera, FrameSpec, RayMarch, Renderer, Target};
@@ -21,8 +21,8 @@ fn raymarch_against_mesh(name: &str, mesh: &relief_mesh::Mesh, resolution: u32, 
     let gpu = gpu();
     let object = bake_mesh(mesh, resolution);
     let mut r = Renderer::new(&gpu);
-    r.add_relief(object, Mat4::IDENTITY).unwrap();
-    r.add_mesh(mesh, Mat4::IDENTITY);
+    r.add_relief(object, DMat4::IDENTITY).unwrap();
+    r.add_mesh(mesh, DMat4::IDENTITY);
     let target = Target::new(&gpu, 192, 192, false).unwrap();
     for (i, (az, el)) in [(0.0, 0.0), (35.0, 25.0), (120.0, -30.0), (210.0, 60.0), (300.0, 10.0)]
         .into_iter()
@@ -97,8 +97,8 @@ fn more_steps_do_not_get_worse_on_a_view_with_strong_parallax() {
     let gpu = gpu();
     let mesh = egg_crate();
     let mut r = Renderer::new(&gpu);
-    r.add_relief(bake_mesh(&mesh, 128), Mat4::IDENTITY).unwrap();
-    r.add_mesh(&mesh, Mat4::IDENTITY);
+    r.add_relief(bake_mesh(&mesh, 128), DMat4::IDENTITY).unwrap();
+    r.add_mesh(&mesh, DMat4::IDENTITY);
     let target = Target::new(&gpu, 192, 192, false).unwrap();
     // 15° above the plane (75° from the +y face's normal): strong parallax.
     let camera = orbit(&r, 30.0, 15.0);
@@ -132,7 +132,7 @@ fn raymarch_frames_warp_and_upload_nothing_and_draw_at_most_three_faces() {
     let gpu = gpu();
     let mesh = sphere(DVec3::ZERO, 1.0, 32, 16, Vec4::ONE);
     let mut r = Renderer::new(&gpu);
-    r.add_relief(bake_mesh(&mesh, 48), Mat4::IDENTITY).unwrap();
+    r.add_relief(bake_mesh(&mesh, 48), DMat4::IDENTITY).unwrap();
     let target = Target::new(&gpu, 64, 64, false).unwrap();
     let spec = raymarch_spec(orbit(&r, 45.0, 35.0), 16);
     for _ in 0..2 {
@@ -143,7 +143,10 @@ fn raymarch_frames_warp_and_upload_nothing_and_draw_at_most_three_faces() {
         assert!(rep.timings.draw_s > 0.0);
     }
     assert!(relief_render::metrics::coverage(&target.read_color(&gpu).unwrap()) > 0.1);
-    let face_on = raymarch_spec(Camera::look_at(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO, 40.0, r.bounds().unwrap()), 16);
+    let face_on = raymarch_spec(
+        Camera::look_at(DVec3::new(0.0, 0.0, 5.0), DVec3::ZERO, 40.0, r.bounds().unwrap()),
+        16,
+    );
     assert_eq!(r.render(&target, &face_on).unwrap().faces_drawn, 1, "a face-on view sees one face");
 }
 
@@ -153,8 +156,8 @@ fn raymarched_objects_intersect_each_other_and_meshes_correctly() {
     let red = sphere(DVec3::ZERO, 1.0, 64, 32, Vec4::new(0.9, 0.1, 0.1, 1.0));
     let green = sphere(DVec3::ZERO, 1.0, 64, 32, Vec4::new(0.1, 0.9, 0.1, 1.0));
     let (m_red, m_green) = (
-        Mat4::from_translation(Vec3::new(-0.5, 0.0, 0.0)),
-        Mat4::from_translation(Vec3::new(0.5, 0.1, 0.2)),
+        DMat4::from_translation(DVec3::new(-0.5, 0.0, 0.0)),
+        DMat4::from_translation(DVec3::new(0.5, 0.1, 0.2)),
     );
     // Two interpenetrating relief spheres and a blue plane mesh cutting both.
     let plane = quad(
@@ -166,11 +169,11 @@ fn raymarched_objects_intersect_each_other_and_meshes_correctly() {
     let mut with_relief = Renderer::new(&gpu);
     with_relief.add_relief(bake_mesh(&red, 96), m_red).unwrap();
     with_relief.add_relief(bake_mesh(&green, 96), m_green).unwrap();
-    with_relief.add_mesh(&plane, Mat4::IDENTITY);
+    with_relief.add_mesh(&plane, DMat4::IDENTITY);
     let mut ground_truth = Renderer::new(&gpu);
     ground_truth.add_mesh(&red, m_red);
     ground_truth.add_mesh(&green, m_green);
-    ground_truth.add_mesh(&plane, Mat4::IDENTITY);
+    ground_truth.add_mesh(&plane, DMat4::IDENTITY);
     let target = Target::new(&gpu, 160, 160, false).unwrap();
     for (az, el) in [(0.0, 10.0), (70.0, 30.0), (160.0, -20.0), (250.0, -25.0)] {
         let spec = raymarch_spec(orbit(&ground_truth, az, el), 32);
@@ -200,9 +203,9 @@ fn overlapped_schedule_draws_the_same_raymarched_frames_as_sequential() {
     let gpu = gpu();
     let mesh = torus(1.0, 0.4, 48, 24, Vec4::new(0.8, 0.6, 0.2, 1.0));
     let mut r = Renderer::new(&gpu);
-    r.add_relief(bake_mesh(&mesh, 64), Mat4::IDENTITY).unwrap();
+    r.add_relief(bake_mesh(&mesh, 64), DMat4::IDENTITY).unwrap();
     let target = Target::new(&gpu, 96, 96, false).unwrap();
-    let specs: Vec<FrameSpec> = (0..4).map(|i| raymarch_spec(orbit(&r, 50.0 * i as f32, 20.0), 16)).collect();
+    let specs: Vec<FrameSpec> = (0..4).map(|i| raymarch_spec(orbit(&r, 50.0 * i as f64, 20.0), 16)).collect();
     for reports in frames_under_both_schedules(&gpu, &mut r, &target, &specs) {
         assert!(reports
             .iter()
@@ -215,13 +218,13 @@ fn raymarch_with_the_eye_inside_the_box_warns_and_renders_no_nan() {
     let gpu = gpu();
     let mesh = sphere(DVec3::ZERO, 1.0, 32, 16, Vec4::ONE);
     let mut r = Renderer::new(&gpu);
-    r.add_relief(bake_mesh(&mesh, 32), Mat4::IDENTITY).unwrap();
+    r.add_relief(bake_mesh(&mesh, 32), DMat4::IDENTITY).unwrap();
     let plane = quad(Vec3::new(0.0, 0.0, -3.0), Vec3::X * 2.0, Vec3::Y * 2.0, Vec4::ONE);
-    r.add_mesh(&plane, Mat4::IDENTITY);
+    r.add_mesh(&plane, DMat4::IDENTITY);
     let target = Target::new(&gpu, 64, 64, true).unwrap();
     let b = r.bounds().unwrap();
-    for eye in [Vec3::ZERO, Vec3::new(0.3, -0.2, 0.95)] {
-        let spec = raymarch_spec(Camera::look_at(eye, Vec3::new(0.0, 0.0, -3.0), 60.0, b), 32);
+    for eye in [DVec3::ZERO, DVec3::new(0.3, -0.2, 0.95)] {
+        let spec = raymarch_spec(Camera::look_at(eye, DVec3::new(0.0, 0.0, -3.0), 60.0, b), 32);
         let report = r.render(&target, &spec).unwrap();
         assert!(!report.warnings.is_empty(), "eye {eye:?}: expected a warning");
         let g = target.read_gbuffer(&gpu).unwrap().unwrap();
@@ -239,11 +242,11 @@ fn bad_step_counts_are_rejected() {
     let mut r = Renderer::new(&gpu);
     let target = Target::new(&gpu, 8, 8, false).unwrap();
     let camera = Camera::look_at(
-        Vec3::Z * 3.0,
-        Vec3::ZERO,
+        DVec3::Z * 3.0,
+        DVec3::ZERO,
         40.0,
         relief_render::Bounds {
-            centre: Vec3::ZERO,
+            centre: DVec3::ZERO,
             radius: 1.0,
         },
     );
@@ -274,10 +277,10 @@ fn a_rotated_and_scaled_raymarched_object_matches_its_mesh() {
         let p = d * radii;
         (p, (p / (radii * radii)).normalize())
     });
-    let model = Mat4::from_translation(Vec3::new(0.4, -0.2, 0.3))
-        * Mat4::from_rotation_y(0.6)
-        * Mat4::from_rotation_x(-0.4)
-        * Mat4::from_scale(Vec3::splat(1.5));
+    let model = DMat4::from_translation(DVec3::new(0.4, -0.2, 0.3))
+        * DMat4::from_rotation_y(0.6)
+        * DMat4::from_rotation_x(-0.4)
+        * DMat4::from_scale(DVec3::splat(1.5));
     let mut r = Renderer::new(&gpu);
     r.add_relief(bake_mesh(&mesh, 128), model).unwrap();
     r.add_mesh(&mesh, model);

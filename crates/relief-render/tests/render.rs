@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use glam::{DVec3, Mat4, Vec3, Vec4};
+use glam::{DMat4, DVec3, Vec3, Vec4};
 use relief_render::metrics::compare;
 use relief_render::{Camera, FrameSpec, Light, Material, RayMarch, Renderer, Target, Variant};
 
@@ -19,12 +19,12 @@ fn flat_face_under_a_known_light_renders_the_expected_colour() {
     let mesh = cuboid(DVec3::splat(-1.0), DVec3::splat(1.0), albedo.extend(1.0));
     let object = bake_mesh(&mesh, 64);
     let mut r = Renderer::new(&gpu);
-    r.add_relief(object, Mat4::IDENTITY).unwrap();
-    r.add_mesh(&mesh, Mat4::IDENTITY);
+    r.add_relief(object, DMat4::IDENTITY).unwrap();
+    r.add_mesh(&mesh, DMat4::IDENTITY);
     let target = Target::new(&gpu, 64, 64, false).unwrap();
     let b = r.bounds().unwrap();
     // Looking straight at the +z face, light from +z: n·l = 1, no specular.
-    let camera = Camera::look_at(Vec3::new(0.0, 0.0, 6.0), Vec3::ZERO, 30.0, b);
+    let camera = Camera::look_at(DVec3::new(0.0, 0.0, 6.0), DVec3::ZERO, 30.0, b);
     let mut spec = FrameSpec::new(camera);
     spec.lights = vec![Light::directional(Vec3::Z, Vec3::ONE)];
     spec.material = Material {
@@ -58,12 +58,12 @@ fn flat_face_under_a_known_light_renders_the_expected_colour() {
 /// Render `mesh` and its bake at `resolution` from `views` (orbit azimuth, elevation) with
 /// two variants and check PSNR and coverage IoU against the mesh render: `bounds(variant)`
 /// gives the least (PSNR dB, IoU) (bounds quoted in docs/render.md).
-fn views_against_mesh(name: &str, mesh: &relief_mesh::Mesh, resolution: u32, views: &[(f32, f32)], bounds: impl Fn(Variant) -> (f64, f64)) {
+fn views_against_mesh(name: &str, mesh: &relief_mesh::Mesh, resolution: u32, views: &[(f64, f64)], bounds: impl Fn(Variant) -> (f64, f64)) {
     let gpu = gpu();
     let object = bake_mesh(mesh, resolution);
     let mut r = Renderer::new(&gpu);
-    r.add_relief(object, Mat4::IDENTITY).unwrap();
-    r.add_mesh(mesh, Mat4::IDENTITY);
+    r.add_relief(object, DMat4::IDENTITY).unwrap();
+    r.add_mesh(mesh, DMat4::IDENTITY);
     let target = Target::new(&gpu, 192, 192, false).unwrap();
     for (i, &(az, el)) in views.iter().enumerate() {
         for variant in [Variant::TwoPass, Variant::OnePass] {
@@ -127,17 +127,17 @@ fn an_object_near_the_edge_of_the_image_matches_the_mesh_render() {
     });
     let gpu = gpu();
     let mut r = Renderer::new(&gpu);
-    r.add_relief(bake_mesh(&mesh, 96), Mat4::IDENTITY).unwrap();
-    r.add_mesh(&mesh, Mat4::IDENTITY);
+    r.add_relief(bake_mesh(&mesh, 96), DMat4::IDENTITY).unwrap();
+    r.add_mesh(&mesh, DMat4::IDENTITY);
     let target = Target::new(&gpu, 192, 192, false).unwrap();
     let bounds = r.bounds().unwrap();
-    let eye = Vec3::new(0.0, 1.5, 5.0);
+    let eye = DVec3::new(0.0, 1.5, 5.0);
     // The view axis passes 4 units beside the sphere, 37° off it: it sits near the edge of
     // an 80° image.
     for (look_at, variant, raymarch) in [
-        (Vec3::new(4.0, 0.0, 0.0), Variant::OnePass, None),
-        (Vec3::new(-4.0, 0.5, 0.0), Variant::OnePass, None),
-        (Vec3::new(4.0, 0.0, 0.0), Variant::OnePass, Some(RayMarch::default())),
+        (DVec3::new(4.0, 0.0, 0.0), Variant::OnePass, None),
+        (DVec3::new(-4.0, 0.5, 0.0), Variant::OnePass, None),
+        (DVec3::new(4.0, 0.0, 0.0), Variant::OnePass, Some(RayMarch::default())),
     ] {
         let mut spec = FrameSpec::new(Camera::look_at(eye, look_at, 80.0, bounds));
         spec.variant = variant;
@@ -213,9 +213,9 @@ fn surface_no_first_layer_sees_is_drawn_from_second_layers() {
     let mut iou = [[0.0f64; 3]; 2];
     for (k, layers) in [2u32, 1].into_iter().enumerate() {
         let mut r = Renderer::new(&gpu);
-        r.add_relief(bake_mesh_layers(&mesh, 96, layers), Mat4::IDENTITY).unwrap();
-        r.add_mesh(&mesh, Mat4::IDENTITY);
-        for (i, &(az, el)) in [(60.0f32, 10.0f32), (120.0, -15.0), (90.0, 35.0)].iter().enumerate() {
+        r.add_relief(bake_mesh_layers(&mesh, 96, layers), DMat4::IDENTITY).unwrap();
+        r.add_mesh(&mesh, DMat4::IDENTITY);
+        for (i, &(az, el)) in [(60.0f64, 10.0f64), (120.0, -15.0), (90.0, 35.0)].iter().enumerate() {
             let mut spec = FrameSpec::new(orbit(&r, az, el));
             spec.variant = Variant::OnePass;
             let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
@@ -265,8 +265,8 @@ fn two_overlapping_relief_objects_intersect_correctly() {
     let (red_obj, green_obj) = (bake_mesh(&red, 96), bake_mesh(&green, 96));
     // Interpenetrating spheres: the intersection curve is only right with corrected depth.
     let (m_red, m_green) = (
-        Mat4::from_translation(Vec3::new(-0.5, 0.0, 0.0)),
-        Mat4::from_translation(Vec3::new(0.5, 0.1, 0.2)),
+        DMat4::from_translation(DVec3::new(-0.5, 0.0, 0.0)),
+        DMat4::from_translation(DVec3::new(0.5, 0.1, 0.2)),
     );
     let mut r = Renderer::new(&gpu);
     r.add_relief(red_obj, m_red).unwrap();
@@ -307,15 +307,15 @@ fn relief_object_crossing_an_ordinary_mesh_is_depth_correct() {
         Vec4::new(0.1, 0.9, 0.1, 1.0),
     );
     let mut with_relief = Renderer::new(&gpu);
-    with_relief.add_relief(object.clone(), Mat4::IDENTITY).unwrap();
-    with_relief.add_mesh(&plane, Mat4::IDENTITY);
+    with_relief.add_relief(object.clone(), DMat4::IDENTITY).unwrap();
+    with_relief.add_mesh(&plane, DMat4::IDENTITY);
     let mut ground_truth = Renderer::new(&gpu);
-    ground_truth.add_mesh(&red, Mat4::IDENTITY);
-    ground_truth.add_mesh(&plane, Mat4::IDENTITY);
+    ground_truth.add_mesh(&red, DMat4::IDENTITY);
+    ground_truth.add_mesh(&plane, DMat4::IDENTITY);
     let mut plane_only = Renderer::new(&gpu);
-    plane_only.add_mesh(&plane, Mat4::IDENTITY);
+    plane_only.add_mesh(&plane, DMat4::IDENTITY);
     let mut relief_only = Renderer::new(&gpu);
-    relief_only.add_relief(object, Mat4::IDENTITY).unwrap();
+    relief_only.add_relief(object, DMat4::IDENTITY).unwrap();
     let target = Target::new(&gpu, 160, 160, false).unwrap();
     for (az, el) in [(20.0, 15.0), (100.0, 40.0), (250.0, -25.0)] {
         let spec = FrameSpec::new(orbit(&ground_truth, az, el));
@@ -354,13 +354,13 @@ fn an_eye_inside_the_box_warns_and_renders_no_nan() {
     let gpu = gpu();
     let mesh = sphere(DVec3::ZERO, 1.0, 32, 16, Vec4::ONE);
     let mut r = Renderer::new(&gpu);
-    r.add_relief(bake_mesh(&mesh, 32), Mat4::IDENTITY).unwrap();
+    r.add_relief(bake_mesh(&mesh, 32), DMat4::IDENTITY).unwrap();
     let plane = quad(Vec3::new(0.0, 0.0, -3.0), Vec3::X * 2.0, Vec3::Y * 2.0, Vec4::ONE);
-    r.add_mesh(&plane, Mat4::IDENTITY);
+    r.add_mesh(&plane, DMat4::IDENTITY);
     let target = Target::new(&gpu, 64, 64, true).unwrap();
     let b = r.bounds().unwrap();
-    for eye in [Vec3::ZERO, Vec3::new(0.3, -0.2, 0.95), Vec3::new(0.0, 0.0, 1.0)] {
-        let camera = Camera::look_at(eye, Vec3::new(0.0, 0.0, -3.0), 60.0, b);
+    for eye in [DVec3::ZERO, DVec3::new(0.3, -0.2, 0.95), DVec3::new(0.0, 0.0, 1.0)] {
+        let camera = Camera::look_at(eye, DVec3::new(0.0, 0.0, -3.0), 60.0, b);
         let report = r.render(&target, &FrameSpec::new(camera)).unwrap();
         assert!(!report.warnings.is_empty(), "eye {eye:?}: expected a warning");
         let g = target.read_gbuffer(&gpu).unwrap().unwrap();
@@ -376,9 +376,9 @@ fn overlapped_schedule_draws_the_same_frames_as_sequential() {
     let gpu = gpu();
     let mesh = torus(1.0, 0.4, 48, 24, Vec4::new(0.8, 0.6, 0.2, 1.0));
     let mut r = Renderer::new(&gpu);
-    r.add_relief(bake_mesh(&mesh, 64), Mat4::IDENTITY).unwrap();
+    r.add_relief(bake_mesh(&mesh, 64), DMat4::IDENTITY).unwrap();
     let target = Target::new(&gpu, 96, 96, false).unwrap();
-    let specs: Vec<FrameSpec> = (0..5).map(|i| FrameSpec::new(orbit(&r, 40.0 * i as f32, 20.0))).collect();
+    let specs: Vec<FrameSpec> = (0..5).map(|i| FrameSpec::new(orbit(&r, 40.0 * i as f64, 20.0))).collect();
     for reports in frames_under_both_schedules(&gpu, &mut r, &target, &specs) {
         assert_eq!(reports.len(), specs.len());
         // At most three faces, each with its first and (the torus has them) second layer.
@@ -391,7 +391,7 @@ fn every_variant_renders_and_at_most_three_faces_are_drawn() {
     let gpu = gpu();
     let mesh = sphere(DVec3::ZERO, 1.0, 32, 16, Vec4::ONE);
     let mut r = Renderer::new(&gpu);
-    r.add_relief(bake_mesh(&mesh, 48), Mat4::IDENTITY).unwrap();
+    r.add_relief(bake_mesh(&mesh, 48), DMat4::IDENTITY).unwrap();
     let target = Target::new(&gpu, 64, 64, false).unwrap();
     for variant in Variant::ALL {
         let mut spec = FrameSpec::new(orbit(&r, 45.0, 35.0));
@@ -399,7 +399,7 @@ fn every_variant_renders_and_at_most_three_faces_are_drawn() {
         let rep = r.render(&target, &spec).unwrap();
         assert_eq!(rep.faces_drawn, 3, "{variant}: a corner view sees three faces");
         assert!(relief_render::metrics::coverage(&target.read_color(&gpu).unwrap()) > 0.1);
-        spec.camera = Camera::look_at(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO, 40.0, r.bounds().unwrap());
+        spec.camera = Camera::look_at(DVec3::new(0.0, 0.0, 5.0), DVec3::ZERO, 40.0, r.bounds().unwrap());
         assert_eq!(
             r.render(&target, &spec).unwrap().faces_drawn,
             1,
@@ -424,11 +424,11 @@ fn bad_arguments_give_clear_errors() {
     let mut r = Renderer::new(&gpu);
     let target = Target::new(&gpu, 8, 8, false).unwrap();
     let mut spec = FrameSpec::new(Camera::look_at(
-        Vec3::Z,
-        Vec3::ZERO,
+        DVec3::Z,
+        DVec3::ZERO,
         40.0,
         relief_render::Bounds {
-            centre: Vec3::ZERO,
+            centre: DVec3::ZERO,
             radius: 1.0,
         },
     ));
@@ -444,7 +444,7 @@ fn child_headless_render() {
     let gpu = gpu();
     let mesh = cuboid(DVec3::splat(-1.0), DVec3::splat(1.0), Vec4::ONE);
     let mut r = Renderer::new(&gpu);
-    r.add_relief(bake_mesh(&mesh, 16), Mat4::IDENTITY).unwrap();
+    r.add_relief(bake_mesh(&mesh, 16), DMat4::IDENTITY).unwrap();
     let target = Target::new(&gpu, 32, 32, false).unwrap();
     r.render(&target, &FrameSpec::new(orbit(&r, 30.0, 20.0))).unwrap();
     assert_eq!(target.read_color(&gpu).unwrap().get_pixel(16, 16)[3], 255);
@@ -471,8 +471,8 @@ fn supersampled_targets_average_their_samples() {
     let gpu = gpu();
     let mesh = sphere(DVec3::ZERO, 1.0, 48, 24, Vec4::new(0.8, 0.4, 0.2, 1.0));
     let mut r = Renderer::new(&gpu);
-    r.add_relief(bake_mesh(&mesh, 48), Mat4::IDENTITY).unwrap();
-    r.add_mesh(&mesh, Mat4::IDENTITY);
+    r.add_relief(bake_mesh(&mesh, 48), DMat4::IDENTITY).unwrap();
+    r.add_mesh(&mesh, DMat4::IDENTITY);
     let small = Target::supersampled(&gpu, 40, 32, true, 2).unwrap();
     let big = Target::new(&gpu, 80, 64, true).unwrap();
     assert_eq!(small.views().width, 80);
@@ -556,8 +556,8 @@ fn distant_objects_are_drawn_from_coarse_levels_that_match_the_base() {
     let object = bake_mesh(&mesh, 256);
     let top = object.level_count(relief_core::Face::PosX, 0) - 1;
     let mut r = Renderer::new(&gpu);
-    r.add_relief(object, Mat4::IDENTITY).unwrap();
-    r.add_mesh(&mesh, Mat4::IDENTITY);
+    r.add_relief(object, DMat4::IDENTITY).unwrap();
+    r.add_mesh(&mesh, DMat4::IDENTITY);
     let target = Target::new(&gpu, 256, 256, false).unwrap();
     let b = r.bounds().unwrap();
     for (i, (az, el)) in [(30.0, 20.0), (200.0, -35.0)].into_iter().enumerate() {
@@ -617,7 +617,7 @@ fn warped_images_are_reused_while_the_eye_barely_moves() {
     let mesh = relief_mesh::shapes::bumpy_sphere(96, 48, material(Vec4::new(0.8, 0.5, 0.3, 1.0)));
     let object = bake_mesh(&mesh, 128);
     let mut r = Renderer::new(&gpu);
-    r.add_relief(object.clone(), Mat4::IDENTITY).unwrap();
+    r.add_relief(object.clone(), DMat4::IDENTITY).unwrap();
     let target = Target::new(&gpu, 160, 160, false).unwrap();
     let mut spec = FrameSpec::new(orbit(&r, 30.0, 20.0));
     spec.variant = Variant::OnePass;
@@ -633,7 +633,7 @@ fn warped_images_are_reused_while_the_eye_barely_moves() {
     assert!(again == first, "a reused frame differs from the one it reuses");
     // The radius allowed from this eye: the smallest over the drawn faces.
     let b_ = &object.relief_box;
-    let eye = spec.camera.eye.as_dvec3();
+    let eye = spec.camera.eye;
     let p_min = relief_render::corner_pixel_angle(40.0, 160, 160);
     let radius = relief_core::Face::ALL
         .iter()
@@ -642,9 +642,9 @@ fn warped_images_are_reused_while_the_eye_barely_moves() {
         .map(|fr| relief_render::max_eye_move(&fr, b_.min, b_.max(), eye, p_min, 0.5))
         .fold(f64::INFINITY, f64::min);
     assert!(radius > 0.0 && radius.is_finite());
-    let side = spec.camera.eye.cross(Vec3::Y).normalize();
+    let side = spec.camera.eye.cross(DVec3::Y).normalize();
     let mut near = spec.clone();
-    near.camera.eye += side * (0.9 * radius) as f32;
+    near.camera.eye += side * (0.9 * radius);
     let (reused, c) = frame(&mut r, &near);
     assert_eq!(c.faces_warped, 0, "a move within the radius warps again");
     let mut fresh_spec = near.clone();
@@ -664,7 +664,7 @@ fn warped_images_are_reused_while_the_eye_barely_moves() {
     let (_, h) = frame(&mut r, &near);
     assert_eq!(h.faces_warped, 0);
     let mut far = near.clone();
-    far.camera.eye += side * (2.5 * radius) as f32;
+    far.camera.eye += side * (2.5 * radius);
     let (_, e) = frame(&mut r, &far);
     assert!(e.faces_warped > 0, "a move beyond the radius must warp");
     let mut other = far.clone();

@@ -3,5 +3,6 @@
 mod assets;
 mod common;
 mod errors;
+mod far;
 mod gltf;
 mod obj;

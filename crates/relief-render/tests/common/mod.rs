@@ -6,7 +6,7 @@
 
 use std::sync::Arc;
 
-use glam::{DVec3, Mat4, Vec2, Vec3, Vec4};
+use glam::{DMat4, DVec3, Vec2, Vec3, Vec4};
 use relief_bake::{bake, BakeOptions};
 use relief_core::{ReliefObject, SourceRecord};
 use relief_mesh::{shapes, Material, Mesh};
@@ -102,13 +102,13 @@ pub fn relief_and_mesh(gpu: &Gpu, renderer: &mut Renderer, target: &Target, spec
     (relief, mesh)
 }
 
-pub fn orbit(renderer: &Renderer, azimuth: f32, elevation: f32) -> Camera {
+pub fn orbit(renderer: &Renderer, azimuth: f64, elevation: f64) -> Camera {
     let b = renderer.bounds().unwrap();
     Camera::orbit(b.centre, azimuth, elevation, None, 40.0, 1.0, b)
 }
 
-pub fn identity() -> Mat4 {
-    Mat4::IDENTITY
+pub fn identity() -> DMat4 {
+    DMat4::IDENTITY
 }
 
 /// Save an image under target/test-renders/ for inspection when a test fails.
