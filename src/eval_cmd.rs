@@ -227,10 +227,11 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         dev_records.extend(r.views);
         contacts.push((input.name.clone(), r.contact));
     }
-    let mut hard_rows = Vec::new();
+    let (mut hard_rows, mut hard_records) = (Vec::new(), Vec::new());
     for input in &hard_models {
         let r = relief_eval::run_model(&gpu, input, &hard_cfg, &mut on_progress, None)?;
         hard_rows.extend(r.rows);
+        hard_records.extend(r.views);
     }
     let cross = if args.crossover {
         Some(crossover::run(&gpu, &cross_cfg, &mut on_progress)?)
@@ -308,6 +309,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         ));
         md.push_str(&report::markdown_rows(&hard_rows));
         std::fs::write(args.out.join("hard_cases.csv"), report::csv(&hard_rows))?;
+        write_view_csv(&args.out.join("hard_views.csv"), &hard_records)?;
     }
     if let Some((points, crossings)) = &cross {
         md.push_str(&crossover_markdown(&cross_cfg, points, crossings));

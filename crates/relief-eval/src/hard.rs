@@ -3,8 +3,9 @@
 //! panic.
 //!
 //! Shapes: a thin plate with a needle (parts under a texel thick), a torus (concave, not a
-//! height field from any face), a flat quad (zero-thickness box), a cube 10⁵ units from the
-//! origin, a sphere of radius 10⁻³. Views (class `hard`): grazing at 89° to +y and 86° to
+//! height field from any face), a flat quad (zero-thickness box); for precision, a cube 10⁵
+//! and a bumpy sphere 10⁷ units from the origin (placed as an importer re-centres a far
+//! model: the mesh's f64 origin moves), and spheres of radius 10⁻⁴ and 10⁶. Views (class `hard`): grazing at 89° to +y and 86° to
 //! +x, an eye inside the box, a very distant eye (1000 × the framing distance), and a near
 //! corner view as the control.
 
@@ -54,13 +55,21 @@ pub fn models() -> Vec<ModelInput> {
     }
     flat.triangles = vec![[0, 2, 1], [0, 3, 2]];
     flat.triangle_materials = vec![0, 0];
-    let far = cuboid(DVec3::splat(1e5 - 0.5), DVec3::splat(1e5 + 0.5), c);
+    let far = cuboid(DVec3::splat(-0.5), DVec3::splat(0.5), c).translated(DVec3::splat(1e5));
+    let bumpy = shapes::parametric(48, 24, material(c), |s, t| {
+        let (phi, theta) = (2.0 * std::f64::consts::PI * s, std::f64::consts::PI * t);
+        let d = DVec3::new(theta.sin() * phi.cos(), theta.cos(), -theta.sin() * phi.sin());
+        (d * (1.0 + 0.1 * (4.0 * phi).sin() * (3.0 * theta).sin()), d)
+    });
+    let geo = bumpy.translated(DVec3::new(1e7, 5e6, -1e7));
     vec![
         input("hard-thin", thin),
         input("hard-torus", torus(0.4, 0.15, c)),
         input("hard-flat", flat),
         input("hard-far-1e5", far),
-        input("hard-tiny-1e-3", sphere(DVec3::ZERO, 1e-3, c)),
+        input("hard-far-1e7", geo),
+        input("hard-tiny-1e-4", sphere(DVec3::ZERO, 1e-4, c)),
+        input("hard-huge-1e6", sphere(DVec3::ZERO, 1e6, c)),
     ]
 }
 

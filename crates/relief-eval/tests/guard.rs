@@ -161,13 +161,18 @@ fn reduced_eval_stays_within_the_stated_bounds_and_a_wrong_render_does_not() {
     }
 }
 
-/// Every hard case (thin, concave, flat, far from the origin, tiny; grazing, eye inside the
-/// box, very distant eye) renders without a panic and gives finite figures for every method.
+/// Every hard case (thin, concave, flat, far from the origin, tiny, huge; grazing, eye
+/// inside the box, very distant eye) renders without a panic and gives finite figures for
+/// every method. The precision cases hold their accuracy: the spheres of radius 10⁻⁴ and
+/// 10⁶ score the same one-pass IoU in every view, and every view from outside the solid
+/// (all but the eye inside the box) keeps one-pass IoU ≥ 0.97 at 10⁵ and 10⁷ units out and
+/// at both sizes.
 #[test]
 fn hard_cases_give_finite_figures_and_no_panic() {
     let gpu = Gpu::headless().unwrap_or_else(|e| panic!("the eval guard needs a graphics adapter and does not skip without one: {e}"));
     let mut cfg = Config::new(vec![64], relief_eval::hard::views(), 96, 96);
     cfg.methods = Method::all();
+    let mut one_pass: std::collections::BTreeMap<String, Vec<(String, f64)>> = Default::default();
     for model in relief_eval::hard::models() {
         let r = run_model(&gpu, &model, &cfg, &mut |_| {}, None).unwrap_or_else(|e| panic!("{}: {e:#}", model.name));
         for v in &r.views {
@@ -182,6 +187,20 @@ fn hard_cases_give_finite_figures_and_no_panic() {
             "hard {}: control view PSNR {:.2} dB, IoU {:.3}",
             model.name, control.metrics.psnr_db, control.metrics.iou
         );
+        let views = r.views.iter().filter(|v| v.method == "one-pass");
+        one_pass.insert(model.name.clone(), views.map(|v| (v.view.clone(), v.metrics.iou)).collect());
+    }
+    let (tiny, huge) = (&one_pass["hard-tiny-1e-4"], &one_pass["hard-huge-1e6"]);
+    for ((view, a), (_, b)) in tiny.iter().zip(huge) {
+        assert!((a - b).abs() < 1e-3, "{view}: IoU {a:.4} at radius 1e-4 but {b:.4} at 1e6");
+    }
+    for name in ["hard-far-1e5", "hard-far-1e7", "hard-tiny-1e-4", "hard-huge-1e6"] {
+        for (view, iou) in &one_pass[name] {
+            eprintln!("precision {name} {view}: one-pass IoU {iou:.4}");
+            if !view.starts_with("eye inside") {
+                assert!(*iou >= 0.97, "{name} {view}: one-pass IoU {iou:.4}");
+            }
+        }
     }
 }
 
