@@ -86,6 +86,10 @@ pub struct EvalArgs {
     /// Print the rows as JSON on stdout.
     #[arg(long)]
     json: bool,
+    /// Refuse an eval whose plan for any model (targets, mesh, every resolution's relief and
+    /// warped textures, the largest bake) is estimated above this many MiB.
+    #[arg(long, default_value_t = relief_core::DEFAULT_MEMORY_CAP >> 20)]
+    max_memory_mib: u64,
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -200,6 +204,16 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
             .unwrap()
             .progress_chars("=> "),
     );
+    // The plan of every model against the cap, before anything is baked or drawn.
+    let plans = inputs
+        .iter()
+        .map(|i| (i, &cfg))
+        .chain(dev_models.iter().map(|i| (i, &dev_cfg)))
+        .chain(hard_models.iter().map(|i| (i, &hard_cfg)));
+    for (input, c) in plans {
+        let what = format!("evaluating {} at {:?}² on {}x{}", input.name, c.resolutions, c.width, c.height);
+        crate::render_cmd::check_memory(&what, relief_eval::plan_bytes(input, c), args.max_memory_mib)?;
+    }
     let gpu = Gpu::headless()?;
     let mut rows: Vec<Row> = Vec::new();
     let mut records: Vec<ViewRecord> = Vec::new();

@@ -9,8 +9,8 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use relief_render::glam::{DMat4, DVec3, Vec3};
 use relief_render::{
-    metrics, output, parse_vec3, Bounds, Camera, FrameReport, FrameSpec, Gpu, Light, Lod, Material, RayMarch, Renderer, Schedule, Target,
-    Variant,
+    memory, metrics, output, parse_vec3, Bounds, Camera, FrameReport, FrameSpec, Gpu, Light, Lod, Material, RayMarch, Renderer, Schedule,
+    Target, Variant,
 };
 use serde_json::json;
 
@@ -108,6 +108,18 @@ pub struct RenderArgs {
     /// Print a machine-readable JSON report on stdout.
     #[arg(long)]
     json: bool,
+    /// Refuse renders estimated to need more memory than this many MiB (the target at
+    /// its samples, the relief textures and the meshes).
+    #[arg(long, default_value_t = relief_core::DEFAULT_MEMORY_CAP >> 20)]
+    max_memory_mib: u64,
+}
+
+/// `Err` with the one-line refusal when `needed` bytes exceed the `--max-memory-mib` cap.
+pub(crate) fn check_memory(what: &str, needed: u64, cap_mib: u64) -> Result<()> {
+    match relief_core::over_cap(what, needed, cap_mib.saturating_mul(1 << 20)) {
+        Some(message) => bail!("{message} (--max-memory-mib raises the cap)"),
+        None => Ok(()),
+    }
 }
 
 fn parse_vec(s: &str) -> Result<DVec3, String> {
@@ -206,6 +218,9 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
     };
     let (width, height) = named_view.map_or(args.size, |v| v.3);
     let fov = named_view.map_or(args.fov, |v| v.2);
+    let target_bytes = memory::target_bytes(width, height, args.gbuffer.is_some(), args.supersample);
+    let samples = format!("{width}x{height} at {0}×{0} samples per pixel", args.supersample);
+    check_memory(&format!("a target of {samples}"), target_bytes, args.max_memory_mib)?;
     let raymarch = match args.variant {
         RenderMethod::RayMarch => {
             let m = RayMarch {
@@ -266,6 +281,15 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
         }
     }
     let with_mesh = placed.iter().any(|p| p.mesh.is_some());
+    let objects: u64 = placed
+        .iter()
+        .map(|p| memory::relief_bytes(&p.relief) + p.mesh.as_ref().map_or(0, memory::mesh_bytes))
+        .sum();
+    check_memory(
+        &format!("rendering {source} at {samples}", source = source.display()),
+        target_bytes + objects,
+        args.max_memory_mib,
+    )?;
     let gpu = Gpu::headless()?;
     let target = Target::supersampled(&gpu, width, height, args.gbuffer.is_some(), args.supersample)?;
     let mut renderer = Renderer::new(&gpu);

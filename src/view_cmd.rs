@@ -25,6 +25,9 @@ pub struct ViewArgs {
     /// Vertical field of view in degrees.
     #[arg(long, default_value_t = 40.0)]
     fov: f64,
+    /// Refuse to open an asset (and mesh) estimated to need more memory than this many MiB.
+    #[arg(long, default_value_t = relief_core::DEFAULT_MEMORY_CAP >> 20)]
+    max_memory_mib: u64,
 }
 
 pub fn run(args: ViewArgs) -> Result<ExitCode> {
@@ -33,6 +36,11 @@ pub fn run(args: ViewArgs) -> Result<ExitCode> {
         Some(path) => Some(crate::mesh_arg::load(path, args.mesh_texture.as_deref(), &args.asset, &object)?),
         None => None,
     };
+    // The window's surface and targets (960×720, G-buffer) and what the objects hold.
+    let needed = relief_render::memory::target_bytes(960, 720, true, 1)
+        + relief_render::memory::relief_bytes(&object)
+        + mesh.as_ref().map_or(0, relief_render::memory::mesh_bytes);
+    crate::render_cmd::check_memory(&format!("viewing {}", args.asset.display()), needed, args.max_memory_mib)?;
     eprintln!("left drag: orbit · wheel: zoom · right or shift+left drag: light · V/1-5: variant · M: mesh/relief · B: both · Esc: quit");
     viewer::run(ViewerOptions {
         object,

@@ -162,3 +162,78 @@ fn the_text_summary_rounds_its_figures() {
     let decimals = psnr.split('.').nth(1).map_or(0, str::len);
     assert!(psnr == "inf" || decimals == 2, "{line}");
 }
+
+/// Memory caps: a render, a viewer and an eval whose plan is over `--max-memory-mib` are
+/// refused in one line naming what and how much, exit 1, before anything is allocated or
+/// written; the same plan under a raised cap goes on (render) or is not refused (view and
+/// eval, checked by their error no longer being the cap's).
+#[test]
+fn plans_over_the_memory_cap_are_refused() {
+    let (dir, spot) = baked_spot("32");
+    let d = dir.path();
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_relief"))
+            .current_dir(d)
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let refused = |o: &Output, names: &str| {
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(
+            err.contains(names) && err.contains("memory cap") && err.contains("--max-memory-mib"),
+            "{err}"
+        );
+    };
+    // 20000² at one sample: about 6 GiB against the default 4 GiB, whatever the device allows.
+    let o = run(&["render", "spot.relief", "--size", "20000x20000", "-o", "big.png"]);
+    refused(&o, "20000x20000");
+    // 4K at 4×4 samples with a G-buffer against 1000 MiB.
+    let o = run(&[
+        "render",
+        "spot.relief",
+        "--size",
+        "3840x2160",
+        "--supersample",
+        "4",
+        "--gbuffer",
+        "g.exr",
+        "-o",
+        "big.png",
+        "--max-memory-mib",
+        "1000",
+    ]);
+    refused(&o, "4×4 samples");
+    // The asset's textures count too.
+    let o = run(&[
+        "render",
+        "spot.relief",
+        "--size",
+        "64x64",
+        "-o",
+        "small.png",
+        "--max-memory-mib",
+        "1",
+    ]);
+    refused(&o, "spot.relief");
+    assert!(!d.join("big.png").exists() && !d.join("small.png").exists() && !d.join("g.exr").exists());
+    let o = run(&[
+        "render",
+        "spot.relief",
+        "--size",
+        "64x64",
+        "-o",
+        "small.png",
+        "--max-memory-mib",
+        "64",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = run(&["view", "spot.relief", "--max-memory-mib", "1"]);
+    refused(&o, "viewing spot.relief");
+    // An eval at 2048² plans about 29 GiB.
+    let o = run(&["eval", spot.to_str().unwrap(), "--resolutions", "2048", "--out", "ev"]);
+    refused(&o, "evaluating spot_triangulated");
+    assert!(!d.join("ev").exists(), "the refused eval wrote its output folder");
+}

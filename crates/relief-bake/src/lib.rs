@@ -22,14 +22,12 @@ mod scene;
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use relief_core::{BakeRecord, Face, ReliefBox, ReliefObject, SourceRecord};
+pub use relief_core::DEFAULT_MEMORY_CAP;
+use relief_core::{human_bytes, BakeRecord, Face, ReliefBox, ReliefObject, SourceRecord};
 use relief_mesh::Mesh;
 use serde::Serialize;
 
 pub use scene::{Scene, MAX_LAYERS};
-
-/// Default memory cap for one bake: textures, scratch and the BVH together.
-pub const DEFAULT_MEMORY_CAP: u64 = 4 << 30;
 
 /// What to bake.
 #[derive(Clone, Debug)]
@@ -120,15 +118,6 @@ pub struct BakeReport {
     pub rays_per_second: f64,
     pub threads: usize,
     pub faces: Vec<FaceReport>,
-}
-
-fn human_bytes(b: u64) -> String {
-    let b = b as f64;
-    if b >= (1u64 << 30) as f64 {
-        format!("{:.1} GiB", b / (1u64 << 30) as f64)
-    } else {
-        format!("{:.1} MiB", b / (1u64 << 20) as f64)
-    }
 }
 
 /// Validate options and estimate the bake's peak memory against the cap.

@@ -335,6 +335,26 @@ pub fn bake_model(
     Ok((Arc::new(object), report.total_seconds))
 }
 
+/// An upper bound of the memory [`run_model`] holds at its peak for `input` under `cfg`:
+/// the targets, the mesh drawn directly, every resolution's relief object and warped
+/// textures (all kept for the model's views), and the largest bake's own peak on top
+/// (relief-bake's estimate: 47 B per texel and layer, 400 B per triangle).
+pub fn plan_bytes(input: &ModelInput, cfg: &Config) -> u64 {
+    use relief_render::memory;
+    let mut total = memory::target_bytes(cfg.width, cfg.height, true, cfg.supersample);
+    if let Some(n) = cfg.reference_supersample.filter(|&n| n != cfg.supersample) {
+        total += memory::target_bytes(cfg.width, cfg.height, true, n);
+    }
+    total += memory::mesh_bytes(&input.mesh);
+    let layers = cfg.layers.0.max(1);
+    for &r in &cfg.resolutions {
+        total = total.saturating_add(memory::planned_relief_bytes(r, layers));
+    }
+    let top = cfg.resolutions.iter().copied().max().unwrap_or(0) as u64;
+    let bake = (6 * top * top * layers as u64 * 47).saturating_add(input.mesh.triangles.len() as u64 * 400);
+    total.saturating_add(bake)
+}
+
 /// The camera of a view: looking at the model's box centre, from `dir · factor · framing`.
 pub fn camera_for(view: &View, frame: Bounds, clip: Bounds, fov_y_deg: f64, aspect: f64) -> Camera {
     let d = framing_distance(frame.radius, fov_y_deg, aspect) * view.distance_factor as f64;

@@ -25,6 +25,6 @@ pub mod report;
 pub mod shots;
 pub mod views;
 
-pub use eval::{load_model, run_model, Config, Method, ModelInput, ModelResult, Progress, Row, ViewRecord};
+pub use eval::{load_model, plan_bytes, run_model, Config, Method, ModelInput, ModelResult, Progress, Row, ViewRecord};
 pub use metrics::{compare, Accum, Frame, Metrics};
 pub use views::{View, ViewClass, ViewSet};

@@ -23,6 +23,7 @@ mod device;
 mod error;
 mod lighting;
 mod lod;
+pub mod memory;
 mod mesh_gpu;
 pub mod metrics;
 pub mod output;
