@@ -67,7 +67,7 @@ mod warper;
 pub use coefficients::{Coefficients, Skip, EDGE_ON_MARGIN};
 pub use inner::INNER_MIN_ELEVATION;
 #[doc(hidden)]
-pub use line::set_scalar_only;
+pub use line::{set_scalar_only, take_vector_kernels_ran, VectorKernelsRan};
 pub use map::LUT_LEVELS;
 pub use skins::{CARVE_TOLERANCE, SKIN_NORMAL_LENGTH};
 pub use target::{GUARD, MAX_SCALE};

@@ -26,6 +26,8 @@
 //! weight is linear in `x`, or with `EXACT` the exact inverse of the segment's 1-D projective
 //! map `x(λ) = N(λ)/D(λ)`, `D = 1 + k3·s`: `λ = t·D_p / ((1 − t)·D_q + t·D_p)`.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use crate::buffers::{SharedPlane, SrcPlane};
 
 #[cfg(target_arch = "x86_64")]
@@ -181,20 +183,65 @@ pub(crate) fn load_attrs(color: [u8; 4], nd: [f32; 4], uv: [f32; 2]) -> Attrs {
 /// of the column pass [`BAND_ROWS`] rows of its [`BAND`] columns.
 const CAP: usize = 512;
 
-static SCALAR_ONLY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+static SCALAR_ONLY: AtomicBool = AtomicBool::new(false);
 
-/// Use only the scalar kernels (for tests and profiling: the vector kernels must give the
-/// same bits). Not meant for callers.
+/// Use only the scalar kernels: no SSE2 staging, no AVX2 staging or lane walks (for tests
+/// and profiling: the vector kernels must give the same bits). The SSE2 row scans that find
+/// a row's coverage and a cell's bounds are not kernels and stay on. Not meant for callers.
 #[doc(hidden)]
 pub fn set_scalar_only(on: bool) {
-    SCALAR_ONLY.store(on, std::sync::atomic::Ordering::Relaxed);
+    SCALAR_ONLY.store(on, Ordering::Relaxed);
+}
+
+/// Which vector kernels ran: see [`take_vector_kernels_ran`].
+#[doc(hidden)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct VectorKernelsRan {
+    /// Four-lane SSE2 staging of samples ([`Line::stage4`]).
+    pub sse2_staging: bool,
+    /// Eight-lane AVX2 staging of a band's columns.
+    pub avx2_staging: bool,
+    /// Eight-lane AVX2 walks (a band's columns, or eight rows in lockstep).
+    pub avx2_walk: bool,
+}
+
+static RAN_SSE2_STAGING: AtomicBool = AtomicBool::new(false);
+static RAN_AVX2_STAGING: AtomicBool = AtomicBool::new(false);
+static RAN_AVX2_WALK: AtomicBool = AtomicBool::new(false);
+
+/// Which vector kernels ran (in any thread) since the last call, and forget it: for tests
+/// that must show the vector path was taken. Not meant for callers.
+#[doc(hidden)]
+pub fn take_vector_kernels_ran() -> VectorKernelsRan {
+    VectorKernelsRan {
+        sse2_staging: RAN_SSE2_STAGING.swap(false, Ordering::Relaxed),
+        avx2_staging: RAN_AVX2_STAGING.swap(false, Ordering::Relaxed),
+        avx2_walk: RAN_AVX2_WALK.swap(false, Ordering::Relaxed),
+    }
+}
+
+/// Record that a vector kernel ran: a load, and a store only the first time (no write to
+/// the shared flag in the hot path once set).
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+#[inline(always)]
+fn mark(flag: &AtomicBool) {
+    if !flag.load(Ordering::Relaxed) {
+        flag.store(true, Ordering::Relaxed);
+    }
+}
+
+/// Whether the four-lane SSE2 staging may run (SSE2 is baseline on x86-64): not disabled.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn staging4_enabled() -> bool {
+    !SCALAR_ONLY.load(Ordering::Relaxed)
 }
 
 /// Whether the eight-lane walk may run: AVX2 present (detected once by std) and not disabled.
 fn lanes_enabled() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
-        std::arch::is_x86_feature_detected!("avx2") && !SCALAR_ONLY.load(std::sync::atomic::Ordering::Relaxed)
+        std::arch::is_x86_feature_detected!("avx2") && !SCALAR_ONLY.load(Ordering::Relaxed)
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
@@ -521,7 +568,10 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
         assert!(ks > 0 && (cnt == 0 || slot0 + (cnt - 1) * ks < CAP), "stage slots out of bounds");
         let mut j0 = 0;
         #[cfg(target_arch = "x86_64")]
-        if let (Some(map), 1) = (self.pos.direct(), self.spec.src_stride) {
+        if let (Some(map), 1, true) = (self.pos.direct(), self.spec.src_stride, staging4_enabled()) {
+            if cnt >= 4 {
+                mark(&RAN_SSE2_STAGING);
+            }
             while j0 + 4 <= cnt {
                 let i = i0 + j0;
                 let line = [self.spec.line; 4];
@@ -554,6 +604,19 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
         let (cnt, cols) = (cnt.min(BAND_ROWS).min((first.row0 + first.n_in).saturating_sub(lo)), cols.min(BAND));
         assert!(lo >= first.row0, "band rows before the staged source");
         let wide = lanes_enabled();
+        #[cfg(target_arch = "x86_64")]
+        let staging4 = staging4_enabled();
+        #[cfg(target_arch = "x86_64")]
+        if self.pos.direct().is_some() && cnt > 0 {
+            if wide && cols >= 8 {
+                mark(&RAN_AVX2_STAGING);
+            }
+            // The columns the eight-lane staging leaves.
+            let rest = if wide { cols % 8 } else { cols };
+            if staging4 && rest >= 4 {
+                mark(&RAN_SSE2_STAGING);
+            }
+        }
         for r in 0..cnt {
             let i = lo + r;
             let base = first.src_base + (i - first.row0) * first.src_stride;
@@ -568,7 +631,7 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
                         k0 += 8;
                     }
                 }
-                while k0 + 4 <= cols {
+                while staging4 && k0 + 4 <= cols {
                     let l = first.line + k0;
                     // SAFETY: slots r·BAND + k0 + 4 ≤ CAP; texels base + k0.. are texel i of
                     // columns k0..k0 + 4 of the band (as below).
@@ -870,6 +933,9 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
             // SAFETY: with TRACK and AUX_OUT false this is the same type.
             let me = unsafe { &*(self as *const Self as *const Band<'a, P, EXACT, false, AUX_IN, false>) };
             let groups = self.cols / 8;
+            if groups > 0 {
+                mark(&RAN_AVX2_WALK);
+            }
             for g in 0..groups {
                 // SAFETY: AVX2 was detected (`self.lanes`).
                 unsafe { me.walk_columns8::<FORWARD>(st, 8 * g, i0, cnt.min(BAND_ROWS), tails) };
@@ -1074,6 +1140,7 @@ pub(crate) unsafe fn warp_lines8<P: PosFn, const EXACT: bool, const TRACK: bool,
         let lanes: [&Line<P, EXACT, false, AUX_IN, AUX_OUT>; 8] = std::array::from_fn(|l| unsafe {
             &*(&lines[l] as *const Line<P, EXACT, TRACK, AUX_IN, AUX_OUT> as *const Line<P, EXACT, false, AUX_IN, AUX_OUT>)
         });
+        mark(&RAN_AVX2_WALK);
         for line in &lines {
             line.clear();
         }

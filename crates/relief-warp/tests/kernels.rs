@@ -1,13 +1,16 @@
-//! The vector kernels (SSE2 staging, AVX2 lane walks) give the scalar kernels' output bit
-//! for bit, on the test shapes and on garbage (NaN, ±∞ and out-of-range depths, non-finite
-//! normals, empty patches), tracked and untracked, at sizes with partial lane groups. In its
-//! own test binary: it switches the kernels process-wide.
+//! The vector kernels (SSE2 staging, AVX2 staging and lane walks) give the scalar kernels'
+//! output bit for bit, on the test shapes and on garbage (NaN, ±∞ and out-of-range depths,
+//! non-finite normals, empty patches), tracked and untracked, at sizes with partial lane
+//! groups. The kernels record that they ran ([`take_vector_kernels_ran`]): the scalar runs
+//! must take none of them, and on x86-64 the vector runs must take the SSE2 staging, and
+//! where the CPU has AVX2 the AVX2 staging and walks, so that the comparison is between two
+//! different code paths. In its own test binary: it switches the kernels process-wide.
 
 mod common;
 use common::*;
 use relief_core::glam::DVec3;
 use relief_core::{Face, FaceFrame, ReliefTexture};
-use relief_warp::{set_scalar_only, Variant, WarpOptions, WarpedFace, Warper};
+use relief_warp::{set_scalar_only, take_vector_kernels_ran, Variant, VectorKernelsRan, WarpOptions, WarpedFace, Warper};
 
 fn garbage(frame: &FaceFrame, seed: u64) -> ReliefTexture {
     let mut t = shape(frame, Shape::Bumps);
@@ -62,6 +65,7 @@ fn vector_kernels_match_scalar() {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
     pool.install(|| {
         for track in [false, true] {
+            let mut ran = VectorKernelsRan::default();
             let mut w = Warper::with_options(WarpOptions {
                 track_source: track,
                 ..WarpOptions::default()
@@ -73,9 +77,19 @@ fn vector_kernels_match_scalar() {
                 for e in eyes {
                     for v in [Variant::TwoPass, Variant::Asymmetric, Variant::Compensated] {
                         set_scalar_only(true);
+                        take_vector_kernels_ran();
                         let scalar = w.warp(frame, tex, e, v).map(bits);
+                        assert_eq!(
+                            take_vector_kernels_ran(),
+                            VectorKernelsRan::default(),
+                            "{v}: a vector kernel ran with the scalar kernels chosen"
+                        );
                         set_scalar_only(false);
                         let vector = w.warp(frame, tex, e, v).map(bits);
+                        let now = take_vector_kernels_ran();
+                        ran.sse2_staging |= now.sse2_staging;
+                        ran.avx2_staging |= now.avx2_staging;
+                        ran.avx2_walk |= now.avx2_walk;
                         assert!(
                             scalar == vector,
                             "{v} {:?} track {track}: vector and scalar kernels differ",
@@ -83,6 +97,16 @@ fn vector_kernels_match_scalar() {
                         );
                     }
                 }
+            }
+            println!("track {track}: vector kernels that ran: {ran:?}");
+            if cfg!(target_arch = "x86_64") {
+                assert!(ran.sse2_staging, "track {track}: the SSE2 staging never ran");
+            }
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                assert!(ran.avx2_staging, "track {track}: AVX2 present but its staging never ran");
+                // The lane walks paint the target only: not with source tracking.
+                assert!(ran.avx2_walk || track, "track {track}: AVX2 present but the lane walks never ran");
             }
         }
     });
