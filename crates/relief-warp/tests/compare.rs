@@ -1,5 +1,7 @@
 //! Every variant against the exact 3-D reference, per shape and view class, with a stated
-//! bound per variant and view class (measured values are in docs/prewarp.md).
+//! bound per variant and view class (measured values are in docs/prewarp.md); and the
+//! reference itself against the projection computed directly in the test
+//! ([`common::reference_geometry`]), which it is never compared with as one of the variants.
 
 mod common;
 
@@ -30,7 +32,7 @@ fn references() -> [Warper; 2] {
 fn bound(v: Variant, view: View) -> (f64, f64, f64, f64, f64) {
     use View::*;
     match (v, view) {
-        (Variant::Reference, _) => (1.0, 0.0, 0.0, 0.0, 0.0),
+        (Variant::Reference, _) => unreachable!("the reference is checked by direct projection"),
         (Variant::OnePass, Near | Oblique) => (0.999, 0.003, 0.001, 0.5, 0.05),
         (Variant::OnePass, Grazing) => (0.97, 0.003, 0.03, 0.5, 0.05),
         (_, Near) => (0.96, 0.012, 0.003, 1.3, 0.3),
@@ -43,6 +45,11 @@ fn bound(v: Variant, view: View) -> (f64, f64, f64, f64, f64) {
         (Variant::Asymmetric, Grazing) => (0.68, 0.22, 0.2, 14.5, 1.3),
     }
 }
+
+/// Most source texels per thousand the reference may lose ([`Geometry::lost`]): measured
+/// at most 3 of 16384 (0.2 per thousand, on the smooth bumps, where a texel's projection and
+/// its neighbours' centres see depths a little beyond the 1e-3 tolerance).
+const REFERENCE_LOST_MAX: usize = 1;
 
 #[allow(clippy::too_many_arguments)] // the cases read as rows: name, face, texture, eye, variant and bounds
 fn check(
@@ -60,7 +67,18 @@ fn check(
         joined.warp(frame, tex, e, Variant::Reference).unwrap(),
         depth_only.warp(frame, tex, e, Variant::Reference).unwrap(),
     ];
-    for v in Variant::ALL {
+    for (rules, r) in ["one-pass", "two-pass"].iter().zip(&refs) {
+        let g = reference_geometry(frame, tex, e, r);
+        println!(
+            "{name:>10} {view:>8?}    reference ({rules} rules): {} of {} texels shown off their ray, {} of {} source texels lost",
+            g.misplaced, g.shown, g.lost, g.texels
+        );
+        assert!(g.shown > 0 && g.texels > 0, "{name} {view:?}: the reference shows nothing");
+        if g.misplaced > 0 || g.lost * 1000 > REFERENCE_LOST_MAX * g.texels {
+            fails.push(format!("{name} {view:?} reference, {rules} rules: {g:?}"));
+        }
+    }
+    for v in Variant::ALL.into_iter().filter(|&v| v != Variant::Reference) {
         let r = refs[two_pass_rules(v) as usize];
         let w = vw.warp(frame, tex, e, v).unwrap();
         let d = diff(r, w, frame.depth_extent() / frame.a.length());

@@ -1,10 +1,13 @@
 //! Property tests over random eyes, boxes and textures, hard cases included: no NaN, no
 //! infinity, no panic, no out-of-bounds write, and no crack beyond a stated bound where the
-//! exact reference has coverage.
+//! exact reference has coverage. The reference itself is not compared with itself: where
+//! the eye is well above the face, every texel it shows must hold a surface point on that
+//! texel's ray, by the projection computed in the test ([`common::reference_geometry`]).
+
 
 mod common;
 
-use common::{rules_of, scene_face, test_box, two_pass_rules};
+use common::{reference_geometry, rules_of, scene_face, test_box, two_pass_rules};
 use proptest::prelude::*;
 use relief_core::glam::DVec3;
 use relief_core::{Face, FaceFrame, ReliefBox, ReliefTexture};
@@ -18,7 +21,7 @@ use relief_warp::{Variant, WarpOptions, Warper};
 /// and the variants' different splat rules dominate: no bound is claimed there either).
 fn crack_bound(v: Variant, sin_elevation: f64, continuous: bool) -> f64 {
     match v {
-        Variant::Reference => 0.0,
+        Variant::Reference => unreachable!("the reference is not compared with itself"),
         Variant::OnePass if continuous => 0.1,
         Variant::OnePass => 1.0,
         _ if sin_elevation > 0.1 && continuous => 0.4,
@@ -151,13 +154,27 @@ proptest! {
         let sin_el = (eye - centre).dot(frame.normal) / (eye - centre).length().max(1e-300);
         let opts = WarpOptions { track_source: true, ..WarpOptions::default() };
         // One reference per set of rules (common::rules_of): one-pass's, the two-pass variants'.
-        let refs = [Variant::OnePass, Variant::TwoPass].map(|rules| {
+        // An eye above the face (not grazing, not at the plane): the reference's texels must
+        // show points on their rays. Garbage textures are left out: their depths are cleaned
+        // by rules this direct projection does not repeat.
+        let direct = matches!(kind, EyeKind::Above | EyeKind::Far | EyeKind::OnEdge | EyeKind::OnCorner)
+            && sin_el > 0.1
+            && !matches!(fill, Fill::Garbage);
+        let mut refs = [None, None];
+        for (k, rules) in [Variant::OnePass, Variant::TwoPass].into_iter().enumerate() {
             let mut reference = Warper::with_options(rules_of(rules, opts));
-            reference.warp(&frame, &tex, eye, Variant::Reference).ok().map(|r| r.color().iter().map(|c| c[3] > 0).collect::<Vec<_>>())
-        });
+            if let Ok(r) = reference.warp(&frame, &tex, eye, Variant::Reference) {
+                if direct && r.plane_depth == 0.0 && !r.is_empty() {
+                    let g = reference_geometry(&frame, &tex, eye, r);
+                    prop_assert_eq!(g.misplaced, 0, "reference ({:?} rules): texels off their rays {:?}", rules, g);
+                }
+                refs[k] = Some(r.color().iter().map(|c| c[3] > 0).collect::<Vec<_>>());
+            }
+        }
         let mut w = Warper::with_options(opts);
         for v in Variant::ALL {
-            let r = &refs[two_pass_rules(v) as usize];
+            // The reference's own output is only checked for sanity below, not compared.
+            let r = if v == Variant::Reference { &None } else { &refs[two_pass_rules(v) as usize] };
             match w.warp(&frame, &tex, eye, v) {
                 Err(_) => prop_assert!(r.is_none(), "{v} skipped where the reference did not"),
                 Ok(out) => {

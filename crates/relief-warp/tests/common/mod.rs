@@ -280,3 +280,91 @@ pub fn rules_of(v: Variant, base: WarpOptions) -> WarpOptions {
         base
     }
 }
+
+/// Where the ray from `eye` through the relief point `(u, v, s)` of `frame` meets the face
+/// plane, in `out`'s target texel coordinates (texel `(x, y)` has its centre at `(x, y)`):
+/// the projection computed directly here (a ray–plane intersection in object space), not
+/// with the crate's pre-warp coefficients.
+pub fn project_to_target(frame: &FaceFrame, out: &WarpedFace, eye: DVec3, u: f64, v: f64, s: f64) -> (f64, f64) {
+    let x = frame.origin + u * frame.a + v * frame.b + s * frame.f;
+    let t = (frame.origin - eye).dot(frame.normal) / (x - eye).dot(frame.normal);
+    let p = eye + t * (x - eye) - frame.origin;
+    let (pu, pv) = (p.dot(frame.a) / frame.a.length_squared(), p.dot(frame.b) / frame.b.length_squared());
+    let (su, sv) = (out.width / out.target_width as f64, out.height / out.target_height as f64);
+    ((pu - out.origin_u) / su - 0.5, (pv - out.origin_v) / sv - 0.5)
+}
+
+/// The reference's output against the projection computed in the test
+/// ([`project_to_target`]), both ways.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Geometry {
+    /// Target texels at full coverage (α ≥ 128) checked.
+    pub shown: usize,
+    /// Of those, texels whose surface point (tracked source `(u, v)` and depth `s`) does not
+    /// project into the texel: the point drawn is not on the texel's ray.
+    pub misplaced: usize,
+    /// Covered source texels whose projection lands inside the target.
+    pub texels: usize,
+    /// Of those, texels with no target texel within one of their projection that is covered
+    /// and shows a depth no greater than theirs: lost (a hole) or hidden behind something
+    /// farther (a wrong depth test).
+    pub lost: usize,
+}
+
+/// Check a reference warp (`out`, tracked) of `tex` from `eye` by direct projection: every
+/// texel it shows must hold a surface point on that texel's ray, and every covered source
+/// texel must be visible where it projects, or hidden behind something nearer the eye.
+pub fn reference_geometry(frame: &FaceFrame, tex: &ReliefTexture, eye: DVec3, out: &WarpedFace) -> Geometry {
+    assert_eq!(out.plane_depth, 0.0, "the check is for the face plane");
+    let uv = out.source_uv().expect("a tracked warp");
+    let (tw, th) = (out.target_width as i64, out.target_height as i64);
+    let mut g = Geometry::default();
+    for y in 0..th {
+        for x in 0..tw {
+            let k = (y * tw + x) as usize;
+            if out.color()[k][3] < 128 {
+                continue;
+            }
+            g.shown += 1;
+            let (px, py) = project_to_target(frame, out, eye, uv[k][0] as f64, uv[k][1] as f64, out.normal_depth()[k][3] as f64);
+            // A point inside the cell the texel's ray crosses projects onto the texel's
+            // centre (up to f32 rounding of (u, v, s)); a splatted lone corner anywhere in
+            // the texel.
+            if !((px - x as f64).abs() <= 0.5 + 1e-3 && (py - y as f64).abs() <= 0.5 + 1e-3) {
+                g.misplaced += 1;
+            }
+        }
+    }
+    for j in 0..frame.height {
+        for i in 0..frame.width {
+            let idx = tex.index(i, j);
+            let s = tex.normal_depth[idx][3];
+            if tex.color[idx][3] == 0 || !s.is_finite() {
+                continue;
+            }
+            let s = s.clamp(0.0, 1.0) as f64;
+            let (px, py) = project_to_target(frame, out, eye, i as f64 + 0.5, j as f64 + 0.5, s);
+            let (cx, cy) = ((px + 0.5).floor() as i64, (py + 0.5).floor() as i64);
+            if cx < 0 || cy < 0 || cx >= tw || cy >= th {
+                continue;
+            }
+            g.texels += 1;
+            // The texel's own target texel shows the surface a little beside the texel
+            // (up to half a texel): on a steep slope or at a wall's top edge that may be
+            // the deeper surface, so any neighbour showing it or something nearer will do.
+            let seen = (cy - 1..=cy + 1).any(|yy| {
+                (cx - 1..=cx + 1).any(|xx| {
+                    let inside = xx >= 0 && yy >= 0 && xx < tw && yy < th;
+                    inside && {
+                        let k = (yy * tw + xx) as usize;
+                        out.color()[k][3] > 0 && out.normal_depth()[k][3] as f64 <= s + 1e-3
+                    }
+                })
+            });
+            if !seen {
+                g.lost += 1;
+            }
+        }
+    }
+    g
+}
