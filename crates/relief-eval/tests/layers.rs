@@ -16,6 +16,7 @@
 
 use glam::Vec3;
 use proptest::prelude::*;
+use proptest::test_runner::FileFailurePersistence;
 use relief_eval::eval::{Config, Method, ModelInput, VariantKey};
 use relief_eval::{run_model, View, ViewClass};
 use relief_render::Gpu;
@@ -29,7 +30,7 @@ fn holes(gpu: &Gpu, model: &ModelInput, view: &View, layers: u32) -> f64 {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 12, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 12, failure_persistence: Some(Box::new(FileFailurePersistence::WithSource("proptest-regressions"))), ..ProptestConfig::default() })]
 
     #[test]
     #[ignore = "fails today: layer 1 stops skins its own warp does not make good (see the module doc)"]

@@ -1,6 +1,7 @@
 //! The pre-warp equations against full 3-D ray–plane projection, and the skip rules.
 
 use proptest::prelude::*;
+use proptest::test_runner::FileFailurePersistence;
 use relief_core::glam::{DVec3, DVec4};
 use relief_core::{Face, ReliefBox};
 use relief_warp::{Coefficients, Skip, Variant};
@@ -11,7 +12,7 @@ fn frame_of(lo: [f64; 3], size: [f64; 3], res: u32, face: usize) -> relief_core:
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 300, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 300, failure_persistence: Some(Box::new(FileFailurePersistence::WithSource("proptest-regressions"))), ..ProptestConfig::default() })]
 
     /// u' = (u + k1 s)/(1 + k3 s), v' likewise, is where the ray from the eye through
     /// X = Cs + u a + v b + s f meets the face plane; X = Ct + (1 + k3 s)(P − Ct).

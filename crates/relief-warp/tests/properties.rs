@@ -3,12 +3,15 @@
 //! exact reference has coverage. The reference itself is not compared with itself: where
 //! the eye is well above the face, every texel it shows must hold a surface point on that
 //! texel's ray, by the projection computed in the test ([`common::reference_geometry`]).
-
+//!
+//! Failing cases are persisted beside this file (`properties.proptest-regressions`, checked
+//! in) and replayed before the random cases.
 
 mod common;
 
 use common::{reference_geometry, rules_of, scene_face, test_box, two_pass_rules};
 use proptest::prelude::*;
+use proptest::test_runner::FileFailurePersistence;
 use relief_core::glam::DVec3;
 use relief_core::{Face, FaceFrame, ReliefBox, ReliefTexture};
 use relief_warp::{Variant, WarpOptions, Warper};
@@ -127,7 +130,7 @@ fn fill() -> impl Strategy<Value = Fill> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 250, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 250, failure_persistence: Some(Box::new(FileFailurePersistence::WithSource("proptest-regressions"))), ..ProptestConfig::default() })]
 
     #[test]
     fn warps_are_finite_and_crack_free(
@@ -255,7 +258,7 @@ fn one_by_one_and_empty_textures() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 150, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 150, failure_persistence: Some(Box::new(FileFailurePersistence::WithSource("proptest-regressions"))), ..ProptestConfig::default() })]
 
     /// Whole objects through `warp_layers`: one-pass draws skins carved by the other faces,
     /// and faces the eye is behind go through inner planes; some faces have second layers
