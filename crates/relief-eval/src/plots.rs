@@ -4,6 +4,7 @@ use std::path::Path;
 
 use anyhow::{anyhow, Result};
 use image::{Rgba, RgbaImage};
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use crate::crossover::{Crossover, FamilyPoint};
@@ -70,6 +71,47 @@ fn range(vals: impl Iterator<Item = f64>, pad_zero: bool) -> (f64, f64) {
     (lo - if pad_zero && lo == 0.0 { 0.0 } else { pad }, hi + pad)
 }
 
+/// Size of the speed-error and line plots, pixels.
+const PLOT_SIZE: (u32, u32) = (900, 600);
+
+/// Where a plot put its data: the pixel rectangle of the data area (`x` from left to right,
+/// `y` from top to bottom, end exclusive) and the data ranges it spans (`y` bottom to top).
+#[derive(Clone, Debug, PartialEq)]
+struct DataArea {
+    x_px: std::ops::Range<i32>,
+    y_px: std::ops::Range<i32>,
+    x: (f64, f64),
+    y: (f64, f64),
+}
+
+impl DataArea {
+    fn of<DB: DrawingBackend>(
+        chart: &ChartContext<'_, DB, plotters::coord::cartesian::Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+        x: (f64, f64),
+        y: (f64, f64),
+    ) -> DataArea {
+        let (x_px, y_px) = chart.plotting_area().get_pixel_range();
+        DataArea { x_px, y_px, x, y }
+    }
+}
+
+/// A plot with nothing to show says so: the title and "no data" in the middle, no axes.
+fn no_data(buf: &mut [u8], title: &str) -> Result<()> {
+    let (w, h) = PLOT_SIZE;
+    let root = BitMapBackend::with_buffer(buf, (w, h)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    let root = root.titled(title, ("sans-serif", 22)).map_err(|e| anyhow!("{e}"))?;
+    let (aw, ah) = root.dim_in_pixel();
+    let style = TextStyle::from(("sans-serif", 28).into_font()).pos(plotters::style::text_anchor::Pos::new(
+        plotters::style::text_anchor::HPos::Center,
+        plotters::style::text_anchor::VPos::Center,
+    ));
+    root.draw(&Text::new("no data", (aw as i32 / 2, ah as i32 / 2), style))
+        .map_err(|e| anyhow!("{e}"))?;
+    root.present().map_err(|e| anyhow!("{e}"))?;
+    Ok(())
+}
+
 /// A point of the speed-error plot.
 #[derive(Clone, Debug)]
 pub struct SpeedPoint {
@@ -93,11 +135,23 @@ pub fn pareto_front(points: &[SpeedPoint]) -> Vec<usize> {
     idx
 }
 
-/// Error against time per frame, one colour per method, the Pareto front as a line.
+/// Error against time per frame, one colour per method, the Pareto front as a line. With no
+/// point with finite coordinates, a "no data" image.
 pub fn speed_error(points: &[SpeedPoint], title: &str, path: &Path) -> Result<()> {
+    let (buf, _) = speed_error_image(points, title)?;
+    save_rgb(buf, PLOT_SIZE.0, PLOT_SIZE.1, path)
+}
+
+/// [`speed_error`]'s RGB pixels, and where its data went (`None`: no data).
+fn speed_error_image(points: &[SpeedPoint], title: &str) -> Result<(Vec<u8>, Option<DataArea>)> {
     register_font();
-    let (w, h) = (900u32, 600u32);
+    let (w, h) = PLOT_SIZE;
     let mut buf = vec![255u8; (w * h * 3) as usize];
+    if !points.iter().any(|p| p.frame_ms.is_finite() && p.error.is_finite()) {
+        no_data(&mut buf, title)?;
+        return Ok((buf, None));
+    }
+    let area;
     {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
@@ -110,6 +164,7 @@ pub fn speed_error(points: &[SpeedPoint], title: &str, path: &Path) -> Result<()
             .y_label_area_size(60)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(|e| anyhow!("{e}"))?;
+        area = DataArea::of(&chart, (x0, x1), (y0, y1));
         chart
             .configure_mesh()
             .x_desc("time per frame (ms, median)")
@@ -163,14 +218,26 @@ pub fn speed_error(points: &[SpeedPoint], title: &str, path: &Path) -> Result<()
         draw_legend(&mut chart, SeriesLabelPosition::LowerRight)?;
         root.present().map_err(|e| anyhow!("{e}"))?;
     }
-    save_rgb(buf, w, h, path)
+    Ok((buf, Some(area)))
 }
 
-/// One line per series (name, points), x and y labelled.
+/// One line per series (name, points), x and y labelled. With no point with finite
+/// coordinates, a "no data" image.
 pub fn lines(series: &[(String, Vec<(f64, f64)>)], title: &str, x_desc: &str, y_desc: &str, path: &Path) -> Result<()> {
+    let (buf, _) = lines_image(series, title, x_desc, y_desc)?;
+    save_rgb(buf, PLOT_SIZE.0, PLOT_SIZE.1, path)
+}
+
+/// [`lines`]' RGB pixels, and where its data went (`None`: no data).
+fn lines_image(series: &[(String, Vec<(f64, f64)>)], title: &str, x_desc: &str, y_desc: &str) -> Result<(Vec<u8>, Option<DataArea>)> {
     register_font();
-    let (w, h) = (900u32, 600u32);
+    let (w, h) = PLOT_SIZE;
     let mut buf = vec![255u8; (w * h * 3) as usize];
+    if !series.iter().flat_map(|s| &s.1).any(|p| p.0.is_finite() && p.1.is_finite()) {
+        no_data(&mut buf, title)?;
+        return Ok((buf, None));
+    }
+    let area;
     {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
@@ -183,6 +250,7 @@ pub fn lines(series: &[(String, Vec<(f64, f64)>)], title: &str, x_desc: &str, y_
             .y_label_area_size(60)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(|e| anyhow!("{e}"))?;
+        area = DataArea::of(&chart, (x0, x1), (y0, y1));
         chart
             .configure_mesh()
             .x_desc(x_desc)
@@ -204,7 +272,7 @@ pub fn lines(series: &[(String, Vec<(f64, f64)>)], title: &str, x_desc: &str, y_
         draw_legend(&mut chart, SeriesLabelPosition::MiddleRight)?;
         root.present().map_err(|e| anyhow!("{e}"))?;
     }
-    save_rgb(buf, w, h, path)
+    Ok((buf, Some(area)))
 }
 
 /// The crossover plot: frame time against triangle count (both logarithmic) for the mesh
@@ -384,6 +452,117 @@ mod tests {
         };
         let pts = vec![p(1.0, 5.0), p(2.0, 3.0), p(3.0, 4.0), p(4.0, 0.0), p(2.5, 3.0)];
         assert_eq!(pareto_front(&pts), vec![0, 1, 3]);
+    }
+
+    /// The pixel (column, row) where data point `(x, y)` belongs, by the linear axis mapping
+    /// of the data area, computed here from its corners.
+    fn pixel_of(a: &DataArea, (x, y): (f64, f64)) -> (i32, i32) {
+        let (xw, yh) = ((a.x_px.end - 1 - a.x_px.start) as f64, (a.y_px.end - 1 - a.y_px.start) as f64);
+        let px = a.x_px.start as f64 + (x - a.x.0) / (a.x.1 - a.x.0) * xw;
+        let py = a.y_px.end as f64 - 1.0 - (y - a.y.0) / (a.y.1 - a.y.0) * yh;
+        (px.round() as i32, py.round() as i32)
+    }
+
+    fn rgb_at(buf: &[u8], (x, y): (i32, i32)) -> [u8; 3] {
+        let k = 3 * (y as usize * PLOT_SIZE.0 as usize + x as usize);
+        [buf[k], buf[k + 1], buf[k + 2]]
+    }
+
+    fn rgb(c: RGBColor) -> [u8; 3] {
+        [c.0, c.1, c.2]
+    }
+
+    /// Pixels within two of `at` (of 25) exactly in `c`: a marker (radius 4 or 5) there
+    /// fills most of them, though a front line or a label may cross it.
+    fn marker_pixels(buf: &[u8], at: (i32, i32), c: RGBColor) -> usize {
+        (-2..=2)
+            .flat_map(|dy| (-2..=2).map(move |dx| (at.0 + dx, at.1 + dy)))
+            .filter(|&q| rgb_at(buf, q) == rgb(c))
+            .count()
+    }
+
+    /// The markers are drawn, in their method's colour, where the axes put the data; away
+    /// from them the data area is white.
+    #[test]
+    fn markers_sit_where_the_axes_put_the_data() {
+        let p = |method: &str, label: &str, frame_ms: f64, error: f64| SpeedPoint {
+            method: method.into(),
+            label: label.into(),
+            frame_ms,
+            error,
+        };
+        // one-pass (15, 5) is dominated by the others (the Pareto front): no ring or front
+        // line near it, and no label. The lower right, where the legend goes, stays empty.
+        let pts = vec![
+            p("two-pass", "256", 5.0, 3.0),
+            p("mesh", "", 10.0, 2.0),
+            p("one-pass", "", 15.0, 5.0),
+        ];
+        let (buf, area) = speed_error_image(&pts, "test").unwrap();
+        let area = area.expect("a data area");
+        for q in &pts {
+            let at = pixel_of(&area, (q.frame_ms, q.error));
+            let n = marker_pixels(&buf, at, method_color(&q.method));
+            assert!(n >= 12, "{} at {at:?}: {n} of 25 pixels in its colour", q.method);
+        }
+        let (x, y) = pixel_of(&area, (15.0, 5.0));
+        for d in [(3, 0), (-3, 0), (0, 3), (0, -3)] {
+            let at = (x + d.0, y + d.1);
+            assert_eq!(rgb_at(&buf, at), rgb(method_color("one-pass")), "one-pass marker at {at:?}");
+        }
+        // Away from the points (only grid lines there), no marker colour.
+        let empty = pixel_of(&area, (12.5, 4.3));
+        for q in &pts {
+            assert_eq!(marker_pixels(&buf, empty, method_color(&q.method)), 0, "{} at {empty:?}", q.method);
+        }
+
+        // Lines: the middle point's marker shows below its horizontal segment, where the
+        // line (2 pixels wide) does not reach.
+        let series = vec![
+            ("one-pass".to_string(), vec![(0.0, 1.0), (10.0, 1.0), (20.0, 2.0)]),
+            ("two-pass".to_string(), vec![(0.0, 3.0), (10.0, 3.5), (20.0, 4.0)]),
+        ];
+        let (buf, area) = lines_image(&series, "t", "x", "y").unwrap();
+        let area = area.expect("a data area");
+        for (name, pts) in &series {
+            // The inner points: the ends sit on the axis or under the legend (middle right).
+            for &q in pts.iter().filter(|q| q.0 > 0.0 && q.0 < 20.0) {
+                let n = marker_pixels(&buf, pixel_of(&area, q), method_color(name));
+                assert!(n >= 12, "{name} {q:?}: {n} of 25 pixels in its colour");
+            }
+        }
+        let (x, y) = pixel_of(&area, (10.0, 1.0));
+        assert_eq!(rgb_at(&buf, (x, y + 3)), rgb(method_color("one-pass")), "marker below the line");
+        let between = pixel_of(&area, (10.0, 2.3));
+        for (name, _) in &series {
+            assert_eq!(marker_pixels(&buf, between, method_color(name)), 0, "{name} between the lines");
+        }
+    }
+
+    /// No data gives an explicit "no data" image (title and text, no data area), not an
+    /// empty chart.
+    #[test]
+    fn no_data_says_so() {
+        let dark = |buf: &[u8]| buf.chunks(3).filter(|p| p.iter().all(|&c| c < 100)).count();
+        for (buf, area) in [
+            speed_error_image(&[], "empty").unwrap(),
+            lines_image(&[], "empty", "x", "y").unwrap(),
+            lines_image(&[("one-pass".into(), vec![(f64::NAN, 1.0)])], "empty", "x", "y").unwrap(),
+        ] {
+            assert_eq!(area, None);
+            assert_eq!(buf.len(), 3 * (PLOT_SIZE.0 * PLOT_SIZE.1) as usize);
+            // Text (the title and "no data"), far less ink than axes with ticks and labels.
+            let ink = dark(&buf);
+            assert!(ink > 100, "{ink} dark pixels");
+            let (w, h) = (PLOT_SIZE.0 as i32, PLOT_SIZE.1 as i32);
+            let middle = (w / 2 - 60..w / 2 + 60)
+                .flat_map(|x| (h / 2 - 20..h / 2 + 20).map(move |y| (x, y)))
+                .filter(|&q| rgb_at(&buf, q).iter().all(|&c| c < 100))
+                .count();
+            assert!(middle > 50, "'no data' in the middle: {middle} dark pixels");
+        }
+        let with_data = lines_image(&[("one-pass".into(), vec![(0.0, 1.0), (1.0, 2.0)])], "t", "x", "y").unwrap();
+        assert!(dark(&with_data.0) > 2 * dark(&speed_error_image(&[], "empty").unwrap().0));
     }
 
     #[test]
