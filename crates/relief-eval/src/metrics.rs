@@ -68,6 +68,10 @@ pub struct Accum {
     pub cov_spill: f64,
     /// `cov_holes` split by cause ([`crate::holes`]); zero where not attributed (the mesh).
     pub hole_causes: Causes,
+    /// Pixels compared (every pixel of every view pooled).
+    pub pixels: u64,
+    /// Coverage of the reference (the mesh) summed over all pixels: `Σ a_M`.
+    pub cov_reference: f64,
 }
 
 impl Default for Accum {
@@ -96,6 +100,8 @@ impl Default for Accum {
             cov_holes: 0.0,
             cov_spill: 0.0,
             hole_causes: Causes::default(),
+            pixels: 0,
+            cov_reference: 0.0,
         }
     }
 }
@@ -122,6 +128,11 @@ pub struct Metrics {
     pub depth_mean_texels: f64,
     pub depth_max_texels: f64,
     pub nonfinite: u64,
+    /// Share of the pixels the reference (the mesh) covers: 0 when it drew nothing, and then
+    /// the other figures (IoU 1, PSNR ∞ for two empty images) say nothing. Not written to
+    /// the reports.
+    #[serde(skip)]
+    pub reference_coverage: f64,
 }
 
 /// Channel `c` (sRGB8 levels) of pixel `p` composited over black: the pixel itself where
@@ -214,6 +225,7 @@ pub fn compare(reference: &Frame, method: &Frame, texel_size: f64) -> Accum {
     );
     let mut a = Accum {
         views: 1,
+        pixels: px as u64,
         ..Accum::default()
     };
     let texel = if texel_size > 0.0 && texel_size.is_finite() {
@@ -226,6 +238,7 @@ pub fn compare(reference: &Frame, method: &Frame, texel_size: f64) -> Accum {
         if !(cm || cr) {
             continue;
         }
+        a.cov_reference += p[3] as f64 / 255.0;
         a.union += 1;
         let (am, ar) = (p[3] as f64 / 255.0, q[3] as f64 / 255.0);
         a.cov_max += am.max(ar);
@@ -299,6 +312,8 @@ impl Accum {
         self.cov_holes += o.cov_holes;
         self.cov_spill += o.cov_spill;
         self.hole_causes.add(&o.hole_causes);
+        self.pixels += o.pixels;
+        self.cov_reference += o.cov_reference;
     }
 
     fn percentile(&self, q: f64) -> f64 {
@@ -362,6 +377,11 @@ impl Accum {
             },
             depth_max_texels: self.depth_max,
             nonfinite: self.nonfinite,
+            reference_coverage: if self.pixels > 0 {
+                self.cov_reference / self.pixels as f64
+            } else {
+                0.0
+            },
         }
     }
 }
@@ -519,6 +539,23 @@ mod tests {
         let p = two.finish();
         assert!((p.psnr_db - m.psnr_db).abs() < 1e-9 && (p.iou - m.iou).abs() < 1e-12 && (p.ssim - m.ssim).abs() < 1e-12);
         assert_eq!(two.views, 2);
+    }
+
+    /// Two empty frames score as a perfect match on every figure but the reference's
+    /// coverage, which is what tells them from a real one.
+    #[test]
+    fn two_empty_frames_show_an_empty_reference() {
+        let blank = frame(16, 16, |_, _| None);
+        let m = compare(&blank, &blank, 1.0).finish();
+        assert_eq!((m.iou, m.psnr_db), (1.0, f64::INFINITY));
+        assert_eq!(m.reference_coverage, 0.0);
+        let d = disc(16.0);
+        let m = compare(&d, &frame(32, 32, |_, _| None), 1.0).finish();
+        // π·10² of 32² pixels, pooled exactly with a blank view of the same size.
+        assert!((m.reference_coverage - 317.0 / 1024.0).abs() < 0.01, "{}", m.reference_coverage);
+        let mut two = compare(&d, &d, 1.0);
+        two.merge(&compare(&frame(32, 32, |_, _| None), &d, 1.0));
+        assert!((two.finish().reference_coverage - m.reference_coverage / 2.0).abs() < 1e-12);
     }
 
     #[test]

@@ -64,8 +64,10 @@ const BOUNDS: [Bound; 5] = [
     },
 ];
 
-// `!(x >= bound)` rather than `x < bound`: a NaN figure must break the bound too.
-#[allow(clippy::neg_cmp_op_on_partial_ord)]
+/// Least share of the frame the mesh must cover in the guard's views: every view frames the
+/// model, and two empty renders would meet every bound (IoU 1, PSNR ∞).
+const MIN_MESH_COVERAGE: f64 = 0.02;
+
 fn violations(rows: &[Row]) -> Vec<String> {
     let mut out = Vec::new();
     for b in &BOUNDS {
@@ -73,22 +75,36 @@ fn violations(rows: &[Row]) -> Vec<String> {
             .iter()
             .find(|r| r.method == b.method)
             .unwrap_or_else(|| panic!("no row for {}", b.method));
-        let m: &Metrics = &r.metrics;
-        if !(m.psnr_db >= b.min_psnr_db) {
-            out.push(format!("{}: PSNR {:.2} dB < {:.2}", b.method, m.psnr_db, b.min_psnr_db));
-        }
-        if !(m.iou >= b.min_iou) {
-            out.push(format!("{}: IoU {:.4} < {:.4}", b.method, m.iou, b.min_iou));
-        }
-        if !(m.normal_mean_deg <= b.max_normal_mean_deg) {
-            out.push(format!(
-                "{}: mean normal error {:.2}° > {:.2}°",
-                b.method, m.normal_mean_deg, b.max_normal_mean_deg
-            ));
-        }
-        if !m.is_sane() {
-            out.push(format!("{}: non-finite figures {m:?}", b.method));
-        }
+        out.extend(bound_violations(b, &r.metrics));
+    }
+    out
+}
+
+// `!(x >= bound)` rather than `x < bound`: a NaN figure must break the bound too.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+fn bound_violations(b: &Bound, m: &Metrics) -> Vec<String> {
+    let mut out = Vec::new();
+    if !(m.reference_coverage >= MIN_MESH_COVERAGE) {
+        out.push(format!(
+            "{}: the mesh covers {:.2} % of the frames: nothing to compare",
+            b.method,
+            m.reference_coverage * 100.0
+        ));
+    }
+    if !(m.psnr_db >= b.min_psnr_db) {
+        out.push(format!("{}: PSNR {:.2} dB < {:.2}", b.method, m.psnr_db, b.min_psnr_db));
+    }
+    if !(m.iou >= b.min_iou) {
+        out.push(format!("{}: IoU {:.4} < {:.4}", b.method, m.iou, b.min_iou));
+    }
+    if !(m.normal_mean_deg <= b.max_normal_mean_deg) {
+        out.push(format!(
+            "{}: mean normal error {:.2}° > {:.2}°",
+            b.method, m.normal_mean_deg, b.max_normal_mean_deg
+        ));
+    }
+    if !m.is_sane() {
+        out.push(format!("{}: non-finite figures {m:?}", b.method));
     }
     out
 }
@@ -114,6 +130,22 @@ fn reduced_config() -> Config {
     cfg
 }
 
+/// Blank renders (mesh and method alike) break every method's bounds, though every other
+/// figure of theirs is perfect.
+#[test]
+fn blank_renders_break_the_bounds() {
+    let blank = relief_eval::Frame {
+        color: image::RgbaImage::new(160, 160),
+        gbuffer: vec![[0.0; 4]; 160 * 160],
+    };
+    let m = relief_eval::compare(&blank, &blank, 0.01).finish();
+    assert!(m.is_sane() && m.iou == 1.0 && m.psnr_db == f64::INFINITY);
+    for b in &BOUNDS {
+        let v = bound_violations(b, &m);
+        assert!(v.len() == 1 && v[0].contains("nothing to compare"), "{}: {v:?}", b.method);
+    }
+}
+
 #[test]
 fn reduced_eval_stays_within_the_stated_bounds_and_a_wrong_render_does_not() {
     let gpu = Gpu::headless().unwrap_or_else(|e| panic!("the eval guard needs a graphics adapter and does not skip without one: {e}"));
@@ -133,6 +165,7 @@ fn reduced_eval_stays_within_the_stated_bounds_and_a_wrong_render_does_not() {
             row.metrics.iou = rs.iter().map(|r| r.metrics.iou).fold(1.0, f64::min);
             row.metrics.normal_mean_deg = w(&|m| m.normal_mean_deg);
             row.metrics.nonfinite = rs.iter().map(|r| r.metrics.nonfinite).sum();
+            row.metrics.reference_coverage = w(&|m| m.reference_coverage);
             row.views = n;
             out.push(row);
         }

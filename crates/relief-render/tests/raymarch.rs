@@ -6,7 +6,6 @@ mod common;
 use common::*;
 use glam::{DVec3, Mat4, Vec3, Vec4};
 use relief_mesh::Mesh;
-use relief_render::metrics::compare;
 use relief_render::{Camera, FrameSpec, RayMarch, Renderer, Target};
 
 fn raymarch_spec(camera: Camera, linear_steps: u32) -> FrameSpec {

@@ -5,11 +5,34 @@ mod common;
 
 use common::*;
 use glam::{DVec3, Mat4, Vec3, Vec4};
-use relief_render::metrics::compare;
 use relief_render::{Camera, FrameSpec, Light, Material, RayMarch, Renderer, Target, Variant};
 
 fn srgb(c: f32) -> u8 {
     relief_mesh::linear_to_srgb(c)
+}
+
+/// Two blank renders are no match: the tests' comparison refuses a reference that covers
+/// nothing (the metrics alone would score them IoU 1 and PSNR ∞).
+#[test]
+#[should_panic(expected = "nothing to compare")]
+fn blank_renders_are_refused_as_a_comparison() {
+    let blank = image::RgbaImage::new(64, 64);
+    let m = relief_render::metrics::compare(&blank, &blank);
+    assert_eq!((m.coverage_iou, m.psnr_db, m.either), (1.0, f64::INFINITY, 0));
+    compare(&blank, &blank);
+}
+
+/// A reference that does cover is compared as before.
+#[test]
+fn a_covered_reference_is_compared() {
+    let mut a = image::RgbaImage::new(64, 64);
+    for (x, _, p) in a.enumerate_pixels_mut() {
+        if x < 32 {
+            *p = image::Rgba([200, 10, 10, 255]);
+        }
+    }
+    let c = compare(&image::RgbaImage::new(64, 64), &a);
+    assert_eq!((c.coverage_iou, c.both, c.either), (0.0, 0, 64 * 32));
 }
 
 #[test]

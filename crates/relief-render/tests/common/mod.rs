@@ -83,6 +83,23 @@ pub fn bake_mesh_layers(mesh: &Mesh, resolution: u32, layers: u32) -> Arc<Relief
     Arc::new(bake(mesh, source, &options, &|_| {}).expect("bake").0)
 }
 
+/// Least share of the target the reference image of a comparison must cover.
+pub const MIN_REFERENCE_COVERAGE: f64 = 0.02;
+
+/// `metrics::compare(a, reference)`, refused (a panic) when the reference covers less than
+/// [`MIN_REFERENCE_COVERAGE`] of the image: every comparison in these tests frames an
+/// object, and two empty images would score IoU 1 and PSNR ∞, so a bug that blanks both
+/// renders would pass every comparison.
+pub fn compare(a: &image::RgbaImage, reference: &image::RgbaImage) -> relief_render::metrics::Comparison {
+    let covered = relief_render::metrics::coverage(reference);
+    assert!(
+        covered >= MIN_REFERENCE_COVERAGE,
+        "the reference image covers {:.2} % of the target: nothing to compare",
+        covered * 100.0
+    );
+    relief_render::metrics::compare(a, reference)
+}
+
 /// Render relief only and mesh only with the same spec; returns (relief, mesh).
 pub fn relief_and_mesh(gpu: &Gpu, renderer: &mut Renderer, target: &Target, spec: &FrameSpec) -> (image::RgbaImage, image::RgbaImage) {
     let mut s = spec.clone();
@@ -97,8 +114,12 @@ pub fn relief_and_mesh(gpu: &Gpu, renderer: &mut Renderer, target: &Target, spec
     // Every caller frames an object: a mesh render that covers (almost) nothing means a
     // broken renderer or camera, which would otherwise pass every comparison (two empty
     // images have IoU 1 and no colour error).
-    let covered = mesh.pixels().filter(|p| p[3] > 0).count() as f64 / (mesh.width() * mesh.height()) as f64;
-    assert!(covered > 0.02, "the mesh render covers {:.2} % of the target", covered * 100.0);
+    let covered = relief_render::metrics::coverage(&mesh);
+    assert!(
+        covered >= MIN_REFERENCE_COVERAGE,
+        "the mesh render covers {:.2} % of the target",
+        covered * 100.0
+    );
     (relief, mesh)
 }
 
