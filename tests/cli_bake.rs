@@ -417,3 +417,48 @@ fn two_bakes_to_one_output_end_with_one_asset_and_a_clear_refusal() {
     assert_eq!(relief_core::read_asset(Path::new(&out)).unwrap().bake.resolution, 256);
     assert_eq!(entries(dir.path()), ["s.relief"], "no lock file or temporaries left");
 }
+
+/// `NO_COLOR` wins over `CLICOLOR_FORCE` (no-color.org): a usage error carries no escape
+/// codes. Forced colour alone does colour the same error, so the check would see colour
+/// where there is some.
+#[test]
+fn no_color_wins_over_forced_colour() {
+    let run = |env: &[(&str, &str)]| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_relief"));
+        c.args(["bake", "--bogus"]).env_remove("NO_COLOR").env_remove("CLICOLOR_FORCE");
+        for (k, v) in env {
+            c.env(k, v);
+        }
+        let o = c.output().expect("relief runs");
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        stderr(&o)
+    };
+    let escape = "\x1b[";
+    let forced = run(&[("CLICOLOR_FORCE", "1")]);
+    assert!(forced.contains(escape), "forced colour is not coloured: {forced:?}");
+    for env in [&[("NO_COLOR", "1"), ("CLICOLOR_FORCE", "1")][..], &[("NO_COLOR", "1")]] {
+        let e = run(env);
+        assert!(!e.contains(escape), "{env:?}: escape codes in {e:?}");
+        assert!(e.contains("--bogus"), "{env:?}: {e:?}");
+    }
+}
+
+/// A bake whose stderr is not a terminal (here a pipe) draws no progress bar: no carriage
+/// returns, escape codes, bar or bar message on stderr (the summary goes to stdout).
+#[test]
+fn no_progress_bar_when_stderr_is_not_a_terminal() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = tmp_path(&dir, "spot.relief");
+    let o = Command::new(env!("CARGO_BIN_EXE_relief"))
+        .args(["bake", &asset("spot/spot_triangulated.obj"), "-r", "32", "-o", &out])
+        .env("TERM", "xterm-256color")
+        .env("CLICOLOR_FORCE", "1")
+        .output()
+        .expect("relief runs");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("baked "), "no summary on stdout");
+    let e = stderr(&o);
+    for bad in ["\r", "\x1b[", "[=", "baking ", "%"] {
+        assert!(!e.contains(bad), "{bad:?} on stderr: {e:?}");
+    }
+}
