@@ -45,7 +45,7 @@ pub struct RenderArgs {
     #[arg(long, value_parser = parse_vec, allow_hyphen_values = true)]
     target: Option<DVec3>,
     /// Vertical field of view in degrees.
-    #[arg(long, default_value_t = 40.0)]
+    #[arg(long, default_value_t = 40.0, value_parser = parse_fov, allow_negative_numbers = true)]
     fov: f64,
     /// A light: dir:X,Y,Z[:R,G,B] (direction toward the light) or point:X,Y,Z[:R,G,B]
     /// (position); repeat for up to four. Default: a white key light above-left of the eye.
@@ -119,6 +119,14 @@ pub(crate) fn check_memory(what: &str, needed: u64, cap_mib: u64) -> Result<()> 
     match relief_core::over_cap(what, needed, cap_mib.saturating_mul(1 << 20)) {
         Some(message) => bail!("{message} (--max-memory-mib raises the cap)"),
         None => Ok(()),
+    }
+}
+
+/// A vertical field of view in degrees: finite, strictly between 0 and 180.
+pub(crate) fn parse_fov(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(f) if f > 0.0 && f < 180.0 => Ok(f),
+        _ => Err(format!("expected degrees strictly between 0 and 180, got `{s}`")),
     }
 }
 
@@ -304,7 +312,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
     let look_at = named_view.map(|v| v.1).or(args.target).unwrap_or(relief_bounds.centre);
     let aspect = width as f64 / height as f64;
     if !(fov > 0.0 && fov < 180.0) {
-        bail!("--fov {fov}: the field of view must be between 0 and 180 degrees");
+        bail!("the view's field of view {fov}° is not between 0 and 180 degrees");
     }
     let (az, el, dist) = args.orbit.unwrap_or((30.0, 20.0, None));
     let frame_radius = Bounds {

@@ -23,7 +23,7 @@ pub struct ViewArgs {
     #[arg(long, value_parser = |s: &str| s.parse::<Variant>().map_err(|e| e.to_string()), default_value = "one-pass")]
     variant: Variant,
     /// Vertical field of view in degrees.
-    #[arg(long, default_value_t = 40.0)]
+    #[arg(long, default_value_t = 40.0, value_parser = crate::render_cmd::parse_fov, allow_negative_numbers = true)]
     fov: f64,
     /// Refuse to open an asset (and mesh) estimated to need more memory than this many MiB.
     #[arg(long, default_value_t = relief_core::DEFAULT_MEMORY_CAP >> 20)]

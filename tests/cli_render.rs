@@ -237,3 +237,46 @@ fn plans_over_the_memory_cap_are_refused() {
     refused(&o, "evaluating spot_triangulated");
     assert!(!d.join("ev").exists(), "the refused eval wrote its output folder");
 }
+
+/// Non-finite or out-of-range values are usage errors (exit 2, one `error:` line naming
+/// the flag), for render and view alike; negative values where they may be negative are
+/// values, not flags.
+#[test]
+fn non_finite_values_are_usage_errors() {
+    let (dir, _) = baked_spot("16");
+    let d = dir.path();
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_relief"))
+            .current_dir(d)
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let base = ["render", "spot.relief", "--size", "32x32", "-o", "out.png"];
+    for bad in [
+        &["--fov", "nan"][..],
+        &["--fov", "180"],
+        &["--fov", "-5"],
+        &["--eye", "nan,0,0"],
+        &["--eye", "1,inf,0"],
+        &["--target", "0,0,NaN"],
+        &["--orbit", "0,inf"],
+        &["--reuse-tolerance", "inf"],
+        &["--lod-bias", "nan"],
+        &["--background", "0,0,inf"],
+    ] {
+        let o = run(&[&base[..], bad].concat());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{bad:?}: {err}");
+        let flag = bad[0];
+        assert!(
+            err.lines().next().is_some_and(|l| l.starts_with("error:") && l.contains(flag)),
+            "{bad:?}: {err}"
+        );
+    }
+    assert!(!d.join("out.png").exists());
+    let o = run(&["view", "spot.relief", "--fov", "nan"]);
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = run(&[&base[..], &["--eye", "-1.5,-0.25,2", "--target", "-0.1,0,0"]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
