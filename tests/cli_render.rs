@@ -14,6 +14,15 @@ fn relief_in(dir: &Path, args: &[&str]) -> Output {
     o
 }
 
+/// `relief ARGS` in `dir`, whatever its exit status.
+fn relief_any(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_relief"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .expect("relief runs")
+}
+
 fn mesh_report(o: &Output) -> serde_json::Value {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON on stdout");
     v["mesh"].clone()
@@ -171,13 +180,7 @@ fn the_text_summary_rounds_its_figures() {
 fn plans_over_the_memory_cap_are_refused() {
     let (dir, spot) = baked_spot("32");
     let d = dir.path();
-    let run = |args: &[&str]| {
-        Command::new(env!("CARGO_BIN_EXE_relief"))
-            .current_dir(d)
-            .args(args)
-            .output()
-            .unwrap()
-    };
+    let run = |args: &[&str]| relief_any(d, args);
     let refused = |o: &Output, names: &str| {
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(1), "{err}");
@@ -207,28 +210,21 @@ fn plans_over_the_memory_cap_are_refused() {
     ]);
     refused(&o, "4×4 samples");
     // The asset's textures count too.
-    let o = run(&[
-        "render",
-        "spot.relief",
-        "--size",
-        "64x64",
-        "-o",
-        "small.png",
-        "--max-memory-mib",
-        "1",
-    ]);
-    refused(&o, "spot.relief");
+    let small = |cap: &str| {
+        run(&[
+            "render",
+            "spot.relief",
+            "--size",
+            "64x64",
+            "-o",
+            "small.png",
+            "--max-memory-mib",
+            cap,
+        ])
+    };
+    refused(&small("1"), "spot.relief");
     assert!(!d.join("big.png").exists() && !d.join("small.png").exists() && !d.join("g.exr").exists());
-    let o = run(&[
-        "render",
-        "spot.relief",
-        "--size",
-        "64x64",
-        "-o",
-        "small.png",
-        "--max-memory-mib",
-        "64",
-    ]);
+    let o = small("64");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let o = run(&["view", "spot.relief", "--max-memory-mib", "1"]);
     refused(&o, "viewing spot.relief");
@@ -245,13 +241,7 @@ fn plans_over_the_memory_cap_are_refused() {
 fn non_finite_values_are_usage_errors() {
     let (dir, _) = baked_spot("16");
     let d = dir.path();
-    let run = |args: &[&str]| {
-        Command::new(env!("CARGO_BIN_EXE_relief"))
-            .current_dir(d)
-            .args(args)
-            .output()
-            .unwrap()
-    };
+    let run = |args: &[&str]| relief_any(d, args);
     let base = ["render", "spot.relief", "--size", "32x32", "-o", "out.png"];
     for bad in [
         &["--fov", "nan"][..],

@@ -307,16 +307,6 @@ pub fn renders_per_model(cfg: &Config) -> u64 {
     cfg.views.len() as u64 * (1 + relief * cfg.resolutions.len() as u64)
 }
 
-fn mesh_bytes(mesh: &Mesh) -> u64 {
-    let tex: u64 = mesh
-        .materials
-        .iter()
-        .filter_map(|m| m.base_color_texture.as_ref())
-        .map(|t| t.width as u64 * t.height as u64 * 4)
-        .sum();
-    mesh.positions.len() as u64 * 48 + mesh.triangles.len() as u64 * 12 + tex
-}
-
 pub fn bake_model(
     input: &ModelInput,
     resolution: u32,
@@ -466,7 +456,7 @@ pub fn run_model(
         }
     }
 
-    let mesh_texture_bytes = mesh_bytes(&input.mesh);
+    let mesh_texture_bytes = relief_render::memory::mesh_gpu_bytes(&input.mesh);
     for view in &cfg.views {
         let base = spec_for(view);
         // Ground truth.

@@ -8,7 +8,8 @@
 //! * a relief object: its textures in memory (every face, layer and level), and per face
 //!   and layer two warped texture sets and the warp's staging, each at most
 //!   [`MAX_SCALE`]² × the face's texels × 20 B (colour RGBA8 + normal-depth RGBA32F);
-//! * a mesh: 48 B per vertex and 12 B per triangle, plus its base-colour textures.
+//! * a mesh: 48 B per vertex and 12 B per triangle, plus its base-colour textures (4 B per
+//!   texel on the GPU, 16 B in memory).
 
 use relief_core::ReliefObject;
 use relief_mesh::Mesh;
@@ -51,17 +52,26 @@ fn warped_bytes(width: u32, height: u32) -> u64 {
     w.saturating_mul(h).saturating_mul(20 * 3)
 }
 
-/// Bytes of a mesh drawn directly: vertices, indices and textures.
-pub fn mesh_bytes(mesh: &Mesh) -> u64 {
-    let textures: u64 = mesh
-        .materials
-        .iter()
-        .filter_map(|m| m.base_color_texture.as_deref())
-        .map(|t| t.width as u64 * t.height as u64 * 20)
-        .sum();
+/// GPU bytes of a mesh drawn directly: vertices (48 B), indices (12 B per triangle) and
+/// its base-colour textures as sRGB8.
+pub fn mesh_gpu_bytes(mesh: &Mesh) -> u64 {
     (mesh.positions.len() as u64 * 48)
         .saturating_add(mesh.triangles.len() as u64 * 12)
-        .saturating_add(textures)
+        .saturating_add(texture_texels(mesh).saturating_mul(4))
+}
+
+/// Bytes of a mesh drawn directly: [`mesh_gpu_bytes`] and the linear texels (16 B) its
+/// textures hold in memory.
+pub fn mesh_bytes(mesh: &Mesh) -> u64 {
+    mesh_gpu_bytes(mesh).saturating_add(texture_texels(mesh).saturating_mul(16))
+}
+
+fn texture_texels(mesh: &Mesh) -> u64 {
+    mesh.materials
+        .iter()
+        .filter_map(|m| m.base_color_texture.as_deref())
+        .map(|t| t.width as u64 * t.height as u64)
+        .sum()
 }
 
 #[cfg(test)]
