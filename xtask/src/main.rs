@@ -4,8 +4,9 @@
 //!   (`relief build assets/scene.toml`: what each object's views need, and why), write a
 //!   contact sheet of spot's faces (colour and normal side by side), render the scene's views
 //!   as relief beside mesh (`contact_sheet.png`) and a turntable GIF, all to `out/demo/`.
-//! * `test`: check formatting, lints (warnings denied) and docs (warnings denied), then run
-//!   the whole test suite (the README's test command; `.ci/run` calls it).
+//! * `test`: check formatting, lints (warnings denied), docs (warnings denied) and a build
+//!   with the declared minimum Rust version (when rustup can install it), then run the
+//!   whole test suite (the README's test command; `.ci/run` calls it).
 //!
 //! Both first make sure a graphics adapter exists (`gpu::ensure_adapter`), installing
 //! Mesa's software Vulkan driver when run as root with apt-get.
@@ -73,7 +74,50 @@ fn habits() -> Result<()> {
             );
         }
     }
-    run(cargo().args(["doc", "--no-deps", "--workspace"]).env("RUSTDOCFLAGS", "-D warnings"))
+    run(cargo().args(["doc", "--no-deps", "--workspace"]).env("RUSTDOCFLAGS", "-D warnings"))?;
+    msrv()
+}
+
+/// The workspace's declared `rust-version` from the root Cargo.toml.
+fn declared_msrv() -> Result<String> {
+    let text = std::fs::read_to_string("Cargo.toml").context("reading Cargo.toml")?;
+    let line = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("rust-version"))
+        .context("Cargo.toml declares no rust-version")?;
+    let version = line.split('"').nth(1).context("rust-version is not a quoted string")?;
+    Ok(version.to_string())
+}
+
+/// Check the workspace (every target) with the declared minimum Rust version, when rustup
+/// can install that toolchain; where it cannot (no rustup, no network), say so and go on.
+/// Its own target directory keeps the two toolchains' artifacts apart.
+fn msrv() -> Result<()> {
+    let version = declared_msrv()?;
+    let toolchain = format!("{version}.0");
+    let installed = Command::new("rustup")
+        .args(["toolchain", "install", &toolchain, "--profile", "minimal"])
+        .output();
+    match installed {
+        Ok(o) if o.status.success() => {}
+        Ok(o) => {
+            let why = String::from_utf8_lossy(&o.stderr);
+            let why = why.lines().rfind(|l| !l.trim().is_empty()).unwrap_or("unknown");
+            eprintln!("warning: Rust {toolchain} (the declared rust-version) is not installable, so the MSRV check is skipped: {why}");
+            return Ok(());
+        }
+        Err(e) => {
+            eprintln!("warning: no rustup ({e}), so the MSRV check (Rust {toolchain}) is skipped");
+            return Ok(());
+        }
+    }
+    run(Command::new("cargo")
+        .arg(format!("+{toolchain}"))
+        .args(["check", "--workspace", "--all-targets", "--locked"])
+        .env("CARGO_TARGET_DIR", "target/msrv")
+        .env_remove("RUSTC")
+        .env_remove("RUSTUP_TOOLCHAIN")
+        .env_remove("CARGO"))
 }
 
 fn test(extra: &[String]) -> Result<()> {
