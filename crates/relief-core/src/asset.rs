@@ -343,14 +343,18 @@ pub fn read_asset(path: &Path) -> Result<ReliefObject> {
             });
         }
     }
-    let version = value.get("version").and_then(|v| v.as_u64()).unwrap_or(0) as u32;
-    if !(OLDEST_VERSION..=FORMAT_VERSION).contains(&version) {
-        return Err(AssetError::Version {
-            path: mpath,
-            found: version,
-            supported: FORMAT_VERSION,
-        });
-    }
+    // Compared as written: a version past u32 must not wrap round to a supported one.
+    let version = match value.get("version").and_then(|v| v.as_u64()) {
+        Some(v) if (OLDEST_VERSION as u64..=FORMAT_VERSION as u64).contains(&v) => v as u32,
+        _ => {
+            let found = value.get("version").map_or_else(|| "(none)".to_owned(), |v| v.to_string());
+            return Err(AssetError::Version {
+                path: mpath,
+                found: found.chars().take(40).collect(),
+                supported: FORMAT_VERSION,
+            });
+        }
+    };
     let manifest: Manifest = serde_json::from_value(value).map_err(|e| AssetError::Manifest {
         path: mpath.clone(),
         message: e.to_string(),
@@ -448,6 +452,7 @@ pub fn read_asset(path: &Path) -> Result<ReliefObject> {
         behind.insert(face, ls.into_values().collect::<Vec<_>>());
     }
     let layers = behind;
+    let listed = manifest.faces;
     let mut object = ReliefObject {
         relief_box,
         source: manifest.source,
@@ -458,6 +463,7 @@ pub fn read_asset(path: &Path) -> Result<ReliefObject> {
     };
     if version < 2 {
         // Version 1 stored no levels of detail: make them as the bake would.
+        check_no_extra_face_files(path, &listed)?;
         object.build_levels();
         return Ok(object);
     }
@@ -479,28 +485,102 @@ pub fn read_asset(path: &Path) -> Result<ReliefObject> {
     if let Some(&(face, layer)) = levels.keys().next() {
         return Err(bad(format!("face {face} layer {layer} has levels of detail but no level 0")));
     }
+    // After the manifest's own checks, which say more about a manifest that lost entries.
+    check_no_extra_face_files(path, &listed)?;
     Ok(object)
 }
 
+/// Whether `name` is the name of a face file: `STEM[.layerK][.lodK].color.png` or
+/// `….normal_depth.exr`, with STEM one of `px`, `nx`, `py`, `ny`, `pz`, `nz`.
+fn is_face_file_name(name: &str) -> bool {
+    let Some(rest) = name.strip_suffix(".color.png").or_else(|| name.strip_suffix(".normal_depth.exr")) else {
+        return false;
+    };
+    let mut parts = rest.split('.');
+    let stem_ok = parts.next().is_some_and(|s| Face::ALL.iter().any(|f| f.file_stem() == s));
+    let numbered = |p: &str, prefix: &str| {
+        p.strip_prefix(prefix)
+            .is_some_and(|k| !k.is_empty() && k.bytes().all(|b| b.is_ascii_digit()))
+    };
+    stem_ok && parts.all(|p| numbered(p, "layer") || numbered(p, "lod"))
+}
+
+/// A face file in the directory that the manifest does not list is a damaged or mixed-up
+/// asset (files of another bake copied in, or a manifest that lost entries): refused.
+/// Other files (notes, a desktop's metadata) are left alone.
+fn check_no_extra_face_files(dir: &Path, listed: &[ManifestFace]) -> Result<()> {
+    let entries = fs::read_dir(dir).map_err(|e| AssetError::io(dir, e))?;
+    let mut extra: Vec<String> = entries
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| is_face_file_name(n) && !listed.iter().any(|f| f.color == *n || f.normal_depth == *n))
+        .collect();
+    extra.sort();
+    match extra.first() {
+        Some(name) => Err(AssetError::invalid(
+            dir.join(name),
+            format!("a face file that {MANIFEST_FILE} does not list (a damaged or mixed-up asset; re-bake it)"),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// The last 12 bytes of every complete PNG: the empty IEND chunk and its CRC.
+const PNG_END: [u8; 12] = [0, 0, 0, 0, b'I', b'E', b'N', b'D', 0xae, 0x42, 0x60, 0x82];
+/// Deflate expands at most about 1032 to 1: a PNG cannot hold more pixel bytes than this
+/// many times its size (with room for its rows' filter bytes and small files).
+const PNG_MAX_EXPANSION: u64 = 1100;
+
 fn read_face(dir: &Path, color: &str, normal_depth: &str, width: u32, height: u32) -> Result<ReliefTexture> {
     let cpath = dir.join(color);
-    let img = image::ImageReader::open(&cpath)
-        .map_err(|e| AssetError::io(&cpath, e))?
+    let image_error = |path: &Path, e: image::ImageError| AssetError::Image {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let bytes = fs::read(&cpath).map_err(|e| AssetError::io(&cpath, e))?;
+    // The writer always ends the file with IEND; a file cut after the last pixel row
+    // still decodes, but it is not the file that was written.
+    if !bytes.ends_with(&PNG_END) {
+        return Err(AssetError::invalid(&cpath, "truncated or not a PNG (no IEND chunk at the end)"));
+    }
+    // The header's size is checked before anything is allocated for the pixels.
+    let decoder = image::ImageReader::new(std::io::Cursor::new(&bytes))
         .with_guessed_format()
         .map_err(|e| AssetError::io(&cpath, e))?
-        .decode()
-        .map_err(|e| AssetError::Image {
-            path: cpath.clone(),
-            message: e.to_string(),
-        })?;
-    if img.width() != width || img.height() != height {
+        .into_decoder()
+        .map_err(|e| image_error(&cpath, e))?;
+    let (w, h) = image::ImageDecoder::dimensions(&decoder);
+    if w != width || h != height {
         return Err(AssetError::invalid(
             &cpath,
-            format!("image is {}x{}, the manifest says {width}x{height}", img.width(), img.height()),
+            format!("image is {w}x{h}, the manifest says {width}x{height}"),
         ));
     }
+    if w as u64 * h as u64 * 4 > PNG_MAX_EXPANSION * bytes.len() as u64 + 65536 {
+        return Err(AssetError::invalid(
+            &cpath,
+            format!("claims {w}x{h} texels, more than its {} bytes can hold", bytes.len()),
+        ));
+    }
+    let img = image::DynamicImage::from_decoder(decoder).map_err(|e| image_error(&cpath, e))?;
     let color: Vec<[u8; 4]> = img.to_rgba8().pixels().map(|p| p.0).collect();
     let npath = dir.join(normal_depth);
+    // Likewise the EXR's header, before its pixels are read: the colour image of the same
+    // size has shown that the size is real.
+    let meta = exr::meta::MetaData::read_from_file(&npath, false).map_err(|e| AssetError::Image {
+        path: npath.clone(),
+        message: e.to_string(),
+    })?;
+    let Some(header) = meta.headers.first() else {
+        return Err(AssetError::invalid(&npath, "an EXR with no layers"));
+    };
+    let size = header.layer_size;
+    if size.width() != width as usize || size.height() != height as usize {
+        return Err(AssetError::invalid(
+            &npath,
+            format!("image is {}x{}, the manifest says {width}x{height}", size.width(), size.height()),
+        ));
+    }
     let layer = read_first_rgba_layer_from_file(
         &npath,
         |res, _| (res.width(), vec![[0f32; 4]; res.width() * res.height()]),
@@ -686,6 +766,17 @@ mod tests {
         (dir, path)
     }
 
+    /// Remove the face files the manifest no longer lists (the reader refuses them).
+    fn remove_unlisted(path: &Path) {
+        let m: Manifest = serde_json::from_str(&fs::read_to_string(path.join(MANIFEST_FILE)).unwrap()).unwrap();
+        for e in fs::read_dir(path).unwrap().flatten() {
+            let n = e.file_name().to_string_lossy().into_owned();
+            if is_face_file_name(&n) && !m.faces.iter().any(|f| f.color == n || f.normal_depth == n) {
+                fs::remove_file(e.path()).unwrap();
+            }
+        }
+    }
+
     fn edit_manifest(path: &Path, f: impl FnOnce(&mut serde_json::Value)) {
         let m = path.join(MANIFEST_FILE);
         let mut v: serde_json::Value = serde_json::from_str(&fs::read_to_string(&m).unwrap()).unwrap();
@@ -698,7 +789,7 @@ mod tests {
         let (_d, path) = written();
         edit_manifest(&path, |v| v["version"] = 99.into());
         let err = read_asset(&path).unwrap_err();
-        assert!(matches!(err, AssetError::Version { found: 99, .. }), "{err}");
+        assert!(matches!(&err, AssetError::Version { found, .. } if found == "99"), "{err}");
         assert!(err.to_string().contains("relief.json"));
     }
 
@@ -759,6 +850,7 @@ mod tests {
                 .retain(|f| f.get("layer").is_none() && f.get("level").is_none());
             v["bake"].as_object_mut().unwrap().remove("layers");
         });
+        remove_unlisted(&path);
         let back = read_asset(&path).unwrap();
         assert!(back.layers.is_empty());
         assert_eq!(back.bake.layers, 1);
@@ -793,6 +885,7 @@ mod tests {
             v["version"] = 1.into();
             v["faces"].as_array_mut().unwrap().retain(|f| !is_level(f));
         });
+        remove_unlisted(&path);
         assert_eq!(read_asset(&path).unwrap(), sample_object());
         // ... and a version-1 manifest that lists levels is refused.
         let (_d, path) = written();

@@ -9,7 +9,7 @@ pub enum AssetError {
     #[error("{path}: malformed manifest: {message}")]
     Manifest { path: PathBuf, message: String },
     #[error("{path}: unsupported format version {found} (this build reads versions 1 to {supported}; re-bake the model with this build)")]
-    Version { path: PathBuf, found: u32, supported: u32 },
+    Version { path: PathBuf, found: String, supported: u32 },
     #[error("{path}: {message}")]
     Image { path: PathBuf, message: String },
     #[error("{path}: invalid data: {message}")]
