@@ -15,3 +15,41 @@ pub enum MeshError {
 }
 
 pub type Result<T, E = MeshError> = std::result::Result<T, E>;
+
+impl MeshError {
+    /// The same error with control characters in its message escaped, so that text
+    /// quoted from a hostile file (a carriage return, say) cannot break the one line.
+    pub(crate) fn on_one_line(self) -> MeshError {
+        let clean = |message: String| {
+            if message.chars().any(char::is_control) {
+                message
+                    .chars()
+                    .flat_map(|c| {
+                        if c.is_control() {
+                            c.escape_default().collect::<Vec<_>>()
+                        } else {
+                            vec![c]
+                        }
+                    })
+                    .collect()
+            } else {
+                message
+            }
+        };
+        match self {
+            MeshError::Unsupported { path, message } => MeshError::Unsupported {
+                path,
+                message: clean(message),
+            },
+            MeshError::Malformed { path, message } => MeshError::Malformed {
+                path,
+                message: clean(message),
+            },
+            MeshError::Invalid { path, message } => MeshError::Invalid {
+                path,
+                message: clean(message),
+            },
+            io => io,
+        }
+    }
+}

@@ -35,7 +35,35 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
         path: path.to_path_buf(),
         message,
     };
-    let gltf::Gltf { document, blob } = gltf::Gltf::from_slice(bytes).map_err(|e| malformed(e.to_string()))?;
+    let gltf::Gltf { document, blob } = gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| malformed(e.to_string()))?;
+    // gltf's validation indexes the accessors with each POSITION index before it checks
+    // that index, so an out-of-range one would panic there.
+    for (m, mesh) in document.as_json().meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            let position = primitive
+                .attributes
+                .get(&gltf::json::validation::Checked::Valid(Semantic::Positions));
+            if let Some(index) = position.filter(|i| i.value() >= document.as_json().accessors.len()) {
+                return Err(malformed(format!(
+                    "mesh {m} primitive {p}: POSITION accessor {} does not exist ({} accessors)",
+                    index.value(),
+                    document.as_json().accessors.len()
+                )));
+            }
+        }
+    }
+    let document = gltf::Document::from_json(document.into_json()).map_err(|e| malformed(e.to_string()))?;
+    // gltf's `Image::source` unwraps the fields the specification requires, unchecked.
+    let bad_images = document
+        .as_json()
+        .images
+        .iter()
+        .map(|image| match (&image.buffer_view, &image.uri, &image.mime_type) {
+            (Some(_), _, None) => Some("it has a bufferView but no mimeType"),
+            (None, None, _) => Some("it has neither a uri nor a bufferView"),
+            _ => None,
+        })
+        .collect();
     let dir = path.parent().unwrap_or(Path::new("."));
     let buffers = load_buffers(path, &document, dir, blob)?;
     check_views(&document, &buffers).map_err(malformed)?;
@@ -48,6 +76,7 @@ pub(crate) fn import(path: &Path, bytes: &[u8]) -> Result<(Mesh, ImportReport)> 
         materials: Vec::new(),
         material_index: HashMap::new(),
         images: HashMap::new(),
+        bad_images,
         image_files: (Vec::new(), Vec::new()),
         warnings: Vec::new(),
         non_triangle_primitives: 0,
@@ -115,6 +144,8 @@ struct Importer<'a> {
     material_index: HashMap<Option<usize>, (u32, u32)>,
     /// Decoded base-colour images by glTF image index; `None` where loading failed.
     images: HashMap<usize, Option<Arc<Texture>>>,
+    /// Per glTF image, why gltf cannot give its source (`None`: it can).
+    bad_images: Vec<Option<&'static str>>,
     /// Image files named by URI: those read and those that could not be.
     image_files: (Vec<PathBuf>, Vec<PathBuf>),
     warnings: Vec<String>,
@@ -331,12 +362,35 @@ impl Importer<'_> {
         if let Some(cached) = self.images.get(&image.index()) {
             return cached.clone();
         }
+        if let Some(why) = self.bad_images.get(image.index()).copied().flatten() {
+            self.warnings.push(format!(
+                "{}: base-colour image {} could not be loaded: {why}; using the base colour factor",
+                self.path.display(),
+                image.index()
+            ));
+            self.images.insert(image.index(), None);
+            return None;
+        }
         let (source, uri) = match image.source() {
             gltf::image::Source::Uri { uri, .. } if !uri.starts_with("data:") => (resolved(self.dir, uri).display().to_string(), Some(uri)),
             _ => (format!("{}#image{}", self.path.display(), image.index()), None),
         };
+        // The encoded bytes where they are at hand (a buffer view or a file), to check the
+        // header's size before gltf decodes it. (Data-URI images are left to the image
+        // crate's 512 MiB allocation limit.)
+        let encoded: Option<Vec<u8>> = match image.source() {
+            gltf::image::Source::View { view, .. } => self
+                .buffers
+                .get(view.buffer().index())
+                .and_then(|b| b.0.get(view.offset()..view.offset() + view.length()))
+                .map(<[u8]>::to_vec),
+            gltf::image::Source::Uri { .. } if uri.is_some() => std::fs::read(&source).ok(),
+            _ => None,
+        };
         let decoded = if uri.is_some_and(|u| percent_decode(u).is_none()) {
             Err("its URI is not valid percent-encoded UTF-8".to_owned())
+        } else if let Some(why) = encoded.as_deref().and_then(crate::textures::claims_too_much) {
+            Err(why)
         } else {
             gltf::image::Data::from_source(image.source(), Some(self.dir), self.buffers)
                 .map_err(|e| e.to_string())

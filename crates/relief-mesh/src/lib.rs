@@ -81,6 +81,10 @@ impl Format {
 /// texture or material library. A texture named in `options` is different: the user
 /// asked for it, so a file that is missing or does not decode is an error.
 pub fn load(path: &Path, options: &LoadOptions) -> Result<(Mesh, ImportReport)> {
+    load_unchecked(path, options).map_err(MeshError::on_one_line)
+}
+
+fn load_unchecked(path: &Path, options: &LoadOptions) -> Result<(Mesh, ImportReport)> {
     let format = Format::of(path)?;
     let bytes = std::fs::read(path).map_err(|source| MeshError::Io {
         path: path.to_path_buf(),

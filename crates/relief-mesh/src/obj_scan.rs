@@ -98,12 +98,12 @@ pub(crate) fn scan(path: &Path, text: &str) -> Result<Scan> {
                         let part = parts.next().unwrap_or("");
                         if part.is_empty() {
                             if slot == 0 {
-                                return Err(malformed(number, format!("face corner '{word}' has no vertex index")));
+                                return Err(malformed(number, format!("face corner {} has no vertex index", quoted(word))));
                             }
                             continue;
                         }
                         let Ok(k) = part.parse::<i64>() else {
-                            return Err(malformed(number, format!("cannot parse face corner '{word}'")));
+                            return Err(malformed(number, format!("cannot parse face corner {}", quoted(word))));
                         };
                         if totals[slot] == 0 && slot > 0 {
                             continue; // tobj ignores vt/vn indices when there are none
@@ -143,7 +143,10 @@ pub(crate) fn scan(path: &Path, text: &str) -> Result<Scan> {
                         }
                     }
                     if parts.any(|p| !p.is_empty()) {
-                        return Err(malformed(number, format!("face corner '{word}' has more than three indices")));
+                        return Err(malformed(
+                            number,
+                            format!("face corner {} has more than three indices", quoted(word)),
+                        ));
                     }
                 }
                 triangle += corners as u64 - 2;
@@ -175,7 +178,7 @@ pub(crate) fn scan(path: &Path, text: &str) -> Result<Scan> {
         for _ in 0..needed {
             match words.next().map(str::parse::<f32>) {
                 Some(Ok(x)) => finite &= x.is_finite(),
-                _ => return Err(malformed(number, format!("cannot parse {} '{}'", kind.noun(), line.trim()))),
+                _ => return Err(malformed(number, format!("cannot parse {} {}", kind.noun(), quoted(line.trim())))),
             }
         }
         if let Kind::Position = kind {
@@ -186,6 +189,26 @@ pub(crate) fn scan(path: &Path, text: &str) -> Result<Scan> {
         defined[kind as usize] += 1;
     }
     Ok(scan)
+}
+
+/// A piece of the file for a message: in single quotes, control characters escaped (a
+/// stray carriage return must not break the message's one line), and cut after 60
+/// characters.
+fn quoted(text: &str) -> String {
+    let mut out = String::from("'");
+    for (i, c) in text.chars().enumerate() {
+        if i == 60 {
+            out.push('…');
+            break;
+        }
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out.push('\'');
+    out
 }
 
 fn there_are(n: usize, noun: &str) -> String {
@@ -251,6 +274,19 @@ mod tests {
         assert_eq!(
             message("v 0 0 0\nv nan 0 0\nv 1e39 0 0\nf 1 2 3\n"),
             "m.obj: line 4: triangle 0 uses vertex 2, whose position is not finite"
+        );
+    }
+
+    #[test]
+    fn quoted_text_stays_on_one_short_line() {
+        assert_eq!(
+            message("v 0\r0 0\x011\n"),
+            "m.obj: malformed file: line 1: cannot parse vertex 'v 0\\r0 0\\u{1}1'"
+        );
+        let long = format!("v 0 0 {}x\n", "1".repeat(100));
+        assert_eq!(
+            message(&long),
+            format!("m.obj: malformed file: line 1: cannot parse vertex 'v 0 0 {}…'", "1".repeat(54))
         );
     }
 

@@ -16,6 +16,12 @@ pub(crate) fn read_texture(path: &Path) -> Result<Texture> {
         path: path.to_path_buf(),
         error: source,
     })?;
+    if let Some(why) = claims_too_much(&bytes) {
+        return Err(MeshError::Malformed {
+            path: path.to_path_buf(),
+            message: format!("cannot decode image: {why}"),
+        });
+    }
     let image = image::load_from_memory(&bytes)
         .map_err(|e| MeshError::Malformed {
             path: path.to_path_buf(),
@@ -28,6 +34,22 @@ pub(crate) fn read_texture(path: &Path) -> Result<Texture> {
         image.as_raw(),
         path.display().to_string(),
     ))
+}
+
+/// PNG's deflate expands at most about 1032 to 1, and JPEG's smallest blocks less: an
+/// image cannot hold more texel bytes than this many times its encoded size (with room for
+/// small files).
+const MAX_EXPANSION: u64 = 1100;
+
+/// Why an encoded image's header claims more texels than its bytes can hold, if it does:
+/// such a file would make the decoder allocate the claimed size before failing. Read
+/// from the header alone; `None` also when the header does not parse (the decoder then
+/// says why).
+pub(crate) fn claims_too_much(bytes: &[u8]) -> Option<String> {
+    let reader = image::ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format().ok()?;
+    let (w, h) = reader.into_dimensions().ok()?;
+    (w as u64 * h as u64 * 4 > MAX_EXPANSION * bytes.len() as u64 + 65536)
+        .then(|| format!("its header claims {w}x{h} texels, more than its {} bytes can hold", bytes.len()))
 }
 
 /// Textures by resolved path. A failure is remembered too, as its message.

@@ -4,4 +4,5 @@ mod assets;
 mod common;
 mod errors;
 mod gltf;
+mod hostile;
 mod obj;
