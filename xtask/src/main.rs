@@ -7,7 +7,13 @@
 //! * `test`: check formatting, lints (warnings denied) and docs (warnings denied), then run
 //!   the whole test suite (the README's test command; `.ci/run` calls it).
 //!
-//! Both first make sure a graphics adapter exists (`gpu::ensure_adapter`), installing
+//! * `fuzz [--seconds N] [--seed S] [--targets asset,obj,gltf]`: build `relief-fuzz` in
+//!   release and run it for N seconds (default 60) split over the targets: the asset
+//!   reader and the OBJ and glTF importers fed mutated files (docs/hostile_input.md).
+//!   Crashes go to `target/fuzz-crashes/`; keep each under `crates/relief-fuzz/regressions/`.
+//!   Not part of `test` (the regression cases it found are).
+//!
+//! `demo` and `test` first make sure a graphics adapter exists (`gpu::ensure_adapter`), installing
 //! Mesa's software Vulkan driver when run as root with apt-get.
 //! * `bench`: run the benchmarks.
 
@@ -27,12 +33,14 @@ fn main() -> Result<()> {
         Some("test") => test(&args[1..]),
         Some("bench") => bench(&args[1..]),
         Some("eval") => eval(&root, &args[1..]),
+        Some("fuzz") => fuzz(&root, &args[1..]),
         _ => {
-            eprintln!("usage: cargo xtask <demo|test|bench> [args]");
+            eprintln!("usage: cargo xtask <demo|test|bench|eval|fuzz> [args]");
             eprintln!("  demo   build the bundled scene (assets/scene.toml) and render its views under out/demo/");
             eprintln!("  test   run the whole test suite");
             eprintln!("  bench  run the benchmarks (extra args go to criterion)");
             eprintln!("  eval   run `relief eval` on the bundled (and ../shared/assets) models into docs/results/");
+            eprintln!("  fuzz   [--seconds N] [--seed S] [--targets asset,obj,gltf]: fuzz the file readers (default 60 s)");
             std::process::exit(2);
         }
     }
@@ -84,6 +92,24 @@ fn test(extra: &[String]) -> Result<()> {
 
 fn bench(extra: &[String]) -> Result<()> {
     run(cargo().args(["bench", "--workspace"]).args(["--"]).args(extra))
+}
+
+/// `relief-fuzz` in release, run by time budget on the asset reader and the importers;
+/// extra args go to it (`--seconds N`, `--seed S`, `--targets …`). Fails when it found a
+/// crash (saved under `target/fuzz-crashes/`).
+fn fuzz(root: &Path, extra: &[String]) -> Result<()> {
+    run(cargo().args(["build", "--release", "-p", "relief-fuzz"]))?;
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("target"));
+    let fuzzer = root
+        .join(&target)
+        .join("release")
+        .join(format!("relief-fuzz{}", std::env::consts::EXE_SUFFIX));
+    run(Command::new(fuzzer)
+        .arg("--crashes")
+        .arg(root.join(&target).join("fuzz-crashes"))
+        .args(extra))
 }
 
 /// The release `relief` that `cargo build --release` just built, wherever the target

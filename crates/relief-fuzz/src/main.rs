@@ -221,7 +221,13 @@ fn supervise(args: &[String]) -> Result<ExitCode, Usage> {
 fn signature(setup: &Setup, problem: &targets::Problem) -> String {
     let text = match problem {
         targets::Problem::Panic(m) => m.rsplit(" at ").next().unwrap_or(m).to_owned(),
-        targets::Problem::Message(m) => m.replace(&*setup.root().to_string_lossy(), "ROOT"),
+        // The words before any quoted text from the file.
+        targets::Problem::Message(m) => m
+            .replace(&*setup.root().to_string_lossy(), "ROOT")
+            .split(['\'', '"'])
+            .next()
+            .unwrap_or("")
+            .to_owned(),
         targets::Problem::Alloc(_) => String::new(),
     };
     let text: String = text.chars().map(|c| if c.is_ascii_digit() { '#' } else { c }).collect();

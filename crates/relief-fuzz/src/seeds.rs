@@ -120,13 +120,11 @@ fn asset_env(name: &str, precision: DepthPrecision, version_1: bool) -> Env {
         if version_1 && n == relief_core::MANIFEST_FILE {
             bytes = to_version_1(&bytes);
         }
-        // A version-1 asset lists no levels; its level files are left over, not read.
-        let mutable = !(version_1 && n.contains(".lod"));
-        files.push(SeedFile {
-            rel: format!("{name}/{n}"),
-            bytes,
-            mutable,
-        });
+        // A version-1 asset has no level files (the reader refuses unlisted face files).
+        if version_1 && n.contains(".lod") {
+            continue;
+        }
+        files.push(file(format!("{name}/{n}"), bytes));
     }
     Env {
         name: name.into(),
@@ -219,7 +217,7 @@ f 2 5
 /// The first vertices of spot and the faces that use only them.
 fn spot_part() -> String {
     let text = String::from_utf8_lossy(&read_asset_file("spot/spot_triangulated.obj")).into_owned();
-    let (limit, mut counts, mut faces) = (400usize, [0usize; 2], 0);
+    let (limit, mut counts, mut faces) = (800usize, [0usize; 2], 0);
     let mut out = String::new();
     for line in text.lines() {
         let slot = match line.split_whitespace().next() {
