@@ -252,7 +252,7 @@ fn worker(args: &[String]) -> Result<ExitCode, Usage> {
     let seeds: Vec<(Kind, Vec<u8>)> = slots.iter().map(|s| (s.2, s.3[0].clone())).collect();
     let mut rng = Rng::new(o.seed);
     let deadline = Instant::now() + Duration::from_secs_f64(o.seconds);
-    std::thread::spawn(|| watchdog());
+    std::thread::spawn(watchdog);
     let mut stats = Stats::default();
     let mut seen_messages = std::collections::HashSet::new();
     let mut signatures = std::collections::HashSet::new();
@@ -311,7 +311,6 @@ fn worker(args: &[String]) -> Result<ExitCode, Usage> {
         *c = None;
     }
     println!("stats {} {} {} {}", stats.execs, stats.accepted, stats.refused, stats.crashes);
-    let _ = &stats.distinct;
     Ok(ExitCode::SUCCESS)
 }
 

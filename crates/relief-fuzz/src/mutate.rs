@@ -349,12 +349,12 @@ pub fn split_glb(b: &[u8]) -> Option<(&[u8], Option<&[u8]>)> {
 /// A GLB container around `json` and `bin`, padded and measured as the spec says.
 pub fn build_glb(json: &[u8], bin: Option<&[u8]>) -> Vec<u8> {
     let mut json = json.to_vec();
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
     let mut bin = bin.map(<[u8]>::to_vec);
     if let Some(b) = &mut bin {
-        while b.len() % 4 != 0 {
+        while !b.len().is_multiple_of(4) {
             b.push(0);
         }
     }
