@@ -36,10 +36,12 @@ pub(crate) fn read_texture(path: &Path) -> Result<Texture> {
     ))
 }
 
-/// PNG's deflate expands at most about 1032 to 1, and JPEG's smallest blocks less: an
-/// image cannot hold more texel bytes than this many times its encoded size (with room for
-/// small files).
-const MAX_EXPANSION: u64 = 1100;
+/// PNG's deflate expands at most about 1032 to 1: a PNG cannot hold more RGBA texel bytes
+/// than this many times its size (with room for small files).
+const PNG_MAX_EXPANSION: u64 = 1100;
+/// A Huffman-coded JPEG spends at least one bit on each 8×8 block (256 RGBA bytes of a
+/// grey image): at most 2048 to 1; this leaves twice that for other formats.
+const OTHER_MAX_EXPANSION: u64 = 4096;
 
 /// Why an encoded image's header claims more texels than its bytes can hold, if it does:
 /// such a file would make the decoder allocate the claimed size before failing. Read
@@ -47,8 +49,12 @@ const MAX_EXPANSION: u64 = 1100;
 /// says why).
 pub(crate) fn claims_too_much(bytes: &[u8]) -> Option<String> {
     let reader = image::ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format().ok()?;
+    let expansion = match reader.format() {
+        Some(image::ImageFormat::Png) => PNG_MAX_EXPANSION,
+        _ => OTHER_MAX_EXPANSION,
+    };
     let (w, h) = reader.into_dimensions().ok()?;
-    (w as u64 * h as u64 * 4 > MAX_EXPANSION * bytes.len() as u64 + 65536)
+    (w as u64 * h as u64 * 4 > expansion * bytes.len() as u64 + 65536)
         .then(|| format!("its header claims {w}x{h} texels, more than its {} bytes can hold", bytes.len()))
 }
 
