@@ -571,14 +571,28 @@ fn read_face(dir: &Path, color: &str, normal_depth: &str, width: u32, height: u3
         path: npath.clone(),
         message: e.to_string(),
     })?;
-    let Some(header) = meta.headers.first() else {
-        return Err(AssetError::invalid(&npath, "an EXR with no layers"));
+    let [header] = &meta.headers[..] else {
+        return Err(AssetError::invalid(
+            &npath,
+            format!("an EXR with {} layers, the format has one", meta.headers.len()),
+        ));
     };
     let size = header.layer_size;
     if size.width() != width as usize || size.height() != height as usize {
         return Err(AssetError::invalid(
             &npath,
             format!("image is {}x{}, the manifest says {width}x{height}", size.width(), size.height()),
+        ));
+    }
+    // The decoder allocates a whole block (a tile, or a group of scan lines) per chunk:
+    // a header claiming blocks far larger than its image would make it allocate them.
+    // (Allowed: the image, a 256² tile, or 256 scan lines, DWAB's block.)
+    let bytes_per_pixel = header.channels.bytes_per_pixel;
+    let block = header.max_block_byte_size();
+    if block > bytes_per_pixel * size.area().max(256 * 256).max(256 * size.width()) {
+        return Err(AssetError::invalid(
+            &npath,
+            format!("its blocks of {block} bytes are far larger than its {width}x{height} image"),
         ));
     }
     let layer = read_first_rgba_layer_from_file(

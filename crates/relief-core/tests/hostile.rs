@@ -367,3 +367,19 @@ fn a_billion_texels_in_an_image_header_allocates_nothing() {
         }
     }
 }
+
+#[test]
+fn an_exr_tile_far_larger_than_its_image_allocates_nothing() {
+    // Found by the fuzzer: a mutated tile description made the EXR decoder allocate
+    // whole claimed tiles (1.4 GB for a 9×5 face).
+    for (w, h) in [(100_000u32, 100_000u32), (1 << 30, 1), (9, 1 << 28)] {
+        let (_d, path) = written(DepthPrecision::F16);
+        let mut exr = std::fs::read(path.join("pz.normal_depth.exr")).unwrap();
+        let key = b"tiles\0tiledesc\0";
+        let at = exr.windows(key.len()).position(|s| s == key).unwrap() + key.len() + 4;
+        exr[at..at + 4].copy_from_slice(&w.to_le_bytes());
+        exr[at + 4..at + 8].copy_from_slice(&h.to_le_bytes());
+        std::fs::write(path.join("pz.normal_depth.exr"), exr).unwrap();
+        refused(&path, "pz.normal_depth.exr");
+    }
+}
