@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::fs;
 use std::path::Path;
 
-use exr::prelude::{f16, read_first_rgba_layer_from_file, Encoding, Image, LineOrder, SpecificChannels, Vec2, WritableImage};
+use exr::prelude::{f16, Encoding, Image, LineOrder, SpecificChannels, Vec2, WritableImage};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -567,7 +567,9 @@ fn read_face(dir: &Path, color: &str, normal_depth: &str, width: u32, height: u3
     let npath = dir.join(normal_depth);
     // Likewise the EXR's header, before its pixels are read: the colour image of the same
     // size has shown that the size is real.
-    let meta = exr::meta::MetaData::read_from_file(&npath, false).map_err(|e| AssetError::Image {
+    // Read once, so that the header checked is the header decoded.
+    let exr_bytes = fs::read(&npath).map_err(|e| AssetError::io(&npath, e))?;
+    let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(&exr_bytes), false).map_err(|e| AssetError::Image {
         path: npath.clone(),
         message: e.to_string(),
     })?;
@@ -595,15 +597,21 @@ fn read_face(dir: &Path, color: &str, normal_depth: &str, width: u32, height: u3
             format!("its blocks of {block} bytes are far larger than its {width}x{height} image"),
         ));
     }
-    let layer = read_first_rgba_layer_from_file(
-        &npath,
-        |res, _| (res.width(), vec![[0f32; 4]; res.width() * res.height()]),
-        |(w, px), p, (r, g, b, a): (f32, f32, f32, f32)| px[p.y() * *w + p.x()] = [r, g, b, a],
-    )
-    .map_err(|e| AssetError::Image {
-        path: npath.clone(),
-        message: e.to_string(),
-    })?;
+    use exr::prelude::traits::{ReadChannels, ReadLayers};
+    let layer = exr::prelude::read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgba_channels(
+            |res, _| (res.width(), vec![[0f32; 4]; res.width() * res.height()]),
+            |(w, px): &mut (usize, Vec<[f32; 4]>), p, (r, g, b, a): (f32, f32, f32, f32)| px[p.y() * *w + p.x()] = [r, g, b, a],
+        )
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(std::io::Cursor::new(&exr_bytes))
+        .map_err(|e| AssetError::Image {
+            path: npath.clone(),
+            message: e.to_string(),
+        })?;
     let size = layer.layer_data.size;
     if size.width() != width as usize || size.height() != height as usize {
         return Err(AssetError::invalid(
