@@ -5,4 +5,5 @@ mod common;
 mod errors;
 mod far;
 mod gltf;
+mod hostile;
 mod obj;
