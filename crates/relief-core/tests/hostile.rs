@@ -57,6 +57,7 @@ fn sample_object() -> ReliefObject {
         faces.insert(face, t);
     }
     let mut object = ReliefObject {
+        origin: DVec3::ZERO,
         relief_box,
         source: SourceRecord {
             file: "t.obj".into(),
@@ -152,9 +153,10 @@ fn wrong_versions_are_refused_as_versions() {
     let (_d, path) = written(DepthPrecision::F32);
     for version in [
         serde_json::json!(0),
-        4.into(),
+        (relief_core::FORMAT_VERSION + 1).into(),
         99.into(),
-        4294967299u64.into(),
+        // Past u32: it used to wrap round to the supported version.
+        ((1u64 << 32) + relief_core::FORMAT_VERSION as u64).into(),
         (-1).into(),
         2.5.into(),
         "3".into(),

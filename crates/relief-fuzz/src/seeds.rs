@@ -79,6 +79,7 @@ pub fn sample_object() -> ReliefObject {
     };
     let layers = vec![behind(2, 0.25), behind(4, 0.5)];
     let mut object = ReliefObject {
+        origin: DVec3::new(1.0e7, 0.0, -2.5),
         relief_box,
         source: SourceRecord {
             file: "seed.obj".into(),
