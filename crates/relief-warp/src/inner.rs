@@ -20,7 +20,7 @@ use glam::DVec4;
 use rayon::prelude::*;
 use relief_core::{FaceFrame, ReliefTexture};
 
-use crate::line::{clean_depth, covered};
+use crate::kernel::{clean_depth, covered};
 
 /// Degrees: an inner plane leaves out the surfaces the eye sees at a lower elevation than
 /// this over the face rectangle's nearest point.

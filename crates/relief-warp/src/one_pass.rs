@@ -21,9 +21,9 @@ use rayon::prelude::*;
 
 use crate::buffers::{Plane, SharedPlane, EMPTY_COLOR, EMPTY_ND};
 use crate::joins::Joins;
-use crate::line::{blend3, clean_depth, covered, load_attrs, Attrs};
+use crate::kernel::{blend3, clean_depth, covered, load_attrs, Attrs};
 #[cfg(not(target_arch = "x86_64"))]
-use crate::line::{ceil_small, floor_small};
+use crate::kernel::{ceil_small, floor_small};
 use crate::map::{AxisMap, PosFn};
 use crate::skins::{Skins, SKIN_NORMAL_LENGTH};
 use relief_core::ReliefTexture;
@@ -296,7 +296,7 @@ fn texel_box<const N: usize>(p: &[[f32; 2]; N], clip: Clip) -> [f32; 4] {
             let sign = _mm_setr_ps(-0.0, -0.0, 0.0, 0.0);
             let v = _mm_shuffle_ps::<0b11_10_01_00>(_mm_xor_ps(lo, sign), hi);
             let bound = _mm_xor_ps(_mm_setr_ps(cx0 - 1.0, cy0 - 1.0, cx1 + 1.0, cy1 + 1.0), sign);
-            let v = crate::sse::floor_small(_mm_min_ps(bound, v));
+            let v = crate::kernel::sse2::floor_small(_mm_min_ps(bound, v));
             let v = _mm_xor_ps(_mm_min_ps(_mm_xor_ps(_mm_setr_ps(cx0, cy0, cx1, cy1), sign), v), sign);
             let mut out = [0.0f32; 4];
             _mm_storeu_ps(out.as_mut_ptr(), v);
@@ -688,7 +688,7 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::line::{ceil_small, floor_small};
+    use crate::kernel::{ceil_small, floor_small};
 
     #[test]
     fn frame_index_and_coords_are_inverse() {

@@ -15,7 +15,7 @@ use relief_core::{FaceFrame, ReliefTexture};
 use crate::buffers::{Plane, SharedPlane};
 use crate::coefficients::Coefficients;
 use crate::joins::Joins;
-use crate::line::{blend3, clean_depth, covered, load_attrs, Attrs};
+use crate::kernel::{blend3, clean_depth, covered, load_attrs, Attrs};
 use crate::one_pass::{ghost_prep, isolated};
 use crate::target::Placement;
 

@@ -23,7 +23,7 @@
 use glam::DVec3;
 use relief_core::{FaceFrame, ReliefTexture};
 
-use crate::line::{clean_depth, covered};
+use crate::kernel::{clean_depth, covered};
 
 /// A carving face must see past a skin point by more than this many of its texels (of
 /// depth) before the point counts as free space: the point lies within half a texel of the

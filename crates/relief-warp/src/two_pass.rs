@@ -18,7 +18,7 @@
 use rayon::prelude::*;
 
 use crate::buffers::{Plane, SrcPlane};
-use crate::line::{band_chunk, band_finish, warp_band, warp_line, warp_lines8, ColumnState, LineSpec, Stage, BAND};
+use crate::kernel::{band_chunk, band_finish, warp_band, warp_line, warp_lines8, ColumnState, LineSpec, Stage, BAND};
 use crate::map::PosFn;
 
 /// One 1-D pass: the positions, the tear threshold (in depth units) and the epipole split.

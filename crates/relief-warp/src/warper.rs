@@ -8,7 +8,7 @@ use crate::buffers::{Plane, SrcPlane};
 use crate::coefficients::{Coefficients, Skip};
 use crate::inner;
 use crate::joins::Joins;
-use crate::line::{clean_depth, covered};
+use crate::kernel::{clean_depth, covered};
 use crate::map::{AxisMap, Lut, PosFn};
 use crate::one_pass::{self, OnePass};
 use crate::order::split;
@@ -384,7 +384,7 @@ fn row_coverage(c: &[[u8; 4]], nd: &[[f32; 4]]) -> Option<(u32, u32, f32, f32)> 
     let mut i0 = 0;
     #[cfg(target_arch = "x86_64")]
     {
-        use crate::sse;
+        use crate::kernel::sse2 as sse;
         use std::arch::x86_64::*;
         // SAFETY: SSE2 is baseline on x86-64; loads of texels i0..i0 + 4 < n.
         unsafe {

@@ -1,4 +1,4 @@
-//! Four-lane SSE2 forms of the scalar helpers in [`crate::line`], lane for lane the same
+//! Four-lane SSE2 forms of the scalar helpers in [`super::line`], lane for lane the same
 //! IEEE operations (no fused multiply-add, NaN and signed zero handled as the scalar code
 //! handles them), so vector and scalar staging give bit-identical samples. SSE2 is part of
 //! the x86-64 baseline: no runtime detection is needed.
@@ -34,7 +34,7 @@ pub(crate) fn clamp(x: __m128, lo: __m128, hi: __m128) -> __m128 {
     }
 }
 
-/// [`crate::line::floor_small`]: `t = x as i32 as f32` (NaN → 0), minus one where `t > x`.
+/// [`super::line::floor_small`]: `t = x as i32 as f32` (NaN → 0), minus one where `t > x`.
 /// For lanes within the i32 range or NaN (callers clamp first).
 #[inline(always)]
 pub(crate) fn floor_small(x: __m128) -> __m128 {
@@ -48,7 +48,7 @@ pub(crate) fn floor_small(x: __m128) -> __m128 {
     }
 }
 
-/// [`crate::line::ceil_small`]: `−floor_small(−x)`.
+/// [`super::line::ceil_small`]: `−floor_small(−x)`.
 #[inline(always)]
 pub(crate) fn ceil_small(x: __m128) -> __m128 {
     // SAFETY: SSE2 is baseline on x86-64.

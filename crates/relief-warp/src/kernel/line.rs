@@ -30,9 +30,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::buffers::{SharedPlane, SrcPlane};
 
-#[cfg(target_arch = "x86_64")]
-#[path = "line_lanes.rs"]
-mod lanes;
 use crate::map::{AxisMap, PosFn};
 
 /// Intermediate texels whose first-pass source coordinates differ by at most this many
@@ -181,7 +178,7 @@ pub(crate) fn load_attrs(color: [u8; 4], nd: [f32; 4], uv: [f32; 2]) -> Attrs {
 
 /// Samples one [`Stage`] holds: a row stages up to this many of its samples at a time, a band
 /// of the column pass [`BAND_ROWS`] rows of its [`BAND`] columns.
-const CAP: usize = 512;
+pub(super) const CAP: usize = 512;
 
 static SCALAR_ONLY: AtomicBool = AtomicBool::new(false);
 
@@ -263,18 +260,18 @@ const BAND_ROWS: usize = CAP / BAND;
 /// before and after the epipole (see [`Tail`]).
 #[repr(C, align(64))]
 pub(crate) struct Stage {
-    pos: [f32; SLOTS],
-    s: [f32; SLOTS],
-    d: [f32; SLOTS],
-    a: [f32; SLOTS],
-    e: [i32; SLOTS],
-    ok: [bool; SLOTS],
-    nd: [[f32; 4]; SLOTS],
-    col: [u32; SLOTS],
-    uv: [[f32; 2]; SLOTS],
+    pub(super) pos: [f32; SLOTS],
+    pub(super) s: [f32; SLOTS],
+    pub(super) d: [f32; SLOTS],
+    pub(super) a: [f32; SLOTS],
+    pub(super) e: [i32; SLOTS],
+    pub(super) ok: [bool; SLOTS],
+    pub(super) nd: [[f32; 4]; SLOTS],
+    pub(super) col: [u32; SLOTS],
+    pub(super) uv: [[f32; 2]; SLOTS],
 }
 
-const SLOTS: usize = CAP + 2 * BAND;
+pub(super) const SLOTS: usize = CAP + 2 * BAND;
 
 impl Stage {
     pub(crate) fn new() -> Stage {
@@ -361,7 +358,7 @@ impl Stage {
 /// projective denominator `d` (exact inversion only), first-pass source coordinate `a`
 /// (second pass only), coverage, and its cleaned channels.
 #[derive(Clone, Copy)]
-struct Sample {
+pub(super) struct Sample {
     i: u32,
     pos: f32,
     s: f32,
@@ -379,26 +376,26 @@ struct Sample {
 /// The last sample of a sheet so far (kept in the lane's tail slot of the [`Stage`]): its
 /// line index, and whether the segment into it was filled.
 #[derive(Clone, Copy)]
-struct Tail {
-    i: u32,
-    joined: bool,
+pub(super) struct Tail {
+    pub(super) i: u32,
+    pub(super) joined: bool,
 }
 
 /// The tail slots of lane `lane`: before the epipole, after it.
-fn tail_slots(lane: usize) -> (usize, usize) {
+pub(super) fn tail_slots(lane: usize) -> (usize, usize) {
     (CAP + lane, CAP + BAND + lane)
 }
 
-struct Line<'a, P, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool> {
-    src: SrcPlane<'a>,
-    dst: SharedPlane<'a>,
-    pos: &'a P,
-    tear: f32,
-    tear_across: f32,
-    spec: LineSpec,
+pub(super) struct Line<'a, P, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool> {
+    pub(super) src: SrcPlane<'a>,
+    pub(super) dst: SharedPlane<'a>,
+    pub(super) pos: &'a P,
+    pub(super) tear: f32,
+    pub(super) tear_across: f32,
+    pub(super) spec: LineSpec,
     /// `n_out` as a float, and the last target index.
-    n: f32,
-    n_last: i32,
+    pub(super) n: f32,
+    pub(super) n_last: i32,
 }
 
 impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>
@@ -494,7 +491,7 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
         i: [usize; 4],
         line: [usize; 4],
     ) {
-        use crate::sse;
+        use super::sse2 as sse;
         use std::arch::x86_64::*;
         debug_assert!(k + 3 * ks < CAP && ks > 0);
         // SAFETY: loads of texels idx..idx + 4 and stores to slots k..k + 4, in bounds by the
@@ -648,7 +645,7 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
     }
 
     #[inline(always)]
-    fn put(&self, c: usize, col: u32, nd: [f32; 4], uv: [f32; 2], coord: f32) {
+    pub(super) fn put(&self, c: usize, col: u32, nd: [f32; 4], uv: [f32; 2], coord: f32) {
         let idx = self.spec.dst_base + c * self.spec.dst_stride;
         // SAFETY: c < n_out (callers clamp to it), so idx lies in the run `new` checked with
         // these AUX_OUT/TRACK; this line's destination texels belong to this call alone.
@@ -831,12 +828,12 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
 /// row of the band is contiguous in memory, so staging runs over it as over a row, and the
 /// rows a step touches stay in cache from column to column. Same result as warping each line
 /// alone (each line's own order is unchanged, and lines write disjoint texels).
-struct Band<'a, P, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool> {
-    lines: [Option<Line<'a, P, EXACT, TRACK, AUX_IN, AUX_OUT>>; BAND],
-    first: LineSpec,
-    cols: usize,
+pub(super) struct Band<'a, P, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool> {
+    pub(super) lines: [Option<Line<'a, P, EXACT, TRACK, AUX_IN, AUX_OUT>>; BAND],
+    pub(super) first: LineSpec,
+    pub(super) cols: usize,
     /// The eight-lane walk is available (AVX2).
-    lanes: bool,
+    pub(super) lanes: bool,
 }
 
 impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>
@@ -1153,7 +1150,7 @@ pub(crate) unsafe fn warp_lines8<P: PosFn, const EXACT: bool, const TRACK: bool,
                 line.stage_line::<true>(st, from, cnt, (l, 8));
             }
             // SAFETY: AVX2 was detected.
-            unsafe { lanes::walk8::<P, true, EXACT, AUX_IN, AUX_OUT>(&lanes, st, (0, 8), tail_slots(0).0, from, cnt, &mut before) };
+            unsafe { super::avx2::walk8::<P, true, EXACT, AUX_IN, AUX_OUT>(&lanes, st, (0, 8), tail_slots(0).0, from, cnt, &mut before) };
         }
         let mut hi = n;
         while hi > m {
@@ -1162,7 +1159,7 @@ pub(crate) unsafe fn warp_lines8<P: PosFn, const EXACT: bool, const TRACK: bool,
                 line.stage_line::<false>(st, lo, hi - lo, (l, 8));
             }
             // SAFETY: as above.
-            unsafe { lanes::walk8::<P, false, EXACT, AUX_IN, AUX_OUT>(&lanes, st, (0, 8), tail_slots(0).1, lo, hi - lo, &mut after) };
+            unsafe { super::avx2::walk8::<P, false, EXACT, AUX_IN, AUX_OUT>(&lanes, st, (0, 8), tail_slots(0).1, lo, hi - lo, &mut after) };
             hi = lo;
         }
         for (l, line) in lines.iter().enumerate() {

@@ -8,7 +8,7 @@
 
 use std::arch::x86_64::*;
 
-use super::{tail_slots, Band, Line, Stage, Tail, ADJACENT, BAND, CAP};
+use super::line::{tail_slots, Band, Line, Stage, Tail, ADJACENT, BAND, CAP, SLOTS};
 use crate::map::PosFn;
 
 /// Eight samples, one per lane, structure of arrays.
@@ -152,7 +152,7 @@ fn clamp01(x: __m256) -> __m256 {
     select(_mm256_cmp_ps::<_CMP_GT_OQ>(x, one), one, x)
 }
 
-/// [`super::lerp_rgba`] lane by lane.
+/// [`super::line::lerp_rgba`] lane by lane.
 #[target_feature(enable = "avx2")]
 fn lerp_rgba(p: __m256i, q: __m256i, t: __m256i) -> __m256i {
     let m = _mm256_set1_epi32(0x00ff_00ff);
@@ -216,7 +216,7 @@ pub(super) unsafe fn walk8<P: PosFn, const FORWARD: bool, const EXACT: bool, con
         }
         let l0 = lines[0];
         assert!(
-            ks >= 8 && slot0 + 8 + (cnt - 1) * ks <= CAP && tslot >= CAP && tslot + 8 <= super::SLOTS && tails.len() == 8,
+            ks >= 8 && slot0 + 8 + (cnt - 1) * ks <= CAP && tslot >= CAP && tslot + 8 <= SLOTS && tails.len() == 8,
             "lanes out of the stage"
         );
         let have = tails[0].is_some();
@@ -400,7 +400,7 @@ fn clamp(x: __m256, lo: __m256, hi: __m256) -> __m256 {
     select(_mm256_cmp_ps::<_CMP_GT_OQ>(x, hi), hi, x)
 }
 
-/// [`super::floor_small`] lane by lane (as [`crate::sse::floor_small`]).
+/// [`super::line::floor_small`] lane by lane (as [`super::sse2::floor_small`]).
 #[target_feature(enable = "avx2")]
 fn floor_small(x: __m256) -> __m256 {
     let t = _mm256_cvtepi32_ps(_mm256_cvttps_epi32(x));
