@@ -152,7 +152,7 @@ fn clamp01(x: __m256) -> __m256 {
     select(_mm256_cmp_ps::<_CMP_GT_OQ>(x, one), one, x)
 }
 
-/// [`super::line::lerp_rgba`] lane by lane.
+/// [`super::texel::lerp_rgba`] lane by lane.
 #[target_feature(enable = "avx2")]
 fn lerp_rgba(p: __m256i, q: __m256i, t: __m256i) -> __m256i {
     let m = _mm256_set1_epi32(0x00ff_00ff);
@@ -400,7 +400,7 @@ fn clamp(x: __m256, lo: __m256, hi: __m256) -> __m256 {
     select(_mm256_cmp_ps::<_CMP_GT_OQ>(x, hi), hi, x)
 }
 
-/// [`super::line::floor_small`] lane by lane (as [`super::sse2::floor_small`]).
+/// [`super::texel::floor_small`] lane by lane (as [`super::sse2::floor_small`]).
 #[target_feature(enable = "avx2")]
 fn floor_small(x: __m256) -> __m256 {
     let t = _mm256_cvtepi32_ps(_mm256_cvttps_epi32(x));

@@ -28,6 +28,7 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use super::texel::{ceil_small, clean_depth, covered, floor_small, lerp_rgba, load_attrs};
 use crate::buffers::{SharedPlane, SrcPlane};
 
 use crate::map::{AxisMap, PosFn};
@@ -55,125 +56,6 @@ pub(crate) struct LineSpec {
     /// chunk of rows held alone (the fused passes' ring), the chunk's first row. The line's
     /// `n_in` texels from `src_base` are then indices `row0 .. row0 + n_in`.
     pub row0: usize,
-}
-
-/// The channels of one texel: normal-depth, colour packed little-endian RGBA, source uv.
-#[derive(Clone, Copy)]
-pub(crate) struct Attrs {
-    pub nd: [f32; 4],
-    pub col: u32,
-    pub uv: [f32; 2],
-}
-
-/// Lerp of packed RGBA8 with an 8-bit weight, two channels per multiply. The result lies
-/// between the ends per channel, so coverage interpolated between covered texels stays ≥ 1.
-#[inline(always)]
-pub(crate) fn lerp_rgba(p: u32, q: u32, t: u32) -> u32 {
-    let u = 256 - t;
-    let rb = ((p & 0x00ff_00ff) * u + (q & 0x00ff_00ff) * t) >> 8 & 0x00ff_00ff;
-    let ga = ((p >> 8 & 0x00ff_00ff) * u + (q >> 8 & 0x00ff_00ff) * t) & 0xff00_ff00;
-    rb | ga
-}
-
-/// Weighted sum of three packed RGBA8 colours (weights sum to 1).
-#[inline(always)]
-pub(crate) fn blend3(c: [u32; 3], w: [f32; 3]) -> u32 {
-    #[cfg(target_arch = "x86_64")]
-    let out = {
-        use std::arch::x86_64::*;
-        // SAFETY: SSE2 is baseline on x86-64.
-        unsafe {
-            let z = _mm_setzero_si128();
-            let ch = |x: u32| _mm_cvtepi32_ps(_mm_unpacklo_epi16(_mm_unpacklo_epi8(_mm_cvtsi32_si128(x as i32), z), z));
-            let v = _mm_add_ps(
-                _mm_add_ps(_mm_mul_ps(ch(c[0]), _mm_set1_ps(w[0])), _mm_mul_ps(ch(c[1]), _mm_set1_ps(w[1]))),
-                _mm_mul_ps(ch(c[2]), _mm_set1_ps(w[2])),
-            );
-            // `(v + 0.5) as u32` then `min(255)`, per channel: NaN and negatives go to 0
-            // (maxps returns its second operand for NaN), the rest truncate, capped at 255.
-            let v = _mm_min_ps(_mm_max_ps(_mm_add_ps(v, _mm_set1_ps(0.5)), _mm_setzero_ps()), _mm_set1_ps(255.0));
-            let i = _mm_cvttps_epi32(v);
-            _mm_cvtsi128_si32(_mm_packus_epi16(_mm_packs_epi32(i, z), z)) as u32
-        }
-    };
-    #[cfg(not(target_arch = "x86_64"))]
-    let out = {
-        let mut out = 0u32;
-        for k in 0..4 {
-            let ch = |x: u32| (x >> (8 * k) & 0xff) as f32;
-            let v = ch(c[0]) * w[0] + ch(c[1]) * w[1] + ch(c[2]) * w[2];
-            // Within [min, max] of the inputs up to rounding; `as` saturates.
-            let v = (v + 0.5) as u32;
-            out |= v.min(255) << (8 * k);
-        }
-        out
-    };
-    // Interpolated coverage between covered texels stays ≥ 1.
-    if out >> 24 == 0 {
-        out | 1 << 24
-    } else {
-        out
-    }
-}
-
-/// `floor` for values already clamped to the i32 range, without a libm call (the default
-/// x86-64 target has no SSE4.1 `roundss`): `t = x as i32 as f32`, minus one where `t > x`.
-#[inline(always)]
-pub(crate) fn floor_small(x: f32) -> f32 {
-    #[cfg(target_arch = "x86_64")]
-    let t = {
-        // cvttss2si gives i32::MIN for NaN and out-of-range values, where `as i32` gives 0 or
-        // saturates: only then take the saturating cast (same value either way).
-        // SAFETY: SSE is baseline on x86-64.
-        let r = unsafe { std::arch::x86_64::_mm_cvttss_si32(std::arch::x86_64::_mm_set_ss(x)) };
-        if r != i32::MIN {
-            r as f32
-        } else {
-            x as i32 as f32
-        }
-    };
-    #[cfg(not(target_arch = "x86_64"))]
-    let t = x as i32 as f32;
-    if t > x {
-        t - 1.0
-    } else {
-        t
-    }
-}
-
-#[inline(always)]
-pub(crate) fn ceil_small(x: f32) -> f32 {
-    -floor_small(-x)
-}
-
-/// Depth of a texel with NaN mapped to 1 and the rest clamped to [0, 1].
-#[inline(always)]
-pub(crate) fn clean_depth(s: f32) -> f32 {
-    if s.is_finite() {
-        s.clamp(0.0, 1.0)
-    } else {
-        1.0
-    }
-}
-
-#[inline(always)]
-pub(crate) fn covered(color: [u8; 4], nd: [f32; 4]) -> bool {
-    color[3] > 0 && nd[3].is_finite()
-}
-
-/// Attributes of a texel with a non-finite normal replaced by the flat one.
-#[inline(always)]
-pub(crate) fn load_attrs(color: [u8; 4], nd: [f32; 4], uv: [f32; 2]) -> Attrs {
-    let n = if nd[0].is_finite() && nd[1].is_finite() && nd[2].is_finite() {
-        [nd[0], nd[1], nd[2]]
-    } else {
-        [0.0, 0.0, 1.0]
-    };
-    Attrs {
-        nd: [n[0], n[1], n[2], clean_depth(nd[3])],
-        col: u32::from_le_bytes(color),
-        uv,
-    }
 }
 
 /// Samples one [`Stage`] holds: a row stages up to this many of its samples at a time, a band
@@ -1210,60 +1092,6 @@ mod tests {
             s.col,
             s.uv.map(f32::to_bits),
         )
-    }
-
-    /// `blend3` and `floor_small` against their plain definitions, on edge cases too.
-    #[test]
-    fn helpers_match_definitions() {
-        let blend_def = |c: [u32; 3], w: [f32; 3]| {
-            let mut out = 0u32;
-            for k in 0..4 {
-                let ch = |x: u32| (x >> (8 * k) & 0xff) as f32;
-                let v = ch(c[0]) * w[0] + ch(c[1]) * w[1] + ch(c[2]) * w[2];
-                out |= ((v + 0.5) as u32).min(255) << (8 * k);
-            }
-            if out >> 24 == 0 {
-                out | 1 << 24
-            } else {
-                out
-            }
-        };
-        let ws = [0.0, 1.0, 0.5, 0.333_333_34, -0.2, 1.7, f32::NAN, f32::INFINITY, -1e-7, 0.999_999_9];
-        let cs = [0u32, 0xffff_ffff, 0x80ff_0001, 0x0102_0304, 0xff00_ff00];
-        for &a in &ws {
-            for &b in &ws {
-                for &c0 in &cs {
-                    let (w, c) = ([a, b, 1.0 - a - b], [c0, c0.rotate_left(8), !c0]);
-                    assert_eq!(blend3(c, w), blend_def(c, w), "{c:x?} {w:?}");
-                }
-            }
-        }
-        let floor_def = |x: f32| {
-            let t = x as i32 as f32;
-            if t > x {
-                t - 1.0
-            } else {
-                t
-            }
-        };
-        for x in [
-            0.0,
-            -0.0,
-            0.5,
-            -0.5,
-            -1.0,
-            3.999_999_8,
-            -2.0e9,
-            -2_147_483_648.0,
-            -2_147_483_904.0,
-            2.2e9,
-            1e30,
-            f32::NAN,
-            f32::INFINITY,
-            f32::NEG_INFINITY,
-        ] {
-            assert_eq!(floor_small(x).to_bits(), floor_def(x).to_bits(), "{x}");
-        }
     }
 
     /// The vector staging gives the scalar staging's samples bit for bit, on garbage too

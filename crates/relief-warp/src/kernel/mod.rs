@@ -4,6 +4,7 @@
 //! code that states them and their SSE2/AVX2 twins. It leaves the choice of lines, their
 //! order across the image, threading and the intermediate image to [`crate::two_pass`].
 //!
+//! * `texel`: the texel rules every variant shares (coverage, clean depth, colour blends).
 //! * [`line`]: the scalar line kernel, the reference for every vector kernel.
 //! * `sse2`, `avx2`: one file per instruction set, lane for lane the scalar arithmetic.
 //!
@@ -14,11 +15,10 @@ mod avx2;
 pub(crate) mod line;
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod sse2;
+mod texel;
 
+pub(crate) use line::{band_chunk, band_finish, warp_band, warp_line, warp_lines8, ColumnState, LineSpec, Stage, BAND};
 #[cfg(any(test, not(target_arch = "x86_64")))]
-pub(crate) use line::{ceil_small, floor_small};
-pub(crate) use line::{
-    band_chunk, band_finish, blend3, clean_depth, covered, load_attrs, warp_band, warp_line, warp_lines8, Attrs,
-    ColumnState, LineSpec, Stage, BAND,
-};
+pub(crate) use texel::{ceil_small, floor_small};
+pub(crate) use texel::{blend3, clean_depth, covered, load_attrs, Attrs};
 pub use line::{set_scalar_only, take_vector_kernels_ran, VectorKernelsRan};
