@@ -8,7 +8,9 @@
 
 use std::arch::x86_64::*;
 
-use super::line::{tail_slots, Band, Line, Stage, Tail, ADJACENT, BAND, CAP, SLOTS};
+use super::band::{Band, BAND};
+use super::line::{Line, ADJACENT};
+use super::stage::{tail_slots, Stage, Tail, CAP, SLOTS};
 use crate::map::PosFn;
 
 /// Eight samples, one per lane, structure of arrays.

@@ -1,24 +1,33 @@
 //! The 1-D line kernel of the two-pass variants and the texel helpers every variant shares.
 //!
 //! This module owns how one line (a row or a column) is pre-warped: its rules, the scalar
-//! code that states them and their SSE2/AVX2 twins. It leaves the choice of lines, their
-//! order across the image, threading and the intermediate image to [`crate::two_pass`].
+//! code that states them, their SSE2/AVX2 twins and the run-time choice between them. It
+//! leaves the choice of lines, their order across the image, threading and the intermediate
+//! image to [`crate::two_pass`]. Read it in this order:
 //!
 //! * `texel`: the texel rules every variant shares (coverage, clean depth, colour blends).
-//! * [`line`]: the scalar line kernel, the reference for every vector kernel.
+//! * [`stage`]: the structure-of-arrays stage between loading and walking a line.
+//! * [`line`]: the scalar line kernel (see it for the 1-D rules), the reference for every
+//!   vector kernel.
+//! * [`band`]: neighbouring columns swept in lockstep, and the fused passes' column state.
 //! * `sse2`, `avx2`: one file per instruction set, lane for lane the scalar arithmetic.
-//!
-//! See [`line`] for the 1-D rules.
+//! * [`dispatch`]: the one run-time choice per vectorised function, scalar path beside it.
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;
+pub(crate) mod band;
+pub(crate) mod dispatch;
 pub(crate) mod line;
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod sse2;
+pub(crate) mod stage;
 mod texel;
 
-pub(crate) use line::{band_chunk, band_finish, warp_band, warp_line, warp_lines8, ColumnState, LineSpec, Stage, BAND};
+pub(crate) use band::{band_chunk, band_finish, warp_band, ColumnState, BAND};
+pub(crate) use dispatch::warp_lines8;
+pub use dispatch::{set_scalar_only, take_vector_kernels_ran, VectorKernelsRan};
+pub(crate) use line::{warp_line, LineSpec};
+pub(crate) use stage::Stage;
+pub(crate) use texel::{blend3, clean_depth, covered, load_attrs, Attrs};
 #[cfg(any(test, not(target_arch = "x86_64")))]
 pub(crate) use texel::{ceil_small, floor_small};
-pub(crate) use texel::{blend3, clean_depth, covered, load_attrs, Attrs};
-pub use line::{set_scalar_only, take_vector_kernels_ran, VectorKernelsRan};

@@ -7,6 +7,10 @@
 
 use std::arch::x86_64::*;
 
+use super::line::Line;
+use super::stage::{Stage, CAP};
+use crate::map::{AxisMap, PosFn};
+
 /// `mask ? a : b`, per lane.
 #[inline(always)]
 pub(crate) fn select(mask: __m128, a: __m128, b: __m128) -> __m128 {
@@ -128,5 +132,98 @@ pub(crate) fn trunc(x: f32) -> f32 {
         r as f32
     } else {
         x as i32 as f32
+    }
+}
+
+/// Ask the cache for `n` elements of `v` from `idx` (a hint only).
+#[inline(always)]
+pub(crate) fn prefetch<T>(v: &[T], idx: usize, n: usize) {
+    let bytes = n * std::mem::size_of::<T>();
+    let p = v.as_ptr().wrapping_add(idx) as *const i8;
+    for off in (0..bytes).step_by(64) {
+        // SAFETY: SSE is part of the x86-64 baseline, and a prefetch is a hint that
+        // never faults whatever the address (`wrapping_add` keeps the arithmetic defined).
+        unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(off)) };
+    }
+}
+
+impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>
+    Line<'a, P, EXACT, TRACK, AUX_IN, AUX_OUT>
+{
+    /// [`Line::stage`] for the four consecutive source texels `idx .. idx + 4` into slots
+    /// `k .. k + 4`, lane `j` being sample `i[j]` at texel coordinate `coord[j]` of line
+    /// `line[j]`: the same arithmetic, four lanes at a time, through the direct map `map`.
+    ///
+    /// # Safety
+    /// `k + 4 ≤ CAP`, and every `idx + j` is as for [`Line::stage`].
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    pub(super) unsafe fn stage4<const FORWARD: bool>(
+        &self,
+        map: &AxisMap,
+        st: &mut Stage,
+        (k, ks): (usize, usize),
+        idx: usize,
+        i: [usize; 4],
+        line: [usize; 4],
+    ) {
+        debug_assert!(k + 3 * ks < CAP && ks > 0);
+        // SAFETY: loads of texels idx..idx + 4 and stores to slots k..k + 4, in bounds by the
+        // contract; SSE2 is baseline on x86-64.
+        unsafe {
+            let ndp = self.src.nd.as_ptr().add(idx) as *const f32;
+            let rows = [
+                _mm_loadu_ps(ndp),
+                _mm_loadu_ps(ndp.add(4)),
+                _mm_loadu_ps(ndp.add(8)),
+                _mm_loadu_ps(ndp.add(12)),
+            ];
+            let [x, y, z, w] = transpose(rows);
+            let (zero, one) = (_mm_setzero_ps(), _mm_set1_ps(1.0));
+            let fin_w = finite(w);
+            let s = select(fin_w, clamp(w, zero, one), one);
+            store4(st.s.as_mut_ptr(), (k, ks), s);
+            if EXACT {
+                store4(st.d.as_mut_ptr(), (k, ks), _mm_add_ps(one, _mm_mul_ps(_mm_set1_ps(map.k3), s)));
+            }
+            if AUX_IN {
+                if let Some(aux) = self.src.aux {
+                    store4(st.a.as_mut_ptr(), (k, ks), _mm_loadu_ps(aux.as_ptr().add(idx)));
+                }
+            }
+            let fi = i.map(|i| i as u32 as f32);
+            if TRACK {
+                for j in 0..4 {
+                    st.uv[k + j * ks] = match self.src.uv {
+                        Some(uv) => *uv.get_unchecked(idx + j),
+                        None if self.spec.along_u => [fi[j] + 0.5, line[j] as f32 + 0.5],
+                        None => [line[j] as f32 + 0.5, fi[j] + 0.5],
+                    };
+                }
+            }
+            // (coord + k·s)·(scale/(1 + k3·s)) − offset, as `AxisMap::pos`.
+            let coord = _mm_add_ps(_mm_setr_ps(fi[0], fi[1], fi[2], fi[3]), _mm_set1_ps(0.5));
+            let num = _mm_add_ps(coord, _mm_mul_ps(_mm_set1_ps(map.k), s));
+            let den = _mm_div_ps(_mm_set1_ps(map.scale), _mm_add_ps(one, _mm_mul_ps(_mm_set1_ps(map.k3), s)));
+            let pos = _mm_sub_ps(_mm_mul_ps(num, den), _mm_set1_ps(map.offset));
+            store4(st.pos.as_mut_ptr(), (k, ks), pos);
+            let x_e = clamp(pos, _mm_set1_ps(-2.0), _mm_set1_ps(self.n + 1.0));
+            let e = if FORWARD { ceil_small(x_e) } else { floor_small(x_e) };
+            store4(st.e.as_mut_ptr() as *mut f32, (k, ks), _mm_castsi128_ps(_mm_cvttps_epi32(e)));
+            let col = _mm_loadu_si128(self.src.color.as_ptr().add(idx) as *const __m128i);
+            store4(st.col.as_mut_ptr() as *mut f32, (k, ks), _mm_castsi128_ps(col));
+            let alpha = _mm_srli_epi32::<24>(col);
+            let ok = _mm_andnot_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(alpha, _mm_setzero_si128())), fin_w);
+            let bits = _mm_movemask_ps(ok);
+            for j in 0..4 {
+                st.ok[k + j * ks] = bits >> j & 1 != 0;
+            }
+            // Attributes: a non-finite normal becomes the flat one; depth is the clean one.
+            let fin_n = _mm_and_ps(_mm_and_ps(finite(x), finite(y)), finite(z));
+            let out = transpose([select(fin_n, x, zero), select(fin_n, y, zero), select(fin_n, z, one), s]);
+            for (j, v) in out.into_iter().enumerate() {
+                _mm_storeu_ps(st.nd.as_mut_ptr().add(k + j * ks) as *mut f32, v);
+            }
+        }
     }
 }

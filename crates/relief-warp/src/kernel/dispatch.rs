@@ -1,0 +1,428 @@
+//! Where each vectorised kernel is chosen at run time, with the scalar path beside it:
+//! the staging of a line's samples ([`Line::stage_line`]: SSE2 four lanes, else scalar),
+//! of a band's rows (AVX2 eight lanes, SSE2 four, else scalar), the band's eight-lane walk
+//! ([`Band::walk_lanes`]) and eight rows in lockstep ([`warp_lines8`]). Each vector kernel
+//! gives its scalar twin's bits (tested here and in `tests/kernels.rs`).
+//!
+//! This file also owns the switches that tests and profiling use: [`set_scalar_only`] and
+//! [`take_vector_kernels_ran`]. The kernels themselves are in [`super::line`] (scalar),
+//! `sse2` and `avx2`; the band's sweep is in [`super::band`].
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use super::band::{Band, BAND, BAND_ROWS};
+use super::line::{warp_line, Line, LineSpec};
+use super::stage::{tail_slots, Stage, Tail, CAP};
+use crate::buffers::{SharedPlane, SrcPlane};
+use crate::map::PosFn;
+
+static SCALAR_ONLY: AtomicBool = AtomicBool::new(false);
+
+/// Use only the scalar kernels: no SSE2 staging, no AVX2 staging or lane walks (for tests
+/// and profiling: the vector kernels must give the same bits). The SSE2 row scans that find
+/// a row's coverage and a cell's bounds are not kernels and stay on. Not meant for callers.
+#[doc(hidden)]
+pub fn set_scalar_only(on: bool) {
+    SCALAR_ONLY.store(on, Ordering::Relaxed);
+}
+
+/// Which vector kernels ran: see [`take_vector_kernels_ran`].
+#[doc(hidden)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct VectorKernelsRan {
+    /// Four-lane SSE2 staging of samples ([`Line::stage4`]).
+    pub sse2_staging: bool,
+    /// Eight-lane AVX2 staging of a band's columns.
+    pub avx2_staging: bool,
+    /// Eight-lane AVX2 walks (a band's columns, or eight rows in lockstep).
+    pub avx2_walk: bool,
+}
+
+static RAN_SSE2_STAGING: AtomicBool = AtomicBool::new(false);
+static RAN_AVX2_STAGING: AtomicBool = AtomicBool::new(false);
+static RAN_AVX2_WALK: AtomicBool = AtomicBool::new(false);
+
+/// Which vector kernels ran (in any thread) since the last call, and forget it: for tests
+/// that must show the vector path was taken. Not meant for callers.
+#[doc(hidden)]
+pub fn take_vector_kernels_ran() -> VectorKernelsRan {
+    VectorKernelsRan {
+        sse2_staging: RAN_SSE2_STAGING.swap(false, Ordering::Relaxed),
+        avx2_staging: RAN_AVX2_STAGING.swap(false, Ordering::Relaxed),
+        avx2_walk: RAN_AVX2_WALK.swap(false, Ordering::Relaxed),
+    }
+}
+
+/// Record that a vector kernel ran: a load, and a store only the first time (no write to
+/// the shared flag in the hot path once set).
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+#[inline(always)]
+fn mark(flag: &AtomicBool) {
+    if !flag.load(Ordering::Relaxed) {
+        flag.store(true, Ordering::Relaxed);
+    }
+}
+
+/// Whether the four-lane SSE2 staging may run (SSE2 is baseline on x86-64): not disabled.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn staging4_enabled() -> bool {
+    !SCALAR_ONLY.load(Ordering::Relaxed)
+}
+
+/// Whether the eight-lane walk may run: AVX2 present (detected once by std) and not disabled.
+pub(super) fn lanes_enabled() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && !SCALAR_ONLY.load(Ordering::Relaxed)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>
+    Line<'a, P, EXACT, TRACK, AUX_IN, AUX_OUT>
+{
+    /// Stage samples `i0 .. i0 + cnt` of this line into slots `slot0 + j·ks`, `j < cnt`.
+    #[inline(always)]
+    pub(super) fn stage_line<const FORWARD: bool>(&self, st: &mut Stage, i0: usize, cnt: usize, (slot0, ks): (usize, usize)) {
+        let cnt = cnt.min(self.spec.n_in.saturating_sub(i0));
+        assert!(ks > 0 && (cnt == 0 || slot0 + (cnt - 1) * ks < CAP), "stage slots out of bounds");
+        let mut j0 = 0;
+        #[cfg(target_arch = "x86_64")]
+        if let (Some(map), 1, true) = (self.pos.direct(), self.spec.src_stride, staging4_enabled()) {
+            if cnt >= 4 {
+                mark(&RAN_SSE2_STAGING);
+            }
+            while j0 + 4 <= cnt {
+                let i = i0 + j0;
+                let line = [self.spec.line; 4];
+                // SAFETY: slots below CAP (checked above); samples i..i + 4 < n_in are texels of
+                // this line, consecutive in the source (stride 1).
+                unsafe {
+                    self.stage4::<FORWARD>(
+                        map,
+                        st,
+                        (slot0 + j0 * ks, ks),
+                        self.spec.src_base + i,
+                        [i, i + 1, i + 2, i + 3],
+                        line,
+                    )
+                };
+                j0 += 4;
+            }
+        }
+        for j in j0..cnt {
+            let i = i0 + j;
+            // SAFETY: i < n_in, a texel of this line.
+            unsafe { self.stage::<FORWARD>(st, slot0 + j * ks, self.spec.src_base + i * self.spec.src_stride, i, self.spec.line) }
+        }
+    }
+
+    /// Stage rows `lo .. lo + cnt` of the `cols` neighbouring columns starting at `first` (a
+    /// band, this line the first of them): slot `r·BAND + k` for row `lo + r`, column k.
+    #[inline(always)]
+    pub(super) fn stage_band<const FORWARD: bool>(&self, st: &mut Stage, first: &LineSpec, lo: usize, cnt: usize, cols: usize) {
+        let (cnt, cols) = (cnt.min(BAND_ROWS).min((first.row0 + first.n_in).saturating_sub(lo)), cols.min(BAND));
+        assert!(lo >= first.row0, "band rows before the staged source");
+        let wide = lanes_enabled();
+        #[cfg(target_arch = "x86_64")]
+        let staging4 = staging4_enabled();
+        #[cfg(target_arch = "x86_64")]
+        if self.pos.direct().is_some() && cnt > 0 {
+            if wide && cols >= 8 {
+                mark(&RAN_AVX2_STAGING);
+            }
+            // The columns the eight-lane staging leaves.
+            let rest = if wide { cols % 8 } else { cols };
+            if staging4 && rest >= 4 {
+                mark(&RAN_SSE2_STAGING);
+            }
+        }
+        for r in 0..cnt {
+            let i = lo + r;
+            let base = first.src_base + (i - first.row0) * first.src_stride;
+            let mut k0 = 0;
+            #[cfg(target_arch = "x86_64")]
+            if let Some(map) = self.pos.direct() {
+                if wide {
+                    while k0 + 8 <= cols {
+                        // SAFETY: AVX2 was detected; slots r·BAND + k0 + 8 ≤ CAP; texels base +
+                        // k0.. are texel i of columns k0..k0 + 8 of the band (as below).
+                        unsafe { self.stage8::<FORWARD>(map, st, r * BAND + k0, base + k0, i, first.line + k0) };
+                        k0 += 8;
+                    }
+                }
+                while staging4 && k0 + 4 <= cols {
+                    let l = first.line + k0;
+                    // SAFETY: slots r·BAND + k0 + 4 ≤ CAP; texels base + k0.. are texel i of
+                    // columns k0..k0 + 4 of the band (as below).
+                    unsafe { self.stage4::<FORWARD>(map, st, (r * BAND + k0, 1), base + k0, [i; 4], [l, l + 1, l + 2, l + 3]) };
+                    k0 += 4;
+                }
+            }
+            for k in k0..cols {
+                // SAFETY: row0 ≤ i < row0 + n_in, so `base + k` is texel i of column k of
+                // the band, which `Band::new` checked with `Line::new`.
+                unsafe { self.stage::<FORWARD>(st, r * BAND + k, base + k, i, first.line + k) }
+            }
+        }
+    }
+}
+
+impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>
+    Band<'a, P, EXACT, TRACK, AUX_IN, AUX_OUT>
+{
+    /// Walk the staged rows `i0 .. i0 + cnt` eight columns at a time where the lane walk
+    /// applies (AVX2 present; painting the target: no tracking, no auxiliary output);
+    /// returns how many leading columns it walked (the rest take the scalar walk).
+    #[inline(always)]
+    pub(super) fn walk_lanes<const FORWARD: bool>(&self, st: &mut Stage, i0: usize, cnt: usize, tails: &mut [Option<Tail>; BAND]) -> usize {
+        #[cfg(target_arch = "x86_64")]
+        if !TRACK && !AUX_OUT && self.lanes {
+            // SAFETY: with TRACK and AUX_OUT false this is the same type.
+            let me = unsafe { &*(self as *const Self as *const Band<'a, P, EXACT, false, AUX_IN, false>) };
+            let groups = self.cols / 8;
+            if groups > 0 {
+                mark(&RAN_AVX2_WALK);
+            }
+            for g in 0..groups {
+                // SAFETY: AVX2 was detected (`self.lanes`).
+                unsafe { me.walk_columns8::<FORWARD>(st, 8 * g, i0, cnt.min(BAND_ROWS), tails) };
+            }
+            return 8 * groups;
+        }
+        let _ = (st, i0, cnt, tails);
+        0
+    }
+}
+
+/// Warp eight lines of `src` into `dst` (rows of one length and split), as eight
+/// [`warp_line`] calls would: in lockstep, one lane per line, where the lane walk applies
+/// (AVX2, no tracking), else one after the other.
+///
+/// # Safety
+/// No other thread touches the destination texels of these lines while it runs.
+pub(crate) unsafe fn warp_lines8<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>(
+    src: SrcPlane<'_>,
+    dst: SharedPlane<'_>,
+    pos: &P,
+    tears: (f32, f32),
+    specs: &[LineSpec; 8],
+    st: &mut Stage,
+) {
+    let s0 = specs[0];
+    let same = specs
+        .iter()
+        .all(|s| s.n_in == s0.n_in && s.split == s0.split && s.n_out == s0.n_out && s.dst_stride == s0.dst_stride);
+    #[cfg(target_arch = "x86_64")]
+    if !TRACK && same && lanes_enabled() {
+        let lines: [Line<P, EXACT, TRACK, AUX_IN, AUX_OUT>; 8] = std::array::from_fn(|l| Line::new(src, dst, pos, tears, specs[l]));
+        // SAFETY: with TRACK false this is the same type.
+        let lanes: [&Line<P, EXACT, false, AUX_IN, AUX_OUT>; 8] = std::array::from_fn(|l| unsafe {
+            &*(&lines[l] as *const Line<P, EXACT, TRACK, AUX_IN, AUX_OUT> as *const Line<P, EXACT, false, AUX_IN, AUX_OUT>)
+        });
+        mark(&RAN_AVX2_WALK);
+        for line in &lines {
+            line.clear();
+        }
+        let (n, m) = (s0.n_in, s0.split.min(s0.n_in));
+        let per = CAP / 8;
+        let (mut before, mut after) = ([None; 8], [None; 8]);
+        for from in (0..m).step_by(per) {
+            let cnt = per.min(m - from);
+            for (l, line) in lines.iter().enumerate() {
+                line.stage_line::<true>(st, from, cnt, (l, 8));
+            }
+            // SAFETY: AVX2 was detected.
+            unsafe { super::avx2::walk8::<P, true, EXACT, AUX_IN, AUX_OUT>(&lanes, st, (0, 8), tail_slots(0).0, from, cnt, &mut before) };
+        }
+        let mut hi = n;
+        while hi > m {
+            let lo = hi.saturating_sub(per).max(m);
+            for (l, line) in lines.iter().enumerate() {
+                line.stage_line::<false>(st, lo, hi - lo, (l, 8));
+            }
+            // SAFETY: as above.
+            unsafe { super::avx2::walk8::<P, false, EXACT, AUX_IN, AUX_OUT>(&lanes, st, (0, 8), tail_slots(0).1, lo, hi - lo, &mut after) };
+            hi = lo;
+        }
+        for (l, line) in lines.iter().enumerate() {
+            line.finish(st, l, before[l], after[l]);
+        }
+        return;
+    }
+    let _ = same;
+    for spec in specs {
+        // SAFETY: by the contract, for each line.
+        unsafe { warp_line::<P, EXACT, TRACK, AUX_IN, AUX_OUT>(src, dst, pos, tears, *spec, st) }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::stage::Sample;
+    use super::*;
+    use crate::buffers::Plane;
+    use crate::map::AxisMap;
+
+    /// Every field of a staged sample, bit for bit (NaN-safe equality).
+    #[allow(clippy::type_complexity)]
+    fn sample_bits(s: &Sample) -> (u32, u32, u32, u32, i32, bool, [u32; 4], u32, [u32; 2]) {
+        (
+            s.pos.to_bits(),
+            s.s.to_bits(),
+            s.d.to_bits(),
+            s.a.to_bits(),
+            s.e,
+            s.ok,
+            s.nd.map(f32::to_bits),
+            s.col,
+            s.uv.map(f32::to_bits),
+        )
+    }
+
+    /// The vector staging gives the scalar staging's samples bit for bit, on garbage too
+    /// (NaN, ±∞, −0, out-of-range depths, non-finite normals, empty texels).
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn vector_staging_matches_scalar() {
+        let vals = [
+            0.0,
+            -0.0,
+            0.25,
+            1.0,
+            1.5,
+            -3.0,
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            1e-40,
+            0.999_999_9,
+            7e37,
+            -7e37,
+        ];
+        let n = 64;
+        let mut color = Vec::new();
+        let mut nd = Vec::new();
+        let mut aux = Vec::new();
+        for k in 0..n {
+            let v = |j: usize| vals[(k * 7 + j * 5) % vals.len()];
+            nd.push([v(0), v(1), v(2), v(3)]);
+            color.push([k as u8, 3, 200, [0, 255, 1, 128][k % 4]]);
+            aux.push(v(4));
+        }
+        let src = SrcPlane {
+            w: n,
+            h: 1,
+            color: &color,
+            nd: &nd,
+            uv: None,
+            aux: Some(&aux),
+        };
+        let mut dst = Plane::default();
+        dst.resize_intermediate(100, 1, true);
+        let maps = [
+            AxisMap {
+                k: 0.7,
+                k3: 0.05,
+                scale: 1.0,
+                offset: -3.5,
+            },
+            AxisMap {
+                k: -40.0,
+                k3: 2.0,
+                scale: 0.5,
+                offset: 12.25,
+            },
+            AxisMap {
+                k: 1e30,
+                k3: 1e30,
+                scale: 1e30,
+                offset: 0.5,
+            },
+        ];
+        for map in maps {
+            let spec = LineSpec {
+                src_base: 0,
+                src_stride: 1,
+                n_in: n,
+                dst_base: 0,
+                dst_stride: 1,
+                n_out: 100,
+                split: 0,
+                line: 3,
+                along_u: true,
+                row0: 0,
+            };
+            let line = Line::<AxisMap, true, true, true, true>::new(src, dst.shared(), &map, (0.1, 0.1), spec);
+            for forward in [false, true] {
+                let (mut a, mut b) = (Stage::new(), Stage::new());
+                for k in 0..n {
+                    // SAFETY: k < n_in, a texel of the line.
+                    unsafe {
+                        if forward {
+                            line.stage::<true>(&mut a, k, k, k, 3);
+                        } else {
+                            line.stage::<false>(&mut a, k, k, k, 3);
+                        }
+                    }
+                }
+                for k in (0..n).step_by(4) {
+                    let i = [k, k + 1, k + 2, k + 3];
+                    // SAFETY: slots and texels k..k + 4 ≤ n ≤ CAP.
+                    unsafe {
+                        if forward {
+                            line.stage4::<true>(&map, &mut b, (k, 1), k, i, [3; 4]);
+                        } else {
+                            line.stage4::<false>(&map, &mut b, (k, 1), k, i, [3; 4]);
+                        }
+                    }
+                }
+                if lanes_enabled() {
+                    // Eight columns of a band: one sample index, eight lines.
+                    let (mut c8, mut s8) = (Stage::new(), Stage::new());
+                    for k in (0..n).step_by(8) {
+                        for j in 0..8 {
+                            // SAFETY: texels k + j < n of the line.
+                            unsafe {
+                                if forward {
+                                    line.stage::<true>(&mut s8, k + j, k + j, 5, 3 + j);
+                                } else {
+                                    line.stage::<false>(&mut s8, k + j, k + j, 5, 3 + j);
+                                }
+                            }
+                        }
+                        // SAFETY: AVX2 detected; slots and texels k..k + 8 ≤ n ≤ CAP.
+                        unsafe {
+                            if forward {
+                                line.stage8::<true>(&map, &mut c8, k, k, 5, 3);
+                            } else {
+                                line.stage8::<false>(&map, &mut c8, k, k, 5, 3);
+                            }
+                        }
+                    }
+                    for k in 0..n {
+                        assert_eq!(
+                            sample_bits(&s8.get(k, 5)),
+                            sample_bits(&c8.get(k, 5)),
+                            "stage8 texel {k}, forward {forward}"
+                        );
+                    }
+                }
+                for k in 0..n {
+                    let (p, q) = (a.get(k, k as u32), b.get(k, k as u32));
+                    assert_eq!(
+                        sample_bits(&p),
+                        sample_bits(&q),
+                        "texel {k}, {:?}, {:?}, forward {forward}",
+                        nd[k],
+                        color[k]
+                    );
+                }
+            }
+        }
+    }
+}
