@@ -18,7 +18,9 @@
 use rayon::prelude::*;
 
 use crate::buffers::{Plane, SrcPlane};
-use crate::kernel::{band_chunk, band_finish, warp_band, warp_line, warp_lines8, ColumnState, LineSpec, Stage, BAND};
+use crate::kernel::{
+    band_chunk, band_finish, warp_band, warp_line, warp_lines8, ColumnState, FirstPass, LineSpec, PassKind, SecondPass, Stage, BAND,
+};
 use crate::map::PosFn;
 
 /// One 1-D pass: the positions, the tear threshold (in depth units) and the epipole split.
@@ -129,11 +131,7 @@ fn band_specs(
 }
 
 /// Rows of `src` to the same rows of `dst` (`dst.h == src.h`, any `dst.w`).
-pub(crate) fn row_pass<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>(
-    src: SrcPlane<'_>,
-    dst: &mut Plane,
-    pass: Pass<'_, P>,
-) {
+pub(crate) fn row_pass<P: PosFn, const EXACT: bool, const TRACK: bool, K: PassKind>(src: SrcPlane<'_>, dst: &mut Plane, pass: Pass<'_, P>) {
     debug_assert_eq!(src.h, dst.h);
     let (w_in, w_out, h) = (src.w, dst.w, src.h.min(dst.h));
     let shared = dst.shared();
@@ -143,13 +141,11 @@ pub(crate) fn row_pass<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX
         if r0 + ROW_GROUP <= h {
             let specs: [LineSpec; ROW_GROUP] = std::array::from_fn(|k| row_spec(r0 + k, w_in, w_out, r0 + k, pass.split));
             // SAFETY: rows r0 .. r0 + 8 of dst are written by this task only.
-            unsafe { warp_lines8::<P, EXACT, TRACK, AUX_IN, AUX_OUT>(src, shared, pass.pos, tears, &specs, st) }
+            unsafe { warp_lines8::<P, EXACT, TRACK, K>(src, shared, pass.pos, tears, &specs, st) }
         } else {
             for r in r0..h {
                 // SAFETY: row r of dst is written by this task only.
-                unsafe {
-                    warp_line::<P, EXACT, TRACK, AUX_IN, AUX_OUT>(src, shared, pass.pos, tears, row_spec(r, w_in, w_out, r, pass.split), st)
-                }
+                unsafe { warp_line::<P, EXACT, TRACK, K>(src, shared, pass.pos, tears, row_spec(r, w_in, w_out, r, pass.split), st) }
             }
         }
     });
@@ -157,7 +153,7 @@ pub(crate) fn row_pass<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX
 
 /// Columns of `src` to the same columns of `dst` (`dst.w == src.w`, any `dst.h`).
 /// Neighbouring columns run in the same task, so the rows they stride over stay in cache.
-pub(crate) fn column_pass<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>(
+pub(crate) fn column_pass<P: PosFn, const EXACT: bool, const TRACK: bool, K: PassKind>(
     src: SrcPlane<'_>,
     dst: &mut Plane,
     pass: Pass<'_, P>,
@@ -172,7 +168,7 @@ pub(crate) fn column_pass<P: PosFn, const EXACT: bool, const TRACK: bool, const 
         let count = BAND.min(w - x0);
         let specs = band_specs(x0, count, (w_src, w_dst), h_in, h_out, pass.split, 0);
         // SAFETY: columns x0..x0 + count of dst are written by this task only.
-        unsafe { warp_band::<P, EXACT, TRACK, AUX_IN, AUX_OUT>(src, shared, pass.pos, (pass.tear, pass.tear_across), &specs[..count], st) }
+        unsafe { warp_band::<P, EXACT, TRACK, K>(src, shared, pass.pos, (pass.tear, pass.tear_across), &specs[..count], st) }
     });
 }
 
@@ -216,12 +212,12 @@ fn fused<P: PosFn, const EXACT: bool, const TRACK: bool>(
                     if r0 + ROW_GROUP <= hi {
                         let specs: [LineSpec; ROW_GROUP] = std::array::from_fn(|k| row_spec(r0 + k, w_in, tw, r0 + k - lo, pu.split));
                         // SAFETY: ring rows r0 − lo .. r0 − lo + 8 are written by this task only.
-                        unsafe { warp_lines8::<P, EXACT, TRACK, false, true>(src, ring_shared, pu.pos, tears, &specs, st) }
+                        unsafe { warp_lines8::<P, EXACT, TRACK, FirstPass>(src, ring_shared, pu.pos, tears, &specs, st) }
                     } else {
                         for r in r0..hi {
                             // SAFETY: ring row r − lo is written by this task only.
                             unsafe {
-                                warp_line::<P, EXACT, TRACK, false, true>(
+                                warp_line::<P, EXACT, TRACK, FirstPass>(
                                     src,
                                     ring_shared,
                                     pu.pos,
@@ -244,7 +240,7 @@ fn fused<P: PosFn, const EXACT: bool, const TRACK: bool>(
                 let specs = band_specs(x0, cs.len(), (tw, tw), hi - lo, th, pv.split, lo);
                 // SAFETY: columns x0..x0 + BAND of dst are written by this task only.
                 unsafe {
-                    band_chunk::<P, EXACT, TRACK, true, false>(
+                    band_chunk::<P, EXACT, TRACK, SecondPass>(
                         ring_src,
                         dst_shared,
                         pv.pos,
@@ -267,7 +263,7 @@ fn fused<P: PosFn, const EXACT: bool, const TRACK: bool>(
             let specs = band_specs(x0, cs.len(), (tw, tw), 0, th, pv.split, 0);
             // SAFETY: as above.
             unsafe {
-                band_finish::<P, EXACT, TRACK, true, false>(
+                band_finish::<P, EXACT, TRACK, SecondPass>(
                     ring_src,
                     dst_shared,
                     pv.pos,
@@ -319,7 +315,7 @@ fn run<P: PosFn, const EXACT: bool, const TRACK: bool>(
         fused::<P, EXACT, TRACK>(src, inter, dst, scratch, pu, pv);
     } else {
         inter.resize_intermediate(src.w, th, TRACK);
-        column_pass::<P, EXACT, TRACK, false, true>(src, inter, pv);
-        row_pass::<P, EXACT, TRACK, true, false>(inter.src(), dst, pu);
+        column_pass::<P, EXACT, TRACK, FirstPass>(src, inter, pv);
+        row_pass::<P, EXACT, TRACK, SecondPass>(inter.src(), dst, pu);
     }
 }

@@ -9,7 +9,7 @@
 use std::arch::x86_64::*;
 
 use super::band::{Band, BAND};
-use super::line::{Line, ADJACENT};
+use super::line::{Line, PassKind, ADJACENT};
 use super::stage::{tail_slots, Stage, Tail, CAP, SLOTS};
 use crate::map::PosFn;
 
@@ -172,8 +172,9 @@ fn lerp_rgba(p: __m256i, q: __m256i, t: __m256i) -> __m256i {
     _mm256_or_si256(rb, ga)
 }
 
-impl<'a, P: PosFn, const EXACT: bool, const AUX_IN: bool> Band<'a, P, EXACT, false, AUX_IN, false> {
-    /// [`walk8`] for columns `k0 .. k0 + 8` of the band.
+impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, K: PassKind> Band<'a, P, EXACT, TRACK, K> {
+    /// [`walk8`] for columns `k0 .. k0 + 8` of the band (which tracks no source
+    /// coordinates: `TRACK` is false).
     ///
     /// # Safety
     /// AVX2 is available.
@@ -187,24 +188,23 @@ impl<'a, P: PosFn, const EXACT: bool, const AUX_IN: bool> Band<'a, P, EXACT, fal
         tails: &mut [Option<Tail>; BAND],
     ) {
         assert!(k0 + 8 <= self.cols, "lanes beyond the band");
-        let lines: [&Line<'a, P, EXACT, false, AUX_IN, false>; 8] =
-            std::array::from_fn(|j| self.lines[k0 + j].as_ref().expect("band line"));
+        let lines: [&Line<'a, P, EXACT, TRACK, K>; 8] = std::array::from_fn(|j| self.lines[k0 + j].as_ref().expect("band line"));
         let tslot = if FORWARD { tail_slots(k0).0 } else { tail_slots(k0).1 };
         // SAFETY: AVX2 by the contract.
-        unsafe { walk8::<P, FORWARD, EXACT, AUX_IN, false>(&lines, st, (k0, BAND), tslot, i0, cnt, &mut tails[k0..k0 + 8]) }
+        unsafe { walk8::<P, FORWARD, EXACT, TRACK, K>(&lines, st, (k0, BAND), tslot, i0, cnt, &mut tails[k0..k0 + 8]) }
     }
 }
 
 /// [`Line::walk`] for eight lines at once: lane `l` is `lines[l]`, whose staged sample `j`
 /// (line index `i0 + j`, `j < cnt`) is in slot `slot0 + j·ks + l` and whose tail is in slot
 /// `tslot + l`; `tails` are the lines' tails, all present or all absent (the lines advance
-/// together).
+/// together). The lines track no source coordinates (`TRACK` is false: a panic otherwise).
 ///
 /// # Safety
 /// AVX2 is available.
 #[target_feature(enable = "avx2")]
-pub(super) unsafe fn walk8<P: PosFn, const FORWARD: bool, const EXACT: bool, const AUX_IN: bool, const AUX_OUT: bool>(
-    lines: &[&Line<'_, P, EXACT, false, AUX_IN, AUX_OUT>; 8],
+pub(super) unsafe fn walk8<P: PosFn, const FORWARD: bool, const EXACT: bool, const TRACK: bool, K: PassKind>(
+    lines: &[&Line<'_, P, EXACT, TRACK, K>; 8],
     st: &mut Stage,
     (slot0, ks): (usize, usize),
     tslot: usize,
@@ -213,6 +213,7 @@ pub(super) unsafe fn walk8<P: PosFn, const FORWARD: bool, const EXACT: bool, con
     tails: &mut [Option<Tail>],
 ) {
     {
+        assert!(!TRACK, "the eight-lane walk tracks no source coordinates");
         if cnt == 0 {
             return;
         }
@@ -244,10 +245,10 @@ pub(super) unsafe fn walk8<P: PosFn, const FORWARD: bool, const EXACT: bool, con
                     -(bits[6] as i32),
                     -(bits[7] as i32),
                 ));
-                (load(st, tslot, EXACT, AUX_IN), pj, tslot, cnt)
+                (load(st, tslot, EXACT, K::AUX_IN), pj, tslot, cnt)
             } else {
                 let k = slot0 + first * ks;
-                (load(st, k, EXACT, AUX_IN), _mm256_setzero_ps(), k, cnt - 1)
+                (load(st, k, EXACT, K::AUX_IN), _mm256_setzero_ps(), k, cnt - 1)
             }
         };
         let mut ip = match tails[0] {
@@ -263,7 +264,7 @@ pub(super) unsafe fn walk8<P: PosFn, const FORWARD: bool, const EXACT: bool, con
             let q_slot = slot0 + j * ks;
             let iq = (i0 + j) as u32;
             // SAFETY: q_slot + 8 ≤ CAP (checked above); AVX2 by the contract.
-            let q = unsafe { load(st, q_slot, EXACT, AUX_IN) };
+            let q = unsafe { load(st, q_slot, EXACT, K::AUX_IN) };
             let fold = if FORWARD {
                 _mm256_cmp_ps::<_CMP_GT_OQ>(q.pos, p.pos)
             } else {
@@ -271,7 +272,7 @@ pub(super) unsafe fn walk8<P: PosFn, const FORWARD: bool, const EXACT: bool, con
             };
             let both = _mm256_and_ps(_mm256_and_ps(p.ok, q.ok), fold);
             let ds = _mm256_and_ps(_mm256_sub_ps(p.s, q.s), abs_mask);
-            let tear_ok = if AUX_IN {
+            let tear_ok = if K::AUX_IN {
                 let da = _mm256_and_ps(_mm256_sub_ps(p.a, q.a), abs_mask);
                 _mm256_or_ps(
                     _mm256_cmp_ps::<_CMP_GT_OQ>(da, _mm256_set1_ps(ADJACENT)),
@@ -345,7 +346,7 @@ pub(super) unsafe fn walk8<P: PosFn, const FORWARD: bool, const EXACT: bool, con
                     unsafe {
                         _mm256_storeu_si256(cols.as_mut_ptr() as *mut __m256i, col);
                         _mm256_storeu_si256(cs.as_mut_ptr() as *mut __m256i, c);
-                        if AUX_OUT {
+                        if K::AUX_OUT {
                             _mm256_storeu_ps(coords.as_mut_ptr(), _mm256_add_ps(base, _mm256_mul_ps(t, di)));
                         }
                     }
@@ -354,10 +355,10 @@ pub(super) unsafe fn walk8<P: PosFn, const FORWARD: bool, const EXACT: bool, con
                         bits &= bits - 1;
                         let idx = bases[l] + cs[l] as usize * stride;
                         // SAFETY: 0 ≤ c ≤ n_last: a texel of lane l's line, which `Line::new`
-                        // checked with AUX_OUT; this call alone writes it.
+                        // checked with K::AUX_OUT; this call alone writes it.
                         unsafe {
                             l0.dst
-                                .put_unchecked::<false>(idx, cols[l], nd[l], [0.0; 2], AUX_OUT.then_some(coords[l]))
+                                .put_unchecked::<false>(idx, cols[l], nd[l], [0.0; 2], K::AUX_OUT.then_some(coords[l]))
                         };
                     }
                 }
@@ -377,7 +378,7 @@ pub(super) unsafe fn walk8<P: PosFn, const FORWARD: bool, const EXACT: bool, con
             }
         }
         // SAFETY: tail slots tslot..tslot + 8 ≤ SLOTS.
-        unsafe { store(st, tslot, &p, EXACT, AUX_IN) };
+        unsafe { store(st, tslot, &p, EXACT, K::AUX_IN) };
         let bits = _mm256_movemask_ps(pj);
         for (j, t) in tails.iter_mut().enumerate() {
             *t = Some(Tail {
@@ -411,7 +412,7 @@ fn floor_small(x: __m256) -> __m256 {
     select(gt, _mm256_sub_ps(t, _mm256_set1_ps(1.0)), t)
 }
 
-impl<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool> Line<'_, P, EXACT, TRACK, AUX_IN, AUX_OUT> {
+impl<P: PosFn, const EXACT: bool, const TRACK: bool, K: PassKind> Line<'_, P, EXACT, TRACK, K> {
     /// [`Line::stage4`] for eight neighbouring columns of a band: source texels
     /// `idx .. idx + 8`, all sample `i` of lines `line0 .. line0 + 8`, into slots `k .. k + 8`.
     ///
@@ -442,7 +443,7 @@ impl<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const A
                     _mm256_add_ps(one, _mm256_mul_ps(_mm256_set1_ps(map.k3), s)),
                 );
             }
-            if AUX_IN {
+            if K::AUX_IN {
                 if let Some(aux) = self.src.aux {
                     _mm256_storeu_ps(st.a.as_mut_ptr().add(k), _mm256_loadu_ps(aux.as_ptr().add(idx)));
                 }

@@ -9,7 +9,7 @@
 //! chunks of rows come when is [`crate::two_pass`]'s business.
 
 use super::dispatch::lanes_enabled;
-use super::line::{Line, LineSpec};
+use super::line::{Line, LineSpec, PassKind};
 use super::stage::{tail_slots, Sample, Stage, Tail, CAP};
 use crate::buffers::{SharedPlane, SrcPlane};
 use crate::map::PosFn;
@@ -24,17 +24,15 @@ pub(super) const BAND_ROWS: usize = CAP / BAND;
 /// row of the band is contiguous in memory, so staging runs over it as over a row, and the
 /// rows a step touches stay in cache from column to column. Same result as warping each line
 /// alone (each line's own order is unchanged, and lines write disjoint texels).
-pub(super) struct Band<'a, P, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool> {
-    pub(super) lines: [Option<Line<'a, P, EXACT, TRACK, AUX_IN, AUX_OUT>>; BAND],
+pub(super) struct Band<'a, P, const EXACT: bool, const TRACK: bool, K: PassKind> {
+    pub(super) lines: [Option<Line<'a, P, EXACT, TRACK, K>>; BAND],
     pub(super) first: LineSpec,
     pub(super) cols: usize,
     /// The eight-lane walk is available (AVX2).
     pub(super) lanes: bool,
 }
 
-impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>
-    Band<'a, P, EXACT, TRACK, AUX_IN, AUX_OUT>
-{
+impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, K: PassKind> Band<'a, P, EXACT, TRACK, K> {
     pub(super) fn new(src: SrcPlane<'a>, dst: SharedPlane<'a>, pos: &'a P, tears: (f32, f32), specs: &[LineSpec]) -> Option<Self> {
         let specs = &specs[..specs.len().min(BAND)];
         let first = *specs.first()?;
@@ -63,7 +61,7 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
         })
     }
 
-    pub(super) fn lines(&self) -> impl Iterator<Item = &Line<'a, P, EXACT, TRACK, AUX_IN, AUX_OUT>> {
+    pub(super) fn lines(&self) -> impl Iterator<Item = &Line<'a, P, EXACT, TRACK, K>> {
         self.lines[..self.cols].iter().flatten()
     }
 
@@ -78,7 +76,7 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
                 // this band alone writes them (`clear_run` checks the bounds).
                 unsafe {
                     lead.dst
-                        .clear_run(f.dst_base + y * f.dst_stride, self.cols, !AUX_OUT, !AUX_OUT && TRACK)
+                        .clear_run(f.dst_base + y * f.dst_stride, self.cols, !K::AUX_OUT, !K::AUX_OUT && TRACK)
                 }
             }
         }
@@ -127,7 +125,7 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
 ///
 /// # Safety
 /// No other thread touches the destination texels of these lines while it runs.
-pub(crate) unsafe fn warp_band<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>(
+pub(crate) unsafe fn warp_band<P: PosFn, const EXACT: bool, const TRACK: bool, K: PassKind>(
     src: SrcPlane<'_>,
     dst: SharedPlane<'_>,
     pos: &P,
@@ -135,7 +133,7 @@ pub(crate) unsafe fn warp_band<P: PosFn, const EXACT: bool, const TRACK: bool, c
     specs: &[LineSpec],
     st: &mut Stage,
 ) {
-    let Some(band) = Band::<P, EXACT, TRACK, AUX_IN, AUX_OUT>::new(src, dst, pos, tears, specs) else {
+    let Some(band) = Band::<P, EXACT, TRACK, K>::new(src, dst, pos, tears, specs) else {
         return;
     };
     let f = band.first;
@@ -176,7 +174,7 @@ impl ColumnState {
 /// # Safety
 /// No other thread touches the destination texels of these lines while it runs.
 #[allow(clippy::too_many_arguments)]
-pub(crate) unsafe fn band_chunk<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>(
+pub(crate) unsafe fn band_chunk<P: PosFn, const EXACT: bool, const TRACK: bool, K: PassKind>(
     src: SrcPlane<'_>,
     dst: SharedPlane<'_>,
     pos: &P,
@@ -186,7 +184,7 @@ pub(crate) unsafe fn band_chunk<P: PosFn, const EXACT: bool, const TRACK: bool, 
     (states, first): (&mut [ColumnState], bool),
     st: &mut Stage,
 ) {
-    let Some(band) = Band::<P, EXACT, TRACK, AUX_IN, AUX_OUT>::new(src, dst, pos, tears, specs) else {
+    let Some(band) = Band::<P, EXACT, TRACK, K>::new(src, dst, pos, tears, specs) else {
         return;
     };
     if first {
@@ -227,7 +225,7 @@ pub(crate) unsafe fn band_chunk<P: PosFn, const EXACT: bool, const TRACK: bool, 
 ///
 /// # Safety
 /// As for [`band_chunk`].
-pub(crate) unsafe fn band_finish<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>(
+pub(crate) unsafe fn band_finish<P: PosFn, const EXACT: bool, const TRACK: bool, K: PassKind>(
     src: SrcPlane<'_>,
     dst: SharedPlane<'_>,
     pos: &P,
@@ -236,7 +234,7 @@ pub(crate) unsafe fn band_finish<P: PosFn, const EXACT: bool, const TRACK: bool,
     states: &[ColumnState],
     st: &mut Stage,
 ) {
-    let Some(band) = Band::<P, EXACT, TRACK, AUX_IN, AUX_OUT>::new(src, dst, pos, tears, specs) else {
+    let Some(band) = Band::<P, EXACT, TRACK, K>::new(src, dst, pos, tears, specs) else {
         return;
     };
     let (mut before, mut after) = ([None; BAND], [None; BAND]);

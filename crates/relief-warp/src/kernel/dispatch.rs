@@ -11,7 +11,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::band::{Band, BAND, BAND_ROWS};
-use super::line::{warp_line, Line, LineSpec};
+use super::line::{warp_line, Line, LineSpec, PassKind};
 use super::stage::{tail_slots, Stage, Tail, CAP};
 use crate::buffers::{SharedPlane, SrcPlane};
 use crate::map::PosFn;
@@ -82,9 +82,7 @@ pub(super) fn lanes_enabled() -> bool {
     }
 }
 
-impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>
-    Line<'a, P, EXACT, TRACK, AUX_IN, AUX_OUT>
-{
+impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, K: PassKind> Line<'a, P, EXACT, TRACK, K> {
     /// Stage samples `i0 .. i0 + cnt` of this line into slots `slot0 + j·ks`, `j < cnt`.
     #[inline(always)]
     pub(super) fn stage_line<const FORWARD: bool>(&self, st: &mut Stage, i0: usize, cnt: usize, (slot0, ks): (usize, usize)) {
@@ -172,25 +170,21 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
     }
 }
 
-impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>
-    Band<'a, P, EXACT, TRACK, AUX_IN, AUX_OUT>
-{
+impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, K: PassKind> Band<'a, P, EXACT, TRACK, K> {
     /// Walk the staged rows `i0 .. i0 + cnt` eight columns at a time where the lane walk
     /// applies (AVX2 present; painting the target: no tracking, no auxiliary output);
     /// returns how many leading columns it walked (the rest take the scalar walk).
     #[inline(always)]
     pub(super) fn walk_lanes<const FORWARD: bool>(&self, st: &mut Stage, i0: usize, cnt: usize, tails: &mut [Option<Tail>; BAND]) -> usize {
         #[cfg(target_arch = "x86_64")]
-        if !TRACK && !AUX_OUT && self.lanes {
-            // SAFETY: with TRACK and AUX_OUT false this is the same type.
-            let me = unsafe { &*(self as *const Self as *const Band<'a, P, EXACT, false, AUX_IN, false>) };
+        if !TRACK && !K::AUX_OUT && self.lanes {
             let groups = self.cols / 8;
             if groups > 0 {
                 mark(&RAN_AVX2_WALK);
             }
             for g in 0..groups {
                 // SAFETY: AVX2 was detected (`self.lanes`).
-                unsafe { me.walk_columns8::<FORWARD>(st, 8 * g, i0, cnt.min(BAND_ROWS), tails) };
+                unsafe { self.walk_columns8::<FORWARD>(st, 8 * g, i0, cnt.min(BAND_ROWS), tails) };
             }
             return 8 * groups;
         }
@@ -205,7 +199,7 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
 ///
 /// # Safety
 /// No other thread touches the destination texels of these lines while it runs.
-pub(crate) unsafe fn warp_lines8<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>(
+pub(crate) unsafe fn warp_lines8<P: PosFn, const EXACT: bool, const TRACK: bool, K: PassKind>(
     src: SrcPlane<'_>,
     dst: SharedPlane<'_>,
     pos: &P,
@@ -219,11 +213,8 @@ pub(crate) unsafe fn warp_lines8<P: PosFn, const EXACT: bool, const TRACK: bool,
         .all(|s| s.n_in == s0.n_in && s.split == s0.split && s.n_out == s0.n_out && s.dst_stride == s0.dst_stride);
     #[cfg(target_arch = "x86_64")]
     if !TRACK && same && lanes_enabled() {
-        let lines: [Line<P, EXACT, TRACK, AUX_IN, AUX_OUT>; 8] = std::array::from_fn(|l| Line::new(src, dst, pos, tears, specs[l]));
-        // SAFETY: with TRACK false this is the same type.
-        let lanes: [&Line<P, EXACT, false, AUX_IN, AUX_OUT>; 8] = std::array::from_fn(|l| unsafe {
-            &*(&lines[l] as *const Line<P, EXACT, TRACK, AUX_IN, AUX_OUT> as *const Line<P, EXACT, false, AUX_IN, AUX_OUT>)
-        });
+        let lines: [Line<P, EXACT, TRACK, K>; 8] = std::array::from_fn(|l| Line::new(src, dst, pos, tears, specs[l]));
+        let lanes: [&Line<P, EXACT, TRACK, K>; 8] = std::array::from_fn(|l| &lines[l]);
         mark(&RAN_AVX2_WALK);
         for line in &lines {
             line.clear();
@@ -237,7 +228,7 @@ pub(crate) unsafe fn warp_lines8<P: PosFn, const EXACT: bool, const TRACK: bool,
                 line.stage_line::<true>(st, from, cnt, (l, 8));
             }
             // SAFETY: AVX2 was detected.
-            unsafe { super::avx2::walk8::<P, true, EXACT, AUX_IN, AUX_OUT>(&lanes, st, (0, 8), tail_slots(0).0, from, cnt, &mut before) };
+            unsafe { super::avx2::walk8::<P, true, EXACT, TRACK, K>(&lanes, st, (0, 8), tail_slots(0).0, from, cnt, &mut before) };
         }
         let mut hi = n;
         while hi > m {
@@ -246,7 +237,7 @@ pub(crate) unsafe fn warp_lines8<P: PosFn, const EXACT: bool, const TRACK: bool,
                 line.stage_line::<false>(st, lo, hi - lo, (l, 8));
             }
             // SAFETY: as above.
-            unsafe { super::avx2::walk8::<P, false, EXACT, AUX_IN, AUX_OUT>(&lanes, st, (0, 8), tail_slots(0).1, lo, hi - lo, &mut after) };
+            unsafe { super::avx2::walk8::<P, false, EXACT, TRACK, K>(&lanes, st, (0, 8), tail_slots(0).1, lo, hi - lo, &mut after) };
             hi = lo;
         }
         for (l, line) in lines.iter().enumerate() {
@@ -257,12 +248,13 @@ pub(crate) unsafe fn warp_lines8<P: PosFn, const EXACT: bool, const TRACK: bool,
     let _ = same;
     for spec in specs {
         // SAFETY: by the contract, for each line.
-        unsafe { warp_line::<P, EXACT, TRACK, AUX_IN, AUX_OUT>(src, dst, pos, tears, *spec, st) }
+        unsafe { warp_line::<P, EXACT, TRACK, K>(src, dst, pos, tears, *spec, st) }
     }
 }
 
 #[cfg(test)]
 mod tests {
+    use super::super::line::SecondPass;
     use super::super::stage::Sample;
     use super::*;
     use crate::buffers::Plane;
@@ -357,7 +349,7 @@ mod tests {
                 along_u: true,
                 row0: 0,
             };
-            let line = Line::<AxisMap, true, true, true, true>::new(src, dst.shared(), &map, (0.1, 0.1), spec);
+            let line = Line::<AxisMap, true, true, SecondPass>::new(src, dst.shared(), &map, (0.1, 0.1), spec);
             for forward in [false, true] {
                 let (mut a, mut b) = (Stage::new(), Stage::new());
                 for k in 0..n {

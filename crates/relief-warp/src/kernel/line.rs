@@ -32,6 +32,8 @@
 //! `texel`, the vector twins to `sse2` and `avx2`, and the run-time choice between them to
 //! [`super::dispatch`]; bands of columns are in [`super::band`].
 
+use std::marker::PhantomData;
+
 use super::stage::{tail_slots, Sample, Stage, Tail, CAP, SLOTS};
 use super::texel::{ceil_small, clean_depth, covered, floor_small, lerp_rgba, load_attrs};
 use crate::buffers::{SharedPlane, SrcPlane};
@@ -40,6 +42,34 @@ use crate::map::PosFn;
 /// Intermediate texels whose first-pass source coordinates differ by at most this many
 /// texels are treated as neighbours on the surface in the second pass.
 pub(crate) const ADJACENT: f32 = 1.5;
+
+/// Which of the two 1-D passes a line kernel runs, as a type: the first pass writes each
+/// texel's source coordinate along its axis into the intermediate image (`AUX_OUT`), the
+/// second reads it back for its tear test (`AUX_IN`). No pass does both or neither.
+pub(crate) trait PassKind: 'static {
+    /// The source carries the first pass's source coordinates (`SrcPlane::aux`), and the
+    /// tear test uses them (see the module documentation).
+    const AUX_IN: bool;
+    /// The destination is an intermediate image: it receives each texel's source
+    /// coordinate, and clearing it only needs its coverage cleared.
+    const AUX_OUT: bool;
+}
+
+/// The first pass: source texture into the intermediate image.
+pub(crate) enum FirstPass {}
+
+/// The second pass: intermediate image into the target.
+pub(crate) enum SecondPass {}
+
+impl PassKind for FirstPass {
+    const AUX_IN: bool = false;
+    const AUX_OUT: bool = true;
+}
+
+impl PassKind for SecondPass {
+    const AUX_IN: bool = true;
+    const AUX_OUT: bool = false;
+}
 
 /// Where one line lives in its source and destination images.
 #[derive(Clone, Copy, Debug)]
@@ -62,7 +92,7 @@ pub(crate) struct LineSpec {
     pub row0: usize,
 }
 
-pub(super) struct Line<'a, P, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool> {
+pub(super) struct Line<'a, P, const EXACT: bool, const TRACK: bool, K: PassKind> {
     pub(super) src: SrcPlane<'a>,
     pub(super) dst: SharedPlane<'a>,
     pub(super) pos: &'a P,
@@ -72,24 +102,24 @@ pub(super) struct Line<'a, P, const EXACT: bool, const TRACK: bool, const AUX_IN
     /// `n_out` as a float, and the last target index.
     pub(super) n: f32,
     pub(super) n_last: i32,
+    /// The pass, as a type only.
+    pub(super) pass: PhantomData<K>,
 }
 
-impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>
-    Line<'a, P, EXACT, TRACK, AUX_IN, AUX_OUT>
-{
+impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, K: PassKind> Line<'a, P, EXACT, TRACK, K> {
     /// Check once that every source and destination texel of the line is in bounds (a
     /// panic, never a stray access): the per-texel accesses below rely on it.
     pub(super) fn new(src: SrcPlane<'a>, dst: SharedPlane<'a>, pos: &'a P, (tear, tear_across): (f32, f32), spec: LineSpec) -> Self {
         let n_src = src.color.len().min(src.nd.len());
         let last = (spec.n_in > 0).then(|| spec.src_base + (spec.n_in - 1) * spec.src_stride);
         let src_ok = last.is_none_or(|l| {
-            l < n_src && (!AUX_IN || src.aux.is_some_and(|a| l < a.len())) && (!TRACK || src.uv.is_none_or(|uv| l < uv.len()))
+            l < n_src && (!K::AUX_IN || src.aux.is_some_and(|a| l < a.len())) && (!TRACK || src.uv.is_none_or(|uv| l < uv.len()))
         });
         assert!(src_ok && spec.n_in <= u32::MAX as usize, "source line out of bounds");
         // Whole texel indices up to n_out are exact in f32.
         assert!(spec.n_out <= 1 << 24, "line too long");
         assert!(
-            dst.holds_run(spec.dst_base, spec.dst_stride, spec.n_out, AUX_OUT, TRACK),
+            dst.holds_run(spec.dst_base, spec.dst_stride, spec.n_out, K::AUX_OUT, TRACK),
             "target line out of bounds"
         );
         Line {
@@ -101,6 +131,7 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
             spec,
             n: spec.n_out as f32,
             n_last: spec.n_out as i32 - 1,
+            pass: PhantomData,
         }
     }
 
@@ -125,7 +156,7 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
         if EXACT {
             st.d[k] = self.pos.denom(s);
         }
-        if AUX_IN {
+        if K::AUX_IN {
             if let Some(aux) = self.src.aux {
                 // SAFETY: as above.
                 st.a[k] = unsafe { *aux.get_unchecked(idx) };
@@ -154,8 +185,8 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
     pub(super) fn put(&self, c: usize, col: u32, nd: [f32; 4], uv: [f32; 2], coord: f32) {
         let idx = self.spec.dst_base + c * self.spec.dst_stride;
         // SAFETY: c < n_out (callers clamp to it), so idx lies in the run `new` checked with
-        // these AUX_OUT/TRACK; this line's destination texels belong to this call alone.
-        unsafe { self.dst.put_unchecked::<TRACK>(idx, col, nd, uv, AUX_OUT.then_some(coord)) }
+        // these K::AUX_OUT and TRACK; this line's destination texels belong to this call alone.
+        unsafe { self.dst.put_unchecked::<TRACK>(idx, col, nd, uv, K::AUX_OUT.then_some(coord)) }
     }
 
     #[inline(always)]
@@ -174,7 +205,7 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
             return false;
         }
         let ds = (p.s - q.s).abs();
-        if AUX_IN {
+        if K::AUX_IN {
             let da = (p.a - q.a).abs();
             da > ADJACENT || ds <= self.tear + self.tear_across * da
         } else {
@@ -274,12 +305,12 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
         *tail = Some(Tail { i: ip, joined: pj });
     }
 
-    /// Clear a row's destination before painting it. An intermediate image (`AUX_OUT`) only
+    /// Clear a row's destination before painting it. An intermediate image ([`PassKind::AUX_OUT`]) only
     /// needs its coverage cleared: the next pass reads nothing else of an uncovered texel.
     pub(super) fn clear(&self) {
         if self.spec.dst_stride == 1 {
             // SAFETY: as in `put`. (Columns are cleared by `warp_band`, band by band.)
-            unsafe { self.dst.clear_run(self.spec.dst_base, self.spec.n_out, !AUX_OUT, false) }
+            unsafe { self.dst.clear_run(self.spec.dst_base, self.spec.n_out, !K::AUX_OUT, false) }
         }
     }
 
@@ -334,7 +365,7 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
 ///
 /// # Safety
 /// No other thread touches the destination texels of this line while it runs.
-pub(crate) unsafe fn warp_line<P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>(
+pub(crate) unsafe fn warp_line<P: PosFn, const EXACT: bool, const TRACK: bool, K: PassKind>(
     src: SrcPlane<'_>,
     dst: SharedPlane<'_>,
     pos: &P,
@@ -342,7 +373,7 @@ pub(crate) unsafe fn warp_line<P: PosFn, const EXACT: bool, const TRACK: bool, c
     spec: LineSpec,
     st: &mut Stage,
 ) {
-    debug_assert_eq!(AUX_IN, src.aux.is_some());
-    debug_assert!(!AUX_OUT || dst.has_aux());
-    Line::<P, EXACT, TRACK, AUX_IN, AUX_OUT>::new(src, dst, pos, tears, spec).run(st)
+    debug_assert_eq!(K::AUX_IN, src.aux.is_some());
+    debug_assert!(!K::AUX_OUT || dst.has_aux());
+    Line::<P, EXACT, TRACK, K>::new(src, dst, pos, tears, spec).run(st)
 }

@@ -26,7 +26,7 @@ mod texel;
 pub(crate) use band::{band_chunk, band_finish, warp_band, ColumnState, BAND};
 pub(crate) use dispatch::warp_lines8;
 pub use dispatch::{set_scalar_only, take_vector_kernels_ran, VectorKernelsRan};
-pub(crate) use line::{warp_line, LineSpec};
+pub(crate) use line::{warp_line, FirstPass, LineSpec, PassKind, SecondPass};
 pub(crate) use stage::Stage;
 pub(crate) use texel::{blend3, clean_depth, covered, load_attrs, Attrs};
 #[cfg(any(test, not(target_arch = "x86_64")))]

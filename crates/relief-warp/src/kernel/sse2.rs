@@ -7,7 +7,7 @@
 
 use std::arch::x86_64::*;
 
-use super::line::Line;
+use super::line::{Line, PassKind};
 use super::stage::{Stage, CAP};
 use crate::map::{AxisMap, PosFn};
 
@@ -147,9 +147,7 @@ pub(crate) fn prefetch<T>(v: &[T], idx: usize, n: usize) {
     }
 }
 
-impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, const AUX_OUT: bool>
-    Line<'a, P, EXACT, TRACK, AUX_IN, AUX_OUT>
-{
+impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, K: PassKind> Line<'a, P, EXACT, TRACK, K> {
     /// [`Line::stage`] for the four consecutive source texels `idx .. idx + 4` into slots
     /// `k .. k + 4`, lane `j` being sample `i[j]` at texel coordinate `coord[j]` of line
     /// `line[j]`: the same arithmetic, four lanes at a time, through the direct map `map`.
@@ -186,7 +184,7 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, const AUX_IN: bool, con
             if EXACT {
                 store4(st.d.as_mut_ptr(), (k, ks), _mm_add_ps(one, _mm_mul_ps(_mm_set1_ps(map.k3), s)));
             }
-            if AUX_IN {
+            if K::AUX_IN {
                 if let Some(aux) = self.src.aux {
                     store4(st.a.as_mut_ptr(), (k, ks), _mm_loadu_ps(aux.as_ptr().add(idx)));
                 }
