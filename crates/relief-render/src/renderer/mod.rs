@@ -32,10 +32,10 @@ use crate::relief_gpu::{visible_faces, warp_and_upload, Prepared, ReliefGpu, War
 use crate::reuse::corner_pixel_angle;
 use crate::target::{Target, Views, DEPTH_FORMAT, GBUFFER_FORMAT};
 
-const LIGHTING_WGSL: &str = include_str!("shaders/lighting.wgsl");
-const MESH_WGSL: &str = include_str!("shaders/mesh.wgsl");
-const RELIEF_WGSL: &str = include_str!("shaders/relief.wgsl");
-const RAYMARCH_WGSL: &str = include_str!("shaders/raymarch.wgsl");
+const LIGHTING_WGSL: &str = include_str!("../shaders/lighting.wgsl");
+const MESH_WGSL: &str = include_str!("../shaders/mesh.wgsl");
+const RELIEF_WGSL: &str = include_str!("../shaders/relief.wgsl");
+const RAYMARCH_WGSL: &str = include_str!("../shaders/raymarch.wgsl");
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
