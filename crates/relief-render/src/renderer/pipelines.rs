@@ -1,0 +1,283 @@
+//! The fixed GPU state of a renderer: bind group layouts, the shader modules (each with the
+//! shared lighting WGSL), the globals and ray-march uniform buffers, and the three render
+//! pipelines (mesh, relief face quad, ray-march) built once per attachment format.
+//!
+//! It records no commands: what is written into the buffers and drawn with the pipelines is
+//! `draw.rs`'s; the per-object resources are `relief_gpu.rs`, `mesh_gpu.rs` and `raymarch.rs`'s.
+
+use crate::device::Gpu;
+use crate::mesh_gpu::Vertex;
+use crate::raymarch::MarchParamsRaw;
+use crate::target::{Views, DEPTH_FORMAT, GBUFFER_FORMAT};
+
+use super::draw::GlobalsRaw;
+use super::Core;
+
+const LIGHTING_WGSL: &str = include_str!("../shaders/lighting.wgsl");
+const MESH_WGSL: &str = include_str!("../shaders/mesh.wgsl");
+const RELIEF_WGSL: &str = include_str!("../shaders/relief.wgsl");
+const RAYMARCH_WGSL: &str = include_str!("../shaders/raymarch.wgsl");
+
+/// The pipelines for one colour format, with or without a G-buffer attachment.
+pub(super) struct Pipelines {
+    pub(super) key: (wgpu::TextureFormat, bool),
+    pub(super) mesh: wgpu::RenderPipeline,
+    pub(super) relief: wgpu::RenderPipeline,
+    pub(super) raymarch: wgpu::RenderPipeline,
+}
+
+fn uniform_entry(binding: u32, visibility: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+fn texture_entry(binding: u32, filterable: bool) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Float { filterable },
+            view_dimension: wgpu::TextureViewDimension::D2,
+            multisampled: false,
+        },
+        count: None,
+    }
+}
+
+fn array_texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Float { filterable: false },
+            view_dimension: wgpu::TextureViewDimension::D2Array,
+            multisampled: false,
+        },
+        count: None,
+    }
+}
+
+impl Core {
+    /// The layouts, shader modules and uniform buffers on `gpu`, with no pipelines yet and
+    /// an empty scene.
+    pub(super) fn new(gpu: &Gpu) -> Core {
+        let device = &gpu.device;
+        let vf = wgpu::ShaderStages::VERTEX_FRAGMENT;
+        let globals_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("globals"),
+            entries: &[uniform_entry(0, vf)],
+        });
+        let object_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("object"),
+            entries: &[uniform_entry(0, vf)],
+        });
+        let material_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("material"),
+            entries: &[
+                uniform_entry(0, vf),
+                texture_entry(1, true),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
+        let face_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("face"),
+            entries: &[uniform_entry(0, vf), texture_entry(1, false), texture_entry(2, false)],
+        });
+        let march_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("march object"),
+            entries: &[
+                uniform_entry(0, vf),
+                array_texture_entry(1),
+                array_texture_entry(2),
+                array_texture_entry(3),
+            ],
+        });
+        let march_params_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("march params"),
+            entries: &[uniform_entry(0, wgpu::ShaderStages::FRAGMENT)],
+        });
+        let march_params = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("march params"),
+            size: std::mem::size_of::<MarchParamsRaw>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let march_params_bg = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("march params"),
+            layout: &march_params_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: march_params.as_entire_binding(),
+            }],
+        });
+        let globals = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("globals"),
+            size: std::mem::size_of::<GlobalsRaw>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let globals_bg = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("globals"),
+            layout: &globals_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: globals.as_entire_binding(),
+            }],
+        });
+        let module = |label, src: &str| {
+            device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(label),
+                source: wgpu::ShaderSource::Wgsl(format!("{LIGHTING_WGSL}\n{src}").into()),
+            })
+        };
+        let mesh_module = module("mesh.wgsl", MESH_WGSL);
+        let relief_module = module("relief.wgsl", RELIEF_WGSL);
+        let raymarch_module = module("raymarch.wgsl", RAYMARCH_WGSL);
+        Core {
+            gpu: gpu.clone(),
+            globals,
+            globals_bg,
+            globals_layout,
+            object_layout,
+            material_layout,
+            face_layout,
+            march_layout,
+            march_params_layout,
+            march_params,
+            march_params_bg,
+            mesh_module,
+            relief_module,
+            raymarch_module,
+            pipelines: Vec::new(),
+            reliefs: Vec::new(),
+            marches: Vec::new(),
+            meshes: Vec::new(),
+        }
+    }
+
+    /// Build the pipelines for attachments of `format` (and a G-buffer) unless built.
+    pub(super) fn ensure_pipelines(&mut self, format: wgpu::TextureFormat, gbuffer: bool) {
+        if self.pipelines.iter().any(|p| p.key == (format, gbuffer)) {
+            return;
+        }
+        let device = &self.gpu.device;
+        let targets = [
+            Some(wgpu::ColorTargetState {
+                format,
+                blend: None,
+                write_mask: wgpu::ColorWrites::ALL,
+            }),
+            gbuffer.then_some(wgpu::ColorTargetState {
+                format: GBUFFER_FORMAT,
+                blend: None,
+                write_mask: wgpu::ColorWrites::ALL,
+            }),
+        ];
+        let depth = Some(wgpu::DepthStencilState {
+            format: DEPTH_FORMAT,
+            depth_write_enabled: Some(true),
+            depth_compare: Some(wgpu::CompareFunction::Less),
+            stencil: Default::default(),
+            bias: Default::default(),
+        });
+        let mesh_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("mesh"),
+            bind_group_layouts: &[Some(&self.globals_layout), Some(&self.object_layout), Some(&self.material_layout)],
+            immediate_size: 0,
+        });
+        let relief_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("relief"),
+            bind_group_layouts: &[Some(&self.globals_layout), Some(&self.face_layout)],
+            immediate_size: 0,
+        });
+        let raymarch_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("raymarch"),
+            bind_group_layouts: &[
+                Some(&self.globals_layout),
+                Some(&self.march_layout),
+                Some(&self.march_params_layout),
+            ],
+            immediate_size: 0,
+        });
+        // The three pipelines differ only in these; same targets, depth test, no culling.
+        let pipeline = |label: &str,
+                        layout: &wgpu::PipelineLayout,
+                        module: &wgpu::ShaderModule,
+                        buffers: &[Option<wgpu::VertexBufferLayout<'_>>],
+                        topology: wgpu::PrimitiveTopology| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(layout),
+                vertex: wgpu::VertexState {
+                    module,
+                    entry_point: Some("vs"),
+                    compilation_options: Default::default(),
+                    buffers,
+                },
+                fragment: Some(wgpu::FragmentState {
+                    module,
+                    entry_point: Some("fs"),
+                    compilation_options: Default::default(),
+                    targets: &targets,
+                }),
+                primitive: wgpu::PrimitiveState {
+                    topology,
+                    cull_mode: None,
+                    ..Default::default()
+                },
+                depth_stencil: depth.clone(),
+                multisample: Default::default(),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let mesh = pipeline(
+            "mesh",
+            &mesh_layout,
+            &self.mesh_module,
+            &[Some(Vertex::layout())],
+            wgpu::PrimitiveTopology::TriangleList,
+        );
+        let relief = pipeline(
+            "relief",
+            &relief_layout,
+            &self.relief_module,
+            &[],
+            wgpu::PrimitiveTopology::TriangleStrip,
+        );
+        let raymarch = pipeline(
+            "raymarch",
+            &raymarch_layout,
+            &self.raymarch_module,
+            &[],
+            wgpu::PrimitiveTopology::TriangleList,
+        );
+        self.pipelines.push(Pipelines {
+            key: (format, gbuffer),
+            mesh,
+            relief,
+            raymarch,
+        });
+    }
+
+    /// The pipelines for `views`' attachments, built by [`Core::ensure_pipelines`].
+    pub(super) fn pipelines_for(&self, views: Views<'_>) -> &Pipelines {
+        self.pipelines
+            .iter()
+            .find(|p| p.key == (views.color_format, views.gbuffer.is_some()))
+            .expect("pipelines are built before drawing")
+    }
+}
