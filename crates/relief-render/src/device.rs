@@ -151,6 +151,6 @@ impl Gpu {
         self.device
             .poll(wgpu::PollType::wait_indefinitely())
             .map(|_| ())
-            .map_err(|e| RenderError::Readback(e.to_string()))
+            .map_err(RenderError::Poll)
     }
 }

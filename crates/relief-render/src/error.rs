@@ -1,6 +1,12 @@
-//! The renderer's error type.
+//! The renderer's error type: one variant per thing that can go wrong, carrying what went
+//! wrong in typed fields, each message one line.
+//!
+//! The messages speak of the renderer's inputs (the camera, the lights, a face's texture),
+//! never of command-line flags: the binary names its flags where it reports them.
 
 use std::path::PathBuf;
+
+use relief_core::Face;
 
 /// Everything that can go wrong while setting up the GPU or rendering.
 #[derive(Debug, thiserror::Error)]
@@ -15,14 +21,80 @@ pub enum RenderError {
     Device { adapter: String, message: String },
     #[error("invalid render size {width}x{height}: {why}")]
     BadSize { width: u32, height: u32, why: String },
-    #[error("{0}")]
-    Invalid(String),
+
+    /// A relief object's model matrix is singular or not finite.
+    #[error("the relief object's model matrix is not invertible")]
+    ModelMatrix,
+    /// A baked face's texture does not have the size its box gives it.
+    #[error("face {face}: texture is {width}x{height} but the box needs {box_width}x{box_height}")]
+    FaceTexture {
+        face: Face,
+        width: u32,
+        height: u32,
+        box_width: u32,
+        box_height: u32,
+    },
+    /// A face's largest warped target does not fit the device's textures.
+    #[error("face {face}: a warped target of {width}x{height} exceeds the device's {max_side} texels per side")]
+    TargetTooLarge {
+        face: Face,
+        width: u32,
+        height: u32,
+        max_side: u32,
+    },
+
+    /// The camera's eye, target or up vector is not finite.
+    #[error("the camera position is not finite")]
+    CameraNotFinite,
+    #[error("the camera's eye and target coincide")]
+    EyeOnTarget,
+    #[error("field of view {degrees} is not between 0 and 180 degrees")]
+    FieldOfView { degrees: f64 },
+    #[error("bad clip planes near {near} far {far}")]
+    ClipPlanes { near: f64, far: f64 },
+    #[error("at most {max} lights are supported, {given} given", max = crate::MAX_LIGHTS)]
+    TooManyLights { given: usize },
+    #[error("ray-march linear steps {steps} must be between 1 and {max}", max = crate::RayMarch::MAX_LINEAR_STEPS)]
+    LinearSteps { steps: u32 },
+    #[error("ray-march binary steps {steps} must be at most {max}", max = crate::RayMarch::MAX_BINARY_STEPS)]
+    BinarySteps { steps: u32 },
+    #[error("the reuse tolerance {px} px is not a finite number ≥ 0")]
+    ReuseTolerance { px: f64 },
+    #[error("the LOD bias {bias} is not finite")]
+    LodBias { bias: f64 },
+
+    /// Waiting for the GPU to finish its work failed.
     #[error("reading back the rendered image failed: {0}")]
-    Readback(String),
+    Poll(#[source] wgpu::PollError),
+    /// Mapping the read-back buffer failed.
+    #[error("reading back the rendered image failed: {0}")]
+    Map(#[source] wgpu::BufferAsyncError),
+    /// The mapped read-back buffer could not be viewed.
+    #[error("reading back the rendered image failed: {0}")]
+    MapRange(#[source] wgpu::MapRangeError),
+    /// The read-back's callback was dropped without answering.
+    #[error("reading back the rendered image failed: the buffer mapping never answered")]
+    MapDropped,
+    /// The bytes read back do not make an image of the target's size.
+    #[error("reading back the rendered image failed: {bytes} bytes do not make a {width}x{height} RGBA8 image")]
+    ReadbackSize { width: u32, height: u32, bytes: usize },
+
     #[error("{path}: {message}")]
     Write { path: PathBuf, message: String },
+
+    /// No event loop: most often no display to open a window on.
+    #[error("window: {0} (is a display available? set DISPLAY or WAYLAND_DISPLAY)")]
+    NoDisplay(#[source] winit::error::EventLoopError),
+    /// The window's event loop stopped with an error.
     #[error("window: {0}")]
-    Window(String),
+    EventLoop(#[source] winit::error::EventLoopError),
+    #[error("window: {0}")]
+    CreateWindow(#[source] winit::error::OsError),
+    #[error("window: {0}")]
+    CreateSurface(#[source] wgpu::CreateSurfaceError),
+    /// The window's surface has no configuration the adapter supports.
+    #[error("window: the surface is not supported by the adapter")]
+    SurfaceUnsupported,
 }
 
 pub type Result<T, E = RenderError> = std::result::Result<T, E>;

@@ -14,6 +14,7 @@ use relief_core::FaceFrame;
 use serde::Serialize;
 
 use crate::device::Gpu;
+use crate::error::RenderError;
 use crate::relief_gpu::ReliefGpu;
 
 /// Step counts of the ray-march: `linear_steps` equal steps through the box along the ray,
@@ -48,20 +49,12 @@ impl RayMarch {
     }
 
     /// Whether the step counts are usable (at least one linear step, bounded loops).
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), RenderError> {
         if !(1..=RayMarch::MAX_LINEAR_STEPS).contains(&self.linear_steps) {
-            return Err(format!(
-                "ray-march linear steps {} must be between 1 and {}",
-                self.linear_steps,
-                RayMarch::MAX_LINEAR_STEPS
-            ));
+            return Err(RenderError::LinearSteps { steps: self.linear_steps });
         }
         if self.binary_steps > RayMarch::MAX_BINARY_STEPS {
-            return Err(format!(
-                "ray-march binary steps {} must be at most {}",
-                self.binary_steps,
-                RayMarch::MAX_BINARY_STEPS
-            ));
+            return Err(RenderError::BinarySteps { steps: self.binary_steps });
         }
         Ok(())
     }

@@ -15,6 +15,7 @@ use relief_warp::{Variant, WarpedFace, Warper, MAX_SCALE};
 
 use crate::camera::{Bounds, Camera};
 use crate::device::Gpu;
+use crate::error::RenderError;
 use crate::lod::Lod;
 use crate::reuse::max_eye_move;
 
@@ -204,7 +205,7 @@ fn max_target(n: u32) -> u32 {
 }
 
 impl ReliefGpu {
-    pub fn new(gpu: &Gpu, object: Arc<ReliefObject>, model: DMat4, layout: &wgpu::BindGroupLayout) -> Result<ReliefGpu, String> {
+    pub fn new(gpu: &Gpu, object: Arc<ReliefObject>, model: DMat4, layout: &wgpu::BindGroupLayout) -> Result<ReliefGpu, RenderError> {
         let model = model * DMat4::from_translation(object.origin);
         let max_side = gpu.max_texture_side();
         let mut faces = Vec::new();
@@ -214,16 +215,22 @@ impl ReliefGpu {
         for (face, layer, tex) in layers {
             let frame = object.frame(face);
             if tex.width != frame.width || tex.height != frame.height {
-                return Err(format!(
-                    "face {face}: texture is {}x{} but the box needs {}x{}",
-                    tex.width, tex.height, frame.width, frame.height
-                ));
+                return Err(RenderError::FaceTexture {
+                    face,
+                    width: tex.width,
+                    height: tex.height,
+                    box_width: frame.width,
+                    box_height: frame.height,
+                });
             }
             let (w, h) = (max_target(frame.width), max_target(frame.height));
             if w > max_side || h > max_side {
-                return Err(format!(
-                    "face {face}: a warped target of {w}x{h} exceeds the device's {max_side} texels per side"
-                ));
+                return Err(RenderError::TargetTooLarge {
+                    face,
+                    width: w,
+                    height: h,
+                    max_side,
+                });
             }
             // Sized for what the first frames need and grown from there: a distant object
             // drawn from a coarse level never holds textures of the face's full size.

@@ -159,8 +159,7 @@ impl Target {
     pub fn read_color(&self, gpu: &Gpu) -> Result<image::RgbaImage> {
         let f = self.factor;
         let bytes = read_texture(gpu, &self.color, self.width * f, self.height * f, 4)?;
-        let full = image::RgbaImage::from_raw(self.width * f, self.height * f, bytes)
-            .ok_or_else(|| RenderError::Readback("size mismatch".into()))?;
+        let full = rgba8(self.width * f, self.height * f, bytes)?;
         if f == 1 {
             return Ok(full);
         }
@@ -237,7 +236,13 @@ impl Target {
 /// with `COPY_SRC`.
 pub fn read_rgba8(gpu: &Gpu, texture: &wgpu::Texture, width: u32, height: u32) -> Result<image::RgbaImage> {
     let bytes = read_texture(gpu, texture, width, height, 4)?;
-    image::RgbaImage::from_raw(width, height, bytes).ok_or_else(|| RenderError::Readback("size mismatch".into()))
+    rgba8(width, height, bytes)
+}
+
+/// `bytes` as a `width` × `height` RGBA8 image, or the error saying they are not one.
+fn rgba8(width: u32, height: u32, bytes: Vec<u8>) -> Result<image::RgbaImage> {
+    let n = bytes.len();
+    image::RgbaImage::from_raw(width, height, bytes).ok_or(RenderError::ReadbackSize { width, height, bytes: n })
 }
 
 fn read_texture(gpu: &Gpu, texture: &wgpu::Texture, width: u32, height: u32, bytes_per_texel: u32) -> Result<Vec<u8>> {
@@ -273,10 +278,8 @@ fn read_texture(gpu: &Gpu, texture: &wgpu::Texture, width: u32, height: u32, byt
         let _ = tx.send(r);
     });
     gpu.wait()?;
-    rx.recv()
-        .map_err(|e| RenderError::Readback(e.to_string()))?
-        .map_err(|e| RenderError::Readback(e.to_string()))?;
-    let data = slice.get_mapped_range().map_err(|e| RenderError::Readback(e.to_string()))?;
+    rx.recv().map_err(|_| RenderError::MapDropped)?.map_err(RenderError::Map)?;
+    let data = slice.get_mapped_range().map_err(RenderError::MapRange)?;
     let mut out = Vec::with_capacity((row * height) as usize);
     for chunk in data.chunks(padded as usize) {
         out.extend_from_slice(&chunk[..row as usize]);

@@ -76,8 +76,7 @@ struct App {
 
 /// Open a window and run until it is closed.
 pub fn run(options: ViewerOptions) -> Result<()> {
-    let event_loop =
-        EventLoop::new().map_err(|e| RenderError::Window(format!("{e} (is a display available? set DISPLAY or WAYLAND_DISPLAY)")))?;
+    let event_loop = EventLoop::new().map_err(RenderError::NoDisplay)?;
     event_loop.set_control_flow(ControlFlow::Poll);
     let display = event_loop.owned_display_handle();
     let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY | wgpu::Backends::GL);
@@ -106,7 +105,7 @@ pub fn run(options: ViewerOptions) -> Result<()> {
         frame_ms: 0.0,
         last_title: Instant::now(),
     };
-    event_loop.run_app(&mut app).map_err(|e| RenderError::Window(e.to_string()))?;
+    event_loop.run_app(&mut app).map_err(RenderError::EventLoop)?;
     match app.error {
         Some(e) => Err(e),
         None => Ok(()),
@@ -119,16 +118,13 @@ impl App {
         let attrs = Window::default_attributes()
             .with_title("relief view")
             .with_inner_size(winit::dpi::PhysicalSize::new(w, h));
-        let window = Arc::new(event_loop.create_window(attrs).map_err(|e| RenderError::Window(e.to_string()))?);
-        let surface = self
-            .instance
-            .create_surface(window.clone())
-            .map_err(|e| RenderError::Window(e.to_string()))?;
+        let window = Arc::new(event_loop.create_window(attrs).map_err(RenderError::CreateWindow)?);
+        let surface = self.instance.create_surface(window.clone()).map_err(RenderError::CreateSurface)?;
         let gpu = Gpu::for_surface(self.instance.clone(), &surface)?;
         let size = window.inner_size();
         let mut config = surface
             .get_default_config(&gpu.adapter, size.width.max(1), size.height.max(1))
-            .ok_or_else(|| RenderError::Window("the surface is not supported by the adapter".into()))?;
+            .ok_or(RenderError::SurfaceUnsupported)?;
         config.present_mode = wgpu::PresentMode::AutoVsync;
         surface.configure(&gpu.device, &config);
         let mut renderer = Renderer::new(&gpu);

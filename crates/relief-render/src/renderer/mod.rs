@@ -93,9 +93,9 @@ impl Renderer {
     /// scaled). The object's own origin ([`ReliefObject::origin`]) comes first.
     pub fn add_relief(&mut self, object: Arc<ReliefObject>, model: DMat4) -> Result<usize> {
         if !model.is_finite() || model.determinant().abs() < 1e-30 {
-            return Err(RenderError::Invalid("the relief object's model matrix is not invertible".into()));
+            return Err(RenderError::ModelMatrix);
         }
-        let r = ReliefGpu::new(&self.core.gpu, object, model, &self.core.face_layout).map_err(RenderError::Invalid)?;
+        let r = ReliefGpu::new(&self.core.gpu, object, model, &self.core.face_layout)?;
         self.core.reliefs.push(r);
         self.core.marches.push(None);
         self.warpers.push([Warper::new(), Warper::new()]);
@@ -155,38 +155,31 @@ impl Renderer {
 fn check_spec(spec: &FrameSpec) -> Result<()> {
     let c = &spec.camera;
     if !(c.eye.is_finite() && c.target.is_finite() && c.up.is_finite()) {
-        return Err(RenderError::Invalid("the camera position is not finite".into()));
+        return Err(RenderError::CameraNotFinite);
     }
     if (c.eye - c.target).length_squared() == 0.0 {
-        return Err(RenderError::Invalid("the camera's eye and target coincide".into()));
+        return Err(RenderError::EyeOnTarget);
     }
     if !(c.fov_y_deg > 0.0 && c.fov_y_deg < 180.0) {
-        return Err(RenderError::Invalid(format!(
-            "field of view {} is not between 0 and 180 degrees",
-            c.fov_y_deg
-        )));
+        return Err(RenderError::FieldOfView { degrees: c.fov_y_deg });
     }
     if !(c.near > 0.0 && c.far > c.near) {
-        return Err(RenderError::Invalid(format!("bad clip planes near {} far {}", c.near, c.far)));
+        return Err(RenderError::ClipPlanes { near: c.near, far: c.far });
     }
     if spec.lights.len() > MAX_LIGHTS {
-        return Err(RenderError::Invalid(format!(
-            "at most {MAX_LIGHTS} lights are supported, {} given",
-            spec.lights.len()
-        )));
+        return Err(RenderError::TooManyLights { given: spec.lights.len() });
     }
     if let Some(m) = &spec.raymarch {
-        m.check().map_err(RenderError::Invalid)?;
+        m.check()?;
     }
     if !(spec.reuse_tolerance_px >= 0.0 && spec.reuse_tolerance_px.is_finite()) {
-        return Err(RenderError::Invalid(format!(
-            "the reuse tolerance {} px is not a finite number ≥ 0",
-            spec.reuse_tolerance_px
-        )));
+        return Err(RenderError::ReuseTolerance {
+            px: spec.reuse_tolerance_px,
+        });
     }
     if let Lod::Auto { bias } = spec.lod {
         if !bias.is_finite() {
-            return Err(RenderError::Invalid(format!("the LOD bias {bias} is not finite")));
+            return Err(RenderError::LodBias { bias });
         }
     }
     Ok(())
