@@ -7,7 +7,7 @@ use std::time::Instant;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use relief_bake::{BakeOptions, BakeReport};
+use relief_bake::{BakeError, BakeOptions, BakeReport};
 use relief_core::{DepthPrecision, Face, SourceRecord, WriteOptions};
 use relief_mesh::{ImportReport, LoadOptions};
 use serde::Serialize;
@@ -200,7 +200,7 @@ fn bake_one(args: &BakeArgs, model: &Path, output: &Path, result: &mut ModelResu
         return Ok("up-to-date");
     }
 
-    let relief_box = relief_bake::check_options(&mesh, &options).map_err(|e| anyhow!("{}: {e}", model.display()))?;
+    let relief_box = relief_bake::check_options(&mesh, &options).map_err(|e| anyhow!("{}: {}", model.display(), flag_message(&e)))?;
     let rows = relief_bake::total_rows(&relief_box, &options.faces);
     let bar = ProgressBar::with_draw_target(Some(rows), ProgressDrawTarget::stderr());
     bar.set_style(
@@ -215,7 +215,7 @@ fn bake_one(args: &BakeArgs, model: &Path, output: &Path, result: &mut ModelResu
         triangles: 0,
     };
     let (mut object, report) =
-        relief_bake::bake(&mesh, source, &options, &|n| bar.inc(n)).map_err(|e| anyhow!("{}: {e}", model.display()))?;
+        relief_bake::bake(&mesh, source, &options, &|n| bar.inc(n)).map_err(|e| anyhow!("{}: {}", model.display(), flag_message(&e)))?;
     bar.finish_and_clear();
     object.bake.texture = texture;
     let precision = if args.half { DepthPrecision::F16 } else { DepthPrecision::F32 };
@@ -283,5 +283,25 @@ fn print_summary(model: &Path, output: &Path, import: &ImportReport, r: &BakeRep
             f.height,
             f.coverage * 100.0
         );
+    }
+}
+
+/// A bake's refusal in the words of `relief bake`'s flags: the library speaks of the options
+/// (the resolution, the sample count), which this command sets from `--resolution`,
+/// `--samples` and `--layers`; the same words as before the library stopped naming flags.
+fn flag_message(e: &BakeError) -> String {
+    match e {
+        BakeError::ZeroResolution => "invalid option: --resolution must be at least 1".into(),
+        BakeError::ZeroSamples => "invalid option: --samples must be at least 1".into(),
+        BakeError::Layers { layers } => {
+            format!(
+                "invalid option: --layers must be auto or 1 to {}, not {layers}",
+                relief_core::MAX_LAYERS
+            )
+        }
+        BakeError::TooBig { what, needed, cap } => {
+            format!("a {what} bake would need about {needed}, over the memory cap of {cap}; lower --resolution or --samples")
+        }
+        BakeError::LayerFraction { .. } | BakeError::NoFaces | BakeError::EmptyMesh => e.to_string(),
     }
 }

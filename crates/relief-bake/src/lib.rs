@@ -84,11 +84,27 @@ impl Default for BakeOptions {
     }
 }
 
+/// Why a bake was refused. The messages speak of [`BakeOptions`]' fields, not of the
+/// command-line flags that may have set them: the binary names its flags where it reports
+/// these.
 #[derive(Debug, thiserror::Error)]
 pub enum BakeError {
-    #[error("invalid option: {0}")]
-    Option(String),
-    #[error("a {what} bake would need about {needed}, over the memory cap of {cap}; lower --resolution or --samples")]
+    /// [`BakeOptions::resolution`] is 0.
+    #[error("invalid option: the resolution must be at least 1")]
+    ZeroResolution,
+    /// [`BakeOptions::samples`] is 0.
+    #[error("invalid option: the sample count must be at least 1")]
+    ZeroSamples,
+    /// [`BakeOptions::layers`] is not between 1 and [`MAX_LAYERS`].
+    #[error("invalid option: the layer count must be 1 to {MAX_LAYERS}, not {layers}")]
+    Layers { layers: u32 },
+    /// [`BakeOptions::layer_min_fraction`] is not in [0, 1).
+    #[error("invalid option: the least coverage of a layer must be a fraction in [0, 1), not {fraction}")]
+    LayerFraction { fraction: f64 },
+    /// [`BakeOptions::faces`] is empty.
+    #[error("invalid option: no faces to bake")]
+    NoFaces,
+    #[error("a {what} bake would need about {needed}, over the memory cap of {cap}; lower the resolution or the sample count")]
     TooBig { what: String, needed: String, cap: String },
     #[error("the mesh has no triangles to bake")]
     EmptyMesh,
@@ -123,25 +139,21 @@ pub struct BakeReport {
 /// Validate options and estimate the bake's peak memory against the cap.
 pub fn check_options(mesh: &Mesh, options: &BakeOptions) -> Result<ReliefBox, BakeError> {
     if options.resolution == 0 {
-        return Err(BakeError::Option("--resolution must be at least 1".into()));
+        return Err(BakeError::ZeroResolution);
     }
     if options.samples == 0 {
-        return Err(BakeError::Option("--samples must be at least 1".into()));
+        return Err(BakeError::ZeroSamples);
     }
     if !(1..=MAX_LAYERS as u32).contains(&options.layers) {
-        return Err(BakeError::Option(format!(
-            "--layers must be auto or 1 to {MAX_LAYERS}, not {}",
-            options.layers
-        )));
+        return Err(BakeError::Layers { layers: options.layers });
     }
     if !(0.0..1.0).contains(&options.layer_min_fraction) {
-        return Err(BakeError::Option(format!(
-            "the least coverage of a layer must be a fraction in [0, 1), not {}",
-            options.layer_min_fraction
-        )));
+        return Err(BakeError::LayerFraction {
+            fraction: options.layer_min_fraction,
+        });
     }
     if options.faces.is_empty() {
-        return Err(BakeError::Option("no faces to bake".into()));
+        return Err(BakeError::NoFaces);
     }
     if mesh.triangles.is_empty() {
         return Err(BakeError::EmptyMesh);

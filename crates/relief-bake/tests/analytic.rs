@@ -392,7 +392,7 @@ fn options_out_of_range_are_refused_with_the_figure() {
         samples: 0,
         ..Default::default()
     })
-    .contains("samples"));
+    .contains("sample count"));
     let msg = bad(BakeOptions {
         resolution: 100_000,
         ..Default::default()
@@ -510,7 +510,9 @@ fn second_layers_hold_the_surface_behind_the_first() {
     assert_eq!(one.faces, run_with_layers_1_reference(&mesh));
     for layers in [0, 9] {
         let bad = BakeOptions { layers, ..options.clone() };
-        assert!(bake(&mesh, source(), &bad, &|_| {}).unwrap_err().to_string().contains("--layers"));
+        let err = bake(&mesh, source(), &bad, &|_| {}).unwrap_err();
+        assert!(matches!(err, relief_bake::BakeError::Layers { layers: l } if l == layers), "{err}");
+        assert!(err.to_string().contains("layer count"), "{err}");
     }
 }
 
