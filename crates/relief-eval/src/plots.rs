@@ -1,8 +1,7 @@
 //! PNG plots (plotters, bitmap backend, an embedded font) and the contact sheet.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use anyhow::{anyhow, Result};
 use image::{Rgba, RgbaImage};
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
@@ -49,10 +48,46 @@ pub fn method_color(method: &str) -> RGBColor {
     RGBColor(mix(c.0), mix(c.1), mix(c.2))
 }
 
-fn save_rgb(buf: Vec<u8>, w: u32, h: u32, path: &Path) -> Result<()> {
-    let img = image::RgbImage::from_raw(w, h, buf).ok_or_else(|| anyhow!("plot buffer size"))?;
-    img.save(path)?;
-    Ok(())
+/// Why a plot was not written; every variant names the file it was for.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// Plotters refused to draw (a font, a range, the backend).
+    #[error("{}: drawing the plot failed: {message}", path.display())]
+    Draw { path: PathBuf, message: String },
+    /// The crossover plot had no point with finite, positive coordinates.
+    #[error("{}: no finite points to plot", path.display())]
+    NoPoints { path: PathBuf },
+    /// Encoding or writing the PNG failed.
+    #[error("{}: writing the plot failed: {source}", path.display())]
+    Save {
+        path: PathBuf,
+        #[source]
+        source: image::ImageError,
+    },
+}
+
+/// A drawing step's failure, before it is known which file the plot was for.
+type Drawn<T> = std::result::Result<T, String>;
+
+fn drawing(e: impl std::fmt::Display) -> String {
+    e.to_string()
+}
+
+impl PlotError {
+    fn draw(path: &Path) -> impl FnOnce(String) -> PlotError + '_ {
+        move |message| PlotError::Draw {
+            path: path.to_path_buf(),
+            message,
+        }
+    }
+}
+
+fn save_rgb(buf: Vec<u8>, w: u32, h: u32, path: &Path) -> Result<(), PlotError> {
+    let img = image::RgbImage::from_raw(w, h, buf).expect("a plot's buffer holds w × h RGB pixels");
+    img.save(path).map_err(|source| PlotError::Save {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 fn range(vals: impl Iterator<Item = f64>, pad_zero: bool) -> (f64, f64) {
@@ -96,19 +131,19 @@ impl DataArea {
 }
 
 /// A plot with nothing to show says so: the title and "no data" in the middle, no axes.
-fn no_data(buf: &mut [u8], title: &str) -> Result<()> {
+fn no_data(buf: &mut [u8], title: &str) -> Drawn<()> {
     let (w, h) = PLOT_SIZE;
     let root = BitMapBackend::with_buffer(buf, (w, h)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-    let root = root.titled(title, ("sans-serif", 22)).map_err(|e| anyhow!("{e}"))?;
+    root.fill(&WHITE).map_err(drawing)?;
+    let root = root.titled(title, ("sans-serif", 22)).map_err(drawing)?;
     let (aw, ah) = root.dim_in_pixel();
     let style = TextStyle::from(("sans-serif", 28).into_font()).pos(plotters::style::text_anchor::Pos::new(
         plotters::style::text_anchor::HPos::Center,
         plotters::style::text_anchor::VPos::Center,
     ));
     root.draw(&Text::new("no data", (aw as i32 / 2, ah as i32 / 2), style))
-        .map_err(|e| anyhow!("{e}"))?;
-    root.present().map_err(|e| anyhow!("{e}"))?;
+        .map_err(drawing)?;
+    root.present().map_err(drawing)?;
     Ok(())
 }
 
@@ -137,13 +172,13 @@ pub fn pareto_front(points: &[SpeedPoint]) -> Vec<usize> {
 
 /// Error against time per frame, one colour per method, the Pareto front as a line. With no
 /// point with finite coordinates, a "no data" image.
-pub fn speed_error(points: &[SpeedPoint], title: &str, path: &Path) -> Result<()> {
-    let (buf, _) = speed_error_image(points, title)?;
+pub fn speed_error(points: &[SpeedPoint], title: &str, path: &Path) -> Result<(), PlotError> {
+    let (buf, _) = speed_error_image(points, title).map_err(PlotError::draw(path))?;
     save_rgb(buf, PLOT_SIZE.0, PLOT_SIZE.1, path)
 }
 
 /// [`speed_error`]'s RGB pixels, and where its data went (`None`: no data).
-fn speed_error_image(points: &[SpeedPoint], title: &str) -> Result<(Vec<u8>, Option<DataArea>)> {
+fn speed_error_image(points: &[SpeedPoint], title: &str) -> Drawn<(Vec<u8>, Option<DataArea>)> {
     register_font();
     let (w, h) = PLOT_SIZE;
     let mut buf = vec![255u8; (w * h * 3) as usize];
@@ -154,7 +189,7 @@ fn speed_error_image(points: &[SpeedPoint], title: &str) -> Result<(Vec<u8>, Opt
     let area;
     {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        root.fill(&WHITE).map_err(drawing)?;
         let (x0, x1) = range(points.iter().map(|p| p.frame_ms), true);
         let (y0, y1) = range(points.iter().map(|p| p.error), true);
         let mut chart = ChartBuilder::on(&root)
@@ -163,7 +198,7 @@ fn speed_error_image(points: &[SpeedPoint], title: &str) -> Result<(Vec<u8>, Opt
             .x_label_area_size(44)
             .y_label_area_size(60)
             .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| anyhow!("{e}"))?;
+            .map_err(drawing)?;
         area = DataArea::of(&chart, (x0, x1), (y0, y1));
         chart
             .configure_mesh()
@@ -171,14 +206,14 @@ fn speed_error_image(points: &[SpeedPoint], title: &str) -> Result<(Vec<u8>, Opt
             .y_desc("RMS colour error (8-bit levels)")
             .label_style(("sans-serif", 14))
             .draw()
-            .map_err(|e| anyhow!("{e}"))?;
+            .map_err(drawing)?;
         let front = pareto_front(points);
         chart
             .draw_series(LineSeries::new(
                 front.iter().map(|&i| (points[i].frame_ms, points[i].error)),
                 BLACK.stroke_width(1),
             ))
-            .map_err(|e| anyhow!("{e}"))?
+            .map_err(drawing)?
             .label("Pareto front")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK));
         let mut methods: Vec<&str> = points.iter().map(|p| p.method.as_str()).collect();
@@ -196,7 +231,7 @@ fn speed_error_image(points: &[SpeedPoint], title: &str) -> Result<(Vec<u8>, Opt
                         .filter(|p| p.method == m)
                         .map(|p| Circle::new((p.frame_ms, p.error), 5, c.filled())),
                 )
-                .map_err(|e| anyhow!("{e}"))?
+                .map_err(drawing)?
                 .label(m)
                 .legend(move |(x, y)| Circle::new((x + 9, y), 5, c.filled()));
         }
@@ -204,7 +239,7 @@ fn speed_error_image(points: &[SpeedPoint], title: &str) -> Result<(Vec<u8>, Opt
             let p = &points[i];
             chart
                 .draw_series(std::iter::once(Circle::new((p.frame_ms, p.error), 9, BLACK.stroke_width(2))))
-                .map_err(|e| anyhow!("{e}"))?;
+                .map_err(drawing)?;
         }
         chart
             .draw_series(
@@ -212,24 +247,24 @@ fn speed_error_image(points: &[SpeedPoint], title: &str) -> Result<(Vec<u8>, Opt
                     .iter()
                     .map(|p| Text::new(p.label.clone(), (p.frame_ms, p.error), ("sans-serif", 12).into_font())),
             )
-            .map_err(|e| anyhow!("{e}"))?;
+            .map_err(drawing)?;
         // The y axis starts at 0 and every method lies well above it: the lower right is the
         // emptiest corner.
         draw_legend(&mut chart, SeriesLabelPosition::LowerRight)?;
-        root.present().map_err(|e| anyhow!("{e}"))?;
+        root.present().map_err(drawing)?;
     }
     Ok((buf, Some(area)))
 }
 
 /// One line per series (name, points), x and y labelled. With no point with finite
 /// coordinates, a "no data" image.
-pub fn lines(series: &[(String, Vec<(f64, f64)>)], title: &str, x_desc: &str, y_desc: &str, path: &Path) -> Result<()> {
-    let (buf, _) = lines_image(series, title, x_desc, y_desc)?;
+pub fn lines(series: &[(String, Vec<(f64, f64)>)], title: &str, x_desc: &str, y_desc: &str, path: &Path) -> Result<(), PlotError> {
+    let (buf, _) = lines_image(series, title, x_desc, y_desc).map_err(PlotError::draw(path))?;
     save_rgb(buf, PLOT_SIZE.0, PLOT_SIZE.1, path)
 }
 
 /// [`lines`]' RGB pixels, and where its data went (`None`: no data).
-fn lines_image(series: &[(String, Vec<(f64, f64)>)], title: &str, x_desc: &str, y_desc: &str) -> Result<(Vec<u8>, Option<DataArea>)> {
+fn lines_image(series: &[(String, Vec<(f64, f64)>)], title: &str, x_desc: &str, y_desc: &str) -> Drawn<(Vec<u8>, Option<DataArea>)> {
     register_font();
     let (w, h) = PLOT_SIZE;
     let mut buf = vec![255u8; (w * h * 3) as usize];
@@ -240,7 +275,7 @@ fn lines_image(series: &[(String, Vec<(f64, f64)>)], title: &str, x_desc: &str, 
     let area;
     {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        root.fill(&WHITE).map_err(drawing)?;
         let (x0, x1) = range(series.iter().flat_map(|s| s.1.iter().map(|p| p.0)), false);
         let (y0, y1) = range(series.iter().flat_map(|s| s.1.iter().map(|p| p.1)), true);
         let mut chart = ChartBuilder::on(&root)
@@ -249,7 +284,7 @@ fn lines_image(series: &[(String, Vec<(f64, f64)>)], title: &str, x_desc: &str, 
             .x_label_area_size(44)
             .y_label_area_size(60)
             .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| anyhow!("{e}"))?;
+            .map_err(drawing)?;
         area = DataArea::of(&chart, (x0, x1), (y0, y1));
         chart
             .configure_mesh()
@@ -257,20 +292,20 @@ fn lines_image(series: &[(String, Vec<(f64, f64)>)], title: &str, x_desc: &str, 
             .y_desc(y_desc)
             .label_style(("sans-serif", 14))
             .draw()
-            .map_err(|e| anyhow!("{e}"))?;
+            .map_err(drawing)?;
         for (name, pts) in series {
             let c = method_color(name);
             chart
                 .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))
-                .map_err(|e| anyhow!("{e}"))?
+                .map_err(drawing)?
                 .label(name.as_str())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
             chart
                 .draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))
-                .map_err(|e| anyhow!("{e}"))?;
+                .map_err(drawing)?;
         }
         draw_legend(&mut chart, SeriesLabelPosition::MiddleRight)?;
-        root.present().map_err(|e| anyhow!("{e}"))?;
+        root.present().map_err(drawing)?;
     }
     Ok((buf, Some(area)))
 }
@@ -278,13 +313,21 @@ fn lines_image(series: &[(String, Vec<(f64, f64)>)], title: &str, x_desc: &str, 
 /// The crossover plot: frame time against triangle count (both logarithmic) for the mesh
 /// (dashed) and the cheapest relief meeting the error target (solid), one colour per view
 /// class, each class's crossover marked and labelled.
-pub fn crossover(points: &[FamilyPoint], crossovers: &[Crossover], title: &str, path: &Path) -> Result<()> {
-    register_font();
+pub fn crossover(points: &[FamilyPoint], crossovers: &[Crossover], title: &str, path: &Path) -> Result<(), PlotError> {
     let (w, h) = (900u32, 600u32);
+    match crossover_image(points, crossovers, title, (w, h)).map_err(PlotError::draw(path))? {
+        Some(buf) => save_rgb(buf, w, h, path),
+        None => Err(PlotError::NoPoints { path: path.to_path_buf() }),
+    }
+}
+
+/// [`crossover`]'s RGB pixels at `(w, h)`; `None` when no point has finite coordinates.
+fn crossover_image(points: &[FamilyPoint], crossovers: &[Crossover], title: &str, (w, h): (u32, u32)) -> Drawn<Option<Vec<u8>>> {
+    register_font();
     let mut buf = vec![255u8; (w * h * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        root.fill(&WHITE).map_err(drawing)?;
         let tris = points.iter().map(|p| p.triangles as f64);
         let (x0, x1) = tris.fold((f64::INFINITY, 0.0f64), |(lo, hi), t| (lo.min(t), hi.max(t)));
         let ms = points
@@ -294,7 +337,7 @@ pub fn crossover(points: &[FamilyPoint], crossovers: &[Crossover], title: &str, 
             .filter(|m| m.is_finite() && *m > 0.0);
         let (y0, y1) = ms.fold((f64::INFINITY, 0.0f64), |(lo, hi), m| (lo.min(m), hi.max(m)));
         if !(x0.is_finite() && y0.is_finite()) {
-            return Err(anyhow!("{}: no finite points to plot", path.display()));
+            return Ok(None);
         }
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 22))
@@ -302,14 +345,14 @@ pub fn crossover(points: &[FamilyPoint], crossovers: &[Crossover], title: &str, 
             .x_label_area_size(44)
             .y_label_area_size(60)
             .build_cartesian_2d((x0 * 0.8..x1 * 1.25).log_scale(), (y0 * 0.8..y1 * 1.25).log_scale())
-            .map_err(|e| anyhow!("{e}"))?;
+            .map_err(drawing)?;
         chart
             .configure_mesh()
             .x_desc("triangles")
             .y_desc("time per frame (ms, median)")
             .label_style(("sans-serif", 14))
             .draw()
-            .map_err(|e| anyhow!("{e}"))?;
+            .map_err(drawing)?;
         let mut classes: Vec<ViewClass> = points.iter().map(|p| p.class).collect();
         classes.sort();
         classes.dedup();
@@ -324,17 +367,17 @@ pub fn crossover(points: &[FamilyPoint], crossovers: &[Crossover], title: &str, 
                 .collect();
             chart
                 .draw_series(DashedLineSeries::new(mesh.iter().copied(), 8, 5, c.stroke_width(2)))
-                .map_err(|e| anyhow!("{e}"))?
+                .map_err(drawing)?
                 .label(format!("mesh, {}", class.name()))
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 8, y)], c.stroke_width(2)));
             chart
                 .draw_series(LineSeries::new(relief.iter().copied(), c.stroke_width(3)))
-                .map_err(|e| anyhow!("{e}"))?
+                .map_err(drawing)?
                 .label(format!("relief, {}", class.name()))
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(3)));
             chart
                 .draw_series(relief.iter().chain(&mesh).map(|&p| Circle::new(p, 4, c.filled())))
-                .map_err(|e| anyhow!("{e}"))?;
+                .map_err(drawing)?;
             if let Some(x) = crossovers.iter().find(|x| x.class == class).and_then(|x| x.triangles) {
                 // The crossover sits on the relief line: its time there, interpolated.
                 let y = interpolate_log(&relief, x).unwrap_or(y0);
@@ -342,17 +385,17 @@ pub fn crossover(points: &[FamilyPoint], crossovers: &[Crossover], title: &str, 
                     .draw_series([EmptyElement::at((x, y))
                         + Circle::new((0, 0), 9, c.stroke_width(2))
                         + Text::new(format!("{:.0}k", x / 1e3), (8, -18), ("sans-serif", 14).into_font())])
-                    .map_err(|e| anyhow!("{e}"))?;
+                    .map_err(drawing)?;
             }
         }
         draw_legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
-        root.present().map_err(|e| anyhow!("{e}"))?;
+        root.present().map_err(drawing)?;
     }
-    save_rgb(buf, w, h, path)
+    Ok(Some(buf))
 }
 
 /// The legend of every plot: a translucent white box with a black border at `position`.
-fn draw_legend<'a, DB, CT>(chart: &mut ChartContext<'a, DB, CT>, position: SeriesLabelPosition) -> Result<()>
+fn draw_legend<'a, DB, CT>(chart: &mut ChartContext<'a, DB, CT>, position: SeriesLabelPosition) -> Drawn<()>
 where
     DB: DrawingBackend + 'a,
     CT: CoordTranslate,
@@ -364,7 +407,7 @@ where
         .border_style(BLACK)
         .label_font(("sans-serif", 14))
         .draw()
-        .map_err(|e| anyhow!("{e}"))
+        .map_err(drawing)
 }
 
 /// y at `x` on the polyline `pts` (sorted by x), interpolated in log-log.
