@@ -16,6 +16,8 @@ use relief_eval::{hard, views, ViewClass, ViewSet};
 use relief_render::Gpu;
 use serde_json::json;
 
+use crate::size_arg::parse_size;
+
 #[derive(Args)]
 pub struct EvalArgs {
     /// Models (OBJ, glTF, GLB). An OBJ gets the one `*texture*.png` beside it (if exactly one) for materials naming no texture.
@@ -90,16 +92,6 @@ pub struct EvalArgs {
     /// warped textures, the largest bake) is estimated above this many MiB.
     #[arg(long, default_value_t = relief_core::DEFAULT_MEMORY_CAP >> 20)]
     max_memory_mib: u64,
-}
-
-fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let bad = || format!("expected WxH with positive integers, got `{s}`");
-    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
-    let (w, h): (u32, u32) = (w.trim().parse().map_err(|_| bad())?, h.trim().parse().map_err(|_| bad())?);
-    if w == 0 || h == 0 {
-        return Err(bad());
-    }
-    Ok((w, h))
 }
 
 fn parse_method(s: &str) -> Result<Method, String> {

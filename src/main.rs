@@ -16,6 +16,7 @@ mod info_cmd;
 mod mesh_arg;
 mod render_cmd;
 mod scene_arg;
+mod size_arg;
 mod view_cmd;
 
 use std::process::ExitCode;

@@ -14,6 +14,8 @@ use relief_render::{
 };
 use serde_json::json;
 
+use crate::size_arg::parse_size;
+
 #[derive(Args)]
 pub struct RenderArgs {
     /// The relief asset directory (NAME.relief).
@@ -178,16 +180,6 @@ fn parse_method(s: &str) -> Result<RenderMethod, String> {
     s.parse::<Variant>()
         .map(RenderMethod::Warp)
         .map_err(|_| format!("unknown variant `{s}` (expected one of: two-pass, asymmetric, compensated, one-pass, reference, raymarch)"))
-}
-
-fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let bad = || format!("expected WxH with positive integers, got `{s}`");
-    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
-    let (w, h): (u32, u32) = (w.trim().parse().map_err(|_| bad())?, h.trim().parse().map_err(|_| bad())?);
-    if w == 0 || h == 0 {
-        return Err(format!("size `{s}`: both sides must be at least 1 pixel"));
-    }
-    Ok((w, h))
 }
 
 /// A command-line usage error: one line, exit code 2 (like clap's own).
@@ -457,21 +449,8 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    if v.is_empty() {
-        return 0.0;
-    }
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
 fn summary(reports: &[FrameReport]) -> serde_json::Value {
-    let m = |f: &dyn Fn(&FrameReport) -> f64| ms(median(reports.iter().map(f).collect()));
+    let m = |f: &dyn Fn(&FrameReport) -> f64| ms(relief_core::median(&mut reports.iter().map(f).collect::<Vec<_>>()));
     let warped: usize = reports.iter().map(|r| r.faces_warped).sum();
     json!({
         "frames": reports.len(),

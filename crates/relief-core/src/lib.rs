@@ -19,6 +19,7 @@ mod memory;
 mod mip;
 mod object;
 mod srgb;
+mod stats;
 mod texture;
 mod view;
 
@@ -31,6 +32,7 @@ pub use memory::{human_bytes, over_cap, DEFAULT_MEMORY_CAP};
 pub use mip::{level_count, pyramid, CLUSTER_GAP_TEXELS, MIN_LEVEL_TEXELS};
 pub use object::{BakeRecord, FaceRecord, ReliefObject, SourceRecord, MAX_LAYERS};
 pub use srgb::{linear_to_srgb, srgb_to_linear};
+pub use stats::median;
 pub use texture::ReliefTexture;
 pub use view::{orbit_direction, pixel_angle};
 

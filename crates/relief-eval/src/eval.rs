@@ -202,22 +202,9 @@ pub struct TimingMs {
     pub total: f64,
 }
 
-fn median(v: &mut [f64]) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_by(|a, b| a.total_cmp(b));
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
 impl TimingMs {
     pub fn median_of(t: &[FrameTimings]) -> TimingMs {
-        let pick = |f: fn(&FrameTimings) -> f64| median(&mut t.iter().map(|x| f(x) * 1e3).collect::<Vec<_>>());
+        let pick = |f: fn(&FrameTimings) -> f64| relief_core::median(&mut t.iter().map(|x| f(x) * 1e3).collect::<Vec<_>>());
         TimingMs {
             warp: pick(|x| x.warp_s),
             upload: pick(|x| x.upload_s),

@@ -45,11 +45,6 @@ fn bake_at(mesh: &Mesh, resolution: u32) -> Arc<ReliefObject> {
     )
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
-}
-
 struct Stats {
     warp: f64,
     upload: f64,
@@ -58,7 +53,7 @@ struct Stats {
 }
 
 fn stats(r: &[FrameReport]) -> Stats {
-    let m = |f: &dyn Fn(&FrameReport) -> f64| 1e3 * median(r.iter().map(f).collect());
+    let m = |f: &dyn Fn(&FrameReport) -> f64| 1e3 * relief_core::median(&mut r.iter().map(f).collect::<Vec<_>>());
     Stats {
         warp: m(&|r| r.timings.warp_s),
         upload: m(&|r| r.timings.upload_s),
