@@ -6,6 +6,8 @@
 //!
 //! * **PSNR** of the lit colour over `M ∪ R`, 8-bit sRGB RGB, peak 255; an uncovered pixel
 //!   counts as black (the transparent background), so a hole or a spill is a colour error.
+//!   The definition and the colour rule are relief-render's ([`relief_render::metrics::psnr_db`],
+//!   [`relief_render::metrics::over_black`]); `psnr_both_db` is the same PSNR over `M ∩ R`.
 //! * **SSIM** of the luma (`0.299 R + 0.587 G + 0.114 B`, uncovered = 0) in 8×8 windows at
 //!   stride 4, the mean over the windows that touch `M ∪ R`, with the usual constants
 //!   `C1 = (0.01·255)²`, `C2 = (0.03·255)²`.
@@ -22,6 +24,7 @@
 //! squared error, SSIM as the mean over all windows, percentiles from the merged histogram).
 
 use image::RgbaImage;
+use relief_render::metrics::{over_black, psnr_db};
 use serde::Serialize;
 
 use crate::holes::Causes;
@@ -133,27 +136,6 @@ pub struct Metrics {
     /// the reports.
     #[serde(skip)]
     pub reference_coverage: f64,
-}
-
-/// Channel `c` (sRGB8 levels) of pixel `p` composited over black: the pixel itself where
-/// fully covered, 0 where uncovered, and for the partly covered pixels of a supersampled
-/// render the colour scaled by coverage in linear light.
-fn over_black(p: &image::Rgba<u8>, c: usize) -> f64 {
-    match p[3] {
-        255 => p[c] as f64,
-        0 => 0.0,
-        a => {
-            let v = p[c] as f64 / 255.0;
-            let lin = if v <= 0.04045 { v / 12.92 } else { ((v + 0.055) / 1.055).powf(2.4) };
-            let l = lin * a as f64 / 255.0;
-            255.0
-                * if l <= 0.003_130_8 {
-                    l * 12.92
-                } else {
-                    1.055 * l.powf(1.0 / 2.4) - 0.055
-                }
-        }
-    }
 }
 
 fn luma(p: &image::Rgba<u8>) -> f64 {
@@ -334,23 +316,10 @@ impl Accum {
     pub fn finish(&self) -> Metrics {
         let mse = if self.samples > 0 { self.sse / self.samples as f64 } else { 0.0 };
         let u = if self.cov_max > 0.0 { self.cov_max } else { 1.0 };
-        let mse_both = if self.both > 0 {
-            self.sse_both / (3 * self.both) as f64
-        } else {
-            0.0
-        };
         let empty = self.union == 0;
         Metrics {
-            psnr_db: if mse > 0.0 {
-                10.0 * (255.0f64 * 255.0 / mse).log10()
-            } else {
-                f64::INFINITY
-            },
-            psnr_both_db: if mse_both > 0.0 {
-                10.0 * (255.0f64 * 255.0 / mse_both).log10()
-            } else {
-                f64::INFINITY
-            },
+            psnr_db: psnr_db(self.sse, self.samples),
+            psnr_both_db: psnr_db(self.sse_both, 3 * self.both),
             rmse: mse.sqrt(),
             ssim: if self.ssim_windows > 0 {
                 self.ssim_sum / self.ssim_windows as f64
