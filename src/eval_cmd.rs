@@ -453,35 +453,7 @@ fn methods_of(s: &[Summary]) -> Vec<&'static str> {
 }
 
 fn write_view_csv(path: &Path, records: &[ViewRecord]) -> Result<()> {
-    let mut s = String::from("model,resolution,method,view,view_class,angle_deg,psnr_db,ssim,rmse,iou,holes,holes_edge,holes_unsampled,holes_not_drawn,holes_torn,spill,normal_mean_deg,normal_p95_deg,depth_mean_texels,depth_max_texels,frame_ms\n");
-    for v in records {
-        let m = &v.metrics;
-        s.push_str(&format!(
-            "{},{},{},{},{},{:.1},{:.2},{:.4},{:.3},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.2},{:.2},{:.3},{:.2},{:.2}\n",
-            v.model,
-            v.resolution,
-            v.method,
-            v.view,
-            v.class.name(),
-            v.angle_deg,
-            m.psnr_db,
-            m.ssim,
-            m.rmse,
-            m.iou,
-            m.holes,
-            m.holes_edge,
-            m.holes_unsampled,
-            m.holes_not_drawn,
-            m.holes_torn,
-            m.spill,
-            m.normal_mean_deg,
-            m.normal_p95_deg,
-            m.depth_mean_texels,
-            m.depth_max_texels,
-            v.timing_ms.total
-        ));
-    }
-    write_out(path, s)
+    write_out(path, report::view_csv(records))
 }
 
 /// Write one of the eval's output files; a failure names it.

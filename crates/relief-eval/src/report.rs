@@ -53,38 +53,125 @@ fn f(v: f64, digits: usize) -> String {
     }
 }
 
-pub const CSV_HEADER: &str = "model,resolution,method,view_class,views,psnr_db,psnr_both_db,ssim,rmse,iou,holes,holes_edge,holes_unsampled,holes_not_drawn,holes_torn,spill,normal_mean_deg,normal_p95_deg,depth_mean_texels,depth_max_texels,nonfinite,warp_ms,upload_ms,draw_ms,frame_ms,texture_bytes,gpu_bytes,gpu_bytes_held";
+/// A metric column of the reports: its name in the CSVs, its header in the Markdown tables
+/// and its digits in each; the one list every table takes its metric columns from, in order.
+pub struct MetricColumn {
+    pub csv: &'static str,
+    pub markdown: &'static str,
+    pub value: fn(&Metrics) -> f64,
+    /// Digits in the CSVs.
+    pub csv_digits: usize,
+    /// In the per-view CSV (`views.csv`, `hard_views.csv`) besides the row CSV.
+    pub in_view_csv: bool,
+    /// Digits in the Markdown table of rows ([`markdown_rows`]); `None`: not shown there.
+    pub rows_digits: Option<usize>,
+    /// Digits in the Markdown table of summaries ([`markdown_summary`]); `None`: not shown.
+    pub summary_digits: Option<usize>,
+}
+
+const fn column(
+    csv: &'static str,
+    markdown: &'static str,
+    value: fn(&Metrics) -> f64,
+    csv_digits: usize,
+    in_view_csv: bool,
+    rows_digits: Option<usize>,
+    summary_digits: Option<usize>,
+) -> MetricColumn {
+    MetricColumn {
+        csv,
+        markdown,
+        value,
+        csv_digits,
+        in_view_csv,
+        rows_digits,
+        summary_digits,
+    }
+}
+
+/// The metric columns of the CSVs and Markdown tables.
+#[rustfmt::skip]
+pub const METRIC_COLUMNS: &[MetricColumn] = &[
+    column("psnr_db", "PSNR dB", |m| m.psnr_db, 2, true, Some(2), Some(2)),
+    column("psnr_both_db", "PSNR ∩ dB", |m| m.psnr_both_db, 2, false, None, Some(2)),
+    column("ssim", "SSIM", |m| m.ssim, 4, true, Some(4), Some(4)),
+    column("rmse", "RMSE", |m| m.rmse, 3, true, None, None),
+    column("iou", "IoU", |m| m.iou, 4, true, Some(4), Some(4)),
+    column("holes", "holes", |m| m.holes, 4, true, Some(4), Some(4)),
+    column("holes_edge", "edge", |m| m.holes_edge, 4, true, None, None),
+    column("holes_unsampled", "unsampled", |m| m.holes_unsampled, 4, true, None, None),
+    column("holes_not_drawn", "not drawn", |m| m.holes_not_drawn, 4, true, None, None),
+    column("holes_torn", "torn", |m| m.holes_torn, 4, true, None, None),
+    column("spill", "spill", |m| m.spill, 4, true, Some(4), Some(4)),
+    column("normal_mean_deg", "normal mean°", |m| m.normal_mean_deg, 2, true, Some(2), Some(2)),
+    column("normal_p95_deg", "normal p95°", |m| m.normal_p95_deg, 2, true, Some(2), Some(2)),
+    column("depth_mean_texels", "depth mean tx", |m| m.depth_mean_texels, 3, true, Some(2), Some(2)),
+    column("depth_max_texels", "depth max tx", |m| m.depth_max_texels, 2, true, Some(1), None),
+    column("nonfinite", "nonfinite", |m| m.nonfinite as f64, 0, false, None, None),
+];
+
+/// The metric columns `keep` selects, as CSV names and as cells of `m`.
+fn csv_columns(keep: fn(&MetricColumn) -> bool) -> impl Iterator<Item = &'static MetricColumn> {
+    METRIC_COLUMNS.iter().filter(move |c| keep(c))
+}
+
+fn csv_header_of(keep: fn(&MetricColumn) -> bool) -> String {
+    csv_columns(keep).map(|c| c.csv).collect::<Vec<_>>().join(",")
+}
+
+fn csv_cells(m: &Metrics, keep: fn(&MetricColumn) -> bool) -> String {
+    csv_columns(keep)
+        .map(|c| f((c.value)(m), c.csv_digits))
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+/// The Markdown metric columns with their digits as `digits` picks them: headers, alignment
+/// cells, and the cells of `m`.
+fn markdown_columns(digits: fn(&MetricColumn) -> Option<usize>) -> impl Iterator<Item = (&'static MetricColumn, usize)> {
+    METRIC_COLUMNS.iter().filter_map(move |c| digits(c).map(|d| (c, d)))
+}
+
+fn markdown_header_of(digits: fn(&MetricColumn) -> Option<usize>) -> (String, String) {
+    let cols: Vec<_> = markdown_columns(digits).collect();
+    let header = cols.iter().map(|(c, _)| format!(" {} |", c.markdown)).collect();
+    let align = cols.iter().map(|_| "---:|").collect();
+    (header, align)
+}
+
+fn markdown_cells(m: &Metrics, digits: fn(&MetricColumn) -> Option<usize>) -> String {
+    markdown_columns(digits)
+        .map(|(c, d)| format!(" {} |", f((c.value)(m), d)))
+        .collect()
+}
+
+const ALL: fn(&MetricColumn) -> bool = |_| true;
+const IN_VIEW_CSV: fn(&MetricColumn) -> bool = |c| c.in_view_csv;
+const ROWS_MD: fn(&MetricColumn) -> Option<usize> = |c| c.rows_digits;
+const SUMMARY_MD: fn(&MetricColumn) -> Option<usize> = |c| c.summary_digits;
+
+/// The header line of [`csv`].
+pub fn csv_header() -> String {
+    format!(
+        "model,resolution,method,view_class,views,{},warp_ms,upload_ms,draw_ms,frame_ms,texture_bytes,gpu_bytes,gpu_bytes_held",
+        csv_header_of(ALL)
+    )
+}
 
 pub fn csv(rows: &[Row]) -> String {
-    let mut s = String::from(CSV_HEADER);
+    let mut s = csv_header();
     s.push('\n');
     for r in rows {
-        let m = &r.metrics;
         let t = &r.timing_ms;
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.model,
             r.resolution,
             r.method,
             r.class.name(),
             r.views,
-            f(m.psnr_db, 2),
-            f(m.psnr_both_db, 2),
-            f(m.ssim, 4),
-            f(m.rmse, 3),
-            f(m.iou, 4),
-            f(m.holes, 4),
-            f(m.holes_edge, 4),
-            f(m.holes_unsampled, 4),
-            f(m.holes_not_drawn, 4),
-            f(m.holes_torn, 4),
-            f(m.spill, 4),
-            f(m.normal_mean_deg, 2),
-            f(m.normal_p95_deg, 2),
-            f(m.depth_mean_texels, 3),
-            f(m.depth_max_texels, 2),
-            m.nonfinite,
+            csv_cells(&r.metrics, ALL),
             f(t.warp, 2),
             f(t.upload, 2),
             f(t.draw, 2),
@@ -97,35 +184,50 @@ pub fn csv(rows: &[Row]) -> String {
     s
 }
 
+/// The per-view CSV: one line per view record, its metrics and its frame time.
+pub fn view_csv(records: &[ViewRecord]) -> String {
+    let mut s = format!(
+        "model,resolution,method,view,view_class,angle_deg,{},frame_ms\n",
+        csv_header_of(IN_VIEW_CSV)
+    );
+    for v in records {
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{:.1},{},{}",
+            v.model,
+            v.resolution,
+            v.method,
+            v.view,
+            v.class.name(),
+            v.angle_deg,
+            csv_cells(&v.metrics, IN_VIEW_CSV),
+            f(v.timing_ms.total, 2)
+        );
+    }
+    s
+}
+
 fn mib(b: u64) -> String {
     format!("{:.2}", b as f64 / (1u64 << 20) as f64)
 }
 
 /// A Markdown table of rows.
 pub fn markdown_rows(rows: &[Row]) -> String {
-    let mut s = String::from(
-        "| model | res | method | views | n | PSNR dB | SSIM | IoU | holes | spill | normal mean° | normal p95° | depth mean tx | depth max tx | warp ms | upload ms | draw ms | frame ms | tex MiB | GPU MiB |\n|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+    let (header, align) = markdown_header_of(ROWS_MD);
+    let mut s = format!(
+        "| model | res | method | views | n |{header} warp ms | upload ms | draw ms | frame ms | tex MiB | GPU MiB |\n|---|---:|---|---|---:|{align}---:|---:|---:|---:|---:|---:|\n"
     );
     for r in rows {
-        let m = &r.metrics;
         let t = &r.timing_ms;
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} |{} {} | {} | {} | {} | {} | {} |",
             r.model,
             r.resolution,
             r.method,
             r.class.name(),
             r.views,
-            f(m.psnr_db, 2),
-            f(m.ssim, 4),
-            f(m.iou, 4),
-            f(m.holes, 4),
-            f(m.spill, 4),
-            f(m.normal_mean_deg, 2),
-            f(m.normal_p95_deg, 2),
-            f(m.depth_mean_texels, 2),
-            f(m.depth_max_texels, 1),
+            markdown_cells(&r.metrics, ROWS_MD),
             f(t.warp, 1),
             f(t.upload, 1),
             f(t.draw, 1),
@@ -139,27 +241,19 @@ pub fn markdown_rows(rows: &[Row]) -> String {
 
 /// A Markdown table of pooled summaries.
 pub fn markdown_summary(rows: &[Summary]) -> String {
-    let mut s = String::from(
-        "| res | method | views | PSNR dB | PSNR ∩ dB | SSIM | IoU | holes | spill | normal mean° | normal p95° | depth mean tx | warp ms | upload ms | draw ms | frame ms |\n|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+    let (header, align) = markdown_header_of(SUMMARY_MD);
+    let mut s = format!(
+        "| res | method | views |{header} warp ms | upload ms | draw ms | frame ms |\n|---:|---|---:|{align}---:|---:|---:|---:|\n"
     );
     for r in rows {
-        let m = &r.metrics;
         let t = &r.timing_ms;
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} |{} {} | {} | {} | {} |",
             r.resolution,
             r.method,
             r.views,
-            f(m.psnr_db, 2),
-            f(m.psnr_both_db, 2),
-            f(m.ssim, 4),
-            f(m.iou, 4),
-            f(m.holes, 4),
-            f(m.spill, 4),
-            f(m.normal_mean_deg, 2),
-            f(m.normal_p95_deg, 2),
-            f(m.depth_mean_texels, 2),
+            markdown_cells(&r.metrics, SUMMARY_MD),
             f(t.warp, 1),
             f(t.upload, 1),
             f(t.draw, 1),
