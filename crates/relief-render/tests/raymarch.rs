@@ -17,31 +17,15 @@ fn raymarch_spec(camera: Camera, linear_steps: u32) -> FrameSpec {
 /// Ray-march `mesh`'s bake from several views and check PSNR (over the pixels both cover) and
 /// coverage IoU against the mesh render (bounds quoted in docs/render.md).
 fn raymarch_against_mesh(name: &str, mesh: &relief_mesh::Mesh, resolution: u32, steps: u32, min_psnr_db: f64, min_iou: f64) {
-    let gpu = gpu();
-    let object = bake_mesh(mesh, resolution);
-    let mut r = Renderer::new(&gpu);
-    r.add_relief(object, DMat4::IDENTITY).unwrap();
-    r.add_mesh(mesh, DMat4::IDENTITY);
-    let target = Target::new(&gpu, 192, 192, false).unwrap();
-    for (i, (az, el)) in [(0.0, 0.0), (35.0, 25.0), (120.0, -30.0), (210.0, 60.0), (300.0, 10.0)]
-        .into_iter()
-        .enumerate()
-    {
-        let spec = raymarch_spec(orbit(&r, az, el), steps);
-        let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
-        let c = compare(&relief, &mesh_img);
-        keep_diff(&format!("raymarch_{name}_{i}"), &relief, &mesh_img);
-        eprintln!(
-            "raymarch {name} view {i} ({az}, {el}) {steps} steps: PSNR {:.1} dB, IoU {:.4}",
-            c.psnr_db, c.coverage_iou
-        );
-        assert!(
-            c.psnr_db >= min_psnr_db,
-            "{name} view {i}: PSNR {:.2} dB < {min_psnr_db}",
-            c.psnr_db
-        );
-        assert!(c.coverage_iou >= min_iou, "{name} view {i}: IoU {:.4} < {min_iou}", c.coverage_iou);
-    }
+    against_mesh(mesh, resolution, &FIVE_VIEWS, |i, (az, el), camera| {
+        vec![MeshCheck {
+            label: format!("raymarch {name} view {i} ({az}, {el}) {steps} steps"),
+            keep: format!("raymarch_{name}_{i}"),
+            spec: raymarch_spec(camera, steps),
+            min_psnr_db,
+            min_iou,
+        }]
+    });
 }
 
 #[test]

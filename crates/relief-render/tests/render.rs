@@ -82,43 +82,29 @@ fn flat_face_under_a_known_light_renders_the_expected_colour() {
 /// two variants and check PSNR and coverage IoU against the mesh render: `bounds(variant)`
 /// gives the least (PSNR dB, IoU) (bounds quoted in docs/render.md).
 fn views_against_mesh(name: &str, mesh: &relief_mesh::Mesh, resolution: u32, views: &[(f64, f64)], bounds: impl Fn(Variant) -> (f64, f64)) {
-    let gpu = gpu();
-    let object = bake_mesh(mesh, resolution);
-    let mut r = Renderer::new(&gpu);
-    r.add_relief(object, DMat4::IDENTITY).unwrap();
-    r.add_mesh(mesh, DMat4::IDENTITY);
-    let target = Target::new(&gpu, 192, 192, false).unwrap();
-    for (i, &(az, el)) in views.iter().enumerate() {
-        for variant in [Variant::TwoPass, Variant::OnePass] {
-            let mut spec = FrameSpec::new(orbit(&r, az, el));
-            spec.variant = variant;
-            let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
-            let c = compare(&relief, &mesh_img);
-            keep_diff(&format!("{name}_{i}_{variant}"), &relief, &mesh_img);
-            eprintln!(
-                "{name} view {i} ({az}, {el}) {variant}: PSNR {:.1} dB, IoU {:.4}",
-                c.psnr_db, c.coverage_iou
-            );
-            let (min_psnr_db, min_iou) = bounds(variant);
-            assert!(
-                c.psnr_db >= min_psnr_db,
-                "{name} view {i} {variant}: PSNR {:.2} dB < {min_psnr_db}",
-                c.psnr_db
-            );
-            assert!(
-                c.coverage_iou >= min_iou,
-                "{name} view {i} {variant}: IoU {:.4} < {min_iou}",
-                c.coverage_iou
-            );
-        }
-    }
+    against_mesh(mesh, resolution, views, |i, (az, el), camera| {
+        [Variant::TwoPass, Variant::OnePass]
+            .into_iter()
+            .map(|variant| {
+                let mut spec = FrameSpec::new(camera);
+                spec.variant = variant;
+                let (min_psnr_db, min_iou) = bounds(variant);
+                MeshCheck {
+                    label: format!("{name} view {i} ({az}, {el}) {variant}"),
+                    keep: format!("{name}_{i}_{variant}"),
+                    spec,
+                    min_psnr_db,
+                    min_iou,
+                }
+            })
+            .collect()
+    });
 }
 
 /// [`views_against_mesh`] from five views spread around the object, one bound for both
 /// variants.
 fn relief_against_mesh(name: &str, mesh: &relief_mesh::Mesh, resolution: u32, min_psnr_db: f64, min_iou: f64) {
-    let views = [(0.0, 0.0), (35.0, 25.0), (120.0, -30.0), (210.0, 60.0), (300.0, 10.0)];
-    views_against_mesh(name, mesh, resolution, &views, |_| (min_psnr_db, min_iou));
+    views_against_mesh(name, mesh, resolution, &FIVE_VIEWS, |_| (min_psnr_db, min_iou));
 }
 
 const MIN_IOU: f64 = 0.95;

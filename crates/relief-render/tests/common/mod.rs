@@ -192,3 +192,52 @@ pub fn frames_under_both_schedules(gpu: &Gpu, r: &mut Renderer, target: &Target,
     }
     reports
 }
+
+/// The five views (orbit azimuth, elevation in degrees) spread around an object from which
+/// the render-against-mesh checks compare.
+pub const FIVE_VIEWS: [(f64, f64); 5] = [(0.0, 0.0), (35.0, 25.0), (120.0, -30.0), (210.0, 60.0), (300.0, 10.0)];
+
+/// One frame of a render-against-mesh check: what to draw and the least figures it must reach.
+pub struct MeshCheck {
+    /// Printed with the figures and in a failed assertion.
+    pub label: String,
+    /// The name the relief | mesh | difference image is kept under ([`keep_diff`]).
+    pub keep: String,
+    pub spec: FrameSpec,
+    pub min_psnr_db: f64,
+    pub min_iou: f64,
+}
+
+/// The render-against-mesh loop of the relief and ray-march tests: `mesh` and its bake at
+/// `resolution` in one renderer, a 192² target; from each of `views` (view index, orbit
+/// azimuth and elevation, the orbit camera), every check `checks` gives is drawn as relief
+/// and as mesh, kept, printed, and must reach its PSNR (over the pixels both cover,
+/// [`compare`]) and coverage IoU.
+pub fn against_mesh(mesh: &Mesh, resolution: u32, views: &[(f64, f64)], checks: impl Fn(usize, (f64, f64), Camera) -> Vec<MeshCheck>) {
+    let gpu = gpu();
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(bake_mesh(mesh, resolution), DMat4::IDENTITY).unwrap();
+    r.add_mesh(mesh, DMat4::IDENTITY);
+    let target = Target::new(&gpu, 192, 192, false).unwrap();
+    for (i, &(az, el)) in views.iter().enumerate() {
+        for check in checks(i, (az, el), orbit(&r, az, el)) {
+            let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &check.spec);
+            let c = compare(&relief, &mesh_img);
+            keep_diff(&check.keep, &relief, &mesh_img);
+            let label = &check.label;
+            eprintln!("{label}: PSNR {:.1} dB, IoU {:.4}", c.psnr_db, c.coverage_iou);
+            assert!(
+                c.psnr_db >= check.min_psnr_db,
+                "{label}: PSNR {:.2} dB < {}",
+                c.psnr_db,
+                check.min_psnr_db
+            );
+            assert!(
+                c.coverage_iou >= check.min_iou,
+                "{label}: IoU {:.4} < {}",
+                c.coverage_iou,
+                check.min_iou
+            );
+        }
+    }
+}
