@@ -150,10 +150,45 @@ fn fuzz(root: &Path, extra: &[String]) -> Result<()> {
         .join(&target)
         .join("release")
         .join(format!("relief-fuzz{}", std::env::consts::EXE_SUFFIX));
-    run(Command::new(fuzzer)
-        .arg("--crashes")
-        .arg(root.join(&target).join("fuzz-crashes"))
-        .args(extra))
+    let coverage = extra.iter().all(|a| a != "--no-libfuzzer")
+        && Command::new("cargo")
+            .args(["+nightly", "fuzz", "--version"])
+            .env_remove("RUSTUP_TOOLCHAIN")
+            .output()
+            .is_ok_and(|o| o.status.success());
+    let extra: Vec<String> = extra.iter().filter(|a| *a != "--no-libfuzzer").cloned().collect();
+    if !coverage {
+        eprintln!("(no nightly toolchain with cargo-fuzz: the coverage-free fuzzer runs instead)");
+        return run(Command::new(fuzzer)
+            .arg("--crashes")
+            .arg(root.join(&target).join("fuzz-crashes"))
+            .args(&extra));
+    }
+    // Coverage-guided: libFuzzer through cargo-fuzz, each target for its share of the
+    // seconds, from relief-fuzz's seeds (in the pick-byte form the targets read).
+    let seconds: u64 = match extra.iter().position(|a| a == "--seconds") {
+        Some(i) => extra
+            .get(i + 1)
+            .and_then(|s| s.parse().ok())
+            .context("--seconds takes a whole number")?,
+        None => 60,
+    };
+    for name in ["asset", "obj", "gltf"] {
+        let corpus = root.join(&target).join("fuzz-corpus").join(name);
+        run(Command::new(&fuzzer).arg("corpus").arg(name).arg(&corpus))?;
+        run(Command::new("cargo")
+            .current_dir(root.join("fuzz"))
+            .env_remove("RUSTUP_TOOLCHAIN")
+            .args(["+nightly", "fuzz", "run", "-O", name])
+            .arg(&corpus)
+            .arg("--")
+            .arg(format!("-max_total_time={}", (seconds / 3).max(1)))
+            .arg("-rss_limit_mb=4096")
+            // Leaks are no hostile-input bug (and the sanitizer counts a thread's
+            // thread-local destructor list as one); the targets' checks decide.
+            .arg("-detect_leaks=0"))?;
+    }
+    Ok(())
 }
 
 /// The release `relief` that `cargo build --release` just built, wherever the target

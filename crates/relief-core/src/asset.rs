@@ -288,10 +288,7 @@ fn write_face(dir: &Path, face: Face, layer: u32, level: u32, tex: &ReliefTextur
     let cpath = dir.join(color_file(face, layer, level));
     let img = image::RgbaImage::from_raw(tex.width, tex.height, tex.color.iter().flatten().copied().collect()).expect("size checked");
     img.save_with_format(&cpath, image::ImageFormat::Png)
-        .map_err(|e| AssetError::Image {
-            path: cpath.clone(),
-            message: e.to_string(),
-        })?;
+        .map_err(|e| AssetError::image(&cpath, e))?;
     let npath = dir.join(normal_depth_file(face, layer, level));
     let w = tex.width as usize;
     let px = |x: usize, y: usize| tex.normal_depth[y * w + x];
@@ -323,10 +320,7 @@ fn write_face(dir: &Path, face: Face, layer: u32, level: u32, tex: &ReliefTextur
         .write()
         .to_file(&npath),
     };
-    written.map_err(|e| AssetError::Image {
-        path: npath.clone(),
-        message: e.to_string(),
-    })
+    written.map_err(|e| AssetError::image(&npath, e))
 }
 
 /// Read and validate the asset directory at `path`.
@@ -546,10 +540,7 @@ const PNG_MAX_EXPANSION: u64 = 1100;
 
 fn read_face(dir: &Path, color: &str, normal_depth: &str, width: u32, height: u32) -> Result<ReliefTexture> {
     let cpath = dir.join(color);
-    let image_error = |path: &Path, e: image::ImageError| AssetError::Image {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    };
+    let image_error = |path: &Path, e: image::ImageError| AssetError::image(path, e);
     let bytes = fs::read(&cpath).map_err(|e| AssetError::io(&cpath, e))?;
     // The writer always ends the file with IEND; a file cut after the last pixel row
     // still decodes, but it is not the file that was written.
@@ -582,10 +573,8 @@ fn read_face(dir: &Path, color: &str, normal_depth: &str, width: u32, height: u3
     // size has shown that the size is real.
     // Read once, so that the header checked is the header decoded.
     let exr_bytes = fs::read(&npath).map_err(|e| AssetError::io(&npath, e))?;
-    let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(&exr_bytes), false).map_err(|e| AssetError::Image {
-        path: npath.clone(),
-        message: e.to_string(),
-    })?;
+    let meta =
+        exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(&exr_bytes), false).map_err(|e| AssetError::image(&npath, e))?;
     let [header] = &meta.headers[..] else {
         return Err(AssetError::invalid(
             &npath,
@@ -621,10 +610,7 @@ fn read_face(dir: &Path, color: &str, normal_depth: &str, width: u32, height: u3
         .first_valid_layer()
         .all_attributes()
         .from_buffered(std::io::Cursor::new(&exr_bytes))
-        .map_err(|e| AssetError::Image {
-            path: npath.clone(),
-            message: e.to_string(),
-        })?;
+        .map_err(|e| AssetError::image(&npath, e))?;
     let size = layer.layer_data.size;
     if size.width() != width as usize || size.height() != height as usize {
         return Err(AssetError::invalid(

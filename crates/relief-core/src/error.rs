@@ -18,11 +18,35 @@ pub enum AssetError {
 
 pub type Result<T, E = AssetError> = std::result::Result<T, E>;
 
+/// `message` on one line: trailing white space trimmed and every control character left
+/// escaped (`\n`, `\r`, `\u{1b}`), so that a decoder's message or text quoted from a
+/// hostile file cannot break an error's single line. Every reader's errors go through it.
+pub fn one_line(message: &str) -> String {
+    let message = message.trim_end();
+    if !message.chars().any(char::is_control) {
+        return message.to_string();
+    }
+    message
+        .chars()
+        .flat_map(|c| {
+            let escaped: Vec<char> = if c.is_control() { c.escape_default().collect() } else { vec![c] };
+            escaped
+        })
+        .collect()
+}
+
 impl AssetError {
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         AssetError::Io {
             path: path.into(),
             error: source,
+        }
+    }
+    /// A face image that did not decode, the decoder's message on one line.
+    pub(crate) fn image(path: impl Into<PathBuf>, error: impl std::fmt::Display) -> Self {
+        AssetError::Image {
+            path: path.into(),
+            message: one_line(&error.to_string()),
         }
     }
     pub(crate) fn invalid(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {

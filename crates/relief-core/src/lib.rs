@@ -25,7 +25,7 @@ mod view;
 
 pub use asset::{read_asset, write_asset, write_asset_locked, DepthPrecision, WriteOptions, FORMAT_NAME, FORMAT_VERSION, MANIFEST_FILE};
 pub use asset_lock::AssetLock;
-pub use error::{AssetError, Result};
+pub use error::{one_line, AssetError, Result};
 pub use face::{Face, FaceFrame, ReliefBox};
 pub use file_write::write_file_atomic;
 pub use memory::{human_bytes, over_cap, DEFAULT_MEMORY_CAP};

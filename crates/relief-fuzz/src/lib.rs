@@ -2,13 +2,17 @@
 //! reader (`relief_core::read_asset`), the OBJ/MTL importer and the glTF/GLB importer
 //! (`relief_mesh::load`).
 //!
-//! The project has no nightly toolchain, so instead of cargo-fuzz this is a plain binary
-//! (`cargo xtask fuzz [--seconds N]`, docs/hostile_input.md): a seeded PRNG ([`rng`])
+//! It runs on a stable toolchain as a plain binary (`cargo xtask fuzz [--seconds N]`
+//! without nightly, docs/hostile_input.md): a seeded PRNG ([`rng`])
 //! picks mutations ([`mutate`]) of small valid inputs ([`seeds`]), each mutated input goes
 //! through the real reader in-process ([`targets`]), and a panic, an error message that is
 //! not one line naming the file, or an allocation above the limits of the counting
 //! allocator ([`alloc`]) is saved as a crash. Every crash found is kept under
 //! `regressions/` and replayed by this crate's tests, which CI runs.
+//!
+//! Where a nightly toolchain with cargo-fuzz exists, `cargo xtask fuzz` runs the same
+//! targets coverage-guided under libFuzzer instead (`fuzz/` at the repository root, which
+//! reads inputs in [`targets::Setup::run_pick`]'s pick-byte form).
 //!
 //! The readers themselves, and the fixes, live in relief-core and relief-mesh.
 

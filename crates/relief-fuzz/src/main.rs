@@ -3,7 +3,12 @@
 //! ```text
 //! relief-fuzz [--seconds N] [--seed S] [--targets asset,obj,gltf] [--crashes DIR]
 //! relief-fuzz replay CASE_DIR...
+//! relief-fuzz corpus TARGET DIR
+//! relief-fuzz pick TARGET INPUT CASES_DIR
 //! ```
+//!
+//! `corpus` writes a target's seeds in the pick-byte form the libFuzzer targets under
+//! `fuzz/` read (`Setup::pick_inputs`), as their starting corpus.
 //!
 //! The first form is a supervisor: it runs each target in a worker process (this binary,
 //! `worker …`) for its share of the seconds, and starts a new worker with the next seed
@@ -63,13 +68,71 @@ fn on_refusal(size: usize) {
 }
 
 const USAGE: &str = "usage: relief-fuzz [--seconds N] [--seed S] [--targets asset,obj,gltf] [--crashes DIR]
-       relief-fuzz replay CASE_DIR...";
+       relief-fuzz replay CASE_DIR...
+       relief-fuzz corpus TARGET DIR
+       relief-fuzz pick TARGET INPUT CASES_DIR";
+
+/// `pick TARGET INPUT CASES_DIR`: run one libFuzzer input (pick-byte form) and, if it
+/// crashes, save it as a case folder under `CASES_DIR/TARGET/` (the form `replay` and the
+/// regression test read): how a libFuzzer artifact becomes a kept regression.
+fn pick(args: &[String]) -> Result<ExitCode, Usage> {
+    let [target, input, cases] = args else {
+        return Err(Usage("pick takes a target, an input file and a cases directory".into()));
+    };
+    let target = Target::from_name(target).ok_or_else(|| Usage(format!("unknown target `{target}`")))?;
+    let data = std::fs::read(input).map_err(|e| Usage(format!("{input}: {e}")))?;
+    install_panic_hook(|| {});
+    let setup = Setup::new(target).map_err(|e| Usage(format!("cannot write the seeds: {e}")))?;
+    match setup.run_pick(&data) {
+        Some((rel, Outcome::Crash(problem))) => {
+            let bytes = &data[1..];
+            let case = save_crash(Path::new(cases), target, problem.kind(), &rel, bytes, &problem.to_string())
+                .map_err(|e| Usage(format!("{cases}: {e}")))?;
+            println!("{}: {problem}", case.display());
+            Ok(ExitCode::FAILURE)
+        }
+        Some((rel, outcome)) => {
+            println!("{input} ({rel}): {outcome:?}");
+            Ok(ExitCode::SUCCESS)
+        }
+        None => Err(Usage(format!("{input}: an empty input picks no file"))),
+    }
+}
+
+/// `corpus TARGET DIR`: the target's seeds as libFuzzer inputs, one file each.
+fn corpus(args: &[String]) -> Result<ExitCode, Usage> {
+    let [target, dir] = args else {
+        return Err(Usage("corpus takes a target (asset, obj, gltf) and a directory".into()));
+    };
+    let target = Target::from_name(target).ok_or_else(|| Usage(format!("unknown target `{target}`")))?;
+    let dir = Path::new(dir);
+    let write = || -> std::io::Result<usize> {
+        std::fs::create_dir_all(dir)?;
+        let inputs = Setup::new(target)?.pick_inputs();
+        for (k, input) in inputs.iter().enumerate() {
+            std::fs::write(dir.join(format!("seed-{k:03}")), input)?;
+        }
+        Ok(inputs.len())
+    };
+    match write() {
+        Ok(n) => {
+            println!("{n} seeds for {} in {}", target.name(), dir.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(e) => {
+            eprintln!("error: {}: {e}", dir.display());
+            Ok(ExitCode::from(1))
+        }
+    }
+}
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
         Some("worker") => worker(&args[1..]),
         Some("replay") => replay(&args[1..]),
+        Some("corpus") => corpus(&args[1..]),
+        Some("pick") => pick(&args[1..]),
         _ => supervise(&args),
     };
     match result {

@@ -210,6 +210,34 @@ impl Setup {
         }
     }
 
+    /// Every seed file as (environment index, environment-relative path), environments in
+    /// order and each one's files in order: how a one-byte pick names a file (the
+    /// libFuzzer targets under `fuzz/` read their input as that byte and the file's bytes).
+    pub fn files(&self) -> Vec<(usize, &str)> {
+        self.envs
+            .iter()
+            .enumerate()
+            .flat_map(|(e, env)| env.files.iter().map(move |f| (e, f.rel.as_str())))
+            .collect()
+    }
+
+    /// The seeds in the pick-byte form of [`files`](Self::files): each seed file's index
+    /// (mod 256) followed by its bytes.
+    pub fn pick_inputs(&self) -> Vec<Vec<u8>> {
+        let files = self.envs.iter().flat_map(|env| &env.files);
+        files.enumerate().map(|(k, f)| [&[k as u8][..], &f.bytes].concat()).collect()
+    }
+
+    /// Run one pick-byte input (see [`files`](Self::files)); an empty input reads nothing.
+    pub fn run_pick(&self, data: &[u8]) -> Option<(String, Outcome)> {
+        let (&pick, bytes) = data.split_first()?;
+        let files = self.files();
+        let (env, rel) = files[pick as usize % files.len()];
+        let rel = rel.to_string();
+        let outcome = self.run(env, &[(rel.clone(), bytes.to_vec())]);
+        Some((rel, outcome))
+    }
+
     /// The environment whose name is `name`.
     pub fn env_named(&self, name: &str) -> Option<usize> {
         self.envs.iter().position(|e| e.name == name)

@@ -20,22 +20,7 @@ impl MeshError {
     /// The same error with control characters in its message escaped, so that text
     /// quoted from a hostile file (a carriage return, say) cannot break the one line.
     pub(crate) fn on_one_line(self) -> MeshError {
-        let clean = |message: String| {
-            if message.chars().any(char::is_control) {
-                message
-                    .chars()
-                    .flat_map(|c| {
-                        if c.is_control() {
-                            c.escape_default().collect::<Vec<_>>()
-                        } else {
-                            vec![c]
-                        }
-                    })
-                    .collect()
-            } else {
-                message
-            }
-        };
+        let clean = |message: String| relief_core::one_line(&message);
         match self {
             MeshError::Unsupported { path, message } => MeshError::Unsupported {
                 path,

@@ -1,0 +1,17 @@
+//! libFuzzer target: relief-fuzz's `Gltf` reader (see common.rs).
+#![no_main]
+
+use std::sync::OnceLock;
+
+use libfuzzer_sys::fuzz_target;
+use relief_fuzz::alloc::CountingAlloc;
+use relief_fuzz::targets::{Setup, Target};
+
+mod common;
+
+#[global_allocator]
+static ALLOC: CountingAlloc = CountingAlloc;
+
+static SETUP: OnceLock<Setup> = OnceLock::new();
+
+fuzz_target!(|data: &[u8]| common::run(Target::Gltf, &SETUP, data));
