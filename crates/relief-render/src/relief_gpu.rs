@@ -531,7 +531,7 @@ pub(crate) fn warp_and_upload(
             let radius = if w.plane_depth > 0.0 {
                 0.0
             } else {
-                max_eye_move(&fg.frame, b.min, b.max(), eye, pixel_angle_min, reuse_tolerance_px)
+                max_eye_move(&fg.frame, eye, pixel_angle_min, reuse_tolerance_px)
             };
             last.radius = last.radius.min(radius);
             last.drawn.push(fi);

@@ -8,25 +8,34 @@
 //! Q(e) = X + h / (d(e) + h) · (e − X),   d(e) = n·(e − Cs) > 0 (the eye's height over the plane)
 //! ```
 //!
-//! Drawing the image warped for `e0` from `e1` shows `X` at `Q(e0)` instead of `Q(e1)`:
-//! `ΔQ = h·(f(e0) − f(e1))` with `f(e) = (e − X)/(d(e) + h)`, whose derivative has norm at
-//! most `1/(d + h) + |e − X|/(d + h)²`. For every eye within `ρ` of `e0` (`d ≥ d0 − ρ`,
-//! `|e − X| ≤ r0 + ρ` with `r0` the distance from `e0` to the box's farthest corner):
+//! Drawing the image warped for `e0` from `e1 = e0 + δ` (`|δ| ≤ ρ`) shows `X` at
+//! `Q0 = Q(e0)` where a fresh warp would put it on the ray from `e1` through `X`. The error
+//! is the angle `θ` at `e1` between `Q0 − e1` and `X − e1`. With `t0 = h/(d0 + h)`,
+//! `Q0 − X = t0·(e0 − X)`, so
 //!
 //! ```text
-//! |ΔQ| ≤ H·ρ·(1/(d0 − ρ) + (r0 + ρ)/(d0 − ρ)²)
+//! (X − e1) × (Q0 − e1) = (X − e1) × (Q0 − X) = t0 · (e0 − X) × δ
+//! sin θ = |t0 · (e0 − X) × δ| / (|X − e1| · |Q0 − e1|)
+//!       ≤ t0 · ρ · R / ((R − ρ) · (d0 − ρ))          (R = |e0 − X|)
 //! ```
 //!
-//! Both `Q`s lie in the plane, at least `d0 − ρ` from `e1`, so they are at most
-//! `|ΔQ| / (d0 − ρ)` radians apart as seen from `e1`, which is at most that over `p_min`
-//! pixels (`p_min`: the smallest angle a pixel of the camera subtends, at the raster's
-//! corner). [`max_eye_move`] solves `pixels(ρ) = tolerance` for `ρ`; the renderer reuses a
-//! face's image while the eye stays within that radius of the eye it was warped for (and
-//! the variant and level of detail are unchanged). The bound holds for the relief's own
-//! points; it ignores the resampling of the image (which the reused image keeps from
-//! `e0`). It is conservative: for an object a few framing distances away it allows moves of
-//! a few thousandths of its size at half a pixel, so a static or slowly drifting eye reuses
-//! and a turning one does not.
+//! since `|X − e1| ≥ R − ρ` and `Q0` lies in the plane, at least `e1`'s height `d0 − ρ`
+//! from it. Every box point lies on the inner side of the plane, so `R ≥ d0`, and `t0 ≤
+//! H/(d0 + H)`; the right side is largest at `R = d0`:
+//!
+//! ```text
+//! sin θ ≤ H/(d0 + H) · ρ · d0 / (d0 − ρ)²
+//! ```
+//!
+//! In pixels that is at most `asin(·) / p_min` (`p_min`: the smallest angle a pixel of the
+//! camera subtends, at the raster's corner). [`max_eye_move`] solves `pixels(ρ) =
+//! tolerance` for `ρ`; the renderer reuses a face's image while the eye stays within that
+//! radius of the eye it was warped for (and the variant and level of detail are unchanged).
+//! The bound holds for the relief's own points; it ignores the resampling of the image
+//! (which the reused image keeps from `e0`). It is nearly tight: the deepest points, seen
+//! close to the plane's normal and moved across it, reach 0.99 of it in the test below. (An
+//! earlier bound through the derivative of `Q` overstated the error by about `(R/d0)²`: on
+//! a turntable a few framing distances out it allowed a tenth of this radius.)
 //!
 //! This file owns the bound; `relief_gpu.rs` keeps the per-set record of the last warp.
 
@@ -36,28 +45,18 @@ use relief_core::FaceFrame;
 /// The largest distance (object space) the eye may move from `e0` while every point of the
 /// face's relief stays within `tolerance_px` pixels of where a fresh warp would put it;
 /// 0 when the eye is on or behind the face plane, or the tolerance is not positive.
-/// `box_lo`, `box_hi`: the object's box; `pixel_angle_min`: the smallest angle one pixel
-/// subtends ([`corner_pixel_angle`]).
-pub fn max_eye_move(frame: &FaceFrame, box_lo: DVec3, box_hi: DVec3, e0: DVec3, pixel_angle_min: f64, tolerance_px: f64) -> f64 {
+/// `pixel_angle_min`: the smallest angle one pixel subtends ([`corner_pixel_angle`]).
+pub fn max_eye_move(frame: &FaceFrame, e0: DVec3, pixel_angle_min: f64, tolerance_px: f64) -> f64 {
     let d0 = frame.normal.dot(e0 - frame.origin);
     if !(d0 > 0.0 && tolerance_px > 0.0 && pixel_angle_min > 0.0 && d0.is_finite()) {
         return 0.0;
     }
     let depth = frame.depth_extent();
-    let r0 = (0..8)
-        .map(|i| {
-            let c = DVec3::new(
-                if i & 1 == 0 { box_lo.x } else { box_hi.x },
-                if i & 2 == 0 { box_lo.y } else { box_hi.y },
-                if i & 4 == 0 { box_lo.z } else { box_hi.z },
-            );
-            (c - e0).length()
-        })
-        .fold(0.0, f64::max);
+    let t0 = depth / (d0 + depth);
     let pixels = |rho: f64| {
         let d = d0 - rho;
-        let shift = depth * rho * (1.0 / d + (r0 + rho) / (d * d));
-        shift / d / pixel_angle_min
+        let sin = t0 * rho * d0 / (d * d);
+        sin.min(1.0).asin() / pixel_angle_min
     };
     // pixels(ρ) rises from 0 at ρ = 0 to infinity at ρ = d0: bisect.
     let (mut lo, mut hi) = (0.0, d0);
@@ -112,7 +111,7 @@ mod tests {
             for (dist, tol) in [(3.0, 0.5), (8.0, 0.5), (20.0, 2.0)] {
                 let dir = (frame.normal * 2.0 + DVec3::new(0.3, 0.5, 0.2)).normalize();
                 let e0 = b.centre() + dir * dist;
-                let rho = max_eye_move(&frame, lo, hi, e0, p_min, tol);
+                let rho = max_eye_move(&frame, e0, p_min, tol);
                 assert!(rho > 0.0, "{face} at {dist}");
                 for _ in 0..400 {
                     let x = lo + (hi - lo) * DVec3::new(rand(), rand(), rand());
@@ -127,8 +126,9 @@ mod tests {
                 }
             }
         }
-        // The bound is not vacuous: some sampled points come within a factor 20 of it.
-        assert!(worst > 0.05, "worst {worst}");
+        // The bound is tight: some sampled points come within a factor 2 of it (measured:
+        // 0.987 of it).
+        assert!(worst > 0.5, "worst {worst}");
     }
 
     #[test]
@@ -136,10 +136,10 @@ mod tests {
         let b = ReliefBox::fit(DVec3::splat(-1.0), DVec3::splat(1.0), 64);
         let frame = b.frame(Face::PosZ);
         let p = corner_pixel_angle(40.0, 256, 256);
-        assert_eq!(max_eye_move(&frame, b.min, b.max(), DVec3::new(0.0, 0.0, 0.5), p, 0.5), 0.0);
-        assert_eq!(max_eye_move(&frame, b.min, b.max(), DVec3::new(0.0, 0.0, 5.0), p, 0.0), 0.0);
-        let near = max_eye_move(&frame, b.min, b.max(), DVec3::new(0.0, 0.0, 3.0), p, 0.5);
-        let far = max_eye_move(&frame, b.min, b.max(), DVec3::new(0.0, 0.0, 12.0), p, 0.5);
+        assert_eq!(max_eye_move(&frame, DVec3::new(0.0, 0.0, 0.5), p, 0.5), 0.0);
+        assert_eq!(max_eye_move(&frame, DVec3::new(0.0, 0.0, 5.0), p, 0.0), 0.0);
+        let near = max_eye_move(&frame, DVec3::new(0.0, 0.0, 3.0), p, 0.5);
+        let far = max_eye_move(&frame, DVec3::new(0.0, 0.0, 12.0), p, 0.5);
         assert!(0.0 < near && near < far, "{near} {far}");
     }
 }
