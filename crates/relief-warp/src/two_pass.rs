@@ -1,5 +1,5 @@
 //! The two-pass variants: a 1-D pass along one axis into an intermediate image, then a 1-D
-//! pass along the other axis into the target (see [`crate::line`] for the 1-D rules).
+//! pass along the other axis into the target (see [`crate::kernel::line`] for the 1-D rules).
 //!
 //! Because `u'` depends only on `(u, s)` and `v'` only on `(v, s)`, the horizontal pass
 //! moves every texel to its final column and the vertical pass, reading the depth that the
@@ -28,7 +28,7 @@ use crate::map::PosFn;
 pub(crate) struct Pass<'a, P> {
     pub pos: &'a P,
     pub tear: f32,
-    /// The other axis's tear threshold (second pass: see [`crate::line`]).
+    /// The other axis's tear threshold (second pass: see [`crate::kernel::line`]).
     pub tear_across: f32,
     pub split: usize,
 }

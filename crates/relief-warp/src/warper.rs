@@ -8,7 +8,7 @@ use crate::buffers::{Plane, SrcPlane};
 use crate::coefficients::{Coefficients, Skip};
 use crate::inner;
 use crate::joins::Joins;
-use crate::kernel::{clean_depth, covered};
+use crate::kernel::row_coverage;
 use crate::map::{AxisMap, Lut, PosFn};
 use crate::one_pass::{self, OnePass};
 use crate::order::split;
@@ -374,64 +374,6 @@ fn coverage(tex: &ReliefTexture) -> Option<Coverage> {
                 (None, b) => b,
             },
         )
-}
-
-/// First and last covered texel of a row and the depth range over its covered texels.
-fn row_coverage(c: &[[u8; 4]], nd: &[[f32; 4]]) -> Option<(u32, u32, f32, f32)> {
-    let n = c.len().min(nd.len());
-    let (mut first, mut last) = (usize::MAX, 0usize);
-    let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-    let mut i0 = 0;
-    #[cfg(target_arch = "x86_64")]
-    {
-        use crate::kernel::sse2 as sse;
-        use std::arch::x86_64::*;
-        // SAFETY: SSE2 is baseline on x86-64; loads of texels i0..i0 + 4 < n.
-        unsafe {
-            let (mut vlo, mut vhi) = (_mm_set1_ps(f32::INFINITY), _mm_set1_ps(f32::NEG_INFINITY));
-            let (zero, one) = (_mm_setzero_ps(), _mm_set1_ps(1.0));
-            while i0 + 4 <= n {
-                let p = nd.as_ptr().add(i0) as *const f32;
-                let [_, _, _, w] = sse::transpose([
-                    _mm_loadu_ps(p),
-                    _mm_loadu_ps(p.add(4)),
-                    _mm_loadu_ps(p.add(8)),
-                    _mm_loadu_ps(p.add(12)),
-                ]);
-                let col = _mm_loadu_si128(c.as_ptr().add(i0) as *const __m128i);
-                let alpha0 = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_srli_epi32::<24>(col), _mm_setzero_si128()));
-                let fin = sse::finite(w);
-                let ok = _mm_andnot_ps(alpha0, fin);
-                let bits = _mm_movemask_ps(ok) as u32;
-                if bits != 0 {
-                    // Covered lanes have a finite depth: clean_depth is the clamp.
-                    let s = sse::clamp(w, zero, one);
-                    vlo = _mm_min_ps(vlo, sse::select(ok, s, _mm_set1_ps(f32::INFINITY)));
-                    vhi = _mm_max_ps(vhi, sse::select(ok, s, _mm_set1_ps(f32::NEG_INFINITY)));
-                    first = first.min(i0 + bits.trailing_zeros() as usize);
-                    last = i0 + 31 - bits.leading_zeros() as usize;
-                }
-                i0 += 4;
-            }
-            let (mut l, mut h) = ([0.0f32; 4], [0.0f32; 4]);
-            _mm_storeu_ps(l.as_mut_ptr(), vlo);
-            _mm_storeu_ps(h.as_mut_ptr(), vhi);
-            for k in 0..4 {
-                lo = lo.min(l[k]);
-                hi = hi.max(h[k]);
-            }
-        }
-    }
-    for i in i0..n {
-        if covered(c[i], nd[i]) {
-            let s = clean_depth(nd[i][3]);
-            first = first.min(i);
-            last = i;
-            lo = lo.min(s);
-            hi = hi.max(s);
-        }
-    }
-    (first != usize::MAX).then_some((first as u32, last as u32, lo, hi))
 }
 
 /// The faces of the object a face belongs to, and which of them it is: the carving

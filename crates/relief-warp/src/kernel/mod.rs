@@ -7,7 +7,7 @@
 //!
 //! * `texel`: the texel rules every variant shares (coverage, clean depth, colour blends).
 //! * [`stage`]: the structure-of-arrays stage between loading and walking a line.
-//! * [`line`]: the scalar line kernel (see it for the 1-D rules), the reference for every
+//! * [`line`](mod@line): the scalar line kernel (see it for the 1-D rules), the reference for every
 //!   vector kernel.
 //! * [`band`]: neighbouring columns swept in lockstep, and the fused passes' column state.
 //! * `sse2`, `avx2`: one file per instruction set, lane for lane the scalar arithmetic.
@@ -28,6 +28,4 @@ pub(crate) use dispatch::warp_lines8;
 pub use dispatch::{set_scalar_only, take_vector_kernels_ran, VectorKernelsRan};
 pub(crate) use line::{warp_line, FirstPass, LineSpec, PassKind, SecondPass};
 pub(crate) use stage::Stage;
-pub(crate) use texel::{blend3, clean_depth, covered, load_attrs, Attrs};
-#[cfg(any(test, not(target_arch = "x86_64")))]
-pub(crate) use texel::{ceil_small, floor_small};
+pub(crate) use texel::{blend3, clean_depth, covered, load_attrs, row_coverage, texel_box, Attrs, FastMinMax};

@@ -9,6 +9,7 @@ use std::arch::x86_64::*;
 
 use super::line::{Line, PassKind};
 use super::stage::{Stage, CAP};
+use super::texel::RowCoverage;
 use crate::map::{AxisMap, PosFn};
 
 /// `mask ? a : b`, per lane.
@@ -133,6 +134,76 @@ pub(crate) fn trunc(x: f32) -> f32 {
     } else {
         x as i32 as f32
     }
+}
+
+/// [`super::texel::texel_box`] in one register: lanes `(x, y, x, y)`, minima in the first
+/// two, maxima in the last two. `a.fmin(b)` is `b < a ? b : a`, which is `minps(b, a)`;
+/// likewise for max.
+#[inline(always)]
+pub(crate) fn texel_box<const N: usize>(p: &[[f32; 2]; N], [cx0, cy0, cx1, cy1]: [f32; 4]) -> [f32; 4] {
+    // SAFETY: SSE2 is baseline on x86-64.
+    unsafe {
+        let at = |q: [f32; 2]| _mm_setr_ps(q[0], q[1], q[0], q[1]);
+        let (mut lo, mut hi) = (at(p[0]), at(p[0]));
+        for q in &p[1..] {
+            lo = _mm_min_ps(at(*q), lo);
+            hi = _mm_max_ps(at(*q), hi);
+        }
+        // ceil(t) = −floor(−t) and t.fmax(c) = −(−t).fmin(−c): the minima run negated, so
+        // all four lanes take fmin with the bound, floor, then fmin with the clip.
+        let sign = _mm_setr_ps(-0.0, -0.0, 0.0, 0.0);
+        let v = _mm_shuffle_ps::<0b11_10_01_00>(_mm_xor_ps(lo, sign), hi);
+        let bound = _mm_xor_ps(_mm_setr_ps(cx0 - 1.0, cy0 - 1.0, cx1 + 1.0, cy1 + 1.0), sign);
+        let v = floor_small(_mm_min_ps(bound, v));
+        let v = _mm_xor_ps(_mm_min_ps(_mm_xor_ps(_mm_setr_ps(cx0, cy0, cx1, cy1), sign), v), sign);
+        let mut out = [0.0f32; 4];
+        _mm_storeu_ps(out.as_mut_ptr(), v);
+        out
+    }
+}
+
+/// [`super::texel::row_coverage`] four texels at a time, the tail (under four) scalar.
+#[inline]
+pub(crate) fn row_coverage(c: &[[u8; 4]], nd: &[[f32; 4]]) -> Option<(u32, u32, f32, f32)> {
+    let n = c.len().min(nd.len());
+    let mut r = RowCoverage::NONE;
+    let mut i0 = 0;
+    // SAFETY: SSE2 is baseline on x86-64; loads of texels i0..i0 + 4 ≤ n.
+    unsafe {
+        let (mut vlo, mut vhi) = (_mm_set1_ps(f32::INFINITY), _mm_set1_ps(f32::NEG_INFINITY));
+        let (zero, one) = (_mm_setzero_ps(), _mm_set1_ps(1.0));
+        while i0 + 4 <= n {
+            let p = nd.as_ptr().add(i0) as *const f32;
+            let [_, _, _, w] = transpose([
+                _mm_loadu_ps(p),
+                _mm_loadu_ps(p.add(4)),
+                _mm_loadu_ps(p.add(8)),
+                _mm_loadu_ps(p.add(12)),
+            ]);
+            let col = _mm_loadu_si128(c.as_ptr().add(i0) as *const __m128i);
+            let alpha0 = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_srli_epi32::<24>(col), _mm_setzero_si128()));
+            let ok = _mm_andnot_ps(alpha0, finite(w));
+            let bits = _mm_movemask_ps(ok) as u32;
+            if bits != 0 {
+                // Covered lanes have a finite depth: clean_depth is the clamp.
+                let s = clamp(w, zero, one);
+                vlo = _mm_min_ps(vlo, select(ok, s, _mm_set1_ps(f32::INFINITY)));
+                vhi = _mm_max_ps(vhi, select(ok, s, _mm_set1_ps(f32::NEG_INFINITY)));
+                r.first = r.first.min(i0 + bits.trailing_zeros() as usize);
+                r.last = i0 + 31 - bits.leading_zeros() as usize;
+            }
+            i0 += 4;
+        }
+        let (mut l, mut h) = ([0.0f32; 4], [0.0f32; 4]);
+        _mm_storeu_ps(l.as_mut_ptr(), vlo);
+        _mm_storeu_ps(h.as_mut_ptr(), vhi);
+        for k in 0..4 {
+            r.lo = r.lo.min(l[k]);
+            r.hi = r.hi.max(h[k]);
+        }
+    }
+    r.scan(c, nd, i0..n);
+    r.finish()
 }
 
 /// Ask the cache for `n` elements of `v` from `idx` (a hint only).

@@ -11,7 +11,7 @@
 use super::band::BAND;
 
 /// Samples one [`Stage`] holds: a row stages up to this many of its samples at a time, a band
-/// of the column pass [`BAND_ROWS`] rows of its [`BAND`] columns.
+/// of the column pass [`BAND_ROWS`](super::band::BAND_ROWS) rows of its [`BAND`] columns.
 pub(super) const CAP: usize = 512;
 
 /// Staged samples, a structure of arrays: position, edge, depth, coverage and the cleaned

@@ -1,0 +1,81 @@
+//! Per-frame preparation of the one-pass warp: every texel's target position and prepared
+//! attributes ([`positions`]), each source column's reach in the target ([`column_reach`]),
+//! and the cleared target ([`clear`]).
+//!
+//! This file owns the work done once per frame before any cell is drawn, in parallel by
+//! rows. Which texels are ghosts is [`super::feather`]'s rule; drawing is left to
+//! [`super::driver`] and [`super::cells`].
+
+use rayon::prelude::*;
+use relief_core::ReliefTexture;
+
+use super::feather::{frame_coords, frame_len, ghost_prep, Prep};
+use crate::buffers::{Plane, EMPTY_COLOR, EMPTY_ND};
+use crate::kernel::{covered, load_attrs};
+use crate::map::{AxisMap, PosFn};
+
+/// Per-texel target positions and prepared texels, computed once per frame in parallel by
+/// rows; with `feather`, also the ghosts ([`super::feather::ghost_depth`]), those just outside the texture
+/// stored after it ([`super::feather::frame_index`]).
+pub(crate) fn positions(tex: &ReliefTexture, pu: &AxisMap, pv: &AxisMap, feather: bool, out: &mut Vec<[f32; 2]>, prep: &mut Vec<Prep>) {
+    let (w, h) = (tex.width as usize, tex.height as usize);
+    let n = tex.len();
+    let frame = if feather && w > 0 && h > 0 { frame_len(w, h) } else { 0 };
+    out.resize(n + frame, [0.0; 2]);
+    prep.resize(n + frame, Prep::default());
+    if w == 0 || h == 0 {
+        return;
+    }
+    let (inner_pos, frame_pos) = out.split_at_mut(n);
+    let (inner_prep, frame_prep) = prep.split_at_mut(n);
+    inner_pos
+        .par_chunks_mut(w)
+        .zip(inner_prep.par_chunks_mut(w))
+        .zip(tex.normal_depth.par_chunks(w).zip(tex.color.par_chunks(w)))
+        .enumerate()
+        .for_each(|(r, ((row, prow), (nd, col)))| {
+            let v = r as f32 + 0.5;
+            for (i, ((p, q), (nd, c))) in row.iter_mut().zip(prow.iter_mut()).zip(nd.iter().zip(col)).enumerate() {
+                let ok = covered(*c, *nd);
+                let ghost = if feather && !ok {
+                    ghost_prep(tex, i as i64, r as i64)
+                } else {
+                    None
+                };
+                let a = load_attrs(*c, *nd, [0.0; 2]);
+                *q = ghost.unwrap_or(Prep {
+                    nd: a.nd,
+                    col: a.col,
+                    ok,
+                    ghost: false,
+                });
+                let s = q.nd[3];
+                *p = [pu.pos(i as f32 + 0.5, s), pv.pos(v, s)];
+            }
+        });
+    for (k, (p, q)) in frame_pos.iter_mut().zip(frame_prep.iter_mut()).enumerate() {
+        let (i, j) = frame_coords(k, w as i64, h as i64);
+        *q = ghost_prep(tex, i, j).unwrap_or_default();
+        let s = q.nd[3];
+        *p = [pu.pos(i as f32 + 0.5, s), pv.pos(j as f32 + 0.5, s)];
+    }
+}
+
+/// Per source column `i`, a range of target x that holds the positions of all its texels
+/// with depth in `[s_lo, s_hi]` (the covered depth range): `u'` is monotone in `s`, so the
+/// extremes are at the ends; widened by a texel against rounding.
+pub(crate) fn column_reach(pu: &AxisMap, width: usize, (s_lo, s_hi): (f32, f32), out: &mut Vec<[f32; 2]>) {
+    out.clear();
+    out.extend((0..width).map(|i| {
+        let (a, b) = (pu.pos(i as f32 + 0.5, s_lo), pu.pos(i as f32 + 0.5, s_hi));
+        [a.min(b) - 1.0, a.max(b) + 1.0]
+    }));
+}
+
+/// Clear the target in parallel by rows.
+pub(crate) fn clear(dst: &mut Plane) {
+    let w = dst.w.max(1);
+    dst.color.par_chunks_mut(w).for_each(|c| c.fill(EMPTY_COLOR));
+    dst.nd.par_chunks_mut(w).for_each(|c| c.fill(EMPTY_ND));
+    dst.uv.par_chunks_mut(w).for_each(|c| c.fill([0.0; 2]));
+}
