@@ -15,7 +15,7 @@ use crate::kernel::{blend3, Attrs};
 use crate::skins::Skins;
 use relief_core::ReliefTexture;
 
-pub(crate) struct OnePass<'a, const TRACK: bool> {
+pub(crate) struct OnePass<'a> {
     pub tex: &'a ReliefTexture,
     pub pos: &'a [[f32; 2]],
     pub prep: &'a [Prep],
@@ -30,7 +30,7 @@ pub(crate) struct OnePass<'a, const TRACK: bool> {
     pub skins: Option<&'a Skins<'a>>,
 }
 
-impl<const TRACK: bool> OnePass<'_, TRACK> {
+impl OnePass<'_> {
     #[inline(always)]
     fn texel(&self, i: i64, j: i64) -> Option<usize> {
         let (w, h) = (self.tex.width as i64, self.tex.height as i64);
@@ -44,7 +44,7 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
     }
 
     #[inline(always)]
-    pub(super) fn attrs(&self, idx: usize) -> Attrs {
+    pub(super) fn attrs<const TRACK: bool>(&self, idx: usize) -> Attrs {
         let (w, h) = (self.tex.width as usize, self.tex.height as usize);
         let uv = if TRACK {
             let (i, j) = if idx < w * h {
@@ -68,16 +68,16 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
         unsafe { self.dst.put(idx, a.col, a.nd, a.uv) }
     }
 
-    fn splat(&self, idx: usize, clip: Clip) {
+    fn splat<const TRACK: bool>(&self, idx: usize, clip: Clip) {
         let [x, y] = self.pos[idx];
         let (x, y) = (x + 0.5, y + 0.5);
         if x >= clip.x0 as f32 && x < (clip.x1 + 1) as f32 && y >= clip.y0 as f32 && y < (clip.y1 + 1) as f32 {
-            self.write(x as i64, y as i64, &self.attrs(idx));
+            self.write(x as i64, y as i64, &self.attrs::<TRACK>(idx));
         }
     }
 
     #[inline(always)]
-    pub(super) fn cell(&self, i: i64, j: i64, clip: Clip) {
+    pub(super) fn cell<const TRACK: bool>(&self, i: i64, j: i64, clip: Clip) {
         let w = self.tex.width as i64;
         let c = if i >= 0 && j >= 0 && i + 1 < w && j + 1 < self.tex.height as i64 {
             // An interior cell: its corners are in range.
@@ -103,12 +103,12 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
         if !valid {
             for idx in c.into_iter().flatten() {
                 if !g(idx) {
-                    self.splat(idx, clip);
+                    self.splat::<TRACK>(idx, clip);
                 }
             }
             if let (Some(sk), [Some(a), Some(b), Some(cc), Some(d)]) = (self.skins, c) {
                 if !(g(a) || g(b) || g(cc) || g(d)) {
-                    self.skin_cell(sk, i, j, [a, b, cc, d], clip);
+                    self.skin_cell::<TRACK>(sk, i, j, [a, b, cc, d], clip);
                 }
             }
             return;
@@ -120,7 +120,7 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
             for (n, k) in c.iter().enumerate() {
                 let k = k.unwrap_or(0);
                 if !g(k) && isolated(self.tex, i + (n & 1) as i64, j + (n >> 1) as i64) {
-                    self.splat(k, clip);
+                    self.splat::<TRACK>(k, clip);
                 }
             }
         }
@@ -131,7 +131,12 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
         if !(bx0 <= bx1 && by0 <= by1) {
             return;
         }
-        let at = [self.attrs(a), self.attrs(b), self.attrs(cc), self.attrs(d)];
+        let at = [
+            self.attrs::<TRACK>(a),
+            self.attrs::<TRACK>(b),
+            self.attrs::<TRACK>(cc),
+            self.attrs::<TRACK>(d),
+        ];
         self.triangle([p[0], p[1], p[3]], [&at[0], &at[1], &at[3]], clip, soft);
         self.triangle([p[0], p[3], p[2]], [&at[0], &at[3], &at[2]], clip, soft);
     }

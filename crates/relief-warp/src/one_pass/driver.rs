@@ -23,8 +23,19 @@ fn after(m: usize, n: usize) -> impl DoubleEndedIterator<Item = i64> + Clone {
     (m as i64..n as i64).rev()
 }
 
-impl<const TRACK: bool> OnePass<'_, TRACK> {
-    pub fn run(&self, (mu, mv): (usize, usize), (xe, ye): (Option<f32>, Option<f32>)) {
+impl OnePass<'_> {
+    /// Draw the frame: the cells around the split `(mu, mv)` (the epipole's source cell),
+    /// whose target coordinates are `(xe, ye)`; `track`: also write each texel's source
+    /// coordinates (the one run-time choice between the two instantiations).
+    pub fn run(&self, track: bool, split: (usize, usize), epipole: (Option<f32>, Option<f32>)) {
+        if track {
+            self.draw::<true>(split, epipole);
+        } else {
+            self.draw::<false>(split, epipole);
+        }
+    }
+
+    fn draw<const TRACK: bool>(&self, (mu, mv): (usize, usize), (xe, ye): (Option<f32>, Option<f32>)) {
         let (w, h) = (self.tex.width as usize, self.tex.height as usize);
         let full = Clip {
             x0: 0,
@@ -78,22 +89,22 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
             .par_iter()
             .with_max_len(1)
             .for_each(|&(after_v, after_u, clip)| match (after_v, after_u) {
-                (false, false) => self.quadrant(before(mv), before(mu), clip),
-                (false, true) => self.quadrant(before(mv), after(mu, w), clip),
-                (true, false) => self.quadrant(after(mv, h), before(mu), clip),
-                (true, true) => self.quadrant(after(mv, h), after(mu, w), clip),
+                (false, false) => self.quadrant::<TRACK>(before(mv), before(mu), clip),
+                (false, true) => self.quadrant::<TRACK>(before(mv), after(mu, w), clip),
+                (true, false) => self.quadrant::<TRACK>(after(mv, h), before(mu), clip),
+                (true, true) => self.quadrant::<TRACK>(after(mv, h), after(mu, w), clip),
             });
         let (si, sj) = (mu as i64 - 1, mv as i64 - 1);
         for j in before(mv).chain(after(mv, h)) {
-            self.cell(si, j, full);
+            self.cell::<TRACK>(si, j, full);
         }
         for i in before(mu).chain(after(mu, w)) {
-            self.cell(i, sj, full);
+            self.cell::<TRACK>(i, sj, full);
         }
-        self.cell(si, sj, full);
+        self.cell::<TRACK>(si, sj, full);
     }
 
-    fn quadrant(&self, rows: impl Iterator<Item = i64>, cols: impl Iterator<Item = i64> + Clone, clip: Clip) {
+    fn quadrant<const TRACK: bool>(&self, rows: impl Iterator<Item = i64>, cols: impl Iterator<Item = i64> + Clone, clip: Clip) {
         if clip.x0 > clip.x1 || clip.y0 > clip.y1 {
             return;
         }
@@ -127,7 +138,7 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
         for j in rows {
             for i in cols.clone() {
                 if (first..=last).contains(&i) {
-                    self.cell(i, j, clip);
+                    self.cell::<TRACK>(i, j, clip);
                 }
             }
         }

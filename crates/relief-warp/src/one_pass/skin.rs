@@ -10,12 +10,12 @@ use super::raster::{raster, texel_box, Clip};
 use crate::kernel::{blend3, Attrs};
 use crate::skins::{Skins, SKIN_NORMAL_LENGTH};
 
-impl<const TRACK: bool> OnePass<'_, TRACK> {
+impl OnePass<'_> {
     /// A torn cell with four covered corners drawn as a skin ([`crate::skins`]): its two
     /// triangles, each flat-shaded with its own normal, into texels still empty, except
     /// where another face sees past the wall.
     #[cold]
-    pub(super) fn skin_cell(&self, sk: &Skins<'_>, i: i64, j: i64, c: [usize; 4], clip: Clip) {
+    pub(super) fn skin_cell<const TRACK: bool>(&self, sk: &Skins<'_>, i: i64, j: i64, c: [usize; 4], clip: Clip) {
         if sk.behind_covers(i, j) {
             return;
         }
@@ -26,16 +26,24 @@ impl<const TRACK: bool> OnePass<'_, TRACK> {
         }
         let (u0, v0) = (i as f32 + 0.5, j as f32 + 0.5);
         let src = [[u0, v0], [u0 + 1.0, v0], [u0, v0 + 1.0], [u0 + 1.0, v0 + 1.0]];
-        let at = c.map(|k| self.attrs(k));
+        let at = c.map(|k| self.attrs::<TRACK>(k));
         for t in [[0, 1, 3], [0, 3, 2]] {
             let q = t.map(|n| [src[n][0], src[n][1], at[n].nd[3]]);
             let normal = sk.normal(q);
-            self.skin_triangle(sk, t.map(|n| p[n]), t.map(|n| &at[n]), q, normal, clip);
+            self.skin_triangle::<TRACK>(sk, t.map(|n| p[n]), t.map(|n| &at[n]), q, normal, clip);
         }
     }
 
     #[cold]
-    fn skin_triangle(&self, sk: &Skins<'_>, p: [[f32; 2]; 3], a: [&Attrs; 3], q: [[f32; 3]; 3], normal: [f32; 3], clip: Clip) {
+    fn skin_triangle<const TRACK: bool>(
+        &self,
+        sk: &Skins<'_>,
+        p: [[f32; 2]; 3],
+        a: [&Attrs; 3],
+        q: [[f32; 3]; 3],
+        normal: [f32; 3],
+        clip: Clip,
+    ) {
         let rw = q.map(|c| 1.0 / (1.0 + sk.k3 * c[2]));
         // A skin triangle is long and thin (one texel across, a wall's height along): rows
         // visit only their spans.

@@ -1,0 +1,250 @@
+//! The warp of one texture on one plane: the covered texels' bounds and depths, the
+//! target's placement and tear thresholds, then the variant (two-pass, one-pass or the
+//! reference) into the slot's output.
+//!
+//! This file owns what every variant is given and how a [`WarpedFace`](super::WarpedFace)'s placement is
+//! filled. The variants themselves are [`crate::two_pass`], [`crate::one_pass`] and
+//! [`crate::reference`]; the plane is chosen by [`super::plane`], the slot by
+//! [`super::slots`].
+
+use rayon::prelude::*;
+use relief_core::{FaceFrame, ReliefTexture};
+
+use super::slots::{Context, Slot};
+use super::WarpOptions;
+use crate::buffers::{Plane, SrcPlane};
+use crate::coefficients::{Coefficients, Skip};
+use crate::joins::Joins;
+use crate::kernel::row_coverage;
+use crate::map::{AxisMap, PosFn};
+use crate::one_pass::{self, OnePass};
+use crate::order::split;
+use crate::reference::Reference;
+use crate::skins::Skins;
+use crate::target::{Coverage, Placement};
+use crate::two_pass::{two_pass, Pass, Scratch};
+use crate::variant::Variant;
+
+/// Bounding box and depth range of the covered texels (parallel over rows; min/max make
+/// the result independent of the split).
+fn coverage(tex: &ReliefTexture) -> Option<Coverage> {
+    let w = tex.width as usize;
+    if w == 0 || tex.height == 0 {
+        return None;
+    }
+    tex.color
+        .par_chunks(w)
+        .zip(tex.normal_depth.par_chunks(w))
+        .enumerate()
+        .with_min_len(8)
+        .map(|(r, (c, nd))| {
+            row_coverage(c, nd).map(|(c0, c1, s_lo, s_hi)| Coverage {
+                c0,
+                c1,
+                r0: r as u32,
+                r1: r as u32,
+                s_lo,
+                s_hi,
+            })
+        })
+        .reduce(
+            || None,
+            |a, b| match (a, b) {
+                (Some(a), Some(b)) => Some(a.merge(b)),
+                (a, None) => a,
+                (None, b) => b,
+            },
+        )
+}
+
+/// Warp `tex` on `frame` (the face's, or an inset one) with coefficients `c` into `slot.out`.
+pub(super) fn warp(
+    slot: &mut Slot,
+    frame: &FaceFrame,
+    tex: &ReliefTexture,
+    c: Coefficients,
+    variant: Variant,
+    opt: &WarpOptions,
+    cx: Context<'_>,
+) -> Result<(), Skip> {
+    let cov = coverage(tex);
+    let feather = opt.feather_edges && matches!(variant, Variant::OnePass | Variant::Reference);
+    let place = Placement::new(&c, frame.width, frame.height, cov, if feather { 1 } else { 0 });
+    let track = opt.track_source;
+    let out = &mut slot.out;
+    out.face = frame.face;
+    out.variant = variant;
+    out.coefficients = c;
+    out.origin_u = place.u.origin;
+    out.origin_v = place.v.origin;
+    out.width = place.u.extent();
+    out.height = place.v.extent();
+    out.target_width = place.u.texels as u32;
+    out.target_height = place.v.texels as u32;
+    let (tw, th) = (place.u.texels, place.v.texels);
+    if place.is_empty() {
+        out.plane.resize(0, 0, track);
+        return Ok(());
+    }
+    let extent = frame.depth_extent();
+    let tear = |step: f64| {
+        let t = opt.tear_slope * step / extent;
+        if t.is_finite() {
+            t.min(2.0) as f32
+        } else {
+            2.0
+        }
+    };
+    let (tear_u, tear_v) = (tear(frame.a.length()), tear(frame.b.length()));
+    let depth_texels = |step: f64| {
+        let r = extent / step;
+        if r.is_finite() {
+            r.min(1e6) as f32
+        } else {
+            0.0
+        }
+    };
+    let joins = Joins {
+        tear_u,
+        tear_v,
+        depth_u: depth_texels(frame.a.length()),
+        depth_v: depth_texels(frame.b.length()),
+        sine2: (opt.join_sine * opt.join_sine).min(1.0) as f32,
+    };
+    let (mu, mv) = (split(&c, true, frame.width as usize), split(&c, false, frame.height as usize));
+    let pu = AxisMap::new(&c, true, &place.u);
+    let pv = AxisMap::new(&c, false, &place.v);
+    let src = SrcPlane {
+        w: tex.width as usize,
+        h: tex.height as usize,
+        color: &tex.color,
+        nd: &tex.normal_depth,
+        uv: None,
+        aux: None,
+    };
+    match variant {
+        Variant::TwoPass | Variant::Asymmetric | Variant::Compensated => {
+            let h_first = match variant {
+                // Less parallax first: compare how far the deepest covered depth moves the
+                // face centre along each axis.
+                Variant::Asymmetric => {
+                    let s = cov.map_or(1.0, |k| k.s_hi as f64);
+                    let (uc, vc) = (0.5 * frame.width as f64, 0.5 * frame.height as f64);
+                    (c.warp_u(uc, s) - uc).abs() <= (c.warp_v(vc, s) - vc).abs()
+                }
+                _ => true,
+            };
+            let exact = variant == Variant::Compensated;
+            if opt.lut {
+                slot.lut_u.rebuild(&pu);
+                slot.lut_v.rebuild(&pv);
+                let (lu, lv) = (&slot.lut_u, &slot.lut_v);
+                two_pass_warp(
+                    src,
+                    (&mut slot.inter, &mut slot.scratch),
+                    &mut out.plane,
+                    (tw, th),
+                    lu,
+                    lv,
+                    (tear_u, tear_v),
+                    (mu, mv),
+                    h_first,
+                    exact,
+                    track,
+                );
+            } else {
+                two_pass_warp(
+                    src,
+                    (&mut slot.inter, &mut slot.scratch),
+                    &mut out.plane,
+                    (tw, th),
+                    &pu,
+                    &pv,
+                    (tear_u, tear_v),
+                    (mu, mv),
+                    h_first,
+                    exact,
+                    track,
+                );
+            }
+        }
+        Variant::OnePass => {
+            let skins = (opt.skins && !cx.faces.is_empty()).then(|| {
+                let carve = opt.carve_skins;
+                let others = cx
+                    .faces
+                    .iter()
+                    .enumerate()
+                    .filter(move |&(k, _)| carve && k != cx.own)
+                    .map(|(_, &(g, t))| (g, t));
+                Skins::new(frame, c.k3, others, cx.behind)
+            });
+            let skins = skins.as_ref();
+            one_pass::positions(tex, &pu, &pv, feather, &mut slot.pos, &mut slot.prep);
+            let depths = cov.map_or((0.0, 1.0), |k| (k.s_lo, k.s_hi));
+            one_pass::column_reach(&pu, frame.width as usize, depths, &mut slot.reach);
+            out.plane.resize(tw, th, track);
+            one_pass::clear(&mut out.plane);
+            let epi = c.epipole();
+            let xe = epi.map(|e| pu.pos(e.x as f32, 0.0));
+            let ye = epi.map(|e| pv.pos(e.y as f32, 0.0));
+            OnePass {
+                tex,
+                pos: &slot.pos,
+                prep: &slot.prep,
+                reach: &slot.reach,
+                dst: out.plane.shared(),
+                tw,
+                th,
+                joins,
+                skins,
+            }
+            .run(track, (mu, mv), (xe, ye));
+        }
+        Variant::Reference => {
+            out.plane.resize(tw, th, track);
+            one_pass::clear(&mut out.plane);
+            Reference {
+                frame,
+                tex,
+                c: &c,
+                place,
+                joins,
+                feather,
+                track,
+            }
+            .run(&mut out.plane, &mut slot.zbuf);
+        }
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+/// The two-pass variants through the axis maps `pu`, `pv` (direct or lookup tables).
+fn two_pass_warp<P: PosFn>(
+    src: SrcPlane<'_>,
+    (inter, scratch): (&mut Plane, &mut Scratch),
+    dst: &mut Plane,
+    size: (usize, usize),
+    pu: &P,
+    pv: &P,
+    (tear_u, tear_v): (f32, f32),
+    (mu, mv): (usize, usize),
+    h_first: bool,
+    exact: bool,
+    track: bool,
+) {
+    let pass_u = Pass {
+        pos: pu,
+        tear: tear_u,
+        tear_across: tear_v,
+        split: mu,
+    };
+    let pass_v = Pass {
+        pos: pv,
+        tear: tear_v,
+        tear_across: tear_u,
+        split: mv,
+    };
+    two_pass(src, inter, dst, scratch, size, pass_u, pass_v, h_first, exact, track);
+}
