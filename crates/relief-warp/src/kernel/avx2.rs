@@ -8,9 +8,8 @@
 
 use std::arch::x86_64::*;
 
-use super::band::{Band, BAND};
 use super::line::{Line, PassKind, ADJACENT};
-use super::stage::{tail_slots, Stage, Tail, CAP, SLOTS};
+use super::stage::{Stage, Tail, CAP, SLOTS};
 use crate::map::PosFn;
 
 /// Eight samples, one per lane, structure of arrays.
@@ -170,29 +169,6 @@ fn lerp_rgba(p: __m256i, q: __m256i, t: __m256i) -> __m256i {
     );
     let ga = _mm256_and_si256(ga, _mm256_set1_epi32(0xff00_ff00u32 as i32));
     _mm256_or_si256(rb, ga)
-}
-
-impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, K: PassKind> Band<'a, P, EXACT, TRACK, K> {
-    /// [`walk8`] for columns `k0 .. k0 + 8` of the band (which tracks no source
-    /// coordinates: `TRACK` is false).
-    ///
-    /// # Safety
-    /// AVX2 is available.
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn walk_columns8<const FORWARD: bool>(
-        &self,
-        st: &mut Stage,
-        k0: usize,
-        i0: usize,
-        cnt: usize,
-        tails: &mut [Option<Tail>; BAND],
-    ) {
-        assert!(k0 + 8 <= self.cols, "lanes beyond the band");
-        let lines: [&Line<'a, P, EXACT, TRACK, K>; 8] = std::array::from_fn(|j| self.lines[k0 + j].as_ref().expect("band line"));
-        let tslot = if FORWARD { tail_slots(k0).0 } else { tail_slots(k0).1 };
-        // SAFETY: AVX2 by the contract.
-        unsafe { walk8::<P, FORWARD, EXACT, TRACK, K>(&lines, st, (k0, BAND), tslot, i0, cnt, &mut tails[k0..k0 + 8]) }
-    }
 }
 
 /// [`Line::walk`] for eight lines at once: lane `l` is `lines[l]`, whose staged sample `j`

@@ -8,7 +8,7 @@
 //! eight-lane walk are chosen in [`super::dispatch`]; which columns form a band and which
 //! chunks of rows come when is [`crate::two_pass`]'s business.
 
-use super::dispatch::lanes_enabled;
+use super::dispatch::Kernels;
 use super::line::{Line, LineSpec, PassKind};
 use super::stage::{tail_slots, Sample, Stage, Tail, CAP};
 use crate::buffers::{SharedPlane, SrcPlane};
@@ -28,8 +28,6 @@ pub(super) struct Band<'a, P, const EXACT: bool, const TRACK: bool, K: PassKind>
     pub(super) lines: [Option<Line<'a, P, EXACT, TRACK, K>>; BAND],
     pub(super) first: LineSpec,
     pub(super) cols: usize,
-    /// The eight-lane walk is available (AVX2).
-    pub(super) lanes: bool,
 }
 
 impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, K: PassKind> Band<'a, P, EXACT, TRACK, K> {
@@ -57,7 +55,6 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, K: PassKind> Band<'a, P
             lines,
             first,
             cols: specs.len(),
-            lanes: lanes_enabled(),
         })
     }
 
@@ -87,13 +84,14 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, K: PassKind> Band<'a, P
     pub(super) fn advance<const FORWARD: bool>(&self, st: &mut Stage, (lo, hi): (usize, usize), tails: &mut [Option<Tail>; BAND]) {
         let (f, cols) = (&self.first, self.cols);
         let Some(lead) = self.lines().next() else { return };
+        let kernels = Kernels::now();
         let tail_slot = |k: usize| if FORWARD { tail_slots(k).0 } else { tail_slots(k).1 };
         if FORWARD {
             for from in (lo..hi).step_by(BAND_ROWS) {
                 let cnt = BAND_ROWS.min(hi - from);
                 prefetch_rows(f, lead.src, (from + cnt - f.row0)..((from + 2 * cnt).min(hi) - f.row0), cols);
-                lead.stage_band::<true>(st, f, from, cnt, cols);
-                let k0 = self.walk_lanes::<true>(st, from, cnt, tails);
+                lead.stage_band::<true>(kernels, st, f, from, cnt, cols);
+                let k0 = self.walk_lanes::<true>(kernels, st, from, cnt, tails);
                 for (k, (line, t)) in self.lines().zip(tails.iter_mut()).enumerate().skip(k0) {
                     line.walk::<true>(st, (k, BAND), from, cnt, t, tail_slot(k));
                 }
@@ -104,8 +102,8 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, K: PassKind> Band<'a, P
                 let from = top.saturating_sub(BAND_ROWS).max(lo);
                 let next = from.saturating_sub(BAND_ROWS).max(lo);
                 prefetch_rows(f, lead.src, next.saturating_sub(f.row0)..from.saturating_sub(f.row0), cols);
-                lead.stage_band::<false>(st, f, from, top - from, cols);
-                let k0 = self.walk_lanes::<false>(st, from, top - from, tails);
+                lead.stage_band::<false>(kernels, st, f, from, top - from, cols);
+                let k0 = self.walk_lanes::<false>(kernels, st, from, top - from, tails);
                 for (k, (line, t)) in self.lines().zip(tails.iter_mut()).enumerate().skip(k0) {
                     line.walk::<false>(st, (k, BAND), from, top - from, t, tail_slot(k));
                 }
@@ -216,8 +214,6 @@ pub(crate) unsafe fn band_chunk<P: PosFn, const EXACT: bool, const TRACK: bool, 
             }
         }
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = (first, src, rows, cols);
 }
 
 /// The end of a fused vertical pass for up to [`BAND`] columns: each column's segment across

@@ -1,12 +1,23 @@
-//! Where each vectorised kernel is chosen at run time, with the scalar path beside it:
-//! the staging of a line's samples ([`Line::stage_line`]: SSE2 four lanes, else scalar),
-//! of a band's rows (AVX2 eight lanes, SSE2 four, else scalar), the band's eight-lane walk
-//! ([`Band::walk_lanes`]) and eight rows in lockstep ([`warp_lines8`]). Each vector kernel
-//! gives its scalar twin's bits (tested here and in `tests/kernels.rs`).
+//! Where each vectorised kernel is chosen at run time, with the scalar path beside it.
+//! [`Kernels::now`] is the one run-time choice of instruction set (SSE2 baseline, AVX2
+//! detected, both off under [`set_scalar_only`]); each vector kernel then has one dispatch
+//! point that consults it:
 //!
+//! * staging (`Line::stage4`, SSE2 four lanes; `Line::stage8`, AVX2 eight lanes): the
+//!   private `Line::stage_run`, whose scalar loop ([`Line::stage`]) takes what the lanes
+//!   leave; a line's samples ([`Line::stage_line`]) and a band's rows ([`Line::stage_band`])
+//!   both go through it;
+//! * the eight-lane walk (`avx2::walk8`): [`Kernels::walk8`] decides and the private
+//!   `walk8` here is its one caller, for a band's columns ([`Band::walk_lanes`], the rest
+//!   walked by [`Line::walk`]) and eight rows in lockstep ([`warp_lines8`], else eight
+//!   [`warp_line`] calls).
+//!
+//! Each vector kernel gives its scalar twin's bits (tested here and in `tests/kernels.rs`).
 //! This file also owns the switches that tests and profiling use: [`set_scalar_only`] and
 //! [`take_vector_kernels_ran`]. The kernels themselves are in [`super::line`] (scalar),
-//! `sse2` and `avx2`; the band's sweep is in [`super::band`].
+//! `sse2` and `avx2`; the band's sweep is in [`super::band`]. The SSE2 forms of the texel
+//! helpers (blends, rounding, a box's texel centres, a row's coverage) need no run-time
+//! choice and are chosen at compile time in `texel`.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -63,139 +74,195 @@ fn mark(flag: &AtomicBool) {
     }
 }
 
-/// Whether the four-lane SSE2 staging may run (SSE2 is baseline on x86-64): not disabled.
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn staging4_enabled() -> bool {
-    !SCALAR_ONLY.load(Ordering::Relaxed)
+/// The vector kernels that may run now: the one run-time choice of instruction set for
+/// every vectorised kernel (SSE2 is baseline on x86-64; AVX2 is detected, once, by std),
+/// read once per line group or band sweep and handed to the dispatch points below.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct Kernels {
+    /// Four-lane SSE2 staging ([`Line::stage4`]).
+    pub(super) sse2: bool,
+    /// Eight-lane AVX2 staging (`Line::stage8`) and walk (`avx2::walk8`).
+    pub(super) avx2: bool,
 }
 
-/// Whether the eight-lane walk may run: AVX2 present (detected once by std) and not disabled.
-pub(super) fn lanes_enabled() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2") && !SCALAR_ONLY.load(Ordering::Relaxed)
+impl Kernels {
+    /// The kernels this machine has, unless [`set_scalar_only`] turned them off.
+    #[inline(always)]
+    pub(super) fn now() -> Kernels {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let on = !SCALAR_ONLY.load(Ordering::Relaxed);
+            Kernels {
+                sse2: on,
+                avx2: on && std::arch::is_x86_feature_detected!("avx2"),
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            Kernels { sse2: false, avx2: false }
+        }
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
+
+    /// Whether the eight-lane walk runs for lines that track source coordinates (`TRACK`)
+    /// or not: AVX2, and no tracking (the lanes carry none). Else each line takes the scalar
+    /// walk ([`Line::walk`]).
+    #[inline(always)]
+    pub(super) fn walk8<const TRACK: bool>(self) -> bool {
+        !TRACK && self.avx2
     }
 }
 
 impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, K: PassKind> Line<'a, P, EXACT, TRACK, K> {
+    /// Stage `cnt` source texels, lane `j` (texel `idx + j·step`) into slot `k + j·ks` as
+    /// sample `i0 + j·di` of line `l0 + j·dl`: the one dispatch point of the staging kernels.
+    /// Eight lanes at a time with AVX2 where the lanes are neighbouring lines' same sample
+    /// into neighbouring slots (a band's row), four with SSE2 where the texels are
+    /// consecutive, through a direct map; the rest, and everything else, scalar
+    /// ([`Line::stage`]), which every vector form equals bit for bit.
+    ///
+    /// # Safety
+    /// Every texel `idx + j·step` is as for [`Line::stage`], every slot below `CAP`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    unsafe fn stage_run<const FORWARD: bool>(
+        &self,
+        kernels: Kernels,
+        st: &mut Stage,
+        (k, ks): (usize, usize),
+        (idx, step): (usize, usize),
+        cnt: usize,
+        (i0, di): (usize, usize),
+        (l0, dl): (usize, usize),
+    ) {
+        let mut j = 0;
+        #[cfg(target_arch = "x86_64")]
+        if let (Some(map), 1) = (self.pos.direct(), step) {
+            if kernels.avx2 && (ks, di, dl) == (1, 0, 1) {
+                if cnt >= 8 {
+                    mark(&RAN_AVX2_STAGING);
+                }
+                while j + 8 <= cnt {
+                    // SAFETY: AVX2 was detected; slots k + j .. k + j + 8 and texels idx + j ..
+                    // idx + j + 8 by the contract: sample i0 of lines l0 + j .. l0 + j + 8.
+                    unsafe { self.stage8::<FORWARD>(map, st, k + j, idx + j, i0, l0 + j) };
+                    j += 8;
+                }
+            }
+            if kernels.sse2 {
+                if j + 4 <= cnt {
+                    mark(&RAN_SSE2_STAGING);
+                }
+                while j + 4 <= cnt {
+                    let i = [0, 1, 2, 3].map(|q| i0 + (j + q) * di);
+                    let l = [0, 1, 2, 3].map(|q| l0 + (j + q) * dl);
+                    // SAFETY: slots and texels by the contract (consecutive: step 1).
+                    unsafe { self.stage4::<FORWARD>(map, st, (k + j * ks, ks), idx + j, i, l) };
+                    j += 4;
+                }
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = kernels;
+        for j in j..cnt {
+            // SAFETY: by the contract.
+            unsafe { self.stage::<FORWARD>(st, k + j * ks, idx + j * step, i0 + j * di, l0 + j * dl) }
+        }
+    }
+
     /// Stage samples `i0 .. i0 + cnt` of this line into slots `slot0 + j·ks`, `j < cnt`.
     #[inline(always)]
     pub(super) fn stage_line<const FORWARD: bool>(&self, st: &mut Stage, i0: usize, cnt: usize, (slot0, ks): (usize, usize)) {
         let cnt = cnt.min(self.spec.n_in.saturating_sub(i0));
         assert!(ks > 0 && (cnt == 0 || slot0 + (cnt - 1) * ks < CAP), "stage slots out of bounds");
-        let mut j0 = 0;
-        #[cfg(target_arch = "x86_64")]
-        if let (Some(map), 1, true) = (self.pos.direct(), self.spec.src_stride, staging4_enabled()) {
-            if cnt >= 4 {
-                mark(&RAN_SSE2_STAGING);
-            }
-            while j0 + 4 <= cnt {
-                let i = i0 + j0;
-                let line = [self.spec.line; 4];
-                // SAFETY: slots below CAP (checked above); samples i..i + 4 < n_in are texels of
-                // this line, consecutive in the source (stride 1).
-                unsafe {
-                    self.stage4::<FORWARD>(
-                        map,
-                        st,
-                        (slot0 + j0 * ks, ks),
-                        self.spec.src_base + i,
-                        [i, i + 1, i + 2, i + 3],
-                        line,
-                    )
-                };
-                j0 += 4;
-            }
-        }
-        for j in j0..cnt {
-            let i = i0 + j;
-            // SAFETY: i < n_in, a texel of this line.
-            unsafe { self.stage::<FORWARD>(st, slot0 + j * ks, self.spec.src_base + i * self.spec.src_stride, i, self.spec.line) }
-        }
+        let (base, step) = (self.spec.src_base + i0 * self.spec.src_stride, self.spec.src_stride);
+        // SAFETY: slots below CAP (checked above); samples i0 .. i0 + cnt ≤ n_in are texels of
+        // this line, `src_stride` apart in the source.
+        unsafe { self.stage_run::<FORWARD>(Kernels::now(), st, (slot0, ks), (base, step), cnt, (i0, 1), (self.spec.line, 0)) }
     }
 
     /// Stage rows `lo .. lo + cnt` of the `cols` neighbouring columns starting at `first` (a
     /// band, this line the first of them): slot `r·BAND + k` for row `lo + r`, column k.
     #[inline(always)]
-    pub(super) fn stage_band<const FORWARD: bool>(&self, st: &mut Stage, first: &LineSpec, lo: usize, cnt: usize, cols: usize) {
+    pub(super) fn stage_band<const FORWARD: bool>(
+        &self,
+        kernels: Kernels,
+        st: &mut Stage,
+        first: &LineSpec,
+        lo: usize,
+        cnt: usize,
+        cols: usize,
+    ) {
         let (cnt, cols) = (cnt.min(BAND_ROWS).min((first.row0 + first.n_in).saturating_sub(lo)), cols.min(BAND));
         assert!(lo >= first.row0, "band rows before the staged source");
-        let wide = lanes_enabled();
-        #[cfg(target_arch = "x86_64")]
-        let staging4 = staging4_enabled();
-        #[cfg(target_arch = "x86_64")]
-        if self.pos.direct().is_some() && cnt > 0 {
-            if wide && cols >= 8 {
-                mark(&RAN_AVX2_STAGING);
-            }
-            // The columns the eight-lane staging leaves.
-            let rest = if wide { cols % 8 } else { cols };
-            if staging4 && rest >= 4 {
-                mark(&RAN_SSE2_STAGING);
-            }
-        }
         for r in 0..cnt {
             let i = lo + r;
             let base = first.src_base + (i - first.row0) * first.src_stride;
-            let mut k0 = 0;
-            #[cfg(target_arch = "x86_64")]
-            if let Some(map) = self.pos.direct() {
-                if wide {
-                    while k0 + 8 <= cols {
-                        // SAFETY: AVX2 was detected; slots r·BAND + k0 + 8 ≤ CAP; texels base +
-                        // k0.. are texel i of columns k0..k0 + 8 of the band (as below).
-                        unsafe { self.stage8::<FORWARD>(map, st, r * BAND + k0, base + k0, i, first.line + k0) };
-                        k0 += 8;
-                    }
-                }
-                while staging4 && k0 + 4 <= cols {
-                    let l = first.line + k0;
-                    // SAFETY: slots r·BAND + k0 + 4 ≤ CAP; texels base + k0.. are texel i of
-                    // columns k0..k0 + 4 of the band (as below).
-                    unsafe { self.stage4::<FORWARD>(map, st, (r * BAND + k0, 1), base + k0, [i; 4], [l, l + 1, l + 2, l + 3]) };
-                    k0 += 4;
-                }
-            }
-            for k in k0..cols {
-                // SAFETY: row0 ≤ i < row0 + n_in, so `base + k` is texel i of column k of
-                // the band, which `Band::new` checked with `Line::new`.
-                unsafe { self.stage::<FORWARD>(st, r * BAND + k, base + k, i, first.line + k) }
-            }
+            // SAFETY: row0 ≤ i < row0 + n_in, so `base + k` is texel i of column k < cols of
+            // the band, which `Band::new` checked with `Line::new`; slots r·BAND + k < CAP.
+            unsafe { self.stage_run::<FORWARD>(kernels, st, (r * BAND, 1), (base, 1), cols, (i, 0), (first.line, 1)) }
         }
     }
 }
 
+/// The eight-lane walk ([`super::avx2::walk8`], see it for the arguments), marked as run:
+/// the one caller of it, for a band's columns ([`Band::walk_lanes`]) and for eight rows in
+/// lockstep ([`warp_lines8`]), each of which takes the scalar walk where
+/// [`Kernels::walk8`] says no.
+///
+/// # Safety
+/// [`Kernels::walk8`] said yes (AVX2 is available).
+#[cfg(target_arch = "x86_64")]
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+unsafe fn walk8<P: PosFn, const FORWARD: bool, const EXACT: bool, const TRACK: bool, K: PassKind>(
+    lines: &[&Line<'_, P, EXACT, TRACK, K>; 8],
+    st: &mut Stage,
+    slots: (usize, usize),
+    tslot: usize,
+    i0: usize,
+    cnt: usize,
+    tails: &mut [Option<Tail>],
+) {
+    mark(&RAN_AVX2_WALK);
+    // SAFETY: AVX2 by the contract.
+    unsafe { super::avx2::walk8::<P, FORWARD, EXACT, TRACK, K>(lines, st, slots, tslot, i0, cnt, tails) }
+}
+
 impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, K: PassKind> Band<'a, P, EXACT, TRACK, K> {
     /// Walk the staged rows `i0 .. i0 + cnt` eight columns at a time where the lane walk
-    /// applies (AVX2 present; painting the target: no tracking, no auxiliary output);
-    /// returns how many leading columns it walked (the rest take the scalar walk).
+    /// applies ([`Kernels::walk8`]; painting the target: no auxiliary output); returns how
+    /// many leading columns it walked (the rest take the scalar walk).
     #[inline(always)]
-    pub(super) fn walk_lanes<const FORWARD: bool>(&self, st: &mut Stage, i0: usize, cnt: usize, tails: &mut [Option<Tail>; BAND]) -> usize {
+    pub(super) fn walk_lanes<const FORWARD: bool>(
+        &self,
+        kernels: Kernels,
+        st: &mut Stage,
+        i0: usize,
+        cnt: usize,
+        tails: &mut [Option<Tail>; BAND],
+    ) -> usize {
         #[cfg(target_arch = "x86_64")]
-        if !TRACK && !K::AUX_OUT && self.lanes {
+        if !K::AUX_OUT && kernels.walk8::<TRACK>() {
             let groups = self.cols / 8;
-            if groups > 0 {
-                mark(&RAN_AVX2_WALK);
-            }
             for g in 0..groups {
-                // SAFETY: AVX2 was detected (`self.lanes`).
-                unsafe { self.walk_columns8::<FORWARD>(st, 8 * g, i0, cnt.min(BAND_ROWS), tails) };
+                let k0 = 8 * g;
+                let lines: [&Line<'a, P, EXACT, TRACK, K>; 8] = std::array::from_fn(|j| self.lines[k0 + j].as_ref().expect("band line"));
+                let tslot = if FORWARD { tail_slots(k0).0 } else { tail_slots(k0).1 };
+                // SAFETY: `Kernels::walk8` said yes.
+                unsafe {
+                    walk8::<P, FORWARD, EXACT, TRACK, K>(&lines, st, (k0, BAND), tslot, i0, cnt.min(BAND_ROWS), &mut tails[k0..k0 + 8])
+                };
             }
             return 8 * groups;
         }
-        let _ = (st, i0, cnt, tails);
+        let _ = (kernels, st, i0, cnt, tails);
         0
     }
 }
 
 /// Warp eight lines of `src` into `dst` (rows of one length and split), as eight
 /// [`warp_line`] calls would: in lockstep, one lane per line, where the lane walk applies
-/// (AVX2, no tracking), else one after the other.
+/// ([`Kernels::walk8`]), else one after the other.
 ///
 /// # Safety
 /// No other thread touches the destination texels of these lines while it runs.
@@ -212,10 +279,9 @@ pub(crate) unsafe fn warp_lines8<P: PosFn, const EXACT: bool, const TRACK: bool,
         .iter()
         .all(|s| s.n_in == s0.n_in && s.split == s0.split && s.n_out == s0.n_out && s.dst_stride == s0.dst_stride);
     #[cfg(target_arch = "x86_64")]
-    if !TRACK && same && lanes_enabled() {
+    if same && Kernels::now().walk8::<TRACK>() {
         let lines: [Line<P, EXACT, TRACK, K>; 8] = std::array::from_fn(|l| Line::new(src, dst, pos, tears, specs[l]));
         let lanes: [&Line<P, EXACT, TRACK, K>; 8] = std::array::from_fn(|l| &lines[l]);
-        mark(&RAN_AVX2_WALK);
         for line in &lines {
             line.clear();
         }
@@ -227,8 +293,8 @@ pub(crate) unsafe fn warp_lines8<P: PosFn, const EXACT: bool, const TRACK: bool,
             for (l, line) in lines.iter().enumerate() {
                 line.stage_line::<true>(st, from, cnt, (l, 8));
             }
-            // SAFETY: AVX2 was detected.
-            unsafe { super::avx2::walk8::<P, true, EXACT, TRACK, K>(&lanes, st, (0, 8), tail_slots(0).0, from, cnt, &mut before) };
+            // SAFETY: `Kernels::walk8` said yes.
+            unsafe { walk8::<P, true, EXACT, TRACK, K>(&lanes, st, (0, 8), tail_slots(0).0, from, cnt, &mut before) };
         }
         let mut hi = n;
         while hi > m {
@@ -237,7 +303,7 @@ pub(crate) unsafe fn warp_lines8<P: PosFn, const EXACT: bool, const TRACK: bool,
                 line.stage_line::<false>(st, lo, hi - lo, (l, 8));
             }
             // SAFETY: as above.
-            unsafe { super::avx2::walk8::<P, false, EXACT, TRACK, K>(&lanes, st, (0, 8), tail_slots(0).1, lo, hi - lo, &mut after) };
+            unsafe { walk8::<P, false, EXACT, TRACK, K>(&lanes, st, (0, 8), tail_slots(0).1, lo, hi - lo, &mut after) };
             hi = lo;
         }
         for (l, line) in lines.iter().enumerate() {
@@ -373,7 +439,7 @@ mod tests {
                         }
                     }
                 }
-                if lanes_enabled() {
+                if Kernels::now().avx2 {
                     // Eight columns of a band: one sample index, eight lines.
                     let (mut c8, mut s8) = (Stage::new(), Stage::new());
                     for k in (0..n).step_by(8) {
