@@ -20,6 +20,8 @@ mod mip;
 mod object;
 mod srgb;
 mod stats;
+#[doc(hidden)]
+pub mod testing;
 mod texture;
 mod view;
 

@@ -1,85 +1,21 @@
 //! Hostile asset directories: each case the reader must refuse with one line naming the
 //! file, without panicking and without allocating what a header merely claims (docs/
-//! hostile_input.md). A counting allocator in this test binary measures the largest
-//! single allocation of each read.
+//! hostile_input.md). The shared counting allocator (`relief_core::testing::alloc`) in
+//! this test binary measures the largest single allocation of each read.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-use relief_core::glam::{DVec3, Vec3};
-use relief_core::{
-    read_asset, write_asset, AssetError, BakeRecord, DepthPrecision, Face, ReliefBox, ReliefObject, ReliefTexture, SourceRecord,
-    WriteOptions,
-};
-
-struct Counting;
-static LARGEST: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: forwards to `System` with the same layout; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        LARGEST.fetch_max(layout.size(), Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        LARGEST.fetch_max(layout.size(), Ordering::Relaxed);
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        LARGEST.fetch_max(new_size, Ordering::Relaxed);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+use relief_core::glam::DVec3;
+use relief_core::testing::alloc::{self, CountingAlloc};
+use relief_core::testing::sample_object;
+use relief_core::{read_asset, write_asset, AssetError, DepthPrecision, Face, ReliefBox, WriteOptions};
 
 #[global_allocator]
-static ALLOC: Counting = Counting;
+static ALLOC: CountingAlloc = CountingAlloc;
 
 /// No read of a hostile asset may allocate more than this at once (the whole sample
 /// asset is a few kilobytes; other tests of this binary stay far below it too).
 const MAX_ALLOCATION: usize = 64 << 20;
-
-fn sample_object() -> ReliefObject {
-    let relief_box = ReliefBox::fit(DVec3::new(-1.0, 0.0, -0.5), DVec3::new(1.0, 0.5, 0.5), 16);
-    let mut faces = BTreeMap::new();
-    for face in [Face::PosX, Face::NegY, Face::PosZ] {
-        let fr = relief_box.frame(face);
-        let mut t = ReliefTexture::empty(fr.width, fr.height);
-        for (i, (c, nd)) in t.color.iter_mut().zip(t.normal_depth.iter_mut()).enumerate() {
-            let n = Vec3::new((i as f32).sin() * 0.3, 0.2, 1.0).normalize();
-            *c = [i as u8, (2 * i) as u8, 3, if i % 3 == 0 { 0 } else { 255 }];
-            *nd = [n.x, n.y, n.z, (i % 9) as f32 / 8.0];
-        }
-        faces.insert(face, t);
-    }
-    let mut object = ReliefObject {
-        origin: DVec3::ZERO,
-        relief_box,
-        source: SourceRecord {
-            file: "t.obj".into(),
-            hash: "blake3:00".into(),
-            triangles: 12,
-        },
-        bake: BakeRecord {
-            resolution: 16,
-            samples: 2,
-            faces: vec![Face::PosX, Face::NegY, Face::PosZ],
-            layers: 1,
-            layer_min_fraction: 0.0,
-            texture: None,
-            tool: "test".into(),
-        },
-        faces,
-        layers: BTreeMap::new(),
-        levels: BTreeMap::new(),
-    };
-    object.build_levels();
-    object
-}
 
 fn written(precision: DepthPrecision) -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().unwrap();
@@ -91,9 +27,9 @@ fn written(precision: DepthPrecision) -> (tempfile::TempDir, PathBuf) {
 /// Read `path`, expect a refusal of one line that names `file` (a path below the asset),
 /// made without a large allocation. Returns the message.
 fn refused(path: &Path, file: &str) -> String {
-    LARGEST.store(0, Ordering::Relaxed);
+    alloc::reset();
     let result = std::panic::catch_unwind(|| read_asset(path));
-    let largest = LARGEST.load(Ordering::Relaxed);
+    let largest = alloc::usage().largest;
     let message = match result {
         Ok(Ok(_)) => panic!("{}: read, though hostile", path.display()),
         Ok(Err(e)) => e.to_string(),
@@ -196,8 +132,8 @@ fn an_extra_face_file_is_refused() {
     assert!(message.contains("does not list"), "{message}");
     // A layer and a level the manifest does not list.
     let (_d, path) = written(DepthPrecision::F32);
-    std::fs::copy(path.join("px.normal_depth.exr"), path.join("px.layer1.normal_depth.exr")).unwrap();
-    refused(&path, "px.layer1.normal_depth.exr");
+    std::fs::copy(path.join("px.normal_depth.exr"), path.join("px.layer3.normal_depth.exr")).unwrap();
+    refused(&path, "px.layer3.normal_depth.exr");
     let (_d, path) = written(DepthPrecision::F32);
     std::fs::copy(path.join("px.color.png"), path.join("px.lod7.color.png")).unwrap();
     refused(&path, "px.lod7.color.png");

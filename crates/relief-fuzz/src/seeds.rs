@@ -11,11 +11,9 @@
 //!
 //! The files are bytes here; [`crate::targets`] writes them to disk and runs the readers.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use relief_core::glam::{DVec3, Vec3};
-use relief_core::{BakeRecord, DepthPrecision, Face, ReliefBox, ReliefObject, ReliefTexture, SourceRecord, WriteOptions};
+use relief_core::{DepthPrecision, WriteOptions};
 
 /// One file of an environment: its path relative to the environment root
 /// (`ENV/NAME`), its bytes, and whether the fuzzer mutates it.
@@ -54,54 +52,8 @@ fn file(rel: impl Into<String>, bytes: impl Into<Vec<u8>>) -> SeedFile {
     }
 }
 
-/// A small relief object: three faces of a 16-texel box, two layers behind `+x`, levels.
-pub fn sample_object() -> ReliefObject {
-    let relief_box = ReliefBox::fit(DVec3::new(-1.0, 0.0, -0.5), DVec3::new(1.0, 0.5, 0.5), 16);
-    let mut faces = BTreeMap::new();
-    for face in [Face::PosX, Face::NegY, Face::PosZ] {
-        let fr = relief_box.frame(face);
-        let mut t = ReliefTexture::empty(fr.width, fr.height);
-        for (i, (c, nd)) in t.color.iter_mut().zip(t.normal_depth.iter_mut()).enumerate() {
-            let k = i as f32 * 0.37;
-            *c = [(i * 7) as u8, (i * 13) as u8, (i * 3) as u8, if i % 3 == 0 { 0 } else { 255 }];
-            let n = Vec3::new(k.sin(), k.cos() * 0.5, 1.0).normalize();
-            *nd = [n.x, n.y, n.z, (i % 17) as f32 / 16.0];
-        }
-        faces.insert(face, t);
-    }
-    let behind = |step: usize, deeper: f32| {
-        let mut layer: ReliefTexture = faces[&Face::PosX].clone();
-        for (i, (c, nd)) in layer.color.iter_mut().zip(layer.normal_depth.iter_mut()).enumerate() {
-            c[3] = if i % step == 0 { 255 } else { 0 };
-            nd[3] = (nd[3] + deeper).min(1.0);
-        }
-        layer
-    };
-    let layers = vec![behind(2, 0.25), behind(4, 0.5)];
-    let mut object = ReliefObject {
-        origin: DVec3::new(1.0e7, 0.0, -2.5),
-        relief_box,
-        source: SourceRecord {
-            file: "seed.obj".into(),
-            hash: "blake3:00".into(),
-            triangles: 12,
-        },
-        bake: BakeRecord {
-            resolution: 16,
-            samples: 2,
-            faces: vec![Face::PosX, Face::NegY, Face::PosZ],
-            layers: 3,
-            layer_min_fraction: 0.001,
-            texture: None,
-            tool: "relief-fuzz".into(),
-        },
-        faces,
-        layers: BTreeMap::from([(Face::PosX, layers)]),
-        levels: BTreeMap::new(),
-    };
-    object.build_levels();
-    object
-}
+/// The relief object the asset seeds are written from (relief-core's test sample).
+pub use relief_core::testing::sample_object;
 
 /// The files of `sample_object` written as the asset `name` with `precision`.
 fn asset_env(name: &str, precision: DepthPrecision, version_1: bool) -> Env {

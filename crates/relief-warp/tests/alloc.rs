@@ -1,34 +1,15 @@
-//! No allocation per frame once the warper is warm (a counting global allocator; in its
-//! own test binary so it counts nothing else).
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+//! No allocation per frame once the warper is warm (the shared counting global allocator,
+//! `relief_core::testing::alloc`; in its own test binary so it counts nothing else).
 
 mod common;
 use common::*;
 use relief_core::glam::DVec3;
+use relief_core::testing::alloc::{self, CountingAlloc};
 use relief_core::Face;
 use relief_warp::{Variant, Warper};
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
 #[global_allocator]
-static A: Counting = Counting;
+static A: CountingAlloc = CountingAlloc;
 
 #[test]
 fn no_allocation_per_frame_after_warm_up() {
@@ -75,10 +56,10 @@ fn no_allocation_per_frame_after_warm_up() {
         };
         frame(&mut w);
         frame(&mut w);
-        let before = ALLOCS.load(Ordering::Relaxed);
+        let before = alloc::usage().count;
         frame(&mut w);
         frame(&mut w);
-        let after = ALLOCS.load(Ordering::Relaxed);
+        let after = alloc::usage().count;
         assert_eq!(after - before, 0, "allocations per frame after warm-up");
         // The side eyes did exercise the inner planes.
         let inner = side_eyes

@@ -1,39 +1,17 @@
 //! Hostile model files: what a header or an index merely claims is never allocated, and
-//! every refusal is one line naming the file (docs/hostile_input.md). A counting
-//! allocator in this test binary measures the largest single allocation of each load.
+//! every refusal is one line naming the file (docs/hostile_input.md). The shared counting
+//! allocator (`relief_core::testing::alloc`) in this test binary measures the largest
+//! single allocation of each load.
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::Path;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
+use relief_core::testing::alloc::{self, CountingAlloc};
 use relief_mesh::{load, LoadOptions};
 
 use crate::common::{base64, load_ok, png, write};
 
-struct Counting;
-static LARGEST: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: forwards to `System` with the same layout; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        LARGEST.fetch_max(layout.size(), Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        LARGEST.fetch_max(layout.size(), Ordering::Relaxed);
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        LARGEST.fetch_max(new_size, Ordering::Relaxed);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static ALLOC: Counting = Counting;
+static ALLOC: CountingAlloc = CountingAlloc;
 
 /// No load of these small files may allocate more than this at once (other tests in this
 /// binary load real models too, and stay well below it).
@@ -41,9 +19,9 @@ const MAX_ALLOCATION: usize = 128 << 20;
 
 /// Load `path` under `catch_unwind`: the result, or the panic as an error to fail on.
 fn guarded(path: &Path) -> Result<relief_mesh::Result<(relief_mesh::Mesh, relief_mesh::ImportReport)>, String> {
-    LARGEST.store(0, Ordering::Relaxed);
+    alloc::reset();
     let result = std::panic::catch_unwind(|| load(path, &LoadOptions::default())).map_err(|_| format!("{}: panicked", path.display()));
-    let largest = LARGEST.load(Ordering::Relaxed);
+    let largest = alloc::usage().largest;
     assert!(largest <= MAX_ALLOCATION, "{}: allocated {largest} bytes at once", path.display());
     result
 }

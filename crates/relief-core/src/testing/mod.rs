@@ -1,0 +1,11 @@
+//! Support shared by the workspace's tests and its fuzzer, not part of the format API:
+//! the sample relief object ([`sample_object`]) and a counting global allocator
+//! ([`alloc`]).
+//!
+//! It lives here, at the bottom of the dependency order, so that relief-core's own tests,
+//! relief-mesh's, relief-warp's and relief-fuzz can all use one implementation.
+
+pub mod alloc;
+mod sample;
+
+pub use sample::sample_object;
