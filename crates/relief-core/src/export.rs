@@ -224,27 +224,31 @@ fn quad(bin: &mut Bin, accessors: &mut Vec<Value>, face: Face, frame: &crate::Fa
     })
 }
 
-/// The GLB container (glTF 2.0 §4.4): header, JSON chunk (space-padded), binary chunk
-/// (zero-padded).
-pub fn glb(json: &[u8], mut bin: Vec<u8>) -> Vec<u8> {
-    let mut json = json.to_vec();
-    while !json.len().is_multiple_of(4) {
-        json.push(b' ');
-    }
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
-    let total = 12 + 8 + json.len() + 8 + bin.len();
+/// The GLB container (glTF 2.0 §4.4) with a binary chunk: [`glb_container`] with `bin`.
+pub fn glb(json: &[u8], bin: Vec<u8>) -> Vec<u8> {
+    glb_container(json, Some(&bin))
+}
+
+/// The GLB container (glTF 2.0 §4.4): header, JSON chunk (space-padded), and the binary
+/// chunk (zero-padded) when `bin` is given, each length as the spec says.
+pub fn glb_container(json: &[u8], bin: Option<&[u8]>) -> Vec<u8> {
+    let pad = |n: usize| n.next_multiple_of(4);
+    let (json_len, bin_len) = (pad(json.len()), bin.map(|b| pad(b.len())));
+    let total = 12 + 8 + json_len + bin_len.map_or(0, |n| 8 + n);
     let mut out = Vec::with_capacity(total);
     out.extend_from_slice(b"glTF");
     out.extend_from_slice(&2u32.to_le_bytes());
     out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    out.extend_from_slice(&(json_len as u32).to_le_bytes());
     out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&json);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
+    out.extend_from_slice(json);
+    out.resize(20 + json_len, b' ');
+    if let (Some(b), Some(n)) = (bin, bin_len) {
+        out.extend_from_slice(&(n as u32).to_le_bytes());
+        out.extend_from_slice(b"BIN\0");
+        out.extend_from_slice(b);
+        out.resize(total, 0);
+    }
     out
 }
 

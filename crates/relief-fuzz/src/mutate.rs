@@ -10,6 +10,8 @@
 //!
 //! Only bytes are made here; running them through a reader is [`crate::targets`]'s job.
 
+use relief_core::export::glb_container;
+
 use crate::rng::Rng;
 
 /// What a file is, for choosing mutations.
@@ -330,7 +332,7 @@ fn glb(rng: &mut Rng, input: &[u8], others: &[&[u8]]) -> Vec<u8> {
     } else {
         (json.to_vec(), bin.map(|b| bytes(rng, b, &[])))
     };
-    build_glb(&json, bin.as_deref())
+    glb_container(&json, bin.as_deref())
 }
 
 /// The JSON and (optional) BIN chunks of a well-formed GLB.
@@ -344,34 +346,6 @@ pub fn split_glb(b: &[u8]) -> Option<(&[u8], Option<&[u8]>)> {
     let rest = 20 + json_len;
     let bin = u32_at(rest).and_then(|n| b.get(rest + 8..rest + 8 + n));
     Some((json, bin))
-}
-
-/// A GLB container around `json` and `bin`, padded and measured as the spec says.
-pub fn build_glb(json: &[u8], bin: Option<&[u8]>) -> Vec<u8> {
-    let mut json = json.to_vec();
-    while !json.len().is_multiple_of(4) {
-        json.push(b' ');
-    }
-    let mut bin = bin.map(<[u8]>::to_vec);
-    if let Some(b) = &mut bin {
-        while !b.len().is_multiple_of(4) {
-            b.push(0);
-        }
-    }
-    let total = 12 + 8 + json.len() + bin.as_ref().map_or(0, |b| 8 + b.len());
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&json);
-    if let Some(b) = bin {
-        out.extend_from_slice(&(b.len() as u32).to_le_bytes());
-        out.extend_from_slice(b"BIN\0");
-        out.extend_from_slice(&b);
-    }
-    out
 }
 
 /// CRC-32 (IEEE, as PNG uses).
@@ -412,7 +386,7 @@ mod tests {
 
     #[test]
     fn glb_round_trips_through_split_and_build() {
-        let glb = build_glb(b"{\"asset\":{}}", Some(&[1, 2, 3]));
+        let glb = glb_container(b"{\"asset\":{}}", Some(&[1, 2, 3]));
         let (json, bin) = split_glb(&glb).unwrap();
         assert_eq!(json, b"{\"asset\":{}}");
         assert_eq!(bin, Some(&[1u8, 2, 3, 0][..]));
