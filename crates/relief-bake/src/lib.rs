@@ -136,7 +136,19 @@ pub struct BakeReport {
     pub faces: Vec<FaceReport>,
 }
 
-/// Validate options and estimate the bake's peak memory against the cap.
+/// The estimated peak memory of a bake, in bytes, of a mesh of `triangles` triangles into
+/// `faces` faces of up to `resolution`² texels with `layers` layers each: per texel 20 B of
+/// output (and a third of that for the levels of detail), 20 B of dilation scratch and one
+/// 32-byte sample record per sub-sample of a row in flight (negligible); the BVH and
+/// triangle copies take about 400 B per triangle. What [`check_options`] holds against
+/// [`BakeOptions::memory_cap`], for callers planning a run of several bakes.
+pub fn bake_bytes(triangles: usize, faces: usize, resolution: u32, layers: u32) -> u64 {
+    let r = resolution as u64;
+    let texels = (faces as u64).saturating_mul(r.saturating_mul(r)).saturating_mul(layers as u64);
+    texels.saturating_mul(47).saturating_add((triangles as u64).saturating_mul(400))
+}
+
+/// Validate options and estimate the bake's peak memory ([`bake_bytes`]) against the cap.
 pub fn check_options(mesh: &Mesh, options: &BakeOptions) -> Result<ReliefBox, BakeError> {
     if options.resolution == 0 {
         return Err(BakeError::ZeroResolution);
@@ -160,15 +172,8 @@ pub fn check_options(mesh: &Mesh, options: &BakeOptions) -> Result<ReliefBox, Ba
     }
     let r = options.resolution as u64;
     let k = options.samples as u64;
-    // Per face at most r² texels: 20 B of output (and a third of that for the levels of
-    // detail), 20 B of dilation scratch and one 32-byte
-    // sample record per sub-sample of a row in flight (negligible); the BVH and triangle
-    // copies take about 400 B per triangle.
     let faces = options.faces.len() as u64;
-    let texels = faces.saturating_mul(r.saturating_mul(r)).saturating_mul(options.layers as u64);
-    let needed = texels
-        .saturating_mul(47)
-        .saturating_add((mesh.triangles.len() as u64).saturating_mul(400));
+    let needed = bake_bytes(mesh.triangles.len(), options.faces.len(), options.resolution, options.layers);
     // The sub-sample count per texel bounds the per-texel work and the scratch for one row.
     let per_texel_samples = k.saturating_mul(k);
     if needed > options.memory_cap || per_texel_samples > 4096 {

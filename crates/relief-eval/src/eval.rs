@@ -315,7 +315,7 @@ pub fn bake_model(
 /// An upper bound of the memory [`run_model`] holds at its peak for `input` under `cfg`:
 /// the targets, the mesh drawn directly, every resolution's relief object and warped
 /// textures (all kept for the model's views), and the largest bake's own peak on top
-/// (relief-bake's estimate: 47 B per texel and layer, 400 B per triangle).
+/// ([`relief_bake::bake_bytes`]).
 pub fn plan_bytes(input: &ModelInput, cfg: &Config) -> u64 {
     use relief_render::memory;
     let mut total = memory::target_bytes(cfg.width, cfg.height, true, cfg.supersample);
@@ -327,9 +327,9 @@ pub fn plan_bytes(input: &ModelInput, cfg: &Config) -> u64 {
     for &r in &cfg.resolutions {
         total = total.saturating_add(memory::planned_relief_bytes(r, layers));
     }
-    let top = cfg.resolutions.iter().copied().max().unwrap_or(0) as u64;
-    let bake = (6 * top * top * layers as u64 * 47).saturating_add(input.mesh.triangles.len() as u64 * 400);
-    total.saturating_add(bake)
+    // The largest bake, of all six faces.
+    let top = cfg.resolutions.iter().copied().max().unwrap_or(0);
+    total.saturating_add(relief_bake::bake_bytes(input.mesh.triangles.len(), 6, top, layers))
 }
 
 /// The camera of a view: looking at the model's box centre, from `dir · factor · framing`.
