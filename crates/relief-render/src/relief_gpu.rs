@@ -189,6 +189,18 @@ pub(crate) struct Prepared {
 }
 
 impl Prepared {
+    /// Start a frame that draws nothing yet: no faces, warnings, time, levels or bytes.
+    /// What the set holds since its last warp (`last`) stays: its textures still hold it.
+    pub(crate) fn clear_frame(&mut self) {
+        self.faces.clear();
+        self.warnings.clear();
+        self.warp_s = 0.0;
+        self.upload_s = 0.0;
+        self.lod_range = [0, 0];
+        self.warped_bytes = 0;
+        self.faces_warped = 0;
+    }
+
     /// Draw relief `ri` from what this set holds since its last warp (just made, or
     /// reused): its faces, their levels and bytes count into the frame.
     fn draw_last(&mut self, ri: usize) {
@@ -418,13 +430,8 @@ pub(crate) fn warp_and_upload(
         pixel_angle_min,
         reuse_tolerance_px,
     } = spec;
-    out.faces.clear();
-    out.warnings.clear();
-    out.warp_s = 0.0;
-    out.upload_s = 0.0;
+    out.clear_frame();
     out.lod_range = [u32::MAX, 0];
-    out.warped_bytes = 0;
-    out.faces_warped = 0;
     out.last.resize_with(reliefs.len(), LastWarp::default);
     let mut inputs = Vec::with_capacity(6);
     let mut layers = Vec::with_capacity(6);
@@ -554,13 +561,7 @@ pub(crate) fn warp_and_upload(
 /// The faces of every relief visible from `eye_world`, for the ray-march (nothing to warp or
 /// upload: the timings stay zero).
 pub(crate) fn visible_faces(reliefs: &[ReliefGpu], eye_world: DVec3, out: &mut Prepared) {
-    out.faces.clear();
-    out.warnings.clear();
-    out.warp_s = 0.0;
-    out.upload_s = 0.0;
-    out.lod_range = [0, 0];
-    out.warped_bytes = 0;
-    out.faces_warped = 0;
+    out.clear_frame();
     // The ray-march draws nothing into the texture sets: what they hold stays valid.
     for (ri, relief) in reliefs.iter().enumerate() {
         let Some(eye) = relief.object_eye(ri, eye_world, &mut out.warnings) else {

@@ -34,23 +34,8 @@ impl Renderer {
         let prep = &mut prepared[0];
         if spec.draw_reliefs && spec.raymarch.is_some() {
             core.ensure_marches();
-            visible_faces(&core.reliefs, spec.camera.eye, prep);
-        } else if spec.draw_reliefs {
-            let mut ws: Vec<&mut Warper> = warpers.iter_mut().map(|w| &mut w[0]).collect();
-            warp_and_upload(
-                &core.gpu.queue,
-                &core.reliefs,
-                &mut ws,
-                0,
-                warp_spec(spec, views.width, views.height),
-                prep,
-            );
-        } else {
-            prep.faces.clear();
-            prep.warnings.clear();
-            prep.warp_s = 0.0;
-            prep.upload_s = 0.0;
         }
+        prepare(core, warpers, 0, spec, (views.width, views.height), prep);
         let draw_s = core.draw(views, spec, prep, 0)?;
         Ok(FrameReport::new(
             spec,
@@ -90,23 +75,8 @@ impl Renderer {
         }
         let Renderer { core, warpers, prepared } = self;
         let core: &Core = core;
-        let prepare = |ws: &mut [[Warper; 2]], set: usize, spec: &FrameSpec, out: &mut Prepared| {
-            if spec.draw_reliefs && spec.raymarch.is_some() {
-                visible_faces(&core.reliefs, spec.camera.eye, out);
-            } else if spec.draw_reliefs {
-                let mut ws: Vec<&mut Warper> = ws.iter_mut().map(|w| &mut w[set]).collect();
-                warp_and_upload(
-                    &core.gpu.queue,
-                    &core.reliefs,
-                    &mut ws,
-                    set,
-                    warp_spec(spec, views.width, views.height),
-                    out,
-                );
-            } else {
-                *out = Prepared::default();
-            }
-        };
+        let size = (views.width, views.height);
+        let prepare = |ws: &mut [[Warper; 2]], set: usize, spec: &FrameSpec, out: &mut Prepared| prepare(core, ws, set, spec, size, out);
         if let Some(first) = specs.first() {
             prepare(warpers, 0, first, &mut prepared[0]);
         }
@@ -132,6 +102,21 @@ impl Renderer {
             reports.push(r);
         }
         Ok(reports)
+    }
+}
+
+/// A frame's CPU part into texture set `set`, the same for both schedules: for the
+/// ray-march only the visible faces; else the faces pre-warped by the relief's warpers of
+/// that set (`warpers[relief][set]`) and uploaded; with no reliefs drawn, nothing (what the
+/// set holds stays for later frames to reuse). Drawn into a raster of `size` samples.
+fn prepare(core: &Core, warpers: &mut [[Warper; 2]], set: usize, spec: &FrameSpec, (width, height): (u32, u32), out: &mut Prepared) {
+    if spec.draw_reliefs && spec.raymarch.is_some() {
+        visible_faces(&core.reliefs, spec.camera.eye, out);
+    } else if spec.draw_reliefs {
+        let mut ws: Vec<&mut Warper> = warpers.iter_mut().map(|w| &mut w[set]).collect();
+        warp_and_upload(&core.gpu.queue, &core.reliefs, &mut ws, set, warp_spec(spec, width, height), out);
+    } else {
+        out.clear_frame();
     }
 }
 
