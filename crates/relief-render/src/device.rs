@@ -8,7 +8,7 @@
 
 use serde::Serialize;
 
-use crate::error::{RenderError, Result};
+use crate::error::{AdapterTries, RenderError, Result};
 
 /// What adapter a render ran on, for reports (`relief render --json`).
 #[derive(Clone, Debug, Serialize, PartialEq, Eq)]
@@ -77,7 +77,9 @@ impl Gpu {
             force_fallback_adapter: false,
             ..Default::default()
         }))
-        .map_err(|e| RenderError::NoAdapter(e.to_string()))?;
+        .map_err(|e| RenderError::NoAdapter {
+            tries: AdapterTries(vec![e]),
+        })?;
         Self::open(instance, adapter)
     }
 
@@ -103,10 +105,12 @@ impl Gpu {
                 ..Default::default()
             })) {
                 Ok(adapter) => return Ok((instance, adapter)),
-                Err(e) => errors.push(e.to_string()),
+                Err(e) => errors.push(e),
             }
         }
-        Err(RenderError::NoAdapter(errors.join("; ")))
+        Err(RenderError::NoAdapter {
+            tries: AdapterTries(errors),
+        })
     }
 
     /// Wrap a device another application made, to draw relief objects with it. The device
@@ -128,9 +132,9 @@ impl Gpu {
             required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
             ..Default::default()
         }))
-        .map_err(|e| RenderError::Device {
-            adapter: summary.to_string(),
-            message: e.to_string(),
+        .map_err(|source| RenderError::Device {
+            adapter: Box::new(summary.clone()),
+            source,
         })?;
         Ok(Gpu {
             instance,

@@ -8,19 +8,27 @@ use std::path::PathBuf;
 
 use relief_core::Face;
 
+use crate::AdapterSummary;
+
 /// Everything that can go wrong while setting up the GPU or rendering.
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
     /// No graphics adapter: on a machine without a GPU, install Mesa's software Vulkan driver.
     #[error(
-        "no graphics adapter found ({0}). Install a Vulkan driver; on a machine without a GPU use Mesa's software driver \
+        "no graphics adapter found ({tries}). Install a Vulkan driver; on a machine without a GPU use Mesa's software driver \
          (lavapipe): on Debian and Ubuntu `apt-get install -y mesa-vulkan-drivers libvulkan1`"
     )]
-    NoAdapter(String),
-    #[error("could not open the graphics device on {adapter}: {message}")]
-    Device { adapter: String, message: String },
+    NoAdapter { tries: AdapterTries },
+    /// The adapter refused to open a device with the limits the renderer needs.
+    #[error("could not open the graphics device on {adapter}: {source}")]
+    Device {
+        adapter: Box<AdapterSummary>,
+        #[source]
+        source: wgpu::RequestDeviceError,
+    },
+    /// An output size the renderer or the device cannot draw.
     #[error("invalid render size {width}x{height}: {why}")]
-    BadSize { width: u32, height: u32, why: String },
+    BadSize { width: u32, height: u32, why: SizeProblem },
 
     /// A relief object's model matrix is singular or not finite.
     #[error("the relief object's model matrix is not invertible")]
@@ -95,6 +103,40 @@ pub enum RenderError {
     /// The window's surface has no configuration the adapter supports.
     #[error("window: the surface is not supported by the adapter")]
     SurfaceUnsupported,
+}
+
+/// Why an output size was refused ([`RenderError::BadSize`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum SizeProblem {
+    #[error("both sides must be at least 1 pixel")]
+    Empty,
+    /// A side above the device's largest 2-D texture.
+    #[error("the device allows at most {max_side} pixels per side")]
+    OverDeviceLimit { max_side: u32 },
+    /// A supersampling factor outside 1 to [`MAX_SUPERSAMPLE`].
+    #[error("supersampling factor {factor} is not in 1..={max}", max = MAX_SUPERSAMPLE)]
+    Supersample { factor: u32 },
+}
+
+/// The most samples per pixel along each axis a target draws.
+pub const MAX_SUPERSAMPLE: u32 = 8;
+
+/// What each request for an adapter answered ([`RenderError::NoAdapter`]), one per backend
+/// set tried ([`Gpu::backend_order`](crate::Gpu::backend_order)) in that order; shown joined
+/// by `; `.
+#[derive(Debug)]
+pub struct AdapterTries(pub Vec<wgpu::RequestAdapterError>);
+
+impl std::fmt::Display for AdapterTries {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for (k, e) in self.0.iter().enumerate() {
+            if k > 0 {
+                f.write_str("; ")?;
+            }
+            write!(f, "{e}")?;
+        }
+        Ok(())
+    }
 }
 
 pub type Result<T, E = RenderError> = std::result::Result<T, E>;

@@ -36,7 +36,7 @@ pub mod viewer;
 
 pub use camera::{framing_distance, orbit_direction, Bounds, Camera};
 pub use device::{AdapterSummary, Gpu};
-pub use error::{RenderError, Result};
+pub use error::{AdapterTries, RenderError, Result, SizeProblem, MAX_SUPERSAMPLE};
 pub use glam;
 pub use lighting::{parse_vec3, Light, Material, MAX_LIGHTS};
 pub use lod::{pixel_angle, Lod};

@@ -3,7 +3,7 @@
 use relief_mesh::{linear_to_srgb, srgb_to_linear};
 
 use crate::device::Gpu;
-use crate::error::{RenderError, Result};
+use crate::error::{RenderError, Result, SizeProblem, MAX_SUPERSAMPLE};
 
 /// The colour format of offscreen targets: shaders write linear colour, stored sRGB.
 pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
@@ -75,14 +75,14 @@ pub fn check_size(gpu: &Gpu, width: u32, height: u32) -> Result<()> {
         return Err(RenderError::BadSize {
             width,
             height,
-            why: "both sides must be at least 1 pixel".into(),
+            why: SizeProblem::Empty,
         });
     }
     if width > max || height > max {
         return Err(RenderError::BadSize {
             width,
             height,
-            why: format!("the device allows at most {max} pixels per side"),
+            why: SizeProblem::OverDeviceLimit { max_side: max },
         });
     }
     Ok(())
@@ -95,11 +95,11 @@ impl Target {
 
     /// A target drawing `factor` × `factor` samples per output pixel.
     pub fn supersampled(gpu: &Gpu, width: u32, height: u32, gbuffer: bool, factor: u32) -> Result<Target> {
-        if factor == 0 || factor > 8 {
+        if factor == 0 || factor > MAX_SUPERSAMPLE {
             return Err(RenderError::BadSize {
                 width,
                 height,
-                why: format!("supersampling factor {factor} is not in 1..=8"),
+                why: SizeProblem::Supersample { factor },
             });
         }
         let (out_w, out_h) = (width, height);
