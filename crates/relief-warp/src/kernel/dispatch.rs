@@ -347,21 +347,7 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn vector_staging_matches_scalar() {
-        let vals = [
-            0.0,
-            -0.0,
-            0.25,
-            1.0,
-            1.5,
-            -3.0,
-            f32::NAN,
-            f32::INFINITY,
-            f32::NEG_INFINITY,
-            1e-40,
-            0.999_999_9,
-            7e37,
-            -7e37,
-        ];
+        let vals = super::super::AWKWARD;
         let n = 64;
         let mut color = Vec::new();
         let mut nd = Vec::new();

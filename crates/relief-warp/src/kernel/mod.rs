@@ -29,3 +29,23 @@ pub use dispatch::{set_scalar_only, take_vector_kernels_ran, VectorKernelsRan};
 pub(crate) use line::{warp_line, FirstPass, LineSpec, PassKind, SecondPass};
 pub(crate) use stage::Stage;
 pub(crate) use texel::{blend3, clean_depth, covered, load_attrs, row_coverage, texel_box, Attrs, FastMinMax};
+
+/// Values the vector kernels' tests feed where the scalar code's answer is easy to miss:
+/// both zeros, the ends of [0, 1] and beyond, NaN, both infinities, a subnormal, a value
+/// just below 1 and values far out of range.
+#[cfg(test)]
+const AWKWARD: [f32; 13] = [
+    0.0,
+    -0.0,
+    0.25,
+    1.0,
+    1.5,
+    -3.0,
+    f32::NAN,
+    f32::INFINITY,
+    f32::NEG_INFINITY,
+    1e-40,
+    0.999_999_9,
+    7e37,
+    -7e37,
+];

@@ -361,19 +361,7 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn sse2_row_coverage_matches_scalar() {
-        let depths = [
-            0.0,
-            -0.0,
-            0.25,
-            1.0,
-            1.5,
-            -3.0,
-            f32::NAN,
-            f32::INFINITY,
-            f32::NEG_INFINITY,
-            1e-40,
-            0.999_999_9,
-        ];
+        let depths = super::super::AWKWARD;
         let alphas = [0u8, 255, 1, 128, 0, 0];
         let bits = |r: Option<(u32, u32, f32, f32)>| r.map(|(a, b, lo, hi)| (a, b, lo.to_bits(), hi.to_bits()));
         for seed in 0..400usize {
