@@ -15,6 +15,9 @@ use crate::kernel::{blend3, Attrs};
 use crate::skins::Skins;
 use relief_core::ReliefTexture;
 
+/// One frame of the one-pass warp: the source texture, its texels' target positions and
+/// prepared attributes ([`super::prepare`]), the target it paints and the rules every cell
+/// follows (joins, skins). Built once per frame by the warper; [`OnePass::run`] draws it.
 pub(crate) struct OnePass<'a> {
     pub tex: &'a ReliefTexture,
     pub pos: &'a [[f32; 2]],
