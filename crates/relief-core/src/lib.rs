@@ -5,7 +5,8 @@
 //! steps `a` and `b`, inward displacement `f`), the per-face [`ReliefTexture`] (sRGB colour
 //! with coverage in alpha; tangent-space normal and normalised depth as f32), the
 //! [`ReliefObject`] that groups them with metadata, reading and writing the
-//! `NAME.relief/` directory, and its export as one glTF binary for engines ([`export`]).
+//! `NAME.relief/` directory, its export as one glTF binary for engines ([`export`]), and the
+//! compact texel encoding (octahedral normal, unorm16 depth) of [`texel_codec`].
 //!
 //! It does not load meshes, cast rays, warp or touch the GPU.
 
@@ -20,6 +21,7 @@ mod mip;
 mod object;
 mod srgb;
 mod stats;
+pub mod texel_codec;
 mod texture;
 mod view;
 
