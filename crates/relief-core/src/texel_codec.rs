@@ -107,6 +107,25 @@ pub fn decode_oct(q: [u16; 2]) -> [f32; 3] {
     decode_oct_bits(q, OCT_BITS)
 }
 
+/// Encode the normal of a warped target texel, with a flag (a skin texel, see
+/// `relief_warp::skins`): `u` as [`encode_oct`]'s, `v` at 15 bits in bits 1–15 and the flag
+/// in bit 0. The relief shader decodes it per tap.
+#[inline]
+pub fn encode_target_normal(n: [f32; 3], flag: bool) -> [u16; 2] {
+    let [u, _] = encode_oct_bits(n, OCT_BITS);
+    let [_, v] = encode_oct_bits(n, OCT_BITS - 1);
+    [u, (v << 1) | flag as u16]
+}
+
+/// The inverse of [`encode_target_normal`]: the unit normal and the flag.
+#[inline]
+pub fn decode_target_normal(q: [u16; 2]) -> ([f32; 3], bool) {
+    let (hu, hv) = (oct_half(OCT_BITS), oct_half(OCT_BITS - 1));
+    let u = ((q[0] as f32).min(2.0 * hu) - hu) / hu;
+    let v = (((q[1] >> 1) as f32).min(2.0 * hv) - hv) / hv;
+    (oct_direction([u, v]), q[1] & 1 == 1)
+}
+
 /// Encode a depth `s` as unorm16: `round(clamp(s, 0, 1) · 65535)`; NaN → 65535 (empty).
 #[inline]
 pub fn encode_depth(s: f32) -> u16 {
@@ -303,6 +322,26 @@ mod tests {
         // Lengths do not matter: a skin's normal of length 2, a tiny interpolated one.
         assert_eq!(encode_oct([0.0, 1.2, 1.6]), encode_oct([0.0, 0.6, 0.8]));
         assert_eq!(encode_oct([0.0, 6e-39, 8e-39]), encode_oct([0.0, 0.6, 0.8]));
+    }
+
+    #[test]
+    fn target_normals_keep_the_flag_and_a_hundredth_of_a_degree() {
+        let mut worst: f64 = 0.0;
+        for (i, d) in directions().into_iter().enumerate() {
+            let n = unit(d);
+            let flag = i % 3 == 0;
+            let (back, f) = decode_target_normal(encode_target_normal(n, flag));
+            assert_eq!(f, flag);
+            assert!((length(back) - 1.0).abs() < 1e-6);
+            worst = worst.max(angle_deg(n, back));
+        }
+        assert!(worst < 0.01, "worst {worst}°");
+        assert_eq!(encode_target_normal([0.0, 0.0, 1.0], false), [32767, 32766]);
+        assert_eq!(decode_target_normal([32767, 32767]), ([0.0, 0.0, 1.0], true));
+        assert_eq!(
+            decode_target_normal(encode_target_normal([f32::NAN; 3], true)),
+            ([0.0, 0.0, 1.0], true)
+        );
     }
 
     #[test]
