@@ -6,8 +6,10 @@
 //! * a target: per sample 4 B colour + 4 B depth (+ 16 B G-buffer), per output pixel the
 //!   read-back copies (4 B colour, + 16 B G-buffer) twice (the GPU buffer and the image);
 //! * a relief object: its textures in memory (every face, layer and level), and per face
-//!   and layer two warped texture sets and the warp's staging, each at most
-//!   [`MAX_SCALE`]² × the face's texels × 20 B (colour RGBA8 + normal-depth RGBA32F);
+//!   and layer, each at most [`MAX_SCALE`]² × the face's texels: the warp's staging (20 B
+//!   a texel: colour RGBA8 + normal-depth f32) and two warped texture sets on the GPU (10 B:
+//!   colour RGBA8, octahedral normal Rg16Uint, unorm16 depth R16Uint) with their packed CPU
+//!   copies (6 B);
 //! * a mesh: 48 B per vertex and 12 B per triangle, plus its base-colour textures (4 B per
 //!   texel on the GPU, 16 B in memory).
 
@@ -44,12 +46,16 @@ pub fn planned_relief_bytes(resolution: u32, layers: u32) -> u64 {
     face.saturating_mul(6 * layers as u64)
 }
 
-/// Two GPU sets and one CPU staging copy of the largest warped target of a face of
-/// `width` × `height` texels.
+/// Bytes per texel of a warped target: the warp's f32 staging, and two compact GPU sets
+/// with their packed normal and depth on the CPU.
+const WARPED_TEXEL_BYTES: u64 = 20 + 2 * (10 + 6);
+
+/// Two GPU sets (and their packed CPU copies) and one CPU staging copy of the largest
+/// warped target of a face of `width` × `height` texels.
 fn warped_bytes(width: u32, height: u32) -> u64 {
     let w = (MAX_SCALE * width as f64).ceil() as u64;
     let h = (MAX_SCALE * height as f64).ceil() as u64;
-    w.saturating_mul(h).saturating_mul(20 * 3)
+    w.saturating_mul(h).saturating_mul(WARPED_TEXEL_BYTES)
 }
 
 /// GPU bytes of a mesh drawn directly: vertices (48 B), indices (12 B per triangle) and

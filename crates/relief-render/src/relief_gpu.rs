@@ -1,17 +1,22 @@
 //! A relief object on the GPU and the per-frame CPU side: choose the visible faces, pre-warp
 //! them, upload the warped images.
 //!
-//! Each baked face owns two sets of textures (colour RGBA8 sRGB, normal-depth RGBA32F) sized
-//! for the largest target the warp can return (`MAX_SCALE` × the face), created once. Set
-//! `k` is written while the GPU may still be drawing with set `1 − k`: that is the double
-//! buffering the overlapped schedule needs.
+//! Each baked face owns two sets of textures in the compact texel encoding
+//! ([`relief_core::texel_codec`], 10 B per texel): colour RGBA8 sRGB, the normal as Rg16Uint
+//! (octahedral, with the skin flag, [`encode_target_normal`]) and the depth as R16Uint
+//! (unorm16), grown up to the largest target the warp can return (`MAX_SCALE` × the face).
+//! The warp's f32 normal-depth is packed into them at upload, into CPU buffers each set
+//! keeps. Set `k` is written while the GPU may still be drawing with set `1 − k`: that is the
+//! double buffering the overlapped schedule needs.
 
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use glam::{DMat4, DVec3, Mat3, Vec3};
+use rayon::prelude::*;
+use relief_core::texel_codec::{encode_depth, encode_target_normal};
 use relief_core::{Face, FaceFrame, ReliefObject};
-use relief_warp::{Variant, WarpedFace, Warper, MAX_SCALE};
+use relief_warp::{Variant, WarpedFace, Warper, MAX_SCALE, SKIN_NORMAL_LENGTH};
 
 use crate::camera::{Bounds, Camera};
 use crate::device::Gpu;
@@ -46,10 +51,51 @@ pub(crate) struct FaceSet {
     textures: Mutex<SetTextures>,
 }
 
+/// Bytes per warped target texel on the GPU: colour RGBA8, normal Rg16Uint, depth R16Uint.
+pub(crate) const WARPED_TEXEL_BYTES: u64 = 4 + 4 + 2;
+
 struct SetTextures {
     color: wgpu::Texture,
-    normal_depth: wgpu::Texture,
+    normal: wgpu::Texture,
+    depth: wgpu::Texture,
     bind_group: wgpu::BindGroup,
+    /// The last upload's packed normal and depth, kept to be reused ([`Packed::pack`]).
+    packed: Packed,
+}
+
+/// CPU buffers of a set's compact normal and depth, written at upload from the warp's f32
+/// normal-depth. They grow to the largest target the set has held and are then reused: a
+/// warm set packs without allocating.
+#[derive(Default)]
+struct Packed {
+    normal: Vec<[u16; 2]>,
+    depth: Vec<u16>,
+}
+
+/// A normal at least this long is a skin's ([`SKIN_NORMAL_LENGTH`]; any other is at most 1).
+const SKIN_LENGTH_SQUARED: f32 = (0.5 * (1.0 + SKIN_NORMAL_LENGTH)) * (0.5 * (1.0 + SKIN_NORMAL_LENGTH));
+
+/// Rows per parallel packing task.
+const PACK_ROWS: usize = 16;
+
+impl Packed {
+    /// Pack `nd` (rows of `width` texels) into the buffers, in parallel over bands of rows.
+    fn pack(&mut self, nd: &[[f32; 4]], width: usize) {
+        let n = nd.len();
+        self.normal.resize(n, [0, 0]);
+        self.depth.resize(n, 0);
+        let band = (PACK_ROWS * width).max(1);
+        nd.par_chunks(band)
+            .zip(self.normal[..n].par_chunks_mut(band))
+            .zip(self.depth[..n].par_chunks_mut(band))
+            .for_each(|((src, normal), depth)| {
+                for ((t, n), d) in src.iter().zip(normal).zip(depth) {
+                    let skin = t[0] * t[0] + t[1] * t[1] + t[2] * t[2] >= SKIN_LENGTH_SQUARED;
+                    *n = encode_target_normal([t[0], t[1], t[2]], skin);
+                    *d = encode_depth(t[3]);
+                }
+            });
+    }
 }
 
 impl FaceSet {
@@ -60,7 +106,7 @@ impl FaceSet {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let textures = SetTextures::new(device, layout, label, &uniform, width, height);
+        let textures = SetTextures::new(device, layout, label, &uniform, width, height, Packed::default());
         FaceSet {
             uniform,
             label: label.to_string(),
@@ -77,15 +123,24 @@ impl FaceSet {
         self.lock().bind_group.clone()
     }
 
-    /// Bytes of the two textures as now allocated.
+    /// Bytes of the set's textures as now allocated.
     pub fn texture_bytes(&self) -> u64 {
         let t = self.lock();
-        t.color.width() as u64 * t.color.height() as u64 * (4 + 16)
+        t.color.width() as u64 * t.color.height() as u64 * WARPED_TEXEL_BYTES
     }
 }
 
 impl SetTextures {
-    fn new(device: &wgpu::Device, layout: &wgpu::BindGroupLayout, label: &str, uniform: &wgpu::Buffer, w: u32, h: u32) -> SetTextures {
+    /// `packed`: the buffers of the textures replaced, kept.
+    fn new(
+        device: &wgpu::Device,
+        layout: &wgpu::BindGroupLayout,
+        label: &str,
+        uniform: &wgpu::Buffer,
+        w: u32,
+        h: u32,
+        packed: Packed,
+    ) -> SetTextures {
         let make = |what: &str, format| {
             device.create_texture(&wgpu::TextureDescriptor {
                 label: Some(&format!("{label} {what}")),
@@ -103,9 +158,11 @@ impl SetTextures {
             })
         };
         let color = make("colour", wgpu::TextureFormat::Rgba8UnormSrgb);
-        let normal_depth = make("normal-depth", wgpu::TextureFormat::Rgba32Float);
+        let normal = make("normal", wgpu::TextureFormat::Rg16Uint);
+        let depth = make("depth", wgpu::TextureFormat::R16Uint);
         let cv = color.create_view(&Default::default());
-        let nv = normal_depth.create_view(&Default::default());
+        let nv = normal.create_view(&Default::default());
+        let dv = depth.create_view(&Default::default());
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("face"),
             layout,
@@ -122,12 +179,18 @@ impl SetTextures {
                     binding: 2,
                     resource: wgpu::BindingResource::TextureView(&nv),
                 },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: wgpu::BindingResource::TextureView(&dv),
+                },
             ],
         });
         SetTextures {
             color,
-            normal_depth,
+            normal,
+            depth,
             bind_group,
+            packed,
         }
     }
 }
@@ -180,7 +243,8 @@ pub(crate) struct Prepared {
     /// The coarsest and finest levels of detail drawn, `[finest, coarsest]` (`[0, 0]` when
     /// nothing was warped).
     pub lod_range: [u32; 2],
-    /// Bytes of the warped images drawn (colour + normal-depth per target texel).
+    /// Bytes of the warped images drawn (colour, normal and depth per target texel,
+    /// [`WARPED_TEXEL_BYTES`]).
     pub warped_bytes: u64,
     /// Faces warped this frame (the others drawn were reused).
     pub faces_warped: usize,
@@ -502,7 +566,8 @@ pub(crate) fn warp_and_upload(
                 let grow = |need: u32, have: u32, cap: u32| need.max(have + have / 4).next_multiple_of(16).min(cap).max(need);
                 let nw = grow(w.target_width, cw, max_target(fg.frame.width));
                 let nh = grow(w.target_height, ch, max_target(fg.frame.height));
-                *tex = SetTextures::new(&relief.device, &relief.layout, &fs.label, &fs.uniform, nw, nh);
+                let packed = std::mem::take(&mut tex.packed);
+                *tex = SetTextures::new(&relief.device, &relief.layout, &fs.label, &fs.uniform, nw, nh, packed);
             }
             queue.write_texture(
                 tex.color.as_image_copy(),
@@ -514,17 +579,29 @@ pub(crate) fn warp_and_upload(
                 },
                 size,
             );
+            let tex = &mut *tex;
+            tex.packed.pack(w.normal_depth(), w.target_width as usize);
             queue.write_texture(
-                tex.normal_depth.as_image_copy(),
-                bytemuck::cast_slice(w.normal_depth()),
+                tex.normal.as_image_copy(),
+                bytemuck::cast_slice(&tex.packed.normal),
                 wgpu::TexelCopyBufferLayout {
                     offset: 0,
-                    bytes_per_row: Some(16 * w.target_width),
+                    bytes_per_row: Some(4 * w.target_width),
                     rows_per_image: Some(w.target_height),
                 },
                 size,
             );
-            last.warped_bytes += w.target_width as u64 * w.target_height as u64 * (4 + 16);
+            queue.write_texture(
+                tex.depth.as_image_copy(),
+                bytemuck::cast_slice(&tex.packed.depth),
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(2 * w.target_width),
+                    rows_per_image: Some(w.target_height),
+                },
+                size,
+            );
+            last.warped_bytes += w.target_width as u64 * w.target_height as u64 * WARPED_TEXEL_BYTES;
             out.faces_warped += 1;
             let Some(rect) = covered_rect(w) else { continue };
             queue.write_buffer(&fs.uniform, 0, bytemuck::bytes_of(&relief.face_raw(w, rect)));

@@ -84,8 +84,9 @@ pub struct FrameReport {
     pub faces_drawn: usize,
     /// The finest and coarsest level of detail of the warped faces drawn.
     pub lod_range: [u32; 2],
-    /// Bytes of the warped images drawn this frame (colour RGBA8 + normal-depth RGBA32F per
-    /// target texel): what one texture set must hold for it.
+    /// Bytes of the warped images drawn this frame (colour RGBA8, octahedral normal Rg16Uint
+    /// and unorm16 depth R16Uint: 10 B per target texel): what one texture set must hold
+    /// for it.
     pub warped_bytes: u64,
     /// Relief faces warped this frame; the other faces drawn reused their images.
     pub faces_warped: usize,

@@ -52,6 +52,20 @@ fn texture_entry(binding: u32, filterable: bool) -> wgpu::BindGroupLayoutEntry {
     }
 }
 
+/// An unsigned-integer texture read with `textureLoad` (the compact normal and depth).
+fn uint_texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Uint,
+            view_dimension: wgpu::TextureViewDimension::D2,
+            multisampled: false,
+        },
+        count: None,
+    }
+}
+
 fn array_texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
@@ -94,7 +108,12 @@ impl Core {
         });
         let face_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("face"),
-            entries: &[uniform_entry(0, vf), texture_entry(1, false), texture_entry(2, false)],
+            entries: &[
+                uniform_entry(0, vf),
+                texture_entry(1, false),
+                uint_texture_entry(2),
+                uint_texture_entry(3),
+            ],
         });
         let march_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("march object"),
