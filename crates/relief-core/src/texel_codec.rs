@@ -50,7 +50,8 @@ pub fn oct_square(n: [f32; 3]) -> [f32; 2] {
     if !(l1.is_finite() && l1 > 0.0) {
         return [0.0, 0.0];
     }
-    let (x, y) = (n[0] / l1, n[1] / l1);
+    let r = 1.0 / l1;
+    let (x, y) = (n[0] * r, n[1] * r);
     if n[2] >= 0.0 {
         [x, y]
     } else {
@@ -78,13 +79,19 @@ fn oct_half(bits: u32) -> f32 {
 }
 
 /// Encode a direction as two octahedral components of `bits` bits (2 to 16), rounded to
-/// nearest: `q = round(p · h) + h` with `h = 2^(bits−1) − 1`. See the module doc for
-/// non-finite input.
+/// nearest: `q = round(p · h) + h` with `h = 2^(bits−1) − 1` (ties round up). See the module
+/// doc for non-finite input.
 #[inline]
 pub fn encode_oct_bits(n: [f32; 3], bits: u32) -> [u16; 2] {
     let h = oct_half(bits);
-    let p = oct_square(n);
-    p.map(|c| ((c.clamp(-1.0, 1.0) * h).round() + h) as u16)
+    oct_square(n).map(|c| quantise(c, h))
+}
+
+/// `round(c · h) + h` for `c` in [−1, 1] (clamped): a non-negative value, so adding ½ and
+/// truncating rounds it without a call to `roundf`.
+#[inline]
+fn quantise(c: f32, h: f32) -> u16 {
+    (c.clamp(-1.0, 1.0) * h + (h + 0.5)) as u16
 }
 
 /// Decode two octahedral components of `bits` bits into a unit direction (a code above
@@ -112,8 +119,9 @@ pub fn decode_oct(q: [u16; 2]) -> [f32; 3] {
 /// in bit 0. The relief shader decodes it per tap.
 #[inline]
 pub fn encode_target_normal(n: [f32; 3], flag: bool) -> [u16; 2] {
-    let [u, _] = encode_oct_bits(n, OCT_BITS);
-    let [_, v] = encode_oct_bits(n, OCT_BITS - 1);
+    let [x, y] = oct_square(n);
+    let u = quantise(x, oct_half(OCT_BITS));
+    let v = quantise(y, oct_half(OCT_BITS - 1));
     [u, (v << 1) | flag as u16]
 }
 
@@ -126,13 +134,15 @@ pub fn decode_target_normal(q: [u16; 2]) -> ([f32; 3], bool) {
     (oct_direction([u, v]), q[1] & 1 == 1)
 }
 
-/// Encode a depth `s` as unorm16: `round(clamp(s, 0, 1) · 65535)`; NaN → 65535 (empty).
+/// Encode a depth `s` as unorm16: `round(clamp(s, 0, 1) · 65535)` (ties up); NaN → 65535
+/// (empty).
 #[inline]
 pub fn encode_depth(s: f32) -> u16 {
     if s.is_nan() {
         return DEPTH_ONE;
     }
-    (s.clamp(0.0, 1.0) * DEPTH_ONE as f32).round() as u16
+    // Non-negative: adding ½ and truncating rounds (ties up).
+    (s.clamp(0.0, 1.0) * DEPTH_ONE as f32 + 0.5) as u16
 }
 
 /// Decode a unorm16 depth: `q / 65535`.

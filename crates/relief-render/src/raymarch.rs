@@ -5,11 +5,12 @@
 //!
 //! The baked textures are uploaded once per relief object, the first time a frame asks for
 //! ray-marching, into texture arrays with one layer per baked face (colour RGBA8 sRGB,
-//! normal-depth RGBA32F as baked, and an RG32F height map (coverage · depth, coverage)); the
+//! the normal as octahedral RG16Uint ([`relief_core::texel_codec`]), and an RG32F height map (coverage · depth, coverage)); the
 //! object's uniform holds only the face frames and the model matrix, so nothing is warped or
 //! uploaded per frame. See docs/render.md.
 
 use glam::{DVec3, Mat3, Mat4, Vec3};
+use relief_core::texel_codec::encode_oct;
 use relief_core::FaceFrame;
 use serde::Serialize;
 
@@ -182,12 +183,15 @@ impl MarchObject {
             })
         };
         let color = make("march colour", wgpu::TextureFormat::Rgba8UnormSrgb, width, height);
-        let normal = make("march normal-depth", wgpu::TextureFormat::Rgba32Float, width, height);
+        let normal = make("march normal", wgpu::TextureFormat::Rg16Uint, width, height);
         let height_tex = make("march height", wgpu::TextureFormat::Rg32Float, width, height);
         for (layer, fg) in firsts().enumerate() {
             let tex = &object.faces[&fg.face];
             let k = b.frames().iter().position(|f| f.face == fg.face).expect("a face of the box");
             raw.faces[k] = face_raw(relief, &fg.frame, layer as f32);
+            // The normal in the compact encoding (octahedral, 2 × 16 bits); depth is in the
+            // height map.
+            let normals: Vec<[u16; 2]> = tex.normal_depth.iter().map(|nd| encode_oct([nd[0], nd[1], nd[2]])).collect();
             let heights: Vec<[f32; 2]> = tex
                 .color
                 .iter()
@@ -223,7 +227,7 @@ impl MarchObject {
                 );
             };
             write(&color, bytemuck::cast_slice(&tex.color), 4, tex.width, tex.height);
-            write(&normal, bytemuck::cast_slice(&tex.normal_depth), 16, tex.width, tex.height);
+            write(&normal, bytemuck::cast_slice(&normals), 4, tex.width, tex.height);
             write(&height_tex, bytemuck::cast_slice(&heights), 8, tex.width, tex.height);
         }
         let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -267,9 +271,9 @@ impl MarchObject {
 }
 
 /// GPU bytes the ray-march textures of an object take: one layer per baked face, each the size
-/// of the largest face, colour RGBA8 + normal-depth RGBA32F + height RG32F per texel.
+/// of the largest face, colour RGBA8 + octahedral normal RG16Uint + height RG32F per texel.
 pub fn raymarch_texture_bytes(object: &relief_core::ReliefObject) -> u64 {
     let w = object.faces.values().map(|t| t.width as u64).max().unwrap_or(1);
     let h = object.faces.values().map(|t| t.height as u64).max().unwrap_or(1);
-    object.faces.len().max(1) as u64 * w * h * (4 + 16 + 8)
+    object.faces.len().max(1) as u64 * w * h * (4 + 4 + 8)
 }

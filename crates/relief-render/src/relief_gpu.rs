@@ -14,7 +14,7 @@ use std::time::Instant;
 
 use glam::{DMat4, DVec3, Mat3, Vec3};
 use rayon::prelude::*;
-use relief_core::texel_codec::{encode_depth, encode_target_normal};
+use relief_core::texel_codec::{encode_depth, encode_target_normal, DEPTH_ONE};
 use relief_core::{Face, FaceFrame, ReliefObject};
 use relief_warp::{Variant, WarpedFace, Warper, MAX_SCALE, SKIN_NORMAL_LENGTH};
 
@@ -79,17 +79,26 @@ const SKIN_LENGTH_SQUARED: f32 = (0.5 * (1.0 + SKIN_NORMAL_LENGTH)) * (0.5 * (1.
 const PACK_ROWS: usize = 16;
 
 impl Packed {
-    /// Pack `nd` (rows of `width` texels) into the buffers, in parallel over bands of rows.
-    fn pack(&mut self, nd: &[[f32; 4]], width: usize) {
+    /// Pack `nd` (rows of `width` texels, `color` their colours) into the buffers, in
+    /// parallel over bands of rows. Empty texels (coverage 0), which the shader never reads
+    /// but for their colour, get the codes of (0, 0, 1) and depth 1 without encoding.
+    fn pack(&mut self, color: &[[u8; 4]], nd: &[[f32; 4]], width: usize) {
         let n = nd.len();
         self.normal.resize(n, [0, 0]);
         self.depth.resize(n, 0);
         let band = (PACK_ROWS * width).max(1);
+        let empty_normal = encode_target_normal([0.0, 0.0, 1.0], false);
         nd.par_chunks(band)
+            .zip(color.par_chunks(band))
             .zip(self.normal[..n].par_chunks_mut(band))
             .zip(self.depth[..n].par_chunks_mut(band))
-            .for_each(|((src, normal), depth)| {
-                for ((t, n), d) in src.iter().zip(normal).zip(depth) {
+            .for_each(|(((src, color), normal), depth)| {
+                for (((t, c), n), d) in src.iter().zip(color).zip(normal).zip(depth) {
+                    if c[3] == 0 {
+                        *n = empty_normal;
+                        *d = DEPTH_ONE;
+                        continue;
+                    }
                     let skin = t[0] * t[0] + t[1] * t[1] + t[2] * t[2] >= SKIN_LENGTH_SQUARED;
                     *n = encode_target_normal([t[0], t[1], t[2]], skin);
                     *d = encode_depth(t[3]);
@@ -580,7 +589,7 @@ pub(crate) fn warp_and_upload(
                 size,
             );
             let tex = &mut *tex;
-            tex.packed.pack(w.normal_depth(), w.target_width as usize);
+            tex.packed.pack(w.color(), w.normal_depth(), w.target_width as usize);
             queue.write_texture(
                 tex.normal.as_image_copy(),
                 bytemuck::cast_slice(&tex.packed.normal),

@@ -1,5 +1,5 @@
 //! The fixed GPU state of a renderer: bind group layouts, the shader modules (each with the
-//! shared lighting WGSL), the globals and ray-march uniform buffers, and the three render
+//! shared lighting WGSL, and the relief and ray-march ones the compact texel decoders), the globals and ray-march uniform buffers, and the three render
 //! pipelines (mesh, relief face quad, ray-march) built once per attachment format.
 //!
 //! It records no commands: what is written into the buffers and drawn with the pipelines is
@@ -17,6 +17,7 @@ const LIGHTING_WGSL: &str = include_str!("../shaders/lighting.wgsl");
 const MESH_WGSL: &str = include_str!("../shaders/mesh.wgsl");
 const RELIEF_WGSL: &str = include_str!("../shaders/relief.wgsl");
 const RAYMARCH_WGSL: &str = include_str!("../shaders/raymarch.wgsl");
+const TEXEL_CODEC_WGSL: &str = include_str!("../shaders/texel_codec.wgsl");
 
 /// The pipelines for one colour format, with or without a G-buffer attachment.
 pub(super) struct Pipelines {
@@ -66,12 +67,12 @@ fn uint_texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     }
 }
 
-fn array_texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+fn array_texture_entry(binding: u32, sample_type: wgpu::TextureSampleType) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::FRAGMENT,
         ty: wgpu::BindingType::Texture {
-            sample_type: wgpu::TextureSampleType::Float { filterable: false },
+            sample_type,
             view_dimension: wgpu::TextureViewDimension::D2Array,
             multisampled: false,
         },
@@ -115,13 +116,14 @@ impl Core {
                 uint_texture_entry(3),
             ],
         });
+        let float = wgpu::TextureSampleType::Float { filterable: false };
         let march_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("march object"),
             entries: &[
                 uniform_entry(0, vf),
-                array_texture_entry(1),
-                array_texture_entry(2),
-                array_texture_entry(3),
+                array_texture_entry(1, float),
+                array_texture_entry(2, wgpu::TextureSampleType::Uint),
+                array_texture_entry(3, float),
             ],
         });
         let march_params_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -163,8 +165,8 @@ impl Core {
             })
         };
         let mesh_module = module("mesh.wgsl", MESH_WGSL);
-        let relief_module = module("relief.wgsl", RELIEF_WGSL);
-        let raymarch_module = module("raymarch.wgsl", RAYMARCH_WGSL);
+        let relief_module = module("relief.wgsl", &format!("{TEXEL_CODEC_WGSL}\n{RELIEF_WGSL}"));
+        let raymarch_module = module("raymarch.wgsl", &format!("{TEXEL_CODEC_WGSL}\n{RAYMARCH_WGSL}"));
         Core {
             gpu: gpu.clone(),
             globals,

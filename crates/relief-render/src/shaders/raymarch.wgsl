@@ -55,7 +55,8 @@ struct March {
 // One layer per baked face (padded to the largest face): colour, tangent normal and depth as
 // baked, and (coverage · depth, coverage).
 @group(1) @binding(1) var color_tex: texture_2d_array<f32>;
-@group(1) @binding(2) var normal_tex: texture_2d_array<f32>;
+// The octahedral normal, two 16-bit components (texel_codec.wgsl).
+@group(1) @binding(2) var normal_tex: texture_2d_array<u32>;
 @group(1) @binding(3) var height_tex: texture_2d_array<f32>;
 @group(2) @binding(0) var<uniform> march: March;
 
@@ -132,7 +133,7 @@ fn surface_depth(fc: vec3<i32>, tz: f32, uv: vec2<f32>) -> f32 {
             return 2.0;
         }
         let qk = vec2<i32>(select(q00.x, q11.x, right), select(q00.y, q11.y, down));
-        let n = textureLoad(normal_tex, qk, layer, 0).xyz;
+        let n = decode_oct16(textureLoad(normal_tex, qk, layer, 0).xy);
         let slope = vec2<f32>(n.x, -n.y) / max(n.z, 0.25);
         return hk.x / hk.y + tz * dot(slope, uv - (vec2<f32>(qk) + vec2<f32>(0.5)));
     }
@@ -310,7 +311,7 @@ fn fs(in: VOut) -> FOut {
         let w = select(bil, select(0.0, 1.0, all(o == nearest)), single) * textureLoad(height_tex, t, layer, 0).g;
         if (w > 0.0) {
             acc_c = acc_c + w * textureLoad(color_tex, t, layer, 0).rgb;
-            acc_n = acc_n + w * textureLoad(normal_tex, t, layer, 0).xyz;
+            acc_n = acc_n + w * decode_oct16(textureLoad(normal_tex, t, layer, 0).xy);
             cov = cov + w;
         }
     }

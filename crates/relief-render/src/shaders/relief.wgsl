@@ -27,21 +27,10 @@ struct Face {
 @group(1) @binding(1) var color_tex: texture_2d<f32>;
 // The compact texel encoding (relief_core::texel_codec): the octahedral normal, u in 16 bits
 // and v in bits 1–15 with the skin flag in bit 0 (encode_target_normal), and the depth as
-// unorm16.
+// unorm16 (decoders in texel_codec.wgsl).
 @group(1) @binding(2) var normal_tex: texture_2d<u32>;
 @group(1) @binding(3) var depth_tex: texture_2d<u32>;
 
-// relief_core::texel_codec::decode_target_normal: the unit normal of an octahedral code.
-fn decode_normal(q: vec2<u32>) -> vec3<f32> {
-    let p = vec2<f32>(
-        (min(f32(q.x), 65534.0) - 32767.0) / 32767.0,
-        (min(f32(q.y >> 1u), 32766.0) - 16383.0) / 16383.0,
-    );
-    let z = 1.0 - abs(p.x) - abs(p.y);
-    let t = max(-z, 0.0);
-    let xy = p + select(vec2<f32>(t), vec2<f32>(-t), p >= vec2<f32>(0.0));
-    return normalize(vec3<f32>(xy, z));
-}
 
 struct VOut {
     @builtin(position) clip: vec4<f32>,
@@ -131,16 +120,16 @@ fn fs(in: VOut) -> FOut {
     if (cov < 0.5) {
         discard;
     }
-    // Normals decoded per tap, then averaged with the colour's weights and normalised.
+    // Normals decoded per tap, then averaged with the colour's weights and normalised. A
+    // skin tap's normal counts at SKIN_NORMAL_LENGTH = 2, as the warp wrote it.
     var acc_n = vec3<f32>(0.0);
     var acc_s = 0.0;
-    var acc_skin = 0.0;
     for (var k = 0; k < 4; k = k + 1) {
         if (wa[k] > 0.0) {
             let code = textureLoad(normal_tex, q[k], 0).xy;
-            acc_n = acc_n + wa[k] * decode_normal(code);
-            acc_s = acc_s + wa[k] * f32(textureLoad(depth_tex, q[k], 0).x) / 65535.0;
-            acc_skin = acc_skin + select(0.0, wa[k], (code.y & 1u) == 1u);
+            let len = select(1.0, 2.0, (code.y & 1u) == 1u);
+            acc_n = acc_n + (wa[k] * len) * decode_target_normal(code);
+            acc_s = acc_s + wa[k] * decode_depth16(textureLoad(depth_tex, q[k], 0).x);
         }
     }
     let albedo = acc_c / cov;
@@ -161,10 +150,10 @@ fn fs(in: VOut) -> FOut {
     let x_view = in.view_pos * (1.0 + k3 * s);
     // Depth-test depth pushed back along the ray where this face sees the surface edge-on
     // (OBLIQUE_DEPTH_BIAS in relief_gpu.rs): a face that sees it squarely wins.
-    // Skin texels (relief_warp::skins, flagged in the normal's bit 0): their share of this
-    // fragment, 0 to 1, pushes it back SKIN_DEPTH_BIAS times further, so real surface any
-    // face saw wins over a skin within that distance behind it.
-    let skin = clamp(acc_skin / cov, 0.0, 1.0);
+    // Skin texels (relief_warp::skins, flagged in the normal's bit 0) carry normals of
+    // length 2: their share of this fragment, 0 to 1, pushes it back SKIN_DEPTH_BIAS times
+    // further, so real surface any face saw wins over a skin within that distance behind it.
+    let skin = clamp(length(acc_n) / cov - 1.0, 0.0, 1.0);
     let bias = face.params.w * (1.0 - clamp(n.z, 0.0, 1.0) + SKIN_DEPTH_BIAS * skin);
     let x_test = x_view * (1.0 + bias / max(length(x_view), 1e-20));
     let clip = globals.proj * vec4<f32>(x_test, 1.0);
