@@ -660,3 +660,79 @@ pub(crate) fn visible_faces(reliefs: &[ReliefGpu], eye_world: DVec3, out: &mut P
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use relief_core::texel_codec::decode_target_normal;
+
+    /// A target of `w` × `h` texels: covered in a disc, some skins, the rest empty.
+    fn target(w: usize, h: usize) -> (Vec<[u8; 4]>, Vec<[f32; 4]>) {
+        let mut color = vec![[0u8; 4]; w * h];
+        let mut nd = vec![[0.0, 0.0, 1.0, 1.0]; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                let (u, v) = (2.0 * x as f32 / w as f32 - 1.0, 2.0 * y as f32 / h as f32 - 1.0);
+                if u * u + v * v < 0.8 {
+                    let i = y * w + x;
+                    color[i] = [200, 100, 50, 255];
+                    let z = (1.0 - u * u - v * v).max(0.0).sqrt();
+                    let len = if (x + y) % 7 == 0 { SKIN_NORMAL_LENGTH } else { 0.9 };
+                    nd[i] = [u * len, v * len, z * len, 0.5 * (1.0 - z)];
+                }
+            }
+        }
+        (color, nd)
+    }
+
+    #[test]
+    fn packing_matches_the_scalar_codec_and_reuses_its_buffers() {
+        let (w, h) = (67, 45);
+        let (color, nd) = target(w, h);
+        let mut packed = Packed::default();
+        packed.pack(&color, &nd, w);
+        for i in 0..w * h {
+            let t = nd[i];
+            if color[i][3] == 0 {
+                assert_eq!(decode_target_normal(packed.normal[i]), ([0.0, 0.0, 1.0], false));
+                assert_eq!(packed.depth[i], DEPTH_ONE);
+                continue;
+            }
+            let skin = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt() > 1.5;
+            assert_eq!(packed.normal[i], encode_target_normal([t[0], t[1], t[2]], skin));
+            assert_eq!(decode_target_normal(packed.normal[i]).1, skin);
+            assert_eq!(packed.depth[i], encode_depth(t[3]));
+        }
+        // A smaller target packs into the same allocation.
+        let ptr = packed.normal.as_ptr();
+        let (color, nd) = target(30, 20);
+        packed.pack(&color, &nd, 30);
+        assert_eq!(packed.normal.len(), 600);
+        assert_eq!(packed.normal.as_ptr(), ptr);
+    }
+
+    /// How long packing a 1024² target takes, in parallel and on one thread (run with
+    /// `--ignored --no-capture`).
+    #[test]
+    #[ignore]
+    fn packing_time() {
+        let (w, h) = (1024, 1024);
+        let (color, nd) = target(w, h);
+        let mut packed = Packed::default();
+        packed.pack(&color, &nd, w);
+        let time = |packed: &mut Packed| {
+            let t0 = Instant::now();
+            for _ in 0..20 {
+                packed.pack(&color, &nd, w);
+            }
+            t0.elapsed().as_secs_f64() * 1e3 / 20.0
+        };
+        let parallel = time(&mut packed);
+        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let single = one.install(|| time(&mut packed));
+        eprintln!(
+            "pack 1024²: {parallel:.2} ms on {} threads, {single:.2} ms on one",
+            rayon::current_num_threads()
+        );
+    }
+}
