@@ -43,8 +43,12 @@ pub struct BakeArgs {
     #[arg(long)]
     texture: Option<PathBuf>,
     /// Store the normal-depth EXR as f16 instead of f32.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "compact")]
     half: bool,
+    /// Store normal-depth in the compact encoding instead of an EXR: a 16-bit RGB PNG,
+    /// octahedral normal and unorm16 depth (docs/format.md, "The compact encoding").
+    #[arg(long)]
+    compact: bool,
     /// Bake even when the asset is already up to date.
     #[arg(long)]
     force: bool,
@@ -218,7 +222,13 @@ fn bake_one(args: &BakeArgs, model: &Path, output: &Path, result: &mut ModelResu
         relief_bake::bake(&mesh, source, &options, &|n| bar.inc(n)).map_err(|e| anyhow!("{}: {}", model.display(), flag_message(&e)))?;
     bar.finish_and_clear();
     object.bake.texture = texture;
-    let precision = if args.half { DepthPrecision::F16 } else { DepthPrecision::F32 };
+    let precision = if args.compact {
+        DepthPrecision::Oct16
+    } else if args.half {
+        DepthPrecision::F16
+    } else {
+        DepthPrecision::F32
+    };
     let write_started = Instant::now();
     relief_core::write_asset_locked(&lock, &object, WriteOptions { precision })?;
     result.write_seconds = Some(write_started.elapsed().as_secs_f64());

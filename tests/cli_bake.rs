@@ -84,6 +84,23 @@ fn bakes_a_textured_obj_then_info_reads_it() {
 }
 
 #[test]
+fn compact_bakes_store_a_16_bit_png_that_info_reads() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = tmp_path(&dir, "spot.relief");
+    let o = relief(&["bake", &asset("spot/spot_triangulated.obj"), "-r", "32", "--compact", "-o", &out]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let nd = Path::new(&out).join("pz.normal_depth.png");
+    assert!(nd.is_file() && !Path::new(&out).join("pz.normal_depth.exr").exists());
+    assert_eq!(image::open(&nd).unwrap().color(), image::ColorType::Rgb16);
+    let info = relief(&["info", &out, "--json"]);
+    assert!(info.status.success(), "{}", stderr(&info));
+    assert_eq!(json(&info)["source"]["triangles"], 5856);
+    // --compact and --half say different things.
+    let o = relief(&["bake", &asset("spot/spot_triangulated.obj"), "--compact", "--half", "-o", &out]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}
+
+#[test]
 fn rebakes_only_when_something_changed() {
     let dir = tempfile::tempdir().unwrap();
     let out = tmp_path(&dir, "alien.relief");

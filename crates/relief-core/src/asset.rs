@@ -14,13 +14,14 @@ use serde::{Deserialize, Serialize};
 
 use crate::asset_lock::{parent_and_name, AssetLock};
 use crate::error::{AssetError, Result};
+use crate::texel_codec;
 use crate::{BakeRecord, Face, FaceRecord, ReliefBox, ReliefObject, ReliefTexture, SourceRecord, MAX_LAYERS};
 
 pub const FORMAT_NAME: &str = "relief-texture";
-pub const FORMAT_VERSION: u32 = 4;
+pub const FORMAT_VERSION: u32 = 5;
 /// Versions the reader accepts: 1 (no stored levels of detail; they are made on reading),
-/// 2 and 3 (no local origin: the box is in the model file's coordinates) and
-/// [`FORMAT_VERSION`].
+/// 2 and 3 (no local origin: the box is in the model file's coordinates), 4 (no compact
+/// normal-depth, [`DepthPrecision::Oct16`]) and [`FORMAT_VERSION`].
 const OLDEST_VERSION: u32 = 1;
 pub const MANIFEST_FILE: &str = "relief.json";
 
@@ -29,14 +30,22 @@ const UNIT_TOLERANCE: f32 = 1e-2;
 /// Tolerance on a face frame recomputed from the box, relative to the texel size.
 const FRAME_TOLERANCE: f64 = 1e-6;
 
-/// Sample type of the normal-depth EXR.
+/// How the normal-depth images are stored.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum DepthPrecision {
+    /// `FACE.normal_depth.exr`, f32 channels.
     #[default]
     F32,
+    /// `FACE.normal_depth.exr`, f16 channels.
     F16,
+    /// `FACE.normal_depth.png`, 16-bit RGB in the compact encoding
+    /// ([`crate::texel_codec`]): R, G the octahedral normal, B the unorm16 depth (version 5).
+    Oct16,
 }
+
+/// The first version with [`DepthPrecision::Oct16`].
+const COMPACT_VERSION: u32 = 5;
 
 #[derive(Clone, Copy, Debug, Default)]
 pub struct WriteOptions {
@@ -107,8 +116,9 @@ fn color_file(face: Face, layer: u32, level: u32) -> String {
     format!("{}.color.png", file_stem(face, layer, level))
 }
 
-fn normal_depth_file(face: Face, layer: u32, level: u32) -> String {
-    format!("{}.normal_depth.exr", file_stem(face, layer, level))
+fn normal_depth_file(face: Face, layer: u32, level: u32, precision: DepthPrecision) -> String {
+    let ext = if precision == DepthPrecision::Oct16 { "png" } else { "exr" };
+    format!("{}.normal_depth.{ext}", file_stem(face, layer, level))
 }
 
 /// Write `object` to the directory `path` (conventionally `NAME.relief`), replacing any
@@ -246,7 +256,7 @@ fn write_contents(dir: &Path, object: &ReliefObject, options: WriteOptions) -> R
                 layer,
                 level,
                 color: color_file(face, layer, level),
-                normal_depth: normal_depth_file(face, layer, level),
+                normal_depth: normal_depth_file(face, layer, level, options.precision),
             });
         }
     }
@@ -289,7 +299,18 @@ fn write_face(dir: &Path, face: Face, layer: u32, level: u32, tex: &ReliefTextur
     let img = image::RgbaImage::from_raw(tex.width, tex.height, tex.color.iter().flatten().copied().collect()).expect("size checked");
     img.save_with_format(&cpath, image::ImageFormat::Png)
         .map_err(|e| AssetError::image(&cpath, e))?;
-    let npath = dir.join(normal_depth_file(face, layer, level));
+    let npath = dir.join(normal_depth_file(face, layer, level, options.precision));
+    if options.precision == DepthPrecision::Oct16 {
+        let data: Vec<u16> = tex
+            .normal_depth
+            .iter()
+            .flat_map(|&nd| texel_codec::encode_normal_depth(nd))
+            .collect();
+        let img = image::ImageBuffer::<image::Rgb<u16>, _>::from_raw(tex.width, tex.height, data).expect("size checked");
+        return img
+            .save_with_format(&npath, image::ImageFormat::Png)
+            .map_err(|e| AssetError::image(&npath, e));
+    }
     let w = tex.width as usize;
     let px = |x: usize, y: usize| tex.normal_depth[y * w + x];
     // Blocks in increasing order: the default order ("unspecified") writes them as the
@@ -309,7 +330,7 @@ fn write_face(dir: &Path, face: Face, layer: u32, level: u32, tex: &ReliefTextur
         )
         .write()
         .to_file(&npath),
-        DepthPrecision::F16 => Image::from_encoded_channels(
+        DepthPrecision::F16 | DepthPrecision::Oct16 => Image::from_encoded_channels(
             (w, tex.height as usize),
             encoding,
             SpecificChannels::rgba(|Vec2(x, y)| {
@@ -376,6 +397,12 @@ pub fn read_asset(path: &Path) -> Result<ReliefObject> {
     if rb.texels.contains(&0) {
         return Err(bad(format!("box has a zero texel count {:?}", rb.texels)));
     }
+    let compact = manifest.normal_depth_precision == DepthPrecision::Oct16;
+    if compact && version < COMPACT_VERSION {
+        return Err(bad(format!(
+            "normal_depth_precision \"oct16\" needs version {COMPACT_VERSION}; this is version {version}"
+        )));
+    }
     let relief_box = ReliefBox {
         min: rb.min,
         texel_size: rb.texel_size,
@@ -440,7 +467,7 @@ pub fn read_asset(path: &Path) -> Result<ReliefObject> {
                 )));
             }
         }
-        let tex = read_face(path, &mf.color, &mf.normal_depth, expected.width, expected.height)?;
+        let tex = read_face(path, &mf.color, &mf.normal_depth, expected.width, expected.height, compact)?;
         match (level, layer) {
             (0, 0) => faces.insert(face, tex),
             (0, l) => layers.entry(face).or_default().insert(l, tex),
@@ -498,9 +525,14 @@ pub fn read_asset(path: &Path) -> Result<ReliefObject> {
 }
 
 /// Whether `name` is the name of a face file: `STEM[.layerK][.lodK].color.png` or
-/// `….normal_depth.exr`, with STEM one of `px`, `nx`, `py`, `ny`, `pz`, `nz`.
+/// `….normal_depth.exr` or `….normal_depth.png`, with STEM one of `px`, `nx`, `py`, `ny`,
+/// `pz`, `nz`.
 fn is_face_file_name(name: &str) -> bool {
-    let Some(rest) = name.strip_suffix(".color.png").or_else(|| name.strip_suffix(".normal_depth.exr")) else {
+    let Some(rest) = name
+        .strip_suffix(".color.png")
+        .or_else(|| name.strip_suffix(".normal_depth.exr"))
+        .or_else(|| name.strip_suffix(".normal_depth.png"))
+    else {
         return false;
     };
     let mut parts = rest.split('.');
@@ -538,37 +570,60 @@ const PNG_END: [u8; 12] = [0, 0, 0, 0, b'I', b'E', b'N', b'D', 0xae, 0x42, 0x60,
 /// many times its size (with room for its rows' filter bytes and small files).
 const PNG_MAX_EXPANSION: u64 = 1100;
 
-fn read_face(dir: &Path, color: &str, normal_depth: &str, width: u32, height: u32) -> Result<ReliefTexture> {
-    let cpath = dir.join(color);
+/// A PNG of the asset, its header's size checked against the manifest's before its pixels
+/// are decoded (`bytes_per_texel` as decoded, for the expansion bound).
+fn read_png(cpath: &Path, width: u32, height: u32, bytes_per_texel: u64) -> Result<image::DynamicImage> {
     let image_error = |path: &Path, e: image::ImageError| AssetError::image(path, e);
-    let bytes = fs::read(&cpath).map_err(|e| AssetError::io(&cpath, e))?;
+    let bytes = fs::read(cpath).map_err(|e| AssetError::io(cpath, e))?;
     // The writer always ends the file with IEND; a file cut after the last pixel row
     // still decodes, but it is not the file that was written.
     if !bytes.ends_with(&PNG_END) {
-        return Err(AssetError::invalid(&cpath, "truncated or not a PNG (no IEND chunk at the end)"));
+        return Err(AssetError::invalid(cpath, "truncated or not a PNG (no IEND chunk at the end)"));
     }
     // The header's size is checked before anything is allocated for the pixels.
     let decoder = image::ImageReader::new(std::io::Cursor::new(&bytes))
         .with_guessed_format()
-        .map_err(|e| AssetError::io(&cpath, e))?
+        .map_err(|e| AssetError::io(cpath, e))?
         .into_decoder()
-        .map_err(|e| image_error(&cpath, e))?;
+        .map_err(|e| image_error(cpath, e))?;
     let (w, h) = image::ImageDecoder::dimensions(&decoder);
     if w != width || h != height {
         return Err(AssetError::invalid(
-            &cpath,
+            cpath,
             format!("image is {w}x{h}, the manifest says {width}x{height}"),
         ));
     }
-    if w as u64 * h as u64 * 4 > PNG_MAX_EXPANSION * bytes.len() as u64 + 65536 {
+    if w as u64 * h as u64 * bytes_per_texel > PNG_MAX_EXPANSION * bytes.len() as u64 + 65536 {
         return Err(AssetError::invalid(
-            &cpath,
+            cpath,
             format!("claims {w}x{h} texels, more than its {} bytes can hold", bytes.len()),
         ));
     }
-    let img = image::DynamicImage::from_decoder(decoder).map_err(|e| image_error(&cpath, e))?;
+    image::DynamicImage::from_decoder(decoder).map_err(|e| image_error(cpath, e))
+}
+
+/// `compact`: the normal-depth image is the 16-bit PNG of [`DepthPrecision::Oct16`].
+fn read_face(dir: &Path, color: &str, normal_depth: &str, width: u32, height: u32, compact: bool) -> Result<ReliefTexture> {
+    let cpath = dir.join(color);
+    let img = read_png(&cpath, width, height, 4)?;
     let color: Vec<[u8; 4]> = img.to_rgba8().pixels().map(|p| p.0).collect();
     let npath = dir.join(normal_depth);
+    if compact {
+        let img = read_png(&npath, width, height, 6)?;
+        let image::DynamicImage::ImageRgb16(rgb) = img else {
+            return Err(AssetError::invalid(
+                &npath,
+                format!("a {:?} PNG; oct16 normal-depth is 16-bit RGB", img.color()),
+            ));
+        };
+        let normal_depth = rgb.pixels().map(|p| texel_codec::decode_normal_depth(p.0)).collect();
+        return Ok(ReliefTexture {
+            width,
+            height,
+            color,
+            normal_depth,
+        });
+    }
     // Likewise the EXR's header, before its pixels are read: the colour image of the same
     // size has shown that the size is real.
     // Read once, so that the header checked is the header decoded.
@@ -753,6 +808,53 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn round_trip_oct16_is_the_codec_and_needs_version_5() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("thing.relief");
+        let obj = sample_object();
+        let compact = WriteOptions {
+            precision: DepthPrecision::Oct16,
+        };
+        write_asset(&path, &obj, compact).unwrap();
+        assert!(path.join("pz.normal_depth.png").is_file() && !path.join("pz.normal_depth.exr").exists());
+        assert!(path.join("px.layer1.lod1.normal_depth.png").is_file());
+        let back = read_asset(&path).unwrap();
+        let check = |t: &ReliefTexture, b: &ReliefTexture| {
+            assert_eq!(b.color, t.color);
+            for (p, q) in t.normal_depth.iter().zip(&b.normal_depth) {
+                assert_eq!(*q, texel_codec::decode_normal_depth(texel_codec::encode_normal_depth(*p)));
+            }
+        };
+        for (face, t) in &obj.faces {
+            check(t, &back.faces[face]);
+        }
+        for (face, layers) in &obj.layers {
+            for (t, b) in layers.iter().zip(&back.layers[face]) {
+                check(t, b);
+            }
+        }
+        // The same bytes on a second write.
+        let again = dir.path().join("again.relief");
+        write_asset(&again, &obj, compact).unwrap();
+        assert_eq!(
+            fs::read(path.join("pz.normal_depth.png")).unwrap(),
+            fs::read(again.join("pz.normal_depth.png")).unwrap()
+        );
+        // A version-4 manifest cannot say oct16.
+        edit_manifest(&path, |v| v["version"] = 4.into());
+        let err = read_asset(&path).unwrap_err().to_string();
+        assert!(err.contains("oct16") && err.contains("version 5"), "{err}");
+        // An 8-bit PNG in place of the 16-bit one is refused.
+        edit_manifest(&path, |v| v["version"] = 5.into());
+        let fr = obj.frame(Face::PosZ);
+        image::RgbImage::new(fr.width, fr.height)
+            .save(path.join("pz.normal_depth.png"))
+            .unwrap();
+        let err = read_asset(&path).unwrap_err().to_string();
+        assert!(err.contains("pz.normal_depth.png") && err.contains("16-bit RGB"), "{err}");
     }
 
     #[test]

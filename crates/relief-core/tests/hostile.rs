@@ -243,6 +243,7 @@ fn write_exr(path: &Path, name: &str, precision: DepthPrecision, texel: [f32; 4]
             let h16 = |v: f32| exr::prelude::f16::from_f32(v);
             exr::prelude::write_rgba_file(&file, w, h, |_, _| (h16(texel[0]), h16(texel[1]), h16(texel[2]), h16(texel[3]))).unwrap()
         }
+        DepthPrecision::Oct16 => panic!("{name}: oct16 normal-depth is a PNG, not an EXR"),
     }
 }
 
@@ -272,6 +273,8 @@ fn truncated_images_are_refused() {
         ("px.color.png", DepthPrecision::F32),
         ("px.normal_depth.exr", DepthPrecision::F32),
         ("px.normal_depth.exr", DepthPrecision::F16),
+        ("px.normal_depth.png", DepthPrecision::Oct16),
+        ("ny.lod1.normal_depth.png", DepthPrecision::Oct16),
         ("ny.lod1.color.png", DepthPrecision::F32),
     ] {
         let (_d, path) = written(precision);
@@ -361,6 +364,10 @@ fn a_billion_texels_in_an_image_header_allocates_nothing() {
         let png = std::fs::read(path.join("pz.color.png")).unwrap();
         std::fs::write(path.join("pz.color.png"), png_claiming(&png, w, h)).unwrap();
         refused(&path, "pz.color.png");
+        let (_d, path) = written(DepthPrecision::Oct16);
+        let png = std::fs::read(path.join("pz.normal_depth.png")).unwrap();
+        std::fs::write(path.join("pz.normal_depth.png"), png_claiming(&png, w, h)).unwrap();
+        refused(&path, "pz.normal_depth.png");
         for precision in [DepthPrecision::F32, DepthPrecision::F16] {
             let (_d, path) = written(precision);
             let exr = std::fs::read(path.join("pz.normal_depth.exr")).unwrap();
