@@ -25,7 +25,12 @@ struct Face {
 
 @group(1) @binding(0) var<uniform> face: Face;
 @group(1) @binding(1) var color_tex: texture_2d<f32>;
-@group(1) @binding(2) var nd_tex: texture_2d<f32>;
+// The compact texel encoding (relief_core::texel_codec): the octahedral normal, u in 16 bits
+// and v in bits 1–15 with the skin flag in bit 0 (encode_target_normal), and the depth as
+// unorm16 (decoders in texel_codec.wgsl).
+@group(1) @binding(2) var normal_tex: texture_2d<u32>;
+@group(1) @binding(3) var depth_tex: texture_2d<u32>;
+
 
 struct VOut {
     @builtin(position) clip: vec4<f32>,
@@ -115,15 +120,21 @@ fn fs(in: VOut) -> FOut {
     if (cov < 0.5) {
         discard;
     }
-    var acc_nd = vec4<f32>(0.0);
+    // Normals decoded per tap, then averaged with the colour's weights and normalised. A
+    // skin tap's normal counts at SKIN_NORMAL_LENGTH = 2, as the warp wrote it.
+    var acc_n = vec3<f32>(0.0);
+    var acc_s = 0.0;
     for (var k = 0; k < 4; k = k + 1) {
         if (wa[k] > 0.0) {
-            acc_nd = acc_nd + wa[k] * textureLoad(nd_tex, q[k], 0);
+            let code = textureLoad(normal_tex, q[k], 0).xy;
+            let len = select(1.0, 2.0, (code.y & 1u) == 1u);
+            acc_n = acc_n + (wa[k] * len) * decode_target_normal(code);
+            acc_s = acc_s + wa[k] * decode_depth16(textureLoad(depth_tex, q[k], 0).x);
         }
     }
     let albedo = acc_c / cov;
-    let s = clamp(acc_nd.w / cov, 0.0, 1.0);
-    let n = safe_normalize(acc_nd.xyz, vec3<f32>(0.0, 0.0, 1.0));
+    let s = clamp(acc_s / cov, 0.0, 1.0);
+    let n = safe_normalize(acc_n, vec3<f32>(0.0, 0.0, 1.0));
     let k3 = face.params.x;
     // The relief point X seen here: toward the eye the same direction as from P; toward a
     // point light, (L − X) = (L − P) + k3·s·(Ct − P).
@@ -139,10 +150,10 @@ fn fs(in: VOut) -> FOut {
     let x_view = in.view_pos * (1.0 + k3 * s);
     // Depth-test depth pushed back along the ray where this face sees the surface edge-on
     // (OBLIQUE_DEPTH_BIAS in relief_gpu.rs): a face that sees it squarely wins.
-    // Skin texels (relief_warp::skins) carry normals of length SKIN_NORMAL_LENGTH = 2: their
-    // share of this fragment, 0 to 1, pushes it back SKIN_DEPTH_BIAS times further, so real
-    // surface any face saw wins over a skin within that distance behind it.
-    let skin = clamp(length(acc_nd.xyz) / cov - 1.0, 0.0, 1.0);
+    // Skin texels (relief_warp::skins, flagged in the normal's bit 0) carry normals of
+    // length 2: their share of this fragment, 0 to 1, pushes it back SKIN_DEPTH_BIAS times
+    // further, so real surface any face saw wins over a skin within that distance behind it.
+    let skin = clamp(length(acc_n) / cov - 1.0, 0.0, 1.0);
     let bias = face.params.w * (1.0 - clamp(n.z, 0.0, 1.0) + SKIN_DEPTH_BIAS * skin);
     let x_test = x_view * (1.0 + bias / max(length(x_view), 1e-20));
     let clip = globals.proj * vec4<f32>(x_test, 1.0);
