@@ -585,38 +585,20 @@ pub(crate) fn warp_and_upload(
                 let packed = std::mem::take(&mut tex.packed);
                 *tex = SetTextures::new(&relief.device, &relief.layout, &fs.label, &fs.uniform, nw, nh, packed);
             }
-            queue.write_texture(
-                tex.color.as_image_copy(),
-                bytemuck::cast_slice(w.color()),
-                wgpu::TexelCopyBufferLayout {
+            // One target's worth of `bytes_per_texel`-byte texels into `texture`'s corner.
+            let upload = |texture: &wgpu::Texture, bytes: &[u8], bytes_per_texel: u32| {
+                let layout = wgpu::TexelCopyBufferLayout {
                     offset: 0,
-                    bytes_per_row: Some(4 * w.target_width),
+                    bytes_per_row: Some(bytes_per_texel * w.target_width),
                     rows_per_image: Some(w.target_height),
-                },
-                size,
-            );
+                };
+                queue.write_texture(texture.as_image_copy(), bytes, layout, size);
+            };
+            upload(&tex.color, bytemuck::cast_slice(w.color()), 4);
             let tex = &mut *tex;
             tex.packed.pack(w.color(), w.normal_depth(), w.target_width as usize);
-            queue.write_texture(
-                tex.normal.as_image_copy(),
-                bytemuck::cast_slice(&tex.packed.normal),
-                wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(4 * w.target_width),
-                    rows_per_image: Some(w.target_height),
-                },
-                size,
-            );
-            queue.write_texture(
-                tex.depth.as_image_copy(),
-                bytemuck::cast_slice(&tex.packed.depth),
-                wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(2 * w.target_width),
-                    rows_per_image: Some(w.target_height),
-                },
-                size,
-            );
+            upload(&tex.normal, bytemuck::cast_slice(&tex.packed.normal), 4);
+            upload(&tex.depth, bytemuck::cast_slice(&tex.packed.depth), 2);
             last.warped_bytes += w.target_width as u64 * w.target_height as u64 * WARPED_TEXEL_BYTES;
             out.faces_warped += 1;
             let Some(rect) = covered_rect(w) else { continue };
