@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use relief_core::glam::DVec3;
 use relief_core::testing::alloc::{self, CountingAlloc};
+use relief_core::testing::png_claiming;
 use relief_core::testing::sample_object;
 use relief_core::{read_asset, write_asset, AssetError, DepthPrecision, Face, ReliefBox, WriteOptions};
 
@@ -263,23 +264,6 @@ fn a_billion_texels_in_the_manifest_allocates_nothing() {
     v["box"]["texels"][0] = 4294967296u64.into();
     set_manifest(&path, &v);
     refused(&path, "relief.json");
-}
-
-/// The PNG `bytes` with its IHDR claiming `w`×`h` (and a CRC to match).
-fn png_claiming(bytes: &[u8], w: u32, h: u32) -> Vec<u8> {
-    let mut b = bytes.to_vec();
-    assert_eq!(&b[12..16], b"IHDR");
-    b[16..20].copy_from_slice(&w.to_be_bytes());
-    b[20..24].copy_from_slice(&h.to_be_bytes());
-    let mut crc = !0u32;
-    for &byte in &b[12..29] {
-        crc ^= byte as u32;
-        for _ in 0..8 {
-            crc = if crc & 1 != 0 { (crc >> 1) ^ 0xedb8_8320 } else { crc >> 1 };
-        }
-    }
-    b[29..33].copy_from_slice(&(!crc).to_be_bytes());
-    b
 }
 
 /// The EXR `bytes` with its data window claiming `w`×`h`.

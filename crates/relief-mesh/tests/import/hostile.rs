@@ -6,6 +6,7 @@
 use std::path::Path;
 
 use relief_core::testing::alloc::{self, CountingAlloc};
+use relief_core::testing::png_claiming;
 use relief_mesh::{load, LoadOptions};
 
 use crate::common::{base64, load_ok, png, write};
@@ -205,22 +206,6 @@ fn a_carriage_return_inside_an_obj_line_stays_on_one_line() {
     assert!(message.contains("line 2: cannot parse vertex 'v 1\\r0 zero\\u{1} 0'"), "{message}");
     let long = format!("v 0 0 0\nv 1 0 {}\n", "x".repeat(100_000));
     assert!(refused(&write(dir.path(), "long.obj", long)).len() < 300);
-}
-
-/// The PNG `bytes` with its IHDR claiming `w`×`h` (and a CRC to match).
-fn png_claiming(bytes: &[u8], w: u32, h: u32) -> Vec<u8> {
-    let mut b = bytes.to_vec();
-    b[16..20].copy_from_slice(&w.to_be_bytes());
-    b[20..24].copy_from_slice(&h.to_be_bytes());
-    let mut crc = !0u32;
-    for &byte in &b[12..29] {
-        crc ^= byte as u32;
-        for _ in 0..8 {
-            crc = if crc & 1 != 0 { (crc >> 1) ^ 0xedb8_8320 } else { crc >> 1 };
-        }
-    }
-    b[29..33].copy_from_slice(&(!crc).to_be_bytes());
-    b
 }
 
 #[test]
