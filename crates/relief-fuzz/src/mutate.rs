@@ -11,6 +11,7 @@
 //! Only bytes are made here; running them through a reader is [`crate::targets`]'s job.
 
 use relief_core::export::glb_container;
+use relief_core::testing::crc32;
 
 use crate::rng::Rng;
 
@@ -346,18 +347,6 @@ pub fn split_glb(b: &[u8]) -> Option<(&[u8], Option<&[u8]>)> {
     let rest = 20 + json_len;
     let bin = u32_at(rest).and_then(|n| b.get(rest + 8..rest + 8 + n));
     Some((json, bin))
-}
-
-/// CRC-32 (IEEE, as PNG uses).
-pub fn crc32(data: &[u8]) -> u32 {
-    let mut crc = !0u32;
-    for &byte in data {
-        crc ^= byte as u32;
-        for _ in 0..8 {
-            crc = if crc & 1 != 0 { (crc >> 1) ^ 0xedb8_8320 } else { crc >> 1 };
-        }
-    }
-    !crc
 }
 
 /// Recompute the CRC of every whole chunk after the 8-byte PNG signature.

@@ -9,5 +9,5 @@ pub mod alloc;
 mod png;
 mod sample;
 
-pub use png::png_claiming;
+pub use png::{crc32, png_claiming};
 pub use sample::sample_object;
