@@ -27,6 +27,26 @@ pub(super) struct Pipelines {
     pub(super) raymarch: wgpu::RenderPipeline,
 }
 
+/// A uniform buffer of `size` bytes, written by the queue, and its bind group (binding 0
+/// of `layout`).
+fn uniform_buffer(device: &wgpu::Device, label: &str, size: usize, layout: &wgpu::BindGroupLayout) -> (wgpu::Buffer, wgpu::BindGroup) {
+    let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: size as u64,
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(label),
+        layout,
+        entries: &[wgpu::BindGroupEntry {
+            binding: 0,
+            resource: buffer.as_entire_binding(),
+        }],
+    });
+    (buffer, group)
+}
+
 fn uniform_entry(binding: u32, visibility: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
@@ -130,34 +150,9 @@ impl Core {
             label: Some("march params"),
             entries: &[uniform_entry(0, wgpu::ShaderStages::FRAGMENT)],
         });
-        let march_params = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("march params"),
-            size: std::mem::size_of::<MarchParamsRaw>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let march_params_bg = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("march params"),
-            layout: &march_params_layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: march_params.as_entire_binding(),
-            }],
-        });
-        let globals = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("globals"),
-            size: std::mem::size_of::<GlobalsRaw>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let globals_bg = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("globals"),
-            layout: &globals_layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: globals.as_entire_binding(),
-            }],
-        });
+        let (march_params, march_params_bg) =
+            uniform_buffer(device, "march params", std::mem::size_of::<MarchParamsRaw>(), &march_params_layout);
+        let (globals, globals_bg) = uniform_buffer(device, "globals", std::mem::size_of::<GlobalsRaw>(), &globals_layout);
         let module = |label, src: &str| {
             device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some(label),
