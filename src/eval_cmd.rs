@@ -35,7 +35,7 @@ pub struct EvalArgs {
     /// Timed frames per view and method (one untimed warm-up frame per method first).
     #[arg(long, default_value_t = 1)]
     repeats: usize,
-    /// Methods, comma-separated: mesh, the pre-warp variants two-pass, asymmetric, compensated, one-pass, and the GPU ray-march raymarch-N (N linear steps, 1 to 4096; raymarch = raymarch-32).
+    /// Methods, comma-separated: mesh, the pre-warp variants two-pass, asymmetric, compensated, one-pass, gpu (the one-pass warp on the GPU; a default on a hardware adapter only), and the GPU ray-march raymarch-N (N linear steps, 1 to 4096; raymarch = raymarch-32).
     #[arg(long, value_delimiter = ',', value_parser = parse_method)]
     methods: Vec<Method>,
     /// Depth layers baked per face, as `relief bake --layers`: auto (its default: up to 4,
@@ -141,9 +141,12 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
             return Ok(ExitCode::from(2));
         }
     };
-    if !args.methods.is_empty() {
-        cfg.methods = args.methods.clone();
-    }
+    let gpu = Gpu::headless()?;
+    cfg.methods = if args.methods.is_empty() {
+        Method::defaults(gpu.summary.is_software())
+    } else {
+        args.methods.clone()
+    };
     cfg.contact_views = CONTACT_VIEWS.iter().map(|s| s.to_string()).collect();
     if cfg.resolutions.is_empty() || cfg.resolutions.contains(&0) {
         anyhow::bail!("--resolutions must be positive integers");
@@ -206,7 +209,6 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
         let what = format!("evaluating {} at {:?}² on {}x{}", input.name, c.resolutions, c.width, c.height);
         crate::render_cmd::check_memory(&what, relief_eval::plan_bytes(input, c), args.max_memory_mib)?;
     }
-    let gpu = Gpu::headless()?;
     let mut rows: Vec<Row> = Vec::new();
     let mut records: Vec<ViewRecord> = Vec::new();
     let mut contacts = Vec::new();

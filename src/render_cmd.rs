@@ -57,10 +57,11 @@ pub struct RenderArgs {
     #[arg(long, value_parser = parse_material, default_value = "0.15,0.85,0.2,32")]
     material: Material,
     /// How the relief is drawn: a CPU pre-warp variant (two-pass, asymmetric, compensated,
-    /// one-pass, reference), or raymarch (GPU per-pixel relief mapping of the baked faces).
-    /// The default, one-pass, is the most accurate by the eval (docs/results).
-    #[arg(long, value_parser = parse_method, default_value = "one-pass")]
-    variant: RenderMethod,
+    /// one-pass, reference), gpu (the one-pass warp on the GPU), or raymarch (GPU per-pixel
+    /// relief mapping of the baked faces). Default: gpu on a hardware adapter, else one-pass,
+    /// the most accurate CPU variant by the eval (docs/results).
+    #[arg(long, value_parser = parse_method)]
+    variant: Option<RenderMethod>,
     /// With --variant raymarch: linear search steps through the box per ray.
     #[arg(long, value_name = "N")]
     steps: Option<u32>,
@@ -177,9 +178,9 @@ fn parse_method(s: &str) -> Result<RenderMethod, String> {
     if s == "raymarch" {
         return Ok(RenderMethod::RayMarch);
     }
-    s.parse::<Variant>()
-        .map(RenderMethod::Warp)
-        .map_err(|_| format!("unknown variant `{s}` (expected one of: two-pass, asymmetric, compensated, one-pass, reference, raymarch)"))
+    s.parse::<Variant>().map(RenderMethod::Warp).map_err(|_| {
+        format!("unknown variant `{s}` (expected one of: two-pass, asymmetric, compensated, one-pass, reference, gpu, raymarch)")
+    })
 }
 
 /// A command-line usage error: one line, exit code 2 (like clap's own).
@@ -222,7 +223,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
     let samples = format!("{width}x{height} at {0}×{0} samples per pixel", args.supersample);
     check_memory(&format!("a target of {samples}"), target_bytes, args.max_memory_mib)?;
     let raymarch = match args.variant {
-        RenderMethod::RayMarch => {
+        Some(RenderMethod::RayMarch) => {
             let m = RayMarch {
                 linear_steps: args.steps.unwrap_or(RayMarch::DEFAULT_LINEAR_STEPS),
                 binary_steps: args.binary_steps.unwrap_or(RayMarch::DEFAULT_BINARY_STEPS),
@@ -232,7 +233,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
             }
             Some(m)
         }
-        RenderMethod::Warp(_) => {
+        _ => {
             if args.steps.is_some() || args.binary_steps.is_some() {
                 return Ok(usage_error("--steps and --binary-steps apply to --variant raymarch only"));
             }
@@ -291,6 +292,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
         args.max_memory_mib,
     )?;
     let gpu = Gpu::headless()?;
+    let method = args.variant.unwrap_or(RenderMethod::Warp(gpu.default_variant()));
     let target = Target::supersampled(&gpu, width, height, args.gbuffer.is_some(), args.supersample)?;
     let mut renderer = Renderer::new(&gpu);
     for p in &placed {
@@ -329,7 +331,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
         spec.lights = args.light.clone();
     }
     spec.material = args.material;
-    if let RenderMethod::Warp(v) = args.variant {
+    if let RenderMethod::Warp(v) = method {
         spec.variant = v;
     }
     spec.raymarch = raymarch;
@@ -390,7 +392,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
         "asset": source,
         "adapter": gpu.summary,
         "size": [width, height],
-        "variant": args.variant.name(),
+        "variant": method.name(),
         "raymarch": raymarch,
         "camera": {
             "eye": camera.eye, "target": camera.target, "up": camera.up, "fov_y_deg": camera.fov_y_deg,
@@ -423,7 +425,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
             height,
             match raymarch {
                 Some(m) => format!("raymarch ({} + {} steps)", m.linear_steps, m.binary_steps),
-                None => args.variant.name().to_string(),
+                None => method.name().to_string(),
             },
             t.frame_s * 1e3,
             t.warp_s * 1e3,

@@ -19,9 +19,10 @@ pub struct ViewArgs {
     /// Base-colour texture for the --mesh model when its files name none (default: the texture the asset was baked with).
     #[arg(long, requires = "mesh")]
     mesh_texture: Option<PathBuf>,
-    /// Initial pre-warp variant (switch with V or 1-5); one-pass, the most accurate by the eval.
-    #[arg(long, value_parser = |s: &str| s.parse::<Variant>().map_err(|e| e.to_string()), default_value = "one-pass")]
-    variant: Variant,
+    /// Initial pre-warp variant (switch with V or 1-6): a CPU variant or gpu. Default: gpu on
+    /// a hardware adapter, else one-pass, the most accurate CPU variant by the eval.
+    #[arg(long, value_parser = |s: &str| s.parse::<Variant>().map_err(|e| e.to_string()))]
+    variant: Option<Variant>,
     /// Vertical field of view in degrees.
     #[arg(long, default_value_t = 40.0, value_parser = crate::render_cmd::parse_fov, allow_negative_numbers = true)]
     fov: f64,
@@ -41,7 +42,7 @@ pub fn run(args: ViewArgs) -> Result<ExitCode> {
         + relief_render::memory::relief_bytes(&object)
         + mesh.as_ref().map_or(0, relief_render::memory::mesh_bytes);
     crate::render_cmd::check_memory(&format!("viewing {}", args.asset.display()), needed, args.max_memory_mib)?;
-    eprintln!("left drag: orbit · wheel: zoom · right or shift+left drag: light · V/1-5: variant · M: mesh/relief · B: both · Esc: quit");
+    eprintln!("left drag: orbit · wheel: zoom · right or shift+left drag: light · V/1-6: variant · M: mesh/relief · B: both · Esc: quit");
     viewer::run(ViewerOptions {
         object,
         mesh,

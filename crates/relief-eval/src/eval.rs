@@ -37,6 +37,9 @@ pub enum VariantKey {
     Asymmetric,
     Compensated,
     OnePass,
+    /// The one-pass rules on the GPU ([`Variant::Gpu`]): not in [`VariantKey::ALL`], the
+    /// default methods, on a software adapter, where it shares the CPU (see [`Method::defaults`]).
+    Gpu,
 }
 
 impl VariantKey {
@@ -52,6 +55,7 @@ impl VariantKey {
             VariantKey::Asymmetric => Variant::Asymmetric,
             VariantKey::Compensated => Variant::Compensated,
             VariantKey::OnePass => Variant::OnePass,
+            VariantKey::Gpu => Variant::Gpu,
         }
     }
 }
@@ -68,6 +72,18 @@ impl Method {
         let mut v: Vec<Method> = VariantKey::ALL.into_iter().map(Method::Warp).collect();
         v.extend(RAYMARCH_STEPS.into_iter().map(Method::RayMarch));
         v.push(Method::Mesh);
+        v
+    }
+
+    /// The default methods on an adapter: [`Method::all`], with the GPU warp beside the CPU
+    /// variants on a hardware adapter (on a software one it shares the CPU and costs the
+    /// eval minutes; `--methods gpu` asks for it).
+    pub fn defaults(software_adapter: bool) -> Vec<Method> {
+        let mut v = Method::all();
+        if !software_adapter {
+            v.push(Method::Warp(VariantKey::Gpu));
+            v.sort();
+        }
         v
     }
 
@@ -93,7 +109,7 @@ impl Method {
                 .filter(|n| (1..=RayMarch::MAX_LINEAR_STEPS).contains(n) && n.to_string() == digits)
                 .map(Method::RayMarch);
         }
-        Method::all().into_iter().find(|m| m.name() == s)
+        Method::defaults(false).into_iter().find(|m| m.name() == s)
     }
 
     /// Set `spec` up to draw the relief object with this method (the mesh: nothing to set).
@@ -602,9 +618,11 @@ mod tests {
 
     #[test]
     fn method_names_round_trip_and_raymarch_steps_parse() {
-        for m in Method::all() {
+        for m in Method::defaults(false) {
             assert_eq!(Method::parse(m.name()), Some(m), "{}", m.name());
         }
+        assert_eq!(Method::parse("gpu"), Some(Method::Warp(VariantKey::Gpu)));
+        assert!(!Method::defaults(true).contains(&Method::Warp(VariantKey::Gpu)));
         assert_eq!(Method::parse("raymarch-24"), Some(Method::RayMarch(24)));
         assert_eq!(Method::RayMarch(24).name(), "raymarch-24");
         assert_eq!(Method::parse("raymarch"), Some(Method::RayMarch(32)));

@@ -6,6 +6,7 @@
 //! software Vulkan driver (lavapipe, `mesa-vulkan-drivers` on Debian and Ubuntu) is a
 //! complete WebGPU-compliant adapter; with no adapter at all the error says what to install.
 
+use relief_warp::Variant;
 use serde::Serialize;
 
 use crate::error::{AdapterTries, RenderError, Result};
@@ -55,6 +56,17 @@ pub struct Gpu {
 }
 
 impl Gpu {
+    /// The pre-warp variant drawn when none is asked for: [`Variant::Gpu`] on a hardware
+    /// adapter, where the CPU warp would make the GPU wait; on a software one (lavapipe),
+    /// which shares the CPU, the most accurate CPU variant by the eval, one-pass.
+    pub fn default_variant(&self) -> Variant {
+        if self.summary.is_software() {
+            Variant::OnePass
+        } else {
+            Variant::Gpu
+        }
+    }
+
     /// A device for offscreen rendering; needs no display.
     pub fn headless() -> Result<Gpu> {
         let (instance, adapter) = Self::adapter(

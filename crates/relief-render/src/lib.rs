@@ -6,6 +6,8 @@
 //!   uploaded into textures grown to need, drawn as face quads with per-pixel tangent-space
 //!   Blinn–Phong lighting and corrected fragment depth) and meshes (drawn from their
 //!   triangles with the same camera, lights, material and lighting WGSL), in one depth buffer.
+//!   With [`Variant::Gpu`] the same one-pass rules run on the GPU as a render pass into the
+//!   face textures instead (`gpu_warp.rs`).
 //! * [`RayMarch`]: GPU per-pixel relief mapping instead of the pre-warp (the fragment shader
 //!   ray-marches the baked faces' depth maps, linear then binary search), for comparison.
 //! * [`Lod`]: each face's level of detail per frame (auto: texels about a pixel on screen).
@@ -21,6 +23,7 @@
 mod camera;
 mod device;
 mod error;
+mod gpu_warp;
 mod lighting;
 mod lod;
 pub mod memory;
@@ -41,7 +44,7 @@ pub use glam;
 pub use lighting::{parse_vec3, Light, Material, MAX_LIGHTS};
 pub use lod::{pixel_angle, Lod};
 pub use raymarch::{raymarch_texture_bytes, RayMarch};
-pub use relief_warp::Variant;
+pub use relief_warp::{Variant, WarpOptions};
 pub use renderer::{FrameReport, FrameSpec, FrameTimings, Renderer, Schedule};
 pub use reuse::{corner_pixel_angle, max_eye_move};
 pub use target::{check_size, read_rgba8, DepthBuffer, Target, Views, COLOR_FORMAT, DEPTH_FORMAT, GBUFFER_FORMAT};

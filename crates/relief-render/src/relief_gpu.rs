@@ -15,12 +15,13 @@ use std::time::Instant;
 use glam::{DMat4, DVec3, Mat3, Vec3};
 use rayon::prelude::*;
 use relief_core::texel_codec::{encode_depth, encode_target_normal, DEPTH_ONE};
-use relief_core::{Face, FaceFrame, ReliefObject};
-use relief_warp::{Variant, WarpedFace, Warper, MAX_SCALE, SKIN_NORMAL_LENGTH};
+use relief_core::{Face, FaceFrame, ReliefObject, ReliefTexture};
+use relief_warp::{Variant, WarpPlan, WarpedFace, Warper, MAX_SCALE, SKIN_NORMAL_LENGTH};
 
 use crate::camera::{Bounds, Camera};
 use crate::device::Gpu;
 use crate::error::RenderError;
+use crate::gpu_warp::{self, Grid, GridScratch, WarpPipelines, WarpSet, WarpTargets, RAW_COLOR_FORMAT};
 use crate::lod::Lod;
 use crate::reuse::max_eye_move;
 
@@ -49,6 +50,8 @@ pub(crate) struct FaceSet {
     pub uniform: wgpu::Buffer,
     label: String,
     textures: Mutex<SetTextures>,
+    /// The GPU warp's uniform and bind groups for this set.
+    warp: Mutex<WarpSet>,
 }
 
 /// Bytes per warped target texel on the GPU: colour RGBA8, normal Rg16Uint, depth R16Uint.
@@ -59,6 +62,10 @@ struct SetTextures {
     normal: wgpu::Texture,
     depth: wgpu::Texture,
     bind_group: wgpu::BindGroup,
+    /// The views the GPU warp renders through (colour as raw bytes), and its depth buffer,
+    /// made the first time it warps into these textures.
+    attachments: [wgpu::TextureView; 3],
+    zbuf: Option<wgpu::TextureView>,
     /// The last upload's packed normal and depth, kept to be reused ([`Packed::pack`]).
     packed: Packed,
 }
@@ -120,7 +127,29 @@ impl FaceSet {
             uniform,
             label: label.to_string(),
             textures: Mutex::new(textures),
+            warp: Mutex::new(WarpSet::new(device)),
         }
+    }
+
+    /// The set's textures, grown first if a target of `w × h` does not fit: by at least a
+    /// quarter per axis (fewer regrowths), in steps of 16 texels, within `cap` (the largest
+    /// target the warp can return).
+    fn fitting(
+        &self,
+        device: &wgpu::Device,
+        layout: &wgpu::BindGroupLayout,
+        (w, h): (u32, u32),
+        cap: (u32, u32),
+    ) -> std::sync::MutexGuard<'_, SetTextures> {
+        let mut tex = self.lock();
+        let (cw, ch) = (tex.color.width(), tex.color.height());
+        if w > cw || h > ch {
+            let grow = |need: u32, have: u32, cap: u32| need.max(have + have / 4).next_multiple_of(16).min(cap).max(need);
+            let (nw, nh) = (grow(w, cw, cap.0), grow(h, ch, cap.1));
+            let packed = std::mem::take(&mut tex.packed);
+            *tex = SetTextures::new(device, layout, &self.label, &self.uniform, nw, nh, packed);
+        }
+        tex
     }
 
     fn lock(&self) -> std::sync::MutexGuard<'_, SetTextures> {
@@ -132,10 +161,12 @@ impl FaceSet {
         self.lock().bind_group.clone()
     }
 
-    /// Bytes of the set's textures as now allocated.
+    /// Bytes of the set's textures as now allocated (with the GPU warp's depth buffer, 4 B
+    /// a texel, once made).
     pub fn texture_bytes(&self) -> u64 {
         let t = self.lock();
-        t.color.width() as u64 * t.color.height() as u64 * WARPED_TEXEL_BYTES
+        let per_texel = WARPED_TEXEL_BYTES + if t.zbuf.is_some() { 4 } else { 0 };
+        t.color.width() as u64 * t.color.height() as u64 * per_texel
     }
 }
 
@@ -150,7 +181,7 @@ impl SetTextures {
         h: u32,
         packed: Packed,
     ) -> SetTextures {
-        let make = |what: &str, format| {
+        let make = |what: &str, format, view_formats: &[wgpu::TextureFormat]| {
             device.create_texture(&wgpu::TextureDescriptor {
                 label: Some(&format!("{label} {what}")),
                 size: wgpu::Extent3d {
@@ -162,13 +193,14 @@ impl SetTextures {
                 sample_count: 1,
                 dimension: wgpu::TextureDimension::D2,
                 format,
-                usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-                view_formats: &[],
+                // Written by the queue (CPU variants) or rendered into (the GPU warp).
+                usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::RENDER_ATTACHMENT,
+                view_formats,
             })
         };
-        let color = make("colour", wgpu::TextureFormat::Rgba8UnormSrgb);
-        let normal = make("normal", wgpu::TextureFormat::Rg16Uint);
-        let depth = make("depth", wgpu::TextureFormat::R16Uint);
+        let color = make("colour", wgpu::TextureFormat::Rgba8UnormSrgb, &[RAW_COLOR_FORMAT]);
+        let normal = make("normal", wgpu::TextureFormat::Rg16Uint, &[]);
+        let depth = make("depth", wgpu::TextureFormat::R16Uint, &[]);
         let cv = color.create_view(&Default::default());
         let nv = normal.create_view(&Default::default());
         let dv = depth.create_view(&Default::default());
@@ -194,11 +226,17 @@ impl SetTextures {
                 },
             ],
         });
+        let raw = color.create_view(&wgpu::TextureViewDescriptor {
+            format: Some(RAW_COLOR_FORMAT),
+            ..Default::default()
+        });
         SetTextures {
             color,
             normal,
             depth,
             bind_group,
+            attachments: [raw, nv, dv],
+            zbuf: None,
             packed,
         }
     }
@@ -214,6 +252,8 @@ pub(crate) struct FaceGpu {
     /// The frame of each level of detail the face's layer has (`levels[0]` is `frame`).
     pub levels: Vec<FaceFrame>,
     pub sets: [FaceSet; 2],
+    /// The GPU warp's prepared grid of each level, uploaded the first time it is warped.
+    grids: Mutex<Vec<Option<Arc<Grid>>>>,
 }
 
 impl FaceGpu {
@@ -223,6 +263,12 @@ impl FaceGpu {
         self.frame.normal.dot(eye - self.frame.origin) > 0.0
     }
 
+    /// GPU bytes of the GPU warp's prepared grids uploaded for this face so far.
+    pub fn grid_bytes(&self) -> u64 {
+        let grids = self.grids.lock().unwrap_or_else(|e| e.into_inner());
+        grids.iter().flatten().map(|g| g.bytes()).sum()
+    }
+
     /// Some of the face's relief may be seen ([`FaceFrame::relief_may_show`]).
     pub fn relief_may_show(&self, eye: DVec3) -> bool {
         self.frame.relief_may_show(eye)
@@ -230,7 +276,7 @@ impl FaceGpu {
 }
 
 pub(crate) struct ReliefGpu {
-    device: wgpu::Device,
+    pub(crate) device: wgpu::Device,
     layout: wgpu::BindGroupLayout,
     pub object: Arc<ReliefObject>,
     /// The box's local frame to world, f64: the caller's model matrix after the object's
@@ -239,6 +285,8 @@ pub(crate) struct ReliefGpu {
     pub inverse: DMat4,
     pub faces: Vec<FaceGpu>,
     pub bounds: Bounds,
+    /// Buffers the GPU warp prepares grids in.
+    grid_scratch: Mutex<GridScratch>,
 }
 
 /// The faces one frame draws, and what preparing them cost.
@@ -336,6 +384,7 @@ impl ReliefGpu {
                 frame,
                 levels,
                 sets: [set(0), set(1)],
+                grids: Mutex::new(Vec::new()),
             });
         }
         let b = &object.relief_box;
@@ -348,6 +397,7 @@ impl ReliefGpu {
             inverse: model.inverse(),
             faces,
             bounds,
+            grid_scratch: Mutex::new(GridScratch::default()),
         })
     }
 
@@ -383,8 +433,43 @@ impl ReliefGpu {
         }
     }
 
+    /// The GPU warp's bind group for face `fg` at `level` in set `warp` with `plan` written
+    /// into its uniform: the level's grid (uploaded the first time), or the inset grid of an
+    /// inner plane, written now.
+    #[allow(clippy::too_many_arguments)]
+    fn warp_group(
+        &self,
+        queue: &wgpu::Queue,
+        pipes: &WarpPipelines,
+        fg: &FaceGpu,
+        warp: &Mutex<WarpSet>,
+        level: usize,
+        inner: Option<&ReliefTexture>,
+        plan: &WarpPlan,
+    ) -> wgpu::BindGroup {
+        let mut ws = warp.lock().unwrap_or_else(|e| e.into_inner());
+        ws.write_plan(queue, plan);
+        let mut scratch = self.grid_scratch.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(inset) = inner {
+            return ws.inner_group(&self.device, queue, pipes, inset, plan.feather, &mut scratch);
+        }
+        let grid = {
+            let mut grids = fg.grids.lock().unwrap_or_else(|e| e.into_inner());
+            if grids.len() <= level {
+                grids.resize(level + 1, None);
+            }
+            grids[level]
+                .get_or_insert_with(|| {
+                    let (_, tex) = self.object.level(fg.face, fg.layer, level as u32).expect("levels listed at upload");
+                    Arc::new(Grid::upload(&self.device, queue, tex, plan.feather, &mut scratch))
+                })
+                .clone()
+        };
+        ws.level_group(&self.device, pipes, level, &grid)
+    }
+
     /// `rect`: the target texels to draw, [`covered_rect`].
-    fn face_raw(&self, w: &WarpedFace, rect: [u32; 4]) -> FaceRaw {
+    fn face_raw(&self, w: &Place, rect: [u32; 4]) -> FaceRaw {
         // The plane the warp wrote into: the face's, or an inner one.
         let fr = &w.frame;
         let (tw, th) = (w.target_width.max(1) as f64, w.target_height.max(1) as f64);
@@ -406,12 +491,58 @@ impl ReliefGpu {
             bitangent: world(b),
             normal: world(n),
             params: [
-                w.coefficients.k3 as f32,
+                w.k3 as f32,
                 w.target_width as f32,
                 w.target_height as f32,
                 OBLIQUE_DEPTH_BIAS * (lin * fr.a.as_vec3()).length(),
             ],
             texel_rect: rect.map(|c| c as f32),
+        }
+    }
+}
+
+/// Where a warped target lies in its plane (a CPU warp's [`WarpedFace`] or a GPU warp's
+/// [`WarpPlan`]): what the face quad's uniform is made of.
+struct Place {
+    frame: FaceFrame,
+    origin_u: f64,
+    origin_v: f64,
+    width: f64,
+    height: f64,
+    target_width: u32,
+    target_height: u32,
+    k3: f64,
+    plane_depth: f64,
+}
+
+impl From<&WarpedFace> for Place {
+    fn from(w: &WarpedFace) -> Place {
+        Place {
+            frame: w.frame,
+            origin_u: w.origin_u,
+            origin_v: w.origin_v,
+            width: w.width,
+            height: w.height,
+            target_width: w.target_width,
+            target_height: w.target_height,
+            k3: w.coefficients.k3,
+            plane_depth: w.plane_depth,
+        }
+    }
+}
+
+impl From<&WarpPlan> for Place {
+    fn from(p: &WarpPlan) -> Place {
+        Place {
+            frame: p.frame,
+            origin_u: p.origin_u,
+            origin_v: p.origin_v,
+            width: p.width,
+            height: p.height,
+            target_width: p.target_width,
+            target_height: p.target_height,
+            k3: p.coefficients.k3,
+            plane_depth: p.plane_depth,
         }
     }
 }
@@ -483,12 +614,44 @@ pub(crate) struct LastWarp {
     warped_bytes: u64,
 }
 
+/// One face's warp this frame: done on the CPU, or planned for the GPU (with the inset
+/// texture of an inner plane).
+enum Warped<'a> {
+    Cpu(&'a WarpedFace),
+    Gpu(&'a WarpPlan, Option<&'a ReliefTexture>),
+}
+
+/// Upload a CPU warp's target into the corner of a set's textures (packing the normal and
+/// depth into the compact encoding on the way).
+fn upload_warped(queue: &wgpu::Queue, tex: &mut SetTextures, w: &WarpedFace) {
+    let size = wgpu::Extent3d {
+        width: w.target_width,
+        height: w.target_height,
+        depth_or_array_layers: 1,
+    };
+    // One target's worth of `bytes_per_texel`-byte texels into `texture`'s corner.
+    let upload = |texture: &wgpu::Texture, bytes: &[u8], bytes_per_texel: u32| {
+        let layout = wgpu::TexelCopyBufferLayout {
+            offset: 0,
+            bytes_per_row: Some(bytes_per_texel * w.target_width),
+            rows_per_image: Some(w.target_height),
+        };
+        queue.write_texture(texture.as_image_copy(), bytes, layout, size);
+    };
+    upload(&tex.color, bytemuck::cast_slice(w.color()), 4);
+    tex.packed.pack(w.color(), w.normal_depth(), w.target_width as usize);
+    upload(&tex.normal, bytemuck::cast_slice(&tex.packed.normal), 4);
+    upload(&tex.depth, bytemuck::cast_slice(&tex.packed.depth), 2);
+}
+
 /// Pre-warp the faces of every relief visible from `spec.eye_world`, each at the level of
 /// detail `spec.lod` picks, with `warpers` (one per relief, holding this set's CPU staging)
 /// and upload them into texture set `set`; a relief whose set holds images warped for an
-/// eye within the reuse radius (same variant and levels) is drawn from them unchanged.
+/// eye within the reuse radius (same variant and levels) is drawn from them unchanged. With
+/// `gpu_warp` (the pipelines of [`Variant::Gpu`]), the warpers only plan and the GPU warps.
 pub(crate) fn warp_and_upload(
     queue: &wgpu::Queue,
+    gpu_warp: Option<&WarpPipelines>,
     reliefs: &[ReliefGpu],
     warpers: &mut [&mut Warper],
     set: usize,
@@ -554,11 +717,18 @@ pub(crate) fn warp_and_upload(
             drawn.push(fi);
         }
         let t0 = Instant::now();
-        let results: Vec<Option<&WarpedFace>> = warper
-            .warp_layers(&inputs, &layers, &visible, &visible_layers, eye, variant)
-            .map(|r| r.ok().filter(|w| !w.is_empty()))
-            .collect();
-        let t1 = Instant::now();
+        let results: Vec<Option<Warped<'_>>> = match gpu_warp {
+            Some(_) => warper
+                .plan_layers(&inputs, &visible, &visible_layers, eye)
+                .map(|r| r.ok().filter(|(p, _)| !p.is_empty()).map(|(p, inner)| Warped::Gpu(p, inner)))
+                .collect(),
+            None => warper
+                .warp_layers(&inputs, &layers, &visible, &visible_layers, eye, variant)
+                .map(|r| r.ok().filter(|w| !w.is_empty()).map(Warped::Cpu))
+                .collect(),
+        };
+        let mut t1 = Instant::now();
+        let mut encoder = None;
         let last = &mut out.last[ri];
         last.drawn.clear();
         last.warped_bytes = 0;
@@ -569,47 +739,57 @@ pub(crate) fn warp_and_upload(
             let Some(w) = w else { continue };
             let fg = &relief.faces[fi];
             let fs = &fg.sets[set];
-            let size = wgpu::Extent3d {
-                width: w.target_width,
-                height: w.target_height,
-                depth_or_array_layers: 1,
+            let place = match &w {
+                Warped::Cpu(w) => Place::from(*w),
+                Warped::Gpu(p, _) => Place::from(*p),
             };
-            let mut tex = fs.lock();
-            let (cw, ch) = (tex.color.width(), tex.color.height());
-            if w.target_width > cw || w.target_height > ch {
-                // Grow by at least a quarter per axis (fewer regrowths), in steps of 16
-                // texels, within the largest target the warp can return.
-                let grow = |need: u32, have: u32, cap: u32| need.max(have + have / 4).next_multiple_of(16).min(cap).max(need);
-                let nw = grow(w.target_width, cw, max_target(fg.frame.width));
-                let nh = grow(w.target_height, ch, max_target(fg.frame.height));
-                let packed = std::mem::take(&mut tex.packed);
-                *tex = SetTextures::new(&relief.device, &relief.layout, &fs.label, &fs.uniform, nw, nh, packed);
-            }
-            // One target's worth of `bytes_per_texel`-byte texels into `texture`'s corner.
-            let upload = |texture: &wgpu::Texture, bytes: &[u8], bytes_per_texel: u32| {
-                let layout = wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(bytes_per_texel * w.target_width),
-                    rows_per_image: Some(w.target_height),
-                };
-                queue.write_texture(texture.as_image_copy(), bytes, layout, size);
+            let (tw, th) = (place.target_width, place.target_height);
+            let cap = (max_target(fg.frame.width), max_target(fg.frame.height));
+            let mut tex = fs.fitting(&relief.device, &relief.layout, (tw, th), cap);
+            let rect = match (&w, gpu_warp) {
+                (Warped::Cpu(w), _) => {
+                    upload_warped(queue, &mut tex, w);
+                    covered_rect(w)
+                }
+                (Warped::Gpu(plan, inner), Some(pipes)) => {
+                    let level = levels[fg.base] as usize;
+                    let group = relief.warp_group(queue, pipes, fg, &fs.warp, level, *inner, plan);
+                    let tex = &mut *tex;
+                    let zbuf = tex.zbuf.get_or_insert_with(|| {
+                        gpu_warp::zbuf(&relief.device, tex.color.width(), tex.color.height()).create_view(&Default::default())
+                    });
+                    let [color, normal, depth] = &tex.attachments;
+                    let targets = WarpTargets {
+                        color,
+                        normal,
+                        depth,
+                        zbuf,
+                    };
+                    let enc = encoder.get_or_insert_with(|| relief.device.create_command_encoder(&Default::default()));
+                    gpu_warp::encode(enc, pipes, &group, plan, targets);
+                    // Not read back: the quad spans the whole target.
+                    (tw > 0 && th > 0).then_some([0, 0, tw, th])
+                }
+                (Warped::Gpu(..), None) => unreachable!("plans are made only for the GPU warp"),
             };
-            upload(&tex.color, bytemuck::cast_slice(w.color()), 4);
-            let tex = &mut *tex;
-            tex.packed.pack(w.color(), w.normal_depth(), w.target_width as usize);
-            upload(&tex.normal, bytemuck::cast_slice(&tex.packed.normal), 4);
-            upload(&tex.depth, bytemuck::cast_slice(&tex.packed.depth), 2);
-            last.warped_bytes += w.target_width as u64 * w.target_height as u64 * WARPED_TEXEL_BYTES;
+            drop(tex);
+            last.warped_bytes += tw as u64 * th as u64 * WARPED_TEXEL_BYTES;
             out.faces_warped += 1;
-            let Some(rect) = covered_rect(w) else { continue };
-            queue.write_buffer(&fs.uniform, 0, bytemuck::bytes_of(&relief.face_raw(w, rect)));
-            let radius = if w.plane_depth > 0.0 {
+            let Some(rect) = rect else { continue };
+            queue.write_buffer(&fs.uniform, 0, bytemuck::bytes_of(&relief.face_raw(&place, rect)));
+            let radius = if place.plane_depth > 0.0 {
                 0.0
             } else {
                 max_eye_move(&fg.frame, eye, pixel_angle_min, reuse_tolerance_px)
             };
             last.radius = last.radius.min(radius);
             last.drawn.push(fi);
+        }
+        if let Some(enc) = encoder {
+            // The warp's time is the GPU's: submitted and waited for here.
+            queue.submit([enc.finish()]);
+            let _ = relief.device.poll(wgpu::PollType::wait_indefinitely());
+            t1 = Instant::now();
         }
         last.valid = reuse_tolerance_px > 0.0 && last.radius.is_finite();
         last.eye = eye;
@@ -618,6 +798,7 @@ pub(crate) fn warp_and_upload(
         last.levels = levels;
         last.lod_range = if range[0] > range[1] { [0, 0] } else { range };
         out.draw_last(ri);
+        // For the GPU warp: planning, grid uploads, encoding and the GPU's work.
         out.warp_s += (t1 - t0).as_secs_f64();
         out.upload_s += t1.elapsed().as_secs_f64();
     }

@@ -1,7 +1,7 @@
 //! The interactive viewer behind `relief view` (winit 0.30).
 //!
 //! Left drag orbits the camera, the wheel zooms, right drag (or shift + left drag) moves the
-//! light around the object. Keys: `V` / `1`–`5` switch the pre-warp variant, `R` toggles
+//! light around the object. Keys: `V` / `1`–`6` switch the pre-warp variant (6: gpu), `R` toggles
 //! GPU ray-marching of the baked faces (32 + 6 steps) instead of the pre-warp, `M` toggles
 //! between the relief object and the mesh (when one was given), `B` draws both, `Esc`
 //! quits. The title shows the variant, what is drawn and the frame time split.
@@ -31,7 +31,8 @@ use crate::target::{DepthBuffer, Views};
 pub struct ViewerOptions {
     pub object: Arc<ReliefObject>,
     pub mesh: Option<Mesh>,
-    pub variant: Variant,
+    /// The initial variant; `None`: the adapter's default ([`Gpu::default_variant`]).
+    pub variant: Option<Variant>,
     pub material: Material,
     pub fov_y_deg: f64,
     pub size: (u32, u32),
@@ -84,7 +85,7 @@ pub fn run(options: ViewerOptions) -> Result<()> {
         backends,
         ..wgpu::InstanceDescriptor::new_with_display_handle(Box::new(display))
     });
-    let variant = options.variant;
+    let variant = options.variant.unwrap_or(Variant::OnePass);
     let mut app = App {
         options,
         instance,
@@ -121,6 +122,9 @@ impl App {
         let window = Arc::new(event_loop.create_window(attrs).map_err(RenderError::CreateWindow)?);
         let surface = self.instance.create_surface(window.clone()).map_err(RenderError::CreateSurface)?;
         let gpu = Gpu::for_surface(self.instance.clone(), &surface)?;
+        if self.options.variant.is_none() {
+            self.variant = gpu.default_variant();
+        }
         let size = window.inner_size();
         let mut config = surface
             .get_default_config(&gpu.adapter, size.width.max(1), size.height.max(1))
@@ -204,7 +208,7 @@ impl App {
             };
             let t = report.timings;
             s.window.set_title(&format!(
-                "relief view: {what}, {} | {:.1} ms (warp {:.1}, upload {:.1}, draw {:.1}) | level {}-{}, {} of {} faces warped | V/1-5 variant, R ray-march, M mesh, B both",
+                "relief view: {what}, {} | {:.1} ms (warp {:.1}, upload {:.1}, draw {:.1}) | level {}-{}, {} of {} faces warped | V/1-6 variant, R ray-march, M mesh, B both",
                 if self.raymarch {
                     "raymarch".to_string()
                 } else {
@@ -227,12 +231,12 @@ impl App {
         if let Key::Character(c) = key {
             match c.as_str() {
                 "v" | "V" => {
-                    let i = Variant::ALL.iter().position(|&v| v == self.variant).unwrap_or(0);
-                    self.variant = Variant::ALL[(i + 1) % Variant::ALL.len()];
+                    let i = Variant::NAMED.iter().position(|&v| v == self.variant).unwrap_or(0);
+                    self.variant = Variant::NAMED[(i + 1) % Variant::NAMED.len()];
                     self.raymarch = false;
                 }
-                "1" | "2" | "3" | "4" | "5" => {
-                    self.variant = Variant::ALL[c.parse::<usize>().unwrap() - 1];
+                "1" | "2" | "3" | "4" | "5" | "6" => {
+                    self.variant = Variant::NAMED[c.parse::<usize>().unwrap() - 1];
                     self.raymarch = false;
                 }
                 "r" | "R" => self.raymarch = !self.raymarch,

@@ -402,7 +402,7 @@ fn every_variant_renders_and_at_most_three_faces_are_drawn() {
     let mut r = Renderer::new(&gpu);
     r.add_relief(bake_mesh(&mesh, 48), DMat4::IDENTITY).unwrap();
     let target = Target::new(&gpu, 64, 64, false).unwrap();
-    for variant in Variant::ALL {
+    for variant in Variant::NAMED {
         let mut spec = FrameSpec::new(orbit(&r, 45.0, 35.0));
         spec.variant = variant;
         let rep = r.render(&target, &spec).unwrap();

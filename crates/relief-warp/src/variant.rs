@@ -18,9 +18,14 @@ pub enum Variant {
     OnePass,
     /// Exact, slow 3-D reference: cells projected in full 3-D with a depth test.
     Reference,
+    /// The one-pass rules run on the GPU by relief-render (cells rasterised by the GPU,
+    /// occlusion by a depth test). This crate's [`Warper`](crate::Warper), given it, warps
+    /// one-pass on the CPU: the reference it is checked against and its fallback.
+    Gpu,
 }
 
 impl Variant {
+    /// The CPU variants.
     pub const ALL: [Variant; 5] = [
         Variant::TwoPass,
         Variant::Asymmetric,
@@ -29,6 +34,24 @@ impl Variant {
         Variant::Reference,
     ];
 
+    /// Every variant by name: the CPU ones ([`Variant::ALL`]) and [`Variant::Gpu`].
+    pub const NAMED: [Variant; 6] = [
+        Variant::TwoPass,
+        Variant::Asymmetric,
+        Variant::Compensated,
+        Variant::OnePass,
+        Variant::Reference,
+        Variant::Gpu,
+    ];
+
+    /// The variant a CPU warper runs for this one: itself, or one-pass for [`Variant::Gpu`].
+    pub fn on_cpu(self) -> Variant {
+        match self {
+            Variant::Gpu => Variant::OnePass,
+            v => v,
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Variant::TwoPass => "two-pass",
@@ -36,6 +59,7 @@ impl Variant {
             Variant::Compensated => "compensated",
             Variant::OnePass => "one-pass",
             Variant::Reference => "reference",
+            Variant::Gpu => "gpu",
         }
     }
 }
@@ -48,13 +72,13 @@ impl fmt::Display for Variant {
 
 /// The name given to [`Variant::from_str`] is not one of [`Variant::ALL`].
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("unknown pre-warp variant `{0}` (expected one of: two-pass, asymmetric, compensated, one-pass, reference)")]
+#[error("unknown pre-warp variant `{0}` (expected one of: two-pass, asymmetric, compensated, one-pass, reference, gpu)")]
 pub struct UnknownVariant(pub String);
 
 impl FromStr for Variant {
     type Err = UnknownVariant;
     fn from_str(s: &str) -> Result<Variant, UnknownVariant> {
-        Variant::ALL
+        Variant::NAMED
             .into_iter()
             .find(|v| v.name() == s)
             .ok_or_else(|| UnknownVariant(s.to_string()))

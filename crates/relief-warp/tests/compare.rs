@@ -33,6 +33,7 @@ fn bound(v: Variant, view: View) -> (f64, f64, f64, f64, f64) {
     use View::*;
     match (v, view) {
         (Variant::Reference, _) => unreachable!("the reference is checked by direct projection"),
+        (Variant::Gpu, _) => unreachable!("not a CPU variant: relief-render's tests compare it"),
         (Variant::OnePass, Near | Oblique) => (0.999, 0.003, 0.001, 0.5, 0.05),
         (Variant::OnePass, Grazing) => (0.97, 0.003, 0.03, 0.5, 0.05),
         (_, Near) => (0.96, 0.012, 0.003, 1.3, 0.3),

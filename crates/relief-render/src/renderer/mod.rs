@@ -31,11 +31,12 @@ use std::sync::Arc;
 use glam::DMat4;
 use relief_core::ReliefObject;
 use relief_mesh::Mesh;
-use relief_warp::Warper;
+use relief_warp::{WarpOptions, Warper};
 
 use crate::camera::Bounds;
 use crate::device::Gpu;
 use crate::error::{RenderError, Result};
+use crate::gpu_warp::WarpPipelines;
 use crate::lighting::MAX_LIGHTS;
 use crate::lod::Lod;
 use crate::mesh_gpu::MeshGpu;
@@ -62,6 +63,8 @@ struct Core {
     relief_module: wgpu::ShaderModule,
     raymarch_module: wgpu::ShaderModule,
     pipelines: Vec<Pipelines>,
+    /// The GPU warp's pipelines, made the first time a frame asks for [`Variant::Gpu`](relief_warp::Variant::Gpu).
+    gpu_warp: std::sync::OnceLock<WarpPipelines>,
     reliefs: Vec<ReliefGpu>,
     /// Ray-march resources per relief object, created the first time a frame ray-marches.
     marches: Vec<Option<MarchObject>>,
@@ -73,6 +76,8 @@ pub struct Renderer {
     core: Core,
     /// Two warpers per relief object: the CPU staging of texture set 0 and set 1.
     warpers: Vec<[Warper; 2]>,
+    /// The options of every warper ([`Renderer::set_warp_options`]).
+    warp_options: WarpOptions,
     prepared: [Prepared; 2],
 }
 
@@ -81,7 +86,18 @@ impl Renderer {
         Renderer {
             core: Core::new(gpu),
             warpers: Vec::new(),
+            warp_options: WarpOptions::default(),
             prepared: Default::default(),
+        }
+    }
+
+    /// Tune the pre-warp of every relief object, present and added later (default:
+    /// [`WarpOptions::default`]). The GPU warp follows the plan's options (tears, joins,
+    /// feathering, inner planes); skins are drawn by the CPU one-pass only.
+    pub fn set_warp_options(&mut self, options: WarpOptions) {
+        self.warp_options = options;
+        for w in self.warpers.iter_mut().flatten() {
+            w.set_options(options);
         }
     }
 
@@ -98,7 +114,8 @@ impl Renderer {
         let r = ReliefGpu::new(&self.core.gpu, object, model, &self.core.face_layout)?;
         self.core.reliefs.push(r);
         self.core.marches.push(None);
-        self.warpers.push([Warper::new(), Warper::new()]);
+        let o = self.warp_options;
+        self.warpers.push([Warper::with_options(o), Warper::with_options(o)]);
         Ok(self.core.reliefs.len() - 1)
     }
 
@@ -115,15 +132,12 @@ impl Renderer {
     }
 
     /// GPU bytes of the warped-face textures now allocated for all relief objects: two sets
-    /// per face and layer, each grown to the largest target the warp returned for it.
+    /// per face and layer, each grown to the largest target the warp returned for it (and
+    /// its depth buffer once the GPU warp has drawn into it); with the GPU warp, also the
+    /// prepared grids uploaded so far.
     pub fn relief_texture_bytes(&self) -> u64 {
-        self.core
-            .reliefs
-            .iter()
-            .flat_map(|r| &r.faces)
-            .flat_map(|f| &f.sets)
-            .map(|s| s.texture_bytes())
-            .sum()
+        let faces = || self.core.reliefs.iter().flat_map(|r| &r.faces);
+        faces().flat_map(|f| &f.sets).map(|s| s.texture_bytes()).sum::<u64>() + faces().map(|f| f.grid_bytes()).sum::<u64>()
     }
 
     pub fn mesh_triangles(&self) -> usize {

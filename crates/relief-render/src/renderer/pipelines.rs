@@ -178,6 +178,7 @@ impl Core {
             relief_module,
             raymarch_module,
             pipelines: Vec::new(),
+            gpu_warp: Default::default(),
             reliefs: Vec::new(),
             marches: Vec::new(),
             meshes: Vec::new(),

@@ -8,9 +8,10 @@
 
 use std::time::Instant;
 
-use relief_warp::Warper;
+use relief_warp::{Variant, Warper};
 
 use crate::error::Result;
+use crate::gpu_warp::WarpPipelines;
 use crate::lod::pixel_angle;
 use crate::relief_gpu::{visible_faces, warp_and_upload, Prepared, WarpSpec};
 use crate::reuse::corner_pixel_angle;
@@ -30,7 +31,9 @@ impl Renderer {
         check_spec(spec)?;
         self.core.ensure_pipelines(views.color_format, views.gbuffer.is_some());
         let start = Instant::now();
-        let Renderer { core, warpers, prepared } = self;
+        let Renderer {
+            core, warpers, prepared, ..
+        } = self;
         let prep = &mut prepared[0];
         if spec.draw_reliefs && spec.raymarch.is_some() {
             core.ensure_marches();
@@ -73,7 +76,9 @@ impl Renderer {
             }
             return Ok(reports);
         }
-        let Renderer { core, warpers, prepared } = self;
+        let Renderer {
+            core, warpers, prepared, ..
+        } = self;
         let core: &Core = core;
         let size = (views.width, views.height);
         let prepare = |ws: &mut [[Warper; 2]], set: usize, spec: &FrameSpec, out: &mut Prepared| prepare(core, ws, set, spec, size, out);
@@ -114,7 +119,16 @@ fn prepare(core: &Core, warpers: &mut [[Warper; 2]], set: usize, spec: &FrameSpe
         visible_faces(&core.reliefs, spec.camera.eye, out);
     } else if spec.draw_reliefs {
         let mut ws: Vec<&mut Warper> = warpers.iter_mut().map(|w| &mut w[set]).collect();
-        warp_and_upload(&core.gpu.queue, &core.reliefs, &mut ws, set, warp_spec(spec, width, height), out);
+        let gpu_warp = (spec.variant == Variant::Gpu).then(|| core.gpu_warp.get_or_init(|| WarpPipelines::new(&core.gpu.device)));
+        warp_and_upload(
+            &core.gpu.queue,
+            gpu_warp,
+            &core.reliefs,
+            &mut ws,
+            set,
+            warp_spec(spec, width, height),
+            out,
+        );
     } else {
         out.clear_frame();
     }

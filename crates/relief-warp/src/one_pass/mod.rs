@@ -36,3 +36,4 @@ mod skin;
 pub(crate) use cells::OnePass;
 pub(crate) use feather::{ghost_prep, isolated, Prep};
 pub(crate) use prepare::{clear, column_reach, positions};
+pub use prepare::{prepared_grid, GridTexel};

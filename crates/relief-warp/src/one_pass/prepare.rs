@@ -79,3 +79,59 @@ pub(crate) fn clear(dst: &mut Plane) {
     dst.nd.par_chunks_mut(w).for_each(|c| c.fill(EMPTY_ND));
     dst.uv.par_chunks_mut(w).for_each(|c| c.fill([0.0; 2]));
 }
+
+/// A texel of the prepared grid ([`prepared_grid`]): how the one-pass warp sees a source
+/// texel, the same for every eye.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct GridTexel {
+    /// Tangent-space normal (non-finite: (0, 0, 1)) and depth (clamped to [0, 1]; a ghost's
+    /// is its covered neighbours' nearest).
+    pub nd: [f32; 4],
+    /// sRGB colour, alpha = coverage (a ghost: its dilated colour at coverage 0).
+    pub color: [u8; 4],
+    /// A corner cells may use: covered, or a ghost.
+    pub ok: bool,
+    pub ghost: bool,
+    /// Covered with no covered 4-neighbour: splatted as well as drawn in its ghost cells.
+    pub isolated: bool,
+}
+
+/// The one-pass warp's prepared texels of `tex` (the rules of [`positions`]: covered
+/// texels, and with `feather` the ghosts beside them) over the grid one texel wider on every
+/// side, `(w + 2) × (h + 2)` row-major, texel `(i, j)` at `(j + 1)·(w + 2) + i + 1`; for a
+/// warp run elsewhere (relief-render's GPU pass). Parallel by rows; `out` is reused.
+pub fn prepared_grid(tex: &ReliefTexture, feather: bool, out: &mut Vec<GridTexel>) {
+    let (w, h) = (tex.width as i64, tex.height as i64);
+    let gw = (w + 2) as usize;
+    out.clear();
+    out.resize(gw * (h + 2) as usize, GridTexel::default());
+    if w == 0 || h == 0 {
+        return;
+    }
+    out.par_chunks_mut(gw).enumerate().for_each(|(r, row)| {
+        let j = r as i64 - 1;
+        for (c, t) in row.iter_mut().enumerate() {
+            let i = c as i64 - 1;
+            let inside = (0..w).contains(&i) && (0..h).contains(&j);
+            let k = (j.clamp(0, h - 1) * w + i.clamp(0, w - 1)) as usize;
+            if inside && covered(tex.color[k], tex.normal_depth[k]) {
+                let a = load_attrs(tex.color[k], tex.normal_depth[k], [0.0; 2]);
+                *t = GridTexel {
+                    nd: a.nd,
+                    color: tex.color[k],
+                    ok: true,
+                    ghost: false,
+                    isolated: super::isolated(tex, i, j),
+                };
+            } else if let Some(g) = feather.then(|| ghost_prep(tex, i, j)).flatten() {
+                *t = GridTexel {
+                    nd: g.nd,
+                    color: g.col.to_le_bytes(),
+                    ok: true,
+                    ghost: true,
+                    isolated: false,
+                };
+            }
+        }
+    });
+}

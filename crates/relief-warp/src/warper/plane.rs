@@ -2,13 +2,15 @@
 //! plane, an inner plane parallel to it beyond the eye ([`WarpOptions::inner_planes`],
 //! docs/prewarp.md §2), with the face's texture seen from there.
 //!
-//! This file owns that choice and the size check of the inputs. Where the inner plane lies
+//! This file owns that choice and the size check of the inputs, for a warp here ([`run`]) and
+//! for a plan handed to a warp elsewhere ([`plan`]). Where the inner plane lies
 //! and the inset texture are [`crate::inner`]'s; the warp onto the chosen plane is
 //! [`super::warp`]'s.
 
 use glam::DVec4;
 use relief_core::{FaceFrame, ReliefTexture};
 
+use super::plan::WarpPlan;
 use super::slots::{Context, Slot};
 use super::warp::warp;
 use super::WarpOptions;
@@ -16,9 +18,35 @@ use crate::coefficients::{Coefficients, Skip};
 use crate::inner;
 use crate::variant::Variant;
 
-/// Warp `tex` on `frame` for the homogeneous eye `eye` into `slot.out`: on the face plane
-/// when the face is visible, else on an inner plane when [`WarpOptions::inner_planes`] finds
-/// one.
+/// The plane `tex` on `frame` is warped into for the homogeneous eye `eye`: the face plane
+/// when the face is visible, else an inner plane when [`WarpOptions::inner_planes`] finds
+/// one, whose inset texture is then written into `slot.inner`.
+enum Chosen {
+    Face(Coefficients),
+    Inner { s_p: f32, inset: FaceFrame, c: Coefficients },
+}
+
+fn choose(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, opt: &WarpOptions) -> Result<Chosen, Skip> {
+    let n = frame.width as usize * frame.height as usize;
+    if tex.width != frame.width || tex.height != frame.height || tex.color.len() != n || tex.normal_depth.len() != n {
+        return Err(Skip::SizeMismatch);
+    }
+    match Coefficients::from_homogeneous(frame, eye) {
+        Ok(c) => Ok(Chosen::Face(c)),
+        Err(skip) => {
+            let Some(s_p) = opt.inner_planes.then(|| inner::plane_depth(frame, tex, eye)).flatten() else {
+                return Err(skip);
+            };
+            let inset = inner::inset_frame(frame, s_p);
+            let c = Coefficients::from_homogeneous(&inset, eye).map_err(|_| skip)?;
+            inner::inset_texture(tex, s_p, &mut slot.inner);
+            Ok(Chosen::Inner { s_p, inset, c })
+        }
+    }
+}
+
+/// Warp `tex` on `frame` for the homogeneous eye `eye` into `slot.out`, on the plane
+/// [`choose`] picks.
 pub(super) fn run(
     slot: &mut Slot,
     frame: &FaceFrame,
@@ -28,24 +56,14 @@ pub(super) fn run(
     opt: &WarpOptions,
     cx: Context<'_>,
 ) -> Result<(), Skip> {
-    let n = frame.width as usize * frame.height as usize;
-    if tex.width != frame.width || tex.height != frame.height || tex.color.len() != n || tex.normal_depth.len() != n {
-        return Err(Skip::SizeMismatch);
-    }
-    match Coefficients::from_homogeneous(frame, eye) {
-        Ok(c) => {
+    match choose(slot, frame, tex, eye, opt)? {
+        Chosen::Face(c) => {
             slot.out.plane_depth = 0.0;
             slot.out.frame = *frame;
             warp(slot, frame, tex, c, variant, opt, cx)
         }
-        Err(skip) => {
-            let Some(s_p) = opt.inner_planes.then(|| inner::plane_depth(frame, tex, eye)).flatten() else {
-                return Err(skip);
-            };
-            let inset = inner::inset_frame(frame, s_p);
-            let c = Coefficients::from_homogeneous(&inset, eye).map_err(|_| skip)?;
-            let mut inner = std::mem::replace(&mut slot.inner, ReliefTexture::empty(0, 0));
-            inner::inset_texture(tex, s_p, &mut inner);
+        Chosen::Inner { s_p, inset, c } => {
+            let inner = std::mem::replace(&mut slot.inner, ReliefTexture::empty(0, 0));
             slot.out.plane_depth = s_p as f64;
             slot.out.frame = inset;
             let r = warp(slot, &inset, &inner, c, variant, opt, cx);
@@ -53,4 +71,16 @@ pub(super) fn run(
             r
         }
     }
+}
+
+/// The plan of the one-pass warp of `tex` on `frame` for `eye`, on the plane [`choose`]
+/// picks, into `slot.plan`; `Ok(true)` when that is an inner plane (its texture is then
+/// `slot.inner`).
+pub(super) fn plan(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, opt: &WarpOptions) -> Result<bool, Skip> {
+    let (planned, inner) = match choose(slot, frame, tex, eye, opt)? {
+        Chosen::Face(c) => (WarpPlan::make(frame, 0.0, tex, c, Variant::Gpu, opt), false),
+        Chosen::Inner { s_p, inset, c } => (WarpPlan::make(&inset, s_p as f64, &slot.inner, c, Variant::Gpu, opt), true),
+    };
+    slot.plan = Some(planned.plan);
+    Ok(inner)
 }

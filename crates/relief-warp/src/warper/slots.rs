@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use relief_core::{FaceFrame, ReliefTexture};
 
 use super::plane;
-use super::{WarpOptions, WarpedFace};
+use super::{WarpOptions, WarpPlan, WarpedFace};
 use crate::buffers::Plane;
 use crate::coefficients::Skip;
 use crate::map::Lut;
@@ -35,6 +35,10 @@ pub(super) struct Slot {
     pub(super) inner: ReliefTexture,
     pub(super) out: WarpedFace,
     pub(super) result: Result<(), Skip>,
+    /// The last plan made in this slot ([`Warper::plan_layers`]), and whether its plane is
+    /// an inner one (its texture is then `inner`).
+    pub(super) plan: Option<WarpPlan>,
+    pub(super) plan_inner: bool,
 }
 
 impl Slot {
@@ -51,6 +55,8 @@ impl Slot {
             inner: ReliefTexture::empty(0, 0),
             out: WarpedFace::new(),
             result: Err(Skip::EdgeOn),
+            plan: None,
+            plan_inner: false,
         }
     }
 }
@@ -111,7 +117,7 @@ impl Warper {
         eye: DVec3,
         variant: Variant,
     ) -> impl ExactSizeIterator<Item = Result<&WarpedFace, Skip>> + '_ {
-        self.run_slots(faces.len(), eye, variant, |k| Some((faces[k].0, faces[k].1, Context::NONE)));
+        self.run_slots(faces.len(), eye, Some(variant), |k| Some((faces[k].0, faces[k].1, Context::NONE)));
         self.results(faces.len())
     }
 
@@ -145,7 +151,40 @@ impl Warper {
         variant: Variant,
     ) -> impl ExactSizeIterator<Item = Result<&WarpedFace, Skip>> + '_ {
         let n = which.len() + behind.len();
-        self.run_slots(n, eye, variant, |k| {
+        self.run_slots(n, eye, Some(variant), Self::layer_job(faces, next, which, behind));
+        self.results(n)
+    }
+
+    /// The plans of the one-pass warps [`warp_layers`](Self::warp_layers) would make (the
+    /// same faces, layers, plane choice and placement), for a warp run elsewhere
+    /// (relief-render's GPU pass); nothing is warped. Each result is the plan and, when its
+    /// plane is an inner one, the inset texture to warp in place of the input (texels
+    /// shallower than the plane lose their coverage, the others' depths run from it).
+    pub fn plan_layers(
+        &mut self,
+        faces: &[(&FaceFrame, &ReliefTexture)],
+        which: &[usize],
+        behind: &[(usize, &ReliefTexture)],
+        eye: DVec3,
+    ) -> impl ExactSizeIterator<Item = Result<(&WarpPlan, Option<&ReliefTexture>), Skip>> + '_ {
+        let n = which.len() + behind.len();
+        self.run_slots(n, eye, None, Self::layer_job(faces, &[], which, behind));
+        self.slots[..n].iter().map(|s| {
+            s.result?;
+            let plan = s.plan.as_ref().expect("a plan is made whenever the result is Ok");
+            Ok((plan, s.plan_inner.then_some(&s.inner)))
+        })
+    }
+
+    /// Job `k` of [`warp_layers`](Self::warp_layers): a first layer of `which`, then the
+    /// layers `behind`.
+    fn layer_job<'a>(
+        faces: &'a [(&'a FaceFrame, &'a ReliefTexture)],
+        next: &'a [Option<&'a ReliefTexture>],
+        which: &'a [usize],
+        behind: &'a [(usize, &'a ReliefTexture)],
+    ) -> impl Fn(usize) -> Option<(&'a FaceFrame, &'a ReliefTexture, Context<'a>)> + Sync + 'a {
+        move |k| {
             if k < which.len() {
                 let own = which[k];
                 faces.get(own).map(|&(frame, tex)| {
@@ -161,17 +200,16 @@ impl Warper {
                 let (own, tex) = behind[k - which.len()];
                 Some((faces.get(own)?.0, tex, Context::NONE))
             }
-        });
-        self.results(n)
+        }
     }
 
-    /// Run `n` warps in parallel, warp `k` into slot `k` with the face, texture and context
-    /// `job(k)` gives (`None`: no such face, [`Skip::SizeMismatch`]).
+    /// Run `n` warps (or, with no variant, plans) in parallel, job `k` in slot `k` with the
+    /// face, texture and context `job(k)` gives (`None`: no such face, [`Skip::SizeMismatch`]).
     fn run_slots<'a>(
         &mut self,
         n: usize,
         eye: DVec3,
-        variant: Variant,
+        variant: Option<Variant>,
         job: impl Fn(usize) -> Option<(&'a FaceFrame, &'a ReliefTexture, Context<'a>)> + Sync,
     ) {
         while self.slots.len() < n {
@@ -181,7 +219,10 @@ impl Warper {
         let eye = eye.extend(1.0);
         self.slots[..n].par_iter_mut().enumerate().for_each(|(k, slot)| {
             slot.result = match job(k) {
-                Some((frame, tex, cx)) => plane::run(slot, frame, tex, eye, variant, &options, cx),
+                Some((frame, tex, cx)) => match variant {
+                    Some(variant) => plane::run(slot, frame, tex, eye, variant, &options, cx),
+                    None => plane::plan(slot, frame, tex, eye, &options).map(|inner| slot.plan_inner = inner),
+                },
                 None => Err(Skip::SizeMismatch),
             };
         });

@@ -1,61 +1,26 @@
-//! The warp of one texture on one plane: the covered texels' bounds and depths, the
-//! target's placement and tear thresholds, then the variant (two-pass, one-pass or the
-//! reference) into the slot's output.
+//! The warp of one texture on one plane: its plan ([`super::plan`]: placement, position
+//! maps, join thresholds), then the variant (two-pass, one-pass or the reference) into the
+//! slot's output.
 //!
-//! This file owns what every variant is given and how a [`WarpedFace`](super::WarpedFace)'s placement is
-//! filled. The variants themselves are [`crate::two_pass`], [`crate::one_pass`] and
+//! This file owns how a [`WarpedFace`](super::WarpedFace)'s placement is filled from the
+//! plan and which variant runs. The variants themselves are [`crate::two_pass`], [`crate::one_pass`] and
 //! [`crate::reference`]; the plane is chosen by [`super::plane`], the slot by
 //! [`super::slots`].
 
-use rayon::prelude::*;
 use relief_core::{FaceFrame, ReliefTexture};
 
+use super::plan::{Planned, WarpPlan};
 use super::slots::{Context, Slot};
 use super::WarpOptions;
 use crate::buffers::{Plane, SrcPlane};
 use crate::coefficients::{Coefficients, Skip};
-use crate::joins::Joins;
-use crate::kernel::row_coverage;
-use crate::map::{AxisMap, PosFn};
+use crate::map::PosFn;
 use crate::one_pass::{self, OnePass};
 use crate::order::split;
 use crate::reference::Reference;
 use crate::skins::Skins;
-use crate::target::{Coverage, Placement};
 use crate::two_pass::{two_pass, Pass, Scratch};
 use crate::variant::Variant;
-
-/// Bounding box and depth range of the covered texels (parallel over rows; min/max make
-/// the result independent of the split).
-fn coverage(tex: &ReliefTexture) -> Option<Coverage> {
-    let w = tex.width as usize;
-    if w == 0 || tex.height == 0 {
-        return None;
-    }
-    tex.color
-        .par_chunks(w)
-        .zip(tex.normal_depth.par_chunks(w))
-        .enumerate()
-        .with_min_len(8)
-        .map(|(r, (c, nd))| {
-            row_coverage(c, nd).map(|(c0, c1, s_lo, s_hi)| Coverage {
-                c0,
-                c1,
-                r0: r as u32,
-                r1: r as u32,
-                s_lo,
-                s_hi,
-            })
-        })
-        .reduce(
-            || None,
-            |a, b| match (a, b) {
-                (Some(a), Some(b)) => Some(a.merge(b)),
-                (a, None) => a,
-                (None, b) => b,
-            },
-        )
-}
 
 /// Warp `tex` on `frame` (the face's, or an inset one) with coefficients `c` into `slot.out`.
 pub(super) fn warp(
@@ -67,53 +32,34 @@ pub(super) fn warp(
     opt: &WarpOptions,
     cx: Context<'_>,
 ) -> Result<(), Skip> {
-    let cov = coverage(tex);
-    let feather = opt.feather_edges && matches!(variant, Variant::OnePass | Variant::Reference);
-    let place = Placement::new(&c, frame.width, frame.height, cov, if feather { 1 } else { 0 });
+    let Planned {
+        plan,
+        cov,
+        place,
+        pu,
+        pv,
+        joins,
+    } = WarpPlan::make(frame, slot.out.plane_depth, tex, c, variant, opt);
+    let variant = variant.on_cpu();
+    let feather = plan.feather;
     let track = opt.track_source;
     let out = &mut slot.out;
     out.face = frame.face;
     out.variant = variant;
     out.coefficients = c;
-    out.origin_u = place.u.origin;
-    out.origin_v = place.v.origin;
-    out.width = place.u.extent();
-    out.height = place.v.extent();
-    out.target_width = place.u.texels as u32;
-    out.target_height = place.v.texels as u32;
+    out.origin_u = plan.origin_u;
+    out.origin_v = plan.origin_v;
+    out.width = plan.width;
+    out.height = plan.height;
+    out.target_width = plan.target_width;
+    out.target_height = plan.target_height;
     let (tw, th) = (place.u.texels, place.v.texels);
     if place.is_empty() {
         out.plane.resize(0, 0, track);
         return Ok(());
     }
-    let extent = frame.depth_extent();
-    let tear = |step: f64| {
-        let t = opt.tear_slope * step / extent;
-        if t.is_finite() {
-            t.min(2.0) as f32
-        } else {
-            2.0
-        }
-    };
-    let (tear_u, tear_v) = (tear(frame.a.length()), tear(frame.b.length()));
-    let depth_texels = |step: f64| {
-        let r = extent / step;
-        if r.is_finite() {
-            r.min(1e6) as f32
-        } else {
-            0.0
-        }
-    };
-    let joins = Joins {
-        tear_u,
-        tear_v,
-        depth_u: depth_texels(frame.a.length()),
-        depth_v: depth_texels(frame.b.length()),
-        sine2: (opt.join_sine * opt.join_sine).min(1.0) as f32,
-    };
+    let (tear_u, tear_v) = (joins.tear_u, joins.tear_v);
     let (mu, mv) = (split(&c, true, frame.width as usize), split(&c, false, frame.height as usize));
-    let pu = AxisMap::new(&c, true, &place.u);
-    let pv = AxisMap::new(&c, false, &place.v);
     let src = SrcPlane {
         w: tex.width as usize,
         h: tex.height as usize,
@@ -168,7 +114,7 @@ pub(super) fn warp(
                 );
             }
         }
-        Variant::OnePass => {
+        Variant::OnePass | Variant::Gpu => {
             let skins = (opt.skins && !cx.faces.is_empty()).then(|| {
                 let carve = opt.carve_skins;
                 let others = cx
