@@ -64,9 +64,19 @@ fn ring(r: &Renderer) -> Vec<Camera> {
         .collect()
 }
 
+/// `mesh` with a high-contrast vertex-colour pattern (about 12 texels a period at the bakes
+/// here), so that a texel's position a fraction off shows in the colours.
+fn patterned(mut mesh: relief_mesh::Mesh) -> relief_mesh::Mesh {
+    for (c, p) in mesh.colors.iter_mut().zip(&mesh.positions) {
+        let t = (9.0 * p.x).sin() * (9.0 * p.y).sin() * (9.0 * p.z).sin();
+        *c = if t > 0.0 { Vec4::new(1.0, 0.9, 0.2, 1.0) } else { Vec4::new(0.1, 0.2, 0.9, 1.0) };
+    }
+    mesh
+}
+
 #[test]
 fn gpu_warp_agrees_with_the_cpu_one_pass_on_a_sphere_and_a_torus_with_layers() {
-    let sphere = bake_mesh(&sphere(DVec3::ZERO, 1.0, 48, 24, Vec4::new(0.8, 0.4, 0.2, 1.0)), 96);
+    let sphere = bake_mesh(&patterned(sphere(DVec3::ZERO, 1.0, 160, 80, Vec4::ONE)), 96);
     let (psnr, iou) = agreement("sphere", sphere, ring);
     assert!(psnr >= 40.0 && iou >= 0.999, "sphere: PSNR {psnr:.2} dB, IoU {iou:.5}");
     let torus = bake_mesh_layers(&torus(1.0, 0.35, 64, 24, Vec4::new(0.3, 0.7, 0.4, 1.0)), 96, 2);
