@@ -16,6 +16,8 @@
 //! of one face's warp. Which faces are warped, and when an image is reused, is
 //! `relief_gpu.rs`'s, as for the CPU variants.
 
+use std::sync::Arc;
+
 use relief_core::texel_codec::{encode_depth, encode_oct, encode_target_normal, DEPTH_ONE};
 use relief_core::ReliefTexture;
 use relief_warp::{prepared_grid, GridTexel, WarpPlan};
@@ -35,6 +37,9 @@ const GRID_TEXEL_BYTES: u64 = 4 + 8;
 const FLAG_OK: u16 = 1;
 const FLAG_GHOST: u16 = 2;
 const FLAG_ISOLATED: u16 = 4;
+const FLAG_BEHIND: u16 = 8;
+/// Carving faces a skin is tested against: the object's other five.
+const CARVERS: usize = 5;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
@@ -45,20 +50,44 @@ struct WarpRaw {
     params: [f32; 4],
     size: [u32; 4],
     rect: [u32; 4],
+    /// Skins: the plane's axes a, b, f (w: skins on, k3, unused), their tangent-space
+    /// lengths, and the carvers (relief_warp::SkinTerms).
+    skin_a: [f32; 4],
+    skin_b: [f32; 4],
+    skin_f: [f32; 4],
+    skin_texel: [f32; 4],
+    carvers: [CarverRaw; CARVERS],
 }
 
-/// The warp's pipelines (cells as triangles, splats as points) and their bind group layout.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct CarverRaw {
+    /// xyz: offset; w: tolerance.
+    offset: [f32; 4],
+    /// xyz: du; w: width in texels (0: no carver).
+    du: [f32; 4],
+    /// xyz: dv; w: height in texels.
+    dv: [f32; 4],
+    df: [f32; 4],
+}
+
+/// The warp's pipelines (cells as triangles, splats as points, skins as triangles) and their
+/// bind group layout.
 pub(crate) struct WarpPipelines {
     layout: wgpu::BindGroupLayout,
     cells: wgpu::RenderPipeline,
     splats: wgpu::RenderPipeline,
+    skins: wgpu::RenderPipeline,
+    /// What an unused carver binding reads.
+    none: wgpu::TextureView,
 }
 
 impl WarpPipelines {
     pub(crate) fn new(device: &wgpu::Device) -> WarpPipelines {
         let texture = |binding, sample_type| wgpu::BindGroupLayoutEntry {
             binding,
-            visibility: wgpu::ShaderStages::VERTEX,
+            // The grids are read per vertex, the carvers' per skin fragment.
+            visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
             ty: wgpu::BindingType::Texture {
                 sample_type,
                 view_dimension: wgpu::TextureViewDimension::D2,
@@ -81,6 +110,11 @@ impl WarpPipelines {
                 },
                 texture(1, wgpu::TextureSampleType::Float { filterable: false }),
                 texture(2, wgpu::TextureSampleType::Uint),
+                texture(3, wgpu::TextureSampleType::Uint),
+                texture(4, wgpu::TextureSampleType::Uint),
+                texture(5, wgpu::TextureSampleType::Uint),
+                texture(6, wgpu::TextureSampleType::Uint),
+                texture(7, wgpu::TextureSampleType::Uint),
             ],
         });
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -104,7 +138,7 @@ impl WarpPipelines {
             target(wgpu::TextureFormat::Rg16Uint),
             target(wgpu::TextureFormat::R16Uint),
         ];
-        let pipeline = |label: &str, entry: &str, topology| {
+        let pipeline = |label: &str, entry: &str, fragment: &str, topology| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
                 layout: Some(&pipeline_layout),
@@ -116,7 +150,7 @@ impl WarpPipelines {
                 },
                 fragment: Some(wgpu::FragmentState {
                     module: &module,
-                    entry_point: Some("fs"),
+                    entry_point: Some(fragment),
                     compilation_options: Default::default(),
                     targets: &targets,
                 }),
@@ -140,9 +174,13 @@ impl WarpPipelines {
                 cache: None,
             })
         };
+        // A grid of one texel, read by the carver bindings no face fills.
+        let none = Grid::new(device, 0, 0);
         WarpPipelines {
-            cells: pipeline("gpu warp cells", "vs_cell", wgpu::PrimitiveTopology::TriangleList),
-            splats: pipeline("gpu warp splats", "vs_splat", wgpu::PrimitiveTopology::PointList),
+            cells: pipeline("gpu warp cells", "vs_cell", "fs", wgpu::PrimitiveTopology::TriangleList),
+            splats: pipeline("gpu warp splats", "vs_splat", "fs", wgpu::PrimitiveTopology::PointList),
+            skins: pipeline("gpu warp skins", "vs_skin", "fs_skin", wgpu::PrimitiveTopology::TriangleList),
+            none: none.data.create_view(&Default::default()),
             layout,
         }
     }
@@ -191,28 +229,31 @@ impl Grid {
         }
     }
 
-    /// The prepared grid of `tex` ([`prepared_grid`], with `feather`) in a new grid.
+    /// The prepared grid of `tex` ([`prepared_grid`], with `feather`, marking where `behind`
+    /// covers) in a new grid.
     pub(crate) fn upload(
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         tex: &ReliefTexture,
         feather: bool,
+        behind: Option<&ReliefTexture>,
         scratch: &mut GridScratch,
     ) -> Grid {
         let grid = Grid::new(device, tex.width, tex.height);
-        grid.write(queue, tex, feather, scratch);
+        grid.write(queue, tex, feather, behind, scratch);
         grid
     }
 
     /// Write the prepared grid of `tex` (of this grid's size) into the textures.
-    fn write(&self, queue: &wgpu::Queue, tex: &ReliefTexture, feather: bool, scratch: &mut GridScratch) {
-        prepared_grid(tex, feather, &mut scratch.texels);
+    fn write(&self, queue: &wgpu::Queue, tex: &ReliefTexture, feather: bool, behind: Option<&ReliefTexture>, scratch: &mut GridScratch) {
+        prepared_grid(tex, feather, behind, &mut scratch.texels);
         scratch.color.clear();
         scratch.data.clear();
         for t in &scratch.texels {
             scratch.color.push(t.color);
             let [u, v] = encode_oct([t.nd[0], t.nd[1], t.nd[2]]);
-            let flags = if t.ok { FLAG_OK } else { 0 } | if t.ghost { FLAG_GHOST } else { 0 } | if t.isolated { FLAG_ISOLATED } else { 0 };
+            let flag = |on: bool, f: u16| if on { f } else { 0 };
+            let flags = flag(t.ok, FLAG_OK) | flag(t.ghost, FLAG_GHOST) | flag(t.isolated, FLAG_ISOLATED) | flag(t.behind, FLAG_BEHIND);
             let depth = if t.ok { encode_depth(t.nd[3]) } else { DEPTH_ONE };
             scratch.data.push([u, v, depth, flags]);
         }
@@ -237,15 +278,18 @@ impl Grid {
     }
 }
 
-/// The warp state of one texture set of one face: the uniform of its plan, and a bind group
-/// per grid drawn from (by level of detail; the inner plane's grid apart), made once.
+/// The warp state of one texture set of one face: the uniform of its plan, the inset grid of
+/// an inner plane (rewritten each frame it is used), and the bind groups of the grids drawn
+/// from and carved by, made once per combination and kept (a few).
 pub(crate) struct WarpSet {
     uniform: wgpu::Buffer,
-    /// Per level: the bind group of the level's grid with this set's uniform.
-    levels: Vec<Option<wgpu::BindGroup>>,
-    /// The inset grid of an inner plane, rewritten each frame it is used, and its bind group.
-    inner: Option<(Grid, wgpu::BindGroup)>,
+    inner: Option<Arc<Grid>>,
+    /// (grid identities: own, then the carvers'; the bind group).
+    groups: Vec<([usize; 1 + CARVERS], wgpu::BindGroup)>,
 }
+
+/// Bind groups a set keeps: the combinations of levels a few frames draw.
+const GROUPS_KEPT: usize = 8;
 
 impl WarpSet {
     pub(crate) fn new(device: &wgpu::Device) -> WarpSet {
@@ -256,82 +300,125 @@ impl WarpSet {
                 usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             }),
-            levels: Vec::new(),
             inner: None,
+            groups: Vec::new(),
         }
     }
 
-    fn bind(&self, device: &wgpu::Device, pipes: &WarpPipelines, grid: &Grid) -> wgpu::BindGroup {
-        let cv = grid.color.create_view(&Default::default());
-        let dv = grid.data.create_view(&Default::default());
-        device.create_bind_group(&wgpu::BindGroupDescriptor {
+    /// The bind group of `own` (the grid warped) with `carvers` (the first up to five that
+    /// are present), made the first time this combination is drawn.
+    pub(crate) fn group(
+        &mut self,
+        device: &wgpu::Device,
+        pipes: &WarpPipelines,
+        own: Arc<Grid>,
+        carvers: [Option<Arc<Grid>>; 6],
+    ) -> wgpu::BindGroup {
+        let mut bound: [Option<Arc<Grid>>; CARVERS] = Default::default();
+        for (slot, g) in bound.iter_mut().zip(carvers.into_iter().flatten()) {
+            *slot = Some(g);
+        }
+        let id = |g: &Arc<Grid>| Arc::as_ptr(g) as usize;
+        let mut key = [id(&own); 1 + CARVERS];
+        for (k, g) in key[1..].iter_mut().zip(&bound) {
+            *k = g.as_ref().map_or(0, id);
+        }
+        if let Some((_, g)) = self.groups.iter().find(|(k, _)| *k == key) {
+            return g.clone();
+        }
+        let cv = own.color.create_view(&Default::default());
+        let dv = own.data.create_view(&Default::default());
+        let carver_views: Vec<wgpu::TextureView> = bound
+            .iter()
+            .map(|g| {
+                g.as_ref()
+                    .map_or_else(|| pipes.none.clone(), |g| g.data.create_view(&Default::default()))
+            })
+            .collect();
+        let mut entries = vec![
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: self.uniform.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: wgpu::BindingResource::TextureView(&cv),
+            },
+            wgpu::BindGroupEntry {
+                binding: 2,
+                resource: wgpu::BindingResource::TextureView(&dv),
+            },
+        ];
+        for (n, v) in carver_views.iter().enumerate() {
+            entries.push(wgpu::BindGroupEntry {
+                binding: 3 + n as u32,
+                resource: wgpu::BindingResource::TextureView(v),
+            });
+        }
+        let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("gpu warp"),
             layout: &pipes.layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: self.uniform.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&cv),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::TextureView(&dv),
-                },
-            ],
-        })
+            entries: &entries,
+        });
+        if self.groups.len() >= GROUPS_KEPT {
+            self.groups.remove(0);
+        }
+        self.groups.push((key, group.clone()));
+        group
     }
 
-    /// The bind group of level `level`'s grid (made the first time).
-    pub(crate) fn level_group(&mut self, device: &wgpu::Device, pipes: &WarpPipelines, level: usize, grid: &Grid) -> wgpu::BindGroup {
-        if self.levels.len() <= level {
-            self.levels.resize(level + 1, None);
-        }
-        if self.levels[level].is_none() {
-            self.levels[level] = Some(self.bind(device, pipes, grid));
-        }
-        self.levels[level].clone().expect("made above")
-    }
-
-    /// The bind group of the inset grid of `inset` (an inner plane's texture), written now
-    /// into this set's inner grid (remade only when the size changes).
-    pub(crate) fn inner_group(
+    /// This set's inner grid with the inset grid of `inset` (an inner plane's texture, the
+    /// layer right behind marked from `behind`) written into it now; remade only when the
+    /// size changes.
+    pub(crate) fn inner_grid(
         &mut self,
         device: &wgpu::Device,
         queue: &wgpu::Queue,
-        pipes: &WarpPipelines,
         inset: &ReliefTexture,
         feather: bool,
+        behind: Option<&ReliefTexture>,
         scratch: &mut GridScratch,
-    ) -> wgpu::BindGroup {
+    ) -> Arc<Grid> {
         let fits = self
             .inner
             .as_ref()
-            .is_some_and(|(g, _)| g.width == inset.width && g.height == inset.height);
+            .is_some_and(|g| g.width == inset.width && g.height == inset.height);
         if !fits {
-            let grid = Grid::new(device, inset.width, inset.height);
-            let group = self.bind(device, pipes, &grid);
-            self.inner = Some((grid, group));
+            self.inner = Some(Arc::new(Grid::new(device, inset.width, inset.height)));
         }
-        let (grid, group) = self.inner.as_ref().expect("made above");
-        grid.write(queue, inset, feather, scratch);
-        group.clone()
+        let grid = self.inner.clone().expect("made above");
+        grid.write(queue, inset, feather, behind, scratch);
+        grid
     }
 
     /// Write `plan` into the uniform.
     pub(crate) fn write_plan(&self, queue: &wgpu::Queue, plan: &WarpPlan) {
         let m = |a: &relief_warp::AxisTerms| [a.k, a.k3, a.scale, a.offset];
         let j = &plan.joins;
-        let raw = WarpRaw {
+        let mut raw = WarpRaw {
             map_u: m(&plan.map_u),
             map_v: m(&plan.map_v),
             joins: [j.tear_u, j.tear_v, j.depth_u, j.depth_v],
             params: [j.sine2, plan.target_width as f32, plan.target_height as f32, 0.0],
             size: [plan.frame.width, plan.frame.height, 0, 0],
             rect: plan.covered.unwrap_or_default(),
+            ..WarpRaw::default()
         };
+        if let Some(sk) = &plan.skins {
+            let v = |x: [f32; 3], w: f32| [x[0], x[1], x[2], w];
+            raw.skin_a = v(sk.a, 1.0);
+            raw.skin_b = v(sk.b, sk.k3);
+            raw.skin_f = v(sk.f, 0.0);
+            raw.skin_texel = v(sk.texel, 0.0);
+            for (slot, c) in raw.carvers.iter_mut().zip(sk.carvers.iter().flatten()) {
+                *slot = CarverRaw {
+                    offset: v(c.offset, c.tolerance),
+                    du: v(c.du, c.width as f32),
+                    dv: v(c.dv, c.height as f32),
+                    df: v(c.df, 0.0),
+                };
+            }
+        }
         queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&raw));
     }
 }
@@ -419,4 +506,9 @@ pub(crate) fn encode(
     pass.draw(0..6 * (w + 1) * (h + 1), 0..1);
     pass.set_pipeline(&pipes.splats);
     pass.draw(0..w * h, 0..1);
+    if plan.skins.is_some() {
+        // Last: skins fill only texels nothing else wrote.
+        pass.set_pipeline(&pipes.skins);
+        pass.draw(0..6 * (w + 1) * (h + 1), 0..1);
+    }
 }

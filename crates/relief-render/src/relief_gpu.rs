@@ -433,39 +433,62 @@ impl ReliefGpu {
         }
     }
 
-    /// The GPU warp's bind group for face `fg` at `level` in set `warp` with `plan` written
-    /// into its uniform: the level's grid (uploaded the first time), or the inset grid of an
-    /// inner plane, written now.
+    /// The GPU warp's prepared grid of face `fi` (an index into `faces`) at `level`,
+    /// uploaded the first time (a first layer's marks where its layer 1 covers).
+    fn grid(&self, queue: &wgpu::Queue, fi: usize, level: u32, feather: bool, scratch: &mut GridScratch) -> Arc<Grid> {
+        let fg = &self.faces[fi];
+        let mut grids = fg.grids.lock().unwrap_or_else(|e| e.into_inner());
+        let k = level as usize;
+        if grids.len() <= k {
+            grids.resize(k + 1, None);
+        }
+        grids[k]
+            .get_or_insert_with(|| {
+                let (_, tex) = self.object.level(fg.face, fg.layer, level).expect("levels listed at upload");
+                let behind = (fg.layer == 0)
+                    .then(|| self.object.level(fg.face, 1, level).map(|(_, t)| t))
+                    .flatten();
+                Arc::new(Grid::upload(&self.device, queue, tex, feather, behind, scratch))
+            })
+            .clone()
+    }
+
+    /// The GPU warp's bind group for face `fi` in texture set `set` with `plan` written into
+    /// its uniform: the grid of the face's level (`levels[first layer]`), or the inset grid of
+    /// an inner plane (`inner`, written now), and the grids of the faces that carve its
+    /// skins at their levels.
     #[allow(clippy::too_many_arguments)]
     fn warp_group(
         &self,
         queue: &wgpu::Queue,
         pipes: &WarpPipelines,
-        fg: &FaceGpu,
-        warp: &Mutex<WarpSet>,
-        level: usize,
+        fi: usize,
+        set: usize,
+        levels: &[u32; 6],
         inner: Option<&ReliefTexture>,
         plan: &WarpPlan,
     ) -> wgpu::BindGroup {
-        let mut ws = warp.lock().unwrap_or_else(|e| e.into_inner());
+        let fg = &self.faces[fi];
+        let mut ws = fg.sets[set].warp.lock().unwrap_or_else(|e| e.into_inner());
         ws.write_plan(queue, plan);
         let mut scratch = self.grid_scratch.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some(inset) = inner {
-            return ws.inner_group(&self.device, queue, pipes, inset, plan.feather, &mut scratch);
-        }
-        let grid = {
-            let mut grids = fg.grids.lock().unwrap_or_else(|e| e.into_inner());
-            if grids.len() <= level {
-                grids.resize(level + 1, None);
+        let own = match inner {
+            Some(inset) => {
+                let level = levels[fg.base];
+                let behind = (fg.layer == 0)
+                    .then(|| self.object.level(fg.face, 1, level).map(|(_, t)| t))
+                    .flatten();
+                ws.inner_grid(&self.device, queue, inset, plan.feather, behind, &mut scratch)
             }
-            grids[level]
-                .get_or_insert_with(|| {
-                    let (_, tex) = self.object.level(fg.face, fg.layer, level as u32).expect("levels listed at upload");
-                    Arc::new(Grid::upload(&self.device, queue, tex, plan.feather, &mut scratch))
-                })
-                .clone()
+            None => self.grid(queue, fi, levels[fg.base], plan.feather, &mut scratch),
         };
-        ws.level_group(&self.device, pipes, level, &grid)
+        // Carvers name first layers by their order among the first layers (the warp's
+        // inputs), which is their index in `faces`: first layers come first.
+        let carvers = plan.skins.map(|sk| {
+            sk.carvers
+                .map(|c| c.map(|c| self.grid(queue, c.face, levels[c.face], plan.feather, &mut scratch)))
+        });
+        ws.group(&self.device, pipes, own, carvers.unwrap_or_default())
     }
 
     /// `rect`: the target texels to draw, [`covered_rect`].
@@ -752,8 +775,7 @@ pub(crate) fn warp_and_upload(
                     covered_rect(w)
                 }
                 (Warped::Gpu(plan, inner), Some(pipes)) => {
-                    let level = levels[fg.base] as usize;
-                    let group = relief.warp_group(queue, pipes, fg, &fs.warp, level, *inner, plan);
+                    let group = relief.warp_group(queue, pipes, fi, set, &levels, *inner, plan);
                     let tex = &mut *tex;
                     let zbuf = tex.zbuf.get_or_insert_with(|| {
                         gpu_warp::zbuf(&relief.device, tex.color.width(), tex.color.height()).create_view(&Default::default())

@@ -7,7 +7,7 @@ mod common;
 
 use common::*;
 use glam::{DMat4, DVec3, Vec4};
-use relief_render::{Camera, FrameSpec, Renderer, Target, Variant, WarpOptions};
+use relief_render::{Camera, FrameSpec, Renderer, Target, Variant};
 
 /// Render `camera` with `variant`, reliefs only; the image and the frame's report.
 fn shot(
@@ -25,7 +25,7 @@ fn shot(
     (target.read_color(gpu).expect("readback"), rep)
 }
 
-/// The GPU warp against the CPU one-pass (skins off: the GPU warp draws none) over `cameras`:
+/// The GPU warp against the CPU one-pass (default options) over `cameras`:
 /// the worst PSNR over the common pixels, and the coverage IoU pooled over the views (pixels
 /// both cover over pixels either covers, summed: a small object's few silhouette pixels do
 /// not decide alone).
@@ -33,10 +33,6 @@ fn agreement(name: &str, object: std::sync::Arc<relief_core::ReliefObject>, came
     let gpu = gpu();
     let mut r = Renderer::new(&gpu);
     r.add_relief(object, DMat4::IDENTITY).unwrap();
-    r.set_warp_options(WarpOptions {
-        skins: false,
-        ..WarpOptions::default()
-    });
     let target = Target::new(&gpu, 192, 192, false).unwrap();
     let (mut psnr, mut both, mut either) = (f64::INFINITY, 0u64, 0u64);
     for (k, camera) in cameras(&r).into_iter().enumerate() {
@@ -69,7 +65,11 @@ fn ring(r: &Renderer) -> Vec<Camera> {
 fn patterned(mut mesh: relief_mesh::Mesh) -> relief_mesh::Mesh {
     for (c, p) in mesh.colors.iter_mut().zip(&mesh.positions) {
         let t = (9.0 * p.x).sin() * (9.0 * p.y).sin() * (9.0 * p.z).sin();
-        *c = if t > 0.0 { Vec4::new(1.0, 0.9, 0.2, 1.0) } else { Vec4::new(0.1, 0.2, 0.9, 1.0) };
+        *c = if t > 0.0 {
+            Vec4::new(1.0, 0.9, 0.2, 1.0)
+        } else {
+            Vec4::new(0.1, 0.2, 0.9, 1.0)
+        };
     }
     mesh
 }

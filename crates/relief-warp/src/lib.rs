@@ -69,7 +69,7 @@ pub use inner::INNER_MIN_ELEVATION;
 pub use kernel::{set_scalar_only, take_vector_kernels_ran, VectorKernelsRan};
 pub use map::LUT_LEVELS;
 pub use one_pass::{prepared_grid, GridTexel};
-pub use skins::{CARVE_TOLERANCE, SKIN_NORMAL_LENGTH};
+pub use skins::{CarverTerms, SkinTerms, CARVE_TOLERANCE, SKIN_NORMAL_LENGTH};
 pub use target::{GUARD, MAX_SCALE};
 pub use variant::{UnknownVariant, Variant};
 pub use warper::{AxisTerms, JoinTerms, WarpOptions, WarpPlan, WarpedFace, Warper};

@@ -39,6 +39,8 @@ pub const SKIN_NORMAL_LENGTH: f32 = 2.0;
 /// given relative to the warped face's origin.
 #[derive(Clone, Copy, Debug)]
 struct Carver<'a> {
+    /// Its index in the object's faces the skins were made with.
+    face: usize,
     /// The warped face's origin minus this face's, object space.
     offset: [f32; 3],
     du: [f32; 3],
@@ -67,6 +69,35 @@ pub(crate) struct Skins<'a> {
     behind: Option<&'a ReliefTexture>,
 }
 
+/// The skins of one warp as numbers ([`Skins::terms`]), for a warp run outside this crate:
+/// the plane's axes (object space, per texel and per unit depth), their tangent-space lengths
+/// (`texel`: u, v, depth), the clamped `k3`, and up to six carving faces.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SkinTerms {
+    pub a: [f32; 3],
+    pub b: [f32; 3],
+    pub f: [f32; 3],
+    pub texel: [f32; 3],
+    pub k3: f32,
+    pub carvers: [Option<CarverTerms>; 6],
+}
+
+/// One carving face ([`SkinTerms`]): a point `x` relative to the warped plane's origin is at
+/// `p = x + offset`, texel coordinates `(p·du, p·dv)` and depth `p·df` in that face, whose
+/// texture (`faces[face]` of the warp, `width × height`) sees past it where none of the
+/// 2 × 2 covered texels around it is deeper than `p·df + tolerance`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CarverTerms {
+    pub face: usize,
+    pub offset: [f32; 3],
+    pub du: [f32; 3],
+    pub dv: [f32; 3],
+    pub df: [f32; 3],
+    pub tolerance: f32,
+    pub width: u32,
+    pub height: u32,
+}
+
 fn v3(d: DVec3) -> [f32; 3] {
     d.as_vec3().to_array()
 }
@@ -82,11 +113,11 @@ impl<'a> Skins<'a> {
     pub fn new(
         frame: &FaceFrame,
         k3: f64,
-        others: impl Iterator<Item = (&'a FaceFrame, &'a ReliefTexture)>,
+        others: impl Iterator<Item = (usize, &'a FaceFrame, &'a ReliefTexture)>,
         behind: Option<&'a ReliefTexture>,
     ) -> Skins<'a> {
         let mut carvers = [None; 6];
-        for (slot, (g, tex)) in carvers.iter_mut().zip(others) {
+        for (slot, (face, g, tex)) in carvers.iter_mut().zip(others) {
             let dual = |d: DVec3| {
                 let l = d.length_squared();
                 if l > 0.0 && l.is_finite() {
@@ -101,6 +132,7 @@ impl<'a> Skins<'a> {
                 continue;
             }
             *slot = Some(Carver {
+                face,
                 offset: v3(frame.origin - g.origin),
                 du: dual(g.a),
                 dv: dual(g.b),
@@ -119,6 +151,29 @@ impl<'a> Skins<'a> {
             k3: if k3.is_finite() { k3.max(0.0) as f32 } else { 0.0 },
             carvers,
             behind: behind.filter(|t| t.width == frame.width && t.height == frame.height),
+        }
+    }
+
+    /// The numbers of these skins, for a warp run elsewhere (relief-render's GPU pass).
+    pub fn terms(&self) -> SkinTerms {
+        SkinTerms {
+            a: self.a,
+            b: self.b,
+            f: self.f,
+            texel: [self.ta, self.tb, self.te],
+            k3: self.k3,
+            carvers: self.carvers.map(|c| {
+                c.map(|c| CarverTerms {
+                    face: c.face,
+                    offset: c.offset,
+                    du: c.du,
+                    dv: c.dv,
+                    df: c.df,
+                    tolerance: c.tol,
+                    width: c.tex.width,
+                    height: c.tex.height,
+                })
+            }),
         }
     }
 

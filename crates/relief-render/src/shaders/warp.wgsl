@@ -27,6 +27,22 @@ struct Warp {
     size: vec4<u32>,
     // The covered texels' rectangle c0, r0, c1, r1 (inclusive): what is drawn.
     rect: vec4<u32>,
+    // Skins (relief_warp::SkinTerms): the plane's axes per texel and per unit depth (w of
+    // skin_a: skins on; of skin_b: k3), their tangent-space lengths, the carving faces.
+    skin_a: vec4<f32>,
+    skin_b: vec4<f32>,
+    skin_f: vec4<f32>,
+    skin_texel: vec4<f32>,
+    carvers: array<Carver, 5>,
+};
+
+// A face that may see past a skin point (relief_warp::CarverTerms): offset (w: tolerance),
+// du (w: width, 0 when absent), dv (w: height), df.
+struct Carver {
+    offset: vec4<f32>,
+    du: vec4<f32>,
+    dv: vec4<f32>,
+    df: vec4<f32>,
 };
 
 @group(0) @binding(0) var<uniform> warp: Warp;
@@ -34,10 +50,19 @@ struct Warp {
 @group(0) @binding(1) var grid_color: texture_2d<f32>;
 // Octahedral normal u, v (texel_codec::encode_oct), unorm16 depth, flags.
 @group(0) @binding(2) var grid_data: texture_2d<u32>;
+// The carving faces' grids, in the order of warp.carvers.
+@group(0) @binding(3) var carver0: texture_2d<u32>;
+@group(0) @binding(4) var carver1: texture_2d<u32>;
+@group(0) @binding(5) var carver2: texture_2d<u32>;
+@group(0) @binding(6) var carver3: texture_2d<u32>;
+@group(0) @binding(7) var carver4: texture_2d<u32>;
 
 const FLAG_OK: u32 = 1u;
 const FLAG_GHOST: u32 = 2u;
 const FLAG_ISOLATED: u32 = 4u;
+const FLAG_BEHIND: u32 = 8u;
+// relief_warp::SKIN_NORMAL_LENGTH.
+const SKIN_NORMAL_LENGTH: f32 = 2.0;
 
 struct Texel {
     nd: vec4<f32>,
@@ -172,6 +197,137 @@ fn vs_splat(@builtin(vertex_index) index: u32) -> VOut {
     o.clip = to_clip(target_pos(i, j, t.nd.w));
     o.nd = t.nd;
     o.color = t.color;
+    return o;
+}
+
+// Skins (relief_warp's skins.rs): a torn cell whose four corners are covered, none of them
+// covered by the layer behind, drawn as the wall between them: two triangles, flat-shaded
+// with their own normal (stored at SKIN_NORMAL_LENGTH), depth and colour interpolated
+// perspective-correctly (clip w = 1 + k3·s), into texels nothing else wrote (they test
+// behind every other fragment), except where another face sees past the wall (carving).
+struct SkinOut {
+    @builtin(position) clip: vec4<f32>,
+    // Source coordinates u, v and depth s of the point.
+    @location(0) q: vec3<f32>,
+    @location(1) color: vec4<f32>,
+    @location(2) @interpolate(flat) normal: vec3<f32>,
+};
+
+// relief_warp's Skins::normal: the tangent-space unit normal of the triangle through the
+// source points p0, p1, p2, facing out of the face.
+fn skin_normal(p0: vec3<f32>, p1: vec3<f32>, p2: vec3<f32>) -> vec3<f32> {
+    let t = vec3<f32>(warp.skin_texel.x, -warp.skin_texel.y, -warp.skin_texel.z);
+    let e1 = (p1 - p0) * t;
+    let e2 = (p2 - p0) * t;
+    var n = cross(e1, e2);
+    if n.z < 0.0 {
+        n = -n;
+    }
+    let l = length(n);
+    if l > 0.0 {
+        return n / l;
+    }
+    return vec3<f32>(0.0, 0.0, 1.0);
+}
+
+@vertex
+fn vs_skin(@builtin(vertex_index) index: u32) -> SkinOut {
+    let cw = warp.rect.z - warp.rect.x + 2u;
+    let id = index / 6u;
+    let i = i32(warp.rect.x + id % cw) - 1;
+    let j = i32(warp.rect.y + id / cw) - 1;
+    let k = cell(i, j);
+    var o: SkinOut;
+    let f = vec4<u32>(k.c[0].flags, k.c[1].flags, k.c[2].flags, k.c[3].flags);
+    let real = all((f & vec4<u32>(FLAG_OK)) != vec4<u32>(0u)) && all((f & vec4<u32>(FLAG_GHOST)) == vec4<u32>(0u));
+    let behind = any((f & vec4<u32>(FLAG_BEHIND)) != vec4<u32>(0u));
+    if k.valid || !real || behind {
+        o.clip = CULLED;
+        return o;
+    }
+    // Triangles (00, 10, 11) and (00, 11, 01).
+    var tris = array<vec3<u32>, 2>(vec3<u32>(0u, 1u, 3u), vec3<u32>(0u, 3u, 2u));
+    let tri = tris[(index % 6u) / 3u];
+    let n = tri[index % 3u];
+    o.normal = skin_normal(skin_corner(i, j, tri.x, k), skin_corner(i, j, tri.y, k), skin_corner(i, j, tri.z, k));
+    let q = skin_corner(i, j, n, k);
+    let w = 1.0 + warp.skin_b.w * q.z;
+    let c = to_clip(target_pos(i + i32(n & 1u), j + i32(n >> 1u), q.z));
+    o.clip = vec4<f32>(c.xy * w, c.z * w, w);
+    o.q = q;
+    o.color = k.c[n].color;
+    return o;
+}
+
+// Source coordinates and depth of corner c (0: 00, 1: 10, 2: 01, 3: 11) of cell (i, j).
+fn skin_corner(i: i32, j: i32, c: u32, k: Cell) -> vec3<f32> {
+    return vec3<f32>(f32(i + i32(c & 1u)) + 0.5, f32(j + i32(c >> 1u)) + 0.5, k.c[c].nd.w);
+}
+
+// Carver n's grid texel (i, j) (texel coordinates of its face, −1 to size): flags and depth.
+fn carver_texel(n: u32, q: vec2<i32>) -> vec4<u32> {
+    let g = q + vec2<i32>(1);
+    switch n {
+        case 0u: { return textureLoad(carver0, g, 0); }
+        case 1u: { return textureLoad(carver1, g, 0); }
+        case 2u: { return textureLoad(carver2, g, 0); }
+        case 3u: { return textureLoad(carver3, g, 0); }
+        default: { return textureLoad(carver4, g, 0); }
+    }
+}
+
+// relief_warp's Skins::carved: some other face sees past the point at source coordinates
+// (u, v), depth s — it projects inside that face and none of the 2 × 2 covered texels
+// around it there is deeper than its depth plus the tolerance.
+fn carved(q: vec3<f32>) -> bool {
+    let x = q.x * warp.skin_a.xyz + q.y * warp.skin_b.xyz + q.z * warp.skin_f.xyz;
+    for (var n = 0u; n < 5u; n++) {
+        let c = warp.carvers[n];
+        let size = vec2<f32>(c.du.w, c.dv.w);
+        if size.x <= 0.0 {
+            continue;
+        }
+        let p = x + c.offset.xyz;
+        let cu = dot(p, c.du.xyz);
+        let cv = dot(p, c.dv.xyz);
+        let cs = dot(p, c.df.xyz);
+        if !(cu >= 0.0 && cv >= 0.0 && cu < size.x && cv < size.y) {
+            continue;
+        }
+        let q0 = vec2<i32>(floor(vec2<f32>(cu, cv) - vec2<f32>(0.5)));
+        let last = vec2<i32>(size) - vec2<i32>(1);
+        var seen_past = true;
+        for (var t = 0u; t < 4u; t++) {
+            let g = clamp(q0 + vec2<i32>(i32(t & 1u), i32(t >> 1u)), vec2<i32>(0), last);
+            let d = carver_texel(n, g);
+            let covered = (d.w & FLAG_OK) != 0u && (d.w & FLAG_GHOST) == 0u;
+            if covered && decode_depth16(d.z) <= cs + c.offset.w {
+                seen_past = false;
+            }
+        }
+        if seen_past {
+            return true;
+        }
+    }
+    return false;
+}
+
+@fragment
+fn fs_skin(in: SkinOut) -> FOut {
+    var o: FOut;
+    let s = clamp(in.q.z, 0.0, 1.0);
+    if carved(vec3<f32>(in.q.xy, s)) {
+        discard;
+    }
+    var color = in.color;
+    if color.a * 255.0 < 0.5 {
+        color.a = 1.0 / 255.0;
+    }
+    o.color = color;
+    o.normal = encode_target_normal(in.normal * SKIN_NORMAL_LENGTH) | vec2<u32>(0u, 1u);
+    o.depth = u32(s * 65535.0 + 0.5);
+    // Behind every fragment of the cells and splats (at most 0.99): skins fill empty texels.
+    o.test_depth = 0.995 + 0.004 * s;
     return o;
 }
 

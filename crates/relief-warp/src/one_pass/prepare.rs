@@ -94,13 +94,17 @@ pub struct GridTexel {
     pub ghost: bool,
     /// Covered with no covered 4-neighbour: splatted as well as drawn in its ghost cells.
     pub isolated: bool,
+    /// The face's layer right behind covers this texel: a torn cell with such a corner gets
+    /// no skin (the surface behind the tear is there).
+    pub behind: bool,
 }
 
 /// The one-pass warp's prepared texels of `tex` (the rules of [`positions`]: covered
 /// texels, and with `feather` the ghosts beside them) over the grid one texel wider on every
 /// side, `(w + 2) × (h + 2)` row-major, texel `(i, j)` at `(j + 1)·(w + 2) + i + 1`; for a
-/// warp run elsewhere (relief-render's GPU pass). Parallel by rows; `out` is reused.
-pub fn prepared_grid(tex: &ReliefTexture, feather: bool, out: &mut Vec<GridTexel>) {
+/// warp run elsewhere (relief-render's GPU pass); `behind`, the layer right behind `tex` (of
+/// its size), marks where it covers. Parallel by rows; `out` is reused.
+pub fn prepared_grid(tex: &ReliefTexture, feather: bool, behind: Option<&ReliefTexture>, out: &mut Vec<GridTexel>) {
     let (w, h) = (tex.width as i64, tex.height as i64);
     let gw = (w + 2) as usize;
     out.clear();
@@ -108,6 +112,7 @@ pub fn prepared_grid(tex: &ReliefTexture, feather: bool, out: &mut Vec<GridTexel
     if w == 0 || h == 0 {
         return;
     }
+    let behind = behind.filter(|b| b.width == tex.width && b.height == tex.height);
     out.par_chunks_mut(gw).enumerate().for_each(|(r, row)| {
         let j = r as i64 - 1;
         for (c, t) in row.iter_mut().enumerate() {
@@ -122,6 +127,7 @@ pub fn prepared_grid(tex: &ReliefTexture, feather: bool, out: &mut Vec<GridTexel
                     ok: true,
                     ghost: false,
                     isolated: super::isolated(tex, i, j),
+                    behind: false,
                 };
             } else if let Some(g) = feather.then(|| ghost_prep(tex, i, j)).flatten() {
                 *t = GridTexel {
@@ -130,7 +136,11 @@ pub fn prepared_grid(tex: &ReliefTexture, feather: bool, out: &mut Vec<GridTexel
                     ok: true,
                     ghost: true,
                     isolated: false,
+                    behind: false,
                 };
+            }
+            if let Some(b) = behind.filter(|_| inside) {
+                t.behind = covered(b.color[k], b.normal_depth[k]);
             }
         }
     });

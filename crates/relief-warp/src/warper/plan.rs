@@ -14,6 +14,7 @@ use crate::coefficients::Coefficients;
 use crate::joins::Joins;
 use crate::kernel::row_coverage;
 use crate::map::AxisMap;
+use crate::skins::SkinTerms;
 use crate::target::{Coverage, Placement};
 use crate::variant::Variant;
 
@@ -67,6 +68,9 @@ pub struct WarpPlan {
     /// Silhouettes feathered with ghost corners (one-pass and the reference, with
     /// [`WarpOptions::feather_edges`]).
     pub feather: bool,
+    /// The one-pass skins of torn cells, for a first layer warped with its object's faces
+    /// and [`WarpOptions::skins`] (see `skins.rs`; `None` otherwise).
+    pub skins: Option<SkinTerms>,
 }
 
 /// Bounding box and depth range of the covered texels (parallel over rows; min/max make
@@ -178,6 +182,7 @@ impl WarpPlan {
                 sine2: joins.sine2,
             },
             feather,
+            skins: None,
         };
         Planned {
             plan,

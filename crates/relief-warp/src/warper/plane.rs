@@ -12,7 +12,7 @@ use relief_core::{FaceFrame, ReliefTexture};
 
 use super::plan::WarpPlan;
 use super::slots::{Context, Slot};
-use super::warp::warp;
+use super::warp::{skins, warp};
 use super::WarpOptions;
 use crate::coefficients::{Coefficients, Skip};
 use crate::inner;
@@ -74,13 +74,21 @@ pub(super) fn run(
 }
 
 /// The plan of the one-pass warp of `tex` on `frame` for `eye`, on the plane [`choose`]
-/// picks, into `slot.plan`; `Ok(true)` when that is an inner plane (its texture is then
-/// `slot.inner`).
-pub(super) fn plan(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, opt: &WarpOptions) -> Result<bool, Skip> {
-    let (planned, inner) = match choose(slot, frame, tex, eye, opt)? {
-        Chosen::Face(c) => (WarpPlan::make(frame, 0.0, tex, c, Variant::Gpu, opt), false),
-        Chosen::Inner { s_p, inset, c } => (WarpPlan::make(&inset, s_p as f64, &slot.inner, c, Variant::Gpu, opt), true),
+/// picks, with its skins in the context `cx`, into `slot.plan`; `Ok(true)` when that is an
+/// inner plane (its texture is then `slot.inner`).
+pub(super) fn plan(
+    slot: &mut Slot,
+    frame: &FaceFrame,
+    tex: &ReliefTexture,
+    eye: DVec4,
+    opt: &WarpOptions,
+    cx: Context<'_>,
+) -> Result<bool, Skip> {
+    let (mut plan, inner) = match choose(slot, frame, tex, eye, opt)? {
+        Chosen::Face(c) => (WarpPlan::make(frame, 0.0, tex, c, Variant::Gpu, opt).plan, false),
+        Chosen::Inner { s_p, inset, c } => (WarpPlan::make(&inset, s_p as f64, &slot.inner, c, Variant::Gpu, opt).plan, true),
     };
-    slot.plan = Some(planned.plan);
+    plan.skins = skins(&plan.frame, &plan.coefficients, opt, cx).map(|s| s.terms());
+    slot.plan = Some(plan);
     Ok(inner)
 }

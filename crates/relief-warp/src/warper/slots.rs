@@ -221,7 +221,7 @@ impl Warper {
             slot.result = match job(k) {
                 Some((frame, tex, cx)) => match variant {
                     Some(variant) => plane::run(slot, frame, tex, eye, variant, &options, cx),
-                    None => plane::plan(slot, frame, tex, eye, &options).map(|inner| slot.plan_inner = inner),
+                    None => plane::plan(slot, frame, tex, eye, &options, cx).map(|inner| slot.plan_inner = inner),
                 },
                 None => Err(Skip::SizeMismatch),
             };

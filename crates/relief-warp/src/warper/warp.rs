@@ -115,16 +115,7 @@ pub(super) fn warp(
             }
         }
         Variant::OnePass | Variant::Gpu => {
-            let skins = (opt.skins && !cx.faces.is_empty()).then(|| {
-                let carve = opt.carve_skins;
-                let others = cx
-                    .faces
-                    .iter()
-                    .enumerate()
-                    .filter(move |&(k, _)| carve && k != cx.own)
-                    .map(|(_, &(g, t))| (g, t));
-                Skins::new(frame, c.k3, others, cx.behind)
-            });
+            let skins = skins(frame, &c, opt, cx);
             let skins = skins.as_ref();
             one_pass::positions(tex, &pu, &pv, feather, &mut slot.pos, &mut slot.prep);
             let depths = cov.map_or((0.0, 1.0), |k| (k.s_lo, k.s_hi));
@@ -163,6 +154,22 @@ pub(super) fn warp(
         }
     }
     Ok(())
+}
+
+/// The one-pass warp's skins of `frame` with coefficients `c` ([`WarpOptions::skins`]),
+/// carved by the object's other faces unless [`WarpOptions::carve_skins`] is off; none
+/// without the object's faces (a single face, a layer behind).
+pub(super) fn skins<'a>(frame: &FaceFrame, c: &Coefficients, opt: &WarpOptions, cx: Context<'a>) -> Option<Skins<'a>> {
+    (opt.skins && !cx.faces.is_empty()).then(|| {
+        let carve = opt.carve_skins;
+        let others = cx
+            .faces
+            .iter()
+            .enumerate()
+            .filter(move |&(k, _)| carve && k != cx.own)
+            .map(|(k, &(g, t))| (k, g, t));
+        Skins::new(frame, c.k3, others, cx.behind)
+    })
 }
 
 #[allow(clippy::too_many_arguments)]
