@@ -1,8 +1,9 @@
 //! Frame-time benchmark: relief frames (warp, upload, draw; sequential and overlapped) against
 //! the direct mesh render of the same model, on a turntable, medians of N frames.
 //!
-//! `cargo bench -p relief-render --bench frame [-- quick]`. Prints markdown tables (the
-//! source of the figures in docs/render.md). The model is a noise-displaced sphere generated
+//! `cargo bench -p relief-render --bench frame [-- quick] [-- warp]` (`warp`: the first table only). Prints markdown tables (the
+//! source of the figures in docs/render.md): first the warp per variant, the GPU warp beside
+//! the CPU ones. The model is a noise-displaced sphere generated
 //! here at several triangle counts (up to about 1M), baked with relief-bake.
 
 use std::sync::Arc;
@@ -63,17 +64,58 @@ fn stats(r: &[FrameReport]) -> Stats {
 }
 
 fn path(renderer: &Renderer, n: usize, moving: bool, reliefs: bool) -> Vec<FrameSpec> {
+    variant_path(renderer, n, moving, reliefs, Variant::TwoPass)
+}
+
+fn variant_path(renderer: &Renderer, n: usize, moving: bool, reliefs: bool, variant: Variant) -> Vec<FrameSpec> {
     let b = renderer.bounds().unwrap();
     (0..n)
         .map(|i| {
             let az = if moving { 30.0 + 360.0 * i as f64 / n as f64 } else { 30.0 };
             let mut s = FrameSpec::new(Camera::orbit(b.centre, az, 20.0, None, 40.0, 1.0, b));
-            s.variant = Variant::TwoPass;
+            s.variant = variant;
             s.draw_reliefs = reliefs;
             s.draw_meshes = !reliefs;
             s
         })
         .collect()
+}
+
+/// The warp of each variant, the GPU's beside the CPU's: per frame and per face warped,
+/// level 0 of `res`² faces, 512² output, moving eye, sequential, no reuse.
+fn warp_per_variant(gpu: &Gpu, big: &Mesh, frames: usize, resolutions: &[u32]) {
+    println!("\n### The warp per variant (ms, medians, level 0, 512² output, moving eye, sequential)\n");
+    println!("| face | variant | warp per frame | faces warped per frame | warp per face | draw | frame |");
+    println!("|---|---|---|---|---|---|---|");
+    let target = Target::new(gpu, 512, 512, false).unwrap();
+    for &res in resolutions {
+        let object = bake_at(big, res);
+        for variant in [Variant::TwoPass, Variant::OnePass, Variant::Gpu] {
+            let mut r = Renderer::new(gpu);
+            r.add_relief(object.clone(), DMat4::IDENTITY).unwrap();
+            let specs = |r: &Renderer, n: usize| -> Vec<FrameSpec> {
+                let mut v = variant_path(r, n, true, true, variant);
+                for s in &mut v {
+                    s.lod = relief_render::Lod::Level(0);
+                    s.reuse_tolerance_px = 0.0;
+                }
+                v
+            };
+            let warm = specs(&r, 3);
+            r.render_path(&target, &warm, Schedule::Sequential, |_, _| {}).unwrap();
+            let moving = specs(&r, frames);
+            let reports = r.render_path(&target, &moving, Schedule::Sequential, |_, _| {}).unwrap();
+            let st = stats(&reports);
+            let faces = relief_core::median(&mut reports.iter().map(|r| r.faces_warped as f64).collect::<Vec<_>>());
+            println!(
+                "| {res}² | {variant} | {:.2} | {faces:.1} | {:.2} | {:.2} | {:.2} |",
+                st.warp,
+                st.warp / faces.max(1.0),
+                st.draw,
+                st.frame
+            );
+        }
+    }
 }
 
 fn main() {
@@ -98,6 +140,11 @@ fn main() {
         big.triangles.len(),
         t.elapsed().as_secs_f64()
     );
+
+    warp_per_variant(&gpu, &big, frames, if quick { &[256] } else { &[256, 512] });
+    if std::env::args().any(|a| a == "warp") {
+        return;
+    }
 
     println!("\n### Frame time split (ms, medians, moving eye, two-pass)\n");
     println!("| face | output | warp | upload | draw | sequential frame | overlapped frame | ideal max(warp, upload+draw) | overlap efficiency | mesh frame ({} tris) | mesh / relief |", big.triangles.len());

@@ -9,7 +9,8 @@
 //!   and layer, each at most [`MAX_SCALE`]² × the face's texels: the warp's staging (20 B
 //!   a texel: colour RGBA8 + normal-depth f32) and two warped texture sets on the GPU (10 B:
 //!   colour RGBA8, octahedral normal Rg16Uint, unorm16 depth R16Uint) with their packed CPU
-//!   copies (6 B);
+//!   copies (6 B) and the GPU warp's depth buffers (4 B); and per face texel the GPU warp's
+//!   prepared grids (12 B, every level: a third more) and each set's inner-plane grid (12 B);
 //! * a mesh: 48 B per vertex and 12 B per triangle, plus its base-colour textures (4 B per
 //!   texel on the GPU, 16 B in memory).
 
@@ -32,7 +33,7 @@ pub fn relief_bytes(object: &ReliefObject) -> u64 {
         .bases()
         .map(|(face, _, _)| {
             let frame = object.frame(face);
-            warped_bytes(frame.width, frame.height)
+            warped_bytes(frame.width, frame.height).saturating_add(gpu_warp_bytes(frame.width, frame.height))
         })
         .sum();
     (object.byte_size() as u64).saturating_add(warped)
@@ -42,13 +43,23 @@ pub fn relief_bytes(object: &ReliefObject) -> u64 {
 /// six of them with `layers` layers each, their levels a third more.
 pub fn planned_relief_bytes(resolution: u32, layers: u32) -> u64 {
     let texels = resolution as u64 * resolution as u64;
-    let face = (texels * 20 * 4 / 3).saturating_add(warped_bytes(resolution, resolution));
+    let face = (texels * 20 * 4 / 3)
+        .saturating_add(warped_bytes(resolution, resolution))
+        .saturating_add(gpu_warp_bytes(resolution, resolution));
     face.saturating_mul(6 * layers as u64)
 }
 
 /// Bytes per texel of a warped target: the warp's f32 staging, and two compact GPU sets
-/// with their packed normal and depth on the CPU.
-const WARPED_TEXEL_BYTES: u64 = 20 + 2 * (10 + 6);
+/// with their packed normal and depth on the CPU and the GPU warp's depth buffer.
+const WARPED_TEXEL_BYTES: u64 = 20 + 2 * (10 + 6 + 4);
+
+/// The GPU warp's prepared grids of a face of `width` × `height` texels: one per level (a
+/// third more than the face, 12 B a texel of the grid one texel wider each side) and the
+/// inner-plane grid of each texture set.
+fn gpu_warp_bytes(width: u32, height: u32) -> u64 {
+    let grid = (width as u64 + 2).saturating_mul(height as u64 + 2);
+    grid.saturating_mul(12 * 4 / 3 + 2 * 12)
+}
 
 /// Two GPU sets (and their packed CPU copies) and one CPU staging copy of the largest
 /// warped target of a face of `width` × `height` texels.
