@@ -1,9 +1,15 @@
+//! The layers behind the first, against the mesh from the same camera (the eval's own loop,
+//! `run_model`). A missing adapter fails the tests (they never skip).
+//!
+//! The ray-march draws the layers behind: the development set's nested shells (a cube in an
+//! open box) baked with two layers, looked into from above, leave far fewer of the mesh's
+//! pixels uncovered than with the first layer alone.
+//!
 //! Layers do not add holes: the same model baked with 1, 2 and 4 layers per face, drawn with
 //! one-pass from random eyes, should leave no more of the mesh uncovered with all four layers
-//! than with the first alone. On the development set's hose and creature, against the mesh
-//! from the same camera. A missing adapter fails the test (it never skips).
+//! than with the first alone. On the development set's hose and creature.
 //!
-//! **It fails today, so it is ignored** (`cargo test -p relief-eval --test layers --
+//! **That one fails today, so it is ignored** (`cargo test -p relief-eval --test layers --
 //! --ignored` runs it); issue 13 is open on it. Counterexamples it found, holes with 1, 2 and
 //! 4 layers: the creature from below (az 215°, el −30°, far) 1.29 %, 2.69 %, 2.69 %; the hose
 //! (31°, −5°) 1.88 %, 2.41 %, 2.41 %; the hose from below (0°, −47°, far) 0.77 %, 1.54 %,
@@ -21,12 +27,84 @@ use relief_eval::eval::{Config, Method, ModelInput, VariantKey};
 use relief_eval::{run_model, View, ViewClass};
 use relief_render::Gpu;
 
-fn holes(gpu: &Gpu, model: &ModelInput, view: &View, layers: u32) -> f64 {
-    let mut cfg = Config::new(vec![64], vec![view.clone()], 96, 96);
-    cfg.methods = vec![Method::Warp(VariantKey::OnePass)];
+/// The holes (the share of the union the mesh covers and `method` does not) of `model` baked
+/// at `resolution` with `layers` layers, from each of `views`, at `size`² pixels.
+fn holes_of(gpu: &Gpu, model: &ModelInput, views: &[View], layers: u32, method: Method, resolution: u32, size: u32) -> Vec<f64> {
+    let mut cfg = Config::new(vec![resolution], views.to_vec(), size, size);
+    cfg.methods = vec![method];
     cfg.layers = (layers, 0.0);
-    let rows = run_model(gpu, model, &cfg, &mut |_| {}, None).expect("eval").rows;
-    rows.iter().find(|r| r.method == "one-pass").expect("one-pass row").metrics.holes
+    let records = run_model(gpu, model, &cfg, &mut |_| {}, None).expect("eval").views;
+    views
+        .iter()
+        .map(|v| {
+            let r = records.iter().find(|r| r.view == v.name && r.method == method.name());
+            r.expect("a record per view").metrics.holes
+        })
+        .collect()
+}
+
+fn holes(gpu: &Gpu, model: &ModelInput, view: &View, layers: u32) -> f64 {
+    holes_of(
+        gpu,
+        model,
+        std::slice::from_ref(view),
+        layers,
+        Method::Warp(VariantKey::OnePass),
+        64,
+        96,
+    )[0]
+}
+
+/// A view from orbit azimuth and elevation (degrees) at `distance_factor` times the framing
+/// distance.
+fn orbit_view(az: f32, el: f32, distance_factor: f32) -> View {
+    let (a, e) = (az.to_radians(), el.to_radians());
+    View {
+        name: format!("az {az:.0} el {el:.0}"),
+        class: ViewClass::Near,
+        dir: Vec3::new(e.cos() * a.sin(), e.sin(), e.cos() * a.cos()),
+        distance_factor,
+        angle_deg: 0.0,
+    }
+}
+
+/// Into the open box from above: its inner walls face the box's inside and the cube stands
+/// in front of them, so the side faces see them only as their second layer (behind the outer
+/// wall), and the top face edge-on. Measured (128² bake, 128² output, raymarch-32, lavapipe):
+/// holes with one layer 34.3–45.8 %, with two 5.6–10.2 % (what is left: the walls behind the
+/// cube, a third layer); with the layers behind not marched, the two-layer figures equal the
+/// one-layer ones and the test fails.
+#[test]
+fn raymarch_draws_the_layers_behind_the_first() {
+    let gpu = Gpu::headless().unwrap_or_else(|e| panic!("needs a graphics adapter and does not skip without one: {e}"));
+    let d = relief_mesh::devset::models()
+        .into_iter()
+        .find(|d| d.name == "dev-nested")
+        .expect("model");
+    let model = ModelInput::generated(d.name, d.mesh);
+    let views: Vec<View> = [(30.0, 40.0), (150.0, 50.0), (250.0, 35.0), (300.0, 60.0)]
+        .iter()
+        .map(|&(az, el)| orbit_view(az, el, 1.0))
+        .collect();
+    let method = Method::RayMarch(32);
+    let one = holes_of(&gpu, &model, &views, 1, method, 128, 128);
+    let two = holes_of(&gpu, &model, &views, 2, method, 128, 128);
+    for ((v, h1), h2) in views.iter().zip(&one).zip(&two) {
+        eprintln!("{}: holes {:.2} % with one layer, {:.2} % with two", v.name, h1 * 100.0, h2 * 100.0);
+        assert!(
+            *h1 > 0.05,
+            "{}: the view should look at what only a second layer holds ({:.2} % holes)",
+            v.name,
+            h1 * 100.0
+        );
+        assert!(
+            *h2 < 0.5 * h1,
+            "{}: holes {:.2} % with two layers, {:.2} % with one",
+            v.name,
+            h2 * 100.0,
+            h1 * 100.0
+        );
+    }
 }
 
 proptest! {
@@ -39,14 +117,7 @@ proptest! {
         let name = ["dev-hose", "dev-creature"][which];
         let d = relief_mesh::devset::models().into_iter().find(|d| d.name == name).expect("model");
         let model = ModelInput::generated(d.name, d.mesh);
-        let (a, e) = (az.to_radians(), el.to_radians());
-        let view = View {
-            name: format!("az {az:.0} el {el:.0}"),
-            class: ViewClass::Near,
-            dir: Vec3::new(e.cos() * a.sin(), e.sin(), e.cos() * a.cos()),
-            distance_factor: if near { 1.0 } else { 2.0 },
-            angle_deg: 0.0,
-        };
+        let view = orbit_view(az, el, if near { 1.0 } else { 2.0 });
         let h: Vec<f64> = [1, 2, 4].iter().map(|&l| holes(&gpu, &model, &view, l)).collect();
         // A pixel's worth of slack (of the union, 96² output) for the reconstruction's
         // half-coverage threshold moving by a hair between bakes.

@@ -3,15 +3,25 @@
 //! search then binary refinement (Policarpo, Oliveira and Comba 2005), and shades the hit
 //! with the baked colour and normal through the shared lighting WGSL.
 //!
+//! Every depth layer of a face is marched, the layers behind the first too (after Policarpo
+//! and Oliveira 2006, several depth layers per texel): a layer texel stores only the depth of
+//! the surface its rays *enter* (docs/format.md, "Layers"), not where they leave the solid
+//! again, so each layer is marched as a height field of its own, and the nearest hit over
+//! every face and layer wins (on a layer behind the first, only a hit whose baked normal
+//! faces the ray). Each layer's linear search covers only the part of the ray
+//! within that layer's depth range and the rectangle of its covered texels, with the same
+//! steps as a search of the whole box.
+//!
 //! The baked textures are uploaded once per relief object, the first time a frame asks for
-//! ray-marching, into texture arrays with one layer per baked face (colour RGBA8 sRGB,
-//! the normal as octahedral RG16Uint ([`relief_core::texel_codec`]), and an RG32F height map (coverage · depth, coverage)); the
-//! object's uniform holds only the face frames and the model matrix, so nothing is warped or
-//! uploaded per frame. See docs/render.md.
+//! ray-marching, into texture arrays with one array layer per baked (face, layer) (colour
+//! RGBA8 sRGB, the normal as octahedral RG16Uint ([`relief_core::texel_codec`]), and an RG32F
+//! height map (coverage · depth, coverage)); the object's uniform holds the face frames, per
+//! face the slots of its layers (array layer, depth range, covered rectangle) and the model
+//! matrix, so nothing is warped or uploaded per frame. See docs/render.md.
 
 use glam::{DVec3, Mat3, Mat4, Vec3};
 use relief_core::texel_codec::encode_oct;
-use relief_core::FaceFrame;
+use relief_core::{FaceFrame, MAX_LAYERS};
 use serde::Serialize;
 
 use crate::device::Gpu;
@@ -74,14 +84,31 @@ struct FaceDataRaw {
     plane: [f32; 4],
 }
 
+/// Slots of the uniform's layer table: [`MAX_LAYERS`] per face.
+const SLOTS: usize = 6 * MAX_LAYERS;
+
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
 struct MarchObjectRaw {
     model: [[f32; 4]; 4],
     inverse: [[f32; 4]; 4],
     box_min: [f32; 4],
     box_max: [f32; 4],
     faces: [FaceDataRaw; 6],
+    /// Per face k, its layers l at `k · MAX_LAYERS + l`.
+    slots: [SlotRaw; SLOTS],
+}
+
+/// One (face, layer) of the uniform: where it is in the texture arrays and the box in face
+/// coordinates outside which the ray-march finds no surface of it.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct SlotRaw {
+    /// Texture array layer, least and greatest depth of the layer's covered texels, unused.
+    layer_depths: [f32; 4],
+    /// The (u, v) rectangle (texels: u0, v0, u1, v1) the surface reconstructed from the
+    /// covered texels can reach: their centres' 2×2 footprints, and half a texel more.
+    rect: [f32; 4],
 }
 
 #[repr(C)]
@@ -99,7 +126,8 @@ impl MarchParamsRaw {
 }
 
 /// The ray-march resources of one relief object (group 1 of the ray-march pipeline): one
-/// uniform with every face's frame, and three texture arrays with a layer per baked face.
+/// uniform with every face's frame and its layers' slots, and three texture arrays with an
+/// array layer per baked (face, layer).
 pub(crate) struct MarchObject {
     pub bind_group: wgpu::BindGroup,
     _textures: [wgpu::Texture; 3],
@@ -113,7 +141,8 @@ fn row(e: DVec3, origin: DVec3) -> [f32; 4] {
     [axis.x as f32, axis.y as f32, axis.z as f32, (-origin.dot(axis)) as f32]
 }
 
-fn face_raw(relief: &ReliefGpu, frame: &FaceFrame, layer: f32) -> FaceDataRaw {
+/// The uniform's record of a face with `layers` baked layers (0: not baked).
+fn face_raw(relief: &ReliefGpu, frame: &FaceFrame, layers: u32) -> FaceDataRaw {
     let lin = Mat3::from_mat4(relief.model.as_mat4());
     let (t, bt, n) = frame.tangent_frame();
     let world = |d: DVec3| (lin * d.as_vec3()).normalize_or(Vec3::Z).extend(0.0).to_array();
@@ -129,9 +158,36 @@ fn face_raw(relief: &ReliefGpu, frame: &FaceFrame, layer: f32) -> FaceDataRaw {
             frame.width as f32,
             frame.height as f32,
             (frame.a.length() / frame.depth_extent()) as f32,
-            layer,
+            layers as f32,
         ],
         plane: [nrm.x as f32, nrm.y as f32, nrm.z as f32, nrm.dot(frame.origin) as f32],
+    }
+}
+
+/// A layer's slot: its texture array layer, and the depth range and rectangle of its covered
+/// texels (the shader searches the ray only where it can meet them; an empty layer gets
+/// depths beyond the box and a rectangle beside the face, so no search).
+fn slot(array_layer: u32, tex: &relief_core::ReliefTexture) -> SlotRaw {
+    let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+    let (mut i0, mut j0, mut i1, mut j1) = (u32::MAX, u32::MAX, 0, 0);
+    for (n, (c, nd)) in tex.color.iter().zip(&tex.normal_depth).enumerate() {
+        if c[3] > 0 {
+            let (i, j) = (n as u32 % tex.width, n as u32 / tex.width);
+            (lo, hi) = (lo.min(nd[3]), hi.max(nd[3]));
+            (i0, j0, i1, j1) = (i0.min(i), j0.min(j), i1.max(i), j1.max(j));
+        }
+    }
+    if lo > hi {
+        return SlotRaw {
+            layer_depths: [array_layer as f32, 2.0, 2.0, 0.0],
+            rect: [0.0, 0.0, -1.0, -1.0],
+        };
+    }
+    // Texel i's centre is at u = i + ½; the footprint of a point reaches the centres within
+    // a texel of it.
+    SlotRaw {
+        layer_depths: [array_layer as f32, lo, hi, 0.0],
+        rect: [i0 as f32 - 1.0, j0 as f32 - 1.0, i1 as f32 + 2.0, j1 as f32 + 2.0],
     }
 }
 
@@ -157,15 +213,16 @@ impl MarchObject {
             box_min: [b.min.x as f32, b.min.y as f32, b.min.z as f32, b.texel_size as f32],
             box_max: b.max().as_vec3().extend(1.0).to_array(),
             faces: Default::default(),
+            slots: [SlotRaw::default(); SLOTS],
         };
         for (k, frame) in b.frames().iter().enumerate() {
-            raw.faces[k] = face_raw(relief, frame, -1.0);
+            raw.faces[k] = face_raw(relief, frame, object.layer_count(frame.face));
         }
-        // The ray-march reads the first layers only.
-        let firsts = || relief.faces.iter().filter(|f| f.layer == 0);
-        let layers = firsts().count().max(1) as u32;
-        let width = firsts().map(|f| f.frame.width).max().unwrap_or(1);
-        let height = firsts().map(|f| f.frame.height).max().unwrap_or(1);
+        // Every baked (face, layer), one array layer each: first layers, then layers behind.
+        let bases: Vec<_> = object.bases().collect();
+        let layers = bases.len().max(1) as u32;
+        let width = bases.iter().map(|(_, _, t)| t.width).max().unwrap_or(1);
+        let height = bases.iter().map(|(_, _, t)| t.height).max().unwrap_or(1);
         let make = |label: &str, format, width, height| {
             device.create_texture(&wgpu::TextureDescriptor {
                 label: Some(label),
@@ -185,10 +242,9 @@ impl MarchObject {
         let color = make("march colour", wgpu::TextureFormat::Rgba8UnormSrgb, width, height);
         let normal = make("march normal", wgpu::TextureFormat::Rg16Uint, width, height);
         let height_tex = make("march height", wgpu::TextureFormat::Rg32Float, width, height);
-        for (layer, fg) in firsts().enumerate() {
-            let tex = &object.faces[&fg.face];
-            let k = b.frames().iter().position(|f| f.face == fg.face).expect("a face of the box");
-            raw.faces[k] = face_raw(relief, &fg.frame, layer as f32);
+        for (array_layer, &(face, layer, tex)) in bases.iter().enumerate() {
+            let k = b.frames().iter().position(|f| f.face == face).expect("a face of the box");
+            raw.slots[k * MAX_LAYERS + layer as usize] = slot(array_layer as u32, tex);
             // The normal in the compact encoding (octahedral, 2 × 16 bits); depth is in the
             // height map.
             let normals: Vec<[u16; 2]> = tex.normal_depth.iter().map(|nd| encode_oct([nd[0], nd[1], nd[2]])).collect();
@@ -209,7 +265,7 @@ impl MarchObject {
                         origin: wgpu::Origin3d {
                             x: 0,
                             y: 0,
-                            z: layer as u32,
+                            z: array_layer as u32,
                         },
                         aspect: wgpu::TextureAspect::All,
                     },
@@ -270,10 +326,43 @@ impl MarchObject {
     }
 }
 
-/// GPU bytes the ray-march textures of an object take: one layer per baked face, each the size
-/// of the largest face, colour RGBA8 + octahedral normal RG16Uint + height RG32F per texel.
+/// GPU bytes the ray-march textures of an object take: one array layer per baked (face,
+/// layer), the layers behind the first included, each the size of the largest face, colour
+/// RGBA8 + octahedral normal RG16Uint + height RG32F per texel.
 pub fn raymarch_texture_bytes(object: &relief_core::ReliefObject) -> u64 {
-    let w = object.faces.values().map(|t| t.width as u64).max().unwrap_or(1);
-    let h = object.faces.values().map(|t| t.height as u64).max().unwrap_or(1);
-    object.faces.len().max(1) as u64 * w * h * (4 + 4 + 8)
+    let w = object.bases().map(|(_, _, t)| t.width as u64).max().unwrap_or(1);
+    let h = object.bases().map(|(_, _, t)| t.height as u64).max().unwrap_or(1);
+    object.bases().count().max(1) as u64 * w * h * (4 + 4 + 8)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use relief_core::testing::sample_object;
+    use relief_core::ReliefTexture;
+
+    #[test]
+    fn texture_bytes_count_every_layer_behind_the_first() {
+        // Three faces and two layers behind +x: five array layers of the largest face.
+        let object = sample_object();
+        let (w, h) = object.faces.values().fold((0, 0), |(w, h), t| (w.max(t.width), h.max(t.height)));
+        assert_eq!(object.bases().count(), 5);
+        assert_eq!(raymarch_texture_bytes(&object), 5 * w as u64 * h as u64 * 16);
+    }
+
+    #[test]
+    fn a_slot_bounds_the_covered_texels_and_an_empty_layer_bounds_nothing() {
+        let mut t = ReliefTexture::empty(8, 6);
+        for (i, j, s) in [(2u32, 1u32, 0.25f32), (5, 3, 0.75), (3, 4, 0.5)] {
+            let n = (j * 8 + i) as usize;
+            t.color[n][3] = 255;
+            t.normal_depth[n][3] = s;
+        }
+        let s = slot(7, &t);
+        assert_eq!(s.layer_depths, [7.0, 0.25, 0.75, 0.0]);
+        // Texels 2..=5 across, 1..=4 down, their footprints and half a texel more.
+        assert_eq!(s.rect, [1.0, 0.0, 7.0, 6.0]);
+        let empty = slot(3, &ReliefTexture::empty(8, 6));
+        assert!(empty.layer_depths[1] > 1.0 && empty.rect[2] < empty.rect[0]);
+    }
 }

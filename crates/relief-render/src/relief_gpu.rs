@@ -636,8 +636,8 @@ pub(crate) fn visible_faces(reliefs: &[ReliefGpu], eye_world: DVec3, out: &mut P
             continue;
         };
         for (fi, fg) in relief.faces.iter().enumerate() {
-            // The ray-march reads first layers only.
-            if fg.layer == 0 && fg.visible_from(eye) {
+            // Every layer: the ray-march marches the layers behind the first too.
+            if fg.visible_from(eye) {
                 out.faces.push((ri, fi));
             }
         }

@@ -186,13 +186,16 @@ fn overlapped_schedule_draws_the_same_raymarched_frames_as_sequential() {
     let gpu = gpu();
     let mesh = torus(1.0, 0.4, 48, 24, Vec4::new(0.8, 0.6, 0.2, 1.0));
     let mut r = Renderer::new(&gpu);
-    r.add_relief(bake_mesh(&mesh, 64), DMat4::IDENTITY).unwrap();
+    let object = bake_mesh(&mesh, 64);
+    // At most three faces, each with its layers (the torus has layers behind the first).
+    let most = 3 * object.faces.keys().map(|&f| object.layer_count(f) as usize).max().unwrap();
+    r.add_relief(object, DMat4::IDENTITY).unwrap();
     let target = Target::new(&gpu, 96, 96, false).unwrap();
     let specs: Vec<FrameSpec> = (0..4).map(|i| raymarch_spec(orbit(&r, 50.0 * i as f64, 20.0), 16)).collect();
     for reports in frames_under_both_schedules(&gpu, &mut r, &target, &specs) {
         assert!(reports
             .iter()
-            .all(|rep| rep.faces_drawn >= 1 && rep.faces_drawn <= 3 && rep.timings.warp_s == 0.0));
+            .all(|rep| rep.faces_drawn >= 1 && rep.faces_drawn <= most && rep.timings.warp_s == 0.0));
     }
 }
 

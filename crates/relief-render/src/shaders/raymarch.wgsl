@@ -1,19 +1,26 @@
 // GPU per-pixel relief mapping (after Policarpo, Oliveira and Comba 2005): the baked faces'
 // height fields ray-marched in the fragment shader, straight from the baked textures (no
-// pre-warp, nothing uploaded per frame).
+// pre-warp, nothing uploaded per frame). Every depth layer of a face is marched (after
+// Policarpo and Oliveira 2006, several layers per texel): a layer stores only the depth of the
+// surface its rays enter, not where they leave the solid again, so each layer is a height
+// field of its own (behind its surface is "below"), and the nearest hit over every face and
+// layer wins; a hit on a layer behind the first must face the ray (`faces_ray`).
 //
 // One draw per relief object covers the box's sides that face the eye (36 vertices; the sides
 // facing away collapse to nothing). Per fragment, the ray from the eye through the fragment's
 // point on the box is clipped to the box and tested against the height field of every baked
 // face the eye is outside of (at most three), the face that looks most directly along the
-// ray first; once a face has a hit, the others only search the part of the ray in front of
-// it. So every ray through the box can show a surface point any visible face sampled, also
-// through another side of the box, and the nearest one wins.
+// ray first, and per face its layers nearest first; once a layer has a hit, the others only
+// search the part of the ray in front of it. So every ray through the box can show a surface
+// point any visible face's layer sampled, also through another side of the box or beside
+// (under) the surface of a layer in front, and the nearest one wins.
 //
-// Per face, in its texture space (u, v in texels, depth s in [0, 1]; the box is
-// [0, W] x [0, H] x [0, 1] there): a linear search in equal steps of 1/N of the clipped
+// Per face and layer, in the face's texture space (u, v in texels, depth s in [0, 1]; the box
+// is [0, W] x [0, H] x [0, 1] there): a linear search in equal steps of 1/N of the clipped
 // segment finds the first sample at or below the surface after one above it, then M bisection
-// steps refine the bracket. The depth map is sampled between texel centres (texel (i, j)
+// steps refine the bracket. The search takes only the steps where the ray lies within the
+// layer's covered rectangle and depth range (widened by what the reconstruction and the
+// on-surface test allow): the same samples a search of the whole segment would find a hit at. The depth map is sampled between texel centres (texel (i, j)
 // holds the surface at u = i + 0.5, v = j + 0.5, docs/format.md): bilinear and weighted by
 // coverage where the 2x2 footprint is smooth, less than half covered meaning "no surface";
 // across a depth discontinuity only the nearest texel, as a patch in its tangent plane (see
@@ -30,11 +37,20 @@ struct FaceData {
     tangent: vec4<f32>,
     bitangent: vec4<f32>,
     normal: vec4<f32>,
-    // Width and height (texels), one texel in depth units, texture layer (< 0: not baked).
+    // Width and height (texels), one texel in depth units, number of baked layers (0: not
+    // baked).
     params: vec4<f32>,
     // Object-space outward normal (xyz) and plane offset (w): the eye is outside the face
     // when dot(plane.xyz, eye) > plane.w.
     plane: vec4<f32>,
+};
+
+struct Slot {
+    // Texture array layer, least and greatest depth of the layer's covered texels, unused.
+    layer_depths: vec4<f32>,
+    // The (u, v) rectangle (u0, v0, u1, v1) the surface reconstructed from the covered texels
+    // can reach.
+    rect: vec4<f32>,
 };
 
 struct MarchObject {
@@ -44,6 +60,8 @@ struct MarchObject {
     box_min: vec4<f32>,
     box_max: vec4<f32>,
     faces: array<FaceData, 6>,
+    // Per face k, its layer l at k * 8 + l (8 = MAX_LAYERS).
+    slots: array<Slot, 48>,
 };
 
 struct March {
@@ -52,8 +70,8 @@ struct March {
 };
 
 @group(1) @binding(0) var<uniform> obj: MarchObject;
-// One layer per baked face (padded to the largest face): colour, tangent normal and depth as
-// baked, and (coverage · depth, coverage).
+// One array layer per baked (face, layer), padded to the largest face: colour, tangent normal
+// and depth as baked, and (coverage · depth, coverage).
 @group(1) @binding(1) var color_tex: texture_2d_array<f32>;
 // The octahedral normal, two 16-bit components (texel_codec.wgsl).
 @group(1) @binding(2) var normal_tex: texture_2d_array<u32>;
@@ -162,21 +180,63 @@ fn is_patch(fc: vec3<i32>, tz: f32, uv: vec2<f32>) -> bool {
     return hi - lo > 3.0 * tz;
 }
 
-fn face_coords(k: u32) -> vec3<i32> {
-    let f = obj.faces[k].params;
-    return vec3<i32>(i32(f.x) - 1, i32(f.y) - 1, i32(f.w));
+// Whether the baked normal of the texel nearest to (u, v) faces the ray (direction dp in face
+// coordinates): in the tangent frame (x along u, y against v, z out of the face, texels), the
+// ray runs along (du, −dv, −ds/tz). A hit on a layer behind that does not is the other side
+// of what the layer holds: a ray that came over the crest of an open sheet and slipped under
+// the next layer's surface within the on-surface tolerance (dark seams along the crests).
+fn faces_ray(fc: vec3<i32>, tz: f32, uv: vec2<f32>, dp: vec3<f32>) -> bool {
+    let q = clamp(vec2<i32>(floor(uv)), vec2<i32>(0), fc.xy);
+    let n = decode_oct16(textureLoad(normal_tex, q, fc.z, 0).xy);
+    let d = vec3<f32>(dp.x, -dp.y, -dp.z / tz);
+    return dot(n, d) <= 0.0;
 }
 
-// The first hit of face k along p0 + τ·dp with τ at most `tau_max`, or −1: linear search in
-// steps of 1/n, binary refinement, hits below the sampled surface skipped.
-fn march_face(k: u32, p0: vec3<f32>, dp: vec3<f32>, n: u32, tau_max: f32) -> f32 {
-    let fc = face_coords(k);
+// Face k's last texel (u, v) and the texture array layer of its layer l.
+fn face_coords(k: u32, l: u32) -> vec3<i32> {
+    let f = obj.faces[k].params;
+    return vec3<i32>(i32(f.x) - 1, i32(f.y) - 1, i32(obj.slots[k * 8u + l].layer_depths.x));
+}
+
+// The first hit of face k's layer l along p0 + τ·dp with τ at most `tau_max`, or −1: linear
+// search in steps of 1/n, binary refinement, hits below the sampled surface (and, behind the
+// first layer, hits on a surface facing away from the ray) skipped.
+//
+// Only the steps where the ray can meet the layer are taken, within the box
+// [u0, u1] x [v0, v1] x [s_lo, s_hi] of face coordinates: outside the slot's rectangle no
+// covered texel is under the footprint (no surface there); the reconstructed surface lies
+// within 4 texels of depth of the layer's covered depths (a patch's slope is at most 4 over
+// half a texel each way), and a hit is kept at most a texel plus a step's bracket below it, so
+// s_lo is the least covered depth less 5 texels and s_hi the greatest plus 6 texels and a
+// step. Every sample in front of that box is above the surface (the search would only move
+// its bracket on), and no sample a step beyond it can end a kept bracket, so the search gives
+// what it would over the whole segment.
+fn march_face(k: u32, l: u32, p0: vec3<f32>, dp: vec3<f32>, n: u32, tau_max: f32) -> f32 {
+    let fc = face_coords(k, l);
     let tz = obj.faces[k].params.z;
     let tol = tz;
-    let last = min(n, u32(ceil(tau_max * f32(n))));
-    var lo = 0.0;
+    let slot = obj.slots[k * 8u + l];
+    let nf = f32(n);
+    let lo3 = vec3<f32>(slot.rect.xy, slot.layer_depths.y - 5.0 * tz);
+    let hi3 = vec3<f32>(slot.rect.zw, slot.layer_depths.z + 6.0 * tz + abs(dp.z) / nf);
+    // The slab test; an axis the ray does not move along is either inside or never.
+    let moving = abs(dp) > vec3<f32>(1e-7);
+    let inv = 1.0 / select(vec3<f32>(1.0), dp, moving);
+    let ta = (lo3 - p0) * inv;
+    let tb = (hi3 - p0) * inv;
+    let inside = (p0 >= lo3) & (p0 <= hi3);
+    let t_in = select(select(vec3<f32>(2.0), vec3<f32>(-1.0), inside), min(ta, tb), moving);
+    let t_out = select(select(vec3<f32>(-1.0), vec3<f32>(2.0), inside), max(ta, tb), moving);
+    let t_lo = max(max(t_in.x, t_in.y), t_in.z);
+    let t_hi = min(min(t_out.x, t_out.y), t_out.z);
+    if (t_hi < max(t_lo, 0.0) || t_lo > tau_max) {
+        return -1.0;
+    }
+    let first = u32(clamp(floor(t_lo * nf), 0.0, nf));
+    let last = min(min(n, u32(ceil(tau_max * nf))), u32(clamp(ceil(t_hi * nf), 0.0, nf)) + 1u);
+    var lo = f32(first) / nf;
     var searching = true;
-    for (var i = 0u; i <= last; i = i + 1u) {
+    for (var i = first; i <= last; i = i + 1u) {
         let t = f32(i) / f32(n);
         let p = p0 + t * dp;
         if (p.z < surface_depth(fc, tz, p.xy)) {
@@ -189,7 +249,7 @@ fn march_face(k: u32, p0: vec3<f32>, dp: vec3<f32>, n: u32, tau_max: f32) -> f32
         }
         var a = lo;
         var b = t;
-        if (i > 0u) {
+        if (i > first) {
             for (var j = 0u; j < march.steps.y; j = j + 1u) {
                 let mid = 0.5 * (a + b);
                 let pm = p0 + mid * dp;
@@ -204,7 +264,7 @@ fn march_face(k: u32, p0: vec3<f32>, dp: vec3<f32>, n: u32, tau_max: f32) -> f32
         // On the sampled surface: not more than a texel (plus the bracket left) below it.
         // Deeper, the ray entered the height field through a side (a silhouette, or the side
         // of a patch): what shows there is a part this face did not see.
-        if (ph.z - surface_depth(fc, tz, ph.xy) <= tol + abs(dp.z) * (b - a)) {
+        if (ph.z - surface_depth(fc, tz, ph.xy) <= tol + abs(dp.z) * (b - a) && (l == 0u || faces_ray(fc, tz, ph.xy, dp))) {
             return b;
         }
         searching = false;
@@ -241,7 +301,7 @@ fn fs(in: VOut) -> FOut {
     let dir = normalize(d);
     for (var k = 0u; k < 6u; k = k + 1u) {
         let f = obj.faces[k];
-        if (f.params.w < 0.0 || dot(f.plane.xyz, eye) <= f.plane.w) {
+        if (f.params.w < 0.5 || dot(f.plane.xyz, eye) <= f.plane.w) {
             continue;
         }
         var a = -dot(dir, f.plane.xyz);
@@ -263,25 +323,40 @@ fn fs(in: VOut) -> FOut {
     // smooth reconstruction of the same surface by another face.
     let n = max(march.steps.x, 1u);
     let push = 1.5 * obj.box_min.w / max(seg, 1e-30);
+    // First layers first: their hits, mostly the nearest, cut short the search of the layers
+    // behind.
     var best_key = 2.0;
     var best_tau = -1.0;
     var best_face = 6u;
+    var best_layer = 0u;
+    var layers = 0u;
     for (var j = 0u; j < 3u; j = j + 1u) {
-        let k = order[j];
-        if (k >= 6u) {
-            break;
+        if (order[j] < 6u) {
+            layers = max(layers, u32(obj.faces[order[j]].params.w));
         }
-        let p0 = to_face(k, x0);
-        let dp = to_face(k, x1) - p0;
-        let tau = march_face(k, p0, dp, n, min(best_key, 1.0));
-        if (tau < 0.0) {
-            continue;
-        }
-        let key = tau + select(0.0, push, is_patch(face_coords(k), obj.faces[k].params.z, (p0 + tau * dp).xy));
-        if (key < best_key) {
-            best_key = key;
-            best_tau = tau;
-            best_face = k;
+    }
+    for (var l = 0u; l < layers; l = l + 1u) {
+        for (var j = 0u; j < 3u; j = j + 1u) {
+            let k = order[j];
+            if (k >= 6u) {
+                break;
+            }
+            if (l >= u32(obj.faces[k].params.w)) {
+                continue;
+            }
+            let p0 = to_face(k, x0);
+            let dp = to_face(k, x1) - p0;
+            let tau = march_face(k, l, p0, dp, n, min(best_key, 1.0));
+            if (tau < 0.0) {
+                continue;
+            }
+            let key = tau + select(0.0, push, is_patch(face_coords(k, l), obj.faces[k].params.z, (p0 + tau * dp).xy));
+            if (key < best_key) {
+                best_key = key;
+                best_tau = tau;
+                best_face = k;
+                best_layer = l;
+            }
         }
     }
     if (best_face >= 6u) {
@@ -289,7 +364,8 @@ fn fs(in: VOut) -> FOut {
     }
     let k = best_face;
     let f = obj.faces[k];
-    let layer = i32(f.params.w);
+    let fc = face_coords(k, best_layer);
+    let layer = fc.z;
     let p = to_face(k, x0) + best_tau * (to_face(k, x1) - to_face(k, x0));
 
     // Shade with the baked colour and normal, reconstructed with the depth's weights (the
@@ -299,7 +375,7 @@ fn fs(in: VOut) -> FOut {
     let q0 = floor(q);
     let fr = q - q0;
     let i0 = vec2<i32>(q0);
-    let single = is_patch(face_coords(k), f.params.z, p.xy);
+    let single = is_patch(fc, f.params.z, p.xy);
     let nearest = vec2<i32>(select(0, 1, fr.x > 0.5), select(0, 1, fr.y > 0.5));
     var acc_c = vec3<f32>(0.0);
     var acc_n = vec3<f32>(0.0);
