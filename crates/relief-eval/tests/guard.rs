@@ -25,7 +25,9 @@ struct Bound {
 // Measured (lavapipe, this test's printout), with the default layers (auto, up to 4) and
 // auto level of detail: two-pass 17.36 dB / 0.9594 / 1.80°, asymmetric 17.36 / 0.9594 /
 // 2.52°, compensated 17.37 / 0.9594 / 1.81°, one-pass 19.18 / 0.9691 / 1.39°, GPU
-// ray-march with 32 linear + 6 binary steps 18.49 / 0.9705 / 0.91°. With first layers only
+// ray-march with 32 linear + 6 binary steps 23.35 / 0.9898 / 0.94° (18.49 / 0.9705 / 0.91°
+// when it marched the first layers only, so its bounds fail if it loses the layers behind).
+// With first layers only
 // (`cfg.layers = (1, 0.0)`, measured the same way) two-pass 15.14 / 0.9226, asymmetric and
 // compensated the same, one-pass 18.44 / 0.9605: the IoU margin of one-pass is 0.004 so
 // that losing the layers behind breaks every CPU variant's bounds (checked by hand). The
@@ -58,8 +60,8 @@ const BOUNDS: [Bound; 5] = [
     },
     Bound {
         method: "raymarch-32",
-        min_psnr_db: 16.0,
-        min_iou: 0.950,
+        min_psnr_db: 22.5,
+        min_iou: 0.985,
         max_normal_mean_deg: 2.9,
     },
 ];
