@@ -419,7 +419,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     if let Some(best) = report::best_variant(&std_summary, top) {
         let mesh = std_summary.iter().find(|s| s.method == "mesh" && s.resolution == top);
         eprintln!(
-            "best CPU variant at {top}², standard views: {} — PSNR {:.2} dB, IoU {:.4}, {:.1} ms/frame (mesh {:.1} ms)",
+            "best pre-warp variant at {top}², standard views: {} — PSNR {:.2} dB, IoU {:.4}, {:.1} ms/frame (mesh {:.1} ms)",
             best.method,
             best.metrics.psnr_db,
             best.metrics.iou,

@@ -100,7 +100,7 @@ pub struct RenderArgs {
     gbuffer: Option<PathBuf>,
     /// Opaque background colour R,G,B (linear, 0 to 1) instead of transparency.
     #[arg(long, value_parser = parse_vec, allow_hyphen_values = true)]
-    background: Option<Vec3>,
+    background: Option<DVec3>,
     /// Output PNG (alpha = coverage).
     #[arg(short, long)]
     output: PathBuf,
@@ -338,7 +338,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
     spec.lod = lod;
     spec.reuse_tolerance_px = args.reuse_tolerance;
     spec.background = match args.background {
-        Some(c) => [c.x as f64, c.y as f64, c.z as f64, 1.0],
+        Some(c) => [c.x, c.y, c.z, 1.0],
         None => [0.0; 4],
     };
     spec.draw_meshes = false;

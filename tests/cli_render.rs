@@ -270,3 +270,30 @@ fn non_finite_values_are_usage_errors() {
     let o = run(&[&base[..], &["--eye", "-1.5,-0.25,2", "--target", "-0.1,0,0"]].concat());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+/// `--variant gpu` renders and is reported; with no `--variant` the adapter's default is
+/// (one-pass on a software adapter such as lavapipe, gpu on a hardware one); an opaque
+/// `--background` fills the pixels the relief does not cover (it used to panic in the
+/// argument parser).
+#[test]
+fn the_gpu_variant_the_default_variant_and_the_background() {
+    let (dir, _) = baked_spot("32");
+    let d = dir.path();
+    let run = |extra: &[&str]| {
+        let mut args = vec!["render", "spot.relief", "--size", "64x64", "-o", "out.png", "--json"];
+        args.extend_from_slice(extra);
+        let o = relief_in(d, &args);
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let v = run(&["--variant", "gpu"]);
+    assert_eq!(v["variant"], "gpu", "{v}");
+    assert!(v["faces_drawn"].as_u64().unwrap() >= 1, "{v}");
+    let v = run(&[]);
+    let software = v["adapter"]["device_type"] == "Cpu";
+    assert_eq!(v["variant"], if software { "one-pass" } else { "gpu" }, "{v}");
+    run(&["--background", "0.2,0.4,0.6"]);
+    let img = image::open(d.join("out.png")).unwrap().to_rgba8();
+    let corner = img.get_pixel(0, 0);
+    assert_eq!(corner[3], 255, "{corner:?}");
+    assert!(corner[2] > corner[1] && corner[1] > corner[0], "{corner:?}");
+}

@@ -284,8 +284,8 @@ pub fn markdown_hole_causes(rows: &[Summary]) -> String {
     s
 }
 
-/// The best CPU variant of a summary at a resolution: highest PSNR (neither the mesh nor the
-/// GPU ray-march).
+/// The best pre-warp variant of a summary at a resolution, the GPU warp included: highest
+/// PSNR (neither the mesh nor the GPU ray-march).
 pub fn best_variant(rows: &[Summary], resolution: u32) -> Option<&Summary> {
     rows.iter()
         .filter(|r| r.resolution == resolution && matches!(Method::parse(r.method), Some(Method::Warp(_))))

@@ -141,3 +141,40 @@ fn gpu_warp_from_inside_the_box_is_no_worse_than_the_cpu_one_pass_against_the_me
         cpu.coverage_iou
     );
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 24, failure_persistence: None, ..Default::default() })]
+
+    /// From any eye around the development set's hose coiled over a plinth (tears, skins,
+    /// a second layer; near, far, above, below, beside the box between two face planes,
+    /// where faces come from inner planes), the GPU warp is as close to the mesh as the CPU
+    /// one-pass, and close to it.
+    #[test]
+    fn gpu_warp_is_as_good_as_the_cpu_one_pass_from_any_eye(az in 0.0f64..360.0, el in -89.0f64..89.0, distance in 0.9f64..2.2) {
+        use std::sync::OnceLock;
+        static MODEL: OnceLock<(relief_mesh::Mesh, std::sync::Arc<relief_core::ReliefObject>)> = OnceLock::new();
+        let (mesh, object) = MODEL.get_or_init(|| {
+            let mesh = relief_mesh::devset::models().into_iter().find(|m| m.name == "dev-hose").expect("the hose").mesh;
+            let object = bake_mesh_layers(&mesh, 96, 2);
+            (mesh, object)
+        });
+        let gpu = gpu();
+        let mut r = Renderer::new(&gpu);
+        r.add_relief(object.clone(), DMat4::IDENTITY).unwrap();
+        r.add_mesh(mesh, DMat4::IDENTITY);
+        let target = Target::new(&gpu, 128, 128, false).unwrap();
+        let b = r.bounds().unwrap();
+        let camera = Camera::orbit(b.centre, az, el, Some(distance * b.radius / (20.0f64).to_radians().sin()), 40.0, 1.0, b);
+        let (cpu, _) = shot(&gpu, &mut r, &target, camera, Variant::OnePass);
+        let (gpu_img, _) = shot(&gpu, &mut r, &target, camera, Variant::Gpu);
+        let mut spec = FrameSpec::new(camera);
+        spec.draw_reliefs = false;
+        r.render(&target, &spec).unwrap();
+        let truth = target.read_color(&gpu).unwrap();
+        let (g, c) = (compare(&gpu_img, &truth), compare(&cpu, &truth));
+        let agree = compare(&gpu_img, &cpu);
+        let at = format!("az {az:.1} el {el:.1} d {distance:.2}: against the mesh GPU {:.2} dB, IoU {:.4}, CPU {:.2} dB, IoU {:.4}; with each other {:.2} dB, IoU {:.4}", g.psnr_db, g.coverage_iou, c.psnr_db, c.coverage_iou, agree.psnr_db, agree.coverage_iou);
+        proptest::prop_assert!(g.psnr_db >= c.psnr_db - 1.0 && g.coverage_iou >= c.coverage_iou - 0.005, "{}", at);
+        proptest::prop_assert!(agree.psnr_db >= 30.0 && agree.coverage_iou >= 0.995, "{}", at);
+    }
+}

@@ -27,7 +27,11 @@
 //! ```
 //!
 //! * [`Variant`]: `two-pass`, `asymmetric`, `compensated`, `one-pass`, `reference`
-//!   (`FromStr`/`Display` use these names; [`Variant::ALL`]).
+//!   (`FromStr`/`Display` use these names; [`Variant::ALL`]), and `gpu`, the one-pass rules
+//!   that relief-render runs on the GPU (a [`Warper`] given it warps one-pass).
+//! * For a warp run elsewhere: [`Warper::plan_layers`] gives each face's [`WarpPlan`] (plane,
+//!   placement, position maps, join thresholds, [`SkinTerms`]) and [`prepared_grid`] a
+//!   texture's prepared texels, by the same rules as the CPU one-pass.
 //! * [`Coefficients::new`]`(frame, eye)`: `k1, k2, k3`, the homogeneous epipole and the
 //!   eye height; `Err(`[`Skip`]`)` when the face is not visible (behind, edge-on).
 //! * [`Warper`]: owns all scratch; [`Warper::warp`] for one face,

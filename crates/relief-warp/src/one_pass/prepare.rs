@@ -3,7 +3,8 @@
 //! and the cleared target ([`clear`]).
 //!
 //! This file owns the work done once per frame before any cell is drawn, in parallel by
-//! rows. Which texels are ghosts is [`super::feather`]'s rule; drawing is left to
+//! rows, and the same texels prepared once for a warp run elsewhere ([`prepared_grid`]:
+//! relief-render's GPU pass). Which texels are ghosts is [`super::feather`]'s rule; drawing is left to
 //! [`super::driver`] and [`super::cells`].
 
 use rayon::prelude::*;
