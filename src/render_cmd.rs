@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use relief_render::glam::{DMat4, DVec3, Vec3};
+use relief_render::glam::{DMat4, DVec3};
 use relief_render::{
     memory, metrics, output, parse_vec3, Bounds, Camera, FrameReport, FrameSpec, Gpu, Light, Lod, Material, RayMarch, Renderer, Schedule,
     Target, Variant,
