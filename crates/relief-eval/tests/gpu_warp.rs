@@ -1,7 +1,8 @@
 //! The GPU pre-warp (variant `gpu`) against the CPU one-pass over the bundled models'
 //! standard views (docs/results, "View set"): the two renders of each view compared with
 //! each other, not with the mesh; PSNR over the common pixels and coverage IoU pooled over
-//! the views. Bakes at 128² to keep CI short; `cargo xtask eval` and
+//! the views. `RELIEF_GPU_AGREEMENT_FULL=1` runs it at the eval's sizes (512² bakes, 512²
+//! output) instead of CI's. Bakes at 128² to keep CI short; `cargo xtask eval` and
 //! `relief eval --methods one-pass,gpu` measure both against the mesh at the full sizes.
 //! A missing adapter fails the test (it never skips).
 
@@ -20,13 +21,14 @@ fn gpu_warp_agrees_with_the_cpu_one_pass_on_the_bundled_models() {
         ("kenney_alien/alien.glb", None),
         ("box_textured/BoxTextured.glb", None),
     ];
-    let (w, h) = (160, 160);
+    let full = std::env::var_os("RELIEF_GPU_AGREEMENT_FULL").is_some();
+    let (w, h, resolution) = if full { (512, 512, 512) } else { (160, 160, 128) };
     let target = Target::new(&gpu, w, h, false).unwrap();
     let views = relief_eval::views::standard();
     let (mut worst_psnr, mut both, mut either, mut sse_views, mut sse) = (f64::INFINITY, 0u64, 0u64, Vec::new(), 0.0);
     for (file, tex) in models {
         let input = load_model(&root.join(file), tex.map(|t| root.join(t)).as_deref()).expect("bundled model");
-        let (object, _) = bake_model(&input, 128, 2, (1, 0.0)).expect("bake");
+        let (object, _) = bake_model(&input, resolution, 2, (1, 0.0)).expect("bake");
         let b = &object.relief_box;
         let bounds = Bounds::from_box(b.min + object.origin, b.max() + object.origin);
         let mut r = Renderer::new(&gpu);
