@@ -464,15 +464,16 @@ fn write_out(path: &Path, contents: impl AsRef<[u8]>) -> Result<()> {
 }
 
 fn crossover_csv(points: &[FamilyPoint]) -> String {
-    let mut s = String::from("triangles,view_class,mesh_ms,relief_ms,lod_bias,relief_psnr_both_db,mesh_psnr_both_db\n");
+    let mut s = String::from("triangles,view_class,mesh_ms,relief_ms,variant,lod_bias,relief_psnr_both_db,mesh_psnr_both_db\n");
     for p in points {
         let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.2}"));
         s.push_str(&format!(
-            "{},{},{:.2},{},{},{:.2},{:.2}\n",
+            "{},{},{:.2},{},{},{},{:.2},{:.2}\n",
             p.triangles,
             p.class.name(),
             p.mesh_ms,
             opt(p.relief_ms),
+            p.variant.unwrap_or(""),
             opt(p.lod_bias),
             p.relief_psnr_both_db,
             p.mesh_psnr_both_db
@@ -483,8 +484,9 @@ fn crossover_csv(points: &[FamilyPoint]) -> String {
 
 fn crossover_markdown(cfg: &CrossoverConfig, points: &[FamilyPoint], crossings: &[Crossover]) -> String {
     let mut md = format!(
-        "\n## Crossover (bumpy sphere, {}² bake, one-pass at auto LOD with biases {:?}, {}×{} output, ground truth {}×{} samples; relief counted where PSNR over the common pixels ≥ {} dB)\n\n",
+        "\n## Crossover (bumpy sphere, {}² bake, the cheapest of {} at auto LOD with biases {:?}, {}×{} output, ground truth {}×{} samples; relief counted where PSNR over the common pixels ≥ {} dB)\n\n",
         cfg.resolution,
+        cfg.variants.iter().map(|v| v.variant().name()).collect::<Vec<_>>().join(" and "),
         cfg.lod_biases,
         cfg.width,
         cfg.height,
@@ -497,18 +499,20 @@ fn crossover_markdown(cfg: &CrossoverConfig, points: &[FamilyPoint], crossings: 
         let t = c.triangles.map_or("never in the family".to_string(), |t| format!("{t:.0}"));
         md.push_str(&format!("| {} | {t} |\n", c.class.name()));
     }
-    md.push_str("\n| triangles | view class | mesh ms | relief ms | LOD bias | relief PSNR ∩ dB | mesh PSNR ∩ dB |\n|---:|---|---:|---:|---:|---:|---:|\n");
+    md.push_str("\n| triangles | view class | mesh ms | relief ms | variant | LOD bias | relief PSNR ∩ dB | mesh PSNR ∩ dB | mesh / relief |\n|---:|---|---:|---:|---|---:|---:|---:|---:|\n");
     for p in points {
         let opt = |v: Option<f64>, d: usize| v.map_or("—".to_string(), |v| format!("{v:.d$}"));
         md.push_str(&format!(
-            "| {} | {} | {:.1} | {} | {} | {:.2} | {:.2} |\n",
+            "| {} | {} | {:.1} | {} | {} | {} | {:.2} | {:.2} | {} |\n",
             p.triangles,
             p.class.name(),
             p.mesh_ms,
             opt(p.relief_ms, 1),
+            p.variant.unwrap_or("—"),
             opt(p.lod_bias, 1),
             p.relief_psnr_both_db,
-            p.mesh_psnr_both_db
+            p.mesh_psnr_both_db,
+            p.relief_ms.map_or("—".to_string(), |r| format!("{:.1}×", p.mesh_ms / r))
         ));
     }
     md

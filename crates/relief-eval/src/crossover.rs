@@ -3,10 +3,11 @@
 //!
 //! One shape at rising triangle counts (the bumpy sphere of `relief_mesh::shapes`), each baked
 //! once and rendered through [`run_model`] from the same views of every class, as the mesh
-//! and as the one-pass relief at auto level of detail with each bias of
-//! [`CrossoverConfig::lod_biases`] (0: the level whose texels' diagonal spans at most a pixel; 1: one
-//! coarser). Per class and triangle count, the relief's cost is that of the cheapest bias
-//! whose pooled PSNR over the common pixels meets [`CrossoverConfig::psnr_target_db`]; the
+//! and as the relief drawn with each pre-warp variant of [`CrossoverConfig::variants`] at
+//! auto level of detail with each bias of [`CrossoverConfig::lod_biases`] (0: the level whose
+//! texels' diagonal spans at most a pixel; 1: one coarser). Per class and triangle count, the
+//! relief's cost is that of the cheapest (variant, bias) whose pooled PSNR over the common
+//! pixels meets [`CrossoverConfig::psnr_target_db`]; the
 //! crossover is where the mesh's frame time, rising with the triangles, meets it, found by
 //! interpolating `log(mesh / relief)` linearly in `log(triangles)` between the two counts
 //! around the sign change.
@@ -35,6 +36,9 @@ pub struct CrossoverConfig {
     /// Ground-truth samples per pixel along each axis (the methods draw one).
     pub reference_supersample: u32,
     pub lod_biases: Vec<f64>,
+    /// The pre-warp variants the relief may be drawn with (the cheapest meeting the target
+    /// counts).
+    pub variants: Vec<VariantKey>,
     pub psnr_target_db: f64,
     /// Timed frames per view and method.
     pub repeats: usize,
@@ -50,6 +54,7 @@ impl Default for CrossoverConfig {
             height: 512,
             reference_supersample: 4,
             lod_biases: vec![0.0, 1.0],
+            variants: vec![VariantKey::OnePass, VariantKey::TwoPass],
             psnr_target_db: 30.0,
             repeats: 3,
             classes: vec![ViewClass::Near, ViewClass::Far, ViewClass::Distant],
@@ -63,9 +68,11 @@ pub struct FamilyPoint {
     pub triangles: u64,
     pub class: ViewClass,
     pub mesh_ms: f64,
-    /// The cheapest relief meeting the target: its frame time, bias and PSNR over the common
-    /// pixels; `None` if no bias met it.
+    /// The cheapest relief meeting the target: its frame time, variant, bias and PSNR over
+    /// the common pixels; `None` if none met it (the PSNR is then the first variant's at the
+    /// first bias).
     pub relief_ms: Option<f64>,
+    pub variant: Option<&'static str>,
     pub lod_bias: Option<f64>,
     pub relief_psnr_both_db: f64,
     pub mesh_psnr_both_db: f64,
@@ -91,8 +98,8 @@ fn family_views(classes: &[ViewClass]) -> Vec<View> {
 /// Renders [`run`] reports through its progress callback.
 pub fn renders(cfg: &CrossoverConfig) -> u64 {
     let views = family_views(&cfg.classes).len() as u64;
-    // Per bias one mesh render and one relief render per view (the mesh is the reference).
-    cfg.family.len() as u64 * cfg.lod_biases.len() as u64 * views * 2
+    // Per bias one mesh render (the reference) and one relief render per variant and view.
+    cfg.family.len() as u64 * cfg.lod_biases.len() as u64 * views * (1 + cfg.variants.len() as u64)
 }
 
 /// Run the family; `progress` as in [`run_model`].
@@ -118,7 +125,7 @@ pub fn run(gpu: &Gpu, cfg: &CrossoverConfig, progress: &mut dyn FnMut(Progress))
         let mut records: Vec<(f64, Vec<ViewRecord>)> = Vec::new();
         for (i, &bias) in cfg.lod_biases.iter().enumerate() {
             let mut c = Config::new(vec![cfg.resolution], views.clone(), cfg.width, cfg.height);
-            c.methods = vec![Method::Warp(VariantKey::OnePass)];
+            c.methods = cfg.variants.iter().map(|&v| Method::Warp(v)).collect();
             if i == 0 {
                 c.methods.insert(0, Method::Mesh);
             }
@@ -133,18 +140,21 @@ pub fn run(gpu: &Gpu, cfg: &CrossoverConfig, progress: &mut dyn FnMut(Progress))
             let (mesh_ms, mesh_psnr) = mesh
                 .first()
                 .map_or((f64::NAN, f64::NAN), |s| (s.timing_ms.total, s.metrics.psnr_both_db));
-            let mut best: Option<(f64, f64)> = None;
+            let mut best: Option<(f64, &'static str, f64)> = None;
             let mut best_psnr = f64::NAN;
             for (bias, recs) in &records {
-                let Some(s) = summarize(recs, |v| in_class(v) && v.method == "one-pass").into_iter().next() else {
-                    continue;
-                };
-                if best.is_none() {
-                    best_psnr = s.metrics.psnr_both_db;
-                }
-                if s.metrics.psnr_both_db >= cfg.psnr_target_db && best.is_none_or(|(ms, _)| s.timing_ms.total < ms) {
-                    best = Some((s.timing_ms.total, *bias));
-                    best_psnr = s.metrics.psnr_both_db;
+                for v in &cfg.variants {
+                    let name = v.variant().name();
+                    let Some(s) = summarize(recs, |r| in_class(r) && r.method == name).into_iter().next() else {
+                        continue;
+                    };
+                    if best.is_none() && best_psnr.is_nan() {
+                        best_psnr = s.metrics.psnr_both_db;
+                    }
+                    if s.metrics.psnr_both_db >= cfg.psnr_target_db && best.is_none_or(|(ms, ..)| s.timing_ms.total < ms) {
+                        best = Some((s.timing_ms.total, name, *bias));
+                        best_psnr = s.metrics.psnr_both_db;
+                    }
                 }
             }
             points.push(FamilyPoint {
@@ -152,7 +162,8 @@ pub fn run(gpu: &Gpu, cfg: &CrossoverConfig, progress: &mut dyn FnMut(Progress))
                 class,
                 mesh_ms,
                 relief_ms: best.map(|b| b.0),
-                lod_bias: best.map(|b| b.1),
+                variant: best.map(|b| b.1),
+                lod_bias: best.map(|b| b.2),
                 relief_psnr_both_db: best_psnr,
                 mesh_psnr_both_db: mesh_psnr,
             });

@@ -6,11 +6,13 @@
 //! per-frame plan of each face ([`relief_warp::Warper::plan_layers`]: the plane, inner
 //! planes included, the placement, the position maps, the join thresholds) and each source
 //! texture's prepared grid ([`relief_warp::prepared_grid`]: covered texels, ghosts, lone
-//! texels), which does not depend on the eye and is uploaded once per face, layer and level
-//! the first time a frame draws it (an inner plane's inset grid, which depends on the eye, is
-//! uploaded per frame it is used). Cells are drawn as triangles and torn cells' corners as
-//! points, occlusion resolved by a depth test on the warped depth; the adapter needs no
-//! optional feature. Skins (walls no face sees across tears) are the CPU one-pass's only.
+//! texels, where the layer behind covers), which does not depend on the eye and is uploaded
+//! once per face, layer and level the first time a frame draws it (an inner plane's inset
+//! grid, which depends on the eye, is written per frame it is used); and for a first layer
+//! its skins' numbers ([`relief_warp::SkinTerms`]). Cells are drawn as triangles, torn
+//! cells' corners as points, torn cells with four covered corners as skins carved by the
+//! other faces' grids; occlusion is a depth test on the warped depth, so the adapter needs
+//! no optional feature. See docs/render.md, "The GPU warp".
 //!
 //! This file owns the pipelines, the grid textures, the per-set warp state and the encoding
 //! of one face's warp. Which faces are warped, and when an image is reused, is

@@ -150,14 +150,20 @@ fn to_clip(p: vec2<f32>) -> vec4<f32> {
 // Outside the clip volume: the primitive draws nothing.
 const CULLED: vec4<f32> = vec4<f32>(-4.0, -4.0, -4.0, 1.0);
 
-// Cells over (i, j) in [c0 − 1, c1] × [r0 − 1, r1] (a corner on a covered texel or a ghost
-// beside one), six vertices each.
-@vertex
-fn vs_cell(@builtin(vertex_index) index: u32) -> VOut {
+// The cell (its corner 00) of vertex `index` of the cells and skins draws: cells over
+// (i, j) in [c0 − 1, c1] × [r0 − 1, r1] (a corner on a covered texel or a ghost beside one),
+// six vertices each.
+fn cell_of(index: u32) -> vec2<i32> {
     let cw = warp.rect.z - warp.rect.x + 2u;
     let id = index / 6u;
-    let i = i32(warp.rect.x + id % cw) - 1;
-    let j = i32(warp.rect.y + id / cw) - 1;
+    return vec2<i32>(i32(warp.rect.x + id % cw) - 1, i32(warp.rect.y + id / cw) - 1);
+}
+
+@vertex
+fn vs_cell(@builtin(vertex_index) index: u32) -> VOut {
+    let ij = cell_of(index);
+    let i = ij.x;
+    let j = ij.y;
     let k = cell(i, j);
     var o: VOut;
     o.soft = select(0u, 1u, k.soft);
@@ -232,10 +238,9 @@ fn skin_normal(p0: vec3<f32>, p1: vec3<f32>, p2: vec3<f32>) -> vec3<f32> {
 
 @vertex
 fn vs_skin(@builtin(vertex_index) index: u32) -> SkinOut {
-    let cw = warp.rect.z - warp.rect.x + 2u;
-    let id = index / 6u;
-    let i = i32(warp.rect.x + id % cw) - 1;
-    let j = i32(warp.rect.y + id / cw) - 1;
+    let ij = cell_of(index);
+    let i = ij.x;
+    let j = ij.y;
     let k = cell(i, j);
     var o: SkinOut;
     let f = vec4<u32>(k.c[0].flags, k.c[1].flags, k.c[2].flags, k.c[3].flags);
