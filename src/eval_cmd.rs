@@ -326,8 +326,15 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
             points,
             crossings,
             &format!(
-                "Mesh against relief ({}² bake, one-pass, auto LOD), bumpy sphere",
-                cross_cfg.resolution
+                "Mesh against relief ({}² bake, the cheapest of {} meeting {} dB, auto LOD), bumpy sphere",
+                cross_cfg.resolution,
+                cross_cfg
+                    .variants
+                    .iter()
+                    .map(|v| v.variant().name())
+                    .collect::<Vec<_>>()
+                    .join(" and "),
+                cross_cfg.psnr_target_db
             ),
             &args.out.join("crossover.png"),
         )?;
