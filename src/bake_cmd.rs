@@ -197,7 +197,14 @@ fn bake_one(args: &BakeArgs, model: &Path, output: &Path, result: &mut ModelResu
     result.import = Some(ImportSummary::from(&import));
     let texture = args.texture.as_ref().map(|t| t.display().to_string());
 
-    if !args.force && up_to_date(output, &import.source_hash, &options, texture.as_deref()) {
+    let precision = if args.compact {
+        DepthPrecision::Oct16
+    } else if args.half {
+        DepthPrecision::F16
+    } else {
+        DepthPrecision::F32
+    };
+    if !args.force && up_to_date(output, &import.source_hash, &options, texture.as_deref(), precision) {
         if !args.json {
             eprintln!("{}: up to date ({})", output.display(), model.display());
         }
@@ -222,13 +229,6 @@ fn bake_one(args: &BakeArgs, model: &Path, output: &Path, result: &mut ModelResu
         relief_bake::bake(&mesh, source, &options, &|n| bar.inc(n)).map_err(|e| anyhow!("{}: {}", model.display(), flag_message(&e)))?;
     bar.finish_and_clear();
     object.bake.texture = texture;
-    let precision = if args.compact {
-        DepthPrecision::Oct16
-    } else if args.half {
-        DepthPrecision::F16
-    } else {
-        DepthPrecision::F32
-    };
     let write_started = Instant::now();
     relief_core::write_asset_locked(&lock, &object, WriteOptions { precision })?;
     result.write_seconds = Some(write_started.elapsed().as_secs_f64());
@@ -239,8 +239,12 @@ fn bake_one(args: &BakeArgs, model: &Path, output: &Path, result: &mut ModelResu
     Ok("baked")
 }
 
-/// An existing asset is up to date when it was baked from the same bytes with the same options.
-fn up_to_date(output: &Path, hash: &str, options: &BakeOptions, texture: Option<&str>) -> bool {
+/// An existing asset is up to date when it was baked from the same bytes with the same options
+/// and stores its normal-depth at the precision asked for.
+fn up_to_date(output: &Path, hash: &str, options: &BakeOptions, texture: Option<&str>, precision: DepthPrecision) -> bool {
+    if relief_core::stored_precision(output) != Some(precision) {
+        return false;
+    }
     let Ok(existing) = relief_core::read_asset(output) else {
         return false;
     };

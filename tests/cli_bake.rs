@@ -124,6 +124,13 @@ fn rebakes_only_when_something_changed() {
     let info = json(&relief(&["info", &out, "--json"]));
     assert_eq!(info["layers"].as_array().unwrap().len(), 0);
     assert_eq!(info["bake"]["layers"], 1);
+    // The stored precision is an option too: the same bake asked compact or half rebakes.
+    let same = ["--faces", "+x,-y", "--layers", "1"];
+    assert_eq!(status(&[&same[..], &["--compact"]].concat()), "baked");
+    assert_eq!(status(&[&same[..], &["--compact"]].concat()), "up-to-date");
+    assert_eq!(status(&[&same[..], &["--half"]].concat()), "baked");
+    assert_eq!(status(&same), "baked");
+    assert_eq!(status(&same), "up-to-date");
 }
 
 #[test]

@@ -344,6 +344,19 @@ fn write_face(dir: &Path, face: Face, layer: u32, level: u32, tex: &ReliefTextur
     written.map_err(|e| AssetError::image(&npath, e))
 }
 
+/// How the asset at `path` stores its normal-depth images (its manifest's
+/// `normal_depth_precision`; `None` when there is no readable manifest): what an incremental
+/// bake compares with the precision asked for before calling an asset up to date.
+pub fn stored_precision(path: &Path) -> Option<DepthPrecision> {
+    #[derive(Deserialize)]
+    struct Precision {
+        #[serde(default)]
+        normal_depth_precision: DepthPrecision,
+    }
+    let text = fs::read_to_string(path.join(MANIFEST_FILE)).ok()?;
+    serde_json::from_str::<Precision>(&text).ok().map(|p| p.normal_depth_precision)
+}
+
 /// Read and validate the asset directory at `path`.
 pub fn read_asset(path: &Path) -> Result<ReliefObject> {
     let mpath = path.join(MANIFEST_FILE);

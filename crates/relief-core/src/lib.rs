@@ -27,7 +27,9 @@ pub mod texel_codec;
 mod texture;
 mod view;
 
-pub use asset::{read_asset, write_asset, write_asset_locked, DepthPrecision, WriteOptions, FORMAT_NAME, FORMAT_VERSION, MANIFEST_FILE};
+pub use asset::{
+    read_asset, stored_precision, write_asset, write_asset_locked, DepthPrecision, WriteOptions, FORMAT_NAME, FORMAT_VERSION, MANIFEST_FILE,
+};
 pub use asset_lock::AssetLock;
 pub use error::{one_line, AssetError, Result};
 pub use face::{Face, FaceFrame, ReliefBox};
