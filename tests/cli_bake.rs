@@ -323,6 +323,14 @@ fn errors_do_not_repeat_their_cause() {
     let o = relief(&["bake", "/nonexistent/x.obj"]);
     assert_eq!(o.status.code(), Some(1));
     assert_eq!(stderr(&o).matches("No such file").count(), 1, "{}", stderr(&o));
+    // An output that names a directory says so, and how to bake into one.
+    let o = relief(&["bake", &asset("box_textured/BoxTextured.glb"), "-r", "16", "-o", ".."]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("names a directory") && stderr(&o).contains("--out-dir"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]

@@ -39,7 +39,12 @@ pub(crate) fn parent_and_name(path: &Path) -> Result<(PathBuf, String)> {
     };
     let name = path
         .file_name()
-        .ok_or_else(|| AssetError::invalid(path, "output path has no file name"))?
+        .ok_or_else(|| {
+            AssetError::invalid(
+                path,
+                "the output path names a directory, not an asset: give NAME.relief (`relief bake --out-dir DIR` puts assets into a directory)",
+            )
+        })?
         .to_string_lossy()
         .into_owned();
     Ok((parent, name))
