@@ -69,7 +69,7 @@ pub(crate) struct Skins<'a> {
     behind: Option<&'a ReliefTexture>,
 }
 
-/// The skins of one warp as numbers ([`Skins::terms`]), for a warp run outside this crate:
+/// The skins of one warp as numbers, for a warp run outside this crate:
 /// the plane's axes (object space, per texel and per unit depth), their tangent-space lengths
 /// (`texel`: u, v, depth), the clamped `k3`, and up to six carving faces.
 #[derive(Clone, Copy, Debug, PartialEq)]

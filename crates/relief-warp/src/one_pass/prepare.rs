@@ -100,7 +100,7 @@ pub struct GridTexel {
     pub behind: bool,
 }
 
-/// The one-pass warp's prepared texels of `tex` (the rules of [`positions`]: covered
+/// The one-pass warp's prepared texels of `tex` (the rules of its per-frame preparation: covered
 /// texels, and with `feather` the ghosts beside them) over the grid one texel wider on every
 /// side, `(w + 2) × (h + 2)` row-major, texel `(i, j)` at `(j + 1)·(w + 2) + i + 1`; for a
 /// warp run elsewhere (relief-render's GPU pass); `behind`, the layer right behind `tex` (of
