@@ -433,6 +433,14 @@ impl ReliefGpu {
         }
     }
 
+    /// The layer right behind `fg` at `level`, whose coverage stops skins: a first layer's
+    /// layer 1, if it has one (the layers behind draw no skins).
+    fn behind(&self, fg: &FaceGpu, level: u32) -> Option<&ReliefTexture> {
+        (fg.layer == 0)
+            .then(|| self.object.level(fg.face, 1, level).map(|(_, t)| t))
+            .flatten()
+    }
+
     /// The GPU warp's prepared grid of face `fi` (an index into `faces`) at `level`,
     /// uploaded the first time (a first layer's marks where its layer 1 covers).
     fn grid(&self, queue: &wgpu::Queue, fi: usize, level: u32, feather: bool, scratch: &mut GridScratch) -> Arc<Grid> {
@@ -445,10 +453,7 @@ impl ReliefGpu {
         grids[k]
             .get_or_insert_with(|| {
                 let (_, tex) = self.object.level(fg.face, fg.layer, level).expect("levels listed at upload");
-                let behind = (fg.layer == 0)
-                    .then(|| self.object.level(fg.face, 1, level).map(|(_, t)| t))
-                    .flatten();
-                Arc::new(Grid::upload(&self.device, queue, tex, feather, behind, scratch))
+                Arc::new(Grid::upload(&self.device, queue, tex, feather, self.behind(fg, level), scratch))
             })
             .clone()
     }
@@ -473,13 +478,14 @@ impl ReliefGpu {
         ws.write_plan(queue, plan);
         let mut scratch = self.grid_scratch.lock().unwrap_or_else(|e| e.into_inner());
         let own = match inner {
-            Some(inset) => {
-                let level = levels[fg.base];
-                let behind = (fg.layer == 0)
-                    .then(|| self.object.level(fg.face, 1, level).map(|(_, t)| t))
-                    .flatten();
-                ws.inner_grid(&self.device, queue, inset, plan.feather, behind, &mut scratch)
-            }
+            Some(inset) => ws.inner_grid(
+                &self.device,
+                queue,
+                inset,
+                plan.feather,
+                self.behind(fg, levels[fg.base]),
+                &mut scratch,
+            ),
             None => self.grid(queue, fi, levels[fg.base], plan.feather, &mut scratch),
         };
         // Carvers name first layers by their order among the first layers (the warp's

@@ -329,8 +329,8 @@ fn fs_skin(in: SkinOut) -> FOut {
         color.a = 1.0 / 255.0;
     }
     o.color = color;
-    o.normal = encode_target_normal(in.normal * SKIN_NORMAL_LENGTH) | vec2<u32>(0u, 1u);
-    o.depth = u32(s * 65535.0 + 0.5);
+    o.normal = encode_target_normal(in.normal * SKIN_NORMAL_LENGTH, true);
+    o.depth = encode_depth16(s);
     // Behind every fragment of the cells and splats (at most 0.99): skins fill empty texels.
     o.test_depth = 0.995 + 0.004 * s;
     return o;
@@ -343,21 +343,6 @@ struct FOut {
     @builtin(frag_depth) test_depth: f32,
 };
 
-// texel_codec::encode_target_normal with the skin flag clear.
-fn encode_target_normal(n: vec3<f32>) -> vec2<u32> {
-    let l1 = abs(n.x) + abs(n.y) + abs(n.z);
-    var p = vec2<f32>(0.0);
-    if l1 > 0.0 {
-        let r = n.xy / l1;
-        let sgn = select(vec2<f32>(-1.0), vec2<f32>(1.0), r >= vec2<f32>(0.0));
-        p = select((vec2<f32>(1.0) - abs(r.yx)) * sgn, r, n.z >= 0.0);
-    }
-    let c = clamp(p, vec2<f32>(-1.0), vec2<f32>(1.0));
-    let u = u32(c.x * 32767.0 + 32767.5);
-    let v = u32(c.y * 16383.0 + 16383.5);
-    return vec2<u32>(u, v << 1u);
-}
-
 @fragment
 fn fs(in: VOut) -> FOut {
     var o: FOut;
@@ -368,8 +353,8 @@ fn fs(in: VOut) -> FOut {
         color.a = 1.0 / 255.0;
     }
     o.color = color;
-    o.normal = encode_target_normal(in.nd.xyz);
-    o.depth = u32(s * 65535.0 + 0.5);
+    o.normal = encode_target_normal(in.nd.xyz, false);
+    o.depth = encode_depth16(s);
     let alpha = round(color.a * 255.0);
     if in.soft != 0u && alpha < 128.0 {
         // Below half coverage in a feathered cell: behind every solid fragment, the fuller
