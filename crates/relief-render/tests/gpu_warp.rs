@@ -142,6 +142,84 @@ fn gpu_warp_from_inside_the_box_is_no_worse_than_the_cpu_one_pass_against_the_me
     );
 }
 
+/// The hose of the development set, baked with two layers, once for every eye.
+fn hose() -> &'static (relief_mesh::Mesh, std::sync::Arc<relief_core::ReliefObject>) {
+    use std::sync::OnceLock;
+    static MODEL: OnceLock<(relief_mesh::Mesh, std::sync::Arc<relief_core::ReliefObject>)> = OnceLock::new();
+    MODEL.get_or_init(|| {
+        let mesh = relief_mesh::devset::models()
+            .into_iter()
+            .find(|m| m.name == "dev-hose")
+            .expect("the hose")
+            .mesh;
+        let object = bake_mesh_layers(&mesh, 128, 2);
+        (mesh, object)
+    })
+}
+
+/// From the orbit eye (`az`, `el`, `distance` in units of the distance that frames the
+/// object) around the hose: the GPU warp as close to the mesh as the CPU one-pass, and close
+/// to it; the failure names the eye and every figure.
+fn hose_from_eye(az: f64, el: f64, distance: f64) -> Result<(), String> {
+    let (mesh, object) = hose();
+    let gpu = gpu();
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(object.clone(), DMat4::IDENTITY).unwrap();
+    r.add_mesh(mesh, DMat4::IDENTITY);
+    let target = Target::new(&gpu, 192, 192, false).unwrap();
+    let b = r.bounds().unwrap();
+    let camera = Camera::orbit(
+        b.centre,
+        az,
+        el,
+        Some(distance * b.radius / (20.0f64).to_radians().sin()),
+        40.0,
+        1.0,
+        b,
+    );
+    let (cpu, _) = shot(&gpu, &mut r, &target, camera, Variant::OnePass);
+    let (gpu_img, _) = shot(&gpu, &mut r, &target, camera, Variant::Gpu);
+    let mut spec = FrameSpec::new(camera);
+    spec.draw_reliefs = false;
+    r.render(&target, &spec).unwrap();
+    let truth = target.read_color(&gpu).unwrap();
+    let (g, c) = (compare(&gpu_img, &truth), compare(&cpu, &truth));
+    let agree = compare(&gpu_img, &cpu);
+    let at = format!("az {az:.1} el {el:.1} d {distance:.2}: against the mesh GPU {:.2} dB, IoU {:.4}, CPU {:.2} dB, IoU {:.4}; with each other {:.2} dB, IoU {:.4}", g.psnr_db, g.coverage_iou, c.psnr_db, c.coverage_iou, agree.psnr_db, agree.coverage_iou);
+    eprintln!("{at}");
+    let name = format!("gpu_warp_hose_{az:.0}_{el:.0}_{distance:.2}");
+    keep(&format!("{name}_gpu"), &gpu_img);
+    keep(&format!("{name}_cpu"), &cpu);
+    keep(&format!("{name}_mesh"), &truth);
+    keep_diff(&format!("{name}_diff"), &gpu_img, &cpu);
+    if !(g.psnr_db >= c.psnr_db - 1.0 && g.coverage_iou >= c.coverage_iou - 0.005) {
+        return Err(format!("further from the mesh than the CPU: {at}"));
+    }
+    if !(agree.psnr_db >= 30.0 && agree.coverage_iou >= 0.995) {
+        return Err(format!("apart from the CPU: {at}"));
+    }
+    Ok(())
+}
+
+/// Eyes the property test below once found failing (with 96² faces and a 128² target),
+/// kept as fixed cases. All but the first graze a face plane from beside the box (0.02 to
+/// 0.06 of its size in front of it): warped on that plane, the face drew sheets outside the
+/// silhouette, differently on the GPU and the CPU (agreement down to 19 dB, IoU 0.88); now
+/// it is warped from an inner plane. The first is a checker on the plinth seen at 7°, which
+/// aliased apart at the 128² target.
+#[test]
+fn gpu_warp_is_as_good_as_the_cpu_one_pass_from_eyes_once_found_failing() {
+    for (az, el, d) in [
+        (143.11979767032642, 6.961087218694675, 1.529183741845384),
+        (194.476433601002, -21.223679837462107, 0.9834520813139465),
+        (14.1, -2.4, 0.92),
+        (202.7, -9.6, 0.91),
+        (77.1, 31.7, 1.22),
+    ] {
+        hose_from_eye(az, el, d).unwrap();
+    }
+}
+
 proptest::proptest! {
     #![proptest_config(proptest::prelude::ProptestConfig { cases: 24, failure_persistence: None, ..Default::default() })]
 
@@ -151,30 +229,6 @@ proptest::proptest! {
     /// one-pass, and close to it.
     #[test]
     fn gpu_warp_is_as_good_as_the_cpu_one_pass_from_any_eye(az in 0.0f64..360.0, el in -89.0f64..89.0, distance in 0.9f64..2.2) {
-        use std::sync::OnceLock;
-        static MODEL: OnceLock<(relief_mesh::Mesh, std::sync::Arc<relief_core::ReliefObject>)> = OnceLock::new();
-        let (mesh, object) = MODEL.get_or_init(|| {
-            let mesh = relief_mesh::devset::models().into_iter().find(|m| m.name == "dev-hose").expect("the hose").mesh;
-            let object = bake_mesh_layers(&mesh, 96, 2);
-            (mesh, object)
-        });
-        let gpu = gpu();
-        let mut r = Renderer::new(&gpu);
-        r.add_relief(object.clone(), DMat4::IDENTITY).unwrap();
-        r.add_mesh(mesh, DMat4::IDENTITY);
-        let target = Target::new(&gpu, 128, 128, false).unwrap();
-        let b = r.bounds().unwrap();
-        let camera = Camera::orbit(b.centre, az, el, Some(distance * b.radius / (20.0f64).to_radians().sin()), 40.0, 1.0, b);
-        let (cpu, _) = shot(&gpu, &mut r, &target, camera, Variant::OnePass);
-        let (gpu_img, _) = shot(&gpu, &mut r, &target, camera, Variant::Gpu);
-        let mut spec = FrameSpec::new(camera);
-        spec.draw_reliefs = false;
-        r.render(&target, &spec).unwrap();
-        let truth = target.read_color(&gpu).unwrap();
-        let (g, c) = (compare(&gpu_img, &truth), compare(&cpu, &truth));
-        let agree = compare(&gpu_img, &cpu);
-        let at = format!("az {az:.1} el {el:.1} d {distance:.2}: against the mesh GPU {:.2} dB, IoU {:.4}, CPU {:.2} dB, IoU {:.4}; with each other {:.2} dB, IoU {:.4}", g.psnr_db, g.coverage_iou, c.psnr_db, c.coverage_iou, agree.psnr_db, agree.coverage_iou);
-        proptest::prop_assert!(g.psnr_db >= c.psnr_db - 1.0 && g.coverage_iou >= c.coverage_iou - 0.005, "{}", at);
-        proptest::prop_assert!(agree.psnr_db >= 30.0 && agree.coverage_iou >= 0.995, "{}", at);
+        hose_from_eye(az, el, distance).map_err(proptest::test_runner::TestCaseError::fail)?;
     }
 }

@@ -201,6 +201,49 @@ fn walls_no_face_sees_are_filled_by_skins() {
     });
 }
 
+/// Eyes beside the box barely in front of a face plane (0.02 to 0.03 of the box's size; the
+/// hose of the development set, its box (−0.8, −0.2, −0.8)..(0.8, 0.89, 0.8)): that plane runs
+/// almost through the eye, so the face is warped from an inner plane deeper in
+/// (relief_warp's inner planes, grazing case). Warped on its own plane it drew sheets far
+/// outside the silhouette. Measured at 128² faces: one-pass IoU 0.84-0.98, PSNR 24.6-26.0 dB,
+/// two-pass IoU 0.81-0.97; on the face planes one-pass fell to IoU 0.54-0.90, PSNR 16.8-21.4 dB.
+#[test]
+fn faces_the_eye_grazes_draw_no_sheets() {
+    let gpu = gpu();
+    let mesh = relief_mesh::devset::models()
+        .into_iter()
+        .find(|m| m.name == "dev-hose")
+        .expect("the hose")
+        .mesh;
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(bake_mesh(&mesh, 128), DMat4::IDENTITY).unwrap();
+    r.add_mesh(&mesh, DMat4::IDENTITY);
+    let target = Target::new(&gpu, 192, 192, false).unwrap();
+    let b = r.bounds().unwrap();
+    // Grazing +x, −y (beside and below), +z, −x, +y (above and beside).
+    let eyes = [
+        DVec3::new(0.82, 0.2, 3.3),
+        DVec3::new(-1.3, -0.22, -3.1),
+        DVec3::new(3.7, 0.4, 0.83),
+        DVec3::new(-0.83, -0.9, 3.0),
+        DVec3::new(2.5, 0.91, 2.5),
+    ];
+    for (i, eye) in eyes.into_iter().enumerate() {
+        let mut spec = FrameSpec::new(Camera::look_at(eye, DVec3::new(0.0, 0.3, 0.0), 40.0, b));
+        spec.variant = Variant::OnePass;
+        let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
+        keep_diff(&format!("grazing_{i}"), &relief, &mesh_img);
+        let c = compare(&relief, &mesh_img);
+        eprintln!("grazing eye {i} {eye}: PSNR {:.1} dB, IoU {:.4}", c.psnr_db, c.coverage_iou);
+        assert!(
+            c.coverage_iou >= 0.82 && c.psnr_db >= 23.5,
+            "grazing eye {i} {eye}: PSNR {:.2} dB, IoU {:.4}",
+            c.psnr_db,
+            c.coverage_iou
+        );
+    }
+}
+
 /// A small cube behind a large one along x: the small cube's +x side faces the large cube,
 /// and no face's first layer sees it (the +x face sees the large cube in front of it, the
 /// others see it edge-on). Looking into the gap between them, it is a hole unless the

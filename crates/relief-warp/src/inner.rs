@@ -1,20 +1,28 @@
-//! Inner planes: warping a face whose plane the eye is behind, but whose relief still lies
-//! partly beyond the eye.
+//! Inner planes: warping a face onto a plane parallel to it inside the box, when its own
+//! plane is no place to warp it from this eye.
 //!
-//! The box's face plane passes through the model's outermost point along the normal (an
-//! antenna's tip, the top of a head of hair). An eye lower than that, beside the model, is
-//! behind the face plane, so the face is not warped, and yet the eye sees the surfaces the
-//! face saw below its own height: the top of a head under the antennae, shoulders, the top
-//! of a foot. No other face sees those squarely, so they were holes.
+//! Two cases. *Behind*: the box's face plane passes through the model's outermost point
+//! along the normal (an antenna's tip, the top of a head of hair). An eye lower than that,
+//! beside the model, is behind the face plane, so the face is not warped, and yet the eye
+//! sees the surfaces the face saw below its own height: the top of a head under the
+//! antennae, shoulders, the top of a foot. No other face sees those squarely, so they were
+//! holes. *Grazing*: an eye beside the box, in front of the face plane but barely above it
+//! (under [`INNER_MIN_ELEVATION`] over the face rectangle's nearest point). The face plane
+//! then runs almost through the eye: the texels' images on it spread toward the eye over a
+//! plane that one warped texel of which covers many pixels, and the cells stretched across
+//! it draw sheets far outside the model's silhouette. A plane deeper inside, seen at that
+//! elevation, samples what the face still shows one to one.
 //!
-//! Such a face is warped onto a plane parallel to it at depth `s_p`, the shallowest covered
-//! depth at least one texel, and at least [`INNER_MIN_ELEVATION`] seen from the eye, beyond
-//! the eye (so the nearest surface the face still shows is sampled one to one). The texels
-//! shallower than `s_p` lie above the eye: it sees their other side, which other faces hold,
-//! so they are dropped. The rest is an ordinary face: the
-//! frame moved in by `s_p` (origin `Cs + s_p·f`, depth vector `(1 − s_p)·f`) and depths
-//! remapped to `(s − s_p)/(1 − s_p)` ∈ [0, 1], with the eye on its outward side, so every
-//! variant, the placement and the renderer's fragment depth apply unchanged.
+//! Either way the face is warped onto a plane parallel to it at depth `s_p`, the shallowest
+//! covered depth at least one texel, and at least [`INNER_MIN_ELEVATION`] seen from the eye,
+//! beyond the eye's height (so the nearest surface the face still shows is sampled one to
+//! one). The texels shallower than `s_p` are dropped: behind, they lie above the eye, which
+//! sees their other side that other faces hold; grazing, the eye sees them at under
+//! [`INNER_MIN_ELEVATION`], where they cover almost no pixels and the faces beside see them
+//! better. The rest is an ordinary face: the frame moved in by `s_p` (origin `Cs + s_p·f`,
+//! depth vector `(1 − s_p)·f`) and depths remapped to `(s − s_p)/(1 − s_p)` ∈ [0, 1], with
+//! the eye on its outward side, so every variant, the placement and the renderer's fragment
+//! depth apply unchanged.
 
 use glam::DVec4;
 use rayon::prelude::*;
@@ -26,10 +34,17 @@ use crate::kernel::{clean_depth, covered};
 /// this over the face rectangle's nearest point.
 pub const INNER_MIN_ELEVATION: f64 = 5.0;
 
-/// The depth `s_p` of the inner plane for an eye behind `frame`'s plane, or `None` when the
-/// eye is at infinity, not beyond the face's back plane by a texel, or no covered texel lies
-/// a texel or more beyond it.
-pub(crate) fn plane_depth(frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4) -> Option<f32> {
+/// Where the eye is against `frame`: its depth `s_eye` (units of the box extent; negative in
+/// front of the face plane), one texel of depth, and the depth below the eye's height at
+/// which the face rectangle's nearest point is seen at [`INNER_MIN_ELEVATION`] (0 for an
+/// eye over the rectangle). `None` for an eye at infinity.
+struct EyeDepths {
+    s_eye: f64,
+    texel: f64,
+    grazing: f64,
+}
+
+fn eye_depths(frame: &FaceFrame, eye: DVec4) -> Option<EyeDepths> {
     if !(eye.w > 0.0) {
         return None;
     }
@@ -37,19 +52,34 @@ pub(crate) fn plane_depth(frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4) ->
     let extent = frame.depth_extent();
     let s_eye = -(p - frame.origin).dot(frame.normal) / extent;
     let (ta, tb) = (frame.a.length(), frame.b.length());
-    // One texel of depth: nearer the eye's height than this, a surface is seen edge-on.
     let texel = ta.max(tb) / extent;
-    // From beside the face, surfaces within `INNER_MIN_ELEVATION` of the eye's height are
-    // seen so obliquely that they cover almost no pixels, while the plane just below the eye
-    // would squeeze everything deeper toward the epipole (k3 in the hundreds, slow and of no
-    // use): start below that.
     let d = p - frame.origin;
     let (eu, ev) = (d.dot(frame.a) / (ta * ta), d.dot(frame.b) / (tb * tb));
     let du = (-eu).max(eu - frame.width as f64).max(0.0) * ta;
     let dv = (-ev).max(ev - frame.height as f64).max(0.0) * tb;
     let grazing = INNER_MIN_ELEVATION.to_radians().tan() * du.hypot(dv) / extent;
+    (s_eye.is_finite() && texel.is_finite() && grazing.is_finite()).then_some(EyeDepths { s_eye, texel, grazing })
+}
+
+/// Whether an eye in front of `frame`'s plane sees the face rectangle's nearest point at
+/// under [`INNER_MIN_ELEVATION`] (the grazing case of the module docs). Eyes at infinity
+/// never graze: their rays are parallel and the face plane stays well-conditioned.
+pub(crate) fn grazes(frame: &FaceFrame, eye: DVec4) -> bool {
+    eye_depths(frame, eye).is_some_and(|e| e.s_eye < 0.0 && -e.s_eye < e.grazing)
+}
+
+/// The depth `s_p` of the inner plane for an eye behind `frame`'s plane, or [`grazes`] over
+/// it, or `None` when the eye is at infinity, the plane would lie within a texel of the
+/// face's back plane, or no covered texel lies that deep.
+pub(crate) fn plane_depth(frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4) -> Option<f32> {
+    let EyeDepths { s_eye, texel, grazing } = eye_depths(frame, eye)?;
+    // One texel of depth: nearer the eye's height than this, a surface is seen edge-on.
+    // From beside the face, surfaces within `INNER_MIN_ELEVATION` of the eye's height are
+    // seen so obliquely that they cover almost no pixels, while the plane just below the eye
+    // would squeeze everything deeper toward the epipole (k3 in the hundreds, slow and of no
+    // use): start below that.
     let lo = s_eye + texel.max(grazing);
-    if !(lo.is_finite() && texel.is_finite()) || lo > 1.0 - texel {
+    if !lo.is_finite() || lo > 1.0 - texel {
         return None;
     }
     let lo = lo as f32;

@@ -1,6 +1,7 @@
 //! The plane a face is warped into: its own, or, when the eye is behind (or on) the face
-//! plane, an inner plane parallel to it beyond the eye ([`WarpOptions::inner_planes`],
-//! docs/prewarp.md §2), with the face's texture seen from there.
+//! plane or grazes it, an inner plane parallel to it beyond the eye
+//! ([`WarpOptions::inner_planes`], docs/prewarp.md §2), with the face's texture seen from
+//! there.
 //!
 //! This file owns that choice and the size check of the inputs, for a warp here ([`run`]) and
 //! for a plan handed to a warp elsewhere ([`plan`]). Where the inner plane lies
@@ -19,8 +20,9 @@ use crate::inner;
 use crate::variant::Variant;
 
 /// The plane `tex` on `frame` is warped into for the homogeneous eye `eye`: the face plane
-/// when the face is visible, else an inner plane when [`WarpOptions::inner_planes`] finds
-/// one, whose inset texture is then written into `slot.inner`.
+/// when the face is visible and the eye does not graze it, else an inner plane when
+/// [`WarpOptions::inner_planes`] finds one, whose inset texture is then written into
+/// `slot.inner` (a grazed face without one stays on its own plane).
 enum Chosen {
     Face(Coefficients),
     Inner { s_p: f32, inset: FaceFrame, c: Coefficients },
@@ -31,17 +33,29 @@ fn choose(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, o
     if tex.width != frame.width || tex.height != frame.height || tex.color.len() != n || tex.normal_depth.len() != n {
         return Err(Skip::SizeMismatch);
     }
-    match Coefficients::from_homogeneous(frame, eye) {
-        Ok(c) => Ok(Chosen::Face(c)),
-        Err(skip) => {
-            let Some(s_p) = opt.inner_planes.then(|| inner::plane_depth(frame, tex, eye)).flatten() else {
-                return Err(skip);
-            };
+    let on_face = Coefficients::from_homogeneous(frame, eye);
+    // A visible face is warped on its own plane unless the eye grazes it.
+    if let Ok(c) = on_face {
+        if !(opt.inner_planes && inner::grazes(frame, eye)) {
+            return Ok(Chosen::Face(c));
+        }
+    }
+    let inset = opt
+        .inner_planes
+        .then(|| inner::plane_depth(frame, tex, eye))
+        .flatten()
+        .and_then(|s_p| {
             let inset = inner::inset_frame(frame, s_p);
-            let c = Coefficients::from_homogeneous(&inset, eye).map_err(|_| skip)?;
+            Coefficients::from_homogeneous(&inset, eye).ok().map(|c| (s_p, inset, c))
+        });
+    match (inset, on_face) {
+        (Some((s_p, inset, c)), _) => {
             inner::inset_texture(tex, s_p, &mut slot.inner);
             Ok(Chosen::Inner { s_p, inset, c })
         }
+        // Grazing with nothing deep enough for an inner plane: the face plane after all.
+        (None, Ok(c)) => Ok(Chosen::Face(c)),
+        (None, Err(skip)) => Err(skip),
     }
 }
 
