@@ -50,9 +50,13 @@ fn blinn_phong(albedo: vec3<f32>, n: vec3<f32>, v: vec3<f32>, l_raw: vec3<f32>, 
 // Ambient plus the lights; `l[i]` is light i's (unnormalised) vector toward the light.
 fn shade(albedo: vec3<f32>, n: vec3<f32>, v: vec3<f32>, l: array<vec3<f32>, 4>) -> vec3<f32> {
     var c = globals.ambient.rgb * albedo;
+    // A fixed trip count, the lights past `count` selected away: a loop bounded by a
+    // uniform makes Mesa's lavapipe recompile the shader with the value inlined whenever the
+    // uniform buffer is written, every frame, and keep every copy (about 3 MB a frame for
+    // the ray-march; docs/render.md).
     let count = light_count();
-    for (var i = 0u; i < count; i = i + 1u) {
-        c = c + blinn_phong(albedo, n, v, l[i], globals.lights[i].color.rgb);
+    for (var i = 0u; i < 4u; i = i + 1u) {
+        c = c + select(vec3<f32>(0.0), blinn_phong(albedo, n, v, l[i], globals.lights[i].color.rgb), i < count);
     }
     return c;
 }
