@@ -8,10 +8,10 @@
 //! antennae, shoulders, the top of a foot. No other face sees those squarely, so they were
 //! holes. *Grazing*: an eye beside the box, in front of the face plane but barely above it
 //! (under [`INNER_MIN_ELEVATION`] over the face rectangle's nearest point). The face plane
-//! then runs almost through the eye: the texels' images on it spread toward the eye over a
-//! plane that one warped texel of which covers many pixels, and the cells stretched across
-//! it draw sheets far outside the model's silhouette. A plane deeper inside, seen at that
-//! elevation, samples what the face still shows one to one.
+//! then runs almost through the eye: the texels' images on it spread toward the eye, where
+//! one warped texel covers many pixels, and the cells stretched across it draw sheets far
+//! outside the model's silhouette. A plane deeper inside, seen at that elevation, samples
+//! what the face still shows one to one.
 //!
 //! Either way the face is warped onto a plane parallel to it at depth `s_p`, the shallowest
 //! covered depth at least one texel, and at least [`INNER_MIN_ELEVATION`] seen from the eye,
