@@ -328,12 +328,7 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
             &format!(
                 "Mesh against relief ({}² bake, the cheapest of {} meeting {} dB, auto LOD), bumpy sphere",
                 cross_cfg.resolution,
-                cross_cfg
-                    .variants
-                    .iter()
-                    .map(|v| v.variant().name())
-                    .collect::<Vec<_>>()
-                    .join(" and "),
+                cross_cfg.variant_names(),
                 cross_cfg.psnr_target_db
             ),
             &args.out.join("crossover.png"),
@@ -493,7 +488,7 @@ fn crossover_markdown(cfg: &CrossoverConfig, points: &[FamilyPoint], crossings: 
     let mut md = format!(
         "\n## Crossover (bumpy sphere, {}² bake, the cheapest of {} at auto LOD with biases {:?}, {}×{} output, ground truth {}×{} samples; relief counted where PSNR over the common pixels ≥ {} dB)\n\n",
         cfg.resolution,
-        cfg.variants.iter().map(|v| v.variant().name()).collect::<Vec<_>>().join(" and "),
+        cfg.variant_names(),
         cfg.lod_biases,
         cfg.width,
         cfg.height,

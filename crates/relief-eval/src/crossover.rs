@@ -45,6 +45,13 @@ pub struct CrossoverConfig {
     pub classes: Vec<ViewClass>,
 }
 
+impl CrossoverConfig {
+    /// The variants' names, as the report's titles give them ("one-pass and two-pass").
+    pub fn variant_names(&self) -> String {
+        self.variants.iter().map(|v| v.variant().name()).collect::<Vec<_>>().join(" and ")
+    }
+}
+
 impl Default for CrossoverConfig {
     fn default() -> CrossoverConfig {
         CrossoverConfig {

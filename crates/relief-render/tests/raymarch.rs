@@ -274,14 +274,13 @@ fn a_rotated_and_scaled_raymarched_object_matches_its_mesh() {
     for (az, el) in [(20.0, 15.0), (140.0, -35.0)] {
         let spec = raymarch_spec(orbit(&r, az, el), 32);
         let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
-        let c = compare(&relief, &mesh_img);
-        keep_diff(&format!("raymarch_transformed_{az}"), &relief, &mesh_img);
-        eprintln!("transformed ({az}, {el}): PSNR {:.1} dB, IoU {:.4}", c.psnr_db, c.coverage_iou);
-        assert!(
-            c.psnr_db >= 45.0 && c.coverage_iou >= 0.98,
-            "({az}, {el}): PSNR {:.2} dB, IoU {:.4}",
-            c.psnr_db,
-            c.coverage_iou
+        assert_close_to_mesh(
+            &format!("transformed ({az}, {el})"),
+            &format!("raymarch_transformed_{az}"),
+            &relief,
+            &mesh_img,
+            45.0,
+            0.98,
         );
     }
 }

@@ -232,14 +232,13 @@ fn faces_the_eye_grazes_draw_no_sheets() {
         let mut spec = FrameSpec::new(Camera::look_at(eye, DVec3::new(0.0, 0.3, 0.0), 40.0, b));
         spec.variant = Variant::OnePass;
         let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
-        keep_diff(&format!("grazing_{i}"), &relief, &mesh_img);
-        let c = compare(&relief, &mesh_img);
-        eprintln!("grazing eye {i} {eye}: PSNR {:.1} dB, IoU {:.4}", c.psnr_db, c.coverage_iou);
-        assert!(
-            c.coverage_iou >= 0.82 && c.psnr_db >= 23.5,
-            "grazing eye {i} {eye}: PSNR {:.2} dB, IoU {:.4}",
-            c.psnr_db,
-            c.coverage_iou
+        assert_close_to_mesh(
+            &format!("grazing eye {i} {eye}"),
+            &format!("grazing_{i}"),
+            &relief,
+            &mesh_img,
+            23.5,
+            0.82,
         );
     }
 }

@@ -222,22 +222,24 @@ pub fn against_mesh(mesh: &Mesh, resolution: u32, views: &[(f64, f64)], checks: 
     for (i, &(az, el)) in views.iter().enumerate() {
         for check in checks(i, (az, el), orbit(&r, az, el)) {
             let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &check.spec);
-            let c = compare(&relief, &mesh_img);
-            keep_diff(&check.keep, &relief, &mesh_img);
-            let label = &check.label;
-            eprintln!("{label}: PSNR {:.1} dB, IoU {:.4}", c.psnr_db, c.coverage_iou);
-            assert!(
-                c.psnr_db >= check.min_psnr_db,
-                "{label}: PSNR {:.2} dB < {}",
-                c.psnr_db,
-                check.min_psnr_db
-            );
-            assert!(
-                c.coverage_iou >= check.min_iou,
-                "{label}: IoU {:.4} < {}",
-                c.coverage_iou,
-                check.min_iou
-            );
+            assert_close_to_mesh(&check.label, &check.keep, &relief, &mesh_img, check.min_psnr_db, check.min_iou);
         }
     }
+}
+
+/// `relief` against `mesh_img`: kept as a diff under `keep`, printed under `label`, and
+/// asserted to reach `min_psnr_db` (over the pixels both cover, [`compare`]) and `min_iou`.
+pub fn assert_close_to_mesh(
+    label: &str,
+    keep: &str,
+    relief: &image::RgbaImage,
+    mesh_img: &image::RgbaImage,
+    min_psnr_db: f64,
+    min_iou: f64,
+) {
+    let c = compare(relief, mesh_img);
+    keep_diff(keep, relief, mesh_img);
+    eprintln!("{label}: PSNR {:.1} dB, IoU {:.4}", c.psnr_db, c.coverage_iou);
+    assert!(c.psnr_db >= min_psnr_db, "{label}: PSNR {:.2} dB < {min_psnr_db}", c.psnr_db);
+    assert!(c.coverage_iou >= min_iou, "{label}: IoU {:.4} < {min_iou}", c.coverage_iou);
 }
