@@ -31,6 +31,7 @@ mod mesh_gpu;
 pub mod metrics;
 pub mod output;
 mod raymarch;
+mod readback;
 mod relief_gpu;
 mod renderer;
 mod reuse;

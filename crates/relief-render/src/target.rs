@@ -1,9 +1,9 @@
-//! Offscreen render targets and reading them back to images.
-
-use relief_mesh::{linear_to_srgb, srgb_to_linear};
+//! Offscreen render targets: their attachments, and reading them back to images (through
+//! [`crate::readback`], which owns the copies and the resolve of supersampled samples).
 
 use crate::device::Gpu;
 use crate::error::{RenderError, Result, SizeProblem, MAX_SUPERSAMPLE};
+use crate::readback::{map_texture, packed, resolve_color, resolve_gbuffer, Readback};
 
 /// The colour format of offscreen targets: shaders write linear colour, stored sRGB.
 pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
@@ -66,6 +66,9 @@ pub struct Target {
     color_view: wgpu::TextureView,
     gbuffer: Option<(wgpu::Texture, wgpu::TextureView)>,
     depth: DepthBuffer,
+    /// The buffers the attachments are read back through, kept between reads.
+    color_readback: Readback,
+    gbuffer_readback: Readback,
 }
 
 /// Check an output size against the device.
@@ -134,6 +137,8 @@ impl Target {
             color_view,
             gbuffer,
             depth: DepthBuffer::new(gpu, width, height),
+            color_readback: Readback::default(),
+            gbuffer_readback: Readback::default(),
         })
     }
 
@@ -158,38 +163,16 @@ impl Target {
     /// coverage, and the colour that of the covered samples alone (straight alpha).
     pub fn read_color(&self, gpu: &Gpu) -> Result<image::RgbaImage> {
         let f = self.factor;
-        let bytes = read_texture(gpu, &self.color, self.width * f, self.height * f, 4)?;
-        let full = rgba8(self.width * f, self.height * f, bytes)?;
-        if f == 1 {
-            return Ok(full);
-        }
-        let lin: [f32; 256] = std::array::from_fn(|v| srgb_to_linear(v as u8));
-        let mut out = image::RgbaImage::new(self.width, self.height);
-        for (x, y, px) in out.enumerate_pixels_mut() {
-            let (mut acc, mut alpha) = ([0.0f32; 3], 0.0f32);
-            for j in 0..f {
-                for i in 0..f {
-                    let p = full.get_pixel(x * f + i, y * f + j);
-                    let a = p[3] as f32 / 255.0;
-                    for c in 0..3 {
-                        acc[c] += lin[p[c] as usize] * a;
-                    }
-                    alpha += a;
-                }
-            }
-            let n = (f * f) as f32;
-            *px = if alpha > 0.0 {
-                image::Rgba([
-                    linear_to_srgb(acc[0] / alpha),
-                    linear_to_srgb(acc[1] / alpha),
-                    linear_to_srgb(acc[2] / alpha),
-                    (alpha / n * 255.0).round().clamp(1.0, 255.0) as u8,
-                ])
+        let (w, h) = (self.width as usize, self.height as usize);
+        let size = (self.width * f, self.height * f);
+        let bytes = map_texture(gpu, &self.color, size, 4, &self.color_readback, |rows| {
+            if f == 1 {
+                packed(rows, h)
             } else {
-                image::Rgba([0, 0, 0, 0])
-            };
-        }
-        Ok(out)
+                resolve_color(rows, (w, h), f as usize)
+            }
+        })?;
+        rgba8(self.width, self.height, bytes)
     }
 
     /// World-space normal and eye depth per pixel (zeros where nothing was drawn). When
@@ -197,45 +180,22 @@ impl Target {
     /// that hold anything.
     pub fn read_gbuffer(&self, gpu: &Gpu) -> Result<Option<Vec<[f32; 4]>>> {
         let Some((tex, _)) = &self.gbuffer else { return Ok(None) };
-        let f = self.factor as usize;
-        let (fw, fh) = (self.width as usize * f, self.height as usize * f);
-        let bytes = read_texture(gpu, tex, fw as u32, fh as u32, 16)?;
-        let full = bytemuck::cast_slice::<u8, [f32; 4]>(&bytes);
-        if f == 1 {
-            return Ok(Some(full.to_vec()));
-        }
+        let f = self.factor;
         let (w, h) = (self.width as usize, self.height as usize);
-        let mut out = vec![[0.0f32; 4]; w * h];
-        for y in 0..h {
-            for x in 0..w {
-                let (mut acc, mut n) = ([0.0f32; 4], 0u32);
-                for j in 0..f {
-                    for i in 0..f {
-                        let g = full[(y * f + j) * fw + x * f + i];
-                        if g != [0.0; 4] {
-                            for c in 0..4 {
-                                acc[c] += g[c];
-                            }
-                            n += 1;
-                        }
-                    }
-                }
-                if n > 0 {
-                    let l = (acc[0] * acc[0] + acc[1] * acc[1] + acc[2] * acc[2]).sqrt();
-                    let s = if l > 0.0 { 1.0 / l } else { 0.0 };
-                    out[y * w + x] = [acc[0] * s, acc[1] * s, acc[2] * s, acc[3] / n as f32];
-                }
-            }
-        }
-        Ok(Some(out))
+        let size = (self.width * f, self.height * f);
+        map_texture(gpu, tex, size, 16, &self.gbuffer_readback, |rows| {
+            resolve_gbuffer(rows, (w, h), f as usize)
+        })
+        .map(Some)
     }
 }
 
-/// Copy a texture into a buffer, wait, and strip the row padding.
 /// Read back an RGBA8 texture (a colour attachment another application made, say) made
 /// with `COPY_SRC`.
 pub fn read_rgba8(gpu: &Gpu, texture: &wgpu::Texture, width: u32, height: u32) -> Result<image::RgbaImage> {
-    let bytes = read_texture(gpu, texture, width, height, 4)?;
+    let bytes = map_texture(gpu, texture, (width, height), 4, &Readback::default(), |rows| {
+        packed(rows, height as usize)
+    })?;
     rgba8(width, height, bytes)
 }
 
@@ -243,48 +203,4 @@ pub fn read_rgba8(gpu: &Gpu, texture: &wgpu::Texture, width: u32, height: u32) -
 fn rgba8(width: u32, height: u32, bytes: Vec<u8>) -> Result<image::RgbaImage> {
     let n = bytes.len();
     image::RgbaImage::from_raw(width, height, bytes).ok_or(RenderError::ReadbackSize { width, height, bytes: n })
-}
-
-fn read_texture(gpu: &Gpu, texture: &wgpu::Texture, width: u32, height: u32, bytes_per_texel: u32) -> Result<Vec<u8>> {
-    let row = width * bytes_per_texel;
-    let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-    let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("readback"),
-        size: padded as u64 * height as u64,
-        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-        mapped_at_creation: false,
-    });
-    let mut enc = gpu.device.create_command_encoder(&Default::default());
-    enc.copy_texture_to_buffer(
-        texture.as_image_copy(),
-        wgpu::TexelCopyBufferInfo {
-            buffer: &buffer,
-            layout: wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(padded),
-                rows_per_image: Some(height),
-            },
-        },
-        wgpu::Extent3d {
-            width,
-            height,
-            depth_or_array_layers: 1,
-        },
-    );
-    gpu.queue.submit([enc.finish()]);
-    let slice = buffer.slice(..);
-    let (tx, rx) = std::sync::mpsc::channel();
-    slice.map_async(wgpu::MapMode::Read, move |r| {
-        let _ = tx.send(r);
-    });
-    gpu.wait()?;
-    rx.recv().map_err(|_| RenderError::MapDropped)?.map_err(RenderError::Map)?;
-    let data = slice.get_mapped_range().map_err(RenderError::MapRange)?;
-    let mut out = Vec::with_capacity((row * height) as usize);
-    for chunk in data.chunks(padded as usize) {
-        out.extend_from_slice(&chunk[..row as usize]);
-    }
-    drop(data);
-    buffer.unmap();
-    Ok(out)
 }
