@@ -599,7 +599,10 @@ fn supersampled_targets_average_their_samples() {
     for t in [&small, &big] {
         r.render(t, &empty).unwrap();
         assert!(t.read_color(&gpu).unwrap().pixels().all(|p| p[3] == 0), "a stale colour read");
-        assert!(t.read_gbuffer(&gpu).unwrap().unwrap().iter().all(|g| *g == [0.0; 4]), "a stale G-buffer read");
+        assert!(
+            t.read_gbuffer(&gpu).unwrap().unwrap().iter().all(|g| *g == [0.0; 4]),
+            "a stale G-buffer read"
+        );
     }
     assert!(Target::supersampled(&gpu, 8, 8, false, 0).is_err());
 }

@@ -1,5 +1,6 @@
 //! Pre-warp timings: each variant at 256², 512², 1024², one thread and all cores, for a
-//! near, an oblique and a grazing view; three faces at once; lookup tables vs direct.
+//! near, an oblique and a grazing view; three faces at once; lookup tables vs direct; a
+//! sparse texture (a layer behind the first).
 //!
 //! `cargo bench -p relief-warp -- --warm-up-time 1 --measurement-time 3`
 
@@ -104,5 +105,36 @@ fn lut(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, variants, three_faces, lut);
+/// A layer behind the first: the bumps kept only in five small discs spread over the face
+/// (4.5 % of its texels, their bounding box most of the face), as the layers right behind a
+/// model's first surface cover a few per cent of their faces.
+fn sparse(c: &mut Criterion) {
+    let pools = pools();
+    let bbox = test_box(512, 0.3);
+    let frame = bbox.frame(Face::PosZ);
+    let mut tex = shape(&frame, Shape::Bumps);
+    let (w, h) = (frame.width as usize, frame.height as usize);
+    let discs = [(0.15, 0.2), (0.8, 0.15), (0.5, 0.5), (0.2, 0.85), (0.85, 0.8)];
+    for (k, c) in tex.color.iter_mut().enumerate() {
+        let (u, v) = ((k % w) as f64 / w as f64, (k / w) as f64 / h as f64);
+        let inside = discs.iter().any(|&(x, y)| (u - x).powi(2) + (v - y).powi(2) < 0.054f64.powi(2));
+        if !inside {
+            *c = [0; 4];
+        }
+    }
+    let eye = eye(&frame, VIEWS[0]);
+    let mut group = c.benchmark_group("sparse/512");
+    group.sample_size(10);
+    for variant in [Variant::TwoPass, Variant::OnePass] {
+        for (threads, pool) in &pools {
+            let mut warper = Warper::new();
+            group.bench_function(BenchmarkId::new(variant.name(), format!("{threads}t")), |b| {
+                pool.install(|| b.iter(|| warper.warp(&frame, &tex, eye, variant).map(|w| w.target_width).unwrap()))
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, variants, three_faces, lut, sparse);
 criterion_main!(benches);

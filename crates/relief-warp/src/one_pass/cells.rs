@@ -25,6 +25,10 @@ pub(crate) struct OnePass<'a> {
     /// Per source column, a conservative range of the target x its covered texels land on
     /// (see [`super::column_reach`]).
     pub reach: &'a [[f32; 2]],
+    /// Per source row, the columns outside which none of its texels is a usable corner
+    /// (`[lo, hi]`, inclusive; `lo > hi`: none), from [`super::positions`]: cells with no
+    /// corner inside are skipped, as they would draw nothing.
+    pub spans: &'a [[i32; 2]],
     pub dst: SharedPlane<'a>,
     pub tw: usize,
     pub th: usize,
@@ -44,6 +48,23 @@ impl OnePass<'_> {
             (j * w + i) as usize
         };
         self.prep[idx].ok.then_some(idx)
+    }
+
+    /// The columns `[lo, hi]` of the usable corners of cell row `j` (source rows `j` and
+    /// `j + 1`, those inside the texture).
+    pub(super) fn cell_span(&self, j: i64) -> [i64; 2] {
+        let h = self.tex.height as i64;
+        let (mut lo, mut hi) = (i64::MAX, i64::MIN);
+        for r in [j, j + 1] {
+            if (0..h).contains(&r) {
+                if let Some(&[a, b]) = self.spans.get(r as usize) {
+                    if a <= b {
+                        (lo, hi) = (lo.min(a as i64), hi.max(b as i64));
+                    }
+                }
+            }
+        }
+        [lo, hi]
     }
 
     #[inline(always)]

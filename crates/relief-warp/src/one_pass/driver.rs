@@ -136,8 +136,14 @@ impl OnePass<'_> {
             return;
         }
         for j in rows {
+            // Cells of this row with a corner the spans allow (cell i has corners i, i + 1).
+            let [lo, hi] = self.cell_span(j);
+            let (lo, hi) = (first.max(lo - 1), last.min(hi));
+            if lo > hi {
+                continue;
+            }
             for i in cols.clone() {
-                if (first..=last).contains(&i) {
+                if (lo..=hi).contains(&i) {
                     self.cell::<TRACK>(i, j, clip);
                 }
             }

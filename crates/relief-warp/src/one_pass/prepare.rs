@@ -18,15 +18,57 @@ use crate::map::{AxisMap, PosFn};
 /// Per-texel target positions and prepared texels, computed once per frame in parallel by
 /// rows; with `feather`, also the ghosts ([`super::feather::ghost_depth`]), those just outside the texture
 /// stored after it ([`super::feather::frame_index`]).
-pub(crate) fn positions(tex: &ReliefTexture, pu: &AxisMap, pv: &AxisMap, feather: bool, out: &mut Vec<[f32; 2]>, prep: &mut Vec<Prep>) {
+///
+/// `spans` gets, per row (its first `height` entries), the columns `[lo, hi]` (inclusive; `lo > hi`: none) outside which
+/// no texel of the row is a corner cells may use: the covered texels of the row and of the
+/// rows beside it, widened by a texel (where ghosts can be). Outside it a texel is only
+/// marked unusable, without its position: a layer behind the first covers a few per cent of
+/// its face, and the cells skip what the spans leave out ([`super::cells::OnePass::spans`]).
+pub(crate) fn positions(
+    tex: &ReliefTexture,
+    pu: &AxisMap,
+    pv: &AxisMap,
+    feather: bool,
+    out: &mut Vec<[f32; 2]>,
+    prep: &mut Vec<Prep>,
+    spans: &mut Vec<[i32; 2]>,
+) {
     let (w, h) = (tex.width as usize, tex.height as usize);
     let n = tex.len();
     let frame = if feather && w > 0 && h > 0 { frame_len(w, h) } else { 0 };
     out.resize(n + frame, [0.0; 2]);
     prep.resize(n + frame, Prep::default());
+    // The widened spans, then each row's covered columns (what they are made from).
+    spans.resize(2 * h, [0, -1]);
     if w == 0 || h == 0 {
         return;
     }
+    let (widened, rows) = spans.split_at_mut(h);
+    rows.par_iter_mut()
+        .zip(tex.color.par_chunks(w).zip(tex.normal_depth.par_chunks(w)))
+        .for_each(|(span, (col, nd))| {
+            let first = col.iter().zip(nd).position(|(c, nd)| covered(*c, *nd));
+            let last = col.iter().zip(nd).rposition(|(c, nd)| covered(*c, *nd));
+            *span = match (first, last) {
+                (Some(a), Some(b)) => [a as i32, b as i32],
+                _ => [0, -1],
+            };
+        });
+    let rows: &[[i32; 2]] = rows;
+    widened.par_iter_mut().enumerate().for_each(|(r, span)| {
+        let (mut lo, mut hi) = (i32::MAX, i32::MIN);
+        for &[a, b] in &rows[r.saturating_sub(1)..(r + 2).min(h)] {
+            if a <= b {
+                (lo, hi) = (lo.min(a), hi.max(b));
+            }
+        }
+        *span = if lo > hi {
+            [0, -1]
+        } else {
+            [(lo - 1).max(0), (hi + 1).min(w as i32 - 1)]
+        };
+    });
+    let widened: &[[i32; 2]] = widened;
     let (inner_pos, frame_pos) = out.split_at_mut(n);
     let (inner_prep, frame_prep) = prep.split_at_mut(n);
     inner_pos
@@ -35,8 +77,13 @@ pub(crate) fn positions(tex: &ReliefTexture, pu: &AxisMap, pv: &AxisMap, feather
         .zip(tex.normal_depth.par_chunks(w).zip(tex.color.par_chunks(w)))
         .enumerate()
         .for_each(|(r, ((row, prow), (nd, col)))| {
+            let [lo, hi] = widened[r];
             let v = r as f32 + 0.5;
             for (i, ((p, q), (nd, c))) in row.iter_mut().zip(prow.iter_mut()).zip(nd.iter().zip(col)).enumerate() {
+                if (i as i32) < lo || (i as i32) > hi {
+                    *q = Prep::default();
+                    continue;
+                }
                 let ok = covered(*c, *nd);
                 let ghost = if feather && !ok {
                     ghost_prep(tex, i as i64, r as i64)

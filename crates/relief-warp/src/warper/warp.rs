@@ -117,7 +117,7 @@ pub(super) fn warp(
         Variant::OnePass | Variant::Gpu => {
             let skins = skins(frame, &c, opt, cx);
             let skins = skins.as_ref();
-            one_pass::positions(tex, &pu, &pv, feather, &mut slot.pos, &mut slot.prep);
+            one_pass::positions(tex, &pu, &pv, feather, &mut slot.pos, &mut slot.prep, &mut slot.spans);
             let depths = cov.map_or((0.0, 1.0), |k| (k.s_lo, k.s_hi));
             one_pass::column_reach(&pu, frame.width as usize, depths, &mut slot.reach);
             out.plane.resize(tw, th, track);
@@ -130,6 +130,7 @@ pub(super) fn warp(
                 pos: &slot.pos,
                 prep: &slot.prep,
                 reach: &slot.reach,
+                spans: &slot.spans,
                 dst: out.plane.shared(),
                 tw,
                 th,
