@@ -30,6 +30,7 @@ pub mod memory;
 mod mesh_gpu;
 pub mod metrics;
 pub mod output;
+mod quad_bands;
 mod raymarch;
 mod readback;
 mod relief_gpu;

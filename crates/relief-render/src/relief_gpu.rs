@@ -23,6 +23,7 @@ use crate::device::Gpu;
 use crate::error::RenderError;
 use crate::gpu_warp::{self, Grid, GridScratch, WarpPipelines, WarpSet, WarpTargets, RAW_COLOR_FORMAT};
 use crate::lod::Lod;
+use crate::quad_bands::{covered_bands, covered_rect, one_band, MAX_BANDS};
 use crate::reuse::max_eye_move;
 
 #[repr(C)]
@@ -38,8 +39,12 @@ pub(crate) struct FaceRaw {
     pub bitangent: [f32; 4],
     pub normal: [f32; 4],
     pub params: [f32; 4],
-    /// The drawn part of the target, in target texels: x0, y0, x1, y1 (exclusive).
+    /// The drawn part of the target, in target texels: x0, y0, x1, y1 (exclusive); the
+    /// quad's corner and edges span it.
     pub texel_rect: [f32; 4],
+    /// The quad is drawn as these row bands of `texel_rect` (the same form), one instance
+    /// each ([`covered_bands`](crate::quad_bands::covered_bands)); the first `FaceSet::bands` are meaningful.
+    pub bands: [[f32; 4]; MAX_BANDS],
 }
 
 /// One of a face's two texture sets: its uniform, and textures that start at the face's size
@@ -52,6 +57,8 @@ pub(crate) struct FaceSet {
     textures: Mutex<SetTextures>,
     /// The GPU warp's uniform and bind groups for this set.
     warp: Mutex<WarpSet>,
+    /// How many of the uniform's bands the quad is drawn in (instances).
+    bands: std::sync::atomic::AtomicU32,
 }
 
 /// Bytes per warped target texel on the GPU: colour RGBA8, normal Rg16Uint, depth R16Uint.
@@ -128,7 +135,13 @@ impl FaceSet {
             label: label.to_string(),
             textures: Mutex::new(textures),
             warp: Mutex::new(WarpSet::new(device)),
+            bands: std::sync::atomic::AtomicU32::new(0),
         }
+    }
+
+    /// The instances of the set's quad (its bands, [`covered_bands`]).
+    pub fn band_count(&self) -> u32 {
+        self.bands.load(std::sync::atomic::Ordering::Acquire)
     }
 
     /// The set's textures, grown first if a target of `w × h` does not fit: by at least a
@@ -497,8 +510,8 @@ impl ReliefGpu {
         ws.group(&self.device, pipes, own, carvers.unwrap_or_default())
     }
 
-    /// `rect`: the target texels to draw, [`covered_rect`].
-    fn face_raw(&self, w: &Place, rect: [u32; 4]) -> FaceRaw {
+    /// `rect`: the target texels to draw, [`covered_rect`]; `bands`: its row bands.
+    fn face_raw(&self, w: &Place, rect: [u32; 4], bands: [[f32; 4]; MAX_BANDS]) -> FaceRaw {
         // The plane the warp wrote into: the face's, or an inner one.
         let fr = &w.frame;
         let (tw, th) = (w.target_width.max(1) as f64, w.target_height.max(1) as f64);
@@ -526,6 +539,7 @@ impl ReliefGpu {
                 OBLIQUE_DEPTH_BIAS * (lin * fr.a.as_vec3()).length(),
             ],
             texel_rect: rect.map(|c| c as f32),
+            bands,
         }
     }
 }
@@ -574,32 +588,6 @@ impl From<&WarpPlan> for Place {
             plane_depth: p.plane_depth,
         }
     }
-}
-
-/// The target texels holding any coverage, widened by one texel each side for the bilinear
-/// footprint and clamped to the target: `[x0, y0, x1, y1)`, or `None` if nothing is covered.
-/// The quad is drawn over this rectangle only. The placement bounds every warped sample
-/// conservatively (extreme depths at extreme texels), so the full target can reach far
-/// beyond the samples, and toward the eye such empty parts cover much of the screen.
-fn covered_rect(w: &WarpedFace) -> Option<[u32; 4]> {
-    let (tw, th) = (w.target_width as usize, w.target_height as usize);
-    let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0usize, 0usize);
-    for (y, row) in w.color().chunks_exact(tw.max(1)).enumerate().take(th) {
-        let Some(first) = row.iter().position(|c| c[3] > 0) else { continue };
-        let last = row.iter().rposition(|c| c[3] > 0).unwrap_or(first);
-        x0 = x0.min(first);
-        x1 = x1.max(last + 1);
-        y0 = y0.min(y);
-        y1 = y1.max(y + 1);
-    }
-    (x0 < x1).then(|| {
-        [
-            x0.saturating_sub(1) as u32,
-            y0.saturating_sub(1) as u32,
-            (x1 + 1).min(tw) as u32,
-            (y1 + 1).min(th) as u32,
-        ]
-    })
 }
 
 /// How far (in bake texels, along the view ray) a relief fragment's depth-test depth is
@@ -778,7 +766,7 @@ pub(crate) fn warp_and_upload(
             let rect = match (&w, gpu_warp) {
                 (Warped::Cpu(w), _) => {
                     upload_warped(queue, &mut tex, w);
-                    covered_rect(w)
+                    covered_rect(w.color(), w.target_width, w.target_height).map(|r| (r, covered_bands(w.color(), w.target_width, r)))
                 }
                 (Warped::Gpu(plan, inner), Some(pipes)) => {
                     let group = relief.warp_group(queue, pipes, fi, set, &levels, *inner, plan);
@@ -796,15 +784,16 @@ pub(crate) fn warp_and_upload(
                     let enc = encoder.get_or_insert_with(|| relief.device.create_command_encoder(&Default::default()));
                     gpu_warp::encode(enc, pipes, &group, plan, targets);
                     // Not read back: the quad spans the whole target.
-                    (tw > 0 && th > 0).then_some([0, 0, tw, th])
+                    (tw > 0 && th > 0).then(|| ([0, 0, tw, th], one_band([0, 0, tw, th])))
                 }
                 (Warped::Gpu(..), None) => unreachable!("plans are made only for the GPU warp"),
             };
             drop(tex);
             last.warped_bytes += tw as u64 * th as u64 * WARPED_TEXEL_BYTES;
             out.faces_warped += 1;
-            let Some(rect) = rect else { continue };
-            queue.write_buffer(&fs.uniform, 0, bytemuck::bytes_of(&relief.face_raw(&place, rect)));
+            let Some((rect, (bands, band_count))) = rect else { continue };
+            queue.write_buffer(&fs.uniform, 0, bytemuck::bytes_of(&relief.face_raw(&place, rect, bands)));
+            fs.bands.store(band_count, std::sync::atomic::Ordering::Release);
             let radius = if place.plane_depth > 0.0 {
                 0.0
             } else {

@@ -158,8 +158,10 @@ impl Core {
             } else if spec.draw_reliefs && !prepared.faces.is_empty() {
                 pass.set_pipeline(&pipes.relief);
                 for &(ri, fi) in &prepared.faces {
-                    pass.set_bind_group(1, &self.reliefs[ri].faces[fi].sets[set].bind_group(), &[]);
-                    pass.draw(0..4, 0..1);
+                    let fs = &self.reliefs[ri].faces[fi].sets[set];
+                    pass.set_bind_group(1, &fs.bind_group(), &[]);
+                    // One instance per row band of the quad (relief_gpu::covered_bands).
+                    pass.draw(0..4, 0..fs.band_count());
                 }
             }
         }

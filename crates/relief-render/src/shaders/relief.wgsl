@@ -19,8 +19,11 @@ struct Face {
     normal: vec4<f32>,
     // k3, target width, target height (texels), oblique depth bias (world units per 1 − n_z).
     params: vec4<f32>,
-    // The part of the target the quad covers, in target texels: x0, y0, x1, y1.
+    // The part of the target the quad covers, in target texels: x0, y0, x1, y1; corner and
+    // edges span it.
     texel_rect: vec4<f32>,
+    // The row bands of texel_rect the quad is drawn in, one instance each (same form).
+    bands: array<vec4<f32>, 32>,
 };
 
 @group(1) @binding(0) var<uniform> face: Face;
@@ -54,9 +57,12 @@ fn light_ts(i: u32, world: vec3<f32>) -> vec3<f32> {
 }
 
 @vertex
-fn vs(@builtin(vertex_index) index: u32) -> VOut {
-    // Triangle strip: (0,0) (1,0) (0,1) (1,1).
-    let st = vec2<f32>(f32(index & 1u), f32(index >> 1u));
+fn vs(@builtin(vertex_index) index: u32, @builtin(instance_index) band: u32) -> VOut {
+    // Triangle strip: (0,0) (1,0) (0,1) (1,1), over this instance's band of texel_rect.
+    let corner = vec2<f32>(f32(index & 1u), f32(index >> 1u));
+    let rect = face.bands[band];
+    let texel = mix(rect.xy, rect.zw, corner);
+    let st = (texel - face.texel_rect.xy) / max(face.texel_rect.zw - face.texel_rect.xy, vec2<f32>(1e-6));
     let p_obj = face.corner.xyz + st.x * face.edge_u.xyz + st.y * face.edge_v.xyz;
     let world = (face.model * vec4<f32>(p_obj, 1.0)).xyz;
     var o: VOut;
@@ -74,7 +80,7 @@ fn vs(@builtin(vertex_index) index: u32) -> VOut {
     let far = rn / (1.0 + r);
     let near_quad = near / (1.0 + max(face.params.x, 0.0));
     o.clip.z = (o.clip.w - near_quad) * far / (far - near_quad);
-    o.texel = mix(face.texel_rect.xy, face.texel_rect.zw, st);
+    o.texel = texel;
     o.view_pos = (globals.view * vec4<f32>(world, 1.0)).xyz;
     o.v_ts = to_tangent(globals.eye.xyz - world);
     o.l0 = light_ts(0u, world);
