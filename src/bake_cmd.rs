@@ -34,9 +34,11 @@ pub struct BakeArgs {
     #[arg(long, value_delimiter = ',', value_parser = parse_face)]
     faces: Option<Vec<Face>>,
     /// Depth layers per face: the first surface each texel's ray meets, and behind it the
-    /// next surfaces it enters (kept only for faces where there are any). auto: up to 4,
-    /// stopping at a layer that would cover under 0.1 % of its face; N (1 to 8): every
-    /// layer found, up to N; 1 bakes the first only.
+    /// next surfaces it enters (kept only for faces where there are any). auto: up to 8,
+    /// stopping at a layer that would cover under 0.1 % of its face, and from the fifth on
+    /// keeping only surface an eye outside can see, stopping where under 0.1 % of the face
+    /// is surface no other face's first four layers sample; N (1 to 8): every layer found,
+    /// up to N; 1 bakes the first only.
     #[arg(long, default_value = "auto", value_parser = relief_bake::parse_layers)]
     layers: (u32, f64),
     /// Base-colour texture for a model whose files name none (such as an OBJ without .mtl).

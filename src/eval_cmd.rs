@@ -38,8 +38,9 @@ pub struct EvalArgs {
     /// Methods, comma-separated: mesh, the pre-warp variants two-pass, asymmetric, compensated, one-pass, gpu (the one-pass warp on the GPU; a default on a hardware adapter only), and the GPU ray-march raymarch-N (N linear steps, 1 to 4096; raymarch = raymarch-32).
     #[arg(long, value_delimiter = ',', value_parser = parse_method)]
     methods: Vec<Method>,
-    /// Depth layers baked per face, as `relief bake --layers`: auto (its default: up to 4,
-    /// each behind the first over 0.1 % of its face) or a count from 1 to 8.
+    /// Depth layers baked per face, as `relief bake --layers`: auto (its default: up to 8,
+    /// each behind the first over 0.1 % of its face, from the fifth on of surface an eye
+    /// outside sees and no other face samples) or a count from 1 to 8.
     #[arg(long, default_value = "auto", value_parser = relief_bake::parse_layers)]
     layers: (u32, f64),
     /// Samples per output pixel along each axis (2: 2×2 supersampling, anti-aliased edges),
@@ -89,8 +90,10 @@ pub struct EvalArgs {
     #[arg(long)]
     json: bool,
     /// Refuse an eval whose plan for any model (targets, mesh, every resolution's relief and
-    /// warped textures, the largest bake) is estimated above this many MiB.
-    #[arg(long, default_value_t = relief_core::DEFAULT_MEMORY_CAP >> 20)]
+    /// warped textures, the largest bake) is estimated above this many MiB. The plan bounds
+    /// every face at the most layers a bake may keep (8 with auto), so it runs well above
+    /// what an eval holds (a 512² Stanford bunny plans 4.3 GiB, holds under 2.1).
+    #[arg(long, default_value_t = 2 * (relief_core::DEFAULT_MEMORY_CAP >> 20))]
     max_memory_mib: u64,
 }
 

@@ -60,8 +60,8 @@ fn bakes_a_textured_obj_then_info_reads_it() {
     assert_eq!(info["source"]["triangles"], 5856);
     assert_eq!(info["faces"].as_array().unwrap().len(), 6);
     // Spot's legs and ears hide surface from every face: each face has a second layer (auto
-    // keeps up to 4, each over 0.1 % of its face, nearest first).
-    assert_eq!(info["bake"]["layers"], 4);
+    // keeps up to 8, each over 0.1 % of its face, nearest first).
+    assert_eq!(info["bake"]["layers"], 8);
     assert_eq!(info["bake"]["layer_min_fraction"], 0.001);
     let layers = info["layers"].as_array().unwrap();
     let second: Vec<_> = layers.iter().filter(|l| l["layer"] == 1).collect();

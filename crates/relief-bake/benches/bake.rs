@@ -28,7 +28,7 @@ fn bench_mesh(c: &mut Criterion, name: &str, mesh: &Mesh) {
         samples: 2,
         ..BakeOptions::default()
     };
-    // The default (auto layers: up to 4) and the first layer alone: the cost of the layers
+    // The default (auto layers: up to 8) and the first layer alone: the cost of the layers
     // behind is the ratio of the two.
     let first_only = BakeOptions {
         layers: 1,

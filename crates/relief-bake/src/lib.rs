@@ -17,6 +17,7 @@
 
 mod dilate;
 mod face_bake;
+mod layer_choice;
 mod scene;
 
 use std::collections::BTreeMap;
@@ -47,12 +48,15 @@ pub struct BakeOptions {
     pub layers: u32,
     /// Layers behind the first stop at the first one covering less than this fraction of
     /// its face's texels (`--layers auto`: [`AUTO_LAYER_MIN_FRACTION`]; 0: keep every layer
-    /// found, up to `layers`).
+    /// found, up to `layers`). Above 0, layers from [`AUTO_CHECKED_FROM`] on also keep only
+    /// surface an eye outside can see, and stop at the first holding less than the fraction
+    /// of surface no other face's layers in front of them sample (`layer_choice`).
     pub layer_min_fraction: f64,
 }
 
 /// The layers a bake keeps, as `--layers` gives them: `auto` (at most [`AUTO_LAYERS`], each
-/// behind the first over [`AUTO_LAYER_MIN_FRACTION`] of its face) or a count from 1 to
+/// behind the first over [`AUTO_LAYER_MIN_FRACTION`] of its face, from
+/// [`AUTO_CHECKED_FROM`] on only what an eye outside can see and no other face samples) or a count from 1 to
 /// [`MAX_LAYERS`] (every layer found, up to the count). Returns (`layers`,
 /// `layer_min_fraction`) for [`BakeOptions`].
 pub fn parse_layers(s: &str) -> Result<(u32, f64), String> {
@@ -65,10 +69,15 @@ pub fn parse_layers(s: &str) -> Result<(u32, f64), String> {
     }
 }
 
-/// `--layers auto`: at most this many layers per face…
-pub const AUTO_LAYERS: u32 = 4;
-/// …each behind the first covering at least this fraction of its face's texels (0.1 %).
+/// `--layers auto`: at most this many layers per face (every layer the walk can find)…
+pub const AUTO_LAYERS: u32 = 8;
+/// …each behind the first covering at least this fraction of its face's texels (0.1 %)…
 pub const AUTO_LAYER_MIN_FRACTION: f64 = 0.001;
+/// …and from this layer on (0: the first; the fifth), holding only surface an eye outside
+/// can see, and at least that fraction of the face of surface no other face's layers in
+/// front of it sample. Thin parts stacked along an axis need these; on most models the deep
+/// layers are an inner wall or what another face sees squarely.
+pub const AUTO_CHECKED_FROM: usize = 4;
 
 impl Default for BakeOptions {
     fn default() -> Self {
@@ -213,17 +222,41 @@ pub fn bake(
     let trace_start = Instant::now();
     let baked: Vec<_> = {
         use rayon::prelude::*;
-        faces
+        let auto = options.layer_min_fraction > 0.0;
+        let traced: Vec<_> = faces
             .par_iter()
             .map(|&face| {
                 let frame = relief_box.frame(face);
-                let mut tex = face_bake::bake_face(&scene, &frame, options.samples, progress);
+                let tex = face_bake::bake_face(&scene, &frame, options.samples, progress);
                 let mut behind = face_bake::bake_layers(&scene, &frame, options.samples, &tex, options.layers as usize - 1);
-                // Auto: layers stop where one would add too little of the face.
-                let least = (options.layer_min_fraction * tex.len() as f64).ceil() as usize;
-                if let Some(k) = behind.iter().position(|l| l.covered_texels() < least.max(1)) {
-                    behind.truncate(k);
+                // Auto: what no eye outside can see is dropped from the deep layers.
+                if auto {
+                    for l in behind.iter_mut().skip(AUTO_CHECKED_FROM - 1) {
+                        layer_choice::clear_hidden(&scene, &frame, l);
+                    }
                 }
+                (face, frame, tex, behind)
+            })
+            .collect();
+        // Auto: layers stop where one would add too little of the face, a deep one also
+        // where too little of it is surface no other face's front layers sample.
+        let views: Vec<_> = traced
+            .iter()
+            .map(|(_, frame, first, behind)| layer_choice::BakedFace { frame, first, behind })
+            .collect();
+        let kept: Vec<usize> = (0..traced.len())
+            .into_par_iter()
+            .map(|me| {
+                let least = (options.layer_min_fraction * traced[me].2.len() as f64).ceil() as usize;
+                layer_choice::kept_behind(&views, me, least, if auto { AUTO_CHECKED_FROM } else { usize::MAX })
+            })
+            .collect();
+        drop(views);
+        traced
+            .into_par_iter()
+            .zip(kept)
+            .map(|((face, frame, mut tex, mut behind), kept)| {
+                behind.truncate(kept);
                 dilate::dilate(&mut tex, options.dilation);
                 for l in behind.iter_mut() {
                     dilate::dilate(l, options.dilation);

@@ -503,6 +503,12 @@ impl<'m> Scene<'m> {
         Some(self.shade(index, bary.as_dvec2(), dir, t))
     }
 
+    /// Whether the ray along `dir` (unit) from `origin` meets nothing beyond `tmin`: it
+    /// leaves the mesh (cut-outs of alpha-tested materials let it through).
+    pub fn escapes(&self, origin: Vec3, dir: Vec3, tmin: f32) -> bool {
+        self.first_hit(origin, dir, tmin, f32::MAX).is_none()
+    }
+
     /// How a ray along `dir` crosses original triangle `tri`: it enters where the
     /// triangle's winding faces the ray (the other way for a mesh wound inward throughout),
     /// and passes through an open surface ([`Scene::with_open_surfaces`]).

@@ -35,8 +35,10 @@ pub struct BakeRecord {
     #[serde(default = "one_layer")]
     pub layers: u32,
     /// With `relief bake --layers auto`: a layer behind was kept only if it covers at least
-    /// this fraction of its face's texels (and so are all in front of it); 0 keeps every
-    /// layer found, up to `layers`.
+    /// this fraction of its face's texels (and so are all in front of it), from the fifth
+    /// on only its surface an eye outside can see, and only if at least this fraction of
+    /// the face is surface no other face's first four layers sample; 0 keeps every layer
+    /// found, up to `layers`.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub layer_min_fraction: f64,
     /// Extra base-colour texture given on the command line, if any.

@@ -22,7 +22,7 @@ struct Bound {
     max_normal_mean_deg: f64,
 }
 
-// Measured (lavapipe, this test's printout), with the default layers (auto, up to 4) and
+// Measured (lavapipe, this test's printout), with the default layers (auto) and
 // auto level of detail: two-pass 17.36 dB / 0.9594 / 1.80°, asymmetric 17.36 / 0.9594 /
 // 2.52°, compensated 17.37 / 0.9594 / 1.81°, one-pass 19.18 / 0.9691 / 1.39°, GPU
 // ray-march with 32 linear + 6 binary steps 23.35 / 0.9898 / 0.94° (18.49 / 0.9705 / 0.91°
