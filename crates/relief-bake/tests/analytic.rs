@@ -3,20 +3,16 @@
 //! the tessellation error, with the analytic normal, and coverage must match where the
 //! analytic ray hits.
 
+mod common;
+
 use std::f64::consts::PI;
 
 use glam::{DVec3, Vec2, Vec3, Vec4};
 use relief_bake::{bake, BakeOptions};
-use relief_core::{Face, FaceFrame, ReliefObject, ReliefTexture, SourceRecord};
+use relief_core::{Face, FaceFrame, ReliefObject, ReliefTexture};
 use relief_mesh::{shapes, Material, Mesh, Texture, Wrap};
 
-fn source() -> SourceRecord {
-    SourceRecord {
-        file: "generated".into(),
-        hash: "blake3:0".into(),
-        triangles: 0,
-    }
-}
+use common::source;
 
 fn run(mesh: &Mesh, resolution: u32, samples: u32) -> ReliefObject {
     let options = BakeOptions {

@@ -2,9 +2,11 @@
 //! layer they need; surface no eye outside can see is not kept (relief-bake's
 //! `layer_choice`).
 
+mod common;
+
 use glam::DVec3;
 use relief_bake::{bake, BakeOptions, AUTO_LAYERS, AUTO_LAYER_MIN_FRACTION};
-use relief_core::{Face, ReliefObject, SourceRecord};
+use relief_core::{Face, ReliefObject};
 use relief_mesh::{devset, shapes, Material, Mesh};
 
 fn bake_with(mesh: &Mesh, layers: u32, layer_min_fraction: f64) -> ReliefObject {
@@ -15,12 +17,7 @@ fn bake_with(mesh: &Mesh, layers: u32, layer_min_fraction: f64) -> ReliefObject 
         layer_min_fraction,
         ..BakeOptions::default()
     };
-    let source = SourceRecord {
-        file: "generated".into(),
-        hash: "blake3:0".into(),
-        triangles: 0,
-    };
-    bake(mesh, source, &options, &|_| {}).unwrap().0
+    bake(mesh, common::source(), &options, &|_| {}).unwrap().0
 }
 
 fn auto(mesh: &Mesh) -> ReliefObject {

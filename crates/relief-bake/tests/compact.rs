@@ -8,12 +8,14 @@
 //! cargo nextest run -p relief-bake --test compact --no-capture
 //! ```
 
+mod common;
+
 use glam::DVec3;
 use relief_bake::{bake, BakeOptions};
 use relief_core::texel_codec::{
     decode_depth, decode_oct, decode_oct_bits, decode_target_normal, encode_depth, encode_oct, encode_oct_bits, encode_target_normal,
 };
-use relief_core::{ReliefObject, SourceRecord};
+use relief_core::ReliefObject;
 use relief_mesh::{shapes, Material, Mesh};
 
 const RESOLUTION: u32 = 256;
@@ -24,12 +26,7 @@ fn run(mesh: &Mesh) -> ReliefObject {
         samples: 2,
         ..BakeOptions::default()
     };
-    let source = SourceRecord {
-        file: "generated".into(),
-        hash: "blake3:0".into(),
-        triangles: 0,
-    };
-    bake(mesh, source, &options, &|_| {}).unwrap().0
+    bake(mesh, common::source(), &options, &|_| {}).unwrap().0
 }
 
 fn angle_deg(a: [f32; 3], b: [f32; 3]) -> f64 {
