@@ -1,14 +1,17 @@
-//! What of the baked layers behind the first a face keeps (`--layers auto`): texels whose
-//! surface no eye outside the mesh can see are cleared ([`clear_hidden`]), then layers stop
-//! at the first covering less than a least fraction of the face ([`kept_behind`]). Tracing
+//! What of the baked layers behind the first a face keeps (`--layers auto`). Layers stop at
+//! the first covering less than a least fraction of the face ([`kept_behind`]); from
+//! `AUTO_CHECKED_FROM` on (the fifth layer), texels whose surface no eye outside the mesh
+//! can see are cleared first ([`clear_hidden`]), and the layers also stop at the first
+//! holding less than that fraction of surface no other face's front layers sample. Tracing
 //! the layers is `face_bake`'s; this module only tests and trims what was traced.
 //!
 //! A layer behind the first costs the renderer as much per texel as the first (warp,
 //! upload, draw). On a scan or a shape with an inside (the Stanford bunny is an open shell)
-//! most of what those layers hold is the inner wall, which no view from outside shows; on
-//! thin parts stacked along one axis (a chair's slats) a fifth or seventh layer is the only
-//! sample of a surface that shows between the others. Both are told apart by asking the
-//! mesh whether a texel's surface point can see out.
+//! what the deep layers hold is mostly an inner wall no view from outside shows, or surface
+//! another face sees squarely; on thin parts stacked along one axis (a chair's slats) a
+//! fifth or seventh layer is the only sample of a surface that shows between the others.
+//! The first four layers are not tested: the outside test samples directions, and there it
+//! cleared points seen only through narrow gaps (docs/bake.md, step 8).
 
 use glam::{DVec3, Vec3};
 use relief_core::{FaceFrame, ReliefTexture};

@@ -55,8 +55,8 @@ pub struct BakeOptions {
 }
 
 /// The layers a bake keeps, as `--layers` gives them: `auto` (at most [`AUTO_LAYERS`], each
-/// behind the first over [`AUTO_LAYER_MIN_FRACTION`] of its face, from
-/// [`AUTO_CHECKED_FROM`] on only what an eye outside can see and no other face samples) or a count from 1 to
+/// behind the first over [`AUTO_LAYER_MIN_FRACTION`] of its face, from [`AUTO_CHECKED_FROM`]
+/// on only what an eye outside can see and no other face samples) or a count from 1 to
 /// [`MAX_LAYERS`] (every layer found, up to the count). Returns (`layers`,
 /// `layer_min_fraction`) for [`BakeOptions`].
 pub fn parse_layers(s: &str) -> Result<(u32, f64), String> {
@@ -73,7 +73,7 @@ pub fn parse_layers(s: &str) -> Result<(u32, f64), String> {
 pub const AUTO_LAYERS: u32 = 8;
 /// …each behind the first covering at least this fraction of its face's texels (0.1 %)…
 pub const AUTO_LAYER_MIN_FRACTION: f64 = 0.001;
-/// …and from this layer on (0: the first; the fifth), holding only surface an eye outside
+/// …and from this layer on (counting the first as 0: the fifth), holding only surface an eye outside
 /// can see, and at least that fraction of the face of surface no other face's layers in
 /// front of it sample. Thin parts stacked along an axis need these; on most models the deep
 /// layers are an inner wall or what another face sees squarely.
