@@ -31,8 +31,8 @@ const VISIBILITY_START_TEXELS: f32 = 1.0;
 
 /// Clear the covered texels of `layer` (of the face `frame`) whose surface point sees out of
 /// the mesh along none of [`VISIBILITY_RAYS`] directions about its normal: no eye outside
-/// can see them, so no view needs them. Returns how many were cleared.
-pub(crate) fn clear_hidden(scene: &Scene, frame: &FaceFrame, layer: &mut ReliefTexture) -> usize {
+/// can see them, so no view needs them.
+pub(crate) fn clear_hidden(scene: &Scene, frame: &FaceFrame, layer: &mut ReliefTexture) {
     use rayon::prelude::*;
     let dirs = hemisphere();
     let start = VISIBILITY_START_TEXELS * frame.a.length() as f32;
@@ -63,7 +63,6 @@ pub(crate) fn clear_hidden(scene: &Scene, frame: &FaceFrame, layer: &mut ReliefT
         layer.color[i] = [0; 4];
         layer.normal_depth[i] = [0.0, 0.0, 1.0, 1.0];
     }
-    hidden.len()
 }
 
 /// [`VISIBILITY_RAYS`] unit directions about +z, evenly spread (a Fibonacci spiral) over

@@ -1,5 +1,5 @@
-//! Which part of a warped target a face quad is drawn over: the covered rectangle, and the
-//! row bands of it the quad is split into (one instance each), so fragments are spent
+//! Which part of a warped target a face quad is drawn over ([`covered_quad`]): the covered
+//! rectangle, and the row bands of it the quad is split into (one instance each), so fragments are spent
 //! where the warp wrote something. The warp owns the target ([`relief_warp::WarpedFace`]);
 //! `relief_gpu` uploads it and stores the bands in the face's uniform; the relief shader
 //! maps an instance's band back onto the quad.
@@ -17,21 +17,67 @@ const MIN_BAND_ROWS: u32 = 8;
 /// Row bands in the form the uniform holds: `[x0, y0, x1, y1]` in target texels.
 pub(crate) type Bands = [[f32; 4]; MAX_BANDS];
 
-/// The target texels holding any coverage (alpha > 0 in `color`, `tw × th` row-major),
-/// widened by one texel each side for the bilinear footprint and clamped to the target:
-/// `[x0, y0, x1, y1)`, or `None` if nothing is covered. The placement bounds every warped
-/// sample conservatively (extreme depths at extreme texels), so the full target can reach
-/// far beyond the samples, and toward the eye such empty parts cover much of the screen.
-pub(crate) fn covered_rect(color: &[[u8; 4]], tw: u32, th: u32) -> Option<[u32; 4]> {
-    let (mut x0, mut y0, mut x1, mut y1) = (u32::MAX, u32::MAX, 0, 0);
-    for y in 0..th {
-        let Some((first, last)) = row_span(color, tw, y) else { continue };
-        x0 = x0.min(first);
-        x1 = x1.max(last + 1);
-        y0 = y0.min(y);
-        y1 = y1.max(y + 1);
+/// The quad drawn over a warped target: the rectangle its corner and edges span, and the
+/// row bands of it drawn, one instance each (the first `count` of `bands`).
+pub(crate) struct Quad {
+    /// `[x0, y0, x1, y1)` in target texels.
+    pub rect: [u32; 4],
+    pub bands: Bands,
+    pub count: u32,
+}
+
+impl Quad {
+    /// The whole of `rect` as one band (a GPU warp's target is not read back).
+    pub(crate) fn whole(rect: [u32; 4]) -> Quad {
+        let mut bands = [[0.0; 4]; MAX_BANDS];
+        bands[0] = rect.map(|c| c as f32);
+        Quad { rect, bands, count: 1 }
     }
-    (x0 < x1).then(|| [x0.saturating_sub(1), y0.saturating_sub(1), (x1 + 1).min(tw), (y1 + 1).min(th)])
+}
+
+/// The quad over the coverage of a target (alpha > 0 in `color`, `tw × th` row-major), or
+/// `None` if nothing is covered; each covered row is scanned once.
+///
+/// The rectangle holds every covered texel, widened by one texel each side for the bilinear
+/// footprint and clamped to the target. The placement bounds every warped sample
+/// conservatively (extreme depths at extreme texels), so the full target can reach far
+/// beyond the samples, and toward the eye such empty parts cover much of the screen.
+///
+/// The rectangle is split into row bands, up to [`MAX_BANDS`] of equal height (at least
+/// [`MIN_BAND_ROWS`] rows), each narrowed to the covered columns of its rows widened by a
+/// texel, and reaching half a texel into each neighbour band: a fragment reads the row
+/// beside only within half a texel of the seam, and that strip is drawn by both bands, so a
+/// pixel centre on the shared edge cannot fall to neither quad either (their edges come
+/// from different corners; a pixel both draw gets the same fragment twice, no blending).
+/// Bands with nothing covered are left out. A layer behind the first covers a few per cent
+/// of its face, spread over most of it: drawn as one quad, nearly all its fragments would be
+/// discarded.
+pub(crate) fn covered_quad(color: &[[u8; 4]], tw: u32, th: u32) -> Option<Quad> {
+    let covered = |y: &u32| row_span(color, tw, *y).is_some();
+    let first = (0..th).find(covered)?;
+    let last = (0..th).rev().find(covered).unwrap_or(first);
+    let (top, bottom) = (first.saturating_sub(1), (last + 2).min(th));
+    let rows = bottom - top;
+    let n = rows.div_ceil(MIN_BAND_ROWS).clamp(1, MAX_BANDS as u32);
+    let seam = |y: u32| if y > top && y < bottom { 0.5 } else { 0.0 };
+    let mut quad = Quad {
+        rect: [u32::MAX, top, 0, bottom],
+        bands: [[0.0; 4]; MAX_BANDS],
+        count: 0,
+    };
+    for b in 0..n {
+        let (y0, y1) = (top + rows * b / n, top + rows * (b + 1) / n);
+        let spans = (y0..y1).filter_map(|y| row_span(color, tw, y));
+        let Some((lo, hi)) = spans.reduce(|a, b| (a.0.min(b.0), a.1.max(b.1))) else {
+            continue;
+        };
+        let (x0, x1) = (lo.saturating_sub(1), (hi + 2).min(tw));
+        quad.rect[0] = quad.rect[0].min(x0);
+        quad.rect[2] = quad.rect[2].max(x1);
+        quad.bands[quad.count as usize] = [x0 as f32, y0 as f32 - seam(y0), x1 as f32, y1 as f32 + seam(y1)];
+        quad.count += 1;
+    }
+    Some(quad)
 }
 
 /// The covered columns `[first, last]` of target row `y`, if any.
@@ -40,42 +86,6 @@ fn row_span(color: &[[u8; 4]], tw: u32, y: u32) -> Option<(u32, u32)> {
     let first = row.iter().position(|c| c[3] > 0)?;
     let last = row.iter().rposition(|c| c[3] > 0).unwrap_or(first);
     Some((first as u32, last as u32))
-}
-
-/// `rect` ([`covered_rect`]) split into row bands, up to [`MAX_BANDS`] of equal height (at
-/// least [`MIN_BAND_ROWS`] rows), each narrowed to the covered columns of its rows widened
-/// by a texel, and reaching half a texel into each neighbour band: a fragment reads the row
-/// beside only within half a texel of the seam, and that strip is drawn by both bands, so a
-/// pixel centre on the shared edge cannot fall to neither quad either (their edges come
-/// from different corners; a pixel both draw gets the same fragment twice, no blending).
-/// Bands with nothing covered are left out. A layer behind the first covers a few per cent
-/// of its face, spread over most of it: drawn as one quad, nearly all its fragments would be
-/// discarded. Returns the bands and how many there are.
-pub(crate) fn covered_bands(color: &[[u8; 4]], tw: u32, rect: [u32; 4]) -> (Bands, u32) {
-    let mut out = [[0.0; 4]; MAX_BANDS];
-    let rows = rect[3] - rect[1];
-    let n = rows.div_ceil(MIN_BAND_ROWS).clamp(1, MAX_BANDS as u32);
-    let seam = |y: u32| if y > rect[1] && y < rect[3] { 0.5 } else { 0.0 };
-    let mut count = 0;
-    for b in 0..n {
-        let (y0, y1) = (rect[1] + rows * b / n, rect[1] + rows * (b + 1) / n);
-        let spans = (y0..y1).filter_map(|y| row_span(color, tw, y));
-        let Some((lo, hi)) = spans.reduce(|a, b| (a.0.min(b.0), a.1.max(b.1))) else {
-            continue;
-        };
-        let x0 = lo.saturating_sub(1).max(rect[0]);
-        let x1 = (hi + 2).min(tw).min(rect[2]);
-        out[count] = [x0 as f32, y0 as f32 - seam(y0), x1 as f32, y1 as f32 + seam(y1)];
-        count += 1;
-    }
-    (out, count as u32)
-}
-
-/// The whole of `rect` as one band (a GPU warp's target is not read back).
-pub(crate) fn one_band(rect: [u32; 4]) -> (Bands, u32) {
-    let mut out = [[0.0; 4]; MAX_BANDS];
-    out[0] = rect.map(|c| c as f32);
-    (out, 1)
 }
 
 #[cfg(test)]
@@ -95,11 +105,10 @@ mod tests {
     /// on a quarter-texel grid, inside the target) lies in the rectangle and in some band;
     /// returns the bands' area over the rectangle's.
     fn check_footprint(color: &[[u8; 4]], tw: u32, th: u32) -> f64 {
-        let Some(rect) = covered_rect(color, tw, th) else {
+        let Some(Quad { rect, bands, count: n }) = covered_quad(color, tw, th) else {
             assert!(color.iter().all(|c| c[3] == 0), "coverage but no rectangle");
             return 0.0;
         };
-        let (bands, n) = covered_bands(color, tw, rect);
         assert!(n as usize <= MAX_BANDS && n > 0);
         let inside = |r: [f32; 4], x: f32, y: f32| x >= r[0] && x <= r[2] && y >= r[1] && y <= r[3];
         let rectf = rect.map(|c| c as f32);
@@ -143,8 +152,10 @@ mod tests {
 
     #[test]
     fn nothing_covered_draws_nothing() {
-        assert_eq!(covered_rect(&target(8, 8, |_, _| false), 8, 8), None);
-        assert_eq!(covered_rect(&target(8, 8, |x, y| (x, y) == (0, 7)), 8, 8), Some([0, 6, 2, 8]));
+        assert!(covered_quad(&target(8, 8, |_, _| false), 8, 8).is_none());
+        let corner = covered_quad(&target(8, 8, |x, y| (x, y) == (0, 7)), 8, 8).unwrap();
+        assert_eq!(corner.rect, [0, 6, 2, 8]);
+        assert_eq!(corner.count, 1);
     }
 
     proptest! {

@@ -9,6 +9,7 @@
 //! keeps. Set `k` is written while the GPU may still be drawing with set `1 − k`: that is the
 //! double buffering the overlapped schedule needs.
 
+use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
@@ -23,7 +24,7 @@ use crate::device::Gpu;
 use crate::error::RenderError;
 use crate::gpu_warp::{self, Grid, GridScratch, WarpPipelines, WarpSet, WarpTargets, RAW_COLOR_FORMAT};
 use crate::lod::Lod;
-use crate::quad_bands::{covered_bands, covered_rect, one_band, MAX_BANDS};
+use crate::quad_bands::{covered_quad, Bands, Quad};
 use crate::reuse::max_eye_move;
 
 #[repr(C)]
@@ -43,8 +44,8 @@ pub(crate) struct FaceRaw {
     /// quad's corner and edges span it.
     pub texel_rect: [f32; 4],
     /// The quad is drawn as these row bands of `texel_rect` (the same form), one instance
-    /// each ([`covered_bands`](crate::quad_bands::covered_bands)); the first `FaceSet::bands` are meaningful.
-    pub bands: [[f32; 4]; MAX_BANDS],
+    /// each ([`covered_quad`]); the first `FaceSet::bands` are meaningful.
+    pub bands: Bands,
 }
 
 /// One of a face's two texture sets: its uniform, and textures that start at the face's size
@@ -58,7 +59,7 @@ pub(crate) struct FaceSet {
     /// The GPU warp's uniform and bind groups for this set.
     warp: Mutex<WarpSet>,
     /// How many of the uniform's bands the quad is drawn in (instances).
-    bands: std::sync::atomic::AtomicU32,
+    bands: AtomicU32,
 }
 
 /// Bytes per warped target texel on the GPU: colour RGBA8, normal Rg16Uint, depth R16Uint.
@@ -135,13 +136,13 @@ impl FaceSet {
             label: label.to_string(),
             textures: Mutex::new(textures),
             warp: Mutex::new(WarpSet::new(device)),
-            bands: std::sync::atomic::AtomicU32::new(0),
+            bands: AtomicU32::new(0),
         }
     }
 
-    /// The instances of the set's quad (its bands, [`covered_bands`]).
+    /// The instances of the set's quad (its bands, [`covered_quad`]).
     pub fn band_count(&self) -> u32 {
-        self.bands.load(std::sync::atomic::Ordering::Acquire)
+        self.bands.load(Ordering::Acquire)
     }
 
     /// The set's textures, grown first if a target of `w × h` does not fit: by at least a
@@ -510,10 +511,11 @@ impl ReliefGpu {
         ws.group(&self.device, pipes, own, carvers.unwrap_or_default())
     }
 
-    /// `rect`: the target texels to draw, [`covered_rect`]; `bands`: its row bands.
-    fn face_raw(&self, w: &Place, rect: [u32; 4], bands: [[f32; 4]; MAX_BANDS]) -> FaceRaw {
+    /// `quad`: the target texels to draw and their row bands, [`covered_quad`].
+    fn face_raw(&self, w: &Place, quad: &Quad) -> FaceRaw {
         // The plane the warp wrote into: the face's, or an inner one.
         let fr = &w.frame;
+        let rect = quad.rect;
         let (tw, th) = (w.target_width.max(1) as f64, w.target_height.max(1) as f64);
         let (su, sv) = (w.width / tw, w.height / th);
         let corner = fr.origin + (w.origin_u + rect[0] as f64 * su) * fr.a + (w.origin_v + rect[1] as f64 * sv) * fr.b;
@@ -538,8 +540,8 @@ impl ReliefGpu {
                 w.target_height as f32,
                 OBLIQUE_DEPTH_BIAS * (lin * fr.a.as_vec3()).length(),
             ],
-            texel_rect: rect.map(|c| c as f32),
-            bands,
+            texel_rect: quad.rect.map(|c| c as f32),
+            bands: quad.bands,
         }
     }
 }
@@ -763,10 +765,10 @@ pub(crate) fn warp_and_upload(
             let (tw, th) = (place.target_width, place.target_height);
             let cap = (max_target(fg.frame.width), max_target(fg.frame.height));
             let mut tex = fs.fitting(&relief.device, &relief.layout, (tw, th), cap);
-            let rect = match (&w, gpu_warp) {
+            let quad = match (&w, gpu_warp) {
                 (Warped::Cpu(w), _) => {
                     upload_warped(queue, &mut tex, w);
-                    covered_rect(w.color(), w.target_width, w.target_height).map(|r| (r, covered_bands(w.color(), w.target_width, r)))
+                    covered_quad(w.color(), w.target_width, w.target_height)
                 }
                 (Warped::Gpu(plan, inner), Some(pipes)) => {
                     let group = relief.warp_group(queue, pipes, fi, set, &levels, *inner, plan);
@@ -784,16 +786,16 @@ pub(crate) fn warp_and_upload(
                     let enc = encoder.get_or_insert_with(|| relief.device.create_command_encoder(&Default::default()));
                     gpu_warp::encode(enc, pipes, &group, plan, targets);
                     // Not read back: the quad spans the whole target.
-                    (tw > 0 && th > 0).then(|| ([0, 0, tw, th], one_band([0, 0, tw, th])))
+                    (tw > 0 && th > 0).then(|| Quad::whole([0, 0, tw, th]))
                 }
                 (Warped::Gpu(..), None) => unreachable!("plans are made only for the GPU warp"),
             };
             drop(tex);
             last.warped_bytes += tw as u64 * th as u64 * WARPED_TEXEL_BYTES;
             out.faces_warped += 1;
-            let Some((rect, (bands, band_count))) = rect else { continue };
-            queue.write_buffer(&fs.uniform, 0, bytemuck::bytes_of(&relief.face_raw(&place, rect, bands)));
-            fs.bands.store(band_count, std::sync::atomic::Ordering::Release);
+            let Some(quad) = quad else { continue };
+            queue.write_buffer(&fs.uniform, 0, bytemuck::bytes_of(&relief.face_raw(&place, &quad)));
+            fs.bands.store(quad.count, Ordering::Release);
             let radius = if place.plane_depth > 0.0 {
                 0.0
             } else {

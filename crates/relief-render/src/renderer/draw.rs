@@ -160,7 +160,7 @@ impl Core {
                 for &(ri, fi) in &prepared.faces {
                     let fs = &self.reliefs[ri].faces[fi].sets[set];
                     pass.set_bind_group(1, &fs.bind_group(), &[]);
-                    // One instance per row band of the quad (relief_gpu::covered_bands).
+                    // One instance per row band of the quad (quad_bands::covered_quad).
                     pass.draw(0..4, 0..fs.band_count());
                 }
             }
