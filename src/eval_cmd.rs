@@ -35,7 +35,7 @@ pub struct EvalArgs {
     /// Timed frames per view and method (one untimed warm-up frame per method first).
     #[arg(long, default_value_t = 1)]
     repeats: usize,
-    /// Methods, comma-separated: mesh, the pre-warp variants two-pass, asymmetric, compensated, one-pass, gpu (the one-pass warp on the GPU; a default on a hardware adapter only), and the GPU ray-march raymarch-N (N linear steps, 1 to 4096; raymarch = raymarch-32).
+    /// Methods, comma-separated: mesh, the pre-warp variants two-pass, asymmetric, compensated, one-pass, gpu (the one-pass warp on the GPU; a default on a hardware adapter only), and the GPU ray-march raymarch-N (N equal linear steps, 1 to 4096) or raymarch-texel (steps of a texel where the ray can meet the surface); raymarch = raymarch-32. The ray-march is drawn at the greatest of --resolutions only.
     #[arg(long, value_delimiter = ',', value_parser = parse_method)]
     methods: Vec<Method>,
     /// Depth layers baked per face, as `relief bake --layers`: auto (its default: up to 8,
@@ -98,7 +98,7 @@ pub struct EvalArgs {
 }
 
 fn parse_method(s: &str) -> Result<Method, String> {
-    Method::parse(s).ok_or_else(|| format!("unknown method `{s}` (expected mesh, two-pass, asymmetric, compensated, one-pass, or raymarch-N with N linear steps from 1 to 4096)"))
+    Method::parse(s).ok_or_else(|| format!("unknown method `{s}` (expected mesh, two-pass, asymmetric, compensated, one-pass, or raymarch-N with N linear steps from 1 to 4096, or raymarch-texel)"))
 }
 
 /// The `*texture*.png` beside an OBJ, if there is exactly one.

@@ -10,7 +10,7 @@ use clap::Args;
 use relief_render::glam::{DMat4, DVec3};
 use relief_render::{
     memory, metrics, output, parse_vec3, Bounds, Camera, FrameReport, FrameSpec, Gpu, Light, Lod, Material, RayMarch, Renderer, Schedule,
-    Target, Variant,
+    Search, Target, Variant,
 };
 use serde_json::json;
 
@@ -62,9 +62,11 @@ pub struct RenderArgs {
     /// the most accurate CPU variant by the eval (docs/results).
     #[arg(long, value_parser = parse_method)]
     variant: Option<RenderMethod>,
-    /// With --variant raymarch: linear search steps through the box per ray.
-    #[arg(long, value_name = "N")]
-    steps: Option<u32>,
+    /// With --variant raymarch: N equal linear search steps through the box per ray (default
+    /// 32), or `texel`: steps of at most a texel, taken only where the ray can meet the
+    /// surface (thin parts are not stepped over; docs/render.md).
+    #[arg(long, value_name = "N|texel", value_parser = parse_search)]
+    steps: Option<Search>,
     /// With --variant raymarch: binary refinement steps after the linear search.
     #[arg(long, value_name = "M")]
     binary_steps: Option<u32>,
@@ -174,6 +176,16 @@ impl RenderMethod {
     }
 }
 
+/// `--steps`: a linear step count, or `texel`.
+fn parse_search(s: &str) -> Result<Search, String> {
+    if s == "texel" {
+        return Ok(Search::Texels);
+    }
+    s.parse::<u32>()
+        .map(Search::Steps)
+        .map_err(|_| format!("`{s}`: expected a number of linear steps or `texel`"))
+}
+
 fn parse_method(s: &str) -> Result<RenderMethod, String> {
     if s == "raymarch" {
         return Ok(RenderMethod::RayMarch);
@@ -225,7 +237,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
     let raymarch = match args.variant {
         Some(RenderMethod::RayMarch) => {
             let m = RayMarch {
-                linear_steps: args.steps.unwrap_or(RayMarch::DEFAULT_LINEAR_STEPS),
+                search: args.steps.unwrap_or(RayMarch::default().search),
                 binary_steps: args.binary_steps.unwrap_or(RayMarch::DEFAULT_BINARY_STEPS),
             };
             if let Err(e) = m.check() {
@@ -424,7 +436,7 @@ pub fn run(args: RenderArgs) -> Result<ExitCode> {
             width,
             height,
             match raymarch {
-                Some(m) => format!("raymarch ({} + {} steps)", m.linear_steps, m.binary_steps),
+                Some(m) => format!("raymarch ({m})"),
                 None => method.name().to_string(),
             },
             t.frame_s * 1e3,

@@ -10,7 +10,7 @@ use relief_bake::{bake, BakeOptions};
 use relief_core::{ReliefObject, SourceRecord};
 use relief_mesh::Mesh;
 use relief_render::{
-    framing_distance, Bounds, Camera, FrameReport, FrameSpec, FrameTimings, Gpu, Lod, RayMarch, Renderer, Target, Variant,
+    framing_distance, Bounds, Camera, FrameReport, FrameSpec, FrameTimings, Gpu, Lod, RayMarch, Renderer, Search, Target, Variant,
 };
 use serde::Serialize;
 
@@ -25,9 +25,9 @@ pub enum Method {
     /// Relief faces pre-warped on the CPU with a relief-warp variant.
     Warp(VariantKey),
     /// GPU per-pixel relief mapping: the baked faces ray-marched in the fragment shader with
-    /// this many linear steps (and [`RayMarch::DEFAULT_BINARY_STEPS`] binary steps). Named
-    /// `raymarch-N`.
-    RayMarch(u32),
+    /// this search (and [`RayMarch::DEFAULT_BINARY_STEPS`] binary steps). Named `raymarch-N`
+    /// for N equal linear steps, `raymarch-texel` for texel steps with tile skipping.
+    RayMarch(Search),
 }
 
 /// [`Variant`] with an order (for sorting rows).
@@ -61,16 +61,16 @@ impl VariantKey {
 }
 
 /// Linear step counts of the ray-marching methods in the default method list: the points of
-/// its own speed-error curve. Two keep the whole `cargo xtask eval` within its time budget
-/// (on lavapipe a 512² ray-marched frame costs 90–320 ms); `--methods raymarch-16,raymarch-64`
-/// adds others.
+/// its own speed-error curve (`--methods raymarch-16,raymarch-texel` adds others). On lavapipe
+/// a 512² ray-marched frame costs 90–1000 ms, so the eval draws the ray-march at the top bake
+/// resolution only (see [`Method::at_resolution`]).
 pub const RAYMARCH_STEPS: [u32; 2] = [8, 32];
 
 impl Method {
     /// The CPU pre-warp variants, the ray-march at each of [`RAYMARCH_STEPS`], then the mesh.
     pub fn all() -> Vec<Method> {
         let mut v: Vec<Method> = VariantKey::ALL.into_iter().map(Method::Warp).collect();
-        v.extend(RAYMARCH_STEPS.into_iter().map(Method::RayMarch));
+        v.extend(RAYMARCH_STEPS.into_iter().map(|n| Method::RayMarch(Search::Steps(n))));
         v.push(Method::Mesh);
         v
     }
@@ -87,19 +87,31 @@ impl Method {
         v
     }
 
+    /// Whether the eval draws this method at bake resolution `res` of an eval whose greatest
+    /// is `top`: the ray-march at `top` only (its frame costs the same at every bake
+    /// resolution, and it is the eval's costliest method), every other method at each.
+    pub fn at_resolution(self, res: u32, top: u32) -> bool {
+        !matches!(self, Method::RayMarch(_)) || res == top
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Method::Mesh => "mesh",
             Method::Warp(k) => k.variant().name(),
-            Method::RayMarch(n) => raymarch_name(n),
+            Method::RayMarch(Search::Steps(n)) => raymarch_name(n),
+            Method::RayMarch(Search::Texels) => "raymarch-texel",
         }
     }
 
     /// A method by name: `mesh`, a pre-warp variant, or `raymarch-N` for N linear steps
-    /// (1 to [`RayMarch::MAX_LINEAR_STEPS`]; plain `raymarch` is `raymarch-32`).
+    /// (1 to [`RayMarch::MAX_LINEAR_STEPS`]; plain `raymarch` is `raymarch-32`), or
+    /// `raymarch-texel` for texel steps.
     pub fn parse(s: &str) -> Option<Method> {
         if s == "raymarch" {
-            return Some(Method::RayMarch(RayMarch::DEFAULT_LINEAR_STEPS));
+            return Some(Method::RayMarch(RayMarch::default().search));
+        }
+        if s == "raymarch-texel" {
+            return Some(Method::RayMarch(Search::Texels));
         }
         if let Some(digits) = s.strip_prefix("raymarch-") {
             // Canonical digits only, so that the name round-trips.
@@ -107,7 +119,7 @@ impl Method {
                 .parse::<u32>()
                 .ok()
                 .filter(|n| (1..=RayMarch::MAX_LINEAR_STEPS).contains(n) && n.to_string() == digits)
-                .map(Method::RayMarch);
+                .map(|n| Method::RayMarch(Search::Steps(n)));
         }
         Method::defaults(false).into_iter().find(|m| m.name() == s)
     }
@@ -120,7 +132,12 @@ impl Method {
                 spec.variant = k.variant();
                 spec.raymarch = None;
             }
-            Method::RayMarch(n) => spec.raymarch = Some(RayMarch::with_steps(n)),
+            Method::RayMarch(search) => {
+                spec.raymarch = Some(RayMarch {
+                    search,
+                    ..RayMarch::default()
+                })
+            }
         }
     }
 }
@@ -304,10 +321,17 @@ pub enum Progress<'a> {
     },
 }
 
-/// Renders per model: one mesh render per view plus one per method, resolution and view.
+/// Renders per model: one mesh render per view plus one per method, resolution (that the
+/// method is drawn at, [`Method::at_resolution`]) and view.
 pub fn renders_per_model(cfg: &Config) -> u64 {
-    let relief = cfg.methods.iter().filter(|m| **m != Method::Mesh).count() as u64;
-    cfg.views.len() as u64 * (1 + relief * cfg.resolutions.len() as u64)
+    let top = cfg.resolutions.iter().copied().max().unwrap_or(0);
+    let relief: u64 = cfg
+        .methods
+        .iter()
+        .filter(|m| **m != Method::Mesh)
+        .map(|m| cfg.resolutions.iter().filter(|&&r| m.at_resolution(r, top)).count() as u64)
+        .sum();
+    cfg.views.len() as u64 * (1 + relief)
 }
 
 pub fn bake_model(
@@ -448,9 +472,9 @@ pub fn run_model(
         s.draw_reliefs = false;
         r0.render(&target, &s)?;
     }
-    for (_, _, renderer) in objects.iter_mut() {
+    for (res, _, renderer) in objects.iter_mut() {
         if let Some(first) = cfg.views.first() {
-            for &k in &relief_methods {
+            for &k in relief_methods.iter().filter(|k| k.at_resolution(*res, top_res)) {
                 let mut s = spec_for(first);
                 s.draw_meshes = false;
                 k.apply(&mut s);
@@ -501,7 +525,7 @@ pub fn run_model(
                     timings: mesh_t.clone(),
                 });
             }
-            for &k in &relief_methods {
+            for &k in relief_methods.iter().filter(|k| k.at_resolution(*res, top_res)) {
                 let mut s = method_spec(view, &base);
                 s.draw_meshes = false;
                 k.apply(&mut s);
@@ -623,16 +647,18 @@ mod tests {
         }
         assert_eq!(Method::parse("gpu"), Some(Method::Warp(VariantKey::Gpu)));
         assert!(!Method::defaults(true).contains(&Method::Warp(VariantKey::Gpu)));
-        assert_eq!(Method::parse("raymarch-24"), Some(Method::RayMarch(24)));
-        assert_eq!(Method::RayMarch(24).name(), "raymarch-24");
-        assert_eq!(Method::parse("raymarch"), Some(Method::RayMarch(32)));
+        assert_eq!(Method::parse("raymarch-24"), Some(Method::RayMarch(Search::Steps(24))));
+        assert_eq!(Method::RayMarch(Search::Steps(24)).name(), "raymarch-24");
+        assert_eq!(Method::parse("raymarch"), Some(Method::RayMarch(Search::Steps(32))));
+        assert_eq!(Method::parse("raymarch-texel"), Some(Method::RayMarch(Search::Texels)));
         for bad in ["raymarch-0", "raymarch-08", "raymarch-x", "raymarch-99999", "ray-march"] {
             assert_eq!(Method::parse(bad), None, "{bad}");
         }
-        // Rows sort mesh, pre-warp variants, then ray-march by step count.
+        // Rows sort mesh, pre-warp variants, then ray-march by step count, texel steps last.
         let mut v = vec![
-            Method::RayMarch(64),
-            Method::RayMarch(8),
+            Method::RayMarch(Search::Texels),
+            Method::RayMarch(Search::Steps(64)),
+            Method::RayMarch(Search::Steps(8)),
             Method::Mesh,
             Method::Warp(VariantKey::OnePass),
         ];
@@ -642,8 +668,9 @@ mod tests {
             vec![
                 Method::Mesh,
                 Method::Warp(VariantKey::OnePass),
-                Method::RayMarch(8),
-                Method::RayMarch(64)
+                Method::RayMarch(Search::Steps(8)),
+                Method::RayMarch(Search::Steps(64)),
+                Method::RayMarch(Search::Texels)
             ]
         );
     }
@@ -660,8 +687,8 @@ mod tests {
             },
         );
         let mut s = FrameSpec::new(cam);
-        Method::RayMarch(16).apply(&mut s);
-        assert_eq!(s.raymarch.map(|m| m.linear_steps), Some(16));
+        Method::RayMarch(Search::Steps(16)).apply(&mut s);
+        assert_eq!(s.raymarch.map(|m| m.search), Some(Search::Steps(16)));
         Method::Warp(VariantKey::Compensated).apply(&mut s);
         assert_eq!((s.raymarch, s.variant), (None, Variant::Compensated));
     }

@@ -30,8 +30,9 @@ const PALETTE: [RGBColor; 8] = [
     RGBColor(23, 190, 207),
 ];
 
-/// A colour per method name, stable across plots. The ray-march methods (`raymarch-N`) share
-/// one hue, darker with more steps (8 → light, 64 → dark).
+/// A colour per method name, stable across plots. The ray-march methods (`raymarch-N`,
+/// `raymarch-texel`) share one hue, darker with more steps (8 → light, 64 and texel steps →
+/// dark).
 pub fn method_color(method: &str) -> RGBColor {
     let i = ["two-pass", "asymmetric", "compensated", "one-pass", "mesh", "raymarch"]
         .iter()
@@ -41,7 +42,10 @@ pub fn method_color(method: &str) -> RGBColor {
     if i != 5 {
         return c;
     }
-    let steps = method.strip_prefix("raymarch-").and_then(|n| n.parse::<f64>().ok()).unwrap_or(32.0);
+    let steps = match method.strip_prefix("raymarch-") {
+        Some("texel") => 64.0,
+        m => m.and_then(|n| n.parse::<f64>().ok()).unwrap_or(32.0),
+    };
     // Mix with white: 8 steps 55% white, 64 steps none.
     let white = ((6.0 - steps.max(1.0).log2()) / 3.0 * 0.55).clamp(0.0, 0.8);
     let mix = |v: u8| (v as f64 + (255.0 - v as f64) * white).round() as u8;

@@ -128,7 +128,7 @@ fn reduced_config() -> Config {
         .collect();
     let mut cfg = Config::new(vec![128], v, 160, 160);
     cfg.methods = VariantKey::ALL.into_iter().map(Method::Warp).collect();
-    cfg.methods.push(Method::RayMarch(32));
+    cfg.methods.push(Method::RayMarch(relief_render::Search::Steps(32)));
     cfg
 }
 

@@ -86,7 +86,7 @@ fn raymarch_draws_the_layers_behind_the_first() {
         .iter()
         .map(|&(az, el)| orbit_view(az, el, 1.0))
         .collect();
-    let method = Method::RayMarch(32);
+    let method = Method::RayMarch(relief_render::Search::Steps(32));
     let one = holes_of(&gpu, &model, &views, 1, method, 128, 128);
     let two = holes_of(&gpu, &model, &views, 2, method, 128, 128);
     for ((v, h1), h2) in views.iter().zip(&one).zip(&two) {

@@ -45,7 +45,7 @@ pub use error::{AdapterTries, RenderError, Result, SizeProblem, MAX_SUPERSAMPLE}
 pub use glam;
 pub use lighting::{parse_vec3, Light, Material, MAX_LIGHTS};
 pub use lod::{pixel_angle, Lod};
-pub use raymarch::{raymarch_texture_bytes, RayMarch};
+pub use raymarch::{raymarch_texture_bytes, RayMarch, Search};
 pub use relief_warp::{Variant, WarpOptions};
 pub use renderer::{FrameReport, FrameSpec, FrameTimings, Renderer, Schedule};
 pub use reuse::{corner_pixel_angle, max_eye_move};

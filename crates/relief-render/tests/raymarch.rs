@@ -237,13 +237,10 @@ fn bad_step_counts_are_rejected() {
         },
     );
     for m in [
+        RayMarch::with_steps(0),
         RayMarch {
-            linear_steps: 0,
-            binary_steps: 6,
-        },
-        RayMarch {
-            linear_steps: 8,
             binary_steps: 1000,
+            ..RayMarch::with_steps(8)
         },
     ] {
         let mut spec = FrameSpec::new(camera);
@@ -283,4 +280,42 @@ fn a_rotated_and_scaled_raymarched_object_matches_its_mesh() {
             0.98,
         );
     }
+}
+
+/// The development set's chair (slats, legs and rungs a few texels thick) from below the seat
+/// (15° under the horizon, the eye between the planes of the box's top and bottom): equal
+/// linear steps step over the thin parts, and the seat's underside is held only by the bottom
+/// face's layer, whose plane the eye is inside of. Measured (256² bake, 256² output,
+/// lavapipe): IoU against the mesh 0.98 with texel steps, 0.91 with 32 linear steps; 0.87
+/// with texel steps when only the faces the eye is outside of were marched.
+#[test]
+fn texel_search_keeps_thin_parts_and_the_underside_seen_through_a_side() {
+    let gpu = gpu();
+    let chair = relief_mesh::devset::chair();
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(bake_mesh(&chair, 256), DMat4::IDENTITY).unwrap();
+    r.add_mesh(&chair, DMat4::IDENTITY);
+    let target = Target::new(&gpu, 256, 256, false).unwrap();
+    let camera = orbit(&r, 120.0, -15.0);
+    let mut iou = Vec::new();
+    let texels = RayMarch {
+        search: relief_render::Search::Texels,
+        ..RayMarch::default()
+    };
+    for (name, m) in [("texel", texels), ("32-steps", RayMarch::with_steps(32))] {
+        let mut spec = FrameSpec::new(camera);
+        spec.raymarch = Some(m);
+        let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
+        keep_diff(&format!("raymarch_chair_{name}"), &relief, &mesh_img);
+        let c = compare(&relief, &mesh_img);
+        eprintln!("chair from below, {name}: IoU {:.4}, PSNR ∩ {:.1} dB", c.coverage_iou, c.psnr_db);
+        iou.push(c.coverage_iou);
+    }
+    assert!(iou[0] >= 0.96, "texel steps: IoU {:.4} against the mesh", iou[0]);
+    assert!(
+        iou[0] > iou[1] + 0.03,
+        "texel steps ({:.4}) should clearly beat 32 linear steps ({:.4})",
+        iou[0],
+        iou[1]
+    );
 }

@@ -144,6 +144,7 @@ impl Core {
                 array_texture_entry(1, float),
                 array_texture_entry(2, wgpu::TextureSampleType::Uint),
                 array_texture_entry(3, float),
+                array_texture_entry(4, float),
             ],
         });
         let march_params_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {

@@ -56,7 +56,8 @@ struct Slot {
 struct MarchObject {
     model: mat4x4<f32>,
     inverse: mat4x4<f32>,
-    // The relief box, object space; box_min.w = one texel's object-space length.
+    // The relief box, object space; box_min.w = one texel's object-space length, box_max.w
+    // the side of a tile of `tile_tex` in texels.
     box_min: vec4<f32>,
     box_max: vec4<f32>,
     faces: array<FaceData, 6>,
@@ -65,7 +66,8 @@ struct MarchObject {
 };
 
 struct March {
-    // Linear steps, binary steps, unused, unused.
+    // Linear steps, binary steps, search (0: linear steps through the box, 1: texel steps
+    // with tile skipping, `march_face_texels`), unused.
     steps: vec4<u32>,
 };
 
@@ -76,6 +78,10 @@ struct March {
 // The octahedral normal, two 16-bit components (texel_codec.wgsl).
 @group(1) @binding(2) var normal_tex: texture_2d_array<u32>;
 @group(1) @binding(3) var height_tex: texture_2d_array<f32>;
+// Per tile of box_max.w² texels and array layer: the least and greatest depth of the covered
+// texels whose 2x2 footprint reaches into the tile (2, -1 where none does); each mip level the
+// union of the four cells below it, up to one cell (`tile_pyramid` in raymarch.rs).
+@group(1) @binding(4) var tile_tex: texture_2d_array<f32>;
 @group(2) @binding(0) var<uniform> march: March;
 
 struct VOut {
@@ -272,6 +278,158 @@ fn march_face(k: u32, l: u32, p0: vec3<f32>, dp: vec3<f32>, n: u32, tau_max: f32
     return -1.0;
 }
 
+// The first hit of face k's layer l along p0 + τ·dp with τ at most `tau_max`, or −1, found
+// in steps of at most a texel across the face and 8 texels of depth, taken only where the ray
+// can meet the surface. Within the layer's box (as in `march_face`) the ray walks the cells of
+// the tile pyramid (`tile_tex`: level 0 tiles of box_max.w² texels, each level above the
+// union of four below): a cell whose depth bounds (less 5 texels, plus 6 and a step: the
+// margins of `march_face`) the ray's part in it misses is skipped whole, and the walk climbs
+// a level; one it meets is entered a level down; in a level-0 tile the ray is searched in
+// fine steps over the part of it within the tile's bounds. In front of that part every
+// sample is above the surface (the search would only move its bracket on), behind it every
+// sample is more than a step's bracket below any covered texel's surface (no bracket ending
+// there is kept). A skipped part ends as if its last sample were above the surface (it is,
+// where no texel is covered): a bracket from there that ends on a covered texel below is
+// refined and kept only when on the surface, as any other. So the walk finds what steps that
+// fine over the whole segment would, at the cost of the cells it visits and the samples near
+// the surface. Brackets and the on-surface test are those of `march_face`.
+fn march_face_texels(k: u32, l: u32, p0: vec3<f32>, dp: vec3<f32>, tau_max: f32) -> f32 {
+    let fc = face_coords(k, l);
+    let tz = obj.faces[k].params.z;
+    let tol = tz;
+    let slot = obj.slots[k * 8u + l];
+    let tile = obj.box_max.w;
+    // τ per step: a texel across, 8 texels of depth (the eye is outside the face: dp.z > 0).
+    let dz = max(dp.z, 1e-9);
+    let step = 1.0 / max(max(abs(dp.x), abs(dp.y)), max(dz / (8.0 * tz), 1e-6));
+    let below = 6.0 * tz + dz * step;
+    let lo3 = vec3<f32>(slot.rect.xy, slot.layer_depths.y - 5.0 * tz);
+    let hi3 = vec3<f32>(slot.rect.zw, slot.layer_depths.z + below);
+    let moving = abs(dp) > vec3<f32>(1e-7);
+    let inv = 1.0 / select(vec3<f32>(1.0), dp, moving);
+    let ta3 = (lo3 - p0) * inv;
+    let tb3 = (hi3 - p0) * inv;
+    let inside = (p0 >= lo3) & (p0 <= hi3);
+    let t_in = select(select(vec3<f32>(2.0), vec3<f32>(-1.0), inside), min(ta3, tb3), moving);
+    let t_out = select(select(vec3<f32>(-1.0), vec3<f32>(2.0), inside), max(ta3, tb3), moving);
+    let t_start = max(max(max(t_in.x, t_in.y), t_in.z), 0.0);
+    let t_end = min(min(min(t_out.x, t_out.y), t_out.z), tau_max);
+    if (t_end < t_start) {
+        return -1.0;
+    }
+    let top = i32(textureNumLevels(tile_tex)) - 1;
+    let dir = select(vec2<f32>(-1.0), vec2<f32>(1.0), dp.xy > vec2<f32>(0.0));
+    let flat_xy = abs(dp.xy) <= vec2<f32>(1e-7);
+    let dxy = select(dp.xy, vec2<f32>(1.0), flat_xy);
+    let nudge = 1e-3 / max(max(abs(dp.x), abs(dp.y)), 1e-6);
+    var level = top;
+    var t = t_start;
+    var lo = t_start;
+    var searching = true;
+    for (var guard = 0u; guard < 2048u; guard = guard + 1u) {
+        let size = tile * exp2(f32(level));
+        // The cell the ray is in just after t (a thousandth of a texel on), and the τ where it
+        // leaves it.
+        let pc = p0.xy + (t + nudge) * dp.xy;
+        let cell = floor(pc / size);
+        let edge = (cell + max(dir, vec2<f32>(0.0))) * size;
+        let t_edge = select((edge - p0.xy) / dxy, vec2<f32>(4.0), flat_xy);
+        let t_next = max(min(min(t_edge.x, t_edge.y), t_end), t);
+        let dims = vec2<i32>(textureDimensions(tile_tex, level).xy);
+        let bounds = textureLoad(tile_tex, clamp(vec2<i32>(cell), vec2<i32>(0), dims - vec2<i32>(1)), fc.z, level).rg;
+        // The part of [t, t_next] within the cell's depth bounds.
+        let ta = max(t, (bounds.x - 5.0 * tz - p0.z) / dz);
+        let tb = min(t_next, (bounds.y + below - p0.z) / dz);
+        if (bounds.x > bounds.y || ta > tb) {
+            // No surface in the cell, or the ray passes it above or below every surface point
+            // in it: skip the cell. Its exit may open a bracket (`skipped`).
+            searching = true;
+            lo = t_next;
+            if (t_next >= t_end) {
+                break;
+            }
+            t = t_next;
+            level = min(level + 1, top);
+            continue;
+        }
+        if (level > 0) {
+            level = level - 1;
+            continue;
+        }
+        if (ta > t) {
+            // Above every surface point of the tile up to ta.
+            searching = true;
+            lo = ta;
+        }
+        let n = u32(clamp(ceil((tb - ta) / step), 0.0, 4096.0));
+        let dt = (tb - ta) / f32(max(n, 1u));
+        var lo_covered = false;
+        for (var i = 0u; i <= n; i = i + 1u) {
+            var ts = ta + f32(i) * dt;
+            let p = p0 + ts * dp;
+            let sd = surface_depth(fc, tz, p.xy);
+            if (p.z < sd && !(sd > 1.5 && lo_covered && searching)) {
+                searching = true;
+                lo = ts;
+                lo_covered = sd < 1.5;
+                continue;
+            }
+            if (!searching) {
+                lo_covered = false;
+                continue;
+            }
+            if (p.z < sd) {
+                // Above a covered texel's surface, then off the surface's edge: the ray may
+                // have crossed the surface in between, nearer than a step from its edge. Find
+                // the edge; where the ray is below the surface there, the bracket ends there.
+                var a = lo;
+                var b = ts;
+                for (var j = 0u; j < march.steps.y + 2u; j = j + 1u) {
+                    let mid = 0.5 * (a + b);
+                    if (surface_depth(fc, tz, (p0 + mid * dp).xy) < 1.5) {
+                        a = mid;
+                    } else {
+                        b = mid;
+                    }
+                }
+                let pe = p0 + a * dp;
+                lo_covered = false;
+                if (pe.z < surface_depth(fc, tz, pe.xy)) {
+                    lo = ts;
+                    continue;
+                }
+                ts = a;
+            }
+            var a = lo;
+            var b = ts;
+            for (var j = 0u; j < march.steps.y; j = j + 1u) {
+                let mid = 0.5 * (a + b);
+                let pm = p0 + mid * dp;
+                if (pm.z >= surface_depth(fc, tz, pm.xy)) {
+                    b = mid;
+                } else {
+                    a = mid;
+                }
+            }
+            let ph = p0 + b * dp;
+            if (ph.z - surface_depth(fc, tz, ph.xy) <= tol + dz * (b - a) && (l == 0u || faces_ray(fc, tz, ph.xy, dp))) {
+                return b;
+            }
+            searching = false;
+        }
+        if (tb < t_next) {
+            // Below every surface point of the tile from tb on: skipped.
+            searching = true;
+            lo = t_next;
+        }
+        if (t_next >= t_end) {
+            break;
+        }
+        t = t_next;
+    }
+    return -1.0;
+}
+
 struct FOut {
     @location(0) color: vec4<f32>,
     @location(1) gbuffer: vec4<f32>,
@@ -295,16 +453,20 @@ fn fs(in: VOut) -> FOut {
     let x1 = eye + t_exit * d;
     let seg = length(x1 - x0);
 
-    // The baked faces the eye is outside of, most directly facing the ray first.
+    // The baked faces whose rays run the way this one does (into the face, away from its
+    // plane: at most one per axis), most directly facing the ray first. With the eye outside
+    // a face's plane they are the faces it sees; with the eye between a pair of opposite
+    // faces' planes, the ray starts inside the one's slab and still meets that face's layers
+    // front first (a seat's underside seen from below its height, through a side of the box).
     var order = array<u32, 3>(6u, 6u, 6u);
     var align = array<f32, 3>(-2.0, -2.0, -2.0);
     let dir = normalize(d);
     for (var k = 0u; k < 6u; k = k + 1u) {
         let f = obj.faces[k];
-        if (f.params.w < 0.5 || dot(f.plane.xyz, eye) <= f.plane.w) {
+        var a = -dot(dir, f.plane.xyz);
+        if (f.params.w < 0.5 || a <= 0.0) {
             continue;
         }
-        var a = -dot(dir, f.plane.xyz);
         var id = k;
         for (var j = 0u; j < 3u; j = j + 1u) {
             if (a > align[j]) {
@@ -346,7 +508,12 @@ fn fs(in: VOut) -> FOut {
             }
             let p0 = to_face(k, x0);
             let dp = to_face(k, x1) - p0;
-            let tau = march_face(k, l, p0, dp, n, min(best_key, 1.0));
+            var tau = -1.0;
+            if (march.steps.z == 1u) {
+                tau = march_face_texels(k, l, p0, dp, min(best_key, 1.0));
+            } else {
+                tau = march_face(k, l, p0, dp, n, min(best_key, 1.0));
+            }
             if (tau < 0.0) {
                 continue;
             }
