@@ -39,7 +39,7 @@ pub enum Search {
     /// part thinner than a step can be stepped over).
     Steps(u32),
     /// Steps of at most a texel across the face (and 8 texels of depth), taken only where
-    /// the ray can meet the surface: a walk over tiles of [`TILE`]² texels skips each tile's
+    /// the ray can meet the surface: a walk over tiles of 8 × 8 texels skips each tile's
     /// part of the ray that lies in front of (or far behind) the depths its texels hold.
     Texels,
 }
@@ -440,7 +440,7 @@ impl MarchObject {
 /// GPU bytes the ray-march textures of an object take: one array layer per baked (face,
 /// layer), the layers behind the first included, each the size of the largest face, colour
 /// RGBA8 + octahedral normal RG16Uint + height RG32F per texel, and RG32F depth bounds per
-/// tile of [`TILE`]² texels.
+/// tile of 8 × 8 texels.
 pub fn raymarch_texture_bytes(object: &relief_core::ReliefObject) -> u64 {
     let w = object.bases().map(|(_, _, t)| t.width).max().unwrap_or(1);
     let h = object.bases().map(|(_, _, t)| t.height).max().unwrap_or(1);
