@@ -149,12 +149,13 @@ pub(crate) struct MarchParamsRaw {
 
 impl MarchParamsRaw {
     pub fn new(m: &RayMarch) -> MarchParamsRaw {
-        let (linear, texels) = match m.search {
-            Search::Steps(n) => (n, 0),
-            Search::Texels => (0, 1),
+        // The search itself is the pipeline's (raymarch.wgsl's TEXEL_SEARCH).
+        let linear = match m.search {
+            Search::Steps(n) => n,
+            Search::Texels => 0,
         };
         MarchParamsRaw {
-            steps: [linear, m.binary_steps, texels, 0],
+            steps: [linear, m.binary_steps, 0, 0],
         }
     }
 }

@@ -76,6 +76,39 @@ fn flat_face_under_a_known_light_renders_the_expected_colour() {
         assert!((p[k] as i32 - q[k] as i32).abs() <= 3, "relief {p:?} mesh {q:?}");
     }
     assert!(p[0] > expected[0], "specular adds light: {p:?} vs {expected:?}");
+
+    // Every light counts, whatever their number (the pipelines are built per light count):
+    // none leaves the ambient term; two halves of the white light, or four quarters with a
+    // fifth direction behind the face, give the same colour as the one light. The ray-march
+    // shades with the same lights.
+    spec.material.specular = 0.0;
+    let half = Light::directional(Vec3::Z, Vec3::splat(0.5));
+    let quarter = Light::directional(Vec3::Z, Vec3::splat(0.25));
+    let behind = Light::directional(Vec3::NEG_Z, Vec3::ONE);
+    let cases = [
+        (vec![], albedo * 0.1),
+        (vec![half, half], albedo * 0.9),
+        (vec![quarter, quarter, behind, quarter], albedo * 0.7),
+        (vec![quarter, quarter, quarter, quarter], albedo * 0.9),
+    ];
+    for (lights, colour) in cases {
+        let n = lights.len();
+        spec.lights = lights;
+        let expected = colour.to_array().map(srgb);
+        let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
+        let mut marched = spec.clone();
+        marched.raymarch = Some(RayMarch::default());
+        let (march_img, _) = relief_and_mesh(&gpu, &mut r, &target, &marched);
+        for (what, img) in [("relief", &relief), ("mesh", &mesh_img), ("ray-march", &march_img)] {
+            let p = img.get_pixel(32, 32);
+            for k in 0..3 {
+                assert!(
+                    (p[k] as i32 - expected[k] as i32).abs() <= 2,
+                    "{what}, {n} lights: pixel {p:?}, expected {expected:?}"
+                );
+            }
+        }
+    }
 }
 
 /// Render `mesh` and its bake at `resolution` from `views` (orbit azimuth, elevation) with

@@ -11,7 +11,7 @@ use glam::Vec3;
 
 use crate::error::Result;
 use crate::lighting::{LightRaw, MAX_LIGHTS};
-use crate::raymarch::MarchParamsRaw;
+use crate::raymarch::{MarchParamsRaw, Search};
 use crate::relief_gpu::Prepared;
 use crate::target::Views;
 
@@ -35,7 +35,7 @@ impl Core {
     /// Encode and submit the frame, then wait for the GPU; returns the seconds it took.
     pub(super) fn draw(&self, views: Views<'_>, spec: &FrameSpec, prepared: &Prepared, set: usize) -> Result<f64> {
         let start = Instant::now();
-        let pipes = self.pipelines_for(views);
+        let pipes = self.pipelines_for(views, spec.lights.len());
         let aspect = views.width as f64 / views.height as f64;
         let cam = &spec.camera;
         // Camera-relative: the GPU sees the world with the eye at its origin, so it gets the
@@ -140,10 +140,10 @@ impl Core {
                     }
                 }
             }
-            if spec.draw_reliefs && spec.raymarch.is_some() && !prepared.faces.is_empty() {
+            if let (true, Some(m), false) = (spec.draw_reliefs, &spec.raymarch, prepared.faces.is_empty()) {
                 // One draw per object with a visible face: the box's sides facing the eye (36
                 // vertices), every visible face's height field marched per fragment.
-                pass.set_pipeline(&pipes.raymarch);
+                pass.set_pipeline(&pipes.raymarch[usize::from(m.search == Search::Texels)]);
                 pass.set_bind_group(2, &self.march_params_bg, &[]);
                 let mut last = usize::MAX;
                 for &(ri, _) in &prepared.faces {

@@ -1,6 +1,7 @@
 //! The fixed GPU state of a renderer: bind group layouts, the shader modules (each with the
 //! shared lighting WGSL, and the relief and ray-march ones the compact texel decoders), the globals and ray-march uniform buffers, and the three render
-//! pipelines (mesh, relief face quad, ray-march) built once per attachment format.
+//! pipelines (mesh, relief face quad, ray-march) built once per attachment format and light
+//! count.
 //!
 //! It records no commands: what is written into the buffers and drawn with the pipelines is
 //! `draw.rs`'s; the per-object resources are `relief_gpu.rs`, `mesh_gpu.rs` and `raymarch.rs`'s.
@@ -19,12 +20,14 @@ const RELIEF_WGSL: &str = include_str!("../shaders/relief.wgsl");
 const RAYMARCH_WGSL: &str = include_str!("../shaders/raymarch.wgsl");
 const TEXEL_CODEC_WGSL: &str = include_str!("../shaders/texel_codec.wgsl");
 
-/// The pipelines for one colour format, with or without a G-buffer attachment.
+/// The pipelines for one colour format, with or without a G-buffer attachment, and one
+/// light count (the shaders' `LIGHTS`).
 pub(super) struct Pipelines {
-    pub(super) key: (wgpu::TextureFormat, bool),
+    pub(super) key: (wgpu::TextureFormat, bool, usize),
     pub(super) mesh: wgpu::RenderPipeline,
     pub(super) relief: wgpu::RenderPipeline,
-    pub(super) raymarch: wgpu::RenderPipeline,
+    /// The ray-march with equal steps, and with texel steps ([`Search`](crate::Search)).
+    pub(super) raymarch: [wgpu::RenderPipeline; 2],
 }
 
 /// A uniform buffer of `size` bytes, written by the queue, and its bind group (binding 0
@@ -186,11 +189,13 @@ impl Core {
         }
     }
 
-    /// Build the pipelines for attachments of `format` (and a G-buffer) unless built.
-    pub(super) fn ensure_pipelines(&mut self, format: wgpu::TextureFormat, gbuffer: bool) {
-        if self.pipelines.iter().any(|p| p.key == (format, gbuffer)) {
+    /// Build the pipelines for attachments of `format` (and a G-buffer) and `lights` lights
+    /// unless built.
+    pub(super) fn ensure_pipelines(&mut self, format: wgpu::TextureFormat, gbuffer: bool, lights: usize) {
+        if self.pipelines.iter().any(|p| p.key == (format, gbuffer, lights)) {
             return;
         }
+        let light_count = lights as f64;
         let device = &self.gpu.device;
         let targets = [
             Some(wgpu::ColorTargetState {
@@ -235,20 +240,25 @@ impl Core {
                         layout: &wgpu::PipelineLayout,
                         module: &wgpu::ShaderModule,
                         buffers: &[Option<wgpu::VertexBufferLayout<'_>>],
-                        topology: wgpu::PrimitiveTopology| {
+                        topology: wgpu::PrimitiveTopology,
+                        constants: &[(&str, f64)]| {
+            let options = || wgpu::PipelineCompilationOptions {
+                constants,
+                ..Default::default()
+            };
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
                 layout: Some(layout),
                 vertex: wgpu::VertexState {
                     module,
                     entry_point: Some("vs"),
-                    compilation_options: Default::default(),
+                    compilation_options: options(),
                     buffers,
                 },
                 fragment: Some(wgpu::FragmentState {
                     module,
                     entry_point: Some("fs"),
-                    compilation_options: Default::default(),
+                    compilation_options: options(),
                     targets: &targets,
                 }),
                 primitive: wgpu::PrimitiveState {
@@ -268,6 +278,7 @@ impl Core {
             &self.mesh_module,
             &[Some(Vertex::layout())],
             wgpu::PrimitiveTopology::TriangleList,
+            &[("LIGHTS", light_count)],
         );
         let relief = pipeline(
             "relief",
@@ -275,27 +286,34 @@ impl Core {
             &self.relief_module,
             &[],
             wgpu::PrimitiveTopology::TriangleStrip,
+            &[("LIGHTS", light_count)],
         );
-        let raymarch = pipeline(
-            "raymarch",
-            &raymarch_layout,
-            &self.raymarch_module,
-            &[],
-            wgpu::PrimitiveTopology::TriangleList,
-        );
+        // One per search (raymarch.wgsl's TEXEL_SEARCH): with both searches in one shader,
+        // the one not taken made lavapipe's equal-step ray-march 1.45x slower.
+        let raymarch = [false, true].map(|texels| {
+            pipeline(
+                if texels { "raymarch texels" } else { "raymarch" },
+                &raymarch_layout,
+                &self.raymarch_module,
+                &[],
+                wgpu::PrimitiveTopology::TriangleList,
+                &[("LIGHTS", light_count), ("TEXEL_SEARCH", f64::from(u8::from(texels)))],
+            )
+        });
         self.pipelines.push(Pipelines {
-            key: (format, gbuffer),
+            key: (format, gbuffer, lights),
             mesh,
             relief,
             raymarch,
         });
     }
 
-    /// The pipelines for `views`' attachments, built by [`Core::ensure_pipelines`].
-    pub(super) fn pipelines_for(&self, views: Views<'_>) -> &Pipelines {
+    /// The pipelines for `views`' attachments and `lights` lights, built by
+    /// [`Core::ensure_pipelines`].
+    pub(super) fn pipelines_for(&self, views: Views<'_>, lights: usize) -> &Pipelines {
         self.pipelines
             .iter()
-            .find(|p| p.key == (views.color_format, views.gbuffer.is_some()))
+            .find(|p| p.key == (views.color_format, views.gbuffer.is_some(), lights))
             .expect("pipelines are built before drawing")
     }
 }

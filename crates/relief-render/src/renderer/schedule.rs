@@ -29,7 +29,8 @@ impl Renderer {
     /// Render one frame into the given attachments (a window's surface, for example).
     pub fn render_views(&mut self, views: Views<'_>, spec: &FrameSpec) -> Result<FrameReport> {
         check_spec(spec)?;
-        self.core.ensure_pipelines(views.color_format, views.gbuffer.is_some());
+        self.core
+            .ensure_pipelines(views.color_format, views.gbuffer.is_some(), spec.lights.len());
         let start = Instant::now();
         let Renderer {
             core, warpers, prepared, ..
@@ -63,7 +64,10 @@ impl Renderer {
             check_spec(s)?;
         }
         let views = target.views();
-        self.core.ensure_pipelines(views.color_format, views.gbuffer.is_some());
+        for s in specs {
+            self.core
+                .ensure_pipelines(views.color_format, views.gbuffer.is_some(), s.lights.len());
+        }
         if specs.iter().any(|s| s.draw_reliefs && s.raymarch.is_some()) {
             self.core.ensure_marches();
         }

@@ -15,16 +15,19 @@ struct Globals {
     eye: vec4<f32>,
     // rgb: ka * ambient colour.
     ambient: vec4<f32>,
-    // kd, ks, shininess, light count.
+    // kd, ks, shininess, light count (the shaders use LIGHTS).
     material: vec4<f32>,
     lights: array<Light, 4>,
 };
 
 @group(0) @binding(0) var<uniform> globals: Globals;
 
-fn light_count() -> u32 {
-    return min(u32(globals.material.w), 4u);
-}
+// The number of lights, fixed per pipeline (`Pipelines` are built per light count): a loop
+// bounded by a uniform makes Mesa's lavapipe recompile the shader with the value inlined
+// whenever the uniform buffer is written, every frame, and keep every copy (about 3 MB a
+// frame for the ray-march; docs/render.md), and evaluating all four and selecting the unused
+// ones away cost a sixth of a relief frame's draw.
+override LIGHTS: u32 = 4u;
 
 fn safe_normalize(x: vec3<f32>, fallback: vec3<f32>) -> vec3<f32> {
     let len2 = dot(x, x);
@@ -50,13 +53,8 @@ fn blinn_phong(albedo: vec3<f32>, n: vec3<f32>, v: vec3<f32>, l_raw: vec3<f32>, 
 // Ambient plus the lights; `l[i]` is light i's (unnormalised) vector toward the light.
 fn shade(albedo: vec3<f32>, n: vec3<f32>, v: vec3<f32>, l: array<vec3<f32>, 4>) -> vec3<f32> {
     var c = globals.ambient.rgb * albedo;
-    // A fixed trip count, the lights past `count` selected away: a loop bounded by a
-    // uniform makes Mesa's lavapipe recompile the shader with the value inlined whenever the
-    // uniform buffer is written, every frame, and keep every copy (about 3 MB a frame for
-    // the ray-march; docs/render.md).
-    let count = light_count();
-    for (var i = 0u; i < 4u; i = i + 1u) {
-        c = c + select(vec3<f32>(0.0), blinn_phong(albedo, n, v, l[i], globals.lights[i].color.rgb), i < count);
+    for (var i = 0u; i < min(LIGHTS, 4u); i = i + 1u) {
+        c = c + blinn_phong(albedo, n, v, l[i], globals.lights[i].color.rgb);
     }
     return c;
 }

@@ -66,10 +66,14 @@ struct MarchObject {
 };
 
 struct March {
-    // Linear steps, binary steps, search (0: linear steps through the box, 1: texel steps
-    // with tile skipping, `march_face_texels`), unused.
+    // Linear steps, binary steps, unused, unused.
     steps: vec4<u32>,
 };
+
+// The search, fixed per pipeline: texel steps with tile skipping (`march_face_texels`), or
+// equal linear steps through the box (`march_face`). A branch on a uniform here left both
+// searches in the shader, and the one not taken made lavapipe's equal-step march 1.45x slower.
+override TEXEL_SEARCH: bool = false;
 
 @group(1) @binding(0) var<uniform> obj: MarchObject;
 // One array layer per baked (face, layer), padded to the largest face: colour, tangent normal
@@ -509,7 +513,7 @@ fn fs(in: VOut) -> FOut {
             let p0 = to_face(k, x0);
             let dp = to_face(k, x1) - p0;
             var tau = -1.0;
-            if (march.steps.z == 1u) {
+            if (TEXEL_SEARCH) {
                 tau = march_face_texels(k, l, p0, dp, min(best_key, 1.0));
             } else {
                 tau = march_face(k, l, p0, dp, n, min(best_key, 1.0));
