@@ -271,10 +271,11 @@ pub(crate) struct FaceGpu {
 }
 
 impl FaceGpu {
-    /// The face plane is visible iff the (object-space) eye is on its outward side:
-    /// n·(Ct − p) > 0 (at most three faces).
-    pub fn visible_from(&self, eye: DVec3) -> bool {
-        self.frame.normal.dot(eye - self.frame.origin) > 0.0
+    /// Some ray from the eye through the box runs the way the face's rays do (into the box,
+    /// along −n): the eye is on the outward side of the opposite face's plane, outside this
+    /// face or in its slab. These are the faces the ray-march marches (raymarch.wgsl).
+    pub fn marched_from(&self, eye: DVec3) -> bool {
+        self.frame.normal.dot(eye - (self.frame.origin + self.frame.f)) > 0.0
     }
 
     /// GPU bytes of the GPU warp's prepared grids uploaded for this face so far.
@@ -837,7 +838,7 @@ pub(crate) fn visible_faces(reliefs: &[ReliefGpu], eye_world: DVec3, out: &mut P
         };
         for (fi, fg) in relief.faces.iter().enumerate() {
             // Every layer: the ray-march marches the layers behind the first too.
-            if fg.visible_from(eye) {
+            if fg.marched_from(eye) {
                 out.faces.push((ri, fi));
             }
         }

@@ -111,7 +111,7 @@ fn more_steps_do_not_get_worse_on_a_view_with_strong_parallax() {
 }
 
 #[test]
-fn raymarch_frames_warp_and_upload_nothing_and_draw_at_most_three_faces() {
+fn raymarch_frames_warp_and_upload_nothing_and_march_the_faces_their_rays_run_along() {
     let gpu = gpu();
     let mesh = sphere(DVec3::ZERO, 1.0, 32, 16, Vec4::ONE);
     let mut r = Renderer::new(&gpu);
@@ -130,7 +130,13 @@ fn raymarch_frames_warp_and_upload_nothing_and_draw_at_most_three_faces() {
         Camera::look_at(DVec3::new(0.0, 0.0, 5.0), DVec3::ZERO, 40.0, r.bounds().unwrap()),
         16,
     );
-    assert_eq!(r.render(&target, &face_on).unwrap().faces_drawn, 1, "a face-on view sees one face");
+    // The face looked at, and the four whose slabs the eye is in: rays through the box run
+    // each of their ways (into the box from its plane) somewhere.
+    assert_eq!(
+        r.render(&target, &face_on).unwrap().faces_drawn,
+        5,
+        "a face-on view marches five faces"
+    );
 }
 
 #[test]
@@ -187,8 +193,10 @@ fn overlapped_schedule_draws_the_same_raymarched_frames_as_sequential() {
     let mesh = torus(1.0, 0.4, 48, 24, Vec4::new(0.8, 0.6, 0.2, 1.0));
     let mut r = Renderer::new(&gpu);
     let object = bake_mesh(&mesh, 64);
-    // At most three faces, each with its layers (the torus has layers behind the first).
-    let most = 3 * object.faces.keys().map(|&f| object.layer_count(f) as usize).max().unwrap();
+    // At most five faces (one per axis whose slab the eye is outside of, two per axis whose
+    // slab it is in, and it is outside at least one), each with its layers (the torus has
+    // layers behind the first).
+    let most = 5 * object.faces.keys().map(|&f| object.layer_count(f) as usize).max().unwrap();
     r.add_relief(object, DMat4::IDENTITY).unwrap();
     let target = Target::new(&gpu, 96, 96, false).unwrap();
     let specs: Vec<FrameSpec> = (0..4).map(|i| raymarch_spec(orbit(&r, 50.0 * i as f64, 20.0), 16)).collect();
@@ -318,4 +326,41 @@ fn texel_search_keeps_thin_parts_and_the_underside_seen_through_a_side() {
         iou[0],
         iou[1]
     );
+}
+
+/// An asset whose one baked face is a face the eye is not outside of but inside the slab of
+/// (between its plane and the opposite one): the rays through the box that run that face's
+/// way (into the box from its plane) meet its layers front first, so the ray-march draws what
+/// it saw. The frame must list the face for that, not only the faces the eye is outside of.
+#[test]
+fn a_face_whose_slab_the_eye_is_in_is_marched() {
+    let gpu = gpu();
+    let colour = Vec4::new(0.7, 0.6, 0.4, 1.0);
+    // A wall facing +x at x = -0.5, and a small block in a far corner so that the box spans
+    // x in [-0.5, 0.5]; only the +x face is baked.
+    let mut mesh = quad(Vec3::new(-0.5, 0.0, 0.0), Vec3::Y, Vec3::Z, colour);
+    mesh.append(cuboid(DVec3::new(0.4, 0.9, -1.0), DVec3::new(0.5, 1.0, -0.9), colour));
+    let source = relief_core::SourceRecord {
+        file: "generated".into(),
+        hash: "blake3:0".into(),
+        triangles: mesh.triangles.len() as u64,
+    };
+    let options = relief_bake::BakeOptions {
+        resolution: 128,
+        faces: vec![relief_core::Face::PosX],
+        ..Default::default()
+    };
+    let object = std::sync::Arc::new(relief_bake::bake(&mesh, source, &options, &|_| {}).expect("bake").0);
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(object, DMat4::IDENTITY).unwrap();
+    r.add_mesh(&mesh, DMat4::IDENTITY);
+    let target = Target::new(&gpu, 128, 128, false).unwrap();
+    // The eye in front of the +z side, at x = 0.45: inside the +x face's slab, looking at the
+    // wall from its +x side.
+    let camera = Camera::look_at(DVec3::new(0.45, 0.0, 2.5), DVec3::new(-0.5, 0.0, 0.0), 50.0, r.bounds().unwrap());
+    let (marched, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &raymarch_spec(camera, 32));
+    keep("raymarch_slab_face", &marched);
+    keep("raymarch_slab_face_mesh", &mesh_img);
+    let c = compare(&marched, &mesh_img);
+    assert!(c.coverage_iou > 0.9, "IoU {:.3} against the mesh", c.coverage_iou);
 }

@@ -9,7 +9,7 @@
 // One draw per relief object covers the box's sides that face the eye (36 vertices; the sides
 // facing away collapse to nothing). Per fragment, the ray from the eye through the fragment's
 // point on the box is clipped to the box and tested against the height field of every baked
-// face the eye is outside of (at most three), the face that looks most directly along the
+// face whose rays run its way (at most three), the face that looks most directly along the
 // ray first, and per face its layers nearest first; once a layer has a hit, the others only
 // search the part of the ray in front of it. So every ray through the box can show a surface
 // point any visible face's layer sampled, also through another side of the box or beside
@@ -208,6 +208,46 @@ fn face_coords(k: u32, l: u32) -> vec3<i32> {
     return vec3<i32>(i32(f.x) - 1, i32(f.y) - 1, i32(obj.slots[k * 8u + l].layer_depths.x));
 }
 
+// The part [x, y] of the ray p0 + τ·dp within the box [lo3, hi3] (y < x where it misses it);
+// an axis the ray does not move along is either inside or never.
+fn clip_to_box(p0: vec3<f32>, dp: vec3<f32>, lo3: vec3<f32>, hi3: vec3<f32>) -> vec2<f32> {
+    let moving = abs(dp) > vec3<f32>(1e-7);
+    let inv = 1.0 / select(vec3<f32>(1.0), dp, moving);
+    let ta = (lo3 - p0) * inv;
+    let tb = (hi3 - p0) * inv;
+    let inside = (p0 >= lo3) & (p0 <= hi3);
+    let t_in = select(select(vec3<f32>(2.0), vec3<f32>(-1.0), inside), min(ta, tb), moving);
+    let t_out = select(select(vec3<f32>(-1.0), vec3<f32>(2.0), inside), max(ta, tb), moving);
+    return vec2<f32>(max(max(t_in.x, t_in.y), t_in.z), min(min(t_out.x, t_out.y), t_out.z));
+}
+
+// The hit in the bracket [a0, b0] of the search along p0 + τ·dp (a0 above layer fc's surface,
+// b0 at or below it), after `march.steps.y` bisections where `bisect`, or −1. A hit is on the
+// sampled surface: not more than a texel (tz, plus the bracket left) below it. Deeper, the ray
+// entered the height field through a side (a silhouette, or the side of a patch): what shows
+// there is a part this face did not see. Behind the first layer (l > 0) the surface must also
+// face the ray (`faces_ray`).
+fn refine(fc: vec3<i32>, tz: f32, l: u32, p0: vec3<f32>, dp: vec3<f32>, a0: f32, b0: f32, bisect: bool) -> f32 {
+    var a = a0;
+    var b = b0;
+    if (bisect) {
+        for (var j = 0u; j < march.steps.y; j = j + 1u) {
+            let mid = 0.5 * (a + b);
+            let pm = p0 + mid * dp;
+            if (pm.z >= surface_depth(fc, tz, pm.xy)) {
+                b = mid;
+            } else {
+                a = mid;
+            }
+        }
+    }
+    let ph = p0 + b * dp;
+    if (ph.z - surface_depth(fc, tz, ph.xy) <= tz + abs(dp.z) * (b - a) && (l == 0u || faces_ray(fc, tz, ph.xy, dp))) {
+        return b;
+    }
+    return -1.0;
+}
+
 // The first hit of face k's layer l along p0 + τ·dp with τ at most `tau_max`, or −1: linear
 // search in steps of 1/n, binary refinement, hits below the sampled surface (and, behind the
 // first layer, hits on a surface facing away from the ray) skipped.
@@ -220,25 +260,18 @@ fn face_coords(k: u32, l: u32) -> vec3<i32> {
 // s_lo is the least covered depth less 5 texels and s_hi the greatest plus 6 texels and a
 // step. Every sample in front of that box is above the surface (the search would only move
 // its bracket on), and no sample a step beyond it can end a kept bracket, so the search gives
-// what it would over the whole segment.
+// what it would over the whole segment. The bracket's refinement and on-surface test are
+// `refine`'s.
 fn march_face(k: u32, l: u32, p0: vec3<f32>, dp: vec3<f32>, n: u32, tau_max: f32) -> f32 {
     let fc = face_coords(k, l);
     let tz = obj.faces[k].params.z;
-    let tol = tz;
     let slot = obj.slots[k * 8u + l];
     let nf = f32(n);
     let lo3 = vec3<f32>(slot.rect.xy, slot.layer_depths.y - 5.0 * tz);
     let hi3 = vec3<f32>(slot.rect.zw, slot.layer_depths.z + 6.0 * tz + abs(dp.z) / nf);
-    // The slab test; an axis the ray does not move along is either inside or never.
-    let moving = abs(dp) > vec3<f32>(1e-7);
-    let inv = 1.0 / select(vec3<f32>(1.0), dp, moving);
-    let ta = (lo3 - p0) * inv;
-    let tb = (hi3 - p0) * inv;
-    let inside = (p0 >= lo3) & (p0 <= hi3);
-    let t_in = select(select(vec3<f32>(2.0), vec3<f32>(-1.0), inside), min(ta, tb), moving);
-    let t_out = select(select(vec3<f32>(-1.0), vec3<f32>(2.0), inside), max(ta, tb), moving);
-    let t_lo = max(max(t_in.x, t_in.y), t_in.z);
-    let t_hi = min(min(t_out.x, t_out.y), t_out.z);
+    let clipped = clip_to_box(p0, dp, lo3, hi3);
+    let t_lo = clipped.x;
+    let t_hi = clipped.y;
     if (t_hi < max(t_lo, 0.0) || t_lo > tau_max) {
         return -1.0;
     }
@@ -257,25 +290,9 @@ fn march_face(k: u32, l: u32, p0: vec3<f32>, dp: vec3<f32>, n: u32, tau_max: f32
         if (!searching) {
             continue;
         }
-        var a = lo;
-        var b = t;
-        if (i > first) {
-            for (var j = 0u; j < march.steps.y; j = j + 1u) {
-                let mid = 0.5 * (a + b);
-                let pm = p0 + mid * dp;
-                if (pm.z >= surface_depth(fc, tz, pm.xy)) {
-                    b = mid;
-                } else {
-                    a = mid;
-                }
-            }
-        }
-        let ph = p0 + b * dp;
-        // On the sampled surface: not more than a texel (plus the bracket left) below it.
-        // Deeper, the ray entered the height field through a side (a silhouette, or the side
-        // of a patch): what shows there is a part this face did not see.
-        if (ph.z - surface_depth(fc, tz, ph.xy) <= tol + abs(dp.z) * (b - a) && (l == 0u || faces_ray(fc, tz, ph.xy, dp))) {
-            return b;
+        let hit = refine(fc, tz, l, p0, dp, lo, t, i > first);
+        if (hit >= 0.0) {
+            return hit;
         }
         searching = false;
     }
@@ -296,11 +313,10 @@ fn march_face(k: u32, l: u32, p0: vec3<f32>, dp: vec3<f32>, n: u32, tau_max: f32
 // where no texel is covered): a bracket from there that ends on a covered texel below is
 // refined and kept only when on the surface, as any other. So the walk finds what steps that
 // fine over the whole segment would, at the cost of the cells it visits and the samples near
-// the surface. Brackets and the on-surface test are those of `march_face`.
+// the surface. Brackets and the on-surface test are those of `march_face` (`refine`).
 fn march_face_texels(k: u32, l: u32, p0: vec3<f32>, dp: vec3<f32>, tau_max: f32) -> f32 {
     let fc = face_coords(k, l);
     let tz = obj.faces[k].params.z;
-    let tol = tz;
     let slot = obj.slots[k * 8u + l];
     let tile = obj.box_max.w;
     // τ per step: a texel across, 8 texels of depth (the eye is outside the face: dp.z > 0).
@@ -309,15 +325,9 @@ fn march_face_texels(k: u32, l: u32, p0: vec3<f32>, dp: vec3<f32>, tau_max: f32)
     let below = 6.0 * tz + dz * step;
     let lo3 = vec3<f32>(slot.rect.xy, slot.layer_depths.y - 5.0 * tz);
     let hi3 = vec3<f32>(slot.rect.zw, slot.layer_depths.z + below);
-    let moving = abs(dp) > vec3<f32>(1e-7);
-    let inv = 1.0 / select(vec3<f32>(1.0), dp, moving);
-    let ta3 = (lo3 - p0) * inv;
-    let tb3 = (hi3 - p0) * inv;
-    let inside = (p0 >= lo3) & (p0 <= hi3);
-    let t_in = select(select(vec3<f32>(2.0), vec3<f32>(-1.0), inside), min(ta3, tb3), moving);
-    let t_out = select(select(vec3<f32>(-1.0), vec3<f32>(2.0), inside), max(ta3, tb3), moving);
-    let t_start = max(max(max(t_in.x, t_in.y), t_in.z), 0.0);
-    let t_end = min(min(min(t_out.x, t_out.y), t_out.z), tau_max);
+    let clipped = clip_to_box(p0, dp, lo3, hi3);
+    let t_start = max(clipped.x, 0.0);
+    let t_end = min(clipped.y, tau_max);
     if (t_end < t_start) {
         return -1.0;
     }
@@ -404,20 +414,9 @@ fn march_face_texels(k: u32, l: u32, p0: vec3<f32>, dp: vec3<f32>, tau_max: f32)
                 }
                 ts = a;
             }
-            var a = lo;
-            var b = ts;
-            for (var j = 0u; j < march.steps.y; j = j + 1u) {
-                let mid = 0.5 * (a + b);
-                let pm = p0 + mid * dp;
-                if (pm.z >= surface_depth(fc, tz, pm.xy)) {
-                    b = mid;
-                } else {
-                    a = mid;
-                }
-            }
-            let ph = p0 + b * dp;
-            if (ph.z - surface_depth(fc, tz, ph.xy) <= tol + dz * (b - a) && (l == 0u || faces_ray(fc, tz, ph.xy, dp))) {
-                return b;
+            let hit = refine(fc, tz, l, p0, dp, lo, ts, true);
+            if (hit >= 0.0) {
+                return hit;
             }
             searching = false;
         }
