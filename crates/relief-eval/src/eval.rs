@@ -64,7 +64,7 @@ impl VariantKey {
 /// its own speed-error curve (`--methods raymarch-16,raymarch-texel` adds others). On lavapipe
 /// a 512² ray-marched frame costs 90–1000 ms, so the eval draws the ray-march at the top bake
 /// resolution only (see [`Method::at_resolution`]).
-pub const RAYMARCH_STEPS: [u32; 2] = [8, 32];
+pub const RAYMARCH_STEPS: [u32; 1] = [32];
 
 impl Method {
     /// The CPU pre-warp variants, the ray-march at each of [`RAYMARCH_STEPS`], then the mesh.
