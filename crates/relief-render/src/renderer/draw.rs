@@ -52,7 +52,8 @@ impl Core {
             view_proj: (proj * view).as_mat4().to_cols_array_2d(),
             eye: [0.0, 0.0, 0.0, 1.0],
             ambient: (Vec3::splat(m.ambient)).extend(0.0).to_array(),
-            material: [m.diffuse, m.specular, m.shininess.max(1e-3), spec.lights.len() as f32],
+            // The fourth is unused: the light count is the pipelines' (`LIGHTS`).
+            material: [m.diffuse, m.specular, m.shininess.max(1e-3), 0.0],
             lights,
         };
         let queue = &self.gpu.queue;

@@ -15,7 +15,7 @@ struct Globals {
     eye: vec4<f32>,
     // rgb: ka * ambient colour.
     ambient: vec4<f32>,
-    // kd, ks, shininess, light count (the shaders use LIGHTS).
+    // kd, ks, shininess, unused (the light count is LIGHTS, below).
     material: vec4<f32>,
     lights: array<Light, 4>,
 };
