@@ -255,20 +255,30 @@ fn tile_bounds(tex: &relief_core::ReliefTexture, tiles_w: u32, tiles_h: u32) -> 
 /// Depth bounds of no surface: the least above the greatest.
 const EMPTY_BOUNDS: [f32; 2] = [2.0, -1.0];
 
+/// The sizes of a pyramid's levels on a `w` × `h` grid: the grid itself, then each level
+/// half the one below (at least 1) up to a single cell. One per mip level of `tile_tex`.
+fn pyramid_sizes(w: u32, h: u32) -> Vec<(u32, u32)> {
+    let mut sizes = vec![(w, h)];
+    while let Some(&(lw, lh)) = sizes.last().filter(|l| l.0 > 1 || l.1 > 1) {
+        sizes.push(((lw / 2).max(1), (lh / 2).max(1)));
+    }
+    sizes
+}
+
 /// The tile pyramid of a layer: level 0 its [`tile_bounds`] on a `w` × `h` grid (powers of
-/// two), each level above half the size (at least 1), each cell the union of the cells below
-/// it, up to a single cell.
+/// two), each level above at the next of [`pyramid_sizes`], each cell the union of the cells
+/// below it, up to a single cell.
 fn tile_pyramid(tex: &relief_core::ReliefTexture, w: u32, h: u32) -> Vec<(u32, u32, Vec<[f32; 2]>)> {
+    let sizes = pyramid_sizes(w, h);
     let mut levels = vec![(w, h, tile_bounds(tex, w, h))];
-    while let Some(&(lw, lh, ref below)) = levels.last().filter(|l| l.0 > 1 || l.1 > 1) {
-        let (nw, nh) = ((lw / 2).max(1), (lh / 2).max(1));
+    for &(nw, nh) in &sizes[1..] {
+        let (lw, _, below) = levels.last().expect("level 0 is there");
+        let lw = *lw;
         let mut up = vec![EMPTY_BOUNDS; (nw * nh) as usize];
-        for y in 0..lh {
-            for x in 0..lw {
-                let b = below[(y * lw + x) as usize];
-                let u = &mut up[((y / 2).min(nh - 1) * nw + (x / 2).min(nw - 1)) as usize];
-                *u = [u[0].min(b[0]), u[1].max(b[1])];
-            }
+        for (n, b) in below.iter().enumerate() {
+            let (x, y) = (n as u32 % lw, n as u32 / lw);
+            let u = &mut up[((y / 2).min(nh - 1) * nw + (x / 2).min(nw - 1)) as usize];
+            *u = [u[0].min(b[0]), u[1].max(b[1])];
         }
         levels.push((nw, nh, up));
     }
@@ -340,7 +350,7 @@ impl MarchObject {
                 height: tiles_h,
                 depth_or_array_layers: layers,
             },
-            mip_level_count: tiles_w.max(tiles_h).ilog2() + 1,
+            mip_level_count: pyramid_sizes(tiles_w, tiles_h).len() as u32,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format: wgpu::TextureFormat::Rg32Float,
@@ -446,16 +456,7 @@ pub fn raymarch_texture_bytes(object: &relief_core::ReliefObject) -> u64 {
     let w = object.bases().map(|(_, _, t)| t.width).max().unwrap_or(1);
     let h = object.bases().map(|(_, _, t)| t.height).max().unwrap_or(1);
     let (tw, th) = tile_grid(w, h);
-    // A pyramid's levels sum to under 4/3 of its base; counted level by level.
-    let mut tiles = 0u64;
-    let (mut lw, mut lh) = (tw as u64, th as u64);
-    loop {
-        tiles += lw * lh;
-        if lw == 1 && lh == 1 {
-            break;
-        }
-        (lw, lh) = ((lw / 2).max(1), (lh / 2).max(1));
-    }
+    let tiles: u64 = pyramid_sizes(tw, th).iter().map(|&(lw, lh)| lw as u64 * lh as u64).sum();
     object.bases().count().max(1) as u64 * (w as u64 * h as u64 * (4 + 4 + 8) + tiles * 8)
 }
 
