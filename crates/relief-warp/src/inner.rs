@@ -23,6 +23,11 @@
 //! depth vector `(1 − s_p)·f`) and depths remapped to `(s − s_p)/(1 − s_p)` ∈ [0, 1], with
 //! the eye on its outward side, so every variant, the placement and the renderer's fragment
 //! depth apply unchanged.
+//!
+//! From afar the elevation limit can leave nothing (an eye at a model's mid-height sees the
+//! top of its base at 2°): the *fallback* plane then keeps what the eye sees at
+//! [`INNER_FALLBACK_ELEVATION`] or more, only the texels facing this face squarely, on a
+//! plane deep enough for the guard band ([`plane_depth`], docs/prewarp.md).
 
 use glam::DVec4;
 use rayon::prelude::*;
@@ -34,17 +39,27 @@ use crate::kernel::{clean_depth, covered};
 /// this over the face rectangle's nearest point.
 pub const INNER_MIN_ELEVATION: f64 = 5.0;
 
+/// Degrees: where no covered texel is seen at [`INNER_MIN_ELEVATION`] (an eye far beside the
+/// box, low over the face: the top of a base seen from a distance), the inner plane leaves
+/// out only what the eye sees under this. Those surfaces still cover pixels from afar, and no
+/// other face holds them.
+pub const INNER_FALLBACK_ELEVATION: f64 = 1.0;
+
 /// Where the eye is against `frame`: its depth `s_eye` (units of the box extent; negative in
-/// front of the face plane), one texel of depth, and the depth below the eye's height at
-/// which the face rectangle's nearest point is seen at [`INNER_MIN_ELEVATION`] (0 for an
-/// eye over the rectangle). `None` for an eye at infinity.
+/// front of the face plane), one texel of depth, the depth below the eye's height at which
+/// the face rectangle's nearest point is seen at `elevation_deg` (0 for an eye over the
+/// rectangle), and `reach`: the most that the guard band lets a sample's warped image move
+/// toward the eye, as a fraction of the way from the sample to where the eye's ray meets the
+/// plane ([`crate::GUARD`] face sizes over the eye's distance beyond the rectangle; infinite
+/// for an eye over it). `None` for an eye at infinity.
 struct EyeDepths {
     s_eye: f64,
     texel: f64,
     grazing: f64,
+    reach: f64,
 }
 
-fn eye_depths(frame: &FaceFrame, eye: DVec4) -> Option<EyeDepths> {
+fn eye_depths(frame: &FaceFrame, eye: DVec4, elevation_deg: f64) -> Option<EyeDepths> {
     if !(eye.w > 0.0) {
         return None;
     }
@@ -57,49 +72,127 @@ fn eye_depths(frame: &FaceFrame, eye: DVec4) -> Option<EyeDepths> {
     let (eu, ev) = (d.dot(frame.a) / (ta * ta), d.dot(frame.b) / (tb * tb));
     let du = (-eu).max(eu - frame.width as f64).max(0.0) * ta;
     let dv = (-ev).max(ev - frame.height as f64).max(0.0) * tb;
-    let grazing = INNER_MIN_ELEVATION.to_radians().tan() * du.hypot(dv) / extent;
-    (s_eye.is_finite() && texel.is_finite() && grazing.is_finite()).then_some(EyeDepths { s_eye, texel, grazing })
+    let beside = du.hypot(dv);
+    let grazing = elevation_deg.to_radians().tan() * beside / extent;
+    let side = (frame.width as f64 * ta).min(frame.height as f64 * tb);
+    let reach = if beside > 0.0 {
+        crate::GUARD * side / beside
+    } else {
+        f64::INFINITY
+    };
+    (s_eye.is_finite() && texel.is_finite() && grazing.is_finite() && !reach.is_nan()).then_some(EyeDepths {
+        s_eye,
+        texel,
+        grazing,
+        reach,
+    })
 }
 
 /// Whether an eye in front of `frame`'s plane sees the face rectangle's nearest point at
 /// under [`INNER_MIN_ELEVATION`] (the grazing case of the module docs). Eyes at infinity
 /// never graze: their rays are parallel and the face plane stays well-conditioned.
 pub(crate) fn grazes(frame: &FaceFrame, eye: DVec4) -> bool {
-    eye_depths(frame, eye).is_some_and(|e| e.s_eye < 0.0 && -e.s_eye < e.grazing)
+    eye_depths(frame, eye, INNER_MIN_ELEVATION).is_some_and(|e| e.s_eye < 0.0 && -e.s_eye < e.grazing)
 }
 
-/// The depth `s_p` of the inner plane for an eye behind `frame`'s plane, or [`grazes`] over
-/// it, or `None` when the eye is at infinity, the plane would lie within a texel of the
-/// face's back plane, or no covered texel lies that deep.
-pub(crate) fn plane_depth(frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4) -> Option<f32> {
-    let EyeDepths { s_eye, texel, grazing } = eye_depths(frame, eye)?;
-    // One texel of depth: nearer the eye's height than this, a surface is seen edge-on.
-    // From beside the face, surfaces within `INNER_MIN_ELEVATION` of the eye's height are
-    // seen so obliquely that they cover almost no pixels, while the plane just below the eye
-    // would squeeze everything deeper toward the epipole (k3 in the hundreds, slow and of no
-    // use): start below that.
-    let lo = s_eye + texel.max(grazing);
-    if !lo.is_finite() || lo > 1.0 - texel {
-        return None;
+/// An inner plane: its depth `s_p`, and whether it keeps only the texels that face the face
+/// squarely ([`Plane::keeps`]; the fallback plane of [`plane_depth`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Plane {
+    pub depth: f32,
+    pub squarely_only: bool,
+}
+
+impl Plane {
+    /// Whether the plane keeps a covered texel of normal `n` (tangent frame): every texel, or
+    /// with `squarely_only`, those whose normal is nearer the face's axis than either other
+    /// axis (a surface that this face holds better than the faces beside it).
+    #[inline(always)]
+    fn keeps(squarely_only: bool, n: [f32; 4]) -> bool {
+        !squarely_only || n[2] >= n[0].abs().max(n[1].abs())
     }
-    let lo = lo as f32;
+}
+
+/// The inner plane for an eye behind `frame`'s plane, or [`grazes`] over it, or `None` when
+/// the eye is at infinity, the plane would lie within a texel of the face's back plane, or no
+/// covered texel lies that deep. The plane is the shallowest covered depth seen at
+/// [`INNER_MIN_ELEVATION`] or more. Where there is none (an eye far beside the box and low),
+/// the fallback keeps what the eye sees at [`INNER_FALLBACK_ELEVATION`] or more, but only
+/// the texels that face this face squarely (the faces beside hold the rest, seen from there
+/// at a better angle, and warping them all again would cost a whole face for a few pixels),
+/// on a plane deep enough that the deepest of them stays inside the guard band.
+pub(crate) fn plane_depth(frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4) -> Option<Plane> {
+    let depth = plane_depth_at(tex, &eye_depths(frame, eye, INNER_MIN_ELEVATION)?, false, None);
+    depth
+        .map(|depth| Plane {
+            depth,
+            squarely_only: false,
+        })
+        .or_else(|| {
+            let s_max = fold_kept(tex, true, f32::NEG_INFINITY, |m, s| m.max(s), f32::max);
+            let depth = plane_depth_at(tex, &eye_depths(frame, eye, INNER_FALLBACK_ELEVATION)?, true, Some(s_max as f64))?;
+            Some(Plane {
+                depth,
+                squarely_only: true,
+            })
+        })
+}
+
+/// Fold the clean depths of the covered texels that a plane keeps (`squarely_only` as in
+/// [`Plane::keeps`]), rows in parallel.
+fn fold_kept(
+    tex: &ReliefTexture,
+    squarely_only: bool,
+    init: f32,
+    f: impl Fn(f32, f32) -> f32 + Sync,
+    join: impl Fn(f32, f32) -> f32 + Sync + Send,
+) -> f32 {
     let w = tex.width.max(1) as usize;
-    let found = tex
-        .color
+    tex.color
         .par_chunks(w)
         .zip(tex.normal_depth.par_chunks(w))
         .with_min_len(8)
         .map(|(c, nd)| {
-            c.iter().zip(nd).fold(f32::INFINITY, |m, (&c, &nd)| {
-                let s = clean_depth(nd[3]);
-                if covered(c, nd) && s >= lo && s < m {
-                    s
+            c.iter().zip(nd).fold(init, |m, (&c, &nd)| {
+                if covered(c, nd) && Plane::keeps(squarely_only, nd) {
+                    f(m, clean_depth(nd[3]))
                 } else {
                     m
                 }
             })
         })
-        .reduce(|| f32::INFINITY, f32::min);
+        .reduce(|| init, join)
+}
+
+/// The shallowest kept depth at or below the elevation limit of `e` (and, given the deepest
+/// kept depth `s_max`, deep enough for the guard band).
+fn plane_depth_at(tex: &ReliefTexture, e: &EyeDepths, squarely_only: bool, s_max: Option<f64>) -> Option<f32> {
+    let EyeDepths {
+        s_eye,
+        texel,
+        grazing,
+        reach,
+    } = *e;
+    // One texel of depth: nearer the eye's height than this, a surface is seen edge-on.
+    // From beside the face, surfaces within the elevation limit of the eye's height are seen
+    // so obliquely that they cover almost no pixels, while the plane just below the eye
+    // would squeeze everything deeper toward the epipole (k3 in the hundreds, slow and of no
+    // use): start below that. A texel at depth `s` below a plane at `s_p` lands on it the
+    // fraction `(s − s_p)/(s − s_eye)` of the way toward the eye: at most `reach` for the
+    // deepest texel, or the guard band clips it.
+    let guard = s_max.map_or(f64::NEG_INFINITY, |s| s - reach * (s - s_eye));
+    let lo = (s_eye + texel.max(grazing)).max(guard);
+    if !lo.is_finite() || lo > 1.0 - texel {
+        return None;
+    }
+    let lo = lo as f32;
+    let found = fold_kept(
+        tex,
+        squarely_only,
+        f32::INFINITY,
+        |m, s| if s >= lo { m.min(s) } else { m },
+        f32::min,
+    );
     // Keep a texel of depth for the slab so the frame never degenerates.
     found.is_finite().then(|| found.min((1.0 - texel) as f32))
 }
@@ -114,11 +207,12 @@ pub(crate) fn inset_frame(frame: &FaceFrame, s_p: f32) -> FaceFrame {
     }
 }
 
-/// `tex` as seen from the inner plane at `s_p`, written into `out` (reused frame to frame):
-/// texels shallower than `s_p` lose their coverage (their colour and normal stay, as the
-/// bake's dilation left them for empty texels), the others' depths are remapped to the
-/// inset frame.
-pub(crate) fn inset_texture(tex: &ReliefTexture, s_p: f32, out: &mut ReliefTexture) {
+/// `tex` as seen from the inner plane `plane`, written into `out` (reused frame to frame):
+/// texels shallower than its depth `s_p`, or that it does not keep, lose their coverage
+/// (their colour and normal stay, as the bake's dilation left them for empty texels), the
+/// others' depths are remapped to the inset frame.
+pub(crate) fn inset_texture(tex: &ReliefTexture, plane: Plane, out: &mut ReliefTexture) {
+    let Plane { depth: s_p, squarely_only } = plane;
     out.width = tex.width;
     out.height = tex.height;
     out.color.resize(tex.color.len(), [0; 4]);
@@ -133,9 +227,97 @@ pub(crate) fn inset_texture(tex: &ReliefTexture, s_p: f32, out: &mut ReliefTextu
         .for_each(|((oc, ond), (c, nd))| {
             for (((oc, ond), &c), &nd) in oc.iter_mut().zip(ond).zip(c).zip(nd) {
                 let s = clean_depth(nd[3]);
-                let keep = covered(c, nd) && s >= s_p;
+                let keep = covered(c, nd) && s >= s_p && Plane::keeps(squarely_only, nd);
                 *oc = [c[0], c[1], c[2], if keep { c[3] } else { 0 }];
                 *ond = [nd[0], nd[1], nd[2], if keep { ((s - s_p) * scale).clamp(0.0, 1.0) } else { 0.0 }];
             }
         });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec3;
+    use relief_core::{Face, ReliefBox};
+
+    /// A 64² +y face of the unit cube whose texels hold, by column, a slope at depth 0.9
+    /// (normal 60° off the face's axis), a plateau at 0.75, a base at 0.85 and a pit at 0.95
+    /// (those three facing straight out of the face); and an eye far beside it, low: 0.6 of
+    /// the extent down from the face plane, 6.5 extents beside the rectangle along +z.
+    fn terraces() -> (FaceFrame, ReliefTexture, DVec4) {
+        let frame = ReliefBox::fit(DVec3::ZERO, DVec3::ONE, 64).frame(Face::PosY);
+        let mut tex = ReliefTexture::empty(frame.width, frame.height);
+        let (sin, cos) = 60f32.to_radians().sin_cos();
+        for y in 0..tex.height {
+            for x in 0..tex.width {
+                let i = tex.index(x, y);
+                tex.color[i] = [200, 200, 200, 255];
+                tex.normal_depth[i] = match x / 16 {
+                    0 => [sin, 0.0, cos, 0.9],
+                    1 => [0.0, 0.0, 1.0, 0.75],
+                    2 => [0.0, 0.0, 1.0, 0.85],
+                    _ => [0.0, 0.0, 1.0, 0.95],
+                };
+            }
+        }
+        (frame, tex, eye_at(&frame, 0.6, 7.0))
+    }
+
+    /// The eye `down` extents below the face plane over the face's centre, moved `out` along
+    /// +z.
+    fn eye_at(frame: &FaceFrame, down: f64, out: f64) -> DVec4 {
+        let c = 0.5 * (frame.point(0.0, 0.0, 0.0) + frame.point(frame.width as f64, frame.height as f64, 0.0));
+        (c + down * frame.f + DVec3::new(0.0, 0.0, out)).extend(1.0)
+    }
+
+    #[test]
+    fn a_far_low_eye_gets_the_fallback_plane_that_keeps_only_square_texels() {
+        let (frame, tex, eye) = terraces();
+        // Independently: the deepest texels (0.95) lie 0.35 of the extent below the eye, 6.5
+        // beside it: seen at about 3°, under INNER_MIN_ELEVATION, so only the fallback can
+        // show them.
+        let extent = frame.depth_extent();
+        let pit_elevation = (0.35 * extent / (6.5 * extent)).atan().to_degrees();
+        assert!(pit_elevation < INNER_MIN_ELEVATION, "{pit_elevation}");
+        let plane = plane_depth(&frame, &tex, eye).expect("a fallback plane");
+        assert!(plane.squarely_only, "{plane:?}");
+        let mut out = ReliefTexture::empty(0, 0);
+        inset_texture(&tex, plane, &mut out);
+        let kept = |x: u32| out.color[out.index(x, 10)][3] > 0;
+        // The slope is not kept (the faces beside hold it); the plateau lies too shallow for
+        // the guard band (below); the base and the pit stay.
+        assert!(!kept(5) && !kept(20) && kept(40) && kept(60), "plane {plane:?}");
+        // The pit's image on the plane, by the equations of target.rs (`u' − e_u = (u −
+        // e_u)·H/(H + s)`, heights in depth units), stays in the guard band along the axis
+        // toward the eye, at both ends of the face. On the plateau's plane (0.75) it would not.
+        let axis_toward_eye = if frame.a.z.abs() > 0.5 {
+            (frame.a, frame.width)
+        } else {
+            (frame.b, frame.height)
+        };
+        let (axis, n) = (axis_toward_eye.0, axis_toward_eye.1 as f64);
+        let e = (eye.truncate() - frame.origin).dot(axis) / axis.length_squared();
+        let in_band = |s_p: f64| {
+            let h = s_p - 0.6;
+            let t = h / (h + (0.95 - s_p));
+            [0.5, n - 0.5].iter().all(|&u| {
+                let img = e + (u - e) * t;
+                img >= -crate::GUARD * n && img <= (1.0 + crate::GUARD) * n
+            })
+        };
+        assert!(in_band(plane.depth as f64), "plane {plane:?}");
+        assert!(!in_band(0.75));
+    }
+
+    #[test]
+    fn a_near_eye_keeps_every_texel() {
+        // Beside the face but near: the plateau is seen at over 5°, on the ordinary inner
+        // plane, which keeps the slope too.
+        let (frame, tex, _) = terraces();
+        let plane = plane_depth(&frame, &tex, eye_at(&frame, 0.3, 1.5)).expect("an inner plane");
+        assert!(!plane.squarely_only, "{plane:?}");
+        let mut out = ReliefTexture::empty(0, 0);
+        inset_texture(&tex, plane, &mut out);
+        assert!(out.color[out.index(5, 10)][3] > 0);
+    }
 }

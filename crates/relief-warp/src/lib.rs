@@ -68,7 +68,7 @@ mod variant;
 mod warper;
 
 pub use coefficients::{Coefficients, Skip, EDGE_ON_MARGIN};
-pub use inner::INNER_MIN_ELEVATION;
+pub use inner::{INNER_FALLBACK_ELEVATION, INNER_MIN_ELEVATION};
 #[doc(hidden)]
 pub use kernel::{set_scalar_only, take_vector_kernels_ran, VectorKernelsRan};
 pub use map::LUT_LEVELS;

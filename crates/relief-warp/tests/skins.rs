@@ -209,6 +209,38 @@ fn skins_over_free_space_are_carved() {
 }
 
 #[test]
+fn a_far_low_eye_is_shown_the_top_of_a_base_from_a_fallback_plane() {
+    // The pillar on a block again, the eye far beside it and low: it sees the block's top at
+    // about 1.5° of elevation, under INNER_MIN_ELEVATION, so no inner plane at that limit
+    // exists. No other face holds that top; from afar it still covers pixels (a band a few
+    // pixels high, the base of a model on a plinth), so the fallback plane shows it.
+    let boxes = vec![
+        (DVec3::new(-1.0, -1.0, -1.0), DVec3::new(1.0, 0.0, 1.0)),
+        (DVec3::new(-0.1, 0.0, -0.1), DVec3::new(0.1, 1.0, 0.1)),
+    ];
+    let obj = bake_boxes(&boxes, 96);
+    let texel = obj.relief_box.texel_size;
+    let eye = DVec3::new(0.3, 0.5, 20.0);
+    let top: Vec<DVec3> = (0..30)
+        .flat_map(|i| (0..30).map(move |k| DVec3::new(-1.0 + 2.0 * (i as f64 + 0.5) / 30.0, 0.0, -1.0 + 2.0 * (k as f64 + 0.5) / 30.0)))
+        .filter(|&x| ray_hit(&boxes, eye, x - eye).is_some_and(|(t, n)| (t - 1.0).abs() < 1e-6 && n.y > 0.5))
+        .collect();
+    assert!(top.len() > 800, "{}", top.len());
+    let w = warp_object(&obj, eye, WarpOptions::default());
+    let shown = top.iter().filter(|&&x| shown(&w, x, 3.0 * texel)).count() as f64 / top.len() as f64;
+    eprintln!("block top shown from afar: {:.1}%", 100.0 * shown);
+    assert!(shown >= 0.95, "{:.1}%", 100.0 * shown);
+    // Every relief point drawn lies on the boxes.
+    let pts = relief_points(&w);
+    let off = pts.iter().filter(|(_, p)| surface_distance(&boxes, *p) > 3.0 * texel).count();
+    assert!(
+        (off as f64) < 0.002 * pts.len() as f64,
+        "{off} of {} relief points off the surface",
+        pts.len()
+    );
+}
+
+#[test]
 fn a_face_the_eye_is_behind_is_warped_from_an_inner_plane() {
     // A pillar on a block: the +y face plane is at the pillar's top. An eye beside the block,
     // above its top but below the pillar's, is behind that plane, yet sees the block's top.

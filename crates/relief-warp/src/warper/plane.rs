@@ -44,14 +44,18 @@ fn choose(slot: &mut Slot, frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4, o
         .inner_planes
         .then(|| inner::plane_depth(frame, tex, eye))
         .flatten()
-        .and_then(|s_p| {
-            let inset = inner::inset_frame(frame, s_p);
-            Coefficients::from_homogeneous(&inset, eye).ok().map(|c| (s_p, inset, c))
+        .and_then(|plane| {
+            let inset = inner::inset_frame(frame, plane.depth);
+            Coefficients::from_homogeneous(&inset, eye).ok().map(|c| (plane, inset, c))
         });
     match (inset, on_face) {
-        (Some((s_p, inset, c)), _) => {
-            inner::inset_texture(tex, s_p, &mut slot.inner);
-            Ok(Chosen::Inner { s_p, inset, c })
+        (Some((plane, inset, c)), _) => {
+            inner::inset_texture(tex, plane, &mut slot.inner);
+            Ok(Chosen::Inner {
+                s_p: plane.depth,
+                inset,
+                c,
+            })
         }
         // Grazing with nothing deep enough for an inner plane: the face plane after all.
         (None, Ok(c)) => Ok(Chosen::Face(c)),
