@@ -50,7 +50,7 @@ pub const INNER_FALLBACK_ELEVATION: f64 = 1.0;
 /// the face rectangle's nearest point is seen at `elevation_deg` (0 for an eye over the
 /// rectangle), and `reach`: the most that the guard band lets a sample's warped image move
 /// toward the eye, as a fraction of the way from the sample to where the eye's ray meets the
-/// plane ([`crate::GUARD`] face sizes over the eye's distance beyond the rectangle; infinite
+/// plane ([`crate::GUARD`] face sizes or depths over the eye's distance beyond the rectangle; infinite
 /// for an eye over it). `None` for an eye at infinity.
 struct EyeDepths {
     s_eye: f64,
@@ -302,6 +302,7 @@ mod tests {
             let t = h / (h + (0.95 - s_p));
             [0.5, n - 0.5].iter().all(|&u| {
                 let img = e + (u - e) * t;
+                // The unit cube's face is as deep as it is wide: the band is GUARD widths.
                 img >= -crate::GUARD * n && img <= (1.0 + crate::GUARD) * n
             })
         };

@@ -5,18 +5,23 @@
 //! So the warped samples of texel centres `u ∈ [u0, u1]` with depths in `[s_lo, s_hi]` lie
 //! between the extremes of `u'` at the four corners `(u0|u1, s_lo|s_hi)`; likewise for v.
 //! The target is that box, aligned to the source texel grid, clipped to a guard band of
-//! [`GUARD`] face sizes beyond each edge and capped at [`MAX_SCALE`] times the source size
+//! [`GUARD`] face sizes (or depths, if larger) beyond each edge and capped at [`MAX_SCALE`] times the source size
 //! per axis (beyond the cap a target texel covers several source texels).
 
 use crate::coefficients::Coefficients;
 
-/// Samples may land up to this many face widths (heights) beyond the face's edges; beyond
-/// that they are clipped. An eye low over a face and far to its side moves the deep relief a
-/// long way toward the epipole, off the face: the top of a base seen across a face from
-/// beside the model lands up to two face widths out, and no other face holds that surface
-/// (at 1 face width the development set's creature lost 2.5 % and its low-poly animal 3 % of
-/// their near views at 256²; at 2, 0.56 % and 1.0 %). Wider bands cost resolution: a target
-/// wider than [`MAX_SCALE`] face widths is drawn with fewer texels than the source.
+/// Samples may land up to this many face widths (heights) beyond the face's edges, or this
+/// many face depths where the face is deeper than it is wide; beyond that they are clipped.
+/// An eye low over a face and far to its side moves the deep relief a long way toward the
+/// epipole, off the face: the top of a base seen across a face from beside the model lands
+/// up to two face widths out, and no other face holds that surface (at 1 face width the
+/// development set's creature lost 2.5 % and its low-poly animal 3 % of their near views at
+/// 256²; at 2, 0.56 % and 1.0 %). A face narrower than it is deep (the side of a long, thin
+/// model) moves its deep relief by up to its depth times the tangent of the view angle, many
+/// widths: there the band is counted in depths (the low-poly animal's far legs, seen from a
+/// diagonal through its side face's layer behind: its holes 1.0 → 0.34 % near, 1.8 → 0.8 %
+/// far). Wider bands cost resolution: a target wider than [`MAX_SCALE`] face widths is drawn
+/// with fewer texels than the source.
 pub const GUARD: f64 = 2.0;
 
 /// The target has at most this many times the source's texels per axis.
@@ -62,11 +67,13 @@ impl AxisPlacement {
         texels: 0,
     };
 
-    /// Place the interval `[lo, hi]` of warped coordinates of an axis with `n` source texels.
-    fn fit(lo: f64, hi: f64, n: u32) -> AxisPlacement {
+    /// Place the interval `[lo, hi]` of warped coordinates of an axis with `n` source texels,
+    /// on a face `depth` texels deep.
+    fn fit(lo: f64, hi: f64, n: u32, depth: f64) -> AxisPlacement {
         let n = n as f64;
-        let lo = lo.max(-GUARD * n);
-        let hi = hi.min((1.0 + GUARD) * n);
+        let band = GUARD * n.max(depth);
+        let lo = lo.max(-band);
+        let hi = hi.min(n + band);
         if !(lo <= hi) {
             return AxisPlacement::EMPTY;
         }
@@ -110,7 +117,7 @@ impl Placement {
 
     /// The target for a source of `width × height` texels whose covered texels are `cov`,
     /// and the `margin` texels around them (feathering's ghosts, at covered depths).
-    pub fn new(c: &Coefficients, width: u32, height: u32, cov: Option<Coverage>, margin: u32) -> Placement {
+    pub fn new(c: &Coefficients, width: u32, height: u32, depth: f64, cov: Option<Coverage>, margin: u32) -> Placement {
         let Some(cov) = cov else { return Placement::EMPTY };
         let m = margin as f64;
         let (s0, s1) = (cov.s_lo as f64, cov.s_hi as f64);
@@ -125,8 +132,8 @@ impl Placement {
         let (ul, uh) = extremes([c.warp_u(u0, s0), c.warp_u(u0, s1), c.warp_u(u1, s0), c.warp_u(u1, s1)]);
         let (vl, vh) = extremes([c.warp_v(v0, s0), c.warp_v(v0, s1), c.warp_v(v1, s0), c.warp_v(v1, s1)]);
         let p = Placement {
-            u: AxisPlacement::fit(ul, uh, width),
-            v: AxisPlacement::fit(vl, vh, height),
+            u: AxisPlacement::fit(ul, uh, width, depth),
+            v: AxisPlacement::fit(vl, vh, height, depth),
         };
         if p.is_empty() {
             Placement::EMPTY

@@ -7,7 +7,7 @@ mod common;
 use common::ray_box;
 use relief_bake::{bake, BakeOptions};
 use relief_core::glam::DVec3;
-use relief_core::{FaceFrame, ReliefObject, ReliefTexture, SourceRecord};
+use relief_core::{Face, FaceFrame, ReliefObject, ReliefTexture, SourceRecord};
 use relief_mesh::{shapes, Material, Mesh};
 use relief_warp::{Variant, WarpOptions, WarpedFace, Warper};
 
@@ -206,6 +206,39 @@ fn skins_over_free_space_are_carved() {
             "eye {eye:?}: {off} of {n} relief points lie off the surface"
         );
     }
+}
+
+#[test]
+fn a_thin_deep_face_keeps_what_lands_beyond_two_face_widths() {
+    // Two thin pillars one behind the other along x: the -x face is 0.2 wide (z) and 2 deep
+    // (x). From 45° in the xz-plane the second pillar's -x side (the face's layer 1) is in
+    // plain view, and its image on the face plane lands about 1.8 units, nine face widths,
+    // beside the face: a guard band of face widths alone clipped it (the legs of a
+    // four-legged animal seen from a diagonal).
+    let boxes = vec![
+        (DVec3::new(-1.0, 0.0, -0.1), DVec3::new(-0.8, 1.0, 0.1)),
+        (DVec3::new(0.8, 0.0, -0.1), DVec3::new(1.0, 1.0, 0.1)),
+    ];
+    let obj = bake_boxes(&boxes, 96);
+    let texel = obj.relief_box.texel_size;
+    let eye = DVec3::new(-30.0, 0.5, 30.0);
+    let side: Vec<DVec3> = (0..20)
+        .flat_map(|i| (0..8).map(move |k| DVec3::new(0.8, (i as f64 + 0.5) / 20.0, -0.1 + 0.2 * (k as f64 + 0.5) / 8.0)))
+        .filter(|&x| ray_hit(&boxes, eye, x - eye).is_some_and(|(t, n)| (t - 1.0).abs() < 1e-6 && n.x < -0.5))
+        .collect();
+    assert!(side.len() > 100, "{}", side.len());
+    let face = Face::NegX;
+    let frame = obj.frame(face);
+    let layer = &obj.layers[&face][0];
+    let inputs = [(&frame, &obj.faces[&face])];
+    let mut w = Warper::new();
+    let warped: Vec<WarpedFace> = w
+        .warp_layers(&inputs, &[Some(layer)], &[0], &[(0, layer)], eye, Variant::OnePass)
+        .filter_map(|r| r.ok().cloned())
+        .collect();
+    assert_eq!(warped.len(), 2);
+    let shown = side.iter().filter(|&&x| shown(&warped, x, 3.0 * texel)).count() as f64 / side.len() as f64;
+    assert!(shown >= 0.95, "{:.1}% of the second pillar's side shown", 100.0 * shown);
 }
 
 #[test]

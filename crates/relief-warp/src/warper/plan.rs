@@ -128,8 +128,9 @@ impl WarpPlan {
     ) -> Planned {
         let cov = coverage(tex);
         let feather = opt.feather_edges && matches!(variant.on_cpu(), Variant::OnePass | Variant::Reference);
-        let place = Placement::new(&c, frame.width, frame.height, cov, if feather { 1 } else { 0 });
         let extent = frame.depth_extent();
+        let depth_in_texels = extent / frame.a.length().max(frame.b.length());
+        let place = Placement::new(&c, frame.width, frame.height, depth_in_texels, cov, if feather { 1 } else { 0 });
         let tear = |step: f64| {
             let t = opt.tear_slope * step / extent;
             if t.is_finite() {
