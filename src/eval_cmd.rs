@@ -35,7 +35,7 @@ pub struct EvalArgs {
     /// Timed frames per view and method (one untimed warm-up frame per method first).
     #[arg(long, default_value_t = 1)]
     repeats: usize,
-    /// Methods, comma-separated: mesh, the pre-warp variants two-pass, asymmetric, compensated, one-pass, gpu (the one-pass warp on the GPU; a default on a hardware adapter only), and the GPU ray-march raymarch-N (N equal linear steps, 1 to 4096) or raymarch-texel (steps of a texel where the ray can meet the surface); raymarch = raymarch-32. The ray-march is drawn at the greatest of --resolutions only.
+    /// Methods, comma-separated: mesh, the pre-warp variants two-pass, asymmetric, compensated, one-pass, gpu (the one-pass warp on the GPU; a default on a hardware adapter only), and the GPU ray-march raymarch-N (N equal linear steps, 1 to 4096) or raymarch-texel (steps of a texel where the ray can meet the surface); raymarch = raymarch-32. The ray-march is drawn at the greatest of --resolutions only. Default: mesh, two-pass, one-pass, raymarch-32 (and gpu on a hardware adapter), the ray-march on the standard views only; asymmetric and compensated, and the ray-march on grazing views, only when named.
     #[arg(long, value_delimiter = ',', value_parser = parse_method)]
     methods: Vec<Method>,
     /// Depth layers baked per face, as `relief bake --layers`: auto (its default: up to 8,
@@ -146,7 +146,11 @@ pub fn run(args: EvalArgs) -> Result<ExitCode> {
     };
     let gpu = Gpu::headless()?;
     cfg.methods = if args.methods.is_empty() {
-        Method::defaults(gpu.summary.is_software())
+        // With the default methods the ray-march skips the grazing views (a seventh of the
+        // eval's time); named with --methods, every method draws every view.
+        let m = Method::defaults(gpu.summary.is_software());
+        cfg.skip_on_grazing = m.iter().copied().filter(|m| matches!(m, Method::RayMarch(_))).collect();
+        m
     } else {
         args.methods.clone()
     };

@@ -75,11 +75,15 @@ impl Method {
         v
     }
 
-    /// The default methods on an adapter: [`Method::all`], with the GPU warp beside the CPU
-    /// variants on a hardware adapter (on a software one it shares the CPU and costs the
-    /// eval minutes; `--methods gpu` asks for it).
+    /// The default methods on an adapter: [`Method::all`] but the two-pass variants
+    /// `asymmetric` and `compensated`, with the GPU warp beside the CPU variants on a hardware
+    /// adapter (on a software one it shares the CPU and costs the eval minutes; `--methods
+    /// gpu` asks for it). The two variants are dominated: no faster than two-pass and no
+    /// nearer the mesh than one-pass in any eval (docs/results), and they were a fifth of the
+    /// eval's timed frames; `--methods asymmetric,compensated` still runs them.
     pub fn defaults(software_adapter: bool) -> Vec<Method> {
         let mut v = Method::all();
+        v.retain(|m| !matches!(m, Method::Warp(VariantKey::Asymmetric | VariantKey::Compensated)));
         if !software_adapter {
             v.push(Method::Warp(VariantKey::Gpu));
             v.sort();
@@ -121,7 +125,10 @@ impl Method {
                 .filter(|n| (1..=RayMarch::MAX_LINEAR_STEPS).contains(n) && n.to_string() == digits)
                 .map(|n| Method::RayMarch(Search::Steps(n)));
         }
-        Method::defaults(false).into_iter().find(|m| m.name() == s)
+        Method::all()
+            .into_iter()
+            .chain([Method::Warp(VariantKey::Gpu)])
+            .find(|m| m.name() == s)
     }
 
     /// Set `spec` up to draw the relief object with this method (the mesh: nothing to set).
@@ -181,9 +188,17 @@ pub struct Config {
     pub fov_y_deg: f64,
     /// Views (by name) whose images go to the contact sheet, at the highest resolution.
     pub contact_views: Vec<String>,
+    /// Methods not drawn on the grazing views (`relief eval` with its default methods: the
+    /// ray-march, whose grazing frames were a seventh of the eval's time).
+    pub skip_on_grazing: Vec<Method>,
 }
 
 impl Config {
+    /// Whether `method` is drawn on `view` ([`Config::skip_on_grazing`]).
+    pub fn draws(&self, method: Method, view: &View) -> bool {
+        !(view.class == ViewClass::Grazing && self.skip_on_grazing.contains(&method))
+    }
+
     pub fn new(resolutions: Vec<u32>, views: Vec<View>, width: u32, height: u32) -> Config {
         Config {
             resolutions,
@@ -199,6 +214,7 @@ impl Config {
             lod: Lod::default(),
             fov_y_deg: 40.0,
             contact_views: Vec::new(),
+            skip_on_grazing: Vec::new(),
         }
     }
 }
@@ -322,16 +338,20 @@ pub enum Progress<'a> {
 }
 
 /// Renders per model: one mesh render per view plus one per method, resolution (that the
-/// method is drawn at, [`Method::at_resolution`]) and view.
+/// method is drawn at, [`Method::at_resolution`]) and view it is drawn on ([`Config::draws`]).
 pub fn renders_per_model(cfg: &Config) -> u64 {
     let top = cfg.resolutions.iter().copied().max().unwrap_or(0);
     let relief: u64 = cfg
         .methods
         .iter()
         .filter(|m| **m != Method::Mesh)
-        .map(|m| cfg.resolutions.iter().filter(|&&r| m.at_resolution(r, top)).count() as u64)
+        .map(|m| {
+            let res = cfg.resolutions.iter().filter(|&&r| m.at_resolution(r, top)).count() as u64;
+            let views = cfg.views.iter().filter(|v| cfg.draws(*m, v)).count() as u64;
+            res * views
+        })
         .sum();
-    cfg.views.len() as u64 * (1 + relief)
+    cfg.views.len() as u64 + relief
 }
 
 pub fn bake_model(
@@ -525,7 +545,10 @@ pub fn run_model(
                     timings: mesh_t.clone(),
                 });
             }
-            for &k in relief_methods.iter().filter(|k| k.at_resolution(*res, top_res)) {
+            for &k in relief_methods
+                .iter()
+                .filter(|k| k.at_resolution(*res, top_res) && cfg.draws(**k, view))
+            {
                 let mut s = method_spec(view, &base);
                 s.draw_meshes = false;
                 k.apply(&mut s);
@@ -642,9 +665,10 @@ mod tests {
 
     #[test]
     fn method_names_round_trip_and_raymarch_steps_parse() {
-        for m in Method::defaults(false) {
+        for m in Method::all().into_iter().chain(Method::defaults(false)) {
             assert_eq!(Method::parse(m.name()), Some(m), "{}", m.name());
         }
+        assert!(!Method::defaults(true).contains(&Method::Warp(VariantKey::Compensated)));
         assert_eq!(Method::parse("gpu"), Some(Method::Warp(VariantKey::Gpu)));
         assert!(!Method::defaults(true).contains(&Method::Warp(VariantKey::Gpu)));
         assert_eq!(Method::parse("raymarch-24"), Some(Method::RayMarch(Search::Steps(24))));
