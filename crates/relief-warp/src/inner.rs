@@ -50,8 +50,8 @@ pub const INNER_FALLBACK_ELEVATION: f64 = 1.0;
 /// the face rectangle's nearest point is seen at `elevation_deg` (0 for an eye over the
 /// rectangle), and `reach`: the most that the guard band lets a sample's warped image move
 /// toward the eye, as a fraction of the way from the sample to where the eye's ray meets the
-/// plane ([`crate::GUARD`] face sizes or depths over the eye's distance beyond the rectangle; infinite
-/// for an eye over it). `None` for an eye at infinity.
+/// plane ([`crate::GUARD`] face sizes or depths over the eye's distance beyond the
+/// rectangle; infinite for an eye over it). `None` for an eye at infinity.
 struct EyeDepths {
     s_eye: f64,
     texel: f64,

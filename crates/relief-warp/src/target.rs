@@ -5,8 +5,9 @@
 //! So the warped samples of texel centres `u ∈ [u0, u1]` with depths in `[s_lo, s_hi]` lie
 //! between the extremes of `u'` at the four corners `(u0|u1, s_lo|s_hi)`; likewise for v.
 //! The target is that box, aligned to the source texel grid, clipped to a guard band of
-//! [`GUARD`] face sizes (or depths, if larger) beyond each edge and capped at [`MAX_SCALE`] times the source size
-//! per axis (beyond the cap a target texel covers several source texels).
+//! [`GUARD`] face sizes (or depths, if larger) beyond each edge and capped at [`MAX_SCALE`]
+//! times the source size per axis (beyond the cap a target texel covers several source
+//! texels).
 
 use crate::coefficients::Coefficients;
 
