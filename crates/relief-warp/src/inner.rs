@@ -45,6 +45,10 @@ pub const INNER_MIN_ELEVATION: f64 = 5.0;
 /// other face holds them.
 pub const INNER_FALLBACK_ELEVATION: f64 = 1.0;
 
+/// The fallback plane is used only where it keeps at least this fraction of the face's
+/// texels.
+const FALLBACK_MIN_FRACTION: f64 = 0.01;
+
 /// Where the eye is against `frame`: its depth `s_eye` (units of the box extent; negative in
 /// front of the face plane), one texel of depth, the depth below the eye's height at which
 /// the face rectangle's nearest point is seen at `elevation_deg` (0 for an eye over the
@@ -140,13 +144,13 @@ pub(crate) fn plane_depth(frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4) ->
 
 /// Fold the clean depths of the covered texels that a plane keeps (`squarely_only` as in
 /// [`Plane::keeps`]), rows in parallel.
-fn fold_kept(
+fn fold_kept<T: Copy + Send + Sync>(
     tex: &ReliefTexture,
     squarely_only: bool,
-    init: f32,
-    f: impl Fn(f32, f32) -> f32 + Sync,
-    join: impl Fn(f32, f32) -> f32 + Sync + Send,
-) -> f32 {
+    init: T,
+    f: impl Fn(T, f32) -> T + Sync,
+    join: impl Fn(T, T) -> T + Sync + Send,
+) -> T {
     let w = tex.width.max(1) as usize;
     tex.color
         .par_chunks(w)
@@ -186,15 +190,19 @@ fn plane_depth_at(tex: &ReliefTexture, e: &EyeDepths, squarely_only: bool, s_max
         return None;
     }
     let lo = lo as f32;
-    let found = fold_kept(
+    // The shallowest kept depth at or below `lo`, and how many texels lie there.
+    let (found, count) = fold_kept(
         tex,
         squarely_only,
-        f32::INFINITY,
-        |m, s| if s >= lo { m.min(s) } else { m },
-        f32::min,
+        (f32::INFINITY, 0usize),
+        |(m, n), s| if s >= lo { (m.min(s), n + 1) } else { (m, n) },
+        |a, b| (a.0.min(b.0), a.1 + b.1),
     );
+    // The fallback draws only where it shows a part of the face: warping a whole face for a
+    // few texels seen edge-on cost the bundled models a fifth of their warp for no pixel.
+    let enough = !squarely_only || count as f64 >= FALLBACK_MIN_FRACTION * (tex.width as f64 * tex.height as f64);
     // Keep a texel of depth for the slab so the frame never degenerates.
-    found.is_finite().then(|| found.min((1.0 - texel) as f32))
+    (found.is_finite() && enough).then(|| found.min((1.0 - texel) as f32))
 }
 
 /// The frame moved in to depth `s_p`.
@@ -308,6 +316,22 @@ mod tests {
         };
         assert!(in_band(plane.depth as f64), "plane {plane:?}");
         assert!(!in_band(0.75));
+    }
+
+    #[test]
+    fn a_fallback_plane_that_would_keep_a_few_texels_is_not_used() {
+        // The terraces with the base and the pit cut down to a 5×5 patch (0.6 % of the
+        // face): from the far, low eye there is nothing worth a warp.
+        let (frame, mut tex, eye) = terraces();
+        for y in 0..tex.height {
+            for x in 32..tex.width {
+                let i = tex.index(x, y);
+                if !(x < 37 && y < 5) {
+                    tex.color[i][3] = 0;
+                }
+            }
+        }
+        assert_eq!(plane_depth(&frame, &tex, eye), None);
     }
 
     #[test]
