@@ -126,15 +126,14 @@ impl Plane {
 /// at a better angle, and warping them all again would cost a whole face for a few pixels),
 /// on a plane deep enough that the deepest of them stays inside the guard band.
 pub(crate) fn plane_depth(frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4) -> Option<Plane> {
-    let depth = plane_depth_at(tex, &eye_depths(frame, eye, INNER_MIN_ELEVATION)?, false, None);
+    let depth = plane_depth_at(tex, &eye_depths(frame, eye, INNER_MIN_ELEVATION)?, false);
     depth
         .map(|depth| Plane {
             depth,
             squarely_only: false,
         })
         .or_else(|| {
-            let s_max = fold_kept(tex, true, f32::NEG_INFINITY, |m, s| m.max(s), f32::max);
-            let depth = plane_depth_at(tex, &eye_depths(frame, eye, INNER_FALLBACK_ELEVATION)?, true, Some(s_max as f64))?;
+            let depth = plane_depth_at(tex, &eye_depths(frame, eye, INNER_FALLBACK_ELEVATION)?, true)?;
             Some(Plane {
                 depth,
                 squarely_only: true,
@@ -142,35 +141,53 @@ pub(crate) fn plane_depth(frame: &FaceFrame, tex: &ReliefTexture, eye: DVec4) ->
         })
 }
 
-/// Fold the clean depths of the covered texels that a plane keeps (`squarely_only` as in
-/// [`Plane::keeps`]), rows in parallel.
-fn fold_kept<T: Copy + Send + Sync>(
-    tex: &ReliefTexture,
-    squarely_only: bool,
-    init: T,
-    f: impl Fn(T, f32) -> T + Sync,
-    join: impl Fn(T, T) -> T + Sync + Send,
-) -> T {
+/// One pass over the texels a plane keeps (`squarely_only` as in [`Plane::keeps`]): the
+/// shallowest clean depth at or below `lo`, how many lie there, and the deepest of all.
+#[derive(Clone, Copy, Debug)]
+struct Kept {
+    shallowest: f32,
+    count: usize,
+    deepest: f32,
+}
+
+fn kept_below(tex: &ReliefTexture, squarely_only: bool, lo: f32) -> Kept {
+    let none = Kept {
+        shallowest: f32::INFINITY,
+        count: 0,
+        deepest: f32::NEG_INFINITY,
+    };
     let w = tex.width.max(1) as usize;
     tex.color
         .par_chunks(w)
         .zip(tex.normal_depth.par_chunks(w))
         .with_min_len(8)
         .map(|(c, nd)| {
-            c.iter().zip(nd).fold(init, |m, (&c, &nd)| {
+            c.iter().zip(nd).fold(none, |mut k, (&c, &nd)| {
                 if covered(c, nd) && Plane::keeps(squarely_only, nd) {
-                    f(m, clean_depth(nd[3]))
-                } else {
-                    m
+                    let s = clean_depth(nd[3]);
+                    k.deepest = k.deepest.max(s);
+                    if s >= lo {
+                        k.shallowest = k.shallowest.min(s);
+                        k.count += 1;
+                    }
                 }
+                k
             })
         })
-        .reduce(|| init, join)
+        .reduce(
+            || none,
+            |a, b| Kept {
+                shallowest: a.shallowest.min(b.shallowest),
+                count: a.count + b.count,
+                deepest: a.deepest.max(b.deepest),
+            },
+        )
 }
 
-/// The shallowest kept depth at or below the elevation limit of `e` (and, given the deepest
-/// kept depth `s_max`, deep enough for the guard band).
-fn plane_depth_at(tex: &ReliefTexture, e: &EyeDepths, squarely_only: bool, s_max: Option<f64>) -> Option<f32> {
+/// The shallowest kept depth at or below the elevation limit of `e`; for the fallback
+/// (`squarely_only`), also deep enough for the guard band, and only where it keeps
+/// [`FALLBACK_MIN_FRACTION`] of the face.
+fn plane_depth_at(tex: &ReliefTexture, e: &EyeDepths, squarely_only: bool) -> Option<f32> {
     let EyeDepths {
         s_eye,
         texel,
@@ -181,28 +198,37 @@ fn plane_depth_at(tex: &ReliefTexture, e: &EyeDepths, squarely_only: bool, s_max
     // From beside the face, surfaces within the elevation limit of the eye's height are seen
     // so obliquely that they cover almost no pixels, while the plane just below the eye
     // would squeeze everything deeper toward the epipole (k3 in the hundreds, slow and of no
-    // use): start below that. A texel at depth `s` below a plane at `s_p` lands on it the
-    // fraction `(s − s_p)/(s − s_eye)` of the way toward the eye: at most `reach` for the
-    // deepest texel, or the guard band clips it.
-    let guard = s_max.map_or(f64::NEG_INFINITY, |s| s - reach * (s - s_eye));
-    let lo = (s_eye + texel.max(grazing)).max(guard);
+    // use): start below that.
+    let lo = s_eye + texel.max(grazing);
     if !lo.is_finite() || lo > 1.0 - texel {
         return None;
     }
-    let lo = lo as f32;
-    // The shallowest kept depth at or below `lo`, and how many texels lie there.
-    let (found, count) = fold_kept(
-        tex,
-        squarely_only,
-        (f32::INFINITY, 0usize),
-        |(m, n), s| if s >= lo { (m.min(s), n + 1) } else { (m, n) },
-        |a, b| (a.0.min(b.0), a.1 + b.1),
-    );
-    // The fallback draws only where it shows a part of the face: warping a whole face for a
-    // few texels seen edge-on cost the bundled models a fifth of their warp for no pixel.
-    let enough = !squarely_only || count as f64 >= FALLBACK_MIN_FRACTION * (tex.width as f64 * tex.height as f64);
+    let mut kept = kept_below(tex, squarely_only, lo as f32);
+    if squarely_only {
+        // The fallback draws only where it shows a part of the face: warping a whole face
+        // for a few texels seen edge-on cost the bundled models a fifth of their warp for no
+        // pixel. (A deeper plane keeps fewer, so this pass can already say no.)
+        let enough = |k: &Kept| k.count as f64 >= FALLBACK_MIN_FRACTION * (tex.width as f64 * tex.height as f64);
+        if !enough(&kept) {
+            return None;
+        }
+        // A texel at depth `s` below a plane at `s_p` lands on it the fraction
+        // `(s − s_p)/(s − s_eye)` of the way toward the eye: at most `reach` for the deepest
+        // kept texel, or the guard band clips it.
+        let s_max = kept.deepest as f64;
+        let guard = s_max - reach * (s_max - s_eye);
+        if guard > lo {
+            if guard > 1.0 - texel {
+                return None;
+            }
+            kept = kept_below(tex, true, guard as f32);
+            if !enough(&kept) {
+                return None;
+            }
+        }
+    }
     // Keep a texel of depth for the slab so the frame never degenerates.
-    (found.is_finite() && enough).then(|| found.min((1.0 - texel) as f32))
+    kept.shallowest.is_finite().then(|| kept.shallowest.min((1.0 - texel) as f32))
 }
 
 /// The frame moved in to depth `s_p`.
