@@ -9,16 +9,17 @@
 //! one-pass from random eyes, should leave no more of the mesh uncovered with all four layers
 //! than with the first alone. On the development set's hose and creature.
 //!
-//! **That one fails today, so it is ignored** (`cargo test -p relief-eval --test layers --
-//! --ignored` runs it); issue 13 is open on it. Counterexamples it found, holes with 1, 2 and
-//! 4 layers: the creature from below (az 215°, el −30°, far) 1.29 %, 2.69 %, 2.69 %; the hose
-//! (31°, −5°) 1.88 %, 2.41 %, 2.41 %; the hose from below (0°, −47°, far) 0.77 %, 1.54 %,
-//! 0.26 %. The cause: layer 1 stops the first layer's skins where it covers a corner of a torn
-//! cell (`Skins::behind_covers`), but its own warp tears there too, and what it leaves is
-//! made good only sometimes by the layers behind it. Drawing the skins anyway makes the
-//! property hold but costs the bundled models 0.5 dB (membranes over free space); giving
-//! the layers behind skins of their own made it worse. A mutation that keeps the layers'
-//! effect on the skins but never draws them fails it by several percent (8.7 % → 12.9 %).
+//! It failed until 2026-12-18 and was ignored. Counterexamples it had found, holes with 1, 2
+//! and 4 layers: the creature from below (az 215°, el −30°, far) 1.29 %, 2.69 %, 2.69 %; the
+//! hose (31°, −5°) 1.88 %, 2.41 %, 2.41 %. The cause was taken to be the skins that layer 1
+//! stops. For the creature it was the guard band: a face narrower than it is deep moves its
+//! layers behind by many face widths, past a band of two widths, so a layer that stopped the
+//! first layer's skins was itself clipped where it should have drawn. With the band counted
+//! in face depths (relief-warp's `target.rs`) and the fallback inner plane, those views give
+//! 1.60 / 0.67 / 0.67 % and 1.85 / 1.30 / 0.56 %, and the property held over 84 random cases
+//! (7 runs). `more_layers_add_no_holes_where_they_once_did` keeps the old counterexamples:
+//! with the band in widths the creature fails again (2.25 % with one layer, 3.31 % with
+//! four); which of the two changes mended the hose was not isolated.
 
 use glam::Vec3;
 use proptest::prelude::*;
@@ -107,11 +108,31 @@ fn raymarch_draws_the_layers_behind_the_first() {
     }
 }
 
+/// The property below on the views where it failed before the fallback inner plane and the
+/// depth-counted guard band (the module doc), one per model and distance.
+#[test]
+fn more_layers_add_no_holes_where_they_once_did() {
+    let gpu = Gpu::headless().unwrap_or_else(|e| panic!("needs a graphics adapter and does not skip without one: {e}"));
+    let slack = 2.0 / (96.0 * 96.0 * 0.2);
+    for (name, az, el, near) in [
+        ("dev-creature", 215.0, -30.0, false),
+        ("dev-hose", 31.0, -5.0, true),
+        ("dev-hose", 31.0, -5.0, false),
+        ("dev-hose", 0.0, -47.0, false),
+    ] {
+        let d = relief_mesh::devset::models().into_iter().find(|d| d.name == name).expect("model");
+        let model = ModelInput::generated(d.name, d.mesh);
+        let view = orbit_view(az, el, if near { 1.0 } else { 2.0 });
+        let h: Vec<f64> = [1, 2, 4].iter().map(|&l| holes(&gpu, &model, &view, l)).collect();
+        eprintln!("{name} {}: holes with 1, 2, 4 layers {h:?}", view.name);
+        assert!(h[2] <= h[0] + slack, "{name} {}: holes with 1, 2, 4 layers {h:?}", view.name);
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 12, failure_persistence: Some(Box::new(FileFailurePersistence::WithSource("proptest-regressions"))), ..ProptestConfig::default() })]
 
     #[test]
-    #[ignore = "fails today: layer 1 stops skins its own warp does not make good (see the module doc)"]
     fn more_layers_never_add_holes(az in 0.0f32..360.0, el in -60.0f32..75.0, near in any::<bool>(), which in 0usize..2) {
         let gpu = Gpu::headless().unwrap_or_else(|e| panic!("needs a graphics adapter and does not skip without one: {e}"));
         let name = ["dev-hose", "dev-creature"][which];
