@@ -208,6 +208,22 @@ fn skins_over_free_space_are_carved() {
     }
 }
 
+/// A pillar 0.2 wide and 1 high standing on a 2 × 1 × 2 block whose top is at y = 0.
+fn pillar_on_block() -> Vec<Aabb> {
+    vec![
+        (DVec3::new(-1.0, -1.0, -1.0), DVec3::new(1.0, 0.0, 1.0)),
+        (DVec3::new(-0.1, 0.0, -0.1), DVec3::new(0.1, 1.0, 0.1)),
+    ]
+}
+
+/// The points of a 30 × 30 grid on the block's top that `eye` sees (ray–box, no relief code).
+fn visible_block_top(boxes: &[Aabb], eye: DVec3) -> Vec<DVec3> {
+    (0..30)
+        .flat_map(|i| (0..30).map(move |k| DVec3::new(-1.0 + 2.0 * (i as f64 + 0.5) / 30.0, 0.0, -1.0 + 2.0 * (k as f64 + 0.5) / 30.0)))
+        .filter(|&x| ray_hit(boxes, eye, x - eye).is_some_and(|(t, n)| (t - 1.0).abs() < 1e-6 && n.y > 0.5))
+        .collect()
+}
+
 #[test]
 fn a_thin_deep_face_keeps_what_lands_beyond_two_face_widths() {
     // Two thin pillars one behind the other along x: the -x face is 0.2 wide (z) and 2 deep
@@ -247,17 +263,11 @@ fn a_far_low_eye_is_shown_the_top_of_a_base_from_a_fallback_plane() {
     // about 1.5° of elevation, under INNER_MIN_ELEVATION, so no inner plane at that limit
     // exists. No other face holds that top; from afar it still covers pixels (a band a few
     // pixels high, the base of a model on a plinth), so the fallback plane shows it.
-    let boxes = vec![
-        (DVec3::new(-1.0, -1.0, -1.0), DVec3::new(1.0, 0.0, 1.0)),
-        (DVec3::new(-0.1, 0.0, -0.1), DVec3::new(0.1, 1.0, 0.1)),
-    ];
+    let boxes = pillar_on_block();
     let obj = bake_boxes(&boxes, 96);
     let texel = obj.relief_box.texel_size;
     let eye = DVec3::new(0.3, 0.5, 20.0);
-    let top: Vec<DVec3> = (0..30)
-        .flat_map(|i| (0..30).map(move |k| DVec3::new(-1.0 + 2.0 * (i as f64 + 0.5) / 30.0, 0.0, -1.0 + 2.0 * (k as f64 + 0.5) / 30.0)))
-        .filter(|&x| ray_hit(&boxes, eye, x - eye).is_some_and(|(t, n)| (t - 1.0).abs() < 1e-6 && n.y > 0.5))
-        .collect();
+    let top = visible_block_top(&boxes, eye);
     assert!(top.len() > 800, "{}", top.len());
     let w = warp_object(&obj, eye, WarpOptions::default());
     let shown = top.iter().filter(|&&x| shown(&w, x, 3.0 * texel)).count() as f64 / top.len() as f64;
@@ -277,17 +287,11 @@ fn a_far_low_eye_is_shown_the_top_of_a_base_from_a_fallback_plane() {
 fn a_face_the_eye_is_behind_is_warped_from_an_inner_plane() {
     // A pillar on a block: the +y face plane is at the pillar's top. An eye beside the block,
     // above its top but below the pillar's, is behind that plane, yet sees the block's top.
-    let boxes = vec![
-        (DVec3::new(-1.0, -1.0, -1.0), DVec3::new(1.0, 0.0, 1.0)),
-        (DVec3::new(-0.1, 0.0, -0.1), DVec3::new(0.1, 1.0, 0.1)),
-    ];
+    let boxes = pillar_on_block();
     let obj = bake_boxes(&boxes, 96);
     let texel = obj.relief_box.texel_size;
     let eye = DVec3::new(0.5, 0.5, 3.0);
-    let top: Vec<DVec3> = (0..30)
-        .flat_map(|i| (0..30).map(move |k| DVec3::new(-1.0 + 2.0 * (i as f64 + 0.5) / 30.0, 0.0, -1.0 + 2.0 * (k as f64 + 0.5) / 30.0)))
-        .filter(|&x| ray_hit(&boxes, eye, x - eye).is_some_and(|(t, n)| (t - 1.0).abs() < 1e-6 && n.y > 0.5))
-        .collect();
+    let top = visible_block_top(&boxes, eye);
     assert!(top.len() > 300, "{}", top.len());
     let fraction = |options: WarpOptions| {
         let w = warp_object(&obj, eye, options);
