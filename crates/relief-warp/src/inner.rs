@@ -54,8 +54,10 @@ const FALLBACK_MIN_FRACTION: f64 = 0.01;
 /// the face rectangle's nearest point is seen at `elevation_deg` (0 for an eye over the
 /// rectangle), and `reach`: the most that the guard band lets a sample's warped image move
 /// toward the eye, as a fraction of the way from the sample to where the eye's ray meets the
-/// plane ([`crate::GUARD`] face sizes or depths over the eye's distance beyond the
-/// rectangle; infinite for an eye over it). `None` for an eye at infinity.
+/// plane ([`crate::GUARD`] times the rectangle's shorter side over the eye's distance beyond
+/// it; infinite for an eye over it). That is the band of target.rs for a face at least as
+/// wide as it is deep, and less than it for a deeper one (where target.rs counts depths), so
+/// the plane may lie deeper than the band needs. `None` for an eye at infinity.
 struct EyeDepths {
     s_eye: f64,
     texel: f64,

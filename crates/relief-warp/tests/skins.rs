@@ -107,6 +107,22 @@ fn shown(w: &[WarpedFace], x: DVec3, tol: f64) -> bool {
     })
 }
 
+/// The share of `points` that [`shown`] finds in `w`, within 3 texels.
+fn shown_fraction(w: &[WarpedFace], points: &[DVec3], texel: f64) -> f64 {
+    points.iter().filter(|&&x| shown(w, x, 3.0 * texel)).count() as f64 / points.len() as f64
+}
+
+/// Every relief point `w` draws lies within 3 texels of the boxes (but for 0.2 %).
+fn assert_on_boxes(boxes: &[Aabb], w: &[WarpedFace], texel: f64) {
+    let pts = relief_points(w);
+    let off = pts.iter().filter(|(_, p)| surface_distance(boxes, *p) > 3.0 * texel).count();
+    assert!(
+        (off as f64) < 0.002 * pts.len() as f64,
+        "{off} of {} relief points off the surface",
+        pts.len()
+    );
+}
+
 /// Two legs under a body: the legs' inner sides face each other, so no face of the box sees
 /// them (the ±x faces look at the outer sides, the ±z faces through the gap, −y at the feet).
 fn legs() -> Vec<Aabb> {
@@ -145,7 +161,7 @@ fn skins_show_the_walls_no_face_sees() {
     assert!(wall.len() > 100, "the view shows too little of the wall: {}", wall.len());
     let fraction = |options: WarpOptions| {
         let w = warp_object(&obj, eye, options);
-        wall.iter().filter(|&&x| shown(&w, x, 3.0 * texel)).count() as f64 / wall.len() as f64
+        shown_fraction(&w, &wall, texel)
     };
     let with = fraction(WarpOptions::default());
     let without = fraction(WarpOptions {
@@ -253,7 +269,7 @@ fn a_thin_deep_face_keeps_what_lands_beyond_two_face_widths() {
         .filter_map(|r| r.ok().cloned())
         .collect();
     assert_eq!(warped.len(), 2);
-    let shown = side.iter().filter(|&&x| shown(&warped, x, 3.0 * texel)).count() as f64 / side.len() as f64;
+    let shown = shown_fraction(&warped, &side, texel);
     assert!(shown >= 0.95, "{:.1}% of the second pillar's side shown", 100.0 * shown);
 }
 
@@ -270,17 +286,10 @@ fn a_far_low_eye_is_shown_the_top_of_a_base_from_a_fallback_plane() {
     let top = visible_block_top(&boxes, eye);
     assert!(top.len() > 800, "{}", top.len());
     let w = warp_object(&obj, eye, WarpOptions::default());
-    let shown = top.iter().filter(|&&x| shown(&w, x, 3.0 * texel)).count() as f64 / top.len() as f64;
+    let shown = shown_fraction(&w, &top, texel);
     eprintln!("block top shown from afar: {:.1}%", 100.0 * shown);
     assert!(shown >= 0.95, "{:.1}%", 100.0 * shown);
-    // Every relief point drawn lies on the boxes.
-    let pts = relief_points(&w);
-    let off = pts.iter().filter(|(_, p)| surface_distance(&boxes, *p) > 3.0 * texel).count();
-    assert!(
-        (off as f64) < 0.002 * pts.len() as f64,
-        "{off} of {} relief points off the surface",
-        pts.len()
-    );
+    assert_on_boxes(&boxes, &w, texel);
 }
 
 #[test]
@@ -296,7 +305,7 @@ fn a_face_the_eye_is_behind_is_warped_from_an_inner_plane() {
     let fraction = |options: WarpOptions| {
         let w = warp_object(&obj, eye, options);
         let on_inner = w.iter().filter(|f| f.plane_depth > 0.0).count();
-        let shown = top.iter().filter(|&&x| shown(&w, x, 3.0 * texel)).count() as f64 / top.len() as f64;
+        let shown = shown_fraction(&w, &top, texel);
         (shown, on_inner)
     };
     let (with, inner) = fraction(WarpOptions::default());
@@ -312,13 +321,5 @@ fn a_face_the_eye_is_behind_is_warped_from_an_inner_plane() {
     assert!(inner >= 1 && none == 0);
     assert!(with >= 0.95, "{:.1}%", 100.0 * with);
     assert!(without <= 0.05, "{:.1}%", 100.0 * without);
-    // Every relief point drawn lies on the boxes.
-    let w = warp_object(&obj, eye, WarpOptions::default());
-    let pts = relief_points(&w);
-    let off = pts.iter().filter(|(_, p)| surface_distance(&boxes, *p) > 3.0 * texel).count();
-    assert!(
-        (off as f64) < 0.002 * pts.len() as f64,
-        "{off} of {} relief points off the surface",
-        pts.len()
-    );
+    assert_on_boxes(&boxes, &warp_object(&obj, eye, WarpOptions::default()), texel);
 }
