@@ -6,7 +6,7 @@ use rayon::prelude::*;
 use relief_core::{FaceFrame, ReliefTexture, CLUSTER_GAP_TEXELS};
 use relief_mesh::linear_to_srgb;
 
-use crate::scene::{Hit, LayerWalk, RayGrid, Scene, TileHit, TileScratch, LAYER_CROSSINGS, MAX_LAYERS};
+use crate::scene::{Hit, HitSet, LayerWalk, RayGrid, Scene, TileHit, TileHits, TileScratch, LAYER_CROSSINGS, MAX_LAYERS};
 
 /// Texels per side of a traversal tile. 8×8 texels of 2×2 samples is 256 rays sharing one
 /// BVH walk; larger tiles visit more nodes that only some rays need.
@@ -160,6 +160,8 @@ type BandRows<'a> = (&'a mut [[u8; 4]], &'a mut [[f32; 4]]);
 #[derive(Clone, Copy)]
 struct Walk {
     rule: LayerWalk,
+    /// Whether the ray's first hit (the first layer's, never a layer behind) was walked.
+    started: bool,
     found: [TileHit; MAX_LAYERS - 1],
     count: usize,
     budget: usize,
@@ -168,6 +170,7 @@ struct Walk {
 impl Walk {
     const IDLE: Walk = Walk {
         rule: LayerWalk::NEW,
+        started: false,
         found: [TileHit::NONE; MAX_LAYERS - 1],
         count: 0,
         budget: 0,
@@ -178,9 +181,10 @@ impl Walk {
 /// texels `first` covers, on the same K×K sub-samples, each resolved like the first; the list
 /// ends at the last layer any ray finds. A ray's layers are the hits [`LayerWalk`] picks, with
 /// a gap of `CLUSTER_GAP_TEXELS`, within [`LAYER_CROSSINGS`] hits per layer. Every layer
-/// comes from one walk: the tiles are traced again from each ray's last hit until every ray
-/// has its layers or no hit is left ([`Scene::trace_tile_beyond`]; [`Scene::trace_layers`] is
-/// the single-ray reference). The scene should know its open surfaces
+/// comes from one walk: each tile traversal hands every ray its next few hits in order
+/// ([`Scene::trace_tile_hits`]), and a tile is traced again, from past each ray's last hit,
+/// only while some ray's set was full and it still looks for layers ([`Scene::trace_layers`]
+/// is the single-ray reference). The scene should know its open surfaces
 /// ([`Scene::with_open_surfaces`]), or a sheet seen through another sheet is lost. Seams
 /// along occluders are then filled from the layer in front ([`SEAM_TEXELS`]).
 pub fn bake_layers(scene: &Scene, frame: &FaceFrame, samples: u32, first: &ReliefTexture, max_behind: usize) -> Vec<ReliefTexture> {
@@ -235,7 +239,7 @@ fn walk_layers(scene: &Scene, frame: &FaceFrame, samples: u32, first: &ReliefTex
             || {
                 (
                     TileScratch::default(),
-                    vec![TileHit::NONE; n],
+                    vec![TileHits::EMPTY; n],
                     vec![0.0f64; n],
                     vec![Walk::IDLE; n],
                     Vec::with_capacity(k * k),
@@ -252,46 +256,60 @@ fn walk_layers(scene: &Scene, frame: &FaceFrame, samples: u32, first: &ReliefTex
                     }
                     let (ni, nj) = (tw * k, th * k);
                     let tile = (x0 * k, y0 * k, ni, nj);
-                    scene.trace_tile(&grid, tile, hits, scratch);
-                    let mut active = 0;
-                    for r in 0..ni * nj {
-                        let hit = hits[r];
-                        walks[r] = Walk::IDLE;
-                        tmin[r] = f64::INFINITY;
-                        if hit.is_hit() {
-                            // A first hit is never a layer behind.
-                            walks[r]
-                                .rule
-                                .is_layer(hit.t, scene.crossing(hit.triangle as usize, dir), gap as f64);
-                            walks[r].budget = LAYER_CROSSINGS * max_behind - 1;
-                            tmin[r] = hit.t + step;
-                            active += 1;
-                        }
-                    }
-                    while active > 0 {
-                        scene.trace_tile_beyond(&grid, tile, Some(&tmin[..ni * nj]), hits, scratch);
-                        active = 0;
+                    // Each traversal hands every ray its next TILE_HITS hits; a ray whose
+                    // set was full and that still looks for layers is traced again from past
+                    // its last hit. The first traversal starts at the face plane.
+                    walks[..ni * nj].fill(Walk::IDLE);
+                    let mut first_pass = true;
+                    loop {
+                        scene.trace_tile_hits(&grid, tile, (!first_pass).then_some(&tmin[..ni * nj]), hits, scratch);
+                        let mut active = 0;
                         for r in 0..ni * nj {
-                            if !tmin[r].is_finite() {
+                            if !first_pass && !tmin[r].is_finite() {
                                 continue;
                             }
-                            let hit = hits[r];
                             let walk = &mut walks[r];
-                            if !hit.is_hit() || walk.budget == 0 {
-                                tmin[r] = f64::INFINITY;
-                                continue;
-                            }
-                            walk.budget -= 1;
-                            if walk.rule.is_layer(hit.t, scene.crossing(hit.triangle as usize, dir), gap as f64) {
-                                walk.found[walk.count] = hit;
-                                walk.count += 1;
-                                if walk.count == max_behind {
-                                    tmin[r] = f64::INFINITY;
+                            // Hits at or before `cursor` are the last hit's twins (a neighbour
+                            // sharing its edge at the same distance): as if traced from past it.
+                            let mut cursor = if first_pass { f64::NEG_INFINITY } else { tmin[r] };
+                            let mut done = false;
+                            for hit in hits[r].as_slice() {
+                                if !(hit.t > cursor) {
                                     continue;
                                 }
+                                let crossing = scene.crossing(hit.triangle as usize, dir);
+                                if !walk.started {
+                                    // A first hit is never a layer behind.
+                                    walk.rule.is_layer(hit.t, crossing, gap as f64);
+                                    walk.started = true;
+                                    walk.budget = LAYER_CROSSINGS * max_behind - 1;
+                                } else {
+                                    if walk.budget == 0 {
+                                        done = true;
+                                        break;
+                                    }
+                                    walk.budget -= 1;
+                                    if walk.rule.is_layer(hit.t, crossing, gap as f64) {
+                                        walk.found[walk.count] = *hit;
+                                        walk.count += 1;
+                                        if walk.count == max_behind {
+                                            done = true;
+                                            break;
+                                        }
+                                    }
+                                }
+                                cursor = hit.t + step;
                             }
-                            tmin[r] = hit.t + step;
-                            active += 1;
+                            if done || !hits[r].is_full() {
+                                tmin[r] = f64::INFINITY;
+                            } else {
+                                tmin[r] = cursor;
+                                active += 1;
+                            }
+                        }
+                        first_pass = false;
+                        if active == 0 {
+                            break;
                         }
                     }
                     for (l, (cband, ndband)) in out.iter_mut().enumerate() {

@@ -49,6 +49,88 @@ impl TileHit {
     }
 }
 
+/// What one ray of a tile keeps of the hits the traversal offers it: the nearest
+/// ([`TileHit`], [`Scene::trace_tile`]) or the nearest few ([`TileHits`],
+/// [`Scene::trace_tile_hits`]). One traversal serves both.
+pub trait HitSet: Copy {
+    /// No hit kept.
+    const EMPTY: Self;
+    /// The distance beyond which no hit can change the set.
+    fn far(&self) -> f64;
+    /// Keep `hit`, nearer than [`far`](Self::far).
+    fn offer(&mut self, hit: TileHit);
+}
+
+impl HitSet for TileHit {
+    const EMPTY: TileHit = TileHit::NONE;
+
+    #[inline(always)]
+    fn far(&self) -> f64 {
+        self.t
+    }
+
+    #[inline(always)]
+    fn offer(&mut self, hit: TileHit) {
+        *self = hit;
+    }
+}
+
+/// Hits a ray of the layer walk keeps per traversal: enough for three layers of a closed
+/// mesh (enter, leave, enter, leave, enter) and a few extra crossings, so most rays need one
+/// traversal for all their layers.
+pub const TILE_HITS: usize = 8;
+
+/// The nearest [`TILE_HITS`] hits of a ray, nearest first; hits at equal distance in the
+/// order the traversal found them (as [`TileHit`] keeps the first found).
+#[derive(Clone, Copy, Debug)]
+pub struct TileHits {
+    pub len: usize,
+    pub hits: [TileHit; TILE_HITS],
+}
+
+impl TileHits {
+    /// The hits kept, nearest first.
+    pub fn as_slice(&self) -> &[TileHit] {
+        &self.hits[..self.len]
+    }
+
+    /// Whether the set is full: hits beyond its last one may exist.
+    pub fn is_full(&self) -> bool {
+        self.len == TILE_HITS
+    }
+}
+
+impl HitSet for TileHits {
+    const EMPTY: TileHits = TileHits {
+        len: 0,
+        hits: [TileHit::NONE; TILE_HITS],
+    };
+
+    #[inline(always)]
+    fn far(&self) -> f64 {
+        if self.len == TILE_HITS {
+            self.hits[TILE_HITS - 1].t
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    #[inline(always)]
+    fn offer(&mut self, hit: TileHit) {
+        let mut i = if self.len < TILE_HITS {
+            self.len += 1;
+            self.len - 1
+        } else {
+            TILE_HITS - 1
+        };
+        while i > 0 && self.hits[i - 1].t > hit.t {
+            self.hits[i] = self.hits[i - 1];
+            i -= 1;
+        }
+        self.hits[i] = hit;
+    }
+}
+
 /// Hits walked per ray and layer looking for the next layer (enter, leave, enter: three
 /// for most).
 pub const LAYER_CROSSINGS: usize = 8;
@@ -347,13 +429,41 @@ impl<'m> Scene<'m> {
     pub fn trace_tile_beyond(
         &self,
         grid: &RayGrid,
-        (i0, j0, ni, nj): (usize, usize, usize, usize),
+        tile: (usize, usize, usize, usize),
         tmin: Option<&[f64]>,
         hits: &mut [TileHit],
         scratch: &mut TileScratch,
     ) {
+        self.traverse_tile(grid, tile, tmin, hits, scratch);
+    }
+
+    /// [`trace_tile_beyond`](Self::trace_tile_beyond) keeping each ray's nearest
+    /// [`TILE_HITS`] hits beyond its `tmin` (all of them from 0 without `tmin`), nearest
+    /// first: one traversal for a ray's next few crossings.
+    pub fn trace_tile_hits(
+        &self,
+        grid: &RayGrid,
+        tile: (usize, usize, usize, usize),
+        tmin: Option<&[f64]>,
+        hits: &mut [TileHits],
+        scratch: &mut TileScratch,
+    ) {
+        self.traverse_tile(grid, tile, tmin, hits, scratch);
+    }
+
+    /// The tile traversal of [`trace_tile_beyond`](Self::trace_tile_beyond) and
+    /// [`trace_tile_hits`](Self::trace_tile_hits): every hit nearer than its ray's
+    /// [`HitSet::far`] is offered to the ray's set.
+    fn traverse_tile<S: HitSet>(
+        &self,
+        grid: &RayGrid,
+        (i0, j0, ni, nj): (usize, usize, usize, usize),
+        tmin: Option<&[f64]>,
+        hits: &mut [S],
+        scratch: &mut TileScratch,
+    ) {
         let hits = &mut hits[..ni * nj];
-        hits.fill(TileHit::NONE);
+        hits.fill(S::EMPTY);
         if self.bvh.nodes.is_empty() {
             return;
         }
@@ -426,21 +536,21 @@ impl<'m> Scene<'m> {
                     .iter()
                     .enumerate()
                     .filter(|&(k, _)| tmin.is_none_or(|m| m[k].is_finite()))
-                    .fold(0.0f64, |m, (_, h)| m.max(h.t.min(grid.tmax)));
+                    .fold(0.0f64, |m, (_, h)| m.max(h.far().min(grid.tmax)));
             }
         }
     }
 
     /// Test BVH-ordered triangle `p` against the tile's rays inside its projected bounds.
     #[inline]
-    fn intersect_tile(
+    fn intersect_tile<S: HitSet>(
         &self,
         g: &RayGrid,
         p: usize,
         (ti0, ti1, tj0, tj1): (i64, i64, i64, i64),
         ni: usize,
         tmin: Option<&[f64]>,
-        hits: &mut [TileHit],
+        hits: &mut [S],
     ) -> bool {
         let [v0, v1, v2] = self.bvh_tris[p];
         let (p0, p1, p2) = (
@@ -481,14 +591,14 @@ impl<'m> Scene<'m> {
                 let slot = &mut hits[k];
                 if t >= -NODE_SLACK
                     && t <= g.tmax + NODE_SLACK
-                    && t < slot.t
+                    && t < slot.far()
                     && self.is_solid(self.bvh.primitive_indices[p] as usize, l1, l2)
                 {
-                    *slot = TileHit {
+                    slot.offer(TileHit {
                         t: t.clamp(0.0, g.tmax),
                         triangle: self.bvh.primitive_indices[p],
                         bary: DVec2::new(l1.clamp(0.0, 1.0), l2.clamp(0.0, 1.0)),
-                    };
+                    });
                     updated = true;
                 }
             }
@@ -506,7 +616,10 @@ impl<'m> Scene<'m> {
     /// Whether the ray along `dir` (unit) from `origin` meets nothing beyond `tmin`: it
     /// leaves the mesh (cut-outs of alpha-tested materials let it through).
     pub fn escapes(&self, origin: Vec3, dir: Vec3, tmin: f32) -> bool {
-        self.first_hit(origin, dir, tmin, f32::MAX).is_none()
+        // Any solid hit will do: the traversal stops at the first one.
+        let dir = dir + Vec3::ZERO;
+        let ray = Ray::new(origin.into(), dir.into(), tmin, f32::MAX);
+        self.bvh.ray_traverse_miss(ray, |r, id| self.solid_distance(r, id, origin, dir))
     }
 
     /// How a ray along `dir` crosses original triangle `tri`: it enters where the
@@ -554,27 +667,28 @@ impl<'m> Scene<'m> {
         let dir = dir + Vec3::ZERO;
         let ray = Ray::new(origin.into(), dir.into(), tmin, tmax);
         let mut hit = RayHit::none();
-        let tri = |p: usize| {
-            let [a, b, c] = self.bvh_tris[p].map(|v| Vec3A::from(v.as_vec3()));
-            RtTriangle::new(a, b, c)
-        };
-        // A cut-out point of an alpha-tested material is no hit: the ray goes on.
-        let test = |r: &Ray, id: usize| {
-            let t = tri(id).intersect(r);
-            let index = self.bvh.primitive_indices[id] as usize;
-            if t.is_finite() && self.has_alpha(index) {
-                let b = self.barycentrics(index, origin + dir * t);
-                if !self.is_solid(index, b.x as f64, b.y as f64) {
-                    return f32::INFINITY;
-                }
-            }
-            t
-        };
+        let test = |r: &Ray, id: usize| self.solid_distance(r, id, origin, dir);
         if !self.bvh.ray_traverse(ray, &mut hit, test) || !hit.t.is_finite() {
             return None;
         }
         let index = self.bvh.primitive_indices[hit.primitive_id as usize] as usize;
         Some((hit.t, index, self.barycentrics(index, origin + dir * hit.t)))
+    }
+
+    /// The distance along `ray` (from `origin` along `dir`) to BVH-ordered triangle `id`, or
+    /// infinity: a miss, or a cut-out point of an alpha-tested material (no hit: the ray goes
+    /// on).
+    fn solid_distance(&self, ray: &Ray, id: usize, origin: Vec3, dir: Vec3) -> f32 {
+        let [a, b, c] = self.bvh_tris[id].map(|v| Vec3A::from(v.as_vec3()));
+        let t = RtTriangle::new(a, b, c).intersect(ray);
+        let index = self.bvh.primitive_indices[id] as usize;
+        if t.is_finite() && self.has_alpha(index) {
+            let b = self.barycentrics(index, origin + dir * t);
+            if !self.is_solid(index, b.x as f64, b.y as f64) {
+                return f32::INFINITY;
+            }
+        }
+        t
     }
 
     /// Barycentrics (of v1, v2) of point `p` on original triangle `index`, computed directly
@@ -725,9 +839,8 @@ mod tests {
         assert!(scene.trace(Vec3::new(3.0, 0.0, 2.0), -Vec3::Z, 5.0).is_none());
     }
 
-    /// The tile traversal agrees with obvhs' single rays on a cloud of random triangles.
-    #[test]
-    fn tile_traversal_matches_single_rays() {
+    /// A cloud of 300 random triangles about the origin (the same for every call).
+    fn random_cloud() -> Mesh {
         let mut mesh = Mesh {
             materials: vec![Material::default()],
             ..Default::default()
@@ -748,6 +861,13 @@ mod tests {
             mesh.triangles.push([3 * t, 3 * t + 1, 3 * t + 2]);
             mesh.triangle_materials.push(0);
         }
+        mesh
+    }
+
+    /// The tile traversal agrees with obvhs' single rays on a cloud of random triangles.
+    #[test]
+    fn tile_traversal_matches_single_rays() {
+        let mesh = random_cloud();
         let scene = Scene::build(&mesh);
         let (lo, hi) = mesh.bounds();
         let rbox = ReliefBox::fit(lo.as_dvec3(), hi.as_dvec3(), 24);
@@ -774,6 +894,59 @@ mod tests {
                 }
             }
         }
+        // Rays grazing an edge may differ between the two tests; nothing else may.
+        assert!(agree as f64 >= 0.999 * total as f64, "{agree} of {total} agree");
+    }
+
+    /// Each ray's set from `trace_tile_hits` is its nearest `TILE_HITS` hits beyond its
+    /// `tmin`, nearest first, as obvhs' single rays find them one after the other.
+    #[test]
+    fn tile_hits_are_each_rays_nearest_hits_in_order() {
+        let mesh = random_cloud();
+        let scene = Scene::build(&mesh);
+        let (lo, hi) = mesh.bounds();
+        let rbox = ReliefBox::fit(lo.as_dvec3(), hi.as_dvec3(), 24);
+        let mut scratch = TileScratch::default();
+        let (mut agree, mut total, mut deep) = (0, 0, 0);
+        for face in Face::ALL {
+            let frame = rbox.frame(face);
+            let grid = RayGrid::new(&frame, 2);
+            let (ni, nj) = (frame.width as usize * 2, frame.height as usize * 2);
+            let dir = (-frame.normal).as_vec3();
+            let tmax = frame.depth_extent() as f32;
+            // Every hit of each ray, walked with single rays from just past the last.
+            let walked: Vec<Vec<f64>> = (0..ni * nj)
+                .map(|r| {
+                    let o = frame
+                        .point(((r % ni) as f64 + 0.5) / 2.0, ((r / ni) as f64 + 0.5) / 2.0, 0.0)
+                        .as_vec3();
+                    let (mut ts, mut tmin) = (Vec::new(), 0.0f32);
+                    while let Some((t, _, _)) = scene.first_hit(o, dir, tmin, tmax) {
+                        ts.push(t as f64);
+                        tmin = t + 1e-5;
+                    }
+                    ts
+                })
+                .collect();
+            // From the face plane, then from past each ray's second hit.
+            let beyond: Vec<f64> = walked.iter().map(|ts| ts.get(1).map_or(f64::INFINITY, |t| t + 1e-5)).collect();
+            for tmin in [None, Some(&beyond[..])] {
+                let mut sets = vec![TileHits::EMPTY; ni * nj];
+                scene.trace_tile_hits(&grid, (0, 0, ni, nj), tmin, &mut sets, &mut scratch);
+                for (r, ts) in walked.iter().enumerate() {
+                    let from = tmin.map_or(0, |_| 2);
+                    let want: Vec<f64> = ts.iter().skip(from).take(TILE_HITS).copied().collect();
+                    let got: Vec<f64> = sets[r].as_slice().iter().map(|h| h.t).collect();
+                    total += 1;
+                    deep += (want.len() > 2) as usize;
+                    if want.len() == got.len() && want.iter().zip(&got).all(|(a, b)| (a - b).abs() < 1e-4) {
+                        agree += 1;
+                    }
+                }
+            }
+        }
+        // The cloud is deep enough that many rays have several hits to keep in order.
+        assert!(deep > total / 20, "{deep} of {total} rays with three or more hits");
         // Rays grazing an edge may differ between the two tests; nothing else may.
         assert!(agree as f64 >= 0.999 * total as f64, "{agree} of {total} agree");
     }
