@@ -51,20 +51,46 @@ impl Cast {
             basis: (tx.as_vec3(), ty.as_vec3(), tz.as_vec3()),
         }
     }
+
+    /// Resolve the `tw × th` texels of the tile at texel column `x0` of a band from their
+    /// sub-samples' hits (`hit(r)`: the hit, if any, of the tile's ray `r`, row-major over
+    /// the tile's `tw·k × th·k` rays), into the band's colour and normal-depth rows. Returns
+    /// how many texels it covered.
+    fn resolve_tile(
+        &self,
+        scene: &Scene,
+        (x0, tw, th): (usize, usize, usize),
+        texel_hits: &mut Vec<Hit>,
+        (cband, ndband): (&mut [[u8; 4]], &mut [[f32; 4]]),
+        hit: impl Fn(usize) -> Option<TileHit>,
+    ) -> usize {
+        let (k, ni) = (self.k, tw * self.k);
+        let mut covered = 0;
+        for ty in 0..th {
+            for tx in 0..tw {
+                texel_hits.clear();
+                for j in 0..k {
+                    for i in 0..k {
+                        if let Some(f) = hit((ty * k + j) * ni + tx * k + i) {
+                            texel_hits.push(scene.shade(f.triangle as usize, f.bary, self.dir, f.t as f32));
+                        }
+                    }
+                }
+                if let Some((color, nd)) = resolve(texel_hits, k, self.gap, self.extent, self.basis) {
+                    let idx = ty * self.w + x0 + tx;
+                    cband[idx] = color;
+                    ndband[idx] = nd;
+                    covered += 1;
+                }
+            }
+        }
+        covered
+    }
 }
 
 pub fn bake_face(scene: &Scene, frame: &FaceFrame, samples: u32, progress: &(dyn Fn(u64) + Sync)) -> ReliefTexture {
-    let Cast {
-        w,
-        h,
-        k,
-        grid,
-        dir,
-        extent,
-        gap,
-        basis,
-        ..
-    } = Cast::new(frame, samples);
+    let cast = Cast::new(frame, samples);
+    let Cast { w, h, k, grid, .. } = cast;
     let mut tex = ReliefTexture::empty(frame.width, frame.height);
 
     tex.color
@@ -84,24 +110,10 @@ pub fn bake_face(scene: &Scene, frame: &FaceFrame, samples: u32, progress: &(dyn
                     let tw = TILE.min(w - x0);
                     let (ni, nj) = (tw * k, th * k);
                     scene.trace_tile(&grid, (x0 * k, y0 * k, ni, nj), &mut s.tile_hits, &mut s.tile);
-                    for ty_ in 0..th {
-                        for tx_ in 0..tw {
-                            s.texel_hits.clear();
-                            for j in 0..k {
-                                for i in 0..k {
-                                    let th_ = s.tile_hits[(ty_ * k + j) * ni + tx_ * k + i];
-                                    if th_.is_hit() {
-                                        s.texel_hits.push(scene.shade(th_.triangle as usize, th_.bary, dir, th_.t as f32));
-                                    }
-                                }
-                            }
-                            if let Some((color, nd)) = resolve(&mut s.texel_hits, k, gap, extent, basis) {
-                                let idx = ty_ * w + x0 + tx_;
-                                cband[idx] = color;
-                                ndband[idx] = nd;
-                            }
-                        }
-                    }
+                    let hits = &s.tile_hits;
+                    cast.resolve_tile(scene, (x0, tw, th), &mut s.texel_hits, (cband, ndband), |r| {
+                        Some(hits[r]).filter(TileHit::is_hit)
+                    });
                 }
                 progress(th as u64);
             },
@@ -177,52 +189,64 @@ impl Walk {
     };
 }
 
-/// The layers behind the first of a face (layer 1, 2, … up to `max_behind` of them) under the
-/// texels `first` covers, on the same K×K sub-samples, each resolved like the first; the list
-/// ends at the last layer any ray finds. A ray's layers are the hits [`LayerWalk`] picks, with
-/// a gap of `CLUSTER_GAP_TEXELS`, within [`LAYER_CROSSINGS`] hits per layer. Every layer
-/// comes from one walk: each tile traversal hands every ray its next few hits in order
-/// ([`Scene::trace_tile_hits`]), and a tile is traced again, from past each ray's last hit,
-/// only while some ray's set was full and it still looks for layers ([`Scene::trace_layers`]
-/// is the single-ray reference). The scene should know its open surfaces
-/// ([`Scene::with_open_surfaces`]), or a sheet seen through another sheet is lost. Seams
-/// along occluders are then filled from the layer in front ([`SEAM_TEXELS`]).
-pub fn bake_layers(scene: &Scene, frame: &FaceFrame, samples: u32, first: &ReliefTexture, max_behind: usize) -> Vec<ReliefTexture> {
-    let mut layers = walk_layers(scene, frame, samples, first, max_behind);
+/// The first layer of a face and the layers behind it (layer 1, 2, … up to `max_behind` of
+/// them), on the same K×K sub-samples, each resolved like the first ([`bake_face`]'s texels
+/// exactly); the list ends at the last layer any ray finds. A ray's layers are the hits
+/// [`LayerWalk`] picks, with a gap of `CLUSTER_GAP_TEXELS`, within [`LAYER_CROSSINGS`] hits
+/// per layer. Every layer comes from one walk: each tile traversal hands every ray its next
+/// few hits in order ([`Scene::trace_tile_hits`]), the first of them the first layer's, and
+/// a tile is traced again, from past each ray's last hit, only while some ray's set was full
+/// and it still looks for layers ([`Scene::trace_layers`] is the single-ray reference). The
+/// scene should know its open surfaces ([`Scene::with_open_surfaces`]), or a sheet seen
+/// through another sheet is lost. Seams along occluders are then filled from the layer in
+/// front ([`SEAM_TEXELS`]).
+pub fn bake_layers(
+    scene: &Scene,
+    frame: &FaceFrame,
+    samples: u32,
+    max_behind: usize,
+    progress: &(dyn Fn(u64) + Sync),
+) -> (ReliefTexture, Vec<ReliefTexture>) {
+    let (first, mut layers) = walk_layers(scene, frame, samples, max_behind, progress);
     let Cast { w, h, texel, extent, .. } = Cast::new(frame, samples);
     let close = SEAM_TEXELS * texel / extent as f32;
     for l in 0..layers.len() {
         let (front, rest) = layers.split_at_mut(l);
-        let front = front.last().unwrap_or(first);
+        let front = front.last().unwrap_or(&first);
         fill_seams(&mut rest[0], front, w, h, close);
     }
-    layers
+    (first, layers)
 }
 
 /// The layers of [`bake_layers`] as the rays find them, before seams are filled.
-fn walk_layers(scene: &Scene, frame: &FaceFrame, samples: u32, first: &ReliefTexture, max_behind: usize) -> Vec<ReliefTexture> {
+fn walk_layers(
+    scene: &Scene,
+    frame: &FaceFrame,
+    samples: u32,
+    max_behind: usize,
+    progress: &(dyn Fn(u64) + Sync),
+) -> (ReliefTexture, Vec<ReliefTexture>) {
+    let cast = Cast::new(frame, samples);
     let Cast {
         w,
         h,
         k,
         grid,
         dir,
-        extent,
         texel,
         gap,
-        basis,
-    } = Cast::new(frame, samples);
+        ..
+    } = cast;
     let max_behind = max_behind.min(MAX_LAYERS - 1);
-    if max_behind == 0 {
-        return Vec::new();
-    }
+    let mut first = ReliefTexture::empty(frame.width, frame.height);
     let mut layers: Vec<ReliefTexture> = (0..max_behind).map(|_| ReliefTexture::empty(frame.width, frame.height)).collect();
     // Past a hit (and a neighbour sharing its edge at the same distance).
     let step = texel as f64 * 1e-4;
     let n = TILE * TILE * k * k;
-    // Bands of TILE rows, each written by one task: per layer, its colour and normal rows.
-    let mut bands: Vec<Vec<BandRows>> = (0..h.div_ceil(TILE)).map(|_| Vec::with_capacity(max_behind)).collect();
-    for layer in layers.iter_mut() {
+    // Bands of TILE rows, each written by one task: per layer, the first first, its colour
+    // and normal rows.
+    let mut bands: Vec<Vec<BandRows>> = (0..h.div_ceil(TILE)).map(|_| Vec::with_capacity(max_behind + 1)).collect();
+    for layer in std::iter::once(&mut first).chain(layers.iter_mut()) {
         for (band, (c, nd)) in layer
             .color
             .chunks_mut(w * TILE)
@@ -251,18 +275,21 @@ fn walk_layers(scene: &Scene, frame: &FaceFrame, samples: u32, first: &ReliefTex
                 let mut count = vec![0usize; max_behind];
                 for x0 in (0..w).step_by(TILE) {
                     let tw = TILE.min(w - x0);
-                    if !(0..th).any(|ty| (0..tw).any(|tx| first.color[(y0 + ty) * w + x0 + tx][3] > 0)) {
-                        continue;
-                    }
                     let (ni, nj) = (tw * k, th * k);
                     let tile = (x0 * k, y0 * k, ni, nj);
                     // Each traversal hands every ray its next TILE_HITS hits; a ray whose
                     // set was full and that still looks for layers is traced again from past
-                    // its last hit. The first traversal starts at the face plane.
+                    // its last hit. The first traversal starts at the face plane, and its
+                    // nearest hits are the first layer's.
                     walks[..ni * nj].fill(Walk::IDLE);
                     let mut first_pass = true;
                     loop {
                         scene.trace_tile_hits(&grid, tile, (!first_pass).then_some(&tmin[..ni * nj]), hits, scratch);
+                        if first_pass {
+                            let (c, nd) = &mut out[0];
+                            let hits = &*hits;
+                            cast.resolve_tile(scene, (x0, tw, th), texel_hits, (c, nd), |r| hits[r].as_slice().first().copied());
+                        }
                         let mut active = 0;
                         for r in 0..ni * nj {
                             if !first_pass && !tmin[r].is_finite() {
@@ -272,8 +299,11 @@ fn walk_layers(scene: &Scene, frame: &FaceFrame, samples: u32, first: &ReliefTex
                             // Hits at or before `cursor` are the last hit's twins (a neighbour
                             // sharing its edge at the same distance): as if traced from past it.
                             let mut cursor = if first_pass { f64::NEG_INFINITY } else { tmin[r] };
-                            let mut done = false;
+                            let mut done = max_behind == 0;
                             for hit in hits[r].as_slice() {
+                                if done {
+                                    break;
+                                }
                                 if !(hit.t > cursor) {
                                     continue;
                                 }
@@ -292,10 +322,7 @@ fn walk_layers(scene: &Scene, frame: &FaceFrame, samples: u32, first: &ReliefTex
                                     if walk.rule.is_layer(hit.t, crossing, gap as f64) {
                                         walk.found[walk.count] = *hit;
                                         walk.count += 1;
-                                        if walk.count == max_behind {
-                                            done = true;
-                                            break;
-                                        }
+                                        done = walk.count == max_behind;
                                     }
                                 }
                                 cursor = hit.t + step;
@@ -312,29 +339,15 @@ fn walk_layers(scene: &Scene, frame: &FaceFrame, samples: u32, first: &ReliefTex
                             break;
                         }
                     }
-                    for (l, (cband, ndband)) in out.iter_mut().enumerate() {
-                        for ty_ in 0..th {
-                            for tx_ in 0..tw {
-                                texel_hits.clear();
-                                for j in 0..k {
-                                    for i in 0..k {
-                                        let walk = &walks[(ty_ * k + j) * ni + tx_ * k + i];
-                                        if l < walk.count {
-                                            let f = walk.found[l];
-                                            texel_hits.push(scene.shade(f.triangle as usize, f.bary, dir, f.t as f32));
-                                        }
-                                    }
-                                }
-                                if let Some((color, nd)) = resolve(texel_hits, k, gap, extent, basis) {
-                                    let idx = ty_ * w + x0 + tx_;
-                                    cband[idx] = color;
-                                    ndband[idx] = nd;
-                                    count[l] += 1;
-                                }
-                            }
-                        }
+                    for (l, (cband, ndband)) in out.iter_mut().skip(1).enumerate() {
+                        let walks = &*walks;
+                        count[l] += cast.resolve_tile(scene, (x0, tw, th), texel_hits, (cband, ndband), |r| {
+                            let walk = &walks[r];
+                            (l < walk.count).then(|| walk.found[l])
+                        });
                     }
                 }
+                progress(th as u64);
                 count
             },
         )
@@ -342,7 +355,7 @@ fn walk_layers(scene: &Scene, frame: &FaceFrame, samples: u32, first: &ReliefTex
     drop(bands);
     let kept = found.iter().rposition(|&c| c > 0).map_or(0, |l| l + 1);
     layers.truncate(kept);
-    layers
+    (first, layers)
 }
 
 /// A seam texel of a layer (empty there, covered in the layer in front) copies the layer in
@@ -417,7 +430,12 @@ mod tests {
         for face in Face::ALL {
             let frame = rb.frame(face);
             let first = bake_face(&scene, &frame, 1, &|_| {});
-            let layers = walk_layers(&scene, &frame, 1, &first, 4);
+            let (walked_first, layers) = walk_layers(&scene, &frame, 1, 4, &|_| {});
+            // The walk's first layer is the first layer's own bake, texel for texel.
+            assert!(
+                walked_first.color == first.color && walked_first.normal_depth == first.normal_depth,
+                "{face}: first layers differ"
+            );
             let dir = (-frame.normal).as_vec3();
             let texel = frame.a.length() as f32;
             let extent = frame.depth_extent() as f32;

@@ -215,8 +215,11 @@ pub fn bake(
     faces.dedup();
 
     let bvh_start = Instant::now();
-    let scene = Scene::build(mesh);
-    let scene = if options.layers > 1 { scene.with_open_surfaces() } else { scene };
+    let scene = if options.layers > 1 {
+        Scene::build_with_open_surfaces(mesh)
+    } else {
+        Scene::build(mesh)
+    };
     let bvh_build_seconds = bvh_start.elapsed().as_secs_f64();
 
     let trace_start = Instant::now();
@@ -227,8 +230,12 @@ pub fn bake(
             .par_iter()
             .map(|&face| {
                 let frame = relief_box.frame(face);
-                let tex = face_bake::bake_face(&scene, &frame, options.samples, progress);
-                let mut behind = face_bake::bake_layers(&scene, &frame, options.samples, &tex, options.layers as usize - 1);
+                // One walk for every layer; the first alone traces only nearest hits.
+                let (tex, mut behind) = if options.layers > 1 {
+                    face_bake::bake_layers(&scene, &frame, options.samples, options.layers as usize - 1, progress)
+                } else {
+                    (face_bake::bake_face(&scene, &frame, options.samples, progress), Vec::new())
+                };
                 // Auto: what no eye outside can see is dropped from the deep layers.
                 if auto {
                     for l in behind.iter_mut().skip(AUTO_CHECKED_FROM - 1) {

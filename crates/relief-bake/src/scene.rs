@@ -409,6 +409,14 @@ impl<'m> Scene<'m> {
         self
     }
 
+    /// [`build`](Self::build) and [`with_open_surfaces`](Self::with_open_surfaces) side by
+    /// side: the BVH build is mostly serial, and finding the open surfaces (a weld and a sort
+    /// of every edge) takes about as long on a large mesh.
+    pub fn build_with_open_surfaces(mesh: &'m Mesh) -> Scene<'m> {
+        let (scene, open) = rayon::join(|| Scene::build(mesh), || open_triangles(mesh));
+        Scene { open, ..scene }
+    }
+
     /// The mesh's local origin (file coordinates, f64): the bake works relative to it.
     pub fn origin(&self) -> glam::DVec3 {
         self.mesh.origin
