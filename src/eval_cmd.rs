@@ -50,6 +50,7 @@ pub struct EvalArgs {
     /// Samples per pixel along each axis of the ground truth (the mesh), when it should be
     /// finer than --supersample: 4 compares every method, the mesh at --supersample
     /// included, with an anti-aliased image of the mesh (default: as --supersample).
+    /// Normals and depths are still compared with the mesh's at --supersample.
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=8))]
     reference_supersample: Option<u32>,
     /// Level of detail of the relief faces for the pre-warp methods: auto (per face and

@@ -182,6 +182,8 @@ pub struct Config {
     /// `supersample`). Above `supersample`, the reference is anti-aliased beyond the
     /// methods, the mesh's own row measures the mesh at `supersample` against it, and a
     /// method that filters (a coarse level of detail) is not scored against aliasing.
+    /// Only its colour and coverage are finer: its normals and depths are the mesh's at
+    /// `supersample`, sampled where the methods' are (see [`run_model`]).
     pub reference_supersample: Option<u32>,
     /// Level of detail of the relief faces, for every pre-warp method.
     pub lod: Lod,
@@ -380,7 +382,7 @@ pub fn plan_bytes(input: &ModelInput, cfg: &Config) -> u64 {
     use relief_render::memory;
     let mut total = memory::target_bytes(cfg.width, cfg.height, true, cfg.supersample);
     if let Some(n) = cfg.reference_supersample.filter(|&n| n != cfg.supersample) {
-        total += memory::target_bytes(cfg.width, cfg.height, true, n);
+        total += memory::target_bytes(cfg.width, cfg.height, false, n);
     }
     total += memory::mesh_bytes(&input.mesh);
     let layers = cfg.layers.0.max(1);
@@ -450,9 +452,13 @@ pub fn run_model(
 ) -> Result<ModelResult> {
     let mut result = ModelResult::default();
     let target = Target::supersampled(gpu, cfg.width, cfg.height, true, cfg.supersample)?;
-    // The ground truth's own target when it is sampled more finely than the methods.
+    // The ground truth's own target when it is sampled more finely than the methods: colour
+    // and coverage only. Its normals and depths are the mesh frame's, sampled at the pixel
+    // centres the methods sample (a 4×4 mean of depths across a silhouette is no surface's
+    // depth), and a finer G-buffer was a quarter of the eval's reference cost (its 64 MiB
+    // written and read back per view at 4×4).
     let reference_target = match cfg.reference_supersample {
-        Some(n) if n != cfg.supersample => Some(Target::supersampled(gpu, cfg.width, cfg.height, true, n)?),
+        Some(n) if n != cfg.supersample => Some(Target::supersampled(gpu, cfg.width, cfg.height, false, n)?),
         _ => None,
     };
     let aspect = cfg.width as f64 / cfg.height as f64;
@@ -513,7 +519,10 @@ pub fn run_model(
         let reference = match &reference_target {
             Some(t) => {
                 objects[0].2.render(t, &ms)?;
-                read(t, gpu)?
+                Frame {
+                    color: t.read_color(gpu)?,
+                    gbuffer: mesh_frame.gbuffer.clone(),
+                }
             }
             None => mesh_frame.clone(),
         };

@@ -245,6 +245,11 @@ pub fn compare(reference: &Frame, method: &Frame, texel_size: f64) -> Accum {
             _ => {
                 a.both += 1;
                 let r = reference.gbuffer[k];
+                // A finer reference's coverage reaches pixels whose centre its G-buffer
+                // (sampled at the centres) misses: no normal or depth to compare there.
+                if r == [0.0; 4] {
+                    continue;
+                }
                 if let (Some(n0), Some(n1)) = (unit(r), unit(g)) {
                     let ang = n0.dot(n1).clamp(-1.0, 1.0).acos().to_degrees();
                     a.normal_sum += ang;

@@ -320,3 +320,37 @@ fn development_set_keeps_its_bounds_and_needs_its_layers() {
         }
     }
 }
+
+/// With a finer ground truth (4×4 samples), its coverage and colour are finer, while its
+/// normals and depths are the mesh's at the methods' own pixel centres: the mesh scores no
+/// normal or depth error against itself, and a relief's depth error stays a texel or so
+/// where the finer coverage reaches pixels whose centre the mesh misses (no depth there to
+/// compare against, not a depth of 0).
+#[test]
+fn a_finer_ground_truth_compares_normals_and_depths_at_the_methods_samples() {
+    let gpu = Gpu::headless().unwrap_or_else(|e| panic!("the eval guard needs a graphics adapter and does not skip without one: {e}"));
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/spot");
+    let model = load_model(&root.join("spot_triangulated.obj"), None).expect("load spot");
+    let all = views::select(relief_eval::ViewSet::All);
+    let v: Vec<_> = ["near +00", "far +-+"]
+        .iter()
+        .map(|n| all.iter().find(|v| v.name == *n).unwrap_or_else(|| panic!("view {n}")).clone())
+        .collect();
+    let mut cfg = Config::new(vec![64], v, 96, 96);
+    cfg.methods = vec![Method::Mesh, Method::Warp(VariantKey::OnePass)];
+    cfg.reference_supersample = Some(4);
+    let rows = run_model(&gpu, &model, &cfg, &mut |_| {}, None).expect("eval").rows;
+    for r in &rows {
+        let m = &r.metrics;
+        eprintln!(
+            "{} {:?}: normal {:.3}°, depth mean {:.3} max {:.3} texels, coverage {:.4}",
+            r.method, r.class, m.normal_mean_deg, m.depth_mean_texels, m.depth_max_texels, m.reference_coverage
+        );
+        assert!(m.is_sane(), "{}: {m:?}", r.method);
+        if r.method == "mesh" {
+            assert!(m.normal_mean_deg < 1e-3 && m.depth_max_texels == 0.0, "mesh against itself: {m:?}");
+        } else {
+            assert!(m.depth_mean_texels < 2.0, "{}: depth mean {} texels", r.method, m.depth_mean_texels);
+        }
+    }
+}
