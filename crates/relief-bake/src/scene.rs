@@ -446,7 +446,7 @@ impl<'m> Scene<'m> {
     }
 
     /// [`trace_tile_beyond`](Self::trace_tile_beyond) keeping each ray's nearest
-    /// [`TILE_HITS`] hits beyond its `tmin` (all of them from 0 without `tmin`), nearest
+    /// `TILE_HITS` (8) hits beyond its `tmin` (all of them from 0 without `tmin`), nearest
     /// first: one traversal for a ray's next few crossings.
     pub fn trace_tile_hits(
         &self,
