@@ -429,25 +429,13 @@ impl<'m> Scene<'m> {
     /// Nearest hits of every sub-sample ray of the tile with sub-sample indices
     /// `i ∈ [i0, i0 + ni)`, `j ∈ [j0, j0 + nj)`, written to `hits[(j − j0)·ni + (i − i0)]`.
     pub fn trace_tile(&self, grid: &RayGrid, tile: (usize, usize, usize, usize), hits: &mut [TileHit], scratch: &mut TileScratch) {
-        self.trace_tile_beyond(grid, tile, None, hits, scratch);
+        self.traverse_tile(grid, tile, None, hits, scratch);
     }
 
-    /// [`trace_tile`](Self::trace_tile) counting only hits beyond `tmin[k]` (strictly) for
-    /// the ray of `hits[k]`; `f64::INFINITY` leaves a ray out.
-    pub fn trace_tile_beyond(
-        &self,
-        grid: &RayGrid,
-        tile: (usize, usize, usize, usize),
-        tmin: Option<&[f64]>,
-        hits: &mut [TileHit],
-        scratch: &mut TileScratch,
-    ) {
-        self.traverse_tile(grid, tile, tmin, hits, scratch);
-    }
-
-    /// [`trace_tile_beyond`](Self::trace_tile_beyond) keeping each ray's nearest
-    /// `TILE_HITS` (8) hits beyond its `tmin` (all of them from 0 without `tmin`), nearest
-    /// first: one traversal for a ray's next few crossings.
+    /// [`trace_tile`](Self::trace_tile) keeping each ray's nearest `TILE_HITS` (8) hits,
+    /// nearest first: one traversal for a ray's next few crossings. With `tmin`, only hits
+    /// beyond `tmin[k]` (strictly) count for the ray of `hits[k]`; `f64::INFINITY` leaves a
+    /// ray out.
     pub fn trace_tile_hits(
         &self,
         grid: &RayGrid,
@@ -459,9 +447,9 @@ impl<'m> Scene<'m> {
         self.traverse_tile(grid, tile, tmin, hits, scratch);
     }
 
-    /// The tile traversal of [`trace_tile_beyond`](Self::trace_tile_beyond) and
+    /// The tile traversal of [`trace_tile`](Self::trace_tile) and
     /// [`trace_tile_hits`](Self::trace_tile_hits): every hit nearer than its ray's
-    /// [`HitSet::far`] is offered to the ray's set.
+    /// [`HitSet::far`] (and beyond its `tmin`) is offered to the ray's set.
     fn traverse_tile<S: HitSet>(
         &self,
         grid: &RayGrid,
