@@ -21,7 +21,8 @@ pub fn dilate(tex: &mut ReliefTexture, rings: u32) {
         let (x, y) = ((i % w) as i64, (i / w) as i64);
         (-1i64..=1)
             .flat_map(move |dy| (-1i64..=1).map(move |dx| (x + dx, y + dy)))
-            .filter_map(move |(nx, ny)| (nx >= 0 && ny >= 0 && nx < w as i64 && ny < h as i64).then_some(ny as usize * w + nx as usize))
+            .filter(move |&(nx, ny)| nx >= 0 && ny >= 0 && nx < w as i64 && ny < h as i64)
+            .map(move |(nx, ny)| ny as usize * w + nx as usize)
     };
     for _ in 0..rings {
         candidates.clear();
