@@ -24,7 +24,7 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 
 pub use relief_core::DEFAULT_MEMORY_CAP;
-use relief_core::{human_bytes, BakeRecord, Face, ReliefBox, ReliefObject, SourceRecord};
+use relief_core::{human_bytes, BakeRecord, Face, FaceFrame, ReliefBox, ReliefObject, SourceRecord};
 use relief_mesh::Mesh;
 use serde::Serialize;
 
@@ -226,25 +226,46 @@ pub fn bake(
     let baked: Vec<_> = {
         use rayon::prelude::*;
         let auto = options.layer_min_fraction > 0.0;
-        let traced: Vec<_> = faces
-            .par_iter()
-            .map(|&face| {
-                let frame = relief_box.frame(face);
-                // One walk for every layer; the first alone traces only nearest hits.
-                let (tex, mut behind) = if options.layers > 1 {
-                    face_bake::bake_layers(&scene, &frame, options.samples, options.layers as usize - 1, progress)
+        // With layers, a face and its opposite are walked together (one walk along their
+        // common lines); the first layer alone traces only nearest hits.
+        let max_behind = options.layers as usize - 1;
+        let jobs: Vec<Vec<Face>> = faces
+            .iter()
+            .filter(|f| options.layers == 1 || f.is_positive() || !faces.contains(&f.opposite()))
+            .map(|&f| {
+                if options.layers > 1 && f.is_positive() && faces.contains(&f.opposite()) {
+                    vec![f, f.opposite()]
                 } else {
-                    (face_bake::bake_face(&scene, &frame, options.samples, progress), Vec::new())
-                };
-                // Auto: what no eye outside can see is dropped from the deep layers.
-                if auto {
-                    for l in behind.iter_mut().skip(AUTO_CHECKED_FROM - 1) {
-                        layer_choice::clear_hidden(&scene, &frame, l);
-                    }
+                    vec![f]
                 }
-                (face, frame, tex, behind)
             })
             .collect();
+        let mut traced: Vec<_> = jobs
+            .par_iter()
+            .flat_map_iter(|job| {
+                let frames: Vec<FaceFrame> = job.iter().map(|&f| relief_box.frame(f)).collect();
+                let baked = match frames.as_slice() {
+                    [a, b] => Vec::from(face_bake::bake_layer_pair(&scene, (a, b), options.samples, max_behind, progress)),
+                    [a] if max_behind > 0 => vec![face_bake::bake_layers(&scene, a, options.samples, max_behind, progress)],
+                    [a] => vec![(face_bake::bake_face(&scene, a, options.samples, progress), Vec::new())],
+                    _ => unreachable!("a job is one face or a pair"),
+                };
+                job.clone()
+                    .into_iter()
+                    .zip(frames)
+                    .zip(baked)
+                    .map(|((face, frame), (tex, mut behind))| {
+                        // Auto: what no eye outside can see is dropped from the deep layers.
+                        if auto {
+                            for l in behind.iter_mut().skip(AUTO_CHECKED_FROM - 1) {
+                                layer_choice::clear_hidden(&scene, &frame, l);
+                            }
+                        }
+                        (face, frame, tex, behind)
+                    })
+            })
+            .collect();
+        traced.sort_by_key(|t| t.0);
         // Auto: layers stop where one would add too little of the face, a deep one also
         // where too little of it is surface no other face's front layers sample.
         let views: Vec<_> = traced

@@ -249,8 +249,8 @@ pub fn open_triangles(mesh: &Mesh) -> Vec<bool> {
     (0..n as u32).map(|t| open_root[find(&mut parent, t) as usize]).collect()
 }
 
-/// The grid of rays of one face: axis `axis` with rays toward −n, sub-sample (i, j) at
-/// in-plane coordinates `(r0 + dr·(i + ½)/k, q0 + dq·(j + ½)/k)` along the axes (`right`, `up`).
+/// The grid of rays of one face: axis `axis` with rays toward −n, sub-sample (i, j) at the
+/// in-plane coordinates [`GridAxis::coord`] gives along the axes (`right`, `up`).
 #[derive(Clone, Copy, Debug)]
 pub struct RayGrid {
     axis: usize,
@@ -258,15 +258,78 @@ pub struct RayGrid {
     up: usize,
     positive: bool,
     plane: f64,
-    r0: f64,
-    dr: f64,
-    q0: f64,
-    dq: f64,
-    /// k / dr and k / dq: sub-samples per object unit along each in-plane axis.
-    kr: f64,
-    kq: f64,
-    k: usize,
+    r: GridAxis,
+    q: GridAxis,
     tmax: f64,
+}
+
+/// One in-plane axis of a face's ray grid. Sub-sample coordinates are counted from the
+/// box's larger coordinate along the axis, downward, whichever way the face's own index
+/// runs (`flip`: the face's index runs upward, and is mirrored), so that a face and its
+/// opposite, whose grids are mirror images, give the rays on one line the same coordinates
+/// to the bit: the same triangles, even where the line runs exactly along an edge.
+#[derive(Clone, Copy, Debug)]
+struct GridAxis {
+    /// The larger coordinate of the box along the axis.
+    start: f64,
+    /// From one sub-sample to the next, downward (negative), and its reciprocal.
+    step: f64,
+    per_unit: f64,
+    /// Sub-samples along the axis.
+    count: i64,
+    flip: bool,
+}
+
+impl GridAxis {
+    /// The axis of a face whose texel `x` starts at `origin + x·d` along it, `texels` of
+    /// them, K = `k`.
+    fn new(origin: f64, d: f64, texels: u32, k: usize) -> GridAxis {
+        // The face whose index runs downward starts at the larger coordinate; the other
+        // reaches it as the box's extent (`texels · texel`, as the box computes its size).
+        let (start, flip) = if d < 0.0 {
+            (origin, false)
+        } else {
+            (origin + texels as f64 * d, true)
+        };
+        GridAxis {
+            start,
+            step: -d.abs() / k as f64,
+            per_unit: k as f64 / -d.abs(),
+            count: texels as i64 * k as i64,
+            flip,
+        }
+    }
+
+    /// Counted from `start` (downward): the face's index `i`, or its mirror.
+    #[inline(always)]
+    fn counted(&self, i: i64) -> i64 {
+        if self.flip {
+            self.count - 1 - i
+        } else {
+            i
+        }
+    }
+
+    /// The coordinate of the face's sub-sample index `i`.
+    #[inline(always)]
+    fn coord(&self, i: i64) -> f64 {
+        self.start + self.step * (self.counted(i) as f64 + 0.5)
+    }
+
+    /// The face's sub-sample index range `[lo, hi]` (inclusive, possibly empty) whose
+    /// coordinates fall in `[c_lo, c_hi]`.
+    #[inline(always)]
+    fn range(&self, c_lo: f64, c_hi: f64) -> (i64, i64) {
+        // Counted index c sits at (c + ½) sub-samples from start.
+        let (a, b) = ((c_lo - self.start) * self.per_unit - 0.5, (c_hi - self.start) * self.per_unit - 0.5);
+        let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
+        let (lo, hi) = (ceil_i64(lo), floor_i64(hi));
+        if self.flip {
+            (self.counted(hi), self.counted(lo))
+        } else {
+            (lo, hi)
+        }
+    }
 }
 
 impl RayGrid {
@@ -274,41 +337,27 @@ impl RayGrid {
         let axis = frame.face.axis();
         let right = (0..3).find(|&i| frame.a[i] != 0.0).unwrap();
         let up = (0..3).find(|&i| frame.b[i] != 0.0).unwrap();
+        let k = k as usize;
         RayGrid {
             axis,
             right,
             up,
             positive: frame.face.is_positive(),
             plane: frame.origin[axis],
-            r0: frame.origin[right],
-            dr: frame.a[right],
-            q0: frame.origin[up],
-            dq: frame.b[up],
-            kr: k as f64 / frame.a[right],
-            kq: k as f64 / frame.b[up],
-            k: k as usize,
+            r: GridAxis::new(frame.origin[right], frame.a[right], frame.width, k),
+            q: GridAxis::new(frame.origin[up], frame.b[up], frame.height, k),
             tmax: frame.depth_extent(),
         }
     }
 
-    /// Sub-sample index range `[lo, hi]` (inclusive, possibly empty) whose coordinates along
-    /// one in-plane axis fall in `[c_lo, c_hi]`; `kc` is sub-samples per unit (signed).
-    #[inline(always)]
-    fn index_range(c_lo: f64, c_hi: f64, c0: f64, kc: f64) -> (i64, i64) {
-        // Index i sits at (i + ½) sub-samples from c0.
-        let (a, b) = ((c_lo - c0) * kc - 0.5, (c_hi - c0) * kc - 0.5);
-        let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
-        (ceil_i64(lo), floor_i64(hi))
-    }
-
     #[inline(always)]
     fn right_range(&self, lo: f64, hi: f64) -> (i64, i64) {
-        RayGrid::index_range(lo, hi, self.r0, self.kr)
+        self.r.range(lo, hi)
     }
 
     #[inline(always)]
     fn up_range(&self, lo: f64, hi: f64) -> (i64, i64) {
-        RayGrid::index_range(lo, hi, self.q0, self.kq)
+        self.q.range(lo, hi)
     }
 
     /// Distance along the ray from the face plane to a point's coordinate on the axis.
@@ -352,9 +401,47 @@ pub struct Scene<'m> {
     /// signed volume is not negative. A mesh wound the other way throughout (as some
     /// exporters write) has its facing flipped in [`Scene::faces_ray`].
     outward: bool,
-    /// Per original triangle, whether it lies on an open surface ([`open_triangles`]);
-    /// empty until [`Scene::with_open_surfaces`] (only the layer walk needs it).
-    open: Vec<bool>,
+    /// Per original triangle, how rays along the box axes cross it ([`crossing_table`]):
+    /// whether it lies on an open surface ([`open_triangles`]) and which way its winding
+    /// faces; empty until [`Scene::with_open_surfaces`] (only the layer walk needs it).
+    crossings: Vec<u8>,
+}
+
+/// [`Scene::crossings`]: the triangle lies on an open surface.
+const OPEN_SURFACE: u8 = 1 << 6;
+
+/// Per triangle of `mesh`, [`OPEN_SURFACE`] where `open` says so, and bit [`axis_slot`] of
+/// each of the six axis directions where the triangle's winding faces a ray along it (the
+/// same test as [`Scene::crossing`]'s for any direction).
+fn crossing_table(mesh: &Mesh, open: &[bool]) -> Vec<u8> {
+    use rayon::prelude::*;
+    mesh.triangles
+        .par_iter()
+        .zip(open)
+        .map(|(t, &open)| {
+            let [p0, p1, p2] = t.map(|i| mesh.positions[i as usize]);
+            let normal = (p1 - p0).cross(p2 - p0);
+            let mut bits = if open { OPEN_SURFACE } else { 0 };
+            for axis in 0..3 {
+                for sign in [1.0f32, -1.0] {
+                    let mut dir = Vec3::ZERO;
+                    dir[axis] = sign;
+                    if normal.dot(dir) < 0.0 {
+                        bits |= 1 << axis_slot(dir).expect("an axis direction");
+                    }
+                }
+            }
+            bits
+        })
+        .collect()
+}
+
+/// The bit of an axis direction (`±1` along one axis, zero along the others) in
+/// [`crossing_table`]: `2·axis`, plus one for the negative direction.
+#[inline]
+fn axis_slot(dir: Vec3) -> Option<u32> {
+    let axis = (0..3).find(|&a| dir[a].abs() == 1.0)?;
+    ((0..3).all(|a| a == axis || dir[a] == 0.0)).then_some(2 * axis as u32 + u32::from(dir[axis] < 0.0))
 }
 
 /// Slack on node boxes (f32) and on barycentrics, so rays exactly on a shared edge or a
@@ -398,14 +485,14 @@ impl<'m> Scene<'m> {
             bvh,
             bvh_tris,
             outward: !(volume < 0.0),
-            open: Vec::new(),
+            crossings: Vec::new(),
         }
     }
 
     /// Find the open surfaces, so that [`crossing`](Self::crossing) can tell them apart
     /// (the layer walk's rule for sheets).
     pub fn with_open_surfaces(mut self) -> Self {
-        self.open = open_triangles(self.mesh);
+        self.crossings = crossing_table(self.mesh, &open_triangles(self.mesh));
         self
     }
 
@@ -413,8 +500,8 @@ impl<'m> Scene<'m> {
     /// side: the BVH build is mostly serial, and finding the open surfaces (a weld and a sort
     /// of every edge) takes about as long on a large mesh.
     pub fn build_with_open_surfaces(mesh: &'m Mesh) -> Scene<'m> {
-        let (scene, open) = rayon::join(|| Scene::build(mesh), || open_triangles(mesh));
-        Scene { open, ..scene }
+        let (scene, crossings) = rayon::join(|| Scene::build(mesh), || crossing_table(mesh, &open_triangles(mesh)));
+        Scene { crossings, ..scene }
     }
 
     /// The mesh's local origin (file coordinates, f64): the bake works relative to it.
@@ -435,7 +522,7 @@ impl<'m> Scene<'m> {
     /// [`trace_tile`](Self::trace_tile) keeping each ray's nearest `TILE_HITS` (8) hits,
     /// nearest first: one traversal for a ray's next few crossings. With `tmin`, only hits
     /// beyond `tmin[k]` (strictly) count for the ray of `hits[k]`; `f64::INFINITY` leaves a
-    /// ray out.
+    /// ray out, `f64::NEG_INFINITY` starts it at the face plane.
     pub fn trace_tile_hits(
         &self,
         grid: &RayGrid,
@@ -527,11 +614,11 @@ impl<'m> Scene<'m> {
                 updated |= self.intersect_tile(grid, p as usize, (ti0, ti1, tj0, tj1), ni, tmin, hits);
             }
             if updated {
-                // Rays left out (tmin infinite) never get a hit: they bound nothing.
+                // Rays left out (tmin +∞) never get a hit: they bound nothing.
                 tile_far = hits
                     .iter()
                     .enumerate()
-                    .filter(|&(k, _)| tmin.is_none_or(|m| m[k].is_finite()))
+                    .filter(|&(k, _)| tmin.is_none_or(|m| m[k] != f64::INFINITY))
                     .fold(0.0f64, |m, (_, h)| m.max(h.far().min(grid.tmax)));
             }
         }
@@ -567,11 +654,10 @@ impl<'m> Scene<'m> {
         let (b0, b1) = g.up_range(lo.y, hi.y);
         let (a0, a1, b0, b1) = (a0.max(ti0), a1.min(ti1), b0.max(tj0), b1.min(tj1));
         let mut updated = false;
-        let (sr, sq) = (g.dr / g.k as f64, g.dq / g.k as f64);
         for j in b0..=b1 {
-            let q = g.q0 + sq * (j as f64 + 0.5);
+            let q = g.q.coord(j);
             for i in a0..=a1 {
-                let r = g.r0 + sr * (i as f64 + 0.5);
+                let r = g.r.coord(i);
                 let s = DVec2::new(r, q) - p0;
                 let l1 = s.perp_dot(e2) * inv_area;
                 let l2 = e1.perp_dot(s) * inv_area;
@@ -622,8 +708,18 @@ impl<'m> Scene<'m> {
     /// triangle's winding faces the ray (the other way for a mesh wound inward throughout),
     /// and passes through an open surface ([`Scene::with_open_surfaces`]).
     pub fn crossing(&self, tri: usize, dir: Vec3) -> Crossing {
-        if self.open.get(tri).copied().unwrap_or(false) {
-            return Crossing::Both;
+        if let Some(&bits) = self.crossings.get(tri) {
+            if bits & OPEN_SURFACE != 0 {
+                return Crossing::Both;
+            }
+            // Along a box axis (every ray of the bake) the table has the answer.
+            if let Some(slot) = axis_slot(dir) {
+                return if (bits >> slot & 1 == 1) == self.outward {
+                    Crossing::Enter
+                } else {
+                    Crossing::Leave
+                };
+            }
         }
         let [p0, p1, p2] = self.mesh.triangles[tri].map(|i| self.mesh.positions[i as usize]);
         if ((p1 - p0).cross(p2 - p0).dot(dir) < 0.0) == self.outward {
@@ -892,6 +988,38 @@ mod tests {
         }
         // Rays grazing an edge may differ between the two tests; nothing else may.
         assert!(agree as f64 >= 0.999 * total as f64, "{agree} of {total} agree");
+    }
+
+    /// The crossing table of the layer walk gives, along every axis direction, what the
+    /// winding test computed from the triangle gives (a torus, wound outward and inward),
+    /// and `Both` on an open sheet; other directions fall back to the test itself.
+    #[test]
+    fn axis_crossings_from_the_table_match_the_winding_test() {
+        let torus = relief_mesh::shapes::torus(1.0, 0.35, 12, 8, Material::default());
+        let mut inward = torus.clone();
+        for t in &mut inward.triangles {
+            t.swap(1, 2);
+        }
+        // The six axis directions, one with negative zeros (as a face's −normal has), and
+        // one off the axes.
+        let mut dirs = vec![Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z];
+        dirs.extend([Vec3::new(-0.0, -1.0, -0.0), Vec3::new(0.6, 0.0, 0.8)]);
+        for mesh in [&torus, &inward] {
+            let (plain, table) = (Scene::build(mesh), Scene::build(mesh).with_open_surfaces());
+            assert_eq!(table.crossings.len(), mesh.triangles.len());
+            let mut seen = [0; 2];
+            for tri in 0..mesh.triangles.len() {
+                for &d in &dirs {
+                    let c = table.crossing(tri, d);
+                    assert_eq!(c, plain.crossing(tri, d), "triangle {tri} along {d}");
+                    seen[usize::from(c == Crossing::Enter)] += 1;
+                }
+            }
+            assert!(seen[0] > 100 && seen[1] > 100, "{seen:?}");
+        }
+        let sheet = relief_mesh::shapes::sheet(2, 2, Material::default(), |s, t| glam::DVec3::new(s, t, 0.0));
+        let scene = Scene::build(&sheet).with_open_surfaces();
+        assert!((0..sheet.triangles.len()).all(|t| scene.crossing(t, Vec3::Z) == Crossing::Both));
     }
 
     /// Each ray's set from `trace_tile_hits` is its nearest `TILE_HITS` hits beyond its
