@@ -255,8 +255,14 @@ pub fn bake(
                     .zip(frames)
                     .zip(baked)
                     .map(|((face, frame), (tex, mut behind))| {
-                        // Auto: what no eye outside can see is dropped from the deep layers.
+                        // Auto: what no eye outside can see is dropped from the deep layers. A
+                        // layer covering too little now covers too little after that, and the
+                        // layers end before it (`kept_behind`): it and those behind it go first.
                         if auto {
+                            let least = least_texels(options.layer_min_fraction, &tex);
+                            if let Some(small) = behind.iter().position(|l| l.covered_texels() < least) {
+                                behind.truncate(small);
+                            }
                             for l in behind.iter_mut().skip(AUTO_CHECKED_FROM - 1) {
                                 layer_choice::clear_hidden(&scene, &frame, l);
                             }
@@ -275,7 +281,7 @@ pub fn bake(
         let kept: Vec<usize> = (0..traced.len())
             .into_par_iter()
             .map(|me| {
-                let least = (options.layer_min_fraction * traced[me].2.len() as f64).ceil() as usize;
+                let least = least_texels(options.layer_min_fraction, &traced[me].2);
                 layer_choice::kept_behind(&views, me, least, if auto { AUTO_CHECKED_FROM } else { usize::MAX })
             })
             .collect();
@@ -361,6 +367,12 @@ pub fn bake(
         faces: face_reports,
     };
     Ok((object, report))
+}
+
+/// The least covered texels a layer behind the first keeps (`--layers auto`): `fraction` of
+/// its face's texels, and at least one.
+fn least_texels(fraction: f64, first: &relief_core::ReliefTexture) -> usize {
+    ((fraction * first.len() as f64).ceil() as usize).max(1)
 }
 
 /// Texel rows a bake of `faces` will report through the progress callback.

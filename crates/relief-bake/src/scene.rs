@@ -192,33 +192,56 @@ impl LayerWalk {
 /// edges between vertices at the same position) has an edge that only one triangle uses.
 /// Closed pieces have an inside; open ones (sheets, quads, leaves) are seen from both sides.
 pub fn open_triangles(mesh: &Mesh) -> Vec<bool> {
-    use std::collections::HashMap;
+    use rayon::prelude::*;
     let n = mesh.triangles.len();
     // Weld vertices by position, rounded to a millionth of the model's size, so that split
     // normals or UVs, and seams whose copies differ in the last bits (cos 2π against cos 0),
-    // do not open a closed surface.
+    // do not open a closed surface: vertices sorted by rounded position, one id per run.
     let (lo, hi) = mesh.bounds();
     let cell = ((hi - lo).max_element() as f64 * 1e-6).max(f64::MIN_POSITIVE);
-    let mut ids: HashMap<[i64; 3], u32> = HashMap::with_capacity(mesh.positions.len());
-    let weld: Vec<u32> = mesh
+    let mut keys: Vec<([i64; 3], u32)> = mesh
         .positions
-        .iter()
-        .map(|p| {
-            let next = ids.len() as u32;
-            let key = ((p - lo).as_dvec3() / cell).round().to_array().map(|c| c as i64);
-            *ids.entry(key).or_insert(next)
-        })
+        .par_iter()
+        .enumerate()
+        .map(|(i, p)| (((p - lo).as_dvec3() / cell).round().to_array().map(|c| c as i64), i as u32))
         .collect();
-    let mut edges: Vec<(u64, u32)> = Vec::with_capacity(3 * n);
-    for (k, t) in mesh.triangles.iter().enumerate() {
-        let w = t.map(|i| weld[i as usize]);
-        for (a, b) in [(w[0], w[1]), (w[1], w[2]), (w[2], w[0])] {
-            let (lo, hi) = (a.min(b), a.max(b));
-            edges.push(((lo as u64) << 32 | hi as u64, k as u32));
+    keys.par_sort_unstable();
+    let mut weld = vec![0u32; mesh.positions.len()];
+    let mut welded = 0usize;
+    for (k, &(key, vertex)) in keys.iter().enumerate() {
+        if k > 0 && key != keys[k - 1].0 {
+            welded += 1;
+        }
+        weld[vertex as usize] = welded as u32;
+    }
+    let welded = welded + usize::from(!keys.is_empty());
+    // Edges bucketed by their lower welded vertex (a counting sort), as (upper vertex,
+    // triangle); the copies of one edge then lie together in one small bucket.
+    let edge = |t: &[u32; 3], e: usize| {
+        let (a, b) = (weld[t[e] as usize], weld[t[(e + 1) % 3] as usize]);
+        (a.min(b), a.max(b))
+    };
+    let mut start = vec![0u32; welded + 1];
+    for t in &mesh.triangles {
+        for e in 0..3 {
+            start[edge(t, e).0 as usize + 1] += 1;
         }
     }
-    edges.sort_unstable();
-    // Union-find over triangles sharing an edge.
+    for v in 0..welded {
+        start[v + 1] += start[v];
+    }
+    let mut fill = start.clone();
+    let mut slots = vec![(0u32, 0u32); 3 * n];
+    for (k, t) in mesh.triangles.iter().enumerate() {
+        for e in 0..3 {
+            let (lo, hi) = edge(t, e);
+            slots[fill[lo as usize] as usize] = (hi, k as u32);
+            fill[lo as usize] += 1;
+        }
+    }
+    drop(fill);
+    // Union-find over triangles sharing an edge; an edge only one triangle uses is a
+    // boundary. A mesh without one is closed throughout.
     let mut parent: Vec<u32> = (0..n as u32).collect();
     fn find(parent: &mut [u32], mut x: u32) -> u32 {
         while parent[x as usize] != x {
@@ -228,18 +251,25 @@ pub fn open_triangles(mesh: &Mesh) -> Vec<bool> {
         x
     }
     let mut boundary = Vec::new();
-    let mut i = 0;
-    while i < edges.len() {
-        let mut j = i + 1;
-        while j < edges.len() && edges[j].0 == edges[i].0 {
-            let (a, b) = (find(&mut parent, edges[i].1), find(&mut parent, edges[j].1));
-            parent[a as usize] = b;
-            j += 1;
+    for v in 0..welded {
+        let bucket = &mut slots[start[v] as usize..start[v + 1] as usize];
+        bucket.sort_unstable();
+        let mut i = 0;
+        while i < bucket.len() {
+            let mut j = i + 1;
+            while j < bucket.len() && bucket[j].0 == bucket[i].0 {
+                let (a, b) = (find(&mut parent, bucket[i].1), find(&mut parent, bucket[j].1));
+                parent[a as usize] = b;
+                j += 1;
+            }
+            if j - i == 1 {
+                boundary.push(bucket[i].1);
+            }
+            i = j;
         }
-        if j - i == 1 {
-            boundary.push(edges[i].1);
-        }
-        i = j;
+    }
+    if boundary.is_empty() {
+        return vec![false; n];
     }
     let mut open_root = vec![false; n];
     for t in boundary {
@@ -916,6 +946,15 @@ mod tests {
         assert!(rest[..12].iter().all(|&o| !o), "the box is closed");
         assert!(rest[12..12 + 32].iter().all(|&o| o), "the sheet is open");
         assert!(rest[12 + 32..].iter().all(|&o| o), "the holed sphere is open");
+        // Closed pieces only: no boundary edge anywhere.
+        let closed = shapes::sphere(DVec3::ZERO, 1.0, 32, 16, Material::default());
+        assert!(open_triangles(&closed).iter().all(|&o| !o), "a closed mesh");
+        assert!(open_triangles(&Mesh {
+            triangles: vec![],
+            triangle_materials: vec![],
+            ..one_triangle()
+        })
+        .is_empty());
     }
 
     #[test]
