@@ -424,9 +424,21 @@ fn fill_all_seams(frame: &FaceFrame, samples: u32, mut layers: Vec<ReliefTexture
     (first, layers)
 }
 
-/// Empty textures for a face's first layer and `max_behind` layers behind it.
+/// Textures for a face's first layer and `max_behind` layers behind it, to be walked into:
+/// the first empty ([`ReliefTexture::empty`]), those behind all zeros until [`drop_empty`]
+/// keeps them (zeroed memory is handed out untouched, so the pages of the layers no ray
+/// reaches are never written).
 fn empty_layers(frame: &FaceFrame, max_behind: usize) -> Vec<ReliefTexture> {
-    (0..=max_behind).map(|_| ReliefTexture::empty(frame.width, frame.height)).collect()
+    let n = frame.width as usize * frame.height as usize;
+    let zeros = || ReliefTexture {
+        width: frame.width,
+        height: frame.height,
+        color: vec![[0; 4]; n],
+        normal_depth: vec![[0.0; 4]; n],
+    };
+    std::iter::once(ReliefTexture::empty(frame.width, frame.height))
+        .chain((0..max_behind).map(|_| zeros()))
+        .collect()
 }
 
 /// Bands of TILE rows of each layer (the first first), each band written by one task; with
@@ -455,10 +467,20 @@ fn layer_bands(layers: &mut [ReliefTexture], w: usize, from_end: bool) -> Vec<Ve
     bands
 }
 
-/// Drop the empty layers at the back (the first layer always stays).
+/// Drop the empty layers at the back (the first layer always stays), and give the texels
+/// no ray covered in those kept behind it an empty texel's values (as
+/// [`ReliefTexture::empty`]'s).
 fn drop_empty(mut layers: Vec<ReliefTexture>, found: &[usize]) -> Vec<ReliefTexture> {
     let kept = found.iter().rposition(|&c| c > 0).map_or(0, |l| l + 1);
     layers.truncate(kept + 1);
+    let empty = ReliefTexture::empty(1, 1).normal_depth[0];
+    for layer in layers.iter_mut().skip(1) {
+        for (c, nd) in layer.color.iter().zip(layer.normal_depth.iter_mut()) {
+            if c[3] == 0 {
+                *nd = empty;
+            }
+        }
+    }
     layers
 }
 

@@ -24,7 +24,7 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 
 pub use relief_core::DEFAULT_MEMORY_CAP;
-use relief_core::{human_bytes, BakeRecord, Face, FaceFrame, ReliefBox, ReliefObject, SourceRecord};
+use relief_core::{human_bytes, BakeRecord, Face, FaceFrame, ReliefBox, ReliefObject, ReliefTexture, SourceRecord};
 use relief_mesh::Mesh;
 use serde::Serialize;
 
@@ -254,38 +254,46 @@ pub fn bake(
                     .into_iter()
                     .zip(frames)
                     .zip(baked)
-                    .map(|((face, frame), (tex, mut behind))| {
-                        // Auto: what no eye outside can see is dropped from the deep layers. A
-                        // layer covering too little now covers too little after that, and the
-                        // layers end before it (`kept_behind`): it and those behind it go first.
-                        if auto {
-                            let least = least_texels(options.layer_min_fraction, &tex);
-                            if let Some(small) = behind.iter().position(|l| l.covered_texels() < least) {
-                                behind.truncate(small);
-                            }
-                            for l in behind.iter_mut().skip(AUTO_CHECKED_FROM - 1) {
-                                layer_choice::clear_hidden(&scene, &frame, l);
-                            }
-                        }
-                        (face, frame, tex, behind)
-                    })
+                    .map(|((face, frame), (tex, behind))| (face, frame, tex, behind))
             })
             .collect();
         traced.sort_by_key(|t| t.0);
-        // Auto: layers stop where one would add too little of the face, a deep one also
-        // where too little of it is surface no other face's front layers sample.
-        let views: Vec<_> = traced
-            .iter()
-            .map(|(_, frame, first, behind)| layer_choice::BakedFace { frame, first, behind })
-            .collect();
-        let kept: Vec<usize> = (0..traced.len())
-            .into_par_iter()
-            .map(|me| {
-                let least = least_texels(options.layer_min_fraction, &traced[me].2);
-                layer_choice::kept_behind(&views, me, least, if auto { AUTO_CHECKED_FROM } else { usize::MAX })
-            })
-            .collect();
-        drop(views);
+        let least: Vec<usize> = traced.iter().map(|t| least_texels(options.layer_min_fraction, &t.2)).collect();
+        let checked_from = if auto { AUTO_CHECKED_FROM } else { usize::MAX };
+        let kept_of = |traced: &[(Face, FaceFrame, ReliefTexture, Vec<ReliefTexture>)]| -> Vec<usize> {
+            let views: Vec<_> = traced
+                .iter()
+                .map(|(_, frame, first, behind)| layer_choice::BakedFace { frame, first, behind })
+                .collect();
+            (0..traced.len())
+                .into_par_iter()
+                .map(|me| layer_choice::kept_behind(&views, me, least[me], checked_from))
+                .collect()
+        };
+        if auto {
+            // Auto: what no eye outside can see is dropped from the deep layers (from
+            // `AUTO_CHECKED_FROM` on). That only clears texels, so a layer the rules below
+            // end the layers at now ends them after it too: first the layers from the first
+            // covering too little go, then (judged on the rest; the second rule looks at
+            // other faces' layers in front of `AUTO_CHECKED_FROM` only, which no clearing
+            // touches) those from the first deep one holding too little surface no other
+            // face samples, and only the rest are tested.
+            traced.par_iter_mut().zip(&least).for_each(|((_, _, _, behind), &least)| {
+                if let Some(small) = behind.iter().position(|l| l.covered_texels() < least) {
+                    behind.truncate(small);
+                }
+            });
+            let before = kept_of(&traced);
+            traced.par_iter_mut().zip(before).for_each(|((_, frame, _, behind), kept)| {
+                behind.truncate(kept);
+                for l in behind.iter_mut().skip(AUTO_CHECKED_FROM - 1) {
+                    layer_choice::clear_hidden(&scene, frame, l);
+                }
+            });
+        }
+        // Layers stop where one would add too little of the face; with auto, a deep one
+        // also where too little of it is surface no other face's front layers sample.
+        let kept = kept_of(&traced);
         traced
             .into_par_iter()
             .zip(kept)
