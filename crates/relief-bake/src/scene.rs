@@ -644,12 +644,18 @@ impl<'m> Scene<'m> {
                 updated |= self.intersect_tile(grid, p as usize, (ti0, ti1, tj0, tj1), ni, tmin, hits);
             }
             if updated {
-                // Rays left out (tmin +∞) never get a hit: they bound nothing.
-                tile_far = hits
-                    .iter()
-                    .enumerate()
-                    .filter(|&(k, _)| tmin.is_none_or(|m| m[k] != f64::INFINITY))
-                    .fold(0.0f64, |m, (_, h)| m.max(h.far().min(grid.tmax)));
+                // Rays left out (tmin +∞) never get a hit: they bound nothing. One ray with
+                // no bound yet (no hit, or a set not full) keeps the tile's at `tmax`.
+                tile_far = 0.0;
+                for (k, h) in hits.iter().enumerate() {
+                    if tmin.is_some_and(|m| m[k] == f64::INFINITY) {
+                        continue;
+                    }
+                    tile_far = tile_far.max(h.far().min(grid.tmax));
+                    if tile_far >= grid.tmax {
+                        break;
+                    }
+                }
             }
         }
     }
