@@ -295,7 +295,10 @@ fn a_rotated_and_scaled_raymarched_object_matches_its_mesh() {
 /// linear steps step over the thin parts, and the seat's underside is held only by the bottom
 /// face's layer, whose plane the eye is inside of. Measured (256² bake, 256² output,
 /// lavapipe): IoU against the mesh 0.98 with texel steps, 0.91 with 32 linear steps; 0.87
-/// with texel steps when only the faces the eye is outside of were marched.
+/// with texel steps when only the faces the eye is outside of were marched. On 2026-12-18
+/// (the bakes of that day): 0.969 with texel steps, 0.934 with 32 steps, 0.941 once the
+/// linear search re-arms beneath a layer's nearer parts
+/// (`a_ray_beneath_a_nearer_part_of_a_layer_still_meets_the_layer_behind_it`).
 #[test]
 fn texel_search_keeps_thin_parts_and_the_underside_seen_through_a_side() {
     let gpu = gpu();
@@ -321,7 +324,7 @@ fn texel_search_keeps_thin_parts_and_the_underside_seen_through_a_side() {
     }
     assert!(iou[0] >= 0.96, "texel steps: IoU {:.4} against the mesh", iou[0]);
     assert!(
-        iou[0] > iou[1] + 0.03,
+        iou[0] > iou[1] + 0.02,
         "texel steps ({:.4}) should clearly beat 32 linear steps ({:.4})",
         iou[0],
         iou[1]
@@ -363,4 +366,38 @@ fn a_face_whose_slab_the_eye_is_in_is_marched() {
     keep("raymarch_slab_face_mesh", &mesh_img);
     let c = compare(&marched, &mesh_img);
     assert!(c.coverage_iou > 0.9, "IoU {:.3} against the mesh", c.coverage_iou);
+}
+
+/// A layer behind the first is a patchwork of surfaces at different depths, and below each
+/// of them is not solid to the back of the box: a ray that passes beneath a nearer part of a
+/// layer (a slat of the development set's chair seen past another) may still meet a surface
+/// of that layer further on, from above. The linear search re-arms once the ray is more than
+/// its slab (6 texels and a step) below the surface under it. Measured (256² bake, 256²
+/// output, 32 steps, lavapipe), coverage IoU against the mesh over eight oblique views: mean
+/// 0.9406, least 0.9308 (0.9327 and 0.9219 without re-arming: the strip under the seat's
+/// front edge, held by a layer behind, and parts of the slats were missing); no view worse.
+#[test]
+fn a_ray_beneath_a_nearer_part_of_a_layer_still_meets_the_layer_behind_it() {
+    let gpu = gpu();
+    let chair = relief_mesh::devset::chair();
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(bake_mesh(&chair, 256), DMat4::IDENTITY).unwrap();
+    r.add_mesh(&chair, DMat4::IDENTITY);
+    let target = Target::new(&gpu, 256, 256, false).unwrap();
+    let mut ious = Vec::new();
+    for k in 0..8 {
+        let (az, el) = (22.5 + 45.0 * k as f64, if k % 2 == 0 { 30.0 } else { -20.0 });
+        let spec = raymarch_spec(orbit(&r, az, el), 32);
+        let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
+        keep_diff(&format!("raymarch_chair_layers_{k}"), &relief, &mesh_img);
+        let c = compare(&relief, &mesh_img);
+        eprintln!("chair ({az}, {el}): IoU {:.4}, PSNR ∩ {:.1} dB", c.coverage_iou, c.psnr_db);
+        ious.push(c.coverage_iou);
+    }
+    let mean = ious.iter().sum::<f64>() / ious.len() as f64;
+    let least = ious.iter().copied().fold(1.0, f64::min);
+    assert!(
+        mean >= 0.937 && least >= 0.926,
+        "coverage IoU against the mesh: mean {mean:.4}, least {least:.4}"
+    );
 }

@@ -227,14 +227,19 @@ fn clip_to_box(p0: vec3<f32>, dp: vec3<f32>, lo3: vec3<f32>, hi3: vec3<f32>) -> 
 // entered the height field through a side (a silhouette, or the side of a patch): what shows
 // there is a part this face did not see. Behind the first layer (l > 0) the surface must also
 // face the ray (`faces_ray`).
-fn refine(fc: vec3<i32>, tz: f32, l: u32, p0: vec3<f32>, dp: vec3<f32>, a0: f32, b0: f32, bisect: bool) -> f32 {
+//
+// With `slab` > 0 the bracket starts deeper than `slab` below the surface under it (the ray
+// passed beneath a nearer part of the layer), and the bisection counts a point as below the
+// surface only within `slab` of it: the bracket's start is then outside, as it must be.
+fn refine(fc: vec3<i32>, tz: f32, l: u32, p0: vec3<f32>, dp: vec3<f32>, a0: f32, b0: f32, bisect: bool, slab: f32) -> f32 {
     var a = a0;
     var b = b0;
     if (bisect) {
         for (var j = 0u; j < march.steps.y; j = j + 1u) {
             let mid = 0.5 * (a + b);
             let pm = p0 + mid * dp;
-            if (pm.z >= surface_depth(fc, tz, pm.xy)) {
+            let below = pm.z - surface_depth(fc, tz, pm.xy);
+            if (below >= 0.0 && (slab <= 0.0 || below <= slab)) {
                 b = mid;
             } else {
                 a = mid;
@@ -279,22 +284,40 @@ fn march_face(k: u32, l: u32, p0: vec3<f32>, dp: vec3<f32>, n: u32, tau_max: f32
     let last = min(min(n, u32(ceil(tau_max * nf))), u32(clamp(ceil(t_hi * nf), 0.0, nf)) + 1u);
     var lo = f32(first) / nf;
     var searching = true;
+    // A sample deeper than `slab` below the surface under it cannot end a kept bracket of
+    // that surface (the margins above): the ray has passed beneath a nearer part of the
+    // layer (what lies behind a layer's surface is not solid to the back of the box), and a
+    // surface of the layer it meets further on may still be crossed from above. There the
+    // search re-arms (`deep`), and that bracket is bisected within the slab.
+    let slab = 6.0 * tz + abs(dp.z) / nf;
+    var deep = false;
     for (var i = first; i <= last; i = i + 1u) {
         let t = f32(i) / f32(n);
         let p = p0 + t * dp;
-        if (p.z < surface_depth(fc, tz, p.xy)) {
+        let below = p.z - surface_depth(fc, tz, p.xy);
+        if (below < 0.0) {
             searching = true;
+            deep = false;
             lo = t;
             continue;
         }
-        if (!searching) {
+        if (deep && below > slab) {
+            // Still beneath: the bracket's start moves on.
+            lo = t;
             continue;
         }
-        let hit = refine(fc, tz, l, p0, dp, lo, t, i > first);
-        if (hit >= 0.0) {
-            return hit;
+        if (searching) {
+            let hit = refine(fc, tz, l, p0, dp, lo, t, i > first, select(0.0, slab, deep));
+            if (hit >= 0.0) {
+                return hit;
+            }
+            searching = false;
         }
-        searching = false;
+        if (below > slab) {
+            searching = true;
+            deep = true;
+            lo = t;
+        }
     }
     return -1.0;
 }
@@ -414,7 +437,7 @@ fn march_face_texels(k: u32, l: u32, p0: vec3<f32>, dp: vec3<f32>, tau_max: f32)
                 }
                 ts = a;
             }
-            let hit = refine(fc, tz, l, p0, dp, lo, ts, true);
+            let hit = refine(fc, tz, l, p0, dp, lo, ts, true, 0.0);
             if (hit >= 0.0) {
                 return hit;
             }
