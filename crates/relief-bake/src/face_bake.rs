@@ -642,13 +642,11 @@ mod tests {
     use super::*;
     use glam::DVec3;
     use relief_core::{Face, ReliefBox};
-    use relief_mesh::{shapes, Material};
+    use relief_mesh::{shapes, Material, Mesh};
 
-    /// The tiled layer walk against the single-ray reference [`Scene::trace_layers`],
-    /// one ray per texel, on a torus seen along its axis and across it (two and four
-    /// crossings) and a box inside a box (nested shells).
-    #[test]
-    fn tiled_second_layers_match_single_rays() {
+    /// A torus (two and four crossings, along its axis and across it) beside a box inside a
+    /// box (nested shells): the layer walk's test scene.
+    fn torus_and_nested_boxes() -> Mesh {
         let mut mesh = shapes::torus(1.0, 0.35, 48, 24, Material::default());
         mesh.append(shapes::cuboid(
             DVec3::new(1.6, -0.4, -0.4),
@@ -660,6 +658,15 @@ mod tests {
             DVec3::new(2.2, 0.2, 0.2),
             Material::default(),
         ));
+        mesh
+    }
+
+    /// The tiled layer walk against the single-ray reference [`Scene::trace_layers`],
+    /// one ray per texel, on a torus seen along its axis and across it (two and four
+    /// crossings) and a box inside a box (nested shells).
+    #[test]
+    fn tiled_second_layers_match_single_rays() {
+        let mut mesh = torus_and_nested_boxes();
         // Off the symmetric placement, so that no texel's ray runs exactly through a
         // triangle edge, where the single-ray f32 test can slip between two triangles (the
         // tiled test has an edge slack).
@@ -736,17 +743,7 @@ mod tests {
     /// rays must be the same lines to the bit ([`RayGrid`]).
     #[test]
     fn a_face_pair_walks_as_each_face_alone() {
-        let mut mesh = shapes::torus(1.0, 0.35, 48, 24, Material::default());
-        mesh.append(shapes::cuboid(
-            DVec3::new(1.6, -0.4, -0.4),
-            DVec3::new(2.4, 0.4, 0.4),
-            Material::default(),
-        ));
-        mesh.append(shapes::cuboid(
-            DVec3::new(1.8, -0.2, -0.2),
-            DVec3::new(2.2, 0.2, 0.2),
-            Material::default(),
-        ));
+        let mut mesh = torus_and_nested_boxes();
         mesh.append(shapes::sheet(6, 6, Material::default(), |s, t| {
             DVec3::new(3.0 * s - 1.0, 2.0 * t - 1.0, 0.6 + 0.3 * (4.0 * s).sin())
         }));

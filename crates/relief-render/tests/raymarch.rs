@@ -290,6 +290,16 @@ fn a_rotated_and_scaled_raymarched_object_matches_its_mesh() {
     }
 }
 
+/// The development set's chair baked at 256² and its mesh, in a renderer, and a 256² target.
+fn chair_at_256(gpu: &relief_render::Gpu) -> (Renderer, Target) {
+    let chair = relief_mesh::devset::chair();
+    let mut r = Renderer::new(gpu);
+    r.add_relief(bake_mesh(&chair, 256), DMat4::IDENTITY).unwrap();
+    r.add_mesh(&chair, DMat4::IDENTITY);
+    let target = Target::new(gpu, 256, 256, false).unwrap();
+    (r, target)
+}
+
 /// The development set's chair (slats, legs and rungs a few texels thick) from below the seat
 /// (15° under the horizon, the eye between the planes of the box's top and bottom): equal
 /// linear steps step over the thin parts, and the seat's underside is held only by the bottom
@@ -302,11 +312,7 @@ fn a_rotated_and_scaled_raymarched_object_matches_its_mesh() {
 #[test]
 fn texel_search_keeps_thin_parts_and_the_underside_seen_through_a_side() {
     let gpu = gpu();
-    let chair = relief_mesh::devset::chair();
-    let mut r = Renderer::new(&gpu);
-    r.add_relief(bake_mesh(&chair, 256), DMat4::IDENTITY).unwrap();
-    r.add_mesh(&chair, DMat4::IDENTITY);
-    let target = Target::new(&gpu, 256, 256, false).unwrap();
+    let (mut r, target) = chair_at_256(&gpu);
     let camera = orbit(&r, 120.0, -15.0);
     let mut iou = Vec::new();
     let texels = RayMarch {
@@ -379,11 +385,7 @@ fn a_face_whose_slab_the_eye_is_in_is_marched() {
 #[test]
 fn a_ray_beneath_a_nearer_part_of_a_layer_still_meets_the_layer_behind_it() {
     let gpu = gpu();
-    let chair = relief_mesh::devset::chair();
-    let mut r = Renderer::new(&gpu);
-    r.add_relief(bake_mesh(&chair, 256), DMat4::IDENTITY).unwrap();
-    r.add_mesh(&chair, DMat4::IDENTITY);
-    let target = Target::new(&gpu, 256, 256, false).unwrap();
+    let (mut r, target) = chair_at_256(&gpu);
     let mut ious = Vec::new();
     for k in 0..8 {
         let (az, el) = (22.5 + 45.0 * k as f64, if k % 2 == 0 { 30.0 } else { -20.0 });
