@@ -272,21 +272,13 @@ pub fn bake(
         };
         if auto {
             // Auto: what no eye outside can see is dropped from the deep layers (from
-            // `AUTO_CHECKED_FROM` on). That only clears texels, so a layer the rules below
-            // end the layers at now ends them after it too: first the layers from the first
-            // covering too little go, then (judged on the rest; the second rule looks at
-            // other faces' layers in front of `AUTO_CHECKED_FROM` only, which no clearing
-            // touches) those from the first deep one holding too little surface no other
-            // face samples, and only the rest are tested.
-            traced.par_iter_mut().zip(&least).for_each(|((_, _, _, behind), &least)| {
-                if let Some(small) = behind.iter().position(|l| l.covered_texels() < least) {
-                    behind.truncate(small);
-                }
-            });
+            // `AUTO_CHECKED_FROM` on). That only clears texels, so where the rules below end a
+            // face's layers before it, they end them there or sooner after it: only the layers
+            // in front of that are tested (the others are dropped anyway, and the rules read
+            // other faces' layers in front of `AUTO_CHECKED_FROM` only, which no test clears).
             let before = kept_of(&traced);
             traced.par_iter_mut().zip(before).for_each(|((_, frame, _, behind), kept)| {
-                behind.truncate(kept);
-                for l in behind.iter_mut().skip(AUTO_CHECKED_FROM - 1) {
+                for l in behind.iter_mut().take(kept).skip(AUTO_CHECKED_FROM - 1) {
                     layer_choice::clear_hidden(&scene, frame, l);
                 }
             });
