@@ -223,11 +223,17 @@ impl Walk {
 /// from the other end); a line with more is traced again from the opposite face.
 const LINE_HITS: usize = 64;
 
-/// What a band task of the layer walk keeps from tile to tile.
-struct WalkScratch {
+/// What [`Cast::walk_tile`]'s traversals need per ray: the tile's hit sets and each ray's
+/// minimum distance (`+∞`: left out).
+struct Tracer {
     tile: TileScratch,
     hits: Vec<TileHits>,
     tmin: Vec<f64>,
+}
+
+/// What a band task of the layer walk keeps from tile to tile.
+struct WalkScratch {
+    tracer: Tracer,
     walks: Vec<Walk>,
     /// Per ray, the hits along its line, nearest first, twins left out (face pairs only).
     line: Vec<Vec<TileHit>>,
@@ -243,9 +249,11 @@ impl WalkScratch {
     fn new(k: usize) -> WalkScratch {
         let n = TILE * TILE * k * k;
         WalkScratch {
-            tile: TileScratch::default(),
-            hits: vec![TileHits::EMPTY; n],
-            tmin: vec![0.0; n],
+            tracer: Tracer {
+                tile: TileScratch::default(),
+                hits: vec![TileHits::EMPTY; n],
+                tmin: vec![0.0; n],
+            },
             walks: vec![Walk::IDLE; n],
             line: vec![Vec::new(); n],
             whole: vec![false; n],
@@ -279,7 +287,7 @@ impl Cast {
         tile: (usize, usize, usize, usize),
         max_behind: usize,
         rays: Option<&[bool]>,
-        s: &mut WalkScratch,
+        s: &mut Tracer,
         walks: &mut [Walk],
         mut line: Option<Line>,
     ) {
@@ -503,10 +511,8 @@ fn walk_layers(scene: &Scene, frame: &FaceFrame, samples: u32, max_behind: usize
                 for x0 in (0..w).step_by(TILE) {
                     let tw = TILE.min(w - x0);
                     let tile = (x0 * k, y0 * k, tw * k, th * k);
-                    let mut walks = std::mem::take(&mut s.walks);
-                    cast.walk_tile(scene, tile, max_behind, None, s, &mut walks, None);
-                    cast.resolve_walks(scene, (x0, tw, th), &walks, &mut s.texel_hits, out, &mut count);
-                    s.walks = walks;
+                    cast.walk_tile(scene, tile, max_behind, None, &mut s.tracer, &mut s.walks, None);
+                    cast.resolve_walks(scene, (x0, tw, th), &s.walks, &mut s.texel_hits, out, &mut count);
                 }
                 progress(th as u64);
                 count
@@ -558,18 +564,31 @@ fn walk_pair(
                 for x0 in (0..w).step_by(TILE) {
                     let tw = TILE.min(w - x0);
                     let (ni, nj) = (tw * k, th * k);
-                    let mut walks = std::mem::take(&mut s.walks);
-                    let (mut line, mut whole) = (std::mem::take(&mut s.line), std::mem::take(&mut s.whole));
                     let lines = Line {
-                        line: &mut line,
-                        whole: &mut whole,
+                        line: &mut s.line,
+                        whole: &mut s.whole,
                         keep,
                     };
-                    ca.walk_tile(scene, (x0 * k, y0 * k, ni, nj), max_behind, None, s, &mut walks, Some(lines));
-                    ca.resolve_walks(scene, (x0, tw, th), &walks, &mut s.texel_hits, &mut out_a, &mut count_a);
+                    ca.walk_tile(
+                        scene,
+                        (x0 * k, y0 * k, ni, nj),
+                        max_behind,
+                        None,
+                        &mut s.tracer,
+                        &mut s.walks,
+                        Some(lines),
+                    );
+                    ca.resolve_walks(scene, (x0, tw, th), &s.walks, &mut s.texel_hits, &mut out_a, &mut count_a);
                     // The opposite face's rays of these lines, in its own tile order.
-                    let mut opposite = std::mem::take(&mut s.opposite);
-                    let mut retrace = std::mem::take(&mut s.retrace);
+                    let WalkScratch {
+                        tracer,
+                        line,
+                        whole,
+                        opposite,
+                        retrace,
+                        texel_hits,
+                        ..
+                    } = s;
                     let mut any = false;
                     for rb in 0..ni * nj {
                         let (i, j) = (rb % ni, rb / ni);
@@ -594,10 +613,9 @@ fn walk_pair(
                     }
                     let (xb, yb) = if columns { (w - x0 - tw, y0) } else { (x0, h - y0 - th) };
                     if any {
-                        cb.walk_tile(scene, (xb * k, yb * k, ni, nj), max_behind, Some(&retrace), s, &mut opposite, None);
+                        cb.walk_tile(scene, (xb * k, yb * k, ni, nj), max_behind, Some(retrace), tracer, opposite, None);
                     }
-                    cb.resolve_walks(scene, (xb, tw, th), &opposite, &mut s.texel_hits, &mut out_b, &mut count_b);
-                    (s.walks, s.line, s.whole, s.opposite, s.retrace) = (walks, line, whole, opposite, retrace);
+                    cb.resolve_walks(scene, (xb, tw, th), opposite, texel_hits, &mut out_b, &mut count_b);
                 }
                 progress(2 * th as u64);
                 (count_a, count_b)

@@ -229,15 +229,13 @@ pub fn bake(
         // With layers, a face and its opposite are walked together (one walk along their
         // common lines); the first layer alone traces only nearest hits.
         let max_behind = options.layers as usize - 1;
+        let paired = |f: Face| options.layers > 1 && faces.contains(&f.opposite());
         let jobs: Vec<Vec<Face>> = faces
             .iter()
-            .filter(|f| options.layers == 1 || f.is_positive() || !faces.contains(&f.opposite()))
-            .map(|&f| {
-                if options.layers > 1 && f.is_positive() && faces.contains(&f.opposite()) {
-                    vec![f, f.opposite()]
-                } else {
-                    vec![f]
-                }
+            .filter_map(|&f| match (paired(f), f.is_positive()) {
+                (true, true) => Some(vec![f, f.opposite()]),
+                (true, false) => None,
+                (false, _) => Some(vec![f]),
             })
             .collect();
         let mut traced: Vec<_> = jobs
