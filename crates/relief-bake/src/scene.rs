@@ -449,8 +449,7 @@ fn crossing_table(mesh: &Mesh, open: &[bool]) -> Vec<u8> {
         .par_iter()
         .zip(open)
         .map(|(t, &open)| {
-            let [p0, p1, p2] = t.map(|i| mesh.positions[i as usize]);
-            let normal = (p1 - p0).cross(p2 - p0);
+            let normal = winding_normal(mesh, t);
             let mut bits = if open { OPEN_SURFACE } else { 0 };
             for axis in 0..3 {
                 for sign in [1.0f32, -1.0] {
@@ -464,6 +463,13 @@ fn crossing_table(mesh: &Mesh, open: &[bool]) -> Vec<u8> {
             bits
         })
         .collect()
+}
+
+/// The (unnormalised) normal of a triangle's winding, counter-clockwise: what
+/// [`Scene::crossing`] and [`crossing_table`] test a ray's direction against.
+fn winding_normal(mesh: &Mesh, triangle: &[u32; 3]) -> Vec3 {
+    let [p0, p1, p2] = triangle.map(|i| mesh.positions[i as usize]);
+    (p1 - p0).cross(p2 - p0)
 }
 
 /// The bit of an axis direction (`±1` along one axis, zero along the others) in
@@ -757,8 +763,7 @@ impl<'m> Scene<'m> {
                 };
             }
         }
-        let [p0, p1, p2] = self.mesh.triangles[tri].map(|i| self.mesh.positions[i as usize]);
-        if ((p1 - p0).cross(p2 - p0).dot(dir) < 0.0) == self.outward {
+        if (winding_normal(self.mesh, &self.mesh.triangles[tri]).dot(dir) < 0.0) == self.outward {
             Crossing::Enter
         } else {
             Crossing::Leave
