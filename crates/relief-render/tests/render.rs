@@ -769,3 +769,77 @@ fn warped_images_are_reused_while_the_eye_barely_moves() {
     let (_, f) = frame(&mut r, &other);
     assert!(f.faces_warped > 0, "another variant must warp");
 }
+
+/// An open sheet is two-sided: a face whose rays reach it from below (through the open rim,
+/// or after crossing the sheet once already) bakes its underside, with the normal turned
+/// toward those rays, at the same place as the top another face sees. From an eye above,
+/// that underside sample must never be what is drawn over the top: it faces away from the
+/// eye, and loses the depth test to the side the eye sees (`BACK_DEPTH_BIAS` in
+/// relief.wgsl). Measured (one-pass, 128², four views from above, 192² output, two pixels
+/// of the outline left out): pixels drawn from the side the eye does not see, 4–15 of
+/// 6400–7800 (0.05–0.22 %) without the bias (dark specks lit by the ambient term alone),
+/// none with it.
+#[test]
+fn the_far_side_of_an_open_sheet_never_wins_over_the_side_the_eye_sees() {
+    let gpu = gpu();
+    // A bumpy dome open at the bottom: rays from the side faces enter through its wall and
+    // leave through the wall behind from below.
+    let dome = relief_mesh::shapes::sheet(96, 48, material(Vec4::new(0.9, 0.85, 0.8, 1.0)), |s, t| {
+        let (phi, theta) = (s * std::f64::consts::TAU, t * 1.45);
+        let r = 1.0 + 0.04 * theta.sin() * (7.0 * phi).sin() * (9.0 * theta).cos();
+        DVec3::new(r * theta.sin() * phi.cos(), r * theta.cos(), r * theta.sin() * phi.sin())
+    });
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(bake_mesh(&dome, 128), DMat4::IDENTITY).unwrap();
+    r.add_mesh(&dome, DMat4::IDENTITY);
+    let target = Target::new(&gpu, 192, 192, true).unwrap();
+    for (i, &(az, el)) in [(30.0f64, 25.0f64), (75.0, 35.0), (150.0, 20.0), (250.0, 45.0)].iter().enumerate() {
+        let camera = orbit(&r, az, el);
+        let eye = camera.eye;
+        let mut spec = FrameSpec::new(camera);
+        spec.variant = Variant::OnePass;
+        spec.draw_meshes = false;
+        r.render(&target, &spec).unwrap();
+        let relief = target.read_gbuffer(&gpu).unwrap().unwrap();
+        let relief_img = target.read_color(&gpu).unwrap();
+        spec.draw_meshes = true;
+        spec.draw_reliefs = false;
+        r.render(&target, &spec).unwrap();
+        let mesh = target.read_gbuffer(&gpu).unwrap().unwrap();
+        let mesh_img = target.read_color(&gpu).unwrap();
+        keep_diff(&format!("sheet_sides_{i}"), &relief_img, &mesh_img);
+        let (mut both, mut flipped) = (0usize, 0usize);
+        // The relief with its pixels from the unseen side in red, kept for inspection.
+        let mut marked = relief_img.clone();
+        // Pixels within two of the mesh's outline are left out: there the surface is seen
+        // edge-on and either side's normal is as good.
+        let n = 192usize;
+        let inside = |j: usize| {
+            let (x, y) = (j % n, j / n);
+            (x.saturating_sub(2)..(x + 3).min(n)).all(|xx| (y.saturating_sub(2)..(y + 3).min(n)).all(|yy| mesh[yy * n + xx][3] > 0.0))
+        };
+        for (j, (a, b)) in relief.iter().zip(&mesh).enumerate() {
+            if a[3] > 0.0 && inside(j) {
+                both += 1;
+                // The mesh turns an underside's normal toward the eye; opposite normals
+                // are the two sides of the sheet.
+                if a[0] * b[0] + a[1] * b[1] + a[2] * b[2] < 0.0 {
+                    flipped += 1;
+                    marked.put_pixel((j % n) as u32, (j / n) as u32, image::Rgba([255, 0, 0, 255]));
+                }
+            }
+        }
+        keep(&format!("sheet_sides_{i}_unseen"), &marked);
+        assert!(both > 2000, "view {i}: only {both} pixels covered by both");
+        let share = flipped as f64 / both as f64;
+        eprintln!(
+            "view {i} ({az}, {el}), eye {eye:?}: {flipped} of {both} pixels from the unseen side ({:.2} %)",
+            share * 100.0
+        );
+        assert!(
+            share <= 2e-4,
+            "view {i}: {:.2} % of the pixels show the side of the sheet the eye does not see",
+            share * 100.0
+        );
+    }
+}

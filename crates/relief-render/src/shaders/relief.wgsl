@@ -7,6 +7,9 @@
 
 // Extra depth-test push of skin fragments, in units of the oblique bias (face.params.w).
 const SKIN_DEPTH_BIAS: f32 = 8.0;
+// Extra depth-test push of fragments whose normal faces away from the eye (the other side
+// of a sheet than the one this face's rays saw), in the same units.
+const BACK_DEPTH_BIAS: f32 = 8.0;
 
 struct Face {
     model: mat4x4<f32>,
@@ -159,8 +162,13 @@ fn fs(in: VOut) -> FOut {
     // Skin texels (relief_warp::skins, flagged in the normal's bit 0) carry normals of
     // length 2: their share of this fragment, 0 to 1, pushes it back SKIN_DEPTH_BIAS times
     // further, so real surface any face saw wins over a skin within that distance behind it.
+    // A normal facing away from the eye is the other side of a sheet than the one the eye
+    // sees (open surfaces are baked two-sided, each side by the faces whose rays reach it):
+    // pushed back BACK_DEPTH_BIAS times, it loses to the side the eye sees, and is drawn only
+    // where nothing else is.
     let skin = clamp(length(acc_n) / cov - 1.0, 0.0, 1.0);
-    let bias = face.params.w * (1.0 - clamp(n.z, 0.0, 1.0) + SKIN_DEPTH_BIAS * skin);
+    let back = clamp(-8.0 * dot(n, v), 0.0, 1.0);
+    let bias = face.params.w * (1.0 - clamp(n.z, 0.0, 1.0) + SKIN_DEPTH_BIAS * skin + BACK_DEPTH_BIAS * back);
     let x_test = x_view * (1.0 + bias / max(length(x_view), 1e-20));
     let clip = globals.proj * vec4<f32>(x_test, 1.0);
     o.depth = clamp(clip.z / clip.w, 0.0, 1.0);
