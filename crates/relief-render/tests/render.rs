@@ -843,3 +843,29 @@ fn the_far_side_of_an_open_sheet_never_wins_over_the_side_the_eye_sees() {
         );
     }
 }
+
+/// Two-pass stops interpolating across a depth step that no surface makes (issue of the
+/// classic two-pass warp: where its first pass switched which surface a row shows, its
+/// second pass bridged the two surfaces, however far apart in depth). The development
+/// tripod seen from a corner: in the +x and +z faces a near leg and a far leg meet along
+/// columns of the intermediate image, and two-pass hung a curtain between them. Measured
+/// (256², 192² output): coverage IoU against the mesh 0.80 with the bridge, 0.93 without
+/// (one-pass 0.96).
+#[test]
+fn two_pass_hangs_no_curtain_between_a_near_and_a_far_leg() {
+    let gpu = gpu();
+    let mesh = relief_mesh::devset::tripod();
+    let mut r = Renderer::new(&gpu);
+    r.add_relief(bake_mesh(&mesh, 256), DMat4::IDENTITY).unwrap();
+    r.add_mesh(&mesh, DMat4::IDENTITY);
+    let target = Target::new(&gpu, 192, 192, false).unwrap();
+    for variant in [Variant::TwoPass, Variant::OnePass] {
+        let mut spec = FrameSpec::new(orbit(&r, 45.0, 35.26));
+        spec.variant = variant;
+        let (relief, mesh_img) = relief_and_mesh(&gpu, &mut r, &target, &spec);
+        keep_diff(&format!("tripod_{}", variant.name()), &relief, &mesh_img);
+        let c = compare(&relief, &mesh_img);
+        eprintln!("{}: PSNR {:.1} dB, IoU {:.4}", variant.name(), c.psnr_db, c.coverage_iou);
+        assert!(c.coverage_iou >= 0.92, "{}: IoU {:.4}", variant.name(), c.coverage_iou);
+    }
+}

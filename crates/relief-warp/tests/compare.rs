@@ -36,14 +36,18 @@ fn bound(v: Variant, view: View) -> (f64, f64, f64, f64, f64) {
         (Variant::Gpu, _) => unreachable!("not a CPU variant: relief-render's tests compare it"),
         (Variant::OnePass, Near | Oblique) => (0.999, 0.003, 0.001, 0.5, 0.05),
         (Variant::OnePass, Grazing) => (0.97, 0.003, 0.03, 0.5, 0.05),
-        (_, Near) => (0.96, 0.012, 0.003, 1.3, 0.3),
-        (Variant::TwoPass | Variant::Compensated, Oblique) => (0.94, 0.08, 0.035, 6.5, 1.1),
-        (Variant::TwoPass | Variant::Compensated, Grazing) => (0.88, 0.12, 0.04, 8.5, 0.6),
-        (Variant::Asymmetric, Oblique) => (0.85, 0.125, 0.14, 6.5, 2.0),
+        // The two-pass family's second pass tears across a visibility switch whose depth step
+        // a surface could not make (`kernel::line`): few samples more than a texel off (the
+        // smear it drew there before: off 0.06-0.09, colour up to 6.6 at oblique and grazing
+        // views), more cracks where the first pass lost what the second reveals.
+        (_, Near) => (0.985, 0.008, 0.012, 1.0, 0.08),
+        (Variant::TwoPass | Variant::Compensated, Oblique) => (0.935, 0.008, 0.065, 1.7, 0.1),
+        (Variant::TwoPass | Variant::Compensated, Grazing) => (0.90, 0.08, 0.04, 6.0, 0.4),
+        (Variant::Asymmetric, Oblique) => (0.86, 0.008, 0.14, 1.6, 0.1),
         // The guard band of three face widths keeps samples a grazing eye moves far off the
-        // face, where the asymmetric variant's misplaced samples show most (measured: off
-        // 0.204, colour 13.7, depth 1.19 on the scene's +z face; 0.15 / 12.0 / 0.9 with one).
-        (Variant::Asymmetric, Grazing) => (0.68, 0.22, 0.2, 14.5, 1.3),
+        // face, where the asymmetric variant's misplaced samples show most (measured: IoU
+        // 0.789, off 0.074, colour 8.05, depth 0.70 at worst over the cases).
+        (Variant::Asymmetric, Grazing) => (0.78, 0.09, 0.2, 9.0, 0.8),
     }
 }
 

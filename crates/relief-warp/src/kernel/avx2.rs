@@ -249,11 +249,8 @@ pub(super) unsafe fn walk8<P: PosFn, const FORWARD: bool, const EXACT: bool, con
             let both = _mm256_and_ps(_mm256_and_ps(p.ok, q.ok), fold);
             let ds = _mm256_and_ps(_mm256_sub_ps(p.s, q.s), abs_mask);
             let tear_ok = if K::AUX_IN {
-                let da = _mm256_and_ps(_mm256_sub_ps(p.a, q.a), abs_mask);
-                _mm256_or_ps(
-                    _mm256_cmp_ps::<_CMP_GT_OQ>(da, _mm256_set1_ps(ADJACENT)),
-                    _mm256_cmp_ps::<_CMP_LE_OQ>(ds, _mm256_add_ps(tear, _mm256_mul_ps(tear_across, da))),
-                )
+                let da = _mm256_min_ps(_mm256_and_ps(_mm256_sub_ps(p.a, q.a), abs_mask), _mm256_set1_ps(ADJACENT));
+                _mm256_cmp_ps::<_CMP_LE_OQ>(ds, _mm256_add_ps(tear, _mm256_mul_ps(tear_across, da)))
             } else {
                 _mm256_cmp_ps::<_CMP_LE_OQ>(ds, tear)
             };

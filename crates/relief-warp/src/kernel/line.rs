@@ -17,9 +17,12 @@
 //! In the second pass the neighbours along a line of the intermediate image need not be
 //! neighbours on the surface: where the first pass switched visibility between two lines,
 //! they come from far-apart source texels. The intermediate therefore carries the source
-//! coordinate `a` along the first pass's axis, and the second pass tears only between
-//! source neighbours (`|Δa| ≤ ADJACENT`) whose depth step exceeds `tear + tear_across·|Δa|`;
-//! across a visibility switch it interpolates (the classic two-pass smear, not a hole).
+//! coordinate `a` along the first pass's axis, and the second pass tears where the depth
+//! step exceeds `tear + tear_across·min(|Δa|, ADJACENT)`: between source neighbours
+//! (`|Δa| ≤ ADJACENT`) the step a surface sloping at the tear slope along both axes can
+//! make; across a visibility switch (`|Δa| > ADJACENT`) no more than between neighbours, so
+//! two surfaces far apart in depth are not bridged (the classic two-pass smear, which hung
+//! curtains between a near and a far part).
 //!
 //! A covered sample whose segments are not both filled (a run's ends, lone texels) is also
 //! splatted to the target texel that contains it, so thin features survive. The interpolation
@@ -207,7 +210,7 @@ impl<'a, P: PosFn, const EXACT: bool, const TRACK: bool, K: PassKind> Line<'a, P
         let ds = (p.s - q.s).abs();
         if K::AUX_IN {
             let da = (p.a - q.a).abs();
-            da > ADJACENT || ds <= self.tear + self.tear_across * da
+            ds <= self.tear + self.tear_across * da.min(ADJACENT)
         } else {
             ds <= self.tear
         }
