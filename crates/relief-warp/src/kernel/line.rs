@@ -43,7 +43,9 @@ use crate::buffers::{SharedPlane, SrcPlane};
 use crate::map::PosFn;
 
 /// Intermediate texels whose first-pass source coordinates differ by at most this many
-/// texels are treated as neighbours on the surface in the second pass.
+/// texels are treated as neighbours on the surface in the second pass; farther apart (a
+/// visibility switch) they are joined only across the depth step neighbours this far apart
+/// may make.
 pub(crate) const ADJACENT: f32 = 1.5;
 
 /// Which of the two 1-D passes a line kernel runs, as a type: the first pass writes each
