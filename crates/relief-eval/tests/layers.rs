@@ -26,7 +26,14 @@
 //! figures on the code of 2026-12-17: one-pixel slivers along the legs' outlines, where a
 //! layer behind stops the first layer's skins and does not quite cover their pixels itself.
 //! So the property runs from a fixed seed (the same 12 random views every run, in CI too)
-//! rather than a new draw each time, which failed CI at random.
+//! rather than a new draw each time, which failed CI at random. On the code of 2026-12-18,
+//! 20:00 the view gives 2.24 %, 2.39 % and 2.30 %, within the slack (which change of the
+//! day moved it was not isolated); it is the last case of
+//! `more_layers_add_no_holes_where_they_once_did`. Storing such skins at the back of the box
+//! instead of dropping them (so that they fill only what nothing else covers) takes it to
+//! 2.24 %, 1.86 %, 1.78 %, but in an A/B eval (five
+//! models and the development set, 512², standard views, one-pass) it cost 0.2 dB over the
+//! common pixels (more guessed walls, more spill) for 0.05 % fewer holes, and was not kept.
 
 use glam::Vec3;
 use proptest::prelude::*;
@@ -116,7 +123,8 @@ fn raymarch_draws_the_layers_behind_the_first() {
 }
 
 /// The property below on the views where it failed before the fallback inner plane and the
-/// depth-counted guard band (the module doc), one per model and distance.
+/// depth-counted guard band (the module doc), one per model and distance, and the view the
+/// random search found after them.
 #[test]
 fn more_layers_add_no_holes_where_they_once_did() {
     let gpu = Gpu::headless().unwrap_or_else(|e| panic!("needs a graphics adapter and does not skip without one: {e}"));
@@ -126,6 +134,7 @@ fn more_layers_add_no_holes_where_they_once_did() {
         ("dev-hose", 31.0, -5.0, true),
         ("dev-hose", 31.0, -5.0, false),
         ("dev-hose", 0.0, -47.0, false),
+        ("dev-creature", 15.4, -52.8, true),
     ] {
         let d = relief_mesh::devset::models().into_iter().find(|d| d.name == name).expect("model");
         let model = ModelInput::generated(d.name, d.mesh);
