@@ -798,13 +798,10 @@ fn the_far_side_of_an_open_sheet_never_wins_over_the_side_the_eye_sees() {
         let eye = camera.eye;
         let mut spec = FrameSpec::new(camera);
         spec.variant = Variant::OnePass;
-        spec.draw_meshes = false;
-        r.render(&target, &spec).unwrap();
+        render_only(&mut r, &target, &spec, true);
         let relief = target.read_gbuffer(&gpu).unwrap().unwrap();
         let relief_img = target.read_color(&gpu).unwrap();
-        spec.draw_meshes = true;
-        spec.draw_reliefs = false;
-        r.render(&target, &spec).unwrap();
+        render_only(&mut r, &target, &spec, false);
         let mesh = target.read_gbuffer(&gpu).unwrap().unwrap();
         let mesh_img = target.read_color(&gpu).unwrap();
         keep_diff(&format!("sheet_sides_{i}"), &relief_img, &mesh_img);

@@ -100,16 +100,21 @@ pub fn compare(a: &image::RgbaImage, reference: &image::RgbaImage) -> relief_ren
     relief_render::metrics::compare(a, reference)
 }
 
+/// Render `spec` into `target` with the reliefs only (`reliefs`) or the meshes only.
+pub fn render_only(renderer: &mut Renderer, target: &Target, spec: &FrameSpec, reliefs: bool) {
+    let mut s = spec.clone();
+    s.draw_meshes = !reliefs;
+    s.draw_reliefs = reliefs;
+    renderer
+        .render(target, &s)
+        .expect(if reliefs { "relief render" } else { "mesh render" });
+}
+
 /// Render relief only and mesh only with the same spec; returns (relief, mesh).
 pub fn relief_and_mesh(gpu: &Gpu, renderer: &mut Renderer, target: &Target, spec: &FrameSpec) -> (image::RgbaImage, image::RgbaImage) {
-    let mut s = spec.clone();
-    s.draw_meshes = false;
-    s.draw_reliefs = true;
-    renderer.render(target, &s).expect("relief render");
+    render_only(renderer, target, spec, true);
     let relief = target.read_color(gpu).expect("readback");
-    s.draw_meshes = true;
-    s.draw_reliefs = false;
-    renderer.render(target, &s).expect("mesh render");
+    render_only(renderer, target, spec, false);
     let mesh = target.read_color(gpu).expect("readback");
     // Every caller frames an object: a mesh render that covers (almost) nothing means a
     // broken renderer or camera, which would otherwise pass every comparison (two empty
